@@ -1,0 +1,73 @@
+"""The ROS environment of a run: a domain id of its own, localhost-only discovery, a log folder.
+
+Domain ids are leased with an exclusive ``flock`` on a file per id, so concurrent test sessions
+and ``heli_experiment --jobs N`` never share a domain. No rclpy import here.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from pathlib import Path
+
+__all__ = ['DomainLease', 'lease_domain', 'ros_environment']
+
+_LOCK_DIR = Path(tempfile.gettempdir()) / 'heli-ftc-domains'
+
+
+class DomainLease:
+    """An exclusively held ROS domain id; released by :meth:`release` or on process exit."""
+
+    def __init__(self, domain_id: int, fd: int) -> None:
+        self.domain_id = domain_id
+        self._fd = fd
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+    def __enter__(self) -> 'DomainLease':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def lease_domain(lo: int = 30, hi: int = 100) -> DomainLease:
+    """Lease the first free ROS domain id in ``[lo, hi]``.
+
+    Raises:
+        RuntimeError: every id in the range is held.
+    """
+    _LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    start = lo + os.getpid() % (hi - lo + 1)
+    for k in range(hi - lo + 1):
+        domain = lo + (start - lo + k) % (hi - lo + 1)
+        fd = os.open(_LOCK_DIR / f'{domain}.lock', os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        return DomainLease(domain, fd)
+    msg = f'no free ROS domain id in [{lo}, {hi}]'
+    raise RuntimeError(msg)
+
+
+def ros_environment(domain_id: int, log_dir: str | os.PathLike | None = None,
+                    base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for processes of one run: its domain, localhost discovery, logs, no SHM.
+
+    Fast DDS is restricted to UDP on loopback (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``) unless the
+    caller's environment already chose a transport, so killed processes leave nothing in /dev/shm.
+    """
+    env = dict(os.environ if base is None else base)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+    env['PYTHONUNBUFFERED'] = '1'
+    if log_dir is not None:
+        Path(log_dir).mkdir(parents=True, exist_ok=True)
+        env['ROS_LOG_DIR'] = str(log_dir)
+    return env

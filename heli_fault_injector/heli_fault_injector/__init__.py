@@ -1,0 +1,1 @@
+"""Sensor, actuator and component fault injection between plant and controller."""

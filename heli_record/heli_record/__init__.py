@@ -1,0 +1,1 @@
+"""rosbag2 recorder of every /heli topic and /clock, written with rosbags."""
