@@ -54,7 +54,7 @@ class NodeProcess:
     def alive(self) -> bool:
         return self.proc.poll() is None
 
-    def signal(self, sig: int) -> None:
+    def send_signal(self, sig: int) -> None:
         if self.alive():
             try:
                 os.killpg(self.proc.pid, sig)
@@ -64,7 +64,7 @@ class NodeProcess:
     def stop(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> int:
         """Send ``sig`` (SIGINT by default), wait, escalate to SIGTERM then SIGKILL; exit code."""
         for s, t in ((sig, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-            self.signal(s)
+            self.send_signal(s)
             try:
                 self.proc.wait(t)
                 break
@@ -75,7 +75,7 @@ class NodeProcess:
 
     def kill(self) -> None:
         """``kill -9`` the process group (as a crash would)."""
-        self.signal(signal.SIGKILL)
+        self.send_signal(signal.SIGKILL)
         self.proc.wait(5.0)
         self.close_log()
 

@@ -1,0 +1,14 @@
+"""The pure cores import without rclpy (checked in a fresh interpreter)."""
+import subprocess
+import sys
+
+import pytest
+
+PURE = ['heli_sim_node.model', 'heli_common.params', 'heli_common.rosenv', 'heli_common.procs']
+
+
+@pytest.mark.parametrize('module', PURE)
+def test_pure_core_does_not_import_rclpy(module):
+    code = f"import sys, {module}; assert 'rclpy' not in sys.modules, 'rclpy imported'"
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
