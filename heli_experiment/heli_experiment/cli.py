@@ -1,0 +1,161 @@
+"""heli_experiment SCENARIO.yaml --out DIR: the main job (SPEC 8).
+
+For every case of the scenario: start the node graph from the entry points (no launch files),
+record a bag, inject the faults through the injector's service, stop, score; then write
+``DIR/report.md`` and ``DIR/plots/*.png``. Ctrl-C stops every process it started, keeps the
+finished cases and says which case was cut short.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+
+from heli_experiment.scenario import ScenarioError, load_scenario
+
+__all__ = ['main']
+
+
+class _Progress:
+    """One line per event; on a terminal, a live status line per running case."""
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.done = 0
+        self.lock = threading.Lock()
+        self.tty = sys.stdout.isatty()
+        self._last: dict[str, float] = {}
+
+    def event(self, text: str) -> None:
+        with self.lock:
+            print(('\r\033[K' if self.tty else '') + text, flush=True)
+
+    def status(self, name: str, text: str) -> None:
+        now = time.monotonic()
+        with self.lock:
+            if self.tty:
+                print(f'\r\033[K  [{self.done}/{self.total} done] {name}: {text}', end='', flush=True)
+            elif now - self._last.get(name, 0.0) >= 10.0:
+                self._last[name] = now
+                print(f'  {name}: {text}', flush=True)
+
+
+def _run_one(case, out: Path, progress: _Progress, stop: threading.Event, args) -> dict:
+    from heli_experiment.runner import CaseFailed, run_case
+    from heli_experiment.scoring import score_case
+    t0 = time.monotonic()
+    try:
+        run_case(case, out, progress=lambda m: progress.status(case.name, m), stop_event=stop,
+                 storage=args.storage)
+        metrics = score_case(case, out / case.name, plots_dir=None if args.no_plots else out / 'plots')
+        return {'name': case.name, 'status': 'ok', 'wall_time': time.monotonic() - t0,
+                'metrics': metrics}
+    except KeyboardInterrupt:
+        (out / case.name / 'INTERRUPTED').write_text('cut short by Ctrl-C/SIGTERM\n')
+        return {'name': case.name, 'status': 'interrupted', 'wall_time': time.monotonic() - t0}
+    except (CaseFailed, OSError, ValueError, RuntimeError) as err:
+        (out / case.name / 'FAILED').write_text(f'{err}\n')
+        return {'name': case.name, 'status': 'failed', 'wall_time': time.monotonic() - t0,
+                'message': str(err)}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog='heli_experiment', description=__doc__.split('\n\n')[0],
+        epilog='example: heli_experiment config/scenarios/paper.yaml --out runs/paper --jobs 2')
+    parser.add_argument('scenario', help='scenario YAML (see config/scenarios/)')
+    parser.add_argument('--out', required=True, help='output folder (created)')
+    parser.add_argument('--case', nargs='+', metavar='NAME', help='run only these cases')
+    parser.add_argument('--jobs', type=int, default=1, help='cases run in parallel (each on its own domain id)')
+    parser.add_argument('--storage', choices=['mcap', 'sqlite3'], default='mcap')
+    parser.add_argument('--resume', action='store_true', help='skip cases that already have metrics.json')
+    parser.add_argument('--no-plots', action='store_true', help='no per-case figures')
+    parser.add_argument('--list', action='store_true', help='list the cases and exit')
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error('--jobs must be >= 1')
+    try:
+        doc, cases = load_scenario(args.scenario)
+    except ScenarioError as err:
+        print(f'heli_experiment: {err}', file=sys.stderr)
+        return 2
+    if args.case:
+        names = {c.name for c in cases}
+        unknown = [n for n in args.case if n not in names]
+        if unknown:
+            print(f'heli_experiment: unknown case(s) {", ".join(unknown)}; '
+                  f'--list shows the {len(cases)} cases', file=sys.stderr)
+            return 2
+        cases = [c for c in cases if c.name in args.case]
+    if args.list:
+        for c in cases:
+            print(f'{c.name:50s} law={c.law} fault={c.fault} mode={c.mode} duration={c.duration:g}s')
+        return 0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    todo = [c for c in cases if not (args.resume and (out / c.name / 'metrics.json').is_file())]
+    progress = _Progress(len(todo))
+    progress.event(f'heli_experiment: {len(todo)} case(s) of {args.scenario} -> {out}/ '
+                   f'(jobs={args.jobs})')
+    stop = threading.Event()
+    prev = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    results: list[dict] = []
+    t0 = time.monotonic()
+    pool = ThreadPoolExecutor(max_workers=args.jobs)
+    futures = {pool.submit(_run_one, c, out, progress, stop, args): c for c in todo}
+    try:
+        pending = set(futures)
+        while pending:
+            try:
+                for fut in as_completed(pending, timeout=0.2):
+                    pending.discard(fut)
+                    r = fut.result()
+                    results.append(r)
+                    progress.done += 1
+                    line = f'[{progress.done}/{len(todo)}] {r["name"]}: {r["status"]} in {r["wall_time"]:.1f} s'
+                    if r['status'] == 'ok':
+                        ise = r['metrics']['axes']
+                        line += (f'  ISE truth pitch {ise["pitch"]["truth"]["ISE"]:.4g}'
+                                 f' yaw {ise["yaw"]["truth"]["ISE"]:.4g}')
+                    elif r.get('message'):
+                        line += '  ' + r['message'].splitlines()[0]
+                    progress.event(line)
+                if stop.is_set():
+                    raise KeyboardInterrupt
+            except TimeoutError:
+                if stop.is_set():
+                    raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        stop.set()
+        progress.event('heli_experiment: interrupted; stopping every process it started ...')
+        for fut in futures:
+            fut.cancel()
+        pool.shutdown(wait=True)
+        for fut, c in futures.items():
+            if fut.done() and not fut.cancelled() and fut.result() not in results:
+                results.append(fut.result())
+        cut = [r['name'] for r in results if r['status'] == 'interrupted']
+        print(f'heli_experiment: cut short: {", ".join(cut) or "none"}; finished cases kept in {out}/',
+              file=sys.stderr)
+    finally:
+        pool.shutdown(wait=True)
+        signal.signal(signal.SIGTERM, prev)
+    from heli_experiment.report import write_report
+    report = write_report(out, doc, cases, results, args.scenario)
+    ok = sum(r['status'] == 'ok' for r in results)
+    progress.event(f'heli_experiment: {ok}/{len(todo)} case(s) ok in {time.monotonic() - t0:.0f} s; '
+                   f'report: {report}')
+    (out / 'summary.json').write_text(json.dumps(
+        [{k: v for k, v in r.items() if k != 'metrics'} for r in results], indent=2))
+    if stop.is_set():
+        return 130
+    return 0 if ok == len(todo) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,214 @@
+"""Run one case: start the node graph as processes, record, inject the faults, stop, score.
+
+Each case runs on a ROS domain id of its own (leased, see :mod:`heli_common.rosenv`), so
+``--jobs N`` cases run side by side without cross-talk. Nothing is slept on: the runner waits
+for the graph to be connected (publishers and subscribers matched, services up, the recorder
+subscribed to every topic) before it unpauses the sim.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from heli_common.procs import NodeProcess
+from heli_common.rosenv import lease_domain, ros_environment
+
+from heli_experiment.scenario import Case
+
+__all__ = ['CaseResult', 'CaseFailed', 'run_case', 'RECORDED_TOPICS']
+
+#: Topics the recorder must be subscribed to before the sim is unpaused.
+RECORDED_TOPICS = ('/heli/joint_states', '/heli/ground_truth', '/heli/measured_joint_states',
+                   '/heli/voltage_cmd', '/heli/motor_voltages', '/heli/controller_state',
+                   '/heli/fault_state')
+#: (topic, node that must subscribe to it) for a closed loop.
+LOOP = (('/heli/joint_states', 'heli_fault_injector'),
+        ('/heli/measured_joint_states', 'heli_smc_controller'),
+        ('/heli/voltage_cmd', 'heli_fault_injector'),
+        ('/heli/motor_voltages', 'heli_sim_node'))
+
+
+class CaseFailed(RuntimeError):
+    """A case could not be run; the message names the step and the process logs."""
+
+
+@dataclass
+class CaseResult:
+    name: str
+    status: str                      # ok | failed | interrupted
+    wall_time: float = 0.0
+    message: str = ''
+    metrics: dict | None = None
+    paths: dict = field(default_factory=dict)
+
+
+def _param_args(params: dict) -> list[str]:
+    args = []
+    for k, v in params.items():
+        if isinstance(v, bool):
+            text = 'true' if v else 'false'
+        elif isinstance(v, (list, tuple)):
+            text = '[' + ','.join(repr(x) if isinstance(x, str) else str(x) for x in v) + ']'
+        else:
+            text = str(v)
+        args += ['-p', f'{k}:={text}']
+    return args
+
+
+class _Control:
+    """The runner's own rclpy node on the case's domain: waits, injects, unpauses, watches."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('heli_experiment_control', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.last_stamp = 0.0
+        from sensor_msgs.msg import JointState
+        self.node.create_subscription(JointState, '/heli/ground_truth', self._on_truth, 10)
+
+    def _on_truth(self, msg) -> None:
+        self.last_stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+    def spin_until(self, pred: Callable[[], bool], timeout: float, alive: Callable[[], None]) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if pred():
+                return True
+            alive()
+            self.executor.spin_once(timeout_sec=0.02)
+        return pred()
+
+    def subscribed(self, topic: str, node_prefix: str) -> bool:
+        return any(i.node_name.startswith(node_prefix)
+                   for i in self.node.get_subscriptions_info_by_topic(topic))
+
+    def call(self, client, request, timeout: float, alive):
+        fut = client.call_async(request)
+        if not self.spin_until(fut.done, timeout, alive):
+            raise CaseFailed(f'no answer from {client.srv_name} within {timeout} s')
+        return fut.result()
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None = None,
+             stop_event: threading.Event | None = None, storage: str = 'mcap',
+             setup_timeout: float = 60.0) -> CaseResult:
+    """Run ``case`` and write ``out_dir/<case>/{bag/, logs/, case.yaml}``; scoring is separate.
+
+    Raises:
+        CaseFailed: a process died, the graph did not connect, or a fault was refused.
+        KeyboardInterrupt: ``stop_event`` was set (Ctrl-C); every process is stopped first.
+    """
+    progress = progress or (lambda _msg: None)
+    stop_event = stop_event or threading.Event()
+    case_dir = out_dir / case.name
+    case_dir.mkdir(parents=True, exist_ok=True)
+    logs = case_dir / 'logs'
+    logs.mkdir(exist_ok=True)
+    bag = case_dir / 'bag'
+    if bag.exists():
+        import shutil
+        shutil.rmtree(bag)
+    t0 = time.monotonic()
+    lease = lease_domain()
+    env = ros_environment(lease.domain_id, logs / 'ros')
+    lockstep = case.mode == 'lockstep'
+    sim_time = ['-p', f'use_sim_time:={"true" if lockstep else "false"}']
+    procs: dict[str, NodeProcess] = {}
+    control = None
+
+    def alive() -> None:
+        if stop_event.is_set():
+            raise KeyboardInterrupt
+        for name, p in procs.items():
+            if not p.alive() and not (name == 'heli_sim_node' and p.proc.returncode == 0):
+                raise CaseFailed(f'{name} exited with {p.proc.returncode} during the case; '
+                                 f'see {p.log_path}:\n' + p.output()[-2000:])
+
+    def start(exe: str, args: list[str]) -> None:
+        procs[exe] = NodeProcess(exe, args, env=env, log_path=logs / f'{exe}.log')
+
+    try:
+        sim_params = {'mode': case.mode, 'stop_time': case.duration, 'exit_at_stop': True,
+                      'paused': True, **case.params.get('heli_sim_node', {})}
+        start('heli_sim_node', ['--ros-args', *_param_args(sim_params)])
+        start('heli_fault_injector', ['--ros-args', *sim_time,
+                                      *_param_args(case.params.get('heli_fault_injector', {}))])
+        ctrl_params = {'law': case.law, **case.params.get('heli_smc_controller', {})}
+        start('heli_smc_controller', ['--ros-args', *sim_time, *_param_args(ctrl_params)])
+        start('heli_record', ['-o', str(bag), '--storage', storage, '--ros-args', *sim_time])
+
+        from heli_interfaces.srv import InjectFault
+        from heli_interfaces.msg import FaultDescription
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        control = _Control(lease.domain_id)
+        inject = control.node.create_client(InjectFault, '/heli/fault_injector/inject')
+        set_sim = control.node.create_client(SetParameters, '/heli_sim_node/set_parameters')
+        progress('waiting for the node graph')
+        ready = lambda: (inject.service_is_ready() and set_sim.service_is_ready()
+                         and all(control.subscribed(t, n) for t, n in LOOP)
+                         and all(control.subscribed(t, 'heli_record') for t in RECORDED_TOPICS))
+        if not control.spin_until(ready, setup_timeout, alive):
+            missing = [f'{n} on {t}' for t, n in LOOP if not control.subscribed(t, n)]
+            missing += [f'heli_record on {t}' for t in RECORDED_TOPICS
+                        if not control.subscribed(t, 'heli_record')]
+            raise CaseFailed(f'graph not connected after {setup_timeout} s; missing: '
+                             + (', '.join(missing) or 'services'))
+        for f in case.faults:
+            desc = FaultDescription(target=f['target'], model=f['model'],
+                                    magnitude=list(f['magnitude']), start=f['start'],
+                                    duration=f['duration'], seed=f['seed'])
+            resp = control.call(inject, InjectFault.Request(fault=desc), 20.0, alive)
+            if not resp.success:
+                raise CaseFailed(f'fault {f} refused: {resp.message}')
+        req = SetParameters.Request(parameters=[Parameter('paused', value=False).to_parameter_msg()])
+        res = control.call(set_sim, req, 20.0, alive)
+        if not res.results[0].successful:
+            raise CaseFailed(f'could not unpause the sim: {res.results[0].reason}')
+        t_run = time.monotonic()
+        last = -1.0
+        # the sim exits by itself at stop_time (exit_at_stop); realtime needs duration of wall time
+        limit = max(120.0, (case.duration if lockstep else 1.5 * case.duration) * 3.0)
+        while procs['heli_sim_node'].alive():
+            alive()
+            control.executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if now - t_run > limit:
+                raise CaseFailed(f'sim did not reach stop_time {case.duration} s within {limit:.0f} s')
+            if now - last >= 1.0:
+                last = now
+                rate = control.last_stamp / max(now - t_run, 1e-9)
+                progress(f't = {control.last_stamp:5.1f}/{case.duration:.0f} s ({rate:4.1f}x real time)')
+        if procs['heli_sim_node'].proc.returncode != 0:
+            raise CaseFailed(f'sim exited with {procs["heli_sim_node"].proc.returncode}')
+        # let the last answers reach the recorder, then stop it first so it closes the bag
+        control.spin_until(lambda: False, 0.3, lambda: None)
+        rc = procs.pop('heli_record').stop(timeout=30.0)
+        if rc != 0:
+            raise CaseFailed(f'heli_record exited with {rc} on SIGINT; see {logs}/heli_record.log')
+        return CaseResult(case.name, 'ok', time.monotonic() - t0, paths={'bag': str(bag)})
+    finally:
+        for p in procs.values():
+            p.stop(timeout=10.0, sig=signal.SIGINT)
+        if control is not None:
+            control.close()
+        lease.release()
+        (case_dir / 'case.json').write_text(json.dumps({
+            'name': case.name, 'law': case.law, 'fault': case.fault, 'faults': case.faults,
+            'mode': case.mode, 'duration': case.duration, 'params': case.params,
+            'tags': case.tags}, indent=2))
