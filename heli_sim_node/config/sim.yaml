@@ -1,16 +1,37 @@
-# heli_sim_node defaults (ROS 2 params file). Units SI, angles in rad.
-# Model values: Quanser 2-DOF helicopter, manufacturer's data (SPEC section 3).
+# heli_sim_node defaults (ROS 2 params file). Units SI, angles in rad, times in s.
+# Every parameter is described (unit, range) in `heli_sim_node --help` and heli_sim_node/README.md.
+# Live: everything except mode, rate_hz and initial_state can be set while the node runs
+# (e.g. the fault injector's component faults set damping.pitch / damping.yaw).
 heli_sim_node:
   ros__parameters:
+    mode: realtime          # realtime (200 Hz wall-clock timer) | lockstep (publishes /clock, steps on the answering command)
+    rate_hz: 200.0          # sample/control rate, Hz (T_s = 0.005 s)
+    substeps: 2             # RK4 steps per sample period (integration step T_s / substeps)
+    encoder:
+      counts_pitch: 4096    # counts/rev, pitch encoder (resolution 2π/4096 rad)
+      counts_yaw: 8192      # counts/rev, yaw encoder
+    end_stops:
+      enable: false         # off: the paper starts at the origin and asks for θ = 1 rad
+      pitch_min: -0.7069    # rad (−40.5°, where the real rig rests)
+      pitch_max: 0.7069     # rad (+40.5°)
+    initial_state: [0.0, 0.0, 0.0, 0.0]   # [θ, ψ, θ̇, ψ̇] at t = 0, rad and rad/s
+    damping:                # B_p, B_y of eqs 13-14 (the one source of the true damping), N·m·s/rad
+      pitch: 0.800
+      yaw: 0.318
+    command_timeout: 0.5    # s without /heli/motor_voltages before safe_voltages apply; 0 = never
+    safe_voltages: [0.0, 0.0]   # [V_m,p, V_m,y] applied on command timeout (motors off), V
+    lockstep:
+      timeout: 1.0          # wall s to wait for the command answering the latest sample
+    stop_time: 0.0          # plant time at which the sim stops stepping, s; 0 = never
+    exit_at_stop: false     # exit with code 0 at stop_time
+    # Model values: Quanser 2-DOF helicopter, manufacturer's data (SPEC section 3).
     model:
       k_pp: 0.204      # N·m/V
       # The paper's Table 1 prints 0.0072; the manufacturer's value is 0.072 (SPEC 7.1).
-      # With 0.0072 holding θ = 1 rad needs V_y ≈ −22.7 V, beyond ±15 V. See config/overlays/paper_table1_kyy.yaml.
+      # With 0.0072 holding θ = 1 rad needs V_y ≈ −22.7 V, beyond ±15 V. See config/paper_table1_kyy.yaml.
       k_yy: 0.072      # N·m/V
       k_py: 0.0068     # N·m/V
       k_yp: 0.0219     # N·m/V
-      b_p: 0.800       # N·m·s/rad
-      b_y: 0.318       # N·m·s/rad
       m_heli: 1.3872   # kg
       l_cm: 0.186      # m
       j_eq_p: 0.0384   # kg·m²

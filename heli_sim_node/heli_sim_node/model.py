@@ -20,7 +20,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ['HeliParams', 'inertia', 'generalized_forces', 'input_matrix', 'dynamics',
+__all__ = ['HeliParams', 'DAMPING_ALIASES', 'inertia', 'generalized_forces', 'input_matrix', 'dynamics',
            'rk4_step', 'inverse_dynamics', 'equilibrium_voltages', 'energy', 'linearize',
            'saturate', 'quantize']
 
@@ -40,6 +40,9 @@ PARAM_DOC = {
     'v_max_p': 'V_p limit, pitch motor voltage bound (±), V',
     'v_max_y': 'V_y limit, yaw motor voltage bound (±), V',
 }
+
+#: Fallback keys of :meth:`HeliParams.from_mapping`: the sim's live damping parameters are B_p, B_y.
+DAMPING_ALIASES = {'b_p': 'damping.pitch', 'b_y': 'damping.yaw'}
 
 
 @dataclass(frozen=True)
@@ -65,16 +68,31 @@ class HeliParams:
     v_max_y: Any
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], prefix: str = '') -> 'HeliParams':
+    def from_mapping(cls, values: Mapping[str, Any], prefix: str = '',
+                     aliases: Mapping[str, str] | None = None) -> 'HeliParams':
         """Build from a (flattened) parameter mapping, e.g. ``{'model.k_pp': 0.204, ...}``.
+
+        The damping coefficients may also come under the sim's live parameter names: when
+        ``prefix + 'b_p'`` (``b_y``) is absent, ``damping.pitch`` (``damping.yaw``) is used
+        (:data:`DAMPING_ALIASES`), so the sim's params file holds B_p, B_y once while a
+        controller's file with ``model.b_p``/``model.b_y`` keeps working.
+
+        Args:
+            values: flattened parameters (dotted names).
+            prefix: prefix of the model names, e.g. ``'model.'``.
+            aliases: field -> fallback key used when ``prefix + field`` is missing
+                (default :data:`DAMPING_ALIASES`; ``{}`` disables the fallback).
 
         Raises:
             KeyError: a parameter is missing.
             ValueError: a parameter is not finite or physically impossible.
         """
+        aliases = DAMPING_ALIASES if aliases is None else aliases
         kw = {}
         for f in fields(cls):
             key = prefix + f.name
+            if key not in values and aliases.get(f.name) in values:
+                key = aliases[f.name]
             if key not in values:
                 msg = f'missing model parameter {key}'
                 raise KeyError(msg)
