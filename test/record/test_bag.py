@@ -1,0 +1,114 @@
+"""heli_record's pure core: BagSink round trips, flush + crash + reindex, purity."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from heli_record.bag import BagRepairError, BagSink, reindex
+from heli_record.types import heli_typestore
+
+MV = 'heli_interfaces/msg/MotorVoltages'
+
+
+def _mv(store, i: int) -> bytes:
+    t = store.types
+    msg = t[MV](header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](sec=i, nanosec=0),
+                                                 frame_id=''), pitch=float(i), yaw=-1.0)
+    return store.serialize_cdr(msg, MV)
+
+
+def _read(path: Path) -> list[float]:
+    with AnyReader([path]) as r:
+        return [r.deserialize(d, c.msgtype).pitch for c, _, d in r.messages()]
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_roundtrip_embeds_definitions(tmp_path, storage):
+    store = heli_typestore()
+    sink = BagSink(tmp_path / 'bag', storage, store)
+    sink.add_topic('/heli/voltage_cmd', MV)
+    for i in range(50):
+        sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
+    assert sink.close() == {'/heli/voltage_cmd': 50}
+    assert _read(tmp_path / 'bag') == [float(i) for i in range(50)]
+    with AnyReader([tmp_path / 'bag']) as r:
+        conn = r.connections[0]
+        assert conn.digest == store.hash_rihs01(MV)
+        assert 'float64 pitch' in conn.msgdef.data
+
+
+_CRASH = '''
+import os, sys
+from heli_record.bag import BagSink
+from heli_record.types import heli_typestore
+sys.path.insert(0, {here!r})
+from test_bag import _mv
+store = heli_typestore()
+sink = BagSink({path!r}, {storage!r}, store)
+sink.add_topic('/heli/voltage_cmd', {mv!r})
+for i in range(3000):
+    sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
+    if i in (999, 1999):
+        sink.flush()
+os._exit(9)   # dies like kill -9: no close, no metadata.yaml
+'''
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_crash_then_reindex_recovers_flushed_prefix(tmp_path, storage):
+    bag = tmp_path / 'bag'
+    code = _CRASH.format(here=str(Path(__file__).parent), path=str(bag), storage=storage, mv=MV)
+    subprocess.run([sys.executable, '-c', code], check=False, timeout=60)
+    assert not (bag / 'metadata.yaml').exists()
+    counts = reindex(bag)
+    assert counts == {'/heli/voltage_cmd': 2000}
+    assert _read(bag) == [float(i) for i in range(2000)]
+    # idempotent on a repaired (complete) bag
+    assert reindex(bag) == counts
+    assert _read(bag) == [float(i) for i in range(2000)]
+
+
+def test_reindex_truncated_anywhere(tmp_path):
+    """Cut a flushed MCAP file at many offsets: reindex always yields a readable prefix."""
+    store = heli_typestore()
+    src = tmp_path / 'src'
+    sink = BagSink(src, 'mcap', store)
+    sink.add_topic('/heli/voltage_cmd', MV)
+    for i in range(400):
+        sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
+        if i % 50 == 49:
+            sink.flush()
+    sink.close()
+    data = (src / 'src.mcap').read_bytes()
+    previous = -1
+    for k, cut in enumerate(range(40, len(data), max(1, len(data) // 37))):
+        bag = tmp_path / f'cut{k}'
+        bag.mkdir()
+        (bag / f'cut{k}.mcap').write_bytes(data[:cut])
+        n = reindex(bag).get('/heli/voltage_cmd', 0)
+        got = _read(bag)
+        assert got == [float(i) for i in range(n)]
+        assert n % 50 == 0 and n >= previous
+        previous = n
+    assert previous >= 350
+
+
+def test_reindex_errors(tmp_path):
+    with pytest.raises(BagRepairError, match='expected one'):
+        reindex(tmp_path)
+    bag = tmp_path / 'bad'
+    bag.mkdir()
+    (bag / 'bad.mcap').write_bytes(b'not an mcap file at all')
+    with pytest.raises(BagRepairError, match='not an MCAP'):
+        reindex(bag)
+
+
+def test_core_is_pure():
+    code = ('import sys, heli_record.bag, heli_record.types; '
+            'assert "rclpy" not in sys.modules, "rclpy imported"')
+    subprocess.run([sys.executable, '-c', code], check=True, timeout=60, env=dict(os.environ))
