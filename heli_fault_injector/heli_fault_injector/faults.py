@@ -1,0 +1,526 @@
+"""Fault models of the 2-DOF helicopter (pure NumPy, no rclpy).
+
+Three targets, each with its models (SPEC section 4; paper section 2.2 and section 4):
+
+============  ==================  ==============================================================
+target        model               effect, per axis ``i`` in ``[pitch, yaw]``
+============  ==================  ==============================================================
+sensor        additive            ``y_i = x_i + b_i`` (eq 17), ``b_i`` in [0, 1] rad
+sensor        multiplicative      ``y_i = (1 + b_i) x_i``, ``b_i`` in [0, 1]
+sensor        drift               ``y_i = x_i + r_i (t - t_start)``, rate ``r_i`` any finite, rad/s
+sensor        noise               ``y_i = x_i + n_i``, ``n_i ~ N(0, sigma_i^2)``, ``sigma_i >= 0`` rad,
+                                  seeded by ``seed``
+sensor        frozen              ``y_i`` held at its value at the fault's first message where
+                                  ``mask_i = 1``; ``mask_i`` is 0 or 1
+sensor        dropout             each axis is lost with probability ``p_i`` in [0, 1] per message;
+                                  a message that loses either axis is dropped as a whole, so
+                                  ``P(drop) = 1 - (1 - p_pitch)(1 - p_yaw)`` (use ``[p, 0]`` for ``p``);
+                                  seeded by ``seed``
+actuator      additive            ``u_f,i = u_i - l_i V_max,i``, ``l_i`` in [0, 1]
+actuator      multiplicative      ``u_f,i = (1 - l_i) u_i`` (eq 18), ``l_i`` in [0, 1]
+actuator      stuck               ``u_f,i`` held at its value at the fault's first command where
+                                  ``mask_i = 1``; ``mask_i`` is 0 or 1
+component     additive            ``B_i = B_nom,i + Phi_i`` (eq 49-50), ``Phi_i >= -B_nom,i``
+                                  (damping stays >= 0), N*m*s/rad
+component     multiplicative      ``B_i = (1 - phi_i) B_nom,i``, ``phi_i`` in [0, 1]
+============  ==================  ==============================================================
+
+Time window: a fault is *active* at time ``t`` when ``start <= t < start + duration``, or
+``t >= start`` if ``duration == 0`` (permanent). ``t`` is the stamp of the message being relayed
+(seconds on the injector's clock; sim time in lockstep), so a lockstep run is deterministic.
+
+Composition: several faults may be active at once. On each message the active faults of the
+message's target are applied one after the other, **in order of start time, then id** (the
+earliest-starting fault acts first, its output feeds the next). For example an additive bias
+0.2 started at 10 s and a multiplicative 0.1 started at 20 s give ``y = 1.1 (x + 0.2)`` after
+20 s. Held values (frozen, stuck) are the input of that stage at its first active message, so a
+later-starting bias still adds on top of a frozen reading. Component faults compose the same way
+on the damping, starting from ``B_nom``; the result is clipped at 0.
+
+Paper errors handled here (SPEC section 7): the sensor fault is eq 17 on the output, not the
+dynamics-side drift of eqs 41-42.
+
+References
+----------
+The paper: "Pitch and yaw motion control of 2 DoF helicopter subjected to faults using
+sliding-mode control" (``shared/paper``), eq 17 (sensor bias), eq 18 (loss of actuator
+effectiveness), eqs 49-50 (damping change).
+"""
+from __future__ import annotations
+
+import math
+import shlex
+from dataclasses import dataclass, field, replace
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ['TARGETS', 'MODELS', 'FaultError', 'FaultSpec', 'Fault', 'SensorFault', 'ActuatorFault',
+           'ComponentFault', 'FaultSet', 'make_fault', 'parse_schedule_entry',
+           'check_component_range']
+
+TARGETS = ('sensor', 'actuator', 'component')
+
+#: Fault models of each target.
+MODELS: dict[str, tuple[str, ...]] = {
+    'sensor': ('additive', 'multiplicative', 'drift', 'noise', 'frozen', 'dropout'),
+    'actuator': ('additive', 'multiplicative', 'stuck'),
+    'component': ('additive', 'multiplicative'),
+}
+
+#: What the magnitude of each model means (for messages, ``--help`` and the README).
+MAGNITUDE_DOC: dict[tuple[str, str], str] = {
+    ('sensor', 'additive'): 'bias b, rad, in [0, 1]',
+    ('sensor', 'multiplicative'): 'gain error b, in [0, 1]',
+    ('sensor', 'drift'): 'drift rate, rad/s, any finite value',
+    ('sensor', 'noise'): 'noise standard deviation, rad, >= 0',
+    ('sensor', 'frozen'): 'mask, 0 or 1 (1 = axis frozen)',
+    ('sensor', 'dropout'): 'loss probability per message, in [0, 1]',
+    ('actuator', 'additive'): 'loss l as a fraction of V_max, in [0, 1]',
+    ('actuator', 'multiplicative'): 'loss of effectiveness l, in [0, 1]',
+    ('actuator', 'stuck'): 'mask, 0 or 1 (1 = axis stuck)',
+    ('component', 'additive'): 'damping change Phi, N*m*s/rad, >= -B_nom',
+    ('component', 'multiplicative'): 'damping reduction phi, in [0, 1]',
+}
+
+_UNIT_RANGE = {('sensor', 'additive'), ('sensor', 'multiplicative'), ('sensor', 'dropout'),
+               ('actuator', 'additive'), ('actuator', 'multiplicative'),
+               ('component', 'multiplicative')}
+_MASK = {('sensor', 'frozen'), ('actuator', 'stuck')}
+
+
+class FaultError(ValueError):
+    """A fault request that cannot be honoured; the message says what is wrong."""
+
+
+def _fmt(values: Iterable[float]) -> str:
+    return '[' + ', '.join(f'{v:g}' for v in values) + ']'
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One fault as requested: what, how much, when.
+
+    Build with :meth:`create`, which validates; the constructor does not.
+
+    Attributes:
+        target: ``sensor``, ``actuator`` or ``component``.
+        model: one of ``MODELS[target]``.
+        magnitude: per axis ``(pitch, yaw)``; meaning and unit depend on the model
+            (:data:`MAGNITUDE_DOC`).
+        start: s, on the injector's clock (message stamps).
+        duration: s, 0 = permanent.
+        seed: random seed of the noise and dropout models (0 <= seed < 2**32).
+    """
+
+    target: str
+    model: str
+    magnitude: tuple[float, float]
+    start: float = 0.0
+    duration: float = 0.0
+    seed: int = 0
+
+    @classmethod
+    def create(cls, target: str, model: str, magnitude: Sequence[float], start: float = 0.0,
+               duration: float = 0.0, seed: int = 0) -> 'FaultSpec':
+        """Validate and build a spec.
+
+        Raises:
+            FaultError: unknown target or model, magnitude not 2 finite values or out of the
+                model's range, non-finite start, negative or non-finite duration, bad seed.
+                (The component additive bound ``Phi >= -B_nom`` needs the nominal damping:
+                see :func:`check_component_range`.)
+        """
+        target = str(target).strip().lower()
+        model = str(model).strip().lower()
+        if target not in TARGETS:
+            msg = f'unknown target {target!r} (expected one of: {", ".join(TARGETS)})'
+            raise FaultError(msg)
+        if model not in MODELS[target]:
+            known = {m for ms in MODELS.values() for m in ms}
+            what = (f'model {model!r} does not apply to target {target}' if model in known
+                    else f'unknown model {model!r}')
+            msg = f'{what} (expected one of: {", ".join(MODELS[target])})'
+            raise FaultError(msg)
+        try:
+            mag = [float(v) for v in magnitude]
+        except (TypeError, ValueError) as err:
+            msg = f'magnitude must be 2 numbers [pitch, yaw], got {magnitude!r}'
+            raise FaultError(msg) from err
+        if len(mag) != 2:
+            msg = f'magnitude must have 2 values [pitch, yaw], got {len(mag)}: {_fmt(mag)}'
+            raise FaultError(msg)
+        if not all(math.isfinite(v) for v in mag):
+            msg = f'magnitude must be finite, got {_fmt(mag)}'
+            raise FaultError(msg)
+        key = (target, model)
+        if key in _UNIT_RANGE and not all(0.0 <= v <= 1.0 for v in mag):
+            msg = (f'{target} {model} magnitude ({MAGNITUDE_DOC[key]}) must lie in [0, 1], '
+                   f'got {_fmt(mag)}')
+            raise FaultError(msg)
+        if key in _MASK and not all(v in (0.0, 1.0) for v in mag):
+            msg = f'{target} {model} magnitude is a mask: each value must be 0 or 1, got {_fmt(mag)}'
+            raise FaultError(msg)
+        if key == ('sensor', 'noise') and not all(v >= 0.0 for v in mag):
+            msg = f'sensor noise standard deviation must be >= 0 rad, got {_fmt(mag)}'
+            raise FaultError(msg)
+        try:
+            start, duration = float(start), float(duration)
+        except (TypeError, ValueError) as err:
+            msg = f'start and duration must be numbers, got {start!r}, {duration!r}'
+            raise FaultError(msg) from err
+        if not math.isfinite(start):
+            msg = f'start must be finite, got {start}'
+            raise FaultError(msg)
+        if not math.isfinite(duration) or duration < 0.0:
+            msg = f'duration must be finite and >= 0 s (0 = permanent), got {duration}'
+            raise FaultError(msg)
+        if isinstance(seed, float):
+            if not seed.is_integer():
+                msg = f'seed must be an integer, got {seed}'
+                raise FaultError(msg)
+        try:
+            seed = int(seed)
+        except (TypeError, ValueError) as err:
+            msg = f'seed must be an integer, got {seed!r}'
+            raise FaultError(msg) from err
+        if not 0 <= seed < 2**32:
+            msg = f'seed must satisfy 0 <= seed < 2**32, got {seed}'
+            raise FaultError(msg)
+        return cls(target, model, (mag[0], mag[1]), start, duration, seed)
+
+    @property
+    def end(self) -> float:
+        """End of the window, s (``inf`` when permanent)."""
+        return math.inf if self.duration == 0.0 else self.start + self.duration
+
+    def active_at(self, t: float) -> bool:
+        """True if ``start <= t < start + duration`` (``t >= start`` when permanent)."""
+        return self.start <= t < self.end
+
+    def ended_at(self, t: float) -> bool:
+        """True once ``t >= start + duration`` (never for a permanent fault)."""
+        return t >= self.end
+
+    def describe(self) -> str:
+        """One line, e.g. ``sensor additive [0.2, 0.2] from 25 s, permanent``."""
+        span = 'permanent' if self.duration == 0.0 else f'for {self.duration:g} s'
+        seed = f', seed {self.seed}' if self.model in ('noise', 'dropout') else ''
+        return f'{self.target} {self.model} {_fmt(self.magnitude)} from {self.start:g} s, {span}{seed}'
+
+    def as_dict(self) -> dict[str, Any]:
+        return {'target': self.target, 'model': self.model, 'magnitude': list(self.magnitude),
+                'start': self.start, 'duration': self.duration, 'seed': self.seed}
+
+
+def check_component_range(spec: FaultSpec, nominal_damping: Sequence[float]) -> None:
+    """Refuse a component additive ``Phi`` that would make the damping negative.
+
+    Args:
+        spec: the fault (other targets and models pass).
+        nominal_damping: ``[B_p, B_y]`` nominal, N*m*s/rad.
+
+    Raises:
+        FaultError: ``Phi_i < -B_nom,i`` for an axis.
+    """
+    if (spec.target, spec.model) != ('component', 'additive'):
+        return
+    b_nom = [float(v) for v in nominal_damping]
+    if any(phi < -b for phi, b in zip(spec.magnitude, b_nom)):
+        msg = (f'component additive Phi must be >= -B_nom = {_fmt(-b for b in b_nom)} N*m*s/rad '
+               f'so the damping stays >= 0, got {_fmt(spec.magnitude)}')
+        raise FaultError(msg)
+
+
+@dataclass
+class Fault:
+    """A fault held by a :class:`FaultSet`: its id, its spec and its per-fault state.
+
+    Subclasses implement the effect of one target; stateful models (frozen, stuck, noise,
+    dropout) keep their held value or random generator here.
+    """
+
+    id: int
+    spec: FaultSpec
+    _held: np.ndarray | None = field(default=None, repr=False)
+    _rng: np.random.Generator | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        self._mag = np.asarray(self.spec.magnitude, dtype=float)
+        if self.spec.model in ('noise', 'dropout'):
+            self._rng = np.random.default_rng(self.spec.seed)
+
+    @property
+    def order_key(self) -> tuple[float, int]:
+        """Composition order: start time, then id."""
+        return (self.spec.start, self.id)
+
+    def active_at(self, t: float) -> bool:
+        return self.spec.active_at(t)
+
+    def _hold(self, value: np.ndarray) -> np.ndarray:
+        """Axes with mask 1 keep the value of the first call (frozen / stuck)."""
+        if self._held is None:
+            self._held = np.array(value, dtype=float, copy=True)
+        return np.where(self._mag > 0.5, self._held, value)
+
+
+class SensorFault(Fault):
+    """A fault on the measured angles ``y = [theta, psi]`` (rad), eq 17 and beyond."""
+
+    def apply(self, t: float, y: np.ndarray) -> np.ndarray | None:
+        """Measured angles after this fault, or None if the message is dropped.
+
+        Args:
+            t: stamp of the measurement, s.
+            y: shape (2,), angles ``[theta, psi]`` reaching this stage, rad.
+        """
+        m, b = self.spec.model, self._mag
+        if m == 'additive':
+            return y + b
+        if m == 'multiplicative':
+            return (1.0 + b) * y
+        if m == 'drift':
+            return y + b * (t - self.spec.start)
+        if m == 'noise':
+            return y + b * self._rng.standard_normal(2)
+        if m == 'frozen':
+            return self._hold(y)
+        if m == 'dropout':
+            lost = self._rng.random(2) < b
+            return None if bool(np.any(lost)) else y
+        raise AssertionError(m)  # unreachable: FaultSpec.create validates the model
+
+
+class ActuatorFault(Fault):
+    """A fault on the motor voltages ``u = [V_m,p, V_m,y]`` (V), eq 18 and beyond."""
+
+    def apply(self, t: float, u: np.ndarray, v_max: np.ndarray) -> np.ndarray:
+        """Voltages after this fault.
+
+        Args:
+            t: stamp of the command, s.
+            u: shape (2,), voltages reaching this stage, V.
+            v_max: shape (2,), voltage limits ``[V_p, V_y]``, V (additive model).
+        """
+        m, l = self.spec.model, self._mag
+        if m == 'additive':
+            return u - l * v_max
+        if m == 'multiplicative':
+            return (1.0 - l) * u
+        if m == 'stuck':
+            return self._hold(u)
+        raise AssertionError(m)
+
+
+class ComponentFault(Fault):
+    """A change of the viscous damping ``B = [B_p, B_y]`` (N*m*s/rad), eqs 49-50."""
+
+    def apply(self, b: np.ndarray) -> np.ndarray:
+        """Damping after this fault; ``b`` shape (2,), N*m*s/rad."""
+        if self.spec.model == 'additive':
+            return b + self._mag
+        if self.spec.model == 'multiplicative':
+            return (1.0 - self._mag) * b
+        raise AssertionError(self.spec.model)
+
+
+_CLASSES = {'sensor': SensorFault, 'actuator': ActuatorFault, 'component': ComponentFault}
+
+
+def make_fault(fault_id: int, spec: FaultSpec) -> Fault:
+    """The fault object of ``spec`` (its class chosen by the target)."""
+    return _CLASSES[spec.target](fault_id, spec)
+
+
+class FaultSet:
+    """Every fault the injector holds, pending and active, and their combined effect.
+
+    Args:
+        v_max: ``[V_p, V_y]`` voltage limits, V (the actuator additive model scales by them).
+
+    Times are message stamps in seconds. Faults are applied in order of start, then id.
+    """
+
+    def __init__(self, v_max: Sequence[float]) -> None:
+        self.v_max = np.asarray(v_max, dtype=float)
+        if self.v_max.shape != (2,) or not np.all(np.isfinite(self.v_max)) or np.any(self.v_max <= 0):
+            msg = f'v_max must be 2 positive finite voltages, got {list(np.atleast_1d(v_max))}'
+            raise FaultError(msg)
+        self._faults: dict[int, Fault] = {}
+        self._next_id = 1
+
+    # -- book-keeping ------------------------------------------------------------------------
+    def add(self, spec: FaultSpec, now: float | None = None,
+            nominal_damping: Sequence[float] | None = None, *,
+            require_nominal: bool = True) -> Fault:
+        """Hold a new fault and return it (ids count up from 1).
+
+        Args:
+            spec: a validated spec (:meth:`FaultSpec.create`).
+            now: current time, s; a start in the past is moved to ``now`` (so drift starts
+                from zero and frozen/stuck hold the next value). None keeps the start as given.
+            nominal_damping: ``[B_p, B_y]``, N*m*s/rad; a component additive fault is checked
+                against it (:func:`check_component_range`).
+            require_nominal: refuse a component additive fault when ``nominal_damping`` is None
+                (False: accept it unchecked, the caller checks it once the nominal is known).
+
+        Raises:
+            FaultError: component additive fault out of range, or without a nominal damping.
+        """
+        if (spec.target, spec.model) == ('component', 'additive'):
+            if nominal_damping is not None:
+                check_component_range(spec, nominal_damping)
+            elif require_nominal:
+                msg = ('nominal damping not known yet (the sim\'s parameter service has not been '
+                       'reached), cannot check a component additive fault')
+                raise FaultError(msg)
+        if now is not None and spec.start < now:
+            spec = replace(spec, start=float(now))
+        fault = make_fault(self._next_id, spec)
+        self._faults[fault.id] = fault
+        self._next_id += 1
+        return fault
+
+    def remove(self, ids: Iterable[int] | None = None) -> list[int]:
+        """Drop faults by id (None or empty: all); returns the ids dropped, ascending."""
+        ids = list(ids or [])
+        if not ids:
+            dropped = sorted(self._faults)
+        else:
+            dropped = sorted({i for i in ids if i in self._faults})
+        for i in dropped:
+            del self._faults[i]
+        return dropped
+
+    def expire(self, t: float) -> list[int]:
+        """Drop the faults whose window has ended at ``t``; returns their ids."""
+        ended = sorted(i for i, f in self._faults.items() if f.spec.ended_at(t))
+        for i in ended:
+            del self._faults[i]
+        return ended
+
+    def __len__(self) -> int:
+        return len(self._faults)
+
+    def __contains__(self, fault_id: int) -> bool:
+        return fault_id in self._faults
+
+    @property
+    def faults(self) -> list[Fault]:
+        """Every held fault, by id."""
+        return [self._faults[i] for i in sorted(self._faults)]
+
+    def active(self, t: float, target: str | None = None) -> list[Fault]:
+        """Faults active at ``t`` (of ``target`` if given), in composition order."""
+        out = [f for f in self._faults.values()
+               if f.active_at(t) and (target is None or f.spec.target == target)]
+        return sorted(out, key=lambda f: f.order_key)
+
+    def active_ids(self, t: float) -> frozenset[int]:
+        return frozenset(f.id for f in self.active(t))
+
+    def has_target(self, target: str) -> bool:
+        return any(f.spec.target == target for f in self._faults.values())
+
+    # -- effects -----------------------------------------------------------------------------
+    def measure(self, t: float, y: Sequence[float]) -> np.ndarray | None:
+        """Measured angles at ``t`` after every active sensor fault, or None if dropped.
+
+        Args:
+            t: measurement stamp, s.
+            y: shape (2,), encoder angles ``[theta, psi]``, rad.
+
+        Returns:
+            shape (2,) angles, rad; None when a dropout fault drops the message.
+        """
+        out = np.array(y, dtype=float)
+        for f in self.active(t, 'sensor'):
+            out = f.apply(t, out)
+            if out is None:
+                return None
+        return out
+
+    def actuate(self, t: float, u: Sequence[float]) -> np.ndarray:
+        """Voltages at ``t`` after every active actuator fault.
+
+        Args:
+            t: command stamp, s.
+            u: shape (2,), commanded ``[V_m,p, V_m,y]``, V.
+
+        Returns:
+            shape (2,), V. Not saturated here: the plant saturates what it applies.
+        """
+        out = np.array(u, dtype=float)
+        for f in self.active(t, 'actuator'):
+            out = f.apply(t, out, self.v_max)
+        return out
+
+    def damping(self, t: float, nominal: Sequence[float]) -> np.ndarray:
+        """Damping ``[B_p, B_y]`` the plant must have at ``t``, N*m*s/rad (eqs 49-50).
+
+        Starts from ``nominal`` and applies the active component faults in order; clipped at 0.
+        """
+        out = np.array(nominal, dtype=float)
+        for f in self.active(t, 'component'):
+            out = f.apply(out)
+        return np.maximum(out, 0.0)
+
+
+def parse_schedule_entry(entry: str | Mapping[str, Any]) -> FaultSpec:
+    """One entry of the injector's ``schedule`` parameter as a validated spec.
+
+    Two forms (see ``config/schedule_example.yaml``):
+
+    * compact: ``"TARGET MODEL PITCH YAW START [DURATION [SEED]]"``, e.g.
+      ``"sensor additive 0.2 0.2 25 0"``;
+    * a YAML flow mapping: ``"{target: actuator, model: stuck, magnitude: [1, 0], start: 3,
+      duration: 2}"`` (keys as in ``FaultDescription``; start, duration, seed optional).
+
+    Raises:
+        FaultError: unparsable entry or invalid fault (:meth:`FaultSpec.create`).
+    """
+    if isinstance(entry, Mapping):
+        return _spec_from_mapping(entry)
+    text = str(entry).strip()
+    if text.startswith('{'):
+        import yaml
+        try:
+            doc = yaml.safe_load(text)
+        except yaml.YAMLError as err:
+            msg = f'schedule entry {text!r} is not valid YAML: {err}'
+            raise FaultError(msg) from err
+        if not isinstance(doc, Mapping):
+            msg = f'schedule entry {text!r} is not a mapping'
+            raise FaultError(msg)
+        return _spec_from_mapping(doc)
+    words = shlex.split(text)
+    if not 5 <= len(words) <= 7:
+        msg = (f'schedule entry {text!r}: expected "TARGET MODEL PITCH YAW START [DURATION [SEED]]", '
+               f'got {len(words)} words')
+        raise FaultError(msg)
+    try:
+        nums = [float(w) for w in words[2:]]
+    except ValueError as err:
+        msg = f'schedule entry {text!r}: PITCH YAW START DURATION SEED must be numbers'
+        raise FaultError(msg) from err
+    duration = nums[3] if len(nums) > 3 else 0.0
+    seed = nums[4] if len(nums) > 4 else 0
+    return FaultSpec.create(words[0], words[1], nums[0:2], nums[2], duration, seed)
+
+
+def _spec_from_mapping(doc: Mapping[str, Any]) -> FaultSpec:
+    unknown = set(doc) - {'target', 'model', 'magnitude', 'start', 'duration', 'seed'}
+    if unknown:
+        msg = f'schedule entry has unknown keys: {", ".join(sorted(map(str, unknown)))}'
+        raise FaultError(msg)
+    for key in ('target', 'model', 'magnitude'):
+        if key not in doc:
+            msg = f'schedule entry {dict(doc)!r} lacks {key!r}'
+            raise FaultError(msg)
+    mag = doc['magnitude']
+    if not isinstance(mag, (list, tuple)):
+        msg = f'magnitude must be a list [pitch, yaw], got {mag!r}'
+        raise FaultError(msg)
+    return FaultSpec.create(doc['target'], doc['model'], mag, doc.get('start', 0.0),
+                            doc.get('duration', 0.0), doc.get('seed', 0))
