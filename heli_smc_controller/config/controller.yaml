@@ -1,0 +1,64 @@
+# heli_smc_controller defaults (ROS 2 params file). SI units, angles in rad; arrays are [pitch, yaw].
+# How the gains were chosen, and the paper's Remarks 1-3 checked with numbers: docs/gains.md.
+heli_smc_controller:
+  ros__parameters:
+    # reaching_law | paper_super_twisting | super_twisting | boundary_layer | pid (SPEC 5, 9)
+    law: super_twisting
+
+    control:
+      period: 0.005        # s, nominal measurement period (200 Hz); watchdog tick and gap unit
+    stale:
+      periods: 10          # measurements missing for this many periods -> motors off (0 V), reset
+
+    surface:
+      c: [4.0, 3.0]        # 1/s, sliding surface s = c*e + de/dt (eq 21)
+    reaching_law:
+      xi: [10.0, 5.0]      # rad/s^2, s_dot = -xi*sgn(s) (eq 26)
+    paper_super_twisting:
+      xi: [10.0, 5.0]      # s_dot = -1.1*xi*sgn(s) - sqrt(xi)*sqrt|s|*sgn(s) (eq 30, as printed)
+    super_twisting:
+      k1: [6.5, 4.5]       # (rad/s)^0.5/s, s_dot = -k1*sqrt|s|*sgn(s) + z  (1.5*sqrt(L))
+      k2: [20.0, 10.0]     # rad/s^3, z_dot = -k2*sgn(s)  (1.1*L, L = [18, 9] bounds |d(delta)/dt|)
+      z_max: [40.0, 25.0]  # rad/s^2, anti-windup bound of |z| (> the largest lumped perturbation)
+    boundary_layer:
+      xi: [10.0, 5.0]      # rad/s^2, s_dot = -xi*sat(s/phi)
+      phi: [0.2, 0.2]      # rad/s, boundary-layer width
+    pid:
+      kp: [30.0, 10.0]     # V/rad
+      ki: [10.0, 3.0]      # V/(rad s)
+      kd: [10.0, 6.0]      # V s/rad
+      i_max: [10.0, 8.0]   # V, bound of the integral term
+      gravity_ff: true     # add the voltages that hold the measured pitch at rest
+
+    differentiator:
+      type: filtered_difference  # filtered_difference | levant (docs/gains.md: why this default)
+      order: 2             # Levant differentiator order (1 or 2)
+      lipschitz: [60.0, 60.0]  # L: bound of the highest derivative (rad/s^3 for order 2)
+      substeps: 1          # Euler steps per sample
+      cutoff: [40.0, 40.0] # rad/s, low-pass of filtered_difference
+
+    reference:
+      profile: step        # step | square | sine | ramp | topic (/heli/reference)
+      initial: [0.0, 0.0]  # rad, before start_time
+      offset: [0.0, 0.0]   # rad
+      amplitude: [1.0, 2.0]  # rad; the paper's step [1, 2] rad from the origin
+      start_time: 0.0      # s (measurement stamp time)
+      period: 20.0         # s, square and sine
+      slope: [0.0, 0.0]    # rad/s, ramp
+      prefilter_omega: [3.0, 2.0]  # rad/s, omega^2/(s+omega)^2 on the jumps; 0 = plain step
+
+    # Nominal model of the equivalent control (eqs 27-29): same names as heli_sim_node/config/sim.yaml.
+    model:
+      k_pp: 0.204      # N·m/V
+      k_yy: 0.072      # N·m/V (the manufacturer's; Table 1's 0.0072 is a misprint, SPEC 7.1)
+      k_py: 0.0068     # N·m/V
+      k_yp: 0.0219     # N·m/V
+      b_p: 0.800       # N·m·s/rad
+      b_y: 0.318       # N·m·s/rad
+      m_heli: 1.3872   # kg
+      l_cm: 0.186      # m
+      j_eq_p: 0.0384   # kg·m²
+      j_eq_y: 0.0432   # kg·m²
+      g: 9.81          # m/s²
+      v_max_p: 24.0    # V, output saturation
+      v_max_y: 15.0    # V, output saturation

@@ -1,0 +1,225 @@
+"""The controller without ROS: parameters -> (reference, differentiator, law), one update per sample.
+
+:class:`ControllerCore` is what the node and :mod:`.closed_loop` both run, so the pure closed-loop
+tests exercise the node's logic. Everything time-dependent uses the sample time ``t`` passed in
+(the measurement's stamp in the node), never a clock.
+
+Per sample (``update(t, y)``):
+
+1. ``y`` must be finite, else :class:`BadMeasurement` (nothing changes, nothing is output);
+2. ``dt = t − t_prev``; ``t`` equal to the previous time returns the previous output again;
+   ``t`` earlier than the previous one (time jumped back: a restarted simulation) or a gap
+   ``dt > gap`` re-initialises differentiator and law (``dt = 0``) instead of differentiating
+   across the gap;
+3. ``ẏ`` from the differentiator, ``(r, ṙ, r̈)`` from the reference at ``t``,
+   ``e = r − y``, ``ė = ṙ − ẏ`` (eq 20), law -> raw voltages, saturation to ``±v_max``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, NamedTuple
+
+import numpy as np
+
+from heli_sim_node.model import HeliParams, saturate
+from heli_smc_controller.differentiator import DIFFERENTIATORS, make_differentiator
+from heli_smc_controller.laws import (LAWS, PID, BoundaryLayer, PaperSuperTwisting, ReachingLaw,
+                                      SuperTwisting)
+from heli_smc_controller.reference import ExternalReference, Reference
+
+__all__ = ['BadMeasurement', 'ControlOutput', 'ControllerCore', 'build_nominal', 'build_law',
+           'build_differentiator', 'build_reference', 'build_core', 'controller_defaults',
+           'sim_defaults']
+
+NODE_NAME = 'heli_smc_controller'
+
+
+class BadMeasurement(ValueError):
+    """A measurement that must not reach the output (non-finite, wrong shape)."""
+
+
+class ControlOutput(NamedTuple):
+    """What one update computed; arrays of shape (..., 2) [pitch, yaw]."""
+
+    t: float
+    r: np.ndarray          # reference, rad
+    r_dot: np.ndarray      # rad/s
+    r_ddot: np.ndarray     # rad/s²
+    y: np.ndarray          # measured angles, rad
+    y_dot: np.ndarray      # estimated rates, rad/s
+    e: np.ndarray          # r − y, rad (eq 20)
+    e_dot: np.ndarray      # rad/s
+    s: np.ndarray          # sliding variable (eq 21), rad/s (0 for PID)
+    u_raw: np.ndarray      # V, before saturation
+    u: np.ndarray          # V, saturated
+    saturated: np.ndarray  # bool per axis
+    reinitialised: bool    # differentiator and law were re-initialised at this sample
+
+
+def controller_defaults() -> dict[str, Any]:
+    """The defaults of ``config/controller.yaml`` (flattened names)."""
+    from heli_common.params import package_defaults
+    return package_defaults('heli_smc_controller', 'controller.yaml', NODE_NAME)
+
+
+def sim_defaults() -> dict[str, Any]:
+    """The plant defaults of ``heli_sim_node/config/sim.yaml`` (flattened names)."""
+    from heli_common.params import package_defaults
+    return package_defaults('heli_sim_node', 'sim.yaml', 'heli_sim_node')
+
+
+def build_nominal(values: Mapping[str, Any]) -> HeliParams:
+    """Nominal model of the equivalent control from the ``model.*`` keys (same as sim.yaml)."""
+    return HeliParams.from_mapping(values, prefix='model.')
+
+
+def _v_max(nominal: HeliParams) -> np.ndarray:
+    return np.array([float(nominal.v_max_p), float(nominal.v_max_y)])
+
+
+def build_law(name: str, values: Mapping[str, Any], nominal: HeliParams):
+    """The law ``name`` (one of :data:`~.laws.LAWS`) with its gains from ``values``.
+
+    Raises:
+        ValueError: unknown law or invalid gains. KeyError: a gain is missing.
+    """
+    c = values['surface.c']
+    if name == 'reaching_law':
+        return ReachingLaw(nominal, c, values['reaching_law.xi'])
+    if name == 'paper_super_twisting':
+        return PaperSuperTwisting(nominal, c, values['paper_super_twisting.xi'])
+    if name == 'super_twisting':
+        return SuperTwisting(nominal, c, values['super_twisting.k1'], values['super_twisting.k2'],
+                             values['super_twisting.z_max'], _v_max(nominal))
+    if name == 'boundary_layer':
+        return BoundaryLayer(nominal, c, values['boundary_layer.xi'], values['boundary_layer.phi'])
+    if name == 'pid':
+        return PID(nominal, values['pid.kp'], values['pid.ki'], values['pid.kd'],
+                   values['pid.i_max'], _v_max(nominal), bool(values['pid.gravity_ff']))
+    msg = f'unknown law {name!r} (one of {", ".join(LAWS)})'
+    raise ValueError(msg)
+
+
+def build_differentiator(values: Mapping[str, Any]):
+    """Rate estimator from the ``differentiator.*`` keys."""
+    kind = str(values['differentiator.type'])
+    if kind not in DIFFERENTIATORS:
+        msg = f'differentiator.type must be one of {", ".join(DIFFERENTIATORS)}, got {kind!r}'
+        raise ValueError(msg)
+    return make_differentiator(kind, lipschitz=values['differentiator.lipschitz'],
+                               order=values['differentiator.order'],
+                               substeps=values['differentiator.substeps'],
+                               cutoff=values['differentiator.cutoff'])
+
+
+def build_reference(values: Mapping[str, Any]) -> Reference | ExternalReference:
+    """The reference profile of the ``reference.*`` keys (``topic``: an :class:`ExternalReference`)."""
+    ref = Reference.from_mapping(values, prefix='reference.')
+    if ref.profile == 'topic':
+        return ExternalReference(ref.initial)
+    return ref
+
+
+class ControllerCore:
+    """Reference + differentiator + law + saturation, stepped by sample time.
+
+    Args:
+        nominal: nominal model (voltage limits ``v_max_p``, ``v_max_y`` saturate the output).
+        law: a law of :mod:`.laws`.
+        differentiator: a rate estimator of :mod:`.differentiator`.
+        reference: callable ``t -> (r, ṙ, r̈)``.
+        gap: s; a longer interval between samples re-initialises differentiator and law.
+    """
+
+    def __init__(self, nominal: HeliParams, law, differentiator, reference, gap: float) -> None:
+        if not (gap > 0 and math.isfinite(gap)):
+            msg = f'gap must be > 0 s, got {gap}'
+            raise ValueError(msg)
+        self.nominal = nominal
+        self.law = law
+        self.differentiator = differentiator
+        self.reference = reference
+        self.gap = float(gap)
+        self.last_t: float | None = None
+        self.last: ControlOutput | None = None
+
+    @property
+    def law_name(self) -> str:
+        return self.law.name
+
+    def reset(self) -> None:
+        """Forget the past: the next sample re-initialises differentiator and law."""
+        self.last_t = None
+        self.last = None
+        self.differentiator.reset()
+        self.law.reset()
+
+    def replace_law(self, law, keep_state: bool) -> None:
+        """Swap the law (live gain change); ``keep_state`` carries its integral states over."""
+        state = self.law.state() if keep_state else {}
+        law.reset(np.shape(self.last.y)[:-1] if self.last is not None else ())
+        law.load_state(state)
+        self.law = law
+
+    def replace_differentiator(self, differentiator) -> None:
+        """Swap the rate estimator; it initialises at the next sample."""
+        self.differentiator = differentiator
+        self.last_t = None
+
+    def update(self, t: float, y) -> ControlOutput:
+        """One sample at time ``t`` (s) with measured angles ``y`` (..., 2), rad.
+
+        Raises:
+            BadMeasurement: ``y`` has a non-finite value or is not (..., 2).
+        """
+        y = np.asarray(y, dtype=float)
+        t = float(t)
+        if y.ndim < 1 or y.shape[-1] != 2:
+            msg = f'measurement must be [pitch, yaw], got shape {y.shape}'
+            raise BadMeasurement(msg)
+        if not (math.isfinite(t) and np.all(np.isfinite(y))):
+            msg = f'non-finite measurement t={t} y={y.tolist()}'
+            raise BadMeasurement(msg)
+        reinit = False
+        if self.last_t is None:
+            dt = 0.0
+            reinit = True
+        elif t == self.last_t and self.last is not None:
+            return self.last
+        elif t < self.last_t or t - self.last_t > self.gap:
+            dt = 0.0
+            reinit = True
+        else:
+            dt = t - self.last_t
+        if reinit:
+            self.differentiator.reset()
+            self.law.reset(y.shape[:-1])
+        y_dot = self.differentiator.update(dt, y)
+        r, r_dot, r_ddot = self.reference(t)
+        e = r - y
+        e_dot = r_dot - y_dot
+        u_raw = self.law.step(dt, e, e_dot, r_ddot, y, y_dot)
+        u = saturate(self.nominal, u_raw)
+        out = ControlOutput(t=t, r=np.broadcast_to(r, y.shape), r_dot=np.broadcast_to(r_dot, y.shape),
+                            r_ddot=np.broadcast_to(r_ddot, y.shape), y=y, y_dot=y_dot, e=e,
+                            e_dot=e_dot, s=np.broadcast_to(self.law.s, y.shape), u_raw=u_raw, u=u,
+                            saturated=u != u_raw, reinitialised=reinit)
+        self.last_t = t
+        self.last = out
+        return out
+
+
+def build_core(values: Mapping[str, Any], law: str | None = None, reference=None) -> ControllerCore:
+    """A :class:`ControllerCore` from flattened parameters (the node's, or :func:`controller_defaults`).
+
+    Args:
+        values: parameters (``law``, ``model.*``, gains, ``differentiator.*``, ``reference.*``,
+            ``control.period``, ``stale.periods``).
+        law: override of ``values['law']``.
+        reference: override of the reference (any ``t -> (r, ṙ, r̈)`` callable).
+    """
+    nominal = build_nominal(values)
+    name = str(values['law'] if law is None else law)
+    gap = float(values['control.period']) * float(values['stale.periods'])
+    return ControllerCore(nominal, build_law(name, values, nominal), build_differentiator(values),
+                          build_reference(values) if reference is None else reference, gap)

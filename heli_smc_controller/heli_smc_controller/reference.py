@@ -1,0 +1,208 @@
+"""Reference profiles ``r(t)``, ``ṙ(t)``, ``r̈(t)`` for [θ_d, ψ_d]; pure NumPy (no rclpy).
+
+Profiles (``profile`` parameter), all per axis ``[pitch, yaw]`` and equal to ``initial`` before
+``start_time``:
+
+* ``step``: ``offset + amplitude`` from ``start_time`` on (the paper's run: initial 0, offset 0,
+  amplitude [1, 2] rad, start 0);
+* ``square``: ``offset ± amplitude``, +amplitude for the first half ``period``, then alternating;
+* ``sine``: ``offset + amplitude · sin(2π (t − start)/period)``;
+* ``ramp``: ``offset + slope · (t − start)``;
+* ``topic``: the latest /heli/reference message (:class:`ExternalReference`, used by the node).
+
+The piecewise-constant part of each profile (the jumps at ``start_time`` and at the square-wave
+edges) may go through a critically damped second-order prefilter ``ω²/(s + ω)²`` per axis
+(``prefilter_omega`` > 0; 0 = the plain, unfiltered step of the paper). The prefilter is evaluated
+in closed form (a sum of filtered step responses), so ``r``, ``ṙ`` and ``r̈`` are exactly consistent
+and depend on ``t`` only, never on the call history: lockstep runs stay deterministic.
+A unit step filtered at ``ω`` is ``h(τ) = 1 − (1 + ωτ) e^{−ωτ}``, ``ḣ = ω² τ e^{−ωτ}``,
+``ḧ = ω² (1 − ωτ) e^{−ωτ}``; its 2 % settling time is ≈ 5.83/ω.
+
+A plain step has ``ṙ = r̈ = 0`` everywhere (the impulse at the jump is not represented), as in
+the paper's simulations.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+__all__ = ['PROFILES', 'Reference', 'ExternalReference', 'filtered_step']
+
+PROFILES = ('step', 'square', 'sine', 'ramp', 'topic')
+
+_HORIZON = 60.0  # ω·τ beyond which a filtered edge is complete (e^-60 · 61 < 1e-24)
+
+
+def filtered_step(tau, omega):
+    """Unit step through ``ω²/(s + ω)²`` at time ``tau`` after the jump: ``(h, ḣ, ḧ)``.
+
+    Args:
+        tau: time since the jump, s (≥ 0), float or array.
+        omega: prefilter bandwidth ω per axis, rad/s; 0 gives the plain step (1, 0, 0).
+    """
+    tau = np.asarray(tau, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    safe = np.where(omega > 0, omega, 1.0)
+    x = safe * tau
+    ex = np.exp(-x)
+    h = np.where(omega > 0, 1.0 - (1.0 + x) * ex, 1.0)
+    hd = np.where(omega > 0, safe**2 * tau * ex, 0.0)
+    hdd = np.where(omega > 0, safe**2 * (1.0 - x) * ex, 0.0)
+    return h, hd, hdd
+
+
+def _pair(value: Any, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(2, float(arr))
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        msg = f'reference.{name} must be 2 finite values [pitch, yaw], got {np.asarray(value).tolist()}'
+        raise ValueError(msg)
+    return arr
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A reference profile ``t -> (r, ṙ, r̈)``, each shape (2,) [pitch, yaw] in rad, rad/s, rad/s².
+
+    Attributes:
+        profile: step | square | sine | ramp.
+        initial: value before ``start_time``, rad.
+        offset: base value from ``start_time`` on, rad.
+        amplitude: step height, square or sine amplitude, rad.
+        start_time: s (stamp time).
+        period: square and sine period, s (> 0).
+        slope: ramp rate, rad/s.
+        prefilter_omega: ω of the prefilter per axis, rad/s (0 = none).
+    """
+
+    profile: str
+    initial: np.ndarray
+    offset: np.ndarray
+    amplitude: np.ndarray
+    start_time: float
+    period: float
+    slope: np.ndarray
+    prefilter_omega: np.ndarray
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], prefix: str = 'reference.') -> 'Reference':
+        """Build from flattened parameters (``reference.profile`` ...).
+
+        Raises:
+            KeyError: a parameter is missing. ValueError: a value is invalid.
+        """
+        def get(name):
+            key = prefix + name
+            if key not in values:
+                msg = f'missing parameter {key}'
+                raise KeyError(msg)
+            return values[key]
+
+        profile = str(get('profile'))
+        if profile not in PROFILES:
+            msg = f'reference.profile must be one of {", ".join(PROFILES)}, got {profile!r}'
+            raise ValueError(msg)
+        period = float(get('period'))
+        if not math.isfinite(period) or period <= 0:
+            msg = f'reference.period must be > 0 s, got {period}'
+            raise ValueError(msg)
+        start = float(get('start_time'))
+        if not math.isfinite(start):
+            msg = f'reference.start_time must be finite, got {start}'
+            raise ValueError(msg)
+        omega = _pair(get('prefilter_omega'), 'prefilter_omega')
+        if np.any(omega < 0):
+            msg = f'reference.prefilter_omega must be >= 0, got {omega.tolist()}'
+            raise ValueError(msg)
+        return cls(profile=profile, initial=_pair(get('initial'), 'initial'),
+                   offset=_pair(get('offset'), 'offset'),
+                   amplitude=_pair(get('amplitude'), 'amplitude'), start_time=start,
+                   period=period, slope=_pair(get('slope'), 'slope'), prefilter_omega=omega)
+
+    # -- piecewise-constant part ------------------------------------------------------------
+    def _level(self, n: int) -> np.ndarray:
+        """Unfiltered value after edge ``n`` (n = −1: before the start)."""
+        if n < 0:
+            return self.initial
+        if self.profile == 'step':
+            return self.offset + self.amplitude
+        if self.profile == 'square':
+            return self.offset + self.amplitude * (1.0 if n % 2 == 0 else -1.0)
+        return self.offset
+
+    def _edges(self, t: float) -> tuple[np.ndarray, list[tuple[float, np.ndarray]]]:
+        """Base value and the recent edges ``(t_j, Δ_j)`` with ``t_j ≤ t``."""
+        if t < self.start_time:
+            return self.initial, []
+        if self.profile != 'square':
+            return self.initial, [(self.start_time, self._level(0) - self.initial)]
+        half = 0.5 * self.period
+        n = int(math.floor((t - self.start_time) / half))
+        w = self.prefilter_omega
+        if not np.any(w > 0):
+            return self._level(n), []
+        keep = int(math.ceil(_HORIZON / float(np.min(w[w > 0])) / half)) + 1
+        j0 = max(0, n - keep + 1)
+        edges = [(self.start_time + j * half, self._level(j) - self._level(j - 1))
+                 for j in range(j0, n + 1)]
+        return self._level(j0 - 1), edges
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(r, ṙ, r̈)`` at time ``t`` (s), each shape (2,)."""
+        t = float(t)
+        base, edges = self._edges(t)
+        r = np.array(base, dtype=float)
+        rd = np.zeros(2)
+        rdd = np.zeros(2)
+        for tj, delta in edges:
+            h, hd, hdd = filtered_step(t - tj, self.prefilter_omega)
+            r += delta * h
+            rd += delta * hd
+            rdd += delta * hdd
+        if t >= self.start_time:
+            tau = t - self.start_time
+            if self.profile == 'sine':
+                w = 2.0 * math.pi / self.period
+                r += self.amplitude * math.sin(w * tau)
+                rd += self.amplitude * w * math.cos(w * tau)
+                rdd += -self.amplitude * w * w * math.sin(w * tau)
+            elif self.profile == 'ramp':
+                r += self.slope * tau
+                rd += self.slope
+        return r, rd, rdd
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Evaluate at every time of ``t`` (shape (n,)); arrays of shape (n, 2)."""
+        out = [self(float(tk)) for tk in np.asarray(t, dtype=float).ravel()]
+        return tuple(np.array([o[i] for o in out]).reshape(np.shape(t) + (2,)) for i in range(3))
+
+    def final_value(self) -> np.ndarray:
+        """The value a step settles at (``offset + amplitude``), rad."""
+        return self.offset + self.amplitude
+
+
+class ExternalReference:
+    """The latest reference received on a topic; ``initial`` with zero rates before the first one."""
+
+    def __init__(self, initial) -> None:
+        self.value = (_pair(initial, 'initial'), np.zeros(2), np.zeros(2))
+        self.received = False
+
+    def set(self, r, r_dot=None, r_ddot=None) -> None:
+        """Store a reference (rates default to 0).
+
+        Raises:
+            ValueError: not 2 finite values.
+        """
+        r = _pair(r, 'position')
+        rd = np.zeros(2) if r_dot is None else _pair(r_dot, 'velocity')
+        rdd = np.zeros(2) if r_ddot is None else _pair(r_ddot, 'effort')
+        self.value = (r, rd, rdd)
+        self.received = True
+
+    def __call__(self, t: float):
+        return tuple(np.array(v) for v in self.value)
