@@ -8,8 +8,9 @@ Relays, keeping every header stamp and adding no buffering (but see *component f
 
 Every fault window is evaluated at the **stamp of the message** being relayed, never at the wall
 clock, so lockstep runs are deterministic. "Now" (for a requested start in the past, and for
-the ``active`` flags of ``/heli/fault_state``) is the latest relayed stamp, or the node's clock
-before any message arrived.
+the ``active`` flags of ``/heli/fault_state``) is the latest relayed stamp (the sim stamps with
+plant time in both modes); before the first message it is the sim clock with use_sim_time, and
+otherwise unknown (a requested start is then kept as given, and nothing shows as active).
 
 Component faults (damping, eqs 49-50) are applied through the sim's parameter service
 (``<sim_node>/set_parameters``, ``damping.pitch`` / ``damping.yaw``). The nominal damping is read
@@ -172,11 +173,15 @@ class FaultInjectorNode(Node):
         return list(value) if value else []
 
     # -- time --------------------------------------------------------------------------------
-    def _now(self) -> float:
-        """The latest relayed stamp, s, or the node's clock before any message."""
+    def _now(self) -> float | None:
+        """The latest relayed stamp, s; before any message the sim clock (use_sim_time and a
+        /clock received), else None: time is not known yet, so no fault is active."""
         if self._t_latest is not None:
             return self._t_latest
-        return self.get_clock().now().nanoseconds * 1e-9
+        if self.get_parameter('use_sim_time').value:
+            ns = self.get_clock().now().nanoseconds
+            return ns / 1e9 if ns > 0 else None
+        return None
 
     def _advance(self, t: float) -> None:
         """At stamp ``t``: drop ended faults, publish the state if the active set changed,
@@ -200,7 +205,7 @@ class FaultInjectorNode(Node):
         except MalformedMessage as err:
             self.get_logger().warning(f'dropped /heli/joint_states: {err}', throttle_duration_sec=1.0)
             return
-        t = stamp_to_ns(msg.header.stamp) * 1e-9
+        t = stamp_to_ns(msg.header.stamp) / 1e9
         self._t_latest = t
         self._advance(t)
         y = self._faults.measure(t, pos)
@@ -225,7 +230,7 @@ class FaultInjectorNode(Node):
             self.get_logger().warning(f'dropped /heli/voltage_cmd: non-finite voltages '
                                       f'[{msg.pitch}, {msg.yaw}]', throttle_duration_sec=1.0)
             return
-        t = stamp_to_ns(msg.header.stamp) * 1e-9
+        t = stamp_to_ns(msg.header.stamp) / 1e9
         self._t_latest = t
         self._advance(t)
         u = self._faults.actuate(t, [msg.pitch, msg.yaw])
@@ -267,7 +272,7 @@ class FaultInjectorNode(Node):
         response.message = f'fault {fault.id}: {fault.spec.describe()}{note}'
         self.get_logger().info(f'injected {response.message}')
         self._publish_state()
-        if spec.target == 'component':
+        if spec.target == 'component' and now is not None:
             self._sync_damping(now)
         return response
 
@@ -282,7 +287,7 @@ class FaultInjectorNode(Node):
                             f'no fault with id {unknown}; cleared {cleared}')
         self.get_logger().info(response.message)
         self._publish_state()
-        if self._applied is not None or self._pending is not None:
+        if (self._applied is not None or self._pending is not None) and self._now() is not None:
             self._sync_damping(self._now())
         return response
 
@@ -292,7 +297,7 @@ class FaultInjectorNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         active = set()
         for f in self._faults.faults:
-            on = f.active_at(t)
+            on = t is not None and f.active_at(t)
             if on:
                 active.add(f.id)
             msg.faults.append(FaultMsg(id=f.id, description=description_msg(f.spec), active=on))
@@ -405,7 +410,8 @@ class FaultInjectorNode(Node):
     def _after_pending(self) -> None:
         if self._resync:
             self._resync = False
-            self._sync_damping(self._now())
+            if self._now() is not None:
+                self._sync_damping(self._now())
         if self._pending is None:
             self._flush_held()
 
