@@ -1,0 +1,212 @@
+"""Score one bag: the SPEC 8 ``metrics.json`` dictionary.
+
+Alignment (by header stamp, integer ns): the reference r comes from ``/heli/controller_state``
+(whose stamp is the stamp of the measurement it answers), the truth y from
+``/heli/ground_truth``, the measurement from ``/heli/measured_joint_states``. Samples are paired
+where the stamps are equal; if fewer than ``align_min_fraction`` of the samples pair up (e.g. a
+realtime run whose nodes stamp differently), each sample takes the latest reference at or before
+it (zero-order hold). Time t is in s from the run's first paired sample t₀; the sample index is
+k = round((t − t₀)/dt) with dt the median stamp step, so truth and measurement share k and a
+dropped message does not shift the later ones.
+
+Post-fault window: from the first fault's effective start: the latest of its ``start`` and the
+stamp of the first ``/heli/fault_state`` listing it (a start in the past means "now"). Its keys
+``truth_post_fault``, ``measured_post_fault``, ``truth_samples_post_fault``,
+``measured_samples_post_fault`` hold the same integrals over t ≥ t_fault with t and k still
+counted from the run's start, so whole = before + after.
+
+Step metrics: on the truth from t₀ until the fault (or until the reference first changes, for a
+moving reference), target = the initial reference. Chattering: on ``/heli/voltage_cmd`` (the
+controller's output; ``/heli/motor_voltages`` if absent); saturated where the controller's raw
+command differs from the saturated one (``controller_state``), else where |u| reaches the limit.
+
+Undefined metrics are ``None`` (JSON null).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from heli_common.params import load_params_file, package_config_path
+from heli_score import metrics
+from heli_score.bagio import BagError, RunData, read_run
+
+__all__ = ['CONVENTIONS', 'score_bag', 'score_run', 'load_config', 'fault_start_ns']
+
+CONVENTIONS = ('seconds', 'samples')
+AXES = ('pitch', 'yaw')
+
+
+def load_config(overrides: dict | None = None) -> dict:
+    """Scoring thresholds from ``heli_score/config/score.yaml`` (plus ``overrides``)."""
+    cfg = load_params_file(package_config_path('heli_score', 'score.yaml'), 'heli_score')
+    cfg.update(overrides or {})
+    return cfg
+
+
+def _clean(x):
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _pair(ta: np.ndarray, tb: np.ndarray, min_fraction: float):
+    """Indices (ia, ib) pairing stamps of a with b: equal stamps, else zero-order hold of b."""
+    common, ia, ib = np.intersect1d(ta, tb, assume_unique=False, return_indices=True)
+    if ta.size and common.size >= min_fraction * min(ta.size, tb.size):
+        return ia, ib
+    ib = np.searchsorted(tb, ta, side='right') - 1
+    keep = ib >= 0
+    return np.flatnonzero(keep), ib[keep]
+
+
+def fault_start_ns(run: RunData) -> int | None:
+    """Effective start (ns) of the first fault, or None for a fault-free run."""
+    starts = []
+    for f in run.faults:
+        s = max(int(round(f['start'] * 1e9)), f['listed_ns'])
+        starts.append(s)
+    return min(starts) if starts else None
+
+
+def _first_fault(run: RunData) -> dict:
+    if not run.faults:
+        return {}
+    t = fault_start_ns(run)
+    f = min(run.faults, key=lambda f: max(int(round(f['start'] * 1e9)), f['listed_ns']))
+    out = {k: f[k] for k in ('id', 'target', 'model', 'magnitude', 'start', 'duration', 'seed')}
+    out['effective_start'] = t / 1e9
+    out['count'] = len(run.faults)
+    return out
+
+
+def score_run(run: RunData, case: str | None = None, convention: str = 'seconds',
+              config: dict | None = None) -> dict:
+    """Metrics dictionary of a bag already read (see module doc and SPEC 8).
+
+    Raises:
+        BagError: ``/heli/ground_truth`` or ``/heli/controller_state`` missing or not aligned.
+    """
+    if convention not in CONVENTIONS:
+        msg = f'convention must be one of {", ".join(CONVENTIONS)}, got {convention!r}'
+        raise ValueError(msg)
+    cfg = load_config() if config is None else config
+    truth = run.series.get('truth')
+    ctrl = run.series.get('controller')
+    missing = [t for t, s in (('/heli/ground_truth', truth), ('/heli/controller_state', ctrl))
+               if s is None or not len(s)]
+    if missing:
+        msg = f'bag has no messages on {" and ".join(missing)}'
+        raise BagError(msg)
+    minf = float(cfg['align_min_fraction'])
+    it, ic = _pair(truth.t, ctrl.t, minf)
+    if it.size < 2:
+        msg = 'ground truth and controller state share fewer than 2 stamps'
+        raise BagError(msg)
+    t_ns = truth.t[it]
+    t0 = int(t_ns[0])
+    steps = np.diff(truth.t)
+    dt = float(np.median(steps[steps > 0])) / 1e9 if np.any(steps > 0) else float('nan')
+    tf = fault_start_ns(run)
+
+    def tk(stamps):
+        t = (stamps - t0) / 1e9
+        k = np.rint(t / dt) if dt > 0 else np.arange(t.size, dtype=float)
+        return t, k
+
+    ref_truth = ctrl.fields['reference'][ic]
+    y_truth = truth.fields['position'][it]
+    meas = run.series.get('measured')
+    if meas is not None and len(meas):
+        im, icm = _pair(meas.t, ctrl.t, minf)
+        keep = meas.t[im] >= t0
+        im, icm = im[keep], icm[keep]
+        m_ns, y_meas, ref_meas = meas.t[im], meas.fields['position'][im], ctrl.fields['reference'][icm]
+    else:
+        m_ns, y_meas, ref_meas = np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))
+
+    axes = {}
+    for j, ax in enumerate(AXES):
+        entry: dict = {}
+        for label, stamps, r, y in (('truth', t_ns, ref_truth, y_truth),
+                                    ('measured', m_ns, ref_meas, y_meas)):
+            e = r[:, j] - y[:, j] if len(stamps) else np.zeros(0)
+            t, k = tk(stamps)
+            entry[label] = metrics.error_integrals(t, e)
+            entry[f'{label}_samples'] = metrics.error_sums(k, e)
+            if tf is not None:
+                post = stamps >= tf
+                entry[f'{label}_post_fault'] = metrics.error_integrals(t[post], e[post])
+                entry[f'{label}_samples_post_fault'] = metrics.error_sums(k[post], e[post])
+        # step metrics: truth before the fault and while the reference keeps its first value
+        r0 = ref_truth[0, j]
+        end = t_ns.size
+        if tf is not None:
+            end = int(np.searchsorted(t_ns, tf, side='left'))
+        moved = np.flatnonzero(np.abs(ref_truth[:end, j] - r0) > 1e-12)
+        if moved.size:
+            end = int(moved[0])
+        t_step, _ = tk(t_ns[:end])
+        entry['step'] = metrics.step_info(t_step, y_truth[:end, j], r0,
+                                          settling_threshold=float(cfg['settling_threshold']),
+                                          rise_limits=tuple(cfg['rise_limits']))
+        axes[ax] = entry
+
+    control = {}
+    volt = run.series.get('voltage_cmd') or run.series.get('motor_voltages')
+    if volt is not None and len(volt):
+        u = volt.fields['voltage']
+        sat = None
+        if 'command_raw' in ctrl.fields:
+            iv, ic2 = _pair(volt.t, ctrl.t, minf)
+            raw, cmd = ctrl.fields['command_raw'][ic2], ctrl.fields['command'][ic2]
+            sat = np.abs(raw - cmd) > 1e-9 * np.maximum(1.0, np.abs(raw))
+        for j, ax in enumerate(AXES):
+            limit = float(cfg['v_max_p' if ax == 'pitch' else 'v_max_y'])
+            s = sat[:, j] if sat is not None else np.abs(u[:, j]) >= limit * (1 - 1e-9)
+            control[ax] = metrics.chattering(u[:, j], dt, s, float(cfg['hf_cutoff']))
+    else:
+        for ax in AXES:
+            control[ax] = metrics.chattering(np.zeros(0), dt, None, float(cfg['hf_cutoff']))
+
+    return _clean({
+        'case': case if case is not None else run.path.name,
+        'law': ctrl.law,
+        'fault': _first_fault(run),
+        'axes': axes,
+        'control': control,
+        'samples': int(t_ns.size),
+        'dt': dt,
+        'convention': convention,
+        'bag': str(run.path),
+        'topics': dict(sorted(run.counts.items())),
+    })
+
+
+def score_bag(path: str | Path, case: str | None = None, convention: str = 'seconds',
+              config: dict | None = None) -> dict:
+    """Score the bag folder ``path`` (MCAP or sqlite3): the SPEC 8 ``metrics.json`` dict.
+
+    Args:
+        path: rosbag2 folder.
+        case: the ``case`` value; default the folder's name (its parent's name when the folder
+            is called ``bag``, as ``heli_experiment`` lays runs out: ``DIR/<case>/bag``).
+        convention: ``'seconds'`` or ``'samples'``: which form tables show first (both are in
+            the dict: ``truth``/``measured`` in seconds, ``*_samples`` as sample sums).
+        config: thresholds (default :func:`load_config`).
+
+    Raises:
+        BagError: unreadable, truncated or corrupt bag, or one without the needed topics.
+    """
+    path = Path(path)
+    if case is None:
+        case = path.resolve().parent.name if path.name == 'bag' else path.name
+    return score_run(read_run(path), case, convention, config)
