@@ -16,6 +16,7 @@ sliding-mode control" (``shared/paper``), eqs 2–3 (energy), 7–14 (motion), 1
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -124,12 +125,24 @@ class HeliParams:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
+def _inertia_sc(p: HeliParams, c):
+    """``J_θ`` (eq 11) and ``J_ψ`` (eq 12) from ``c = cos θ``; floats or arrays alike."""
+    ml2 = p.m_heli * p.l_cm**2
+    return p.j_eq_p + ml2 + 0.0 * c, p.j_eq_y + ml2 * c * c
+
+
+def _forces_sc(p: HeliParams, s, c, thd, psd):
+    """``q_θ`` (eq 13) and ``q_ψ`` (eq 14) from ``s = sin θ``, ``c = cos θ``; floats or arrays."""
+    ml2 = p.m_heli * p.l_cm**2
+    sc = s * c
+    q_theta = p.b_p * thd + p.m_heli * p.g * p.l_cm * c + ml2 * sc * psd * psd
+    q_psi = p.b_y * psd - 2.0 * ml2 * sc * thd * psd
+    return q_theta, q_psi
+
+
 def inertia(p: HeliParams, theta):
     """Effective inertias ``J_θ`` (eq 11) and ``J_ψ(θ)`` (eq 12), kg·m²."""
-    ml2 = p.m_heli * p.l_cm**2
-    j_theta = p.j_eq_p + ml2 + 0.0 * theta
-    j_psi = p.j_eq_y + ml2 * np.cos(theta) ** 2
-    return j_theta, j_psi
+    return _inertia_sc(p, np.cos(theta))
 
 
 def generalized_forces(p: HeliParams, x):
@@ -139,12 +152,36 @@ def generalized_forces(p: HeliParams, x):
         x: ndarray, shape (..., 4), ``[θ, ψ, θ̇, ψ̇]``; the rates may be estimates.
     """
     x = np.asarray(x, dtype=float)
-    th, thd, psd = x[..., 0], x[..., 2], x[..., 3]
-    ml2 = p.m_heli * p.l_cm**2
-    sc = np.sin(th) * np.cos(th)
-    q_theta = p.b_p * thd + p.m_heli * p.g * p.l_cm * np.cos(th) + ml2 * sc * psd**2
-    q_psi = p.b_y * psd - 2.0 * ml2 * sc * thd * psd
-    return q_theta, q_psi
+    th = x[..., 0]
+    return _forces_sc(p, np.sin(th), np.cos(th), x[..., 2], x[..., 3])
+
+
+def _scalar_case(p: HeliParams, x, u, w) -> bool:
+    """True for one state (shape (4,)) with float parameters: the pure-Python fast path.
+
+    NumPy's per-call overhead on 0-d arrays dominates a single 2-DOF state (about 10x), so
+    :func:`dynamics` and :func:`rk4_step` evaluate the same eqs 9–14 helpers on Python floats.
+    """
+    return (np.shape(x) == (4,) and np.shape(u) == (2,) and (w is None or np.shape(w) == (2,))
+            and all(isinstance(getattr(p, f.name), (int, float)) for f in fields(p)))
+
+
+def _deriv_scalar(p: HeliParams, th, thd, psd, t_th, t_ps):
+    """``(θ̈, ψ̈)`` of eqs 9–10 on Python floats, given the total torques ``t_θ, t_ψ``."""
+    s, c = math.sin(th), math.cos(th)
+    j_th, j_ps = _inertia_sc(p, c)
+    q_th, q_ps = _forces_sc(p, s, c, thd, psd)
+    return (t_th - q_th) / j_th, (t_ps - q_ps) / j_ps
+
+
+def _scalar_torques(p: HeliParams, u, w):
+    up, uy = float(u[0]), float(u[1])
+    t_th = p.k_pp * up + p.k_py * uy
+    t_ps = p.k_yp * up + p.k_yy * uy
+    if w is not None:
+        t_th += float(w[0])
+        t_ps += float(w[1])
+    return t_th, t_ps
 
 
 def input_matrix(p: HeliParams):
@@ -170,6 +207,10 @@ def dynamics(p: HeliParams, x, u, w=None):
     Returns:
         ndarray, shape (..., 4).
     """
+    if _scalar_case(p, x, u, w):
+        th, _, thd, psd = (float(v) for v in x)
+        thdd, psdd = _deriv_scalar(p, th, thd, psd, *_scalar_torques(p, u, w))
+        return np.array([thd, psd, thdd, psdd])
     x = np.asarray(x, dtype=float)
     j_th, j_ps = inertia(p, x[..., 0])
     q_th, q_ps = generalized_forces(p, x)
@@ -184,8 +225,19 @@ def dynamics(p: HeliParams, x, u, w=None):
 
 
 def rk4_step(p: HeliParams, x, u, dt: float, w=None, substeps: int = 1):
-    """Advance ``x`` by ``dt`` seconds with ``substeps`` classical RK4 steps, ``u`` and ``w`` held."""
+    """Advance ``x`` by ``dt`` seconds with ``substeps`` classical RK4 steps, ``u`` and ``w`` held.
+
+    Args:
+        x: ndarray, shape (..., 4), rad and rad/s.
+        u: ndarray, shape (..., 2), V; w: ndarray, shape (..., 2) or None, N·m.
+        dt: step, s. substeps: RK4 steps of ``dt/substeps`` each.
+
+    Returns:
+        ndarray, shape (..., 4): the state at ``t + dt``.
+    """
     h = dt / substeps
+    if _scalar_case(p, x, u, w):
+        return _rk4_scalar(p, x, u, w, h, substeps)
     x = np.asarray(x, dtype=float)
     for _ in range(substeps):
         k1 = dynamics(p, x, u, w)
@@ -194,6 +246,26 @@ def rk4_step(p: HeliParams, x, u, dt: float, w=None, substeps: int = 1):
         k4 = dynamics(p, x + h * k3, u, w)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
+
+
+def _rk4_scalar(p: HeliParams, x, u, w, h: float, substeps: int):
+    """The same RK4 on Python floats for one state (see :func:`_scalar_case`)."""
+    t_th, t_ps = _scalar_torques(p, u, w)
+    th, ps, thd, psd = (float(v) for v in x)
+    h2, h6 = 0.5 * h, h / 6.0
+    for _ in range(substeps):
+        a1, b1 = _deriv_scalar(p, th, thd, psd, t_th, t_ps)
+        a2, b2 = _deriv_scalar(p, th + h2 * thd, thd + h2 * a1, psd + h2 * b1, t_th, t_ps)
+        v2, r2 = thd + h2 * a1, psd + h2 * b1
+        a3, b3 = _deriv_scalar(p, th + h2 * v2, thd + h2 * a2, psd + h2 * b2, t_th, t_ps)
+        v3, r3 = thd + h2 * a2, psd + h2 * b2
+        a4, b4 = _deriv_scalar(p, th + h * v3, thd + h * a3, psd + h * b3, t_th, t_ps)
+        v4, r4 = thd + h * a3, psd + h * b3
+        th += h6 * (thd + 2.0 * v2 + 2.0 * v3 + v4)
+        ps += h6 * (psd + 2.0 * r2 + 2.0 * r3 + r4)
+        thd += h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        psd += h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    return np.array([th, ps, thd, psd])
 
 
 def inverse_dynamics(p: HeliParams, x, acc):

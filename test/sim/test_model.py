@@ -234,3 +234,23 @@ def test_core_is_pure(module):
 
 def test_quantize_resolution_constant():
     assert model.quantize(2 * math.pi / 4096 * 0.6, 4096) == pytest.approx(2 * math.pi / 4096)
+
+
+def test_single_state_fast_path_equals_batched_path(params):
+    """One state takes a pure-Python path (speed); it must equal the vectorised NumPy path."""
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(50, 4)) * [1.0, 2.0, 3.0, 3.0]
+    u = rng.normal(size=(50, 2)) * 10.0
+    w = rng.normal(size=(50, 2)) * 0.1
+    batch_d = model.dynamics(params, x, u, w)
+    batch_x = model.rk4_step(params, x, u, 0.005, w=w, substeps=3)
+    for i in range(50):
+        np.testing.assert_allclose(model.dynamics(params, x[i], u[i], w[i]), batch_d[i],
+                                   rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(model.rk4_step(params, x[i], u[i], 0.005, w=w[i], substeps=3),
+                                   batch_x[i], rtol=1e-13, atol=1e-13)
+    # Monte-Carlo batches of parameters still broadcast
+    pb = params.replace(b_p=np.array([0.4, 0.8]))
+    out = model.rk4_step(pb, np.zeros((2, 4)), np.full((2, 2), 5.0), 0.005)
+    assert out.shape == (2, 4)
+    assert out[0, 2] > out[1, 2]  # less damping, faster pitch rate
