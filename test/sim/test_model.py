@@ -253,4 +253,4 @@ def test_single_state_fast_path_equals_batched_path(params):
     pb = params.replace(b_p=np.array([0.4, 0.8]))
     out = model.rk4_step(pb, np.zeros((2, 4)), np.full((2, 2), 5.0), 0.005)
     assert out.shape == (2, 4)
-    assert out[0, 2] > out[1, 2]  # less damping, faster pitch rate
+    assert abs(out[0, 2]) > abs(out[1, 2])  # less damping, faster (falling) pitch rate
