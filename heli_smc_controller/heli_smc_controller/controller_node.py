@@ -1,0 +1,243 @@
+"""heli_smc_controller: the sliding-mode controller node (thin rclpy adapter of :mod:`.core`).
+
+Subscribes ``/heli/measured_joint_states`` (sensor_msgs/JointState [pitch, yaw]) and, with
+``reference.profile: topic``, ``/heli/reference`` (JointState: position/velocity/effort = r, ṙ, r̈).
+For every valid measurement it publishes, stamped with the measurement's own stamp (lockstep relies
+on it), ``/heli/voltage_cmd`` (heli_interfaces/MotorVoltages, saturated to ±v_max) and
+``/heli/controller_state`` (heli_interfaces/ControllerState). Reference, differentiator dt and
+integrators use measurement stamps only, so lockstep runs are deterministic.
+
+Bad input (wrong names, short arrays, NaN/inf) is logged (throttled) and dropped: nothing is
+published for it and the controller state is untouched.
+
+Safe action: a timer on the node's clock (sim time under ``use_sim_time``) checks every
+``control.period``; when no valid measurement arrived for ``stale.periods`` periods the node
+publishes 0 V on both motors ("motors off") at every check, stamped with the node's clock,
+resets differentiator and law states, and warns (throttled). The next valid measurement
+re-initialises the differentiator (no difference across the gap) and control resumes.
+
+Live parameter changes: gains, model, reference and differentiator settings apply at once;
+changing ``law`` resets the law's states; a gain change of the running law keeps its integral
+state; a differentiator change re-initialises at the next measurement.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
+                                     stamp_to_ns)
+from heli_common.node_main import declare_described, run_node
+from heli_common.params import ParamSpec
+from heli_interfaces.msg import ControllerState, MotorVoltages
+from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_differentiator, build_law,
+                                      build_nominal, build_reference, controller_defaults)
+from heli_smc_controller.core import ControllerCore
+from heli_smc_controller.differentiator import DIFFERENTIATORS
+from heli_smc_controller.laws import LAWS
+from heli_smc_controller.reference import PROFILES, ExternalReference
+from heli_sim_node.model import PARAM_DOC
+
+__all__ = ['ControllerNode', 'SPECS', 'main']
+
+_PAIR = ' [pitch, yaw]'
+
+SPECS: list[ParamSpec] = [
+    ParamSpec('law', 'control law', choices=LAWS),
+    ParamSpec('control.period', 'nominal measurement period (watchdog tick), s', min=1e-4, max=1.0),
+    ParamSpec('stale.periods', 'periods without a valid measurement before motors off', min=1, max=100000),
+    ParamSpec('surface.c', 'sliding-surface slope c of s = c e + de/dt (eq 21), 1/s, > 0' + _PAIR),
+    ParamSpec('reaching_law.xi', 'reaching-law gain xi (eq 26), rad/s^2, >= 0' + _PAIR),
+    ParamSpec('paper_super_twisting.xi', "paper's super-twisting gain xi (eq 30), >= 0" + _PAIR),
+    ParamSpec('super_twisting.k1', 'super-twisting k1 (sqrt|s| gain), >= 0' + _PAIR),
+    ParamSpec('super_twisting.k2', 'super-twisting k2 (integral gain), rad/s^3, >= 0' + _PAIR),
+    ParamSpec('super_twisting.z_max', 'super-twisting anti-windup bound of |z|, rad/s^2' + _PAIR),
+    ParamSpec('boundary_layer.xi', 'boundary-layer SMC gain xi, rad/s^2, >= 0' + _PAIR),
+    ParamSpec('boundary_layer.phi', 'boundary-layer width phi, rad/s, > 0' + _PAIR),
+    ParamSpec('pid.kp', 'PID proportional gain, V/rad' + _PAIR),
+    ParamSpec('pid.ki', 'PID integral gain, V/(rad s)' + _PAIR),
+    ParamSpec('pid.kd', 'PID derivative gain, V s/rad' + _PAIR),
+    ParamSpec('pid.i_max', 'PID bound of the integral term, V' + _PAIR),
+    ParamSpec('pid.gravity_ff', 'PID: add the voltages holding the measured pitch at rest'),
+    ParamSpec('differentiator.type', 'rate estimator', choices=DIFFERENTIATORS),
+    ParamSpec('differentiator.order', 'Levant differentiator order (1 or 2)', min=1, max=2),
+    ParamSpec('differentiator.lipschitz', 'Levant differentiator L (bound of the highest derivative), > 0' + _PAIR),
+    ParamSpec('differentiator.substeps', 'Levant differentiator Euler steps per sample', min=1, max=100),
+    ParamSpec('differentiator.cutoff', 'filtered_difference low-pass cut-off, rad/s, > 0' + _PAIR),
+    ParamSpec('reference.profile', 'reference profile (topic: /heli/reference)', choices=PROFILES),
+    ParamSpec('reference.initial', 'reference before start_time, rad' + _PAIR),
+    ParamSpec('reference.offset', 'reference base value, rad' + _PAIR),
+    ParamSpec('reference.amplitude', 'step height / square or sine amplitude, rad' + _PAIR),
+    ParamSpec('reference.start_time', 'profile start, s (measurement stamp time)'),
+    ParamSpec('reference.period', 'square and sine period, s', min=1e-3),
+    ParamSpec('reference.slope', 'ramp rate, rad/s' + _PAIR),
+    ParamSpec('reference.prefilter_omega', 'prefilter omega^2/(s+omega)^2 on jumps, rad/s (0 = plain step)' + _PAIR),
+] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
+
+_LAW_PREFIXES = ('surface.', 'reaching_law.', 'paper_super_twisting.', 'super_twisting.',
+                 'boundary_layer.', 'pid.')
+
+
+class ControllerNode(Node):
+    """The controller node; see the module docstring for topics and behaviour."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.values: dict[str, Any] = declare_described(self, SPECS, controller_defaults(),
+                                                        extra_check=self._check)
+        try:
+            nominal = build_nominal(self.values)
+            self.core = ControllerCore(nominal, build_law(self.values['law'], self.values, nominal),
+                                       build_differentiator(self.values),
+                                       build_reference(self.values), self._gap())
+        except (KeyError, ValueError) as err:
+            msg = f'invalid parameters: {err}'
+            raise ValueError(msg) from err
+        self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
+        self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', 10)
+        self.create_subscription(JointState, '/heli/measured_joint_states', self._on_measurement, 10)
+        self.create_subscription(JointState, '/heli/reference', self._on_reference, 10)
+        self.last_valid_ns: int | None = None   # node-clock time of the last valid measurement
+        self.stale = False
+        self.watchdog = self.create_timer(float(self.values['control.period']), self._on_watchdog)
+        self.add_post_set_parameters_callback(self._apply)
+        self.get_logger().info(
+            f'law {self.core.law_name}, reference {self.values["reference.profile"]}, '
+            f'differentiator {self.values["differentiator.type"]}')
+
+    # -- parameters --------------------------------------------------------------------------
+    def _gap(self, values: dict[str, Any] | None = None) -> float:
+        v = self.values if values is None else values
+        return float(v['control.period']) * float(v['stale.periods'])
+
+    def _check(self, proposed: dict[str, Any]) -> str | None:
+        """Refuse a change that would not build (cross-parameter and array checks)."""
+        merged = dict(self.values)
+        merged.update(proposed)
+        try:
+            nominal = build_nominal(merged)
+            for law in LAWS:  # every law's gains must stay valid, so switching law never fails
+                build_law(law, merged, nominal)
+            build_differentiator(merged)
+            build_reference(merged)
+        except (KeyError, ValueError, TypeError) as err:
+            return str(err)
+        return None
+
+    def _apply(self, params: list[Parameter]) -> None:
+        changed = {p.name: p.value for p in params if p.name in self.values}
+        if not changed:
+            return
+        self.values.update(changed)
+        names = set(changed)
+        core = self.core
+        if any(n.startswith('model.') for n in names):
+            core.nominal = build_nominal(self.values)
+        if 'law' in names:
+            core.replace_law(build_law(self.values['law'], self.values, core.nominal), keep_state=False)
+            self.get_logger().info(f'law -> {core.law_name} (law states reset)')
+        elif any(n.startswith(_LAW_PREFIXES) or n.startswith('model.') for n in names):
+            core.replace_law(build_law(self.values['law'], self.values, core.nominal), keep_state=True)
+        if any(n.startswith('differentiator.') for n in names):
+            core.replace_differentiator(build_differentiator(self.values))
+        if any(n.startswith('reference.') for n in names):
+            core.reference = build_reference(self.values)
+        if names & {'control.period', 'stale.periods'}:
+            core.gap = self._gap()
+            if 'control.period' in names:
+                self.destroy_timer(self.watchdog)
+                self.watchdog = self.create_timer(float(self.values['control.period']), self._on_watchdog)
+
+    # -- input --------------------------------------------------------------------------------
+    def _on_measurement(self, msg: JointState) -> None:
+        try:
+            y, _ = joint_state_arrays(msg)
+            out = self.core.update(stamp_to_ns(msg.header.stamp) * 1e-9, y)
+        except (MalformedMessage, BadMeasurement) as err:
+            self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
+            return
+        self.last_valid_ns = self.get_clock().now().nanoseconds
+        if self.stale:
+            self.stale = False
+            self.get_logger().info('measurements resumed; differentiator re-initialised')
+        if out.reinitialised and self.last_valid_ns is not None:
+            self.get_logger().debug(f'controller (re)initialised at t = {out.t:.3f} s')
+        cmd = MotorVoltages()
+        cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = msg.header.frame_id
+        cmd.pitch, cmd.yaw = float(out.u[0]), float(out.u[1])
+        self.cmd_pub.publish(cmd)
+        st = ControllerState()
+        st.header = cmd.header
+        st.law = self.core.law_name
+        st.reference = _f2(out.r)
+        st.reference_rate = _f2(out.r_dot)
+        st.reference_accel = _f2(out.r_ddot)
+        st.measured = _f2(out.y)
+        st.rate_estimate = _f2(out.y_dot)
+        st.error = _f2(out.e)
+        st.error_rate = _f2(out.e_dot)
+        st.sliding = _f2(out.s)
+        st.command_raw = _f2(out.u_raw)
+        st.command = _f2(out.u)
+        st.saturated = bool(np.any(out.saturated))
+        self.state_pub.publish(st)
+
+    def _on_reference(self, msg: JointState) -> None:
+        ref = self.core.reference
+        if not isinstance(ref, ExternalReference):
+            return
+        try:
+            r, _ = joint_state_arrays(msg)
+            names = list(msg.name)
+            order = [names.index(j) for j in JOINT_NAMES]
+            rd = [msg.velocity[i] for i in order] if len(msg.velocity) == len(names) else None
+            rdd = [msg.effort[i] for i in order] if len(msg.effort) == len(names) else None
+            if (msg.velocity and rd is None) or (msg.effort and rdd is None):
+                raise MalformedMessage('velocity/effort must be empty or have one value per joint')
+            ref.set(r, rd, rdd)
+        except (MalformedMessage, ValueError) as err:
+            self.get_logger().warning(f'reference dropped: {err}', throttle_duration_sec=1.0)
+
+    # -- watchdog -----------------------------------------------------------------------------
+    def _on_watchdog(self) -> None:
+        if self.last_valid_ns is None:
+            return  # nothing commanded yet: nothing to make safe
+        now = self.get_clock().now()
+        silent = (now.nanoseconds - self.last_valid_ns) * 1e-9
+        if silent < self._gap():
+            return
+        if not self.stale:
+            self.stale = True
+            self.core.reset()
+        self.get_logger().warning(
+            f'no valid measurement for {silent:.3f} s (> {int(self.values["stale.periods"])} periods): '
+            'motors off (0 V), controller reset', throttle_duration_sec=1.0)
+        cmd = MotorVoltages()
+        cmd.header.stamp = now.to_msg()
+        cmd.pitch = 0.0
+        cmd.yaw = 0.0
+        self.cmd_pub.publish(cmd)
+
+
+def _f2(a) -> list[float]:
+    a = np.asarray(a, dtype=float).reshape(-1)
+    return [float(a[0]), float(a[1])]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script ``heli_smc_controller``."""
+    return run_node(ControllerNode, argv,
+                    'Sliding-mode controller of the 2-DOF helicopter (heli-ftc): measured angles in, '
+                    'motor voltages out, one command per measurement, stamped like it.', SPECS,
+                    epilog='topics: /heli/measured_joint_states, /heli/reference -> /heli/voltage_cmd, '
+                           '/heli/controller_state\ndefaults: share/heli_smc_controller/config/controller.yaml')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
