@@ -1,0 +1,177 @@
+"""Closed loop with FDI and (optionally) compensation on the pure core (no rclpy).
+
+The same pieces the node graph runs, without ROS: the plant model
+(:func:`heli_sim_node.model.rk4_step`, the sim's RK4 with zero-order hold), the encoders
+(:func:`~heli_sim_node.model.quantize`), the injector's fault models
+(:class:`heli_fault_injector.faults.FaultSet`), the IMU (:class:`heli_fdi.imu.ImuModel`), the
+controller (:class:`heli_smc_controller.core.ControllerCore`), the FDI and the compensation.
+
+Per sample ``k`` (``t_k = k dt``), in the lockstep order of the graph: encoder reading, sensor
+faults (the injector), IMU reading, FDI update (with the command of sample ``k−1``), compensation of
+the measurement (active mode), controller, compensation of the command and of the nominal damping,
+actuator faults, the damping of component faults, the plant's saturation, RK4 to ``t_{k+1}``.
+Batches: ``x0`` of shape (B, 4) runs B loops (fault-free batches for the false-alarm runs;
+fault models act on shape (2,) so faulted runs are single).
+"""
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping, NamedTuple
+
+import numpy as np
+
+from heli_common.params import package_defaults
+from heli_fault_injector.faults import FaultSet, FaultSpec
+from heli_sim_node.model import HeliParams, dynamics, quantize, rk4_step, saturate
+from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
+from heli_fdi.compensation import compensate_command, compensate_measurement, compensated_damping
+from heli_fdi.fdi import FdiConfig, FdiCore
+from heli_fdi.imu import ImuModel, ImuParams
+
+__all__ = ['LoopResult', 'run_loop', 'fdi_defaults', 'imu_defaults', 'build_fdi', 'build_imu']
+
+FDI_NODE = 'heli_fdi_node'
+
+
+def fdi_defaults() -> dict[str, Any]:
+    """Flattened defaults of ``config/fdi.yaml``."""
+    return package_defaults('heli_fdi', 'fdi.yaml', FDI_NODE)
+
+
+def imu_defaults() -> dict[str, Any]:
+    """Flattened defaults of ``config/imu.yaml`` (the sim's ``imu.*``)."""
+    return package_defaults('heli_fdi', 'imu.yaml', 'heli_sim_node')
+
+
+def build_fdi(values: Mapping[str, Any] | None = None, shape: tuple[int, ...] = ()) -> FdiCore:
+    """An :class:`FdiCore` from flattened ``fdi.*`` and ``model.*`` parameters (default: fdi.yaml)."""
+    v = fdi_defaults() if values is None else values
+    return FdiCore(FdiConfig.from_mapping(v), HeliParams.from_mapping(v, prefix='model.'), shape)
+
+
+def build_imu(values: Mapping[str, Any] | None = None, **over: Any) -> ImuModel:
+    """An :class:`ImuModel` from ``imu.*`` (default: imu.yaml), with keyword overrides (``seed=3``)."""
+    v = dict(imu_defaults() if values is None else values)
+    for k, val in over.items():
+        v['imu.' + k] = val
+    return ImuModel(ImuParams.from_mapping(v))
+
+
+class LoopResult(NamedTuple):
+    """Time series, time first (``n`` samples).
+
+    Attributes:
+        t: (n,) s. x: (n, ..., 4) true state. y: (n, ..., 2) measured angles (after faults).
+        u: (n, ..., 2) applied voltages. r: (n, 2) reference. alarm: (n, ...) bool.
+        detected, isolated: (n, ...) bool. location, model: (n, ...) int. axes: (n, ..., 2) bool.
+        bias, loss, damping_delta: (n, ..., 2) estimates. t_detect: (...) s (NaN: never).
+        final: the last :class:`~heli_fdi.fdi.FdiOutput`.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    r: np.ndarray
+    alarm: np.ndarray
+    detected: np.ndarray
+    isolated: np.ndarray
+    location: np.ndarray
+    model: np.ndarray
+    axes: np.ndarray
+    bias: np.ndarray
+    loss: np.ndarray
+    damping_delta: np.ndarray
+    t_detect: np.ndarray
+    final: Any
+
+
+def run_loop(t_end: float, *, faults: Iterable[Mapping[str, Any] | FaultSpec] = (),
+             compensate: bool = False, law: str | None = None,
+             controller_values: Mapping[str, Any] | None = None,
+             plant: HeliParams | None = None, fdi: FdiCore | None = None,
+             imu: ImuModel | None = None, x0=None, dt: float = 0.005, substeps: int = 2,
+             counts_per_rev=(4096, 8192), record_every: int = 1) -> LoopResult:
+    """Run the closed loop with FDI for ``t_end`` seconds.
+
+    Args:
+        t_end: duration, s.
+        faults: fault specs (mappings as in the scenario files, or FaultSpec).
+        compensate: active mode (compensation on).
+        law: controller law (default: controller.yaml's).
+        controller_values: controller parameters (default: controller.yaml), e.g. with
+            ``reference.profile: square``.
+        plant: true plant (default: sim.yaml's model).
+        fdi: the detector (default: :func:`build_fdi` with the batch shape of ``x0``).
+        imu: the IMU (default: imu.yaml).
+        x0: initial state (..., 4); default rest at the origin.
+        dt: sample period, s. substeps: RK4 steps per sample.
+        counts_per_rev: encoder resolution (None: exact angles).
+        record_every: keep every n-th sample of the series (long runs).
+    """
+    values = dict(controller_defaults() if controller_values is None else controller_values)
+    core = build_core(values, law=law)
+    nominal = core.nominal
+    b_nom = np.array([float(nominal.b_p), float(nominal.b_y)])
+    if plant is None:
+        plant = HeliParams.from_mapping(sim_defaults(), prefix='model.')
+    x = np.zeros(4) if x0 is None else np.array(x0, dtype=float)
+    shape = x.shape[:-1]
+    fdi = build_fdi(shape=shape) if fdi is None else fdi
+    imu = build_imu() if imu is None else imu
+    v_max = np.array([float(plant.v_max_p), float(plant.v_max_y)])
+    fs = FaultSet(v_max)
+    specs = [f if isinstance(f, FaultSpec) else FaultSpec.create(**dict(f)) for f in faults]
+    if specs and shape:
+        msg = 'faulted runs are single loops (x0 of shape (4,))'
+        raise ValueError(msg)
+    plant_b = np.array([float(plant.b_p), float(plant.b_y)])
+    for spec in specs:
+        fs.add(spec, nominal_damping=plant_b)
+    core.reset()
+    fdi.reset()
+    imu.reset()
+    n = int(round(t_end / dt))
+    rec: dict[str, list] = {k: [] for k in LoopResult._fields if k not in ('t_detect', 'final')}
+    u_prev = None
+    u_applied = np.zeros(shape + (2,))
+    damping_now = b_nom
+    out = None
+    for k in range(n):
+        t = k * dt
+        y = x[..., :2] if counts_per_rev is None else quantize(x[..., :2], counts_per_rev)
+        if specs:
+            y = fs.measure(t, y)
+            if y is None:  # dropout: the controller misses this sample; hold the command
+                y = rec['y'][-1] if rec['y'] else x[..., :2]
+        p = plant
+        if specs and fs.has_target('component'):
+            bb = fs.damping(t, plant_b)
+            p = plant.replace(b_p=float(bb[0]), b_y=float(bb[1]))
+        acc = dynamics(p, x, u_applied)[..., 2:] if imu.needs_acceleration else None
+        sample = imu.measure(x, acc)
+        out = fdi.update(t, y, sample.gyro, sample.accel, u_prev)
+        y_ctrl = compensate_measurement(out, y) if compensate else y
+        if compensate:
+            b_new = compensated_damping(out, b_nom)
+            if shape == () and not np.array_equal(b_new, damping_now):
+                damping_now = b_new
+                core.law.nominal = nominal.replace(b_p=float(b_new[0]), b_y=float(b_new[1]))
+        c = core.update(t, y_ctrl)
+        u_cmd = c.u
+        if compensate:
+            u_cmd = saturate(nominal, compensate_command(out, u_cmd, v_max))
+        u_prev = u_cmd
+        u_f = fs.actuate(t, u_cmd) if specs else u_cmd
+        u_applied = saturate(p, u_f)
+        if k % record_every == 0:
+            rec['t'].append(t)
+            rec['x'].append(x)
+            rec['y'].append(y)
+            rec['u'].append(u_applied)
+            rec['r'].append(np.array(c.r[(0,) * (c.r.ndim - 1)]))
+            for name in ('alarm', 'detected', 'isolated', 'location', 'model', 'axes', 'bias',
+                         'loss', 'damping_delta'):
+                rec[name].append(getattr(out, name))
+        x = rk4_step(p, x, u_applied, dt, substeps=substeps)
+    arrays = {k: np.array(v) for k, v in rec.items()}
+    return LoopResult(**arrays, t_detect=out.t_detect, final=out)
