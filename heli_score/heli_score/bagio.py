@@ -13,6 +13,7 @@ Arrays are ``[pitch, yaw]`` on the last axis; stamps are integer nanoseconds (he
 """
 from __future__ import annotations
 
+import itertools
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,8 @@ from pathlib import Path
 import numpy as np
 from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.storage_mcap import McapReader, decompress
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 __all__ = ['BagError', 'Series', 'RunData', 'TOPICS', 'read_run', 'decode_stamped']
@@ -139,24 +142,26 @@ def _joint_order(names) -> list[int] | None:
         return None
 
 
-def _fast(msgtype: str, raws: list[bytes]):
-    """Decode same-length messages; returns (t, fields, law, leftover raws)."""
-    if not raws:
+def _fast(msgtype: str, buf: np.ndarray):
+    """Decode rows of equal length (``buf``: (n, length) uint8, CDR with encapsulation header).
+
+    Returns (t, fields, law, leftover rows as bytes for the typestore path).
+    """
+    if not buf.shape[0]:
         return None, {}, '', []
-    length = len(raws[0])
-    buf = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), length)
-    row0 = raws[0]
+    row0 = buf[0].tobytes()
     if row0[1] != 1:   # not little-endian CDR
-        return None, {}, '', raws
+        return None, {}, '', [r.tobytes() for r in buf]
     try:
         fields, keys, extra = _layout(msgtype, row0)
     except (struct.error, UnicodeDecodeError, IndexError):
-        return None, {}, '', raws
+        return None, {}, '', [r.tobytes() for r in buf]
     ok = buf[:, 1] == 1
     for off, nb in keys:
         ok &= np.all(buf[:, 4 + off:4 + off + nb] == buf[0, 4 + off:4 + off + nb], axis=1)
-    left = [raws[i] for i in np.flatnonzero(~ok)]
-    buf = buf[ok]
+    left = [buf[i].tobytes() for i in np.flatnonzero(~ok)]
+    if left:
+        buf = buf[ok]
 
     def f64(off: int, count: int) -> np.ndarray:
         return np.ascontiguousarray(buf[:, 4 + off:4 + off + 8 * count]).view('<f8').reshape(-1, count)
@@ -208,24 +213,58 @@ def _slow(msgtype: str, raws: list[bytes], store):
                                            for k, v in rows.items()}, law)
 
 
+class _Accum:
+    """Messages of one topic awaiting decoding, grouped by byte length; decoded in batches."""
+
+    def __init__(self, msgtype: str, store) -> None:
+        self.msgtype, self.store = msgtype, store
+        self.rows: dict[int, list] = {}
+        self.pending = 0
+        self.parts: list = []
+        self.law = ''
+
+    def add_raw(self, raw: bytes) -> None:
+        self.rows.setdefault(len(raw), []).append(raw)
+        self.pending += 1
+        if self.pending >= _BATCH and self.msgtype != FS:
+            self.drain()
+
+    def add_rows(self, buf: np.ndarray) -> None:
+        self.rows.setdefault(buf.shape[1], []).append(buf)
+        self.pending += buf.shape[0]
+        if self.pending >= _BATCH and self.msgtype != FS:
+            self.drain()
+
+    def drain(self) -> None:
+        for length, items in self.rows.items():
+            arrays = [x for x in items if isinstance(x, np.ndarray)]
+            raws = [x for x in items if not isinstance(x, np.ndarray)]
+            if raws:
+                arrays.append(np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), length))
+            buf = arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
+            t, f, lw, left = _fast(self.msgtype, buf)
+            self.law = self.law or lw
+            if t is not None and len(t):
+                self.parts.append((t, f))
+            if left:
+                t, f, lw = _slow(self.msgtype, left, self.store)
+                self.law = self.law or lw
+                if len(t):
+                    self.parts.append((t, f))
+        self.rows.clear()
+        self.pending = 0
+
+    def series(self) -> Series:
+        self.drain()
+        return _concat(self.parts, self.law)
+
+
 def decode_stamped(msgtype: str, raws: list[bytes], store) -> Series:
     """Decode CDR messages of one type into a :class:`Series` (sorted by stamp)."""
-    by_len: dict[int, list[bytes]] = {}
+    acc = _Accum(msgtype, store)
     for r in raws:
-        by_len.setdefault(len(r), []).append(r)
-    parts = []
-    law = ''
-    for group in by_len.values():
-        t, f, lw, left = _fast(msgtype, group)
-        law = law or lw
-        if t is not None and len(t):
-            parts.append((t, f))
-        if left:
-            t, f, lw = _slow(msgtype, left, store)
-            law = law or lw
-            if len(t):
-                parts.append((t, f))
-    return _concat(parts, law)
+        acc.add_raw(r)
+    return acc.series()
 
 
 def _concat(parts, law: str = '') -> Series:
@@ -260,11 +299,12 @@ def _typestore(connections):
     return store
 
 
-def _fault_rows(raws_ts: list[tuple[int, bytes]], store) -> list[dict]:
+def _fault_rows(raws: list[bytes], store) -> list[dict]:
     """Faults in order of first appearance, with the stamp of the first FaultState listing each."""
     seen: dict[int, dict] = {}
-    for bag_ts, raw in raws_ts:
-        m = store.deserialize_cdr(raw, FS)
+    msgs = [store.deserialize_cdr(raw, FS) for raw in raws]
+    msgs.sort(key=lambda m: (int(m.header.stamp.sec), int(m.header.stamp.nanosec)))
+    for m in msgs:
         stamp = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
         for f in m.faults:
             d = f.description
@@ -278,8 +318,80 @@ def _fault_rows(raws_ts: list[tuple[int, bytes]], store) -> list[dict]:
     return list(seen.values())
 
 
+def _mcap_fast(storage, conns, accs: dict, counts: dict) -> None:
+    """Read wanted messages of an indexed MCAP file chunk by chunk, vectorised.
+
+    The message index of each chunk gives the offsets of a channel's records in the
+    decompressed chunk; records of one length are gathered into a (n, length) array at once.
+    """
+    by_id = {c.id: c for c in conns}
+    bio = storage.bio
+    for ch in sorted(storage.chunks, key=lambda c: c.chunk_start_offset):
+        ids = [cid for cid in ch.message_index_offsets if cid in by_id]
+        if not ids:
+            continue
+        bio.seek(ch.chunk_start_offset + 9 + 24)
+        crc = struct.unpack('<I', bio.read(4))[0]
+        bio.seek(ch.chunk_start_offset + 9 + 40 + len(ch.compression))
+        data = decompress(bio.read(ch.compressed_size), ch.compression, ch.uncompressed_size, crc)
+        chunk = np.frombuffer(data, dtype=np.uint8)
+        idx_start = ch.chunk_start_offset + ch.chunk_length
+        bio.seek(idx_start)
+        index = bio.read(ch.message_index_length)
+        for cid in ids:
+            o = ch.message_index_offsets[cid] - idx_start
+            if index[o] != 0x07:
+                raise BagError(f'bad MCAP message index at offset {idx_start + o}')
+            n_bytes = struct.unpack_from('<I', index, o + 11)[0]
+            pairs = np.frombuffer(index, dtype='<u8', count=n_bytes // 8, offset=o + 15).reshape(-1, 2)
+            offs = pairs[:, 1].astype(np.int64)
+            if offs.size == 0:
+                continue
+            if offs.max() + 31 > chunk.size:
+                raise BagError('MCAP message index points past its chunk')
+            rec_len = chunk[offs[:, None] + np.arange(1, 9)].copy().view('<u8').reshape(-1).astype(np.int64)
+            dlen = rec_len - 22
+            start = offs + 31
+            if np.any(dlen < 0) or np.any(start + dlen > chunk.size):
+                raise BagError('MCAP message record exceeds its chunk')
+            conn = by_id[cid]
+            acc = accs[conn.topic]
+            counts[conn.topic] = counts.get(conn.topic, 0) + int(offs.size)
+            for length in np.unique(dlen):
+                sel = start[dlen == length]
+                if acc.msgtype == FS:
+                    for s0 in sel:
+                        acc.add_raw(bytes(chunk[s0:s0 + length]))
+                else:
+                    acc.add_rows(chunk[sel[:, None] + np.arange(length)])
+
+
+def _sqlite_fast(storage, conns, accs: dict, counts: dict) -> None:
+    """Read wanted messages of a rosbag2 sqlite3 file, a batch of rows at a time."""
+    for conn in conns:
+        acc = accs[conn.topic]
+        cur = storage.dbconn.execute('SELECT data FROM messages WHERE topic_id = ?', (conn.id,))
+        while True:
+            batch = [bytes(r[0]) for r in itertools.islice(cur, _BATCH)]
+            if not batch:
+                break
+            counts[conn.topic] = counts.get(conn.topic, 0) + len(batch)
+            if acc.msgtype == FS:
+                for raw in batch:
+                    acc.add_raw(raw)
+                continue
+            lens = np.fromiter(map(len, batch), dtype=np.int64, count=len(batch))
+            for length in np.unique(lens):
+                sel = batch if lens[0] == lens[-1] == length and np.all(lens == length) else [
+                    batch[i] for i in np.flatnonzero(lens == length)]
+                acc.add_rows(np.frombuffer(b''.join(sel), dtype=np.uint8).reshape(len(sel), int(length)))
+
+
 def read_run(path: str | Path) -> RunData:
     """Read the topics of :data:`TOPICS` from the bag folder ``path``.
+
+    Indexed MCAP files and sqlite3 files are read directly (see :func:`_mcap_fast`); anything
+    else (unindexed MCAP, per-message compression) through rosbags' generic reader.
 
     Raises:
         BagError: the bag cannot be opened or read (missing, truncated, corrupt).
@@ -293,30 +405,36 @@ def read_run(path: str | Path) -> RunData:
         raise BagError(_why(err)) from err
     try:
         store = _typestore(reader.connections)
-        conns = [c for c in reader.connections if c.topic in TOPICS and c.msgtype == TOPICS[c.topic][1]]
-        raws: dict[str, list] = {c.topic: [] for c in conns}
-        parts: dict[str, list] = {c.topic: [] for c in conns}
-        laws: dict[str, str] = {}
-        for conn, bag_ts, raw in reader.messages(connections=conns):
-            box = raws[conn.topic]
-            box.append((bag_ts, raw) if conn.msgtype == FS else raw)
-            run.counts[conn.topic] = run.counts.get(conn.topic, 0) + 1
-            if len(box) >= _BATCH and conn.msgtype != FS:
-                s = decode_stamped(conn.msgtype, box, store)
-                parts[conn.topic].append((s.t, s.fields))
-                laws[conn.topic] = laws.get(conn.topic) or s.law
-                box.clear()
-        for topic, box in raws.items():
-            msgtype = TOPICS[topic][1]
-            if msgtype == FS:
-                run.faults = _fault_rows(box, store)
+        wanted = {c.topic for c in reader.connections
+                  if c.topic in TOPICS and c.msgtype == TOPICS[c.topic][1]}
+        accs = {t: _Accum(TOPICS[t][1], store) for t in wanted}
+        faults: list = []
+        storages = getattr(reader.storage, 'storages', None)
+        generic = storages is None or reader.storage.metadata.compression_mode == 'message'
+        if not generic:
+            for st in storages:
+                conns = [c for c in st.connections if c.topic in wanted and c.msgtype == TOPICS[c.topic][1]]
+                if isinstance(st, McapReader) and st.chunks:
+                    _mcap_fast(st, conns, accs, run.counts)
+                elif isinstance(st, Sqlite3Reader):
+                    _sqlite_fast(st, conns, accs, run.counts)
+                else:
+                    for conn, bag_ts, raw in st.messages(conns):
+                        accs[conn.topic].add_raw(raw)
+                        run.counts[conn.topic] = run.counts.get(conn.topic, 0) + 1
+        else:
+            conns = [c for c in reader.connections if c.topic in wanted]
+            for conn, bag_ts, raw in reader.messages(connections=conns):
+                accs[conn.topic].add_raw(raw)
+                run.counts[conn.topic] = run.counts.get(conn.topic, 0) + 1
+        for topic, acc in accs.items():
+            if acc.msgtype == FS:
+                faults = _fault_rows([r for rows in acc.rows.values() for r in rows], store)
                 continue
-            if box:
-                s = decode_stamped(msgtype, box, store)
-                parts[topic].append((s.t, s.fields))
-                laws[topic] = laws.get(topic) or s.law
-            if parts[topic]:
-                run.series[TOPICS[topic][0]] = _concat(parts[topic], laws.get(topic, ''))
+            s = acc.series()
+            if len(s):
+                run.series[TOPICS[topic][0]] = s
+        run.faults = faults
     except BagError:
         raise
     except Exception as err:  # noqa: BLE001 - corrupt data surfaces as many exception types

@@ -176,3 +176,41 @@ def test_core_is_pure():
     code = ('import sys, heli_score.metrics, heli_score.bagio, heli_score.score, heli_score.report; '
             'assert "rclpy" not in sys.modules')
     subprocess.run([sys.executable, '-c', code], check=True, timeout=60)
+
+
+def test_many_chunks_match_generic_reader(tmp_path):
+    """The vectorised MCAP path over many chunks equals rosbags' own reader + typestore."""
+    from rosbags.highlevel import AnyReader
+
+    from heli_record.bag import BagSink
+    from heli_score.bagio import read_run
+    sink = BagSink(tmp_path / 'b', 'mcap', STORE)
+    for i, (topic, msgtype, ts, msg) in enumerate(_run_messages()):
+        if topic not in sink.connections:
+            sink.add_topic(topic, msgtype)
+        sink.write(topic, ts, STORE.serialize_cdr(msg, msgtype))
+        if i % 4 == 3:
+            sink.flush()
+    sink.close()
+    run = read_run(tmp_path / 'b')
+    with AnyReader([tmp_path / 'b']) as r:
+        truth = [r.deserialize(d, c.msgtype) for c, _, d in r.messages()
+                 if c.topic == '/heli/ground_truth']
+    want = [[m.position[list(m.name).index(j)] for j in ('pitch', 'yaw')] for m in truth]
+    np.testing.assert_array_equal(run.series['truth'].fields['position'], want)
+    assert run.counts['/heli/controller_state'] == N
+
+
+def test_definitions_missing_falls_back_to_msg_files(tmp_path):
+    """A bag without embedded definitions still decodes (heli_interfaces .msg as fallback)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    path = tmp_path / 'nodefs'
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns = {}
+        for topic, msgtype, ts, msg in _run_messages():
+            if topic not in conns:
+                conns[topic] = w.add_connection(topic, msgtype, msgdef='', rihs01='RIHS01_' + '0' * 64)
+            w.write(conns[topic], ts, STORE.serialize_cdr(msg, msgtype))
+    res = score_bag(path)
+    assert res['axes']['pitch']['truth']['ISE'] == pytest.approx(0.25)
+    assert res['fault']['id'] == 3
