@@ -1,0 +1,247 @@
+"""Batched closed loop: many runs of plant + controller + faults stepped together (pure NumPy).
+
+One call of :func:`simulate_batch` steps ``B`` closed loops at once, arrays ``(B, 2)`` and
+``(B, 4)``, with the same code the ROS graph runs, in the graph's order per sample ``k``
+(``t_k = k·T_s``, SPEC 2 lockstep protocol):
+
+1. encoder reading ``y_k = quantize([θ, ψ])`` (:func:`heli_sim_node.model.quantize`, as the sim);
+2. sensor faults (:class:`heli_fault_injector.faults.FaultSet` ``measure``, as the injector);
+3. the controller (:class:`heli_smc_controller.core.ControllerCore` ``update``: differentiator,
+   reference at ``t_k``, law, saturation to the nominal limits, as the controller node);
+4. actuator faults (``FaultSet.actuate``), component faults (``FaultSet.damping``: the damping the
+   injector sets on the sim, effective from the step that starts at ``t_k``);
+5. the plant's own saturation and ``substeps`` RK4 steps of eqs 7–15 to ``t_{k+1}``
+   (:func:`heli_sim_node.model.rk4_step`, as :class:`heli_sim_node.plant.Plant`).
+
+The runs of a batch may differ in their plant parameters (every :class:`HeliParams` field may
+have shape ``(B,)``) and in their faults: the batch is split into contiguous :class:`FaultGroup`
+row ranges, each with a fault set whose magnitudes may themselves be per-run arrays ``(n, 2)``
+(how a magnitude sweep runs its whole grid in one batch).
+
+References
+----------
+The paper (``shared/paper``): eqs 7–15 (plant), 17 (sensor bias), 18 (actuator loss),
+20–32 (control), 49–50 (damping change).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any, Mapping, NamedTuple, Sequence
+
+import numpy as np
+
+from heli_fault_injector.faults import FaultError, FaultSet, FaultSpec, check_component_range
+from heli_sim_node.model import HeliParams, quantize, rk4_step, saturate
+
+__all__ = ['BatchError', 'FaultGroup', 'BatchResult', 'make_fault_set', 'simulate_batch',
+           'broadcast_params', 'samples', 'BATCHABLE']
+
+#: Fault models that act on a batch exactly as on one run (stateless, or holding one value per
+#: run). Noise and dropout draw one random number per message for the whole batch, so they
+#: cannot be batched faithfully and are refused.
+BATCHABLE = {('sensor', 'additive'), ('sensor', 'multiplicative'), ('sensor', 'drift'),
+             ('sensor', 'frozen'), ('actuator', 'additive'), ('actuator', 'multiplicative'),
+             ('actuator', 'stuck'), ('component', 'additive'), ('component', 'multiplicative')}
+
+
+class BatchError(ValueError):
+    """A batch that cannot be run as asked; the message says why."""
+
+
+@dataclass
+class FaultGroup:
+    """Runs ``rows`` of a batch and the faults they get.
+
+    Attributes:
+        name: label (e.g. the scenario's fault name).
+        rows: contiguous row range of the batch.
+        faults: the fault set of these runs (magnitudes (2,) or (rows, 2)).
+    """
+
+    name: str
+    rows: slice
+    faults: FaultSet
+
+    @property
+    def size(self) -> int:
+        return self.rows.stop - self.rows.start
+
+
+class BatchResult(NamedTuple):
+    """Time series of a batch, time on the first axis (``n`` samples ``t_k = k·T_s``).
+
+    Attributes:
+        t: shape (n,), s.
+        r: shape (n, 2), reference [θ_d, ψ_d], rad.
+        theta: shape (n, B, 2), true angles at ``t_k``, rad.
+        y: shape (n, B, 2), measured angles the controller saw (after sensor faults), rad.
+        u: shape (n, B, 2), the controller's saturated command, V.
+        saturated: shape (B, 2), samples at which the raw command was beyond its limit.
+        diverged: shape (B,), a run produced a non-finite measurement (kept running at y = 0).
+        x_end: shape (B, 4), state at ``t_n``.
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    theta: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    saturated: np.ndarray
+    diverged: np.ndarray
+    x_end: np.ndarray
+
+
+def broadcast_params(p: HeliParams, size: int) -> HeliParams:
+    """``p`` with every field as a float array of shape ``(size,)``."""
+    return HeliParams(**{k: np.broadcast_to(np.asarray(v, dtype=float), (size,)).copy()
+                         for k, v in p.as_dict().items()})
+
+
+def _damping(p: HeliParams, size: int) -> np.ndarray:
+    return np.stack([np.broadcast_to(np.asarray(p.b_p, dtype=float), (size,)),
+                     np.broadcast_to(np.asarray(p.b_y, dtype=float), (size,))], axis=-1)
+
+
+def make_fault_set(faults: Sequence[Mapping[str, Any]], size: int, v_max: Sequence[float],
+                   nominal_damping=None, magnitudes=None) -> FaultSet:
+    """A :class:`FaultSet` for ``size`` runs, every fault validated as the injector validates it.
+
+    Args:
+        faults: fault mappings (target, model, magnitude, start, duration, seed), as a scenario
+            file's ``faults:`` entries.
+        size: runs of the group.
+        v_max: ``[V_p, V_y]``, V (actuator additive scale, the injector's ``v_max``).
+        nominal_damping: ``[B_p, B_y]`` per run, shape (size, 2) or (2,), N·m·s/rad: the component
+            additive range ``Φ >= −B_nom`` is checked against it.
+        magnitudes: None, or shape (size, 2): per-run magnitudes replacing those of ``faults``
+            (a sweep over the magnitude of one fault).
+
+    Raises:
+        BatchError: a model that cannot be batched (noise, dropout), or a fault the injector
+            would refuse (the :class:`FaultError` message is kept).
+    """
+    fs = FaultSet(v_max)
+    mags = None if magnitudes is None else np.asarray(magnitudes, dtype=float).reshape(size, 2)
+    for f in faults:
+        try:
+            spec = FaultSpec.create(f['target'], f['model'], f['magnitude'], f.get('start', 0.0),
+                                    f.get('duration', 0.0), f.get('seed', 0))
+        except (FaultError, KeyError) as err:
+            raise BatchError(f'fault {dict(f)}: {err}') from err
+        if (spec.target, spec.model) not in BATCHABLE:
+            msg = (f'{spec.target} {spec.model} faults draw per message and cannot be batched; '
+                   f'batchable models: {", ".join(" ".join(m) for m in sorted(BATCHABLE))}')
+            raise BatchError(msg)
+        if mags is not None:
+            for row in np.unique(mags, axis=0):  # every distinct magnitude as the injector checks it
+                try:
+                    FaultSpec.create(spec.target, spec.model, row.tolist(), spec.start, spec.duration,
+                                     spec.seed)
+                except FaultError as err:
+                    raise BatchError(f'fault {dict(f)} with magnitude {row.tolist()}: {err}') from err
+            spec = replace(spec, magnitude=mags)  # per-run magnitudes: Fault._mag has shape (size, 2)
+        if (spec.target, spec.model) == ('component', 'additive') and nominal_damping is not None:
+            phi = np.broadcast_to(np.asarray(spec.magnitude, dtype=float), (size, 2))
+            b_nom = np.broadcast_to(np.asarray(nominal_damping, dtype=float), (size, 2))
+            bad = np.any(phi < -b_nom, axis=-1)
+            if np.any(bad):
+                i = int(np.argmax(bad))
+                probe = FaultSpec.create('component', 'additive', phi[i].tolist())
+                try:
+                    check_component_range(probe, b_nom[i].tolist())
+                except FaultError as err:
+                    raise BatchError(f'run {i}: {err}') from err
+        fs.add(spec, require_nominal=False)
+    return fs
+
+
+def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, substeps: int,
+                   counts_per_rev: Sequence[float] | None, groups: Sequence[FaultGroup] = (),
+                   size: int | None = None, x0=None) -> BatchResult:
+    """Run ``B`` closed loops for ``t_end`` seconds from rest at the origin (or ``x0``).
+
+    Args:
+        plant: true plant parameters; fields scalars or shape (B,).
+        core: the controller (:func:`heli_smc_controller.core.build_core`); reset here.
+        t_end: duration, s; ``round(t_end · rate_hz)`` samples.
+        rate_hz: control rate, Hz (the sim's ``rate_hz``).
+        substeps: RK4 steps per sample (the sim's ``substeps``).
+        counts_per_rev: encoder counts [pitch, yaw] (the sim's ``encoder.*``), None: exact angles.
+        groups: fault groups (disjoint row ranges); rows in no group run fault-free.
+        size: B; default: the largest of the groups' ends and the parameter arrays' lengths.
+        x0: initial state, shape (4,) or (B, 4), rad and rad/s.
+
+    Returns:
+        :class:`BatchResult`.
+
+    Raises:
+        BatchError: overlapping groups, or a batch size that does not fit the parameters.
+    """
+    lengths = [np.size(v) for v in plant.as_dict().values()] + [g.rows.stop for g in groups]
+    b = int(size if size is not None else max(lengths + [1]))
+    if any(n not in (1, b) for n in (np.size(v) for v in plant.as_dict().values())):
+        raise BatchError(f'plant parameters must be scalars or shape ({b},)')
+    taken = np.zeros(b, dtype=bool)
+    for g in groups:
+        if g.rows.start < 0 or g.rows.stop > b or np.any(taken[g.rows]):
+            raise BatchError(f'fault group {g.name!r} rows {g.rows} overlap or exceed the batch of {b}')
+        taken[g.rows] = True
+    period_ns = int(round(1e9 / rate_hz))
+    dt = period_ns * 1e-9
+    n = int(round(t_end / dt))
+    p0 = broadcast_params(plant, b)
+    b_nom = _damping(p0, b)
+    x = np.zeros((b, 4)) if x0 is None else np.array(np.broadcast_to(x0, (b, 4)), dtype=float)
+    counts = None if counts_per_rev is None else np.asarray(counts_per_rev, dtype=float)
+    sensor = [g for g in groups if g.faults.has_target('sensor')]
+    actuator = [g for g in groups if g.faults.has_target('actuator')]
+    component = [g for g in groups if g.faults.has_target('component')]
+    theta = np.empty((n, b, 2))
+    ys = np.empty((n, b, 2))
+    us = np.empty((n, b, 2))
+    refs = np.empty((n, 2))
+    sat = np.zeros((b, 2), dtype=np.int64)
+    diverged = np.zeros(b, dtype=bool)
+    core.reset()
+    p, active = p0, None
+    for k in range(n):
+        t = (k * period_ns) * 1e-9
+        y = quantize(x[:, :2], counts) if counts is not None else np.array(x[:, :2])
+        for g in sensor:
+            ym = g.faults.measure(t, y[g.rows])
+            if ym is None:  # pragma: no cover - dropout is refused by make_fault_set
+                raise BatchError('a dropout fault dropped a batched measurement')
+            y[g.rows] = ym
+        bad = ~np.all(np.isfinite(y), axis=-1)
+        if np.any(bad):
+            diverged |= bad
+            y[bad] = 0.0
+        out = core.update(t, y)
+        u = out.u
+        if actuator:
+            u = np.array(u)
+            for g in actuator:
+                u[g.rows] = g.faults.actuate(t, out.u[g.rows])
+        if component:
+            key = tuple(g.faults.active_ids(t) for g in component)
+            if key != active:
+                damp = b_nom.copy()
+                for g in component:
+                    damp[g.rows] = g.faults.damping(t, b_nom[g.rows])
+                p = p0.replace(b_p=damp[:, 0], b_y=damp[:, 1])
+                active = key
+        applied = saturate(p, u)
+        theta[k] = x[:, :2]
+        ys[k] = y
+        us[k] = out.u
+        refs[k] = out.r[0]
+        sat += out.saturated
+        x = rk4_step(p, x, applied, dt, substeps=substeps)
+    t = (np.arange(n) * period_ns) * 1e-9
+    return BatchResult(t, refs, theta, ys, us, sat, diverged, x)
+
+
+def samples(t_end: float, rate_hz: float) -> int:
+    """Samples of a run: ``round(t_end · rate_hz)`` at the integer-ns period of the sim."""
+    return int(round(t_end / (int(round(1e9 / rate_hz)) * 1e-9)))
+

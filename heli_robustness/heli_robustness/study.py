@@ -1,0 +1,470 @@
+"""Monte-Carlo robustness study and fault-magnitude sweeps on the batched closed loop (pure NumPy).
+
+Inputs come from their owners, never copied: the true plant, rate, substeps and encoders from
+``heli_sim_node/config/sim.yaml``; gains, differentiator and reference from
+``heli_smc_controller/config/controller.yaml`` (as the controller node loads them); the faults
+from the scenario file's ``faults:`` section (``config/scenarios/paper.yaml``); the study's own
+settings from ``heli_robustness/config/robustness.yaml``.
+
+Criterion ("within the bound", "tolerates"): a run is **within the bound** when
+``|e_i(t)| < bound`` on both axes for every sample of the window ``[window_start, window_end]``
+(default 30 s to the end, after the 25 s fault's transient), and it **diverged** when
+``|e_i| > divergence`` at any time or the state became non-finite. ``e`` is the error on the
+true angle (``r − θ``), except for the sweep of *sensor* faults, which uses the measured error
+(``r − y``): no output-feedback law can reject a sensor bias, whose true error is the bias
+itself (SPEC 7.4), so on the truth every law "fails" at ``b = bound`` by construction. A law
+**tolerates** magnitude ``m`` (``[m, m]``, both axes) on the nominal plant when that run is
+within the bound and did not diverge; the reported tolerance is the largest grid magnitude
+below which every grid point is tolerated (then refined on a second grid).
+
+Remarks 1–3 of the paper (eqs 43–52) bound the switching gain ξ against the fault's term in the
+sliding dynamics; :func:`predicted_tolerance` inverts them for the gains in use (see its doc).
+
+References
+----------
+The paper (``shared/paper``): Remarks 1–3 (section 4.4), eqs 11–14 (J, q), 17, 18, 49–50.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from heli_common.params import package_defaults
+from heli_score import metrics
+from heli_sim_node.model import HeliParams, generalized_forces, inertia, input_matrix
+from heli_sim_node.plant import plant_params
+from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
+from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
+from heli_robustness.perturb import draw_plants
+
+__all__ = ['Setup', 'load_config', 'load_setup', 'run_montecarlo', 'run_sweeps', 'sweep_thresholds',
+           'threshold_from_grid', 'predicted_tolerance', 'criterion', 'METRICS', 'AXES']
+
+METRICS = ('ISE', 'IAE', 'ITSE', 'ITAE')
+AXES = ('pitch', 'yaw')
+NODE_NAME = 'heli_montecarlo'
+
+Progress = Callable[[str], None]
+
+
+def load_config(path: str | os.PathLike | None = None) -> dict[str, Any]:
+    """The study settings (flattened): ``robustness.yaml`` defaults, or the file ``path``."""
+    if path is None:
+        return package_defaults('heli_robustness', 'robustness.yaml', NODE_NAME)
+    from heli_common.params import load_params_file
+    cfg = package_defaults('heli_robustness', 'robustness.yaml', NODE_NAME)
+    cfg.update(load_params_file(path, NODE_NAME))
+    return cfg
+
+
+def find_scenario(name: str) -> Path:
+    """A scenario path: as given, else relative to ``$HELI_FTC_ROOT`` (set by ``env.sh``).
+
+    Raises:
+        FileNotFoundError: neither exists.
+    """
+    p = Path(name)
+    if p.is_file():
+        return p
+    root = os.environ.get('HELI_FTC_ROOT')
+    if root and not p.is_absolute() and (Path(root) / p).is_file():
+        return Path(root) / p
+    raise FileNotFoundError(f'scenario {name!r} not found (looked in the current folder'
+                            + (f' and {root}' if root else '; HELI_FTC_ROOT unset') + ')')
+
+
+@dataclass
+class Setup:
+    """Everything a batch needs, read from the owners' config files.
+
+    Attributes:
+        plant: nominal true plant (sim.yaml ``model.*`` and ``damping.*``).
+        controller: the controller's flattened parameters (controller.yaml).
+        rate_hz, substeps, counts: the sim's sample rate, RK4 substeps and encoder counts.
+        faults: fault name -> list of fault mappings (the scenario's ``faults:``).
+        scenario: path of the scenario file.
+    """
+
+    plant: HeliParams
+    controller: dict[str, Any]
+    rate_hz: float
+    substeps: int
+    counts: tuple[float, float]
+    faults: dict[str, list[dict[str, Any]]]
+    scenario: str
+
+    @property
+    def v_max(self) -> list[float]:
+        return [float(self.plant.v_max_p), float(self.plant.v_max_y)]
+
+
+def load_setup(scenario: str | os.PathLike) -> Setup:
+    """Read the sim, controller and scenario files (see module doc)."""
+    from heli_experiment.scenario import load_scenario
+    sim = sim_defaults()
+    path = find_scenario(str(scenario))
+    _, cases = load_scenario(path)
+    faults: dict[str, list[dict[str, Any]]] = {}
+    for c in cases:
+        faults.setdefault(c.fault, c.faults)
+    faults.setdefault('none', [])
+    return Setup(plant=plant_params(sim), controller=controller_defaults(),
+                 rate_hz=float(sim['rate_hz']), substeps=int(sim['substeps']),
+                 counts=(float(sim['encoder.counts_pitch']), float(sim['encoder.counts_yaw'])),
+                 faults=faults, scenario=str(path))
+
+
+# -- criterion and per-run metrics ---------------------------------------------------------------
+def criterion(t: np.ndarray, e: np.ndarray, *, bound: float, window_start: float,
+              window_end: float, divergence: float) -> dict[str, np.ndarray]:
+    """Within-bound and divergence flags of runs.
+
+    Args:
+        t: shape (n,), s.
+        e: shape (n, B, 2), error, rad.
+        bound: rad; window_start, window_end: s (window_end <= 0: end of the run);
+        divergence: rad.
+
+    Returns:
+        ``{'within': (B,) bool, 'diverged': (B,) bool, 'max_window': (B, 2) max |e| in the window}``.
+    """
+    end = t[-1] if window_end <= 0 else window_end
+    w = (t >= window_start) & (t <= end + 1e-12)
+    ae = np.abs(e)
+    if np.any(w):
+        mx = np.max(ae[w], axis=0)
+    else:
+        mx = np.full(e.shape[1:], np.nan)
+    finite = np.all(np.isfinite(e), axis=(0, 2))
+    diverged = ~finite | np.any(np.nan_to_num(ae, nan=np.inf) > divergence, axis=(0, 2))
+    within = ~diverged & np.all(mx < bound, axis=-1)
+    return {'within': within, 'diverged': diverged, 'max_window': mx}
+
+
+def run_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-run metrics with :mod:`heli_score.metrics` (the scorer's own formulas).
+
+    Args:
+        t: shape (n,), s; e: shape (n, B, 2), rad; u: shape (n, B, 2), V.
+
+    Returns:
+        ``'<metric>'``: shape (B, 2) (ISE, IAE, ITSE, ITAE in seconds form, time from 0),
+        ``'total_variation'``: shape (B, 2), V.
+    """
+    b = e.shape[1]
+    out = {m: np.empty((b, 2)) for m in METRICS}
+    tv = np.empty((b, 2))
+    for i in range(b):
+        for j in range(2):
+            ints = metrics.error_integrals(t, e[:, i, j])
+            for m in METRICS:
+                out[m][i, j] = ints[m]
+            tv[i, j] = metrics.total_variation(u[:, i, j])
+    out['total_variation'] = tv
+    return out
+
+
+def _summary(a: np.ndarray) -> dict[str, float]:
+    a = np.asarray(a, dtype=float)
+    a = a[np.isfinite(a)]
+    if not a.size:
+        return {'median': None, 'p95': None, 'mean': None}
+    return {'median': float(np.median(a)), 'p95': float(np.percentile(a, 95)),
+            'mean': float(np.mean(a))}
+
+
+def _crit_kw(cfg: Mapping[str, Any]) -> dict[str, float]:
+    return {'bound': float(cfg['criterion.bound']), 'window_start': float(cfg['criterion.window_start']),
+            'window_end': float(cfg['criterion.window_end']),
+            'divergence': float(cfg['criterion.divergence'])}
+
+
+def _tile_params(p: HeliParams, reps: int) -> HeliParams:
+    return HeliParams(**{k: (np.tile(v, reps) if np.ndim(v) else v) for k, v in p.as_dict().items()})
+
+
+# -- Monte-Carlo ---------------------------------------------------------------------------------
+def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | None = None,
+                   keep_runs: bool = True) -> dict[str, Any]:
+    """N perturbed plants × each law × each fault (``study.*`` and ``criterion.*`` of ``cfg``).
+
+    The faults of one law are packed into batches of at most ``study.max_batch_runs`` runs; every
+    fault's rows hold the same N plants (common random numbers: differences between laws and
+    faults are not draw noise).
+
+    Returns:
+        ``{'settings', 'cells': {law: {fault: summary}}, 'runs': {law: {fault: per-run arrays}}
+        (if keep_runs), 'timing'}``.
+    """
+    progress = progress or (lambda _m: None)
+    n = int(cfg['study.runs'])
+    laws = list(cfg['study.laws'])
+    faults = list(cfg['study.faults'])
+    unknown = [f for f in faults if f not in setup.faults]
+    if unknown:
+        raise ValueError(f'faults {unknown} are not defined in {setup.scenario} '
+                         f'(defined: {", ".join(sorted(setup.faults))})')
+    plants, factors = draw_plants(setup.plant, n, float(cfg['study.spread']), int(cfg['study.seed']),
+                                  list(cfg['study.perturbed']))
+    per_batch = max(1, int(cfg['study.max_batch_runs']) // n)
+    packs = [faults[i:i + per_batch] for i in range(0, len(faults), per_batch)]
+    duration = float(cfg['study.duration'])
+    crit = _crit_kw(cfg)
+    cells: dict[str, dict[str, Any]] = {}
+    runs: dict[str, dict[str, Any]] = {}
+    timing = []
+    b_nom = np.stack([np.broadcast_to(plants.b_p, (n,)), np.broadcast_to(plants.b_y, (n,))], -1)
+    total = len(laws) * len(packs)
+    done = 0
+    t_all = time.perf_counter()
+    for law in laws:
+        core = build_core(setup.controller, law=law)
+        cells[law], runs[law] = {}, {}
+        for pack in packs:
+            groups = [FaultGroup(f, slice(i * n, (i + 1) * n),
+                                 make_fault_set(setup.faults[f], n, setup.v_max, nominal_damping=b_nom))
+                      for i, f in enumerate(pack)]
+            t0 = time.perf_counter()
+            res = simulate_batch(_tile_params(plants, len(pack)), core, t_end=duration,
+                                 rate_hz=setup.rate_hz, substeps=setup.substeps,
+                                 counts_per_rev=setup.counts, groups=groups, size=n * len(pack))
+            t_sim = time.perf_counter() - t0
+            for g in groups:
+                th, y, u = res.theta[:, g.rows], res.y[:, g.rows], res.u[:, g.rows]
+                e = res.r[:, None, :] - th
+                em = res.r[:, None, :] - y
+                c = criterion(res.t, e, **crit)
+                cm = criterion(res.t, em, **crit)
+                diverged = c['diverged'] | res.diverged[g.rows]
+                m = run_metrics(res.t, e, u)
+                sat = res.saturated[g.rows] / res.t.size
+                cell = {'runs': n, 'within_truth': float(np.mean(c['within'] & ~diverged)),
+                        'within_measured': float(np.mean(cm['within'] & ~diverged)),
+                        'diverged': float(np.mean(diverged)),
+                        'saturated_runs': float(np.mean(np.any(sat > 0, axis=-1))),
+                        'axes': {}}
+                for j, ax in enumerate(AXES):
+                    cell['axes'][ax] = {k: _summary(m[k][:, j]) for k in METRICS + ('total_variation',)}
+                    cell['axes'][ax]['saturated_fraction'] = _summary(sat[:, j])
+                    cell['axes'][ax]['max_error_window'] = _summary(c['max_window'][:, j])
+                cells[law][g.name] = cell
+                if keep_runs:
+                    runs[law][g.name] = {**{k: m[k] for k in METRICS + ('total_variation',)},
+                                         'saturated_fraction': sat, 'within_truth': c['within'] & ~diverged,
+                                         'within_measured': cm['within'] & ~diverged,
+                                         'diverged': diverged, 'max_error_window': c['max_window']}
+            timing.append({'law': law, 'faults': pack, 'runs': n * len(pack), 'samples': int(res.t.size),
+                           'simulate_s': t_sim, 'total_s': time.perf_counter() - t0})
+            done += 1
+            del res
+            progress(f'[montecarlo {done}/{total}] {law} × {", ".join(pack)}: {n * len(pack)} runs '
+                     f'in {timing[-1]["total_s"]:.1f} s (closed loop {t_sim:.1f} s); '
+                     f'{time.perf_counter() - t_all:.0f} s so far')
+    return {'settings': {'runs': n, 'spread': float(cfg['study.spread']), 'seed': int(cfg['study.seed']),
+                         'duration': duration, 'perturbed': list(cfg['study.perturbed']),
+                         'laws': laws, 'faults': faults, **crit},
+            'cells': cells, 'runs': runs if keep_runs else {}, 'factors': factors,
+            'timing': timing, 'wall_s': time.perf_counter() - t_all}
+
+
+# -- sweeps --------------------------------------------------------------------------------------
+def threshold_from_grid(grid: np.ndarray, ok: np.ndarray) -> dict[str, Any]:
+    """Largest tolerated magnitude on an increasing grid.
+
+    Returns:
+        ``{'tolerated': largest m with ok at every grid point <= m (None if ok[0] is False),
+        'first_fail': smallest failing m (None if all pass), 'monotone': no pass after a fail}``.
+    """
+    grid = np.asarray(grid, dtype=float)
+    ok = np.asarray(ok, dtype=bool)
+    fails = np.flatnonzero(~ok)
+    if fails.size == 0:
+        return {'tolerated': float(grid[-1]), 'first_fail': None, 'monotone': True}
+    i = int(fails[0])
+    return {'tolerated': float(grid[i - 1]) if i > 0 else None, 'first_fail': float(grid[i]),
+            'monotone': not bool(np.any(ok[i:]))}
+
+
+def sweep_thresholds(evaluate: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]],
+                     ranges: Mapping[str, float], points: int, refine: bool = True) -> dict[str, Any]:
+    """Grid search (then one refinement grid) for the largest tolerated magnitude of each fault.
+
+    Args:
+        evaluate: ``{fault: grid (m,)} -> {fault: ok (m,) bool}``; all faults in one call (one batch).
+        ranges: fault -> largest magnitude swept (grids run from 0).
+        points: grid points per round (>= 2).
+        refine: second grid strictly between the last tolerated and the first failing magnitude.
+
+    Returns:
+        fault -> ``{'tolerated', 'first_fail', 'monotone', 'grid', 'ok'}`` (grid and ok of both
+        rounds, sorted), resolution ``(hi/(points−1))/(points+1)`` after refinement.
+    """
+    if points < 2:
+        raise ValueError(f'sweep points must be >= 2, got {points}')
+    grids = {f: np.linspace(0.0, float(hi), int(points)) for f, hi in ranges.items()}
+    oks = evaluate(grids)
+    out = {}
+    for f in grids:
+        out[f] = {**threshold_from_grid(grids[f], oks[f]), 'grid': grids[f], 'ok': np.asarray(oks[f])}
+    if refine:
+        brackets = {f: r for f, r in out.items() if r['first_fail'] is not None and r['tolerated'] is not None}
+        if brackets:
+            g2 = {f: np.linspace(r['tolerated'], r['first_fail'], int(points) + 2)[1:-1]
+                  for f, r in brackets.items()}
+            ok2 = evaluate(g2)
+            for f, r in brackets.items():
+                grid = np.concatenate([r['grid'], g2[f]])
+                ok = np.concatenate([r['ok'], np.asarray(ok2[f], dtype=bool)])
+                order = np.argsort(grid, kind='stable')
+                grid, ok = grid[order], ok[order]
+                out[f] = {**threshold_from_grid(grid, ok), 'grid': grid, 'ok': ok}
+    return out
+
+
+def _xi_equivalent(law: str, values: Mapping[str, Any]) -> np.ndarray | None:
+    """ξ the Remarks compare with, per axis [pitch, yaw] (rad/s²), from the gains in use.
+
+    reaching_law, boundary_layer: ξ; paper_super_twisting: 1.1 ξ (the √ξ√|s| term vanishes on
+    the surface); super_twisting: z_max, the largest constant perturbation its integral state
+    can cancel (anti-windup bound); pid: None (no switching gain, the Remarks do not apply).
+    """
+    if law in ('reaching_law', 'boundary_layer'):
+        return np.asarray(values[f'{law}.xi'], dtype=float)
+    if law == 'paper_super_twisting':
+        return 1.1 * np.asarray(values['paper_super_twisting.xi'], dtype=float)
+    if law == 'super_twisting':
+        return np.asarray(values['super_twisting.z_max'], dtype=float)
+    return None
+
+
+def predicted_tolerance(law: str, fault: Sequence[Mapping[str, Any]], setup: Setup,
+                        operating_point: Sequence[float]) -> dict[str, Any]:
+    """Largest magnitude ``m`` (``[m, m]``) the paper's Remarks 1–3 allow for the gains in use.
+
+    Each Remark reads ``ξ_i > |δ_i|``, ``δ_i`` the fault's term in the sliding dynamics at the
+    operating point ``x* = [r_θ, r_ψ, 0, 0]`` (at rest on the reference), nominal model. With
+    ``δ_i = m · a_i`` the bound is ``m < min_i ξ_i / |a_i|``:
+
+    * sensor additive, Remark 1 (``ξ > |b/J|``, as printed; it is derived from eqs 41–42, the
+      dynamics-side drift SPEC 7.3 rejects): ``a_i = 1/J_i``;
+    * sensor multiplicative: Remark 1 with the bias ``b·r_i``: ``a_i = |r_i|/J_i``;
+    * actuator multiplicative, Remark 2 (``ξ > l |q/J|``): ``a_i = |q_i(x*)|/J_i``;
+    * actuator additive (Remark 2 re-derived for ``u_f = u − l V_max``): ``a = |K V_max|/J``;
+    * component, Remark 3 (``ξ > |Φ θ̇ / J|``): ``a_i = |ẋ_i|/J_i`` (× B_nom for the
+      multiplicative model, Φ = −φ B): θ̇ = ψ̇ = 0 at rest, so no bound (inf).
+
+    Returns:
+        ``{'bound': float or inf or None (law without ξ), 'remark': str, 'per_axis': [..]}``.
+    """
+    xi = _xi_equivalent(law, setup.controller)
+    if not fault:
+        return {'bound': None, 'remark': '', 'per_axis': None}
+    f = fault[0]
+    key = (f['target'], f['model'])
+    nom = HeliParams.from_mapping(setup.controller, prefix='model.')
+    x = np.array([operating_point[0], operating_point[1], 0.0, 0.0])
+    j = np.array(inertia(nom, x[0]), dtype=float)
+    q = np.abs(np.array(generalized_forces(nom, x), dtype=float))
+    if key == ('sensor', 'additive'):
+        a, remark = 1.0 / j, 'Remark 1: ξ > |b/J|'
+    elif key == ('sensor', 'multiplicative'):
+        a, remark = np.abs(x[:2]) / j, 'Remark 1 with b·r: ξ > |b r/J|'
+    elif key == ('actuator', 'multiplicative'):
+        a, remark = q / j, 'Remark 2: ξ > l|q/J|'
+    elif key == ('actuator', 'additive'):
+        kv = np.abs(input_matrix(nom) @ np.array(setup.v_max))
+        a, remark = kv / j, 'Remark 2 for u − l·V_max: ξ > l|K V_max/J|'
+    elif key[0] == 'component':
+        rates = np.abs(x[2:])
+        scale = np.array([float(nom.b_p), float(nom.b_y)]) if key[1] == 'multiplicative' else 1.0
+        a, remark = scale * rates / j, 'Remark 3: ξ > |Φ θ̇/J| (θ̇ = 0 at rest)'
+    else:
+        return {'bound': None, 'remark': f'no Remark for {key[0]} {key[1]}', 'per_axis': None}
+    if xi is None:
+        return {'bound': None, 'remark': remark + ' (no ξ: n/a)', 'per_axis': None}
+    with np.errstate(divide='ignore'):
+        per_axis = np.where(a > 0, xi / np.where(a > 0, a, 1.0), np.inf)
+    return {'bound': float(np.min(per_axis)), 'remark': remark,
+            'per_axis': [float(v) for v in per_axis]}
+
+
+def run_sweeps(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | None = None) -> dict[str, Any]:
+    """Largest tolerated magnitude of each fault for each law on the nominal plant.
+
+    Every law runs the grids of all faults in one batch per round (``sweep.points`` magnitudes
+    each, two rounds with ``sweep.refine``).
+
+    Returns:
+        ``{'settings', 'laws': {law: {fault: {'tolerated', 'first_fail', 'monotone', 'grid', 'ok',
+        'max_error' (per grid point, (m, 2)), 'criterion_error', 'predicted'}}}, 'wall_s'}``.
+    """
+    progress = progress or (lambda _m: None)
+    laws = list(cfg['study.laws'])
+    faults = [f for f in cfg['study.faults'] if setup.faults.get(f)]
+    ranges = {f: float(cfg[f'sweep.max.{f}']) for f in faults if f'sweep.max.{f}' in cfg}
+    missing = [f for f in faults if f not in ranges]
+    if missing:
+        raise ValueError(f'no sweep.max for faults {missing} (add sweep.max.<fault> to the config)')
+    for f in faults:
+        if len(setup.faults[f]) != 1:
+            raise ValueError(f'fault {f!r} is a list of {len(setup.faults[f])} faults; a sweep needs one')
+    crit = _crit_kw(cfg)
+    duration = float(cfg['study.duration'])
+    points = int(cfg['sweep.points'])
+    ref = np.asarray(setup.controller['reference.offset'], dtype=float) + \
+        np.asarray(setup.controller['reference.amplitude'], dtype=float)
+    out: dict[str, Any] = {}
+    t_all = time.perf_counter()
+    for li, law in enumerate(laws):
+        core = build_core(setup.controller, law=law)
+        errors: dict[str, list] = {f: [] for f in faults}
+
+        def evaluate(grids: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+            groups, start = [], 0
+            for f, g in grids.items():
+                m = np.repeat(np.asarray(g, dtype=float)[:, None], 2, axis=1)
+                groups.append(FaultGroup(f, slice(start, start + len(g)),
+                                         make_fault_set(setup.faults[f], len(g), setup.v_max,
+                                                        nominal_damping=[setup.plant.b_p, setup.plant.b_y],
+                                                        magnitudes=m)))
+                start += len(g)
+            t0 = time.perf_counter()
+            res = simulate_batch(setup.plant, core, t_end=duration, rate_hz=setup.rate_hz,
+                                 substeps=setup.substeps, counts_per_rev=setup.counts, groups=groups,
+                                 size=start)
+            oks = {}
+            for g in groups:
+                sensor = setup.faults[g.name][0]['target'] == 'sensor'
+                series = res.y if sensor else res.theta
+                e = res.r[:, None, :] - series[:, g.rows]
+                c = criterion(res.t, e, **crit)
+                oks[g.name] = c['within'] & ~res.diverged[g.rows]
+                errors[g.name].append((np.asarray(grids[g.name]), c['max_window'], c['diverged']))
+            progress(f'[sweep {li + 1}/{len(laws)}] {law}: {start} magnitudes in '
+                     f'{time.perf_counter() - t0:.1f} s')
+            return oks
+
+        found = sweep_thresholds(evaluate, ranges, points, bool(cfg['sweep.refine']))
+        out[law] = {}
+        for f, r in found.items():
+            grid = np.concatenate([g for g, _, _ in errors[f]])
+            mx = np.concatenate([m for _, m, _ in errors[f]])
+            dv = np.concatenate([d for _, _, d in errors[f]])
+            order = np.argsort(grid, kind='stable')
+            out[law][f] = {'tolerated': r['tolerated'], 'first_fail': r['first_fail'],
+                           'monotone': r['monotone'], 'grid': grid[order].tolist(),
+                           'ok': np.asarray(r['ok'], dtype=bool).tolist(),
+                           'max_error': mx[order].tolist(), 'diverged': dv[order].tolist(),
+                           'criterion_error': 'measured' if setup.faults[f][0]['target'] == 'sensor'
+                           else 'truth',
+                           'range': ranges[f],
+                           'predicted': predicted_tolerance(law, setup.faults[f], setup, ref)}
+    return {'settings': {**crit, 'points': points, 'refine': bool(cfg['sweep.refine']),
+                         'duration': duration, 'ranges': ranges, 'laws': laws, 'faults': faults},
+            'laws': out, 'wall_s': time.perf_counter() - t_all}
+
