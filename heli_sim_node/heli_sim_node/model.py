@@ -330,6 +330,10 @@ def linearize(p: HeliParams, x0, u0, eps: float = 1e-6):
 
 def saturate(p: HeliParams, u):
     """Clip voltages to ``±[V_p, V_y]`` (SPEC §3: ±24 V pitch, ±15 V yaw)."""
+    if np.shape(u) == (2,) and isinstance(p.v_max_p, (int, float)) \
+            and isinstance(p.v_max_y, (int, float)):  # one command: skip NumPy's overhead
+        up, uy = float(u[0]), float(u[1])
+        return np.array([min(max(up, -p.v_max_p), p.v_max_p), min(max(uy, -p.v_max_y), p.v_max_y)])
     u = np.asarray(u, dtype=float)
     lim = np.stack(np.broadcast_arrays(p.v_max_p, p.v_max_y), axis=-1)
     return np.clip(u, -lim, lim)

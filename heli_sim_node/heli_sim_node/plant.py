@@ -14,6 +14,7 @@ The paper (``shared/paper``): eqs 7–8 (motion), 9–14 (notation), 15 (state s
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -162,16 +163,14 @@ class Plant:
         Raises:
             ValueError: non-finite ``u`` or ``w`` (the caller filters bad input first).
         """
-        u = np.asarray(u, dtype=float)
-        if u.shape != (2,) or not np.all(np.isfinite(u)):
-            msg = f'voltages must be two finite numbers, got {u.tolist()}'
+        if len(u) != 2 or not (math.isfinite(u[0]) and math.isfinite(u[1])):
+            msg = f'voltages must be two finite numbers, got {list(u)}'
             raise ValueError(msg)
         if w is not None:
-            w = np.asarray(w, dtype=float)
-            if w.shape != (2,) or not np.all(np.isfinite(w)):
-                msg = f'torques must be two finite numbers, got {w.tolist()}'
+            if len(w) != 2 or not (math.isfinite(w[0]) and math.isfinite(w[1])):
+                msg = f'torques must be two finite numbers, got {list(w)}'
                 raise ValueError(msg)
-            if not np.any(w):
+            if w[0] == 0.0 and w[1] == 0.0:
                 w = None
         applied = saturate(self.params, u)
         if self.end_stops is None:
