@@ -1,0 +1,30 @@
+"""Score a finished case: ``metrics.json`` and its figures, from the case's bag (heli_score)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from heli_experiment.scenario import Case
+
+__all__ = ['score_case']
+
+
+def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dict:
+    """Read ``case_dir/bag`` once, write ``case_dir/metrics.json`` and the figures; return the dict.
+
+    Raises:
+        heli_score.bagio.BagError (a ValueError): the bag is unreadable or lacks topics.
+    """
+    from heli_score.bagio import read_run
+    from heli_score.score import score_run
+    run = read_run(case_dir / 'bag')
+    metrics = score_run(run, case.name)
+    metrics['scenario_fault'] = case.fault
+    metrics['scenario_faults'] = case.faults
+    metrics['mode'] = case.mode
+    metrics['params'] = case.params
+    (case_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=False))
+    if plots_dir is not None:
+        from heli_score.plots import plot_run
+        plot_run(run, plots_dir, case.name)
+    return metrics
