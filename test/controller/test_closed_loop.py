@@ -7,18 +7,18 @@ import pytest
 
 from heli_sim_node.model import HeliParams
 from heli_smc_controller.closed_loop import simulate
-from heli_smc_controller.core import (BadMeasurement, build_core, controller_defaults,
-                                      sim_defaults)
+from heli_smc_controller.core import BadMeasurement, build_core, controller_defaults, sim_plant
 from heli_smc_controller.laws import SuperTwisting
 
-COUNTS = (4096, 8192)            # SPEC section 3: encoder counts per revolution [pitch, yaw]
+PLANT, COUNTS = sim_plant()      # heli_sim_node/config/sim.yaml, as the sim builds it
 TARGET = np.array([1.0, 2.0])    # the paper's setpoint, rad
 SMC_LAWS = ['reaching_law', 'paper_super_twisting', 'super_twisting', 'boundary_layer']
 
 
 @pytest.fixture(scope='module')
 def plant() -> HeliParams:
-    return HeliParams.from_mapping(sim_defaults(), prefix='model.')
+    assert COUNTS == (4096, 8192)    # SPEC section 3 encoders
+    return PLANT
 
 
 @pytest.fixture(scope='module')
