@@ -100,6 +100,7 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     window = js[n0:]
     times = js_times[n0:]
     rate = (len(window) - 1) / (times[-1] - times[0])
+    print(f'joint_states rate {rate:.2f} Hz over {len(window)} samples')
     assert 190.0 < rate < 210.0, rate
     stamps = np.array([stamp_ns(m) for m in window])
     assert np.all(np.diff(stamps) == T_S_NS)  # plant time, no gaps
@@ -119,6 +120,8 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     for k in range(first, len(st)):
         x = model.rk4_step(p, x, ge[k], 0.005, substeps=20)
         worst = max(worst, float(np.max(np.abs(x[:2] - gp[k]))))
+    print(f'realtime ground truth vs 20-substep RK4: worst {worst:.2e} rad over '
+          f'{(len(st) - first) * 0.005:.2f} s')
     assert worst < 1e-3, worst
     assert abs(gp[-1, 0] - gp[first, 0]) > 0.1  # it did move
     # encoder reading is the quantised truth of the same sample
@@ -149,9 +152,15 @@ def test_realtime_does_not_fall_behind_and_counts_missed_periods(graph, probe):
     assert probe.spin_until(lambda: missed and missed[-1].data >= before + 60, 10.0), \
         [m.data for m in missed]
     probe.spin_for(1.0)
-    # plant time in step with the wall clock: (stamp - first stamp) vs (receive time - first receive)
-    lag = (recv[-1] - recv[0]) - (stamp_ns(js[-1]) - stamp_ns(js[0])) * 1e-9
-    assert abs(lag) < 0.05, lag
+    print(f'missed periods after a 0.4 s stall: {missed[-1].data - before}')
+    # plant time in step with the wall clock: the offset receive time - stamp, at its minimum
+    # (least queueing on the probe's side), is the same after the stall as before it; a sim that
+    # silently fell behind would lag by the whole stall (0.4 s)
+    offset = np.array(recv) - np.array([stamp_ns(m) for m in js]) * 1e-9
+    late = np.array(recv) > recv[-1] - 0.5
+    lag = float(offset[late].min() - offset[:20].min())
+    print(f'plant time lag behind wall after catching up: {lag * 1e3:.1f} ms')
+    assert abs(lag) < 0.1, lag
     assert sim.stop() == 0
     out = sim.output()
     assert 'missed periods:' in out and 'late by' in out
@@ -265,6 +274,7 @@ def test_lockstep_constant_voltages_follow_eqs_7_8(graph, probe):
     for k in range(1, 601):
         x = model.rk4_step(p, x, u, 0.005, substeps=20)
         err.append(float(np.max(np.abs(x[:2] - gp[k]))))
+    print(f'lockstep ground truth vs 20-substep RK4: worst {max(err):.2e} rad over 3 s')
     assert max(err) < 1e-3, max(err)
     assert np.all(np.abs(gp[-1]) > 0.3)
     assert sim.alive()  # exit_at_stop false: stays up, stepping stopped
