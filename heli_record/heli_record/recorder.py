@@ -139,7 +139,11 @@ class Recorder(Node):
         self._timers = []
         total = sum(self.counts.values())
         per_topic = ', '.join(f'{t}: {n}' for t, n in sorted(self.counts.items()))
-        self.get_logger().info(f'closed {self.output}: {total} messages ({per_topic or "no topics"})')
+        line = f'closed {self.output}: {total} messages ({per_topic or "no topics"})'
+        if self.context.ok():
+            self.get_logger().info(line)
+        else:   # after Ctrl-C/SIGTERM the context is gone: rosout would complain
+            print(f'[INFO] [heli_record]: {line}', file=sys.stderr, flush=True)
         return self.counts
 
     def close(self) -> None:

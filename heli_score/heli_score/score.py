@@ -15,8 +15,9 @@ stamp of the first ``/heli/fault_state`` listing it (a start in the past means "
 ``measured_samples_post_fault`` hold the same integrals over t ≥ t_fault with t and k still
 counted from the run's start, so whole = before + after.
 
-Step metrics: on the truth from t₀ until the fault (or until the reference first changes, for a
-moving reference), target = the initial reference. Chattering: on ``/heli/voltage_cmd`` (the
+Step metrics: on the truth from t₀ until the fault, cut where the reference first moves against
+the initial error r₀ − y₀ (a square wave's first switch); the target is the reference at the window's end,
+so a step and a smoothed (pre-filtered) step are both handled. Chattering: on ``/heli/voltage_cmd`` (the
 controller's output; ``/heli/motor_voltages`` if absent); saturated where the controller's raw
 command differs from the saturated one (``controller_state``), else where |u| reaches the limit.
 
@@ -66,6 +67,24 @@ def _pair(ta: np.ndarray, tb: np.ndarray, min_fraction: float):
     ib = np.searchsorted(tb, ta, side='right') - 1
     keep = ib >= 0
     return np.flatnonzero(keep), ib[keep]
+
+
+def _monotone_end(r: np.ndarray, direction: float, eps: float = 1e-12) -> int:
+    """Length of the leading part of ``r`` that never moves against ``direction``.
+
+    ``direction`` is the sign of the initial error r₀ − y₀ (the way the step goes); 0 (an initial
+    error below 1 % of the reference, e.g. a recording that began mid-run) takes the reference's
+    first move.
+    """
+    d = np.diff(r)
+    moving = np.flatnonzero(np.abs(d) > eps)
+    if not moving.size:
+        return int(r.size)
+    if direction == 0:
+        direction = np.sign(d[moving[0]])
+    back = np.flatnonzero(np.sign(d) == -direction)
+    back = back[np.abs(d[back]) > eps]
+    return int(back[0]) + 1 if back.size else int(r.size)
 
 
 def fault_start_ns(run: RunData) -> int | None:
@@ -146,16 +165,17 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
                 post = stamps >= tf
                 entry[f'{label}_post_fault'] = metrics.error_integrals(t[post], e[post])
                 entry[f'{label}_samples_post_fault'] = metrics.error_sums(k[post], e[post])
-        # step metrics: truth before the fault and while the reference keeps its first value
-        r0 = ref_truth[0, j]
+        # step metrics: truth before the fault, while the reference moves one way (a step or a
+        # smoothed step); the target is the reference where that window ends
         end = t_ns.size
         if tf is not None:
             end = int(np.searchsorted(t_ns, tf, side='left'))
-        moved = np.flatnonzero(np.abs(ref_truth[:end, j] - r0) > 1e-12)
-        if moved.size:
-            end = int(moved[0])
+        e0 = ref_truth[0, j] - y_truth[0, j]
+        scale = float(np.abs(ref_truth[:end, j]).max()) if end else 0.0
+        end = _monotone_end(ref_truth[:end, j], np.sign(e0) if abs(e0) > 0.01 * scale else 0.0)
         t_step, _ = tk(t_ns[:end])
-        entry['step'] = metrics.step_info(t_step, y_truth[:end, j], r0,
+        target = ref_truth[end - 1, j] if end else float('nan')
+        entry['step'] = metrics.step_info(t_step, y_truth[:end, j], target,
                                           settling_threshold=float(cfg['settling_threshold']),
                                           rise_limits=tuple(cfg['rise_limits']))
         axes[ax] = entry

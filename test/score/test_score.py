@@ -214,3 +214,25 @@ def test_definitions_missing_falls_back_to_msg_files(tmp_path):
     res = score_bag(path)
     assert res['axes']['pitch']['truth']['ISE'] == pytest.approx(0.25)
     assert res['fault']['id'] == 3
+
+
+def test_step_metrics_smoothed_step_and_square_wave(tmp_path):
+    """Step metrics on a smoothed step (reference moves) until the fault; square wave: first half."""
+    msgs = []
+    dt = 5_000_000
+    for k in range(2001):   # 10 s at 200 Hz
+        ns = k * dt
+        t = ns / 1e9
+        ref = (1 - math.exp(-t / 0.2), 2.0 if t < 5.0 else -2.0)   # pitch smoothed step, yaw square
+        y = (1 - math.exp(-t / 0.5), 2.0 * (1 - math.exp(-t / 0.5)) if t < 5.0 else -1.0)
+        msgs.append(('/heli/ground_truth', JS, ns, joint_state(ns, y)))
+        msgs.append(('/heli/controller_state', CS, ns, controller_state(ns, ref)))
+    res = score_bag(write_bag(tmp_path / 'b', msgs))
+    p, y = res['axes']['pitch']['step'], res['axes']['yaw']['step']
+    yf = 1 - math.exp(-10.0 / 0.5)
+    assert p['rise_time'] == pytest.approx(0.5 * math.log(9), abs=0.006)
+    assert p['steady_state_error'] == pytest.approx((1 - math.exp(-10 / 0.2)) - yf)
+    # yaw: window ends at the reversal at 5 s; response relative to its final value there
+    assert y['rise_time'] == pytest.approx(0.5 * math.log(9), abs=0.006)
+    assert y['steady_state_error'] == pytest.approx(2.0 - 2.0 * (1 - math.exp(-5.0 / 0.5)), abs=0.02)
+    assert res['control']['pitch']['total_variation'] is None   # no voltage topics
