@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -103,7 +104,14 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         defaults = package_defaults('heli_sim_node', 'sim.yaml', NODE_NAME)
-        self._values = declare_described(self, SPECS, defaults, self._check)
+        try:
+            self._values = declare_described(self, SPECS, defaults, self._check)
+        except ParameterException as err:  # wrong type or range given at start-up
+            hint = ' (floats need a decimal point, e.g. 1.0)' if 'INTEGER' in str(err) else ''
+            raise ValueError(f'{err}{hint}') from err
+        reason = self._check({})
+        if reason:
+            raise ValueError(reason)
         self.add_post_set_parameters_callback(self._after_set)
         v = self._values
         self._lockstep = v['mode'] == 'lockstep'

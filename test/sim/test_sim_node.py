@@ -371,3 +371,17 @@ def test_bad_input_dropped_and_bad_parameters_refused(graph, probe):
     assert all(list(m.effort) == [12.0, 0.0] for m in gt if stamp_ns(m) > held)
     assert sim.alive()
     assert sim.stop() == 0
+
+
+@pytest.mark.parametrize('params,expect', [
+    ({'damping.pitch': -1.0}, 'damping.pitch'),
+    ({'model.m_heli': 0.0}, 'm_heli must be > 0'),
+    ({'safe_voltages': [1.0]}, 'safe_voltages must be 2 finite numbers'),
+    ({'mode': 'fast'}, 'mode'),
+], ids=['negative-damping', 'zero-mass', 'short-list', 'unknown-mode'])
+def test_startup_refuses_bad_parameters(graph, params, expect):
+    sim = start_sim(graph, **params)
+    sim.proc.wait(30)
+    assert sim.proc.returncode == 2, sim.output()
+    assert expect in sim.output()
+    assert 'Traceback' not in sim.output()
