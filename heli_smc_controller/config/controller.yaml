@@ -24,9 +24,9 @@ heli_smc_controller:
       xi: [10.0, 5.0]      # rad/s^2, s_dot = -xi*sat(s/phi)
       phi: [0.2, 0.2]      # rad/s, boundary-layer width
     pid:
-      kp: [30.0, 10.0]     # V/rad
-      ki: [10.0, 3.0]      # V/(rad s)
-      kd: [10.0, 6.0]      # V s/rad
+      kp: [60.0, 40.0]     # V/rad
+      ki: [20.0, 15.0]     # V/(rad s)
+      kd: [12.0, 15.0]     # V s/rad
       i_max: [10.0, 8.0]   # V, bound of the integral term
       gravity_ff: true     # add the voltages that hold the measured pitch at rest
 
