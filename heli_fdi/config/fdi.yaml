@@ -11,13 +11,14 @@ heli_fdi_node:
       window: 0.05                 # s, moving-mean window of the test
       false_alarms_per_hour: 0.01  # FA budget of the union bound (expected false alarms per hour)
       sigma_margin: 1.0            # factor on sigma below (>= 1 is more conservative)
-      sigma:                       # fault-free std of the window means (heli_fdi_eval --calibrate)
-        angle_pitch: 0.004         # rad
-        angle_yaw: 0.004           # rad
-        rate_pitch: 0.03           # rad/s
-        rate_yaw: 0.03             # rad/s
-        model_pitch: 0.01          # N·m
-        model_yaw: 0.01            # N·m
+      sigma:                       # per channel: heli_fdi_eval --calibrate (max(std, max|m|/(h/2)) of
+                                   # fault-free window means, 2 x 8 loops x 40 s), rounded up ~25 %
+        angle_pitch: 0.0025         # rad
+        angle_yaw: 0.0004           # rad
+        rate_pitch: 0.0065           # rad/s
+        rate_yaw: 0.003             # rad/s
+        model_pitch: 0.004          # N·m
+        model_yaw: 0.0013            # N·m
       arm_time: 0.5                # s after the first sample before alarms may be raised
       isolation_window: 0.05       # s after the first alarm to collect the channels that fired
       estimate_tau: 2.0            # s, forgetting time of the actuator/component regression
@@ -27,8 +28,6 @@ heli_fdi_node:
       min_loss: 0.03               # smallest actuator loss reported as a faulty axis
       min_damping: 0.05            # N·m·s/rad, smallest damping change reported as a faulty axis
       max_loss: 0.8                # the compensation uses at most this loss (u/(1-l) bounded)
-    compensation:
-      enable: false                # active mode off: the paper's passive results stay reproducible
     topics:
       measured: /heli/measured_joint_states
       imu: /heli/imu

@@ -553,9 +553,17 @@ class FdiCore:
         rss = (self.rr[..., None] - 2.0 * np.sum(th * self.g, axis=-1)
                + np.einsum('...hi,...hij,...hj->...h', th, self.A, th))
         rss = np.maximum(rss, 0.0)
+        # physically impossible estimates rule a hypothesis out: a loss outside [0, 1]
+        # (beyond a noise allowance) or a damping that would turn negative
+        slack = cfg.min_loss
+        bad_act = np.any((th[..., :2, :] < -slack) | (th[..., :2, :] > 1.0 + slack), axis=-1)
+        bad_comp = np.any(th[..., 2, :] < -self.b_nom - cfg.min_damping, axis=-1)
+        bad = np.concatenate([bad_act, bad_comp[..., None]], axis=-1)
+        rss = np.where(bad, np.inf, rss)
         best = np.argmin(rss, axis=-1)
         # ties: prefer the earlier hypothesis (am, aa, component) when within tie_tolerance
-        tol = cfg.tie_tolerance * np.max(rss, axis=-1) + 1e-18
+        finite_max = np.max(np.where(np.isfinite(rss), rss, 0.0), axis=-1)
+        tol = cfg.tie_tolerance * finite_max + 1e-18
         for h in (1, 0):
             better = rss[..., h] <= np.take_along_axis(rss, best[..., None], -1)[..., 0] + tol
             best = np.where(better, h, best)

@@ -63,7 +63,8 @@ class LoopResult(NamedTuple):
         t: (n,) s. x: (n, ..., 4) true state. y: (n, ..., 2) measured angles (after faults).
         u: (n, ..., 2) applied voltages. r: (n, 2) reference. alarm: (n, ...) bool.
         detected, isolated: (n, ...) bool. location, model: (n, ...) int. axes: (n, ..., 2) bool.
-        bias, loss, damping_delta: (n, ..., 2) estimates. t_detect: (...) s (NaN: never).
+        bias, loss, damping_delta: (n, ..., 2) estimates. statistic: (n, ..., 6) |m_c|/σ_c.
+        t_detect: (...) s (NaN: never).
         final: the last :class:`~heli_fdi.fdi.FdiOutput`.
     """
 
@@ -81,6 +82,7 @@ class LoopResult(NamedTuple):
     bias: np.ndarray
     loss: np.ndarray
     damping_delta: np.ndarray
+    statistic: np.ndarray
     t_detect: np.ndarray
     final: Any
 
@@ -170,7 +172,7 @@ def run_loop(t_end: float, *, faults: Iterable[Mapping[str, Any] | FaultSpec] = 
             rec['u'].append(u_applied)
             rec['r'].append(np.array(c.r[(0,) * (c.r.ndim - 1)]))
             for name in ('alarm', 'detected', 'isolated', 'location', 'model', 'axes', 'bias',
-                         'loss', 'damping_delta'):
+                         'loss', 'damping_delta', 'statistic'):
                 rec[name].append(getattr(out, name))
         x = rk4_step(p, x, u_applied, dt, substeps=substeps)
     arrays = {k: np.array(v) for k, v in rec.items()}

@@ -1,0 +1,227 @@
+"""ROS 2 node ``heli_fdi_node``: fault detection and isolation (thin adapter around :mod:`.fdi`).
+
+Subscribes (names are parameters ``topics.*``):
+
+* ``/heli/measured_joint_states`` (sensor_msgs/JointState): the angles the controller sees;
+* ``/heli/imu`` (sensor_msgs/Imu): the body IMU (:mod:`heli_fdi.imu`, published by the sim once
+  wired);
+* ``/heli/voltage_cmd`` (heli_interfaces/MotorVoltages): the command answering each measurement;
+* ``/heli/controller_state`` (heli_interfaces/ControllerState): its ``command`` is used when a
+  voltage_cmd is missing for a stamp.
+
+Samples are processed in stamp order when the joint state and the IMU reading of one stamp are
+both in; the command used over ``[t_{k−1}, t_k)`` is the one stamped ``t_{k−1}`` (the lockstep
+answer), held from before if it never came (counted). Everything is evaluated at the message
+stamps, never the wall clock, so lockstep runs are deterministic.
+
+Publishes ``/heli/fdi_state`` (std_msgs/String, JSON of :meth:`heli_fdi.fdi.FdiOutput.element`
+plus ``stamp_ns``) once per processed sample. A typed ``heli_interfaces/msg/FdiState`` is proposed
+in docs/fdi.md.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
+
+from heli_common.conversions import MalformedMessage, joint_state_arrays, stamp_to_ns
+from heli_common.node_main import declare_described, run_node
+from heli_common.params import ParamSpec, package_defaults
+from heli_interfaces.msg import ControllerState, MotorVoltages
+from heli_sim_node.model import PARAM_DOC, HeliParams
+from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
+from heli_fdi.imu_msg import imu_arrays
+
+__all__ = ['FdiNode', 'SPECS', 'main']
+
+NODE_NAME = 'heli_fdi_node'
+
+_FDI_DOC = {
+    'rate_hz': 'sample rate, Hz (one test per channel per sample)',
+    'complementary_tau': 'pitch complementary filter time constant, s',
+    'yaw_reference_tau': 'slow reference of the yaw residual, s',
+    'rate_filter_tau': 'low-pass of the rate residual, s',
+    'observer_gain': 'momentum observer bandwidth K_O, 1/s',
+    'window': 'moving-mean window of the test, s',
+    'false_alarms_per_hour': 'false-alarm budget of the union bound, 1/h',
+    'sigma_margin': 'factor on the calibrated sigmas (>= 1 more conservative)',
+    'arm_time': 'time after the first sample before alarms, s',
+    'isolation_window': 'time after the first alarm collecting fired channels, s',
+    'estimate_tau': 'forgetting time of the actuator/component regression, s',
+    'estimate_min_time': 'time after detection before actuator/component estimates apply, s',
+    'bias_tau': 'low-pass of the sensor residual (bias estimate), s',
+    'tie_tolerance': 'relative RSS difference under which hypotheses tie',
+    'min_loss': 'smallest actuator loss reported as a faulty axis',
+    'min_damping': 'smallest damping change reported as a faulty axis, N·m·s/rad',
+    'max_loss': 'largest loss the compensation uses (< 1)',
+}
+
+SPECS = [
+    *(ParamSpec(f'fdi.{k}', d, min=0.0, read_only=True) for k, d in _FDI_DOC.items()),
+    *(ParamSpec(f'fdi.sigma.{c}', f'fault-free std of the window mean of {c} '
+                '(rad, rad/s or N·m)', min=0.0, read_only=True) for c in CHANNELS),
+    ParamSpec('topics.measured', 'measured joint states topic', read_only=True),
+    ParamSpec('topics.imu', 'IMU topic (sensor_msgs/Imu)', read_only=True),
+    ParamSpec('topics.command', 'controller command topic (MotorVoltages)', read_only=True),
+    ParamSpec('topics.controller_state', 'controller state topic', read_only=True),
+    ParamSpec('topics.state', 'FDI state output topic (std_msgs/String, JSON)', read_only=True),
+    ParamSpec('sync.max_pending', 'samples kept while waiting for the matching IMU/command',
+              min=1, max=100000, read_only=True),
+    *(ParamSpec(f'model.{k}', f'nominal {d}', min=0.0, read_only=True)
+      for k, d in PARAM_DOC.items()),
+]
+
+_RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class FdiNode(Node):
+    """The FDI node; see the module docstring and docs/fdi.md."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        defaults = package_defaults('heli_fdi', 'fdi.yaml', NODE_NAME)
+        self._values = declare_described(self, SPECS, defaults)
+        v = self._values
+        self.core = FdiCore(FdiConfig.from_mapping(v), HeliParams.from_mapping(v, prefix='model.'))
+        self._max_pending = int(v['sync.max_pending'])
+        self._y: dict[int, np.ndarray] = {}
+        self._imu: dict[int, Any] = {}
+        self._cmd: dict[int, np.ndarray] = {}
+        self._cmd_fallback: dict[int, np.ndarray] = {}
+        self._last_stamp: int | None = None
+        self._last_u: np.ndarray | None = None
+        self.processed = 0
+        self.held_commands = 0
+        self.dropped_messages = 0
+        self._pub = self.create_publisher(String, v['topics.state'], _RELIABLE)
+        self.create_subscription(JointState, v['topics.measured'], self._on_measured, _RELIABLE)
+        self.create_subscription(Imu, v['topics.imu'], self._on_imu, _RELIABLE)
+        self.create_subscription(MotorVoltages, v['topics.command'], self._on_command, _RELIABLE)
+        self.create_subscription(ControllerState, v['topics.controller_state'],
+                                 self._on_controller_state, _RELIABLE)
+        self.get_logger().info(
+            f'FDI on {v["topics.measured"]} + {v["topics.imu"]} + {v["topics.command"]} -> '
+            f'{v["topics.state"]}; threshold h = {self.core.h:.3f} '
+            f'({v["fdi.false_alarms_per_hour"]:g} false alarms/h bound)')
+
+    # -- inputs -------------------------------------------------------------------------------
+    def _drop(self, what: str, err: Exception | str) -> None:
+        self.dropped_messages += 1
+        self.get_logger().warning(f'dropped {what}: {err}', throttle_duration_sec=1.0)
+
+    def _on_measured(self, msg: JointState) -> None:
+        try:
+            pos, _ = joint_state_arrays(msg)
+        except MalformedMessage as err:
+            self._drop('joint state', err)
+            return
+        self._y[stamp_to_ns(msg.header.stamp)] = pos
+        self._process()
+
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            sample = imu_arrays(msg)
+        except MalformedMessage as err:
+            self._drop('IMU reading', err)
+            return
+        self._imu[stamp_to_ns(msg.header.stamp)] = sample
+        self._process()
+
+    def _on_command(self, msg: MotorVoltages) -> None:
+        u = np.array([msg.pitch, msg.yaw], dtype=float)
+        if not np.all(np.isfinite(u)):
+            self._drop('command', f'non-finite {u.tolist()}')
+            return
+        self._cmd[stamp_to_ns(msg.header.stamp)] = u
+        self._process()
+
+    def _on_controller_state(self, msg: ControllerState) -> None:
+        u = np.array(list(msg.command), dtype=float)
+        if u.shape != (2,) or not np.all(np.isfinite(u)):
+            self._drop('controller state', f'bad command {u.tolist()}')
+            return
+        self._cmd_fallback[stamp_to_ns(msg.header.stamp)] = u
+
+    # -- processing ---------------------------------------------------------------------------
+    def _process(self) -> None:
+        while True:
+            ready = sorted(s for s in self._y if s in self._imu)
+            if not ready:
+                self._trim()
+                return
+            s = ready[0]
+            if self._last_stamp is not None and s <= self._last_stamp:
+                if self._last_stamp - s > 1_000_000_000:  # time jumped back: a restarted sim
+                    self.get_logger().warning('stamps jumped back; FDI reset')
+                    self.core.reset()
+                    self._last_stamp = None
+                    self._last_u = None
+                else:
+                    self._y.pop(s, None)
+                    self._imu.pop(s, None)
+                    continue
+            u = None
+            if self._last_stamp is not None:
+                u = self._cmd.get(self._last_stamp, self._cmd_fallback.get(self._last_stamp))
+                if u is None:
+                    if len(ready) < 2 and len(self._y) < self._max_pending:
+                        return  # wait for the command answering the previous sample
+                    u = self._last_u
+                    self.held_commands += 1
+                    self.get_logger().warning('no command for the previous sample; holding the '
+                                              'last one', throttle_duration_sec=1.0)
+            self._step(s, self._y.pop(s), self._imu.pop(s), u)
+
+    def _step(self, stamp: int, y: np.ndarray, imu, u) -> None:
+        try:
+            out = self.core.update(stamp * 1e-9, y, imu.gyro, imu.accel, u)
+        except ValueError as err:
+            self._drop('sample', err)
+            return
+        self._last_stamp = stamp
+        if u is not None:
+            self._last_u = u
+        self.processed += 1
+        doc = out.element()
+        doc['stamp_ns'] = stamp
+        self._pub.publish(String(data=json.dumps(doc, allow_nan=False, default=_finite)))
+        if doc['detected'] and self.core.k > 0 and self.processed and doc['t_detect'] == doc['t']:
+            self.get_logger().warning(f'fault detected at t = {doc["t"]:.3f} s')
+        self._trim()
+
+    def _trim(self) -> None:
+        """Drop buffered entries at or before the last processed stamp (and overflow)."""
+        last = self._last_stamp
+        for buf in (self._y, self._imu, self._cmd, self._cmd_fallback):
+            for s in [s for s in buf if last is not None and s < last]:
+                del buf[s]
+            while len(buf) > self._max_pending:
+                del buf[min(buf)]
+
+    def close(self) -> None:
+        print(f'heli_fdi_node: {self.processed} samples processed, {self.held_commands} held '
+              f'commands, {self.dropped_messages} dropped messages', file=sys.stderr, flush=True)
+
+
+def _finite(v):
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script ``heli_fdi_node``."""
+    return run_node(FdiNode, argv, description='Fault detection and isolation for the 2-DOF '
+                    'helicopter: residuals from the nominal model and the IMU, windowed test, '
+                    'isolation and estimation; publishes /heli/fdi_state (JSON).', specs=SPECS,
+                    epilog='see docs/fdi.md')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
