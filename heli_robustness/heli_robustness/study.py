@@ -159,12 +159,15 @@ def run_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray) -> dict[str, np.nda
     b = e.shape[1]
     out = {m: np.empty((b, 2)) for m in METRICS}
     tv = np.empty((b, 2))
+    # time last and contiguous: each run's series is one cache-friendly row
+    e = np.ascontiguousarray(np.moveaxis(e, 0, -1))
+    u = np.ascontiguousarray(np.moveaxis(u, 0, -1))
     for i in range(b):
         for j in range(2):
-            ints = metrics.error_integrals(t, e[:, i, j])
+            ints = metrics.error_integrals(t, e[i, j])
             for m in METRICS:
                 out[m][i, j] = ints[m]
-            tv[i, j] = metrics.total_variation(u[:, i, j])
+            tv[i, j] = metrics.total_variation(u[i, j])
     out['total_variation'] = tv
     return out
 

@@ -1,0 +1,119 @@
+"""Study logic: seeding, criterion, the sweep's threshold search, the Remarks' bounds, the CLI."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from heli_robustness.study import (criterion, load_config, load_setup, predicted_tolerance,
+                                   run_montecarlo, sweep_thresholds, threshold_from_grid)
+
+
+@pytest.fixture(scope='module')
+def setup():
+    return load_setup('config/scenarios/paper.yaml')
+
+
+def test_threshold_from_grid():
+    g = np.linspace(0, 1, 5)
+    assert threshold_from_grid(g, [1, 1, 1, 0, 0]) == {'tolerated': 0.5, 'first_fail': 0.75, 'monotone': True}
+    assert threshold_from_grid(g, [1, 1, 1, 1, 1])['first_fail'] is None
+    assert threshold_from_grid(g, [0, 1, 1, 1, 1])['tolerated'] is None
+    assert threshold_from_grid(g, [1, 0, 1, 0, 0])['monotone'] is False
+
+
+def test_sweep_finds_a_known_threshold_on_a_toy_case():
+    """Toy: fault f tolerated while m < thr[f]; one call per round with every fault's grid."""
+    thr = {'a': 0.37, 'b': 2.71, 'c': 10.0, 'd': -1.0}
+    calls = []
+
+    def evaluate(grids):
+        calls.append({f: len(g) for f, g in grids.items()})
+        return {f: np.asarray(g) < thr[f] for f, g in grids.items()}
+
+    out = sweep_thresholds(evaluate, {'a': 1.0, 'b': 5.0, 'c': 5.0, 'd': 1.0}, points=11)
+    assert len(calls) == 2 and set(calls[1]) == {'a', 'b'}  # only bracketed faults are refined
+    for f, hi in (('a', 1.0), ('b', 5.0)):
+        res = (hi / 10) / 12  # coarse step / (points + 1)
+        assert out[f]['tolerated'] < thr[f] <= out[f]['first_fail']
+        assert out[f]['first_fail'] - out[f]['tolerated'] <= res + 1e-12
+    assert out['c']['tolerated'] == 5.0 and out['c']['first_fail'] is None
+    assert out['d']['tolerated'] is None
+
+
+def test_criterion():
+    t = np.arange(0, 10, 0.5)
+    e = np.zeros((t.size, 3, 2))
+    e[t >= 6, 1, 0] = 0.2            # run 1 leaves the bound inside the window
+    e[2, 2, 1] = 50.0                # run 2 diverges before the window
+    c = criterion(t, e, bound=0.1, window_start=5.0, window_end=0.0, divergence=6.0)
+    assert c['within'].tolist() == [True, False, False]
+    assert c['diverged'].tolist() == [False, False, True]
+    np.testing.assert_allclose(c['max_window'][1], [0.2, 0.0])
+
+
+def test_remark_bounds_for_the_gains_in_use(setup):
+    """Remark 2 at rest on θ = 1 rad: l < ξ_θ J_θ / |q_θ| with q_θ = m g l_cm cos 1 (eqs 11, 13)."""
+    v = setup.controller
+    m, l, jp, g = (float(v[f'model.{k}']) for k in ('m_heli', 'l_cm', 'j_eq_p', 'g'))
+    j_theta = jp + m * l * l
+    q_theta = m * g * l * math.cos(1.0)
+    xi = float(v['reaching_law.xi'][0])
+    got = predicted_tolerance('reaching_law', setup.faults['actuator_multiplicative'], setup, [1.0, 2.0])
+    assert got['per_axis'][1] == math.inf  # q_ψ = 0 at rest
+    assert got['bound'] == pytest.approx(xi * j_theta / q_theta, rel=1e-12)
+    got = predicted_tolerance('reaching_law', setup.faults['sensor_additive'], setup, [1.0, 2.0])
+    assert got['per_axis'][0] == pytest.approx(xi * j_theta, rel=1e-12)  # Remark 1: b < ξ J
+    got = predicted_tolerance('super_twisting', setup.faults['component_multiplicative'], setup, [1.0, 2.0])
+    assert got['bound'] == math.inf  # Remark 3: θ̇ = 0 at rest
+    assert predicted_tolerance('pid', setup.faults['actuator_additive'], setup, [1.0, 2.0])['bound'] is None
+
+
+def test_montecarlo_is_reproducible(setup):
+    cfg = load_config()
+    cfg.update({'study.runs': 3, 'study.duration': 1.0, 'study.laws': ['super_twisting'],
+                'study.faults': ['none', 'actuator_additive'], 'criterion.window_start': 0.5})
+    a = run_montecarlo(setup, cfg)
+    b = run_montecarlo(setup, cfg)
+    for f in ('none', 'actuator_additive'):
+        for k in ('ISE', 'total_variation', 'max_error_window'):
+            np.testing.assert_array_equal(a['runs']['super_twisting'][f][k], b['runs']['super_twisting'][f][k])
+    np.testing.assert_array_equal(a['factors'], b['factors'])
+    cfg['study.seed'] = int(cfg['study.seed']) + 1
+    c = run_montecarlo(setup, cfg)
+    assert not np.array_equal(a['runs']['super_twisting']['none']['ISE'], c['runs']['super_twisting']['none']['ISE'])
+
+
+def test_cli_writes_json_md_png_for_a_tiny_study(tmp_path):
+    out = tmp_path / 'study'
+    cmd = ['heli_montecarlo', '--out', str(out), '--runs', '3', '--duration', '2.0', '--window-start', '1.5',
+           '--laws', 'super_twisting', 'reaching_law', '--faults', 'none', 'actuator_multiplicative',
+           'sensor_additive', '--sweep-points', '3']
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=280)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert '[montecarlo 1/2]' in proc.stdout and '[sweep 2/2]' in proc.stdout  # progress lines
+    doc = json.loads((out / 'report.json').read_text())
+    cells = doc['montecarlo']['cells']
+    assert set(cells) == {'super_twisting', 'reaching_law'}
+    assert set(cells['reaching_law']) == {'none', 'actuator_multiplicative', 'sensor_additive'}
+    assert cells['super_twisting']['none']['runs'] == 3
+    assert set(doc['sweeps']['laws']['reaching_law']) == {'actuator_multiplicative', 'sensor_additive'}
+    md = (out / 'report.md').read_text()
+    assert 'most robust law' in md and 'largest magnitude each law tolerates' in md
+    for png in ('box_ise.png', 'box_total_variation.png', 'tolerance.png'):
+        data = (out / 'plots' / png).read_bytes()
+        assert data[:8] == b'\x89PNG\r\n\x1a\n', png
+    with np.load(out / 'runs.npz') as z:
+        assert z['super_twisting/none/ISE'].shape == (3, 2)
+
+
+def test_cli_refuses_bad_settings(tmp_path):
+    for args, msg in ((['--runs', '0'], 'runs'), (['--spread', '1.5'], 'spread'),
+                      (['--laws', 'bang_bang'], 'unknown laws'), (['--faults', 'meteor'], 'not defined')):
+        proc = subprocess.run(['heli_montecarlo', '--out', str(tmp_path / 'x'), '--duration', '1',
+                               '--window-start', '0.5', '--no-sweep', *args],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
+        assert msg in proc.stderr, (args, proc.stderr)
