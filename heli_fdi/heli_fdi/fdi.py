@@ -56,7 +56,9 @@ actuator models are indistinguishable (both are a constant torque loss) and a da
 no effect at all (SPEC 7.5); the estimate then is the equivalent loss at that operating point.
 Axes: the parameters beyond ``min_loss`` / ``min_damping``.
 
-Sensor magnitude: the residual of an isolated axis is tracked by a low-pass (``bias_tau``; this is
+A sensor fault isolated on one axis gains another axis when that axis's angle or rate channel
+fires later (a slow drift crosses the thresholds at different times). Sensor magnitude: the
+residual of an isolated axis is tracked by a low-pass (``bias_tau``; this is
 the compensation's bias ``b̂(t)``, which follows drifts too) and fitted as additive (``r = b``),
 multiplicative (``r = b x̂``, ``x̂`` the IMU angle) or drift (``r = c + d (t − t_d)``).
 
@@ -480,6 +482,11 @@ class FdiCore:
         decide = collecting & (t - self.t_detect >= cfg.isolation_window - 1e-9)
         if np.any(decide):
             self._isolate(decide)
+        # a sensor fault reaching another axis later (a slow drift) adds that axis
+        late = self.isolated & ~decide & ((self.location == 1) | (self.location == 2))
+        if np.any(late):
+            more = over[..., _S] | over[..., _R]
+            self.axes = np.where(late[..., None], self.axes | more, self.axes)
 
         # regressors through the observer's lag (every sample, so they are ready at detection)
         phi = self._regressors(u, self.rates_prev)
