@@ -14,11 +14,12 @@ def test_lockstep_step_response_settles(graph, probe):
     from sensor_msgs.msg import JointState
     from heli_interfaces.msg import MotorVoltages
 
-    truth = probe.collect(JointState, '/heli/ground_truth')
-    cmds = probe.collect(MotorVoltages, '/heli/voltage_cmd')
+    truth = probe.collect(JointState, '/heli/ground_truth', qos=2000)
+    cmds = probe.collect(MotorVoltages, '/heli/voltage_cmd', qos=2000)
     # the sim first: it waits for the first command, so the probe can match it before stepping starts
     sim = graph.start('heli_sim_node', '--ros-args', '-r', '/heli/motor_voltages:=/heli/voltage_cmd',
-                      params={'mode': 'lockstep', 'stop_time': 4.5})
+                      params={'mode': 'lockstep', 'stop_time': 4.5,
+                              'lockstep.timeout': 3.0})  # generous: 2 cores shared by the team
     assert probe.spin_until(lambda: len(truth) > 0, 60), sim.output()
     ctrl = graph.start('heli_smc_controller', '--ros-args', '-r', '/heli/measured_joint_states:=/heli/joint_states',
                        params={'use_sim_time': True})
