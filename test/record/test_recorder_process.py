@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -25,12 +26,13 @@ from pathlib import Path
 assert importlib.util.find_spec('heli_interfaces') is None, 'heli_interfaces importable'
 assert importlib.util.find_spec('heli_record') is None, 'heli_record importable'
 from rosbags.highlevel import AnyReader
-out = {'counts': {}, 'qos': {}, 'first': {}}
+out = {'counts': {}, 'qos': {}, 'first': {}, 'times': []}
 with AnyReader([Path(sys.argv[1])]) as r:
     for c in r.connections:
         out['qos'][c.topic] = [q.durability.name for q in c.ext.offered_qos_profiles]
     for c, ts, raw in r.messages():
         out['counts'][c.topic] = out['counts'].get(c.topic, 0) + 1
+        out['times'].append(ts)
         m = r.deserialize(raw, c.msgtype)
         if c.topic not in out['first']:
             if c.msgtype == 'heli_interfaces/msg/FaultState':
@@ -86,10 +88,11 @@ def _publishers(probe):
     return pubs, publish
 
 
-def _wait_recorder(probe, proc, topics=TOPICS):
+def _wait_recorder(probe, proc, pubs):
+    """Until the recorder subscribed and every publisher has matched it (else the first is lost)."""
     ok = probe.spin_until(lambda: not proc.alive() or all(
         any(i.node_name == 'heli_record' for i in probe.node.get_subscriptions_info_by_topic(t))
-        for t in topics), timeout=30)
+        and pubs[t].get_subscription_count() >= 1 for t in TOPICS), timeout=30)
     assert ok and proc.alive(), proc.output()
 
 
@@ -105,12 +108,14 @@ def test_record_then_read_with_plain_rosbags(graph, probe, tmp_path, storage, si
     pubs, publish = _publishers(probe)
     bag = tmp_path / 'bag'
     proc = graph.start('heli_record', '-o', str(bag), '--storage', storage)
-    _wait_recorder(probe, proc)
+    _wait_recorder(probe, proc, pubs)
+    t_before = time.time_ns()
     n = 40
     for i in range(n):
         publish(i)
         probe.spin_for(0.005)
     _acked(probe, pubs)
+    t_after = time.time_ns()
     assert proc.stop(sig=sig) == 0, proc.output()
     assert (bag / 'metadata.yaml').is_file()
     out = read_without_packages(bag)
@@ -121,6 +126,9 @@ def test_record_then_read_with_plain_rosbags(graph, probe, tmp_path, storage, si
     assert out['first']['/heli/ground_truth'] == [['pitch', 'yaw'], [0.5, -0.25]]
     assert out['qos']['/heli/fault_state'] == ['TRANSIENT_LOCAL']
     assert out['qos']['/heli/voltage_cmd'] == ['VOLATILE']
+    # bag time = receive time on the recorder's (wall) clock, not the header stamps (0..39 s)
+    recv = sorted(out['times'])
+    assert t_before - 10**9 < recv[0] and recv[-1] < t_after + 10**9
     log = proc.output()
     assert 'closed' in log and '/heli/voltage_cmd: 40' in log
 
@@ -130,7 +138,7 @@ def test_kill9_then_reindex(graph, probe, tmp_path):
     pubs, publish = _publishers(probe)
     bag = tmp_path / 'bag'
     proc = graph.start('heli_record', '-o', str(bag))
-    _wait_recorder(probe, proc)
+    _wait_recorder(probe, proc, pubs)
     n = 300   # about 3 s at 100 Hz
     for i in range(n):
         publish(i)
