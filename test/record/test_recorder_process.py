@@ -171,3 +171,27 @@ def test_existing_output_refused(tmp_path, ros_env):
                          text=True, timeout=60)
     assert res.returncode == 2
     assert 'exists already' in res.stderr and 'Traceback' not in res.stderr
+
+
+def test_recorder_api_in_process(probe, tmp_path):
+    """Recorder as a library node: start() / stop() programmatically, counts returned."""
+    from heli_record.recorder import Recorder
+    pubs, publish = _publishers(probe)
+    rec = Recorder(tmp_path / 'bag', 'sqlite3', autostart=False, context=probe.context)
+    probe.executor.add_node(rec)
+    try:
+        assert not (tmp_path / 'bag').exists()
+        rec.start()
+        assert probe.spin_until(lambda: all(pubs[t].get_subscription_count() >= 1 for t in TOPICS))
+        for i in range(10):
+            publish(i)
+        assert probe.spin_until(lambda: rec.sink.counts.get('/heli/voltage_cmd') == 10
+                                and rec.sink.counts.get('/heli/fault_state') == 1)
+        counts = rec.stop()
+        assert counts == {'/heli/ground_truth': 10, '/heli/voltage_cmd': 10, '/clock': 10,
+                          '/heli/fault_state': 1}
+        assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
+        assert read_without_packages(tmp_path / 'bag')['counts'] == counts
+    finally:
+        probe.executor.remove_node(rec)
+        rec.destroy_node()
