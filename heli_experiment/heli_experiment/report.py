@@ -30,8 +30,11 @@ def _find_table2() -> Path | None:
 
 
 def _load_table2() -> dict:
+    """{law: {fault: {metric: [θ, ψ]}}} as floats (YAML 1.1 reads ``2.56e3`` as a string)."""
     p = _find_table2()
-    return yaml.safe_load(p.read_text()) if p else {}
+    doc = yaml.safe_load(p.read_text()) if p else {}
+    return {law: {fault: {m: [float(x) for x in v] for m, v in cells.items()}
+                  for fault, cells in faults.items()} for law, faults in (doc or {}).items()}
 
 
 PAPER_TABLE2 = _load_table2()

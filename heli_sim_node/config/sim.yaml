@@ -24,6 +24,7 @@ heli_sim_node:
       timeout: 1.0          # wall s to wait for the command answering the latest sample
     stop_time: 0.0          # plant time at which the sim stops stepping, s; 0 = never
     exit_at_stop: false     # exit with code 0 at stop_time
+    paused: false           # true: hold the plant until set false (heli_experiment starts the sim paused)
     # Model values: Quanser 2-DOF helicopter, manufacturer's data (SPEC section 3).
     model:
       k_pp: 0.204      # N·m/V

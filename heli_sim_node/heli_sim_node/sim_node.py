@@ -83,6 +83,8 @@ SPECS = [
               'sample before stepping with the held command', min=0.001, max=3600.0),
     ParamSpec('stop_time', 'plant time at which stepping stops, s; 0 = never', min=0.0),
     ParamSpec('exit_at_stop', 'exit with code 0 when stop_time is reached'),
+    ParamSpec('paused', 'hold the plant (no stepping; lockstep publishes nothing) until set to '
+              'false; heli_experiment starts the sim paused and unpauses it once the graph is up'),
     *_MODEL_SPECS,
 ]
 
@@ -136,6 +138,7 @@ class SimNode(Node):
         self.dropped_messages = 0
         self._loop_closed = False
         self._stopped = False
+        self._paused = bool(v['paused'])
 
         self._pub_js = self.create_publisher(JointState, '/heli/joint_states', _RELIABLE)
         self._pub_gt = self.create_publisher(JointState, '/heli/ground_truth', _RELIABLE)
@@ -148,7 +151,8 @@ class SimNode(Node):
         self._publish_counter(self._pub_missed, 0)
         self._publish_counter(self._pub_timeouts, 0)
 
-        self._publish_sample()
+        if not self._paused:
+            self._publish_sample()
         if self._lockstep:
             self._timer = self.create_timer(v['lockstep.timeout'], self._on_lockstep_timeout,
                                             clock=self._steady)
@@ -204,6 +208,15 @@ class SimNode(Node):
         self._stop_ns = self._stop_time_ns(v)
         if self._safe_active or not self._have_cmd:
             self._cmd = np.asarray(v['safe_voltages'], dtype=float)
+        if 'paused' in own and bool(own['paused']) != self._paused:
+            self._paused = bool(own['paused'])
+            if not self._paused:
+                self._last_cmd_wall = time.monotonic()
+                if self._lockstep:
+                    self._publish_sample()  # sample k opens the loop again
+                    self._timer.reset()
+                else:
+                    self._t0_ns = None  # re-anchor plant time to the wall clock at the next tick
         self.get_logger().info('parameters set: ' + ', '.join(f'{k} = {val}' for k, val in own.items()))
 
     # -- inputs -------------------------------------------------------------------------------
@@ -217,6 +230,8 @@ class SimNode(Node):
         if self._stopped:
             return
         if self._lockstep:
+            if self._paused:
+                return
             stamp = stamp_to_ns(msg.header.stamp)
             if stamp != self.plant.time_ns:
                 self.get_logger().debug(f'ignored motor voltages stamped {stamp} ns, waiting for '
@@ -277,7 +292,7 @@ class SimNode(Node):
 
     def _on_tick(self) -> None:
         """Realtime: step as many periods as the wall clock says, count the extra ones."""
-        if self._stopped:
+        if self._stopped or self._paused:
             return
         now = time.monotonic_ns()
         if self._t0_ns is None:
@@ -300,7 +315,7 @@ class SimNode(Node):
                 break
 
     def _on_lockstep_timeout(self) -> None:
-        if self._stopped:
+        if self._stopped or self._paused:
             return
         if not self._loop_closed:
             self._publish_sample()  # discovery may have lost sample 0: send it again
