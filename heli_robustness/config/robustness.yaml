@@ -21,9 +21,10 @@ heli_montecarlo:
       # they are physics and the amplifier, not the helicopter).
       perturbed: [k_pp, k_yy, k_py, k_yp, b_p, b_y, m_heli, l_cm, j_eq_p, j_eq_y]
       # Runs stepped together in one batched closed loop: the faults of one law are packed into
-      # batches of at most this many runs (memory ~0.5 MB per run for 50 s; per-step cost grows
-      # slower than the batch size, so bigger batches finish the study sooner).
-      max_batch_runs: 3000
+      # batches of at most this many runs (memory ~0.5 MB per run for 50 s). Measured here: one
+      # (law, fault) batch of 1000 runs is as fast per run as 3000 packed runs (the per-element
+      # cost dominates beyond ~1000), so 1000 = one batch per (law, fault).
+      max_batch_runs: 1000
 
     criterion:
       bound: 0.1           # rad, |e| < bound on both axes for the whole window = "within the bound"
