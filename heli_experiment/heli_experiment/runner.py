@@ -143,8 +143,11 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         procs[exe] = NodeProcess(exe, args, env=env, log_path=logs / f'{exe}.log')
 
     try:
+        # paused until the graph is up; then sample 0 waits for the injector and the recorder
+        # (joint_states) and the recorder and this runner (ground_truth)
         sim_params = {'mode': case.mode, 'stop_time': case.duration, 'exit_at_stop': True,
-                      'paused': True, **case.params.get('heli_sim_node', {})}
+                      'paused': True, 'lockstep.min_subscribers': 2,
+                      **case.params.get('heli_sim_node', {})}
         start('heli_sim_node', ['--ros-args', *_param_args(sim_params)])
         start('heli_fault_injector', ['--ros-args', *sim_time,
                                       *_param_args(case.params.get('heli_fault_injector', {}))])

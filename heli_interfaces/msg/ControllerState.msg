@@ -2,7 +2,7 @@
 # header.stamp echoes the stamp of the measurement it answers.
 std_msgs/Header header
 string law                   # control law name, e.g. super_twisting
-float64[2] reference         # [theta_d, psi_d], rad
+float64[2] reference         # [theta_d, psi_d] the controller tracks (prefiltered), rad
 float64[2] reference_rate    # rad/s
 float64[2] reference_accel   # rad/s^2
 float64[2] measured          # angles the controller saw, rad
@@ -12,4 +12,5 @@ float64[2] error_rate        # de/dt, rad/s
 float64[2] sliding           # s = c*e + de/dt (paper eq 21), rad/s
 float64[2] command_raw       # [V_p, V_y] before saturation, V
 float64[2] command           # [V_p, V_y] after saturation, V
+float64[2] setpoint          # what was asked for: the reference before the prefilter, rad; metrics use it
 bool saturated               # true if either axis hit its voltage limit

@@ -45,7 +45,7 @@ TOPICS = {
 _BATCH = 100_000
 _JOINTS = ('pitch', 'yaw')
 _CS_FIELDS = ('reference', 'reference_rate', 'reference_accel', 'measured', 'rate_estimate',
-              'error', 'error_rate', 'sliding', 'command_raw', 'command')
+              'error', 'error_rate', 'sliding', 'command_raw', 'command', 'setpoint')
 
 
 class BagError(ValueError):
@@ -130,6 +130,8 @@ def _layout(msgtype: str, b: bytes):
         for name in _CS_FIELDS:
             fields[name] = (o, 2)
             o += 16
+        if len(b) - 4 < o + 1:  # another definition (e.g. without setpoint): typestore path
+            raise IndexError('controller_state layout differs from heli_interfaces')
     else:
         raise KeyError(msgtype)
     return fields, keys, extra
@@ -206,7 +208,7 @@ def _slow(msgtype: str, raws: list[bytes], store):
                     if len(getattr(m, k)) == len(m.name)}
         else:
             law = law or m.law
-            vals = {k: list(getattr(m, k)) for k in _CS_FIELDS}
+            vals = {k: list(getattr(m, k)) for k in _CS_FIELDS if hasattr(m, k)}
         for k, v in vals.items():
             rows.setdefault(k, []).append(v)
     return (np.array(ts, dtype=np.int64), {k: np.asarray(v, dtype=float).reshape(-1, 2)

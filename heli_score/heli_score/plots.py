@@ -64,6 +64,7 @@ def plot_run(run: RunData, out_dir: str | Path, name: str, max_points: int = 200
             ax.plot(*_dec(sec(s), s.fields[fname][:, j], max_points), label=label, **kw)
 
     figure('angles', lambda ax, j: (
+        series_line(ax, 'controller', 'setpoint', j, 'setpoint', color='0.5', lw=1, ls=':'),
         series_line(ax, 'controller', 'reference', j, 'reference', color='k', lw=1),
         series_line(ax, 'truth', 'position', j, 'true', lw=1.2),
         series_line(ax, 'measured', 'position', j, 'measured', lw=1, ls='--')), '[rad]')

@@ -1,6 +1,8 @@
 """Score one bag: the SPEC 8 ``metrics.json`` dictionary.
 
-Alignment (by header stamp, integer ns): the reference r comes from ``/heli/controller_state``
+Alignment (by header stamp, integer ns): the reference r is the setpoint of
+``/heli/controller_state`` (the reference before the controller's prefilter, what the user asked
+for, as the paper's e = r − y; the tracked ``reference`` for bags without it)
 (whose stamp is the stamp of the measurement it answers), the truth y from
 ``/heli/ground_truth``, the measurement from ``/heli/measured_joint_states``. Samples are paired
 where the stamps are equal; if fewer than ``align_min_fraction`` of the samples pair up (e.g. a
@@ -141,14 +143,17 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
         k = np.rint(t / dt) if dt > 0 else np.arange(t.size, dtype=float)
         return t, k
 
-    ref_truth = ctrl.fields['reference'][ic]
+    # errors against the setpoint (the reference before the controller's prefilter), as the
+    # paper's e = r − y; bags of controllers without one use the tracked reference
+    ref_key = 'setpoint' if 'setpoint' in ctrl.fields else 'reference'
+    ref_truth = ctrl.fields[ref_key][ic]
     y_truth = truth.fields['position'][it]
     meas = run.series.get('measured')
     if meas is not None and len(meas):
         im, icm = _pair(meas.t, ctrl.t, minf)
         keep = meas.t[im] >= t0
         im, icm = im[keep], icm[keep]
-        m_ns, y_meas, ref_meas = meas.t[im], meas.fields['position'][im], ctrl.fields['reference'][icm]
+        m_ns, y_meas, ref_meas = meas.t[im], meas.fields['position'][im], ctrl.fields[ref_key][icm]
     else:
         m_ns, y_meas, ref_meas = np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))
 

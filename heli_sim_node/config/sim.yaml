@@ -22,6 +22,7 @@ heli_sim_node:
     safe_voltages: [0.0, 0.0]   # [V_m,p, V_m,y] applied on command timeout (motors off), V
     lockstep:
       timeout: 1.0          # wall s to wait for the command answering the latest sample
+      min_subscribers: 0    # first sample waits for this many subscribers on joint_states and ground_truth
     stop_time: 0.0          # plant time at which the sim stops stepping, s; 0 = never
     exit_at_stop: false     # exit with code 0 at stop_time
     paused: false           # true: hold the plant until set false (heli_experiment starts the sim paused)

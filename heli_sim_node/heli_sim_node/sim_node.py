@@ -81,6 +81,9 @@ SPECS = [
     ParamSpec('safe_voltages', '[V_m,p, V_m,y] applied on command timeout, V (default motors off)'),
     ParamSpec('lockstep.timeout', 'wall seconds to wait for the command answering the latest '
               'sample before stepping with the held command', min=0.001, max=3600.0),
+    ParamSpec('lockstep.min_subscribers', 'lockstep: publish the first sample only once '
+              '/heli/joint_states and /heli/ground_truth each have this many subscribers '
+              '(heli_experiment: the recorder must not miss sample 0)', min=0, max=1000),
     ParamSpec('stop_time', 'plant time at which stepping stops, s; 0 = never', min=0.0),
     ParamSpec('exit_at_stop', 'exit with code 0 when stop_time is reached'),
     ParamSpec('paused', 'hold the plant (no stepping; lockstep publishes nothing) until set to '
@@ -151,8 +154,9 @@ class SimNode(Node):
         self._publish_counter(self._pub_missed, 0)
         self._publish_counter(self._pub_timeouts, 0)
 
+        self._wait_timer = None
         if not self._paused:
-            self._publish_sample()
+            self._open_loop()
         if self._lockstep:
             self._timer = self.create_timer(v['lockstep.timeout'], self._on_lockstep_timeout,
                                             clock=self._steady)
@@ -213,7 +217,7 @@ class SimNode(Node):
             if not self._paused:
                 self._last_cmd_wall = time.monotonic()
                 if self._lockstep:
-                    self._publish_sample()  # sample k opens the loop again
+                    self._open_loop()  # sample k opens the loop again
                     self._timer.reset()
                 else:
                     self._t0_ns = None  # re-anchor plant time to the wall clock at the next tick
@@ -318,6 +322,8 @@ class SimNode(Node):
         if self._stopped or self._paused:
             return
         if not self._loop_closed:
+            if self._wait_timer is not None:
+                return  # still waiting for subscribers
             self._publish_sample()  # discovery may have lost sample 0: send it again
             self.get_logger().info('lockstep: waiting for the first command, re-published sample 0',
                                    throttle_duration_sec=5.0)
@@ -331,6 +337,17 @@ class SimNode(Node):
             f'({self.lockstep_timeouts} timeouts)', throttle_duration_sec=1.0)
         self._safe_check(self._consecutive_timeouts * float(self._values['lockstep.timeout']))
         self._step_once()
+
+    def _open_loop(self) -> None:
+        """Publish the current sample; lockstep waits for ``lockstep.min_subscribers`` first."""
+        need = int(self._values['lockstep.min_subscribers']) if self._lockstep else 0
+        if min(self._pub_js.get_subscription_count(), self._pub_gt.get_subscription_count()) >= need:
+            if self._wait_timer is not None:
+                self.destroy_timer(self._wait_timer)
+                self._wait_timer = None
+            self._publish_sample()
+        elif self._wait_timer is None:
+            self._wait_timer = self.create_timer(0.01, self._open_loop, clock=self._steady)
 
     def _stop(self) -> None:
         self._stopped = True

@@ -176,6 +176,7 @@ class ControllerNode(Node):
         st.header = cmd.header
         st.law = self.core.law_name
         st.reference = _f2(out.r)
+        st.setpoint = _f2(out.r_set)
         st.reference_rate = _f2(out.r_dot)
         st.reference_accel = _f2(out.r_ddot)
         st.measured = _f2(out.y)

@@ -54,6 +54,7 @@ class ControlOutput(NamedTuple):
     u: np.ndarray          # V, saturated
     saturated: np.ndarray  # bool per axis
     reinitialised: bool    # differentiator and law were re-initialised at this sample
+    r_set: np.ndarray | None = None  # setpoint: the reference before the prefilter, rad
 
 
 def controller_defaults() -> dict[str, Any]:
@@ -182,6 +183,10 @@ class ControllerCore:
         self.differentiator = differentiator
         self.last_t = None
 
+    def _setpoint(self, t: float, r: np.ndarray) -> np.ndarray:
+        setpoint = getattr(self.reference, 'setpoint', None)
+        return r if setpoint is None else setpoint(t)
+
     def update(self, t: float, y) -> ControlOutput:
         """One sample at time ``t`` (s) with measured angles ``y`` (..., 2), rad.
 
@@ -219,7 +224,8 @@ class ControllerCore:
         out = ControlOutput(t=t, r=np.broadcast_to(r, y.shape), r_dot=np.broadcast_to(r_dot, y.shape),
                             r_ddot=np.broadcast_to(r_ddot, y.shape), y=y, y_dot=y_dot, e=e,
                             e_dot=e_dot, s=np.broadcast_to(self.law.s, y.shape), u_raw=u_raw, u=u,
-                            saturated=u != u_raw, reinitialised=reinit)
+                            saturated=u != u_raw, reinitialised=reinit,
+                            r_set=np.broadcast_to(self._setpoint(t, r), y.shape))
         self.last_t = t
         self.last = out
         return out

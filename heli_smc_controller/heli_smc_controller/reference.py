@@ -24,7 +24,7 @@ the paper's simulations.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -175,6 +175,15 @@ class Reference:
                 rd += self.slope
         return r, rd, rdd
 
+    def setpoint(self, t: float) -> np.ndarray:
+        """The reference before the prefilter at time ``t`` (what the user asked for), rad, shape (2,).
+
+        Tracking metrics are taken against this, as the paper's e = r − y with r the setpoint.
+        """
+        if not np.any(self.prefilter_omega):
+            return self(t)[0]
+        return replace(self, prefilter_omega=np.zeros(2))(t)[0]
+
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Evaluate at every time of ``t`` (shape (n,)); arrays of shape (n, 2)."""
         out = [self(float(tk)) for tk in np.asarray(t, dtype=float).ravel()]
@@ -206,3 +215,7 @@ class ExternalReference:
 
     def __call__(self, t: float):
         return tuple(np.array(v) for v in self.value)
+
+    def setpoint(self, t: float) -> np.ndarray:
+        """The latest received position (no prefilter on a topic reference), rad."""
+        return np.array(self.value[0])

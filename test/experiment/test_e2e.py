@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _independent_truth_ise(bag: Path):
-    """ISE (seconds form) of r - θ_true per axis, from the bag alone, by header stamp."""
+    """ISE = ∫(r − θ_true)² dt (trapezoidal, SPEC 6) per axis, from the bag alone, by header stamp."""
     from rosbags.highlevel import AnyReader
     truth, ref = {}, {}
     with AnyReader([bag]) as reader:
@@ -26,12 +26,13 @@ def _independent_truth_ise(bag: Path):
                 names = list(msg.name)
                 truth[ns] = [msg.position[names.index('pitch')], msg.position[names.index('yaw')]]
             else:
-                ref[ns] = list(msg.reference)
+                ref[ns] = list(msg.setpoint)
     stamps = sorted(set(truth) & set(ref))
     assert len(stamps) > 100
     e = np.array([ref[s] for s in stamps]) - np.array([truth[s] for s in stamps])
-    dt = np.median(np.diff(stamps)) * 1e-9
-    return (e**2).sum(axis=0) * dt, len(stamps), dt
+    t = (np.array(stamps) - stamps[0]) * 1e-9
+    dt = float(np.median(np.diff(t)))
+    return np.trapezoid(e**2, t, axis=0), len(stamps), dt
 
 
 @pytest.mark.ros
@@ -54,7 +55,7 @@ def test_smoke_scenario_end_to_end(tmp_path):
     assert dt == pytest.approx(0.005, rel=1e-6)
     assert metrics['samples'] == pytest.approx(n, abs=5)
     np.testing.assert_allclose([metrics['axes']['pitch']['truth']['ISE'], metrics['axes']['yaw']['truth']['ISE']],
-                               ise, rtol=2e-3)
+                               ise, rtol=1e-9)
     assert (out / 'report.md').is_file() and 'sensor_additive__super_twisting' in (out / 'report.md').read_text()
     assert list((out / 'plots').glob('*.png'))
     # the run reached its end: 4 s at 200 Hz

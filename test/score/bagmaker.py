@@ -32,13 +32,15 @@ def voltages(ns, u, frame=''):
     return T[MV](header=header(ns, frame), pitch=float(u[0]), yaw=float(u[1]))
 
 
-def controller_state(ns, ref, sliding=(0.0, 0.0), cmd=(0.0, 0.0), raw=None, law='reaching_law'):
+def controller_state(ns, ref, sliding=(0.0, 0.0), cmd=(0.0, 0.0), raw=None, law='reaching_law',
+                     setpoint=None):
     z = np.zeros(2)
     raw = cmd if raw is None else raw
+    setpoint = ref if setpoint is None else setpoint
     return T[CS](header=header(ns), law=law, reference=np.array(ref, float), reference_rate=z,
                  reference_accel=z, measured=z, rate_estimate=z, error=z, error_rate=z,
                  sliding=np.array(sliding, float), command_raw=np.array(raw, float),
-                 command=np.array(cmd, float), saturated=bool(np.any(np.array(raw) != np.array(cmd))))
+                 command=np.array(cmd, float), setpoint=np.array(setpoint, float), saturated=bool(np.any(np.array(raw) != np.array(cmd))))
 
 
 def fault_state(ns, faults):
