@@ -72,7 +72,9 @@ class BatchResult(NamedTuple):
 
     Attributes:
         t: shape (n,), s.
-        r: shape (n, 2), reference [θ_d, ψ_d], rad.
+        r: shape (n, 2), setpoint [θ_d, ψ_d]: the reference before the controller's prefilter,
+            what the metrics are taken against (as heli_score: e = r − y), rad.
+        r_tracked: shape (n, 2), the (prefiltered) reference the controller tracks, rad.
         theta: shape (n, B, 2), true angles at ``t_k``, rad.
         y: shape (n, B, 2), measured angles the controller saw (after sensor faults), rad.
         u: shape (n, B, 2), the controller's saturated command, V.
@@ -83,6 +85,7 @@ class BatchResult(NamedTuple):
 
     t: np.ndarray
     r: np.ndarray
+    r_tracked: np.ndarray
     theta: np.ndarray
     y: np.ndarray
     u: np.ndarray
@@ -200,6 +203,7 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
     ys = np.empty((n, b, 2))
     us = np.empty((n, b, 2))
     refs = np.empty((n, 2))
+    sets = np.empty((n, 2))
     sat = np.zeros((b, 2), dtype=np.int64)
     diverged = np.zeros(b, dtype=bool)
     core.reset()
@@ -235,10 +239,12 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
         ys[k] = y
         us[k] = out.u
         refs[k] = out.r[0]
+        r_set = getattr(out, 'r_set', None)  # older cores have no setpoint: the tracked reference
+        sets[k] = out.r[0] if r_set is None else r_set[0]
         sat += out.saturated
         x = rk4_step(p, x, applied, dt, substeps=substeps)
     t = (np.arange(n) * period_ns) * 1e-9
-    return BatchResult(t, refs, theta, ys, us, sat, diverged, x)
+    return BatchResult(t, sets, refs, theta, ys, us, sat, diverged, x)
 
 
 def samples(t_end: float, rate_hz: float) -> int:
