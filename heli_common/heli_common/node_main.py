@@ -16,6 +16,7 @@ from typing import Any, Callable, Iterable, Sequence
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -119,8 +120,9 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None, descriptio
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (KeyError, ValueError) as err:
-        print(f'{parser.prog}: {err}', file=sys.stderr)
+    except (KeyError, ValueError, ParameterException) as err:
+        hint = ' (floats need a decimal point, e.g. 1.0)' if 'INTEGER' in str(err) else ''
+        print(f'{parser.prog}: {err}{hint}', file=sys.stderr)
         return 2
     finally:
         if node is not None:

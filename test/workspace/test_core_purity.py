@@ -4,7 +4,11 @@ import sys
 
 import pytest
 
-PURE = ['heli_sim_node.model', 'heli_common.params', 'heli_common.rosenv', 'heli_common.procs']
+PURE = ['heli_sim_node.model', 'heli_sim_node.plant', 'heli_smc_controller.laws',
+        'heli_smc_controller.reference', 'heli_smc_controller.differentiator',
+        'heli_smc_controller.core', 'heli_fault_injector.faults', 'heli_score.metrics',
+        'heli_score.score', 'heli_experiment.scenario', 'heli_common.params',
+        'heli_common.rosenv', 'heli_common.procs']
 
 
 @pytest.mark.parametrize('module', PURE)

@@ -13,6 +13,8 @@ EXECUTABLES = {
     'heli_record': ['heli_record'],
     'heli_score': ['heli_score'],
     'heli_experiment': ['heli_experiment'],
+    'heli_robustness': ['heli_montecarlo'],
+    'heli_fdi': ['heli_fdi_node', 'heli_fdi_eval'],
 }
 CASES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
 
