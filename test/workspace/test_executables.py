@@ -42,3 +42,10 @@ def test_executable_help(pkg, exe):
 def test_package_xml_installed_for_every_package():
     for pkg in [*EXECUTABLES, 'heli_interfaces', 'heli_common']:
         assert (_prefix(pkg) / 'share' / pkg / 'package.xml').is_file(), pkg
+
+
+def test_test_module_basenames_are_unique():
+    """pytest (rootdir-relative imports) refuses two test modules with one basename."""
+    names = [p.name for p in (ROOT / 'test').rglob('*.py') if p.name != '__init__.py']
+    dup = sorted({n for n in names if names.count(n) > 1})
+    assert not dup, f'rename: {dup}'
