@@ -38,8 +38,8 @@ def fdi_defaults() -> dict[str, Any]:
 
 
 def imu_defaults() -> dict[str, Any]:
-    """Flattened defaults of ``config/imu.yaml`` (the sim's ``imu.*``)."""
-    return package_defaults('heli_fdi', 'imu.yaml', 'heli_sim_node')
+    """Flattened defaults of the sim's ``imu.*`` (heli_sim_node ``config/sim.yaml``)."""
+    return package_defaults('heli_sim_node', 'sim.yaml', 'heli_sim_node')
 
 
 def build_fdi(values: Mapping[str, Any] | None = None, shape: tuple[int, ...] = ()) -> FdiCore:
@@ -49,7 +49,7 @@ def build_fdi(values: Mapping[str, Any] | None = None, shape: tuple[int, ...] = 
 
 
 def build_imu(values: Mapping[str, Any] | None = None, **over: Any) -> ImuModel:
-    """An :class:`ImuModel` from ``imu.*`` (default: imu.yaml), with keyword overrides (``seed=3``)."""
+    """An :class:`ImuModel` from ``imu.*`` (default: sim.yaml's), with keyword overrides (``seed=3``)."""
     v = dict(imu_defaults() if values is None else values)
     for k, val in over.items():
         v['imu.' + k] = val
@@ -104,7 +104,7 @@ def run_loop(t_end: float, *, faults: Iterable[Mapping[str, Any] | FaultSpec] = 
             ``reference.profile: square``.
         plant: true plant (default: sim.yaml's model).
         fdi: the detector (default: :func:`build_fdi` with the batch shape of ``x0``).
-        imu: the IMU (default: imu.yaml).
+        imu: the IMU (default: sim.yaml's imu.*).
         x0: initial state (..., 4); default rest at the origin.
         dt: sample period, s. substeps: RK4 steps per sample.
         counts_per_rev: encoder resolution (None: exact angles).

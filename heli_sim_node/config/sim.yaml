@@ -20,11 +20,25 @@ heli_sim_node:
       yaw: 0.318
     command_timeout: 0.5    # s without /heli/motor_voltages before safe_voltages apply; 0 = never
     safe_voltages: [0.0, 0.0]   # [V_m,p, V_m,y] applied on command timeout (motors off), V
+    disturbance:
+      max_torque: 20.0      # N·m per axis: larger /heli/disturbance torques are dropped (motors give <= 4.9 N·m); 0 = no limit
     lockstep:
       timeout: 1.0          # wall s to wait for the command answering the latest sample
       min_subscribers: 0    # first sample waits for this many subscribers on joint_states and ground_truth
     stop_time: 0.0          # plant time at which the sim stops stepping, s; 0 = never
     exit_at_stop: false     # exit with code 0 at stop_time
+    # Body IMU (heli_sim_node/imu.py; frames FRD, docs/fdi.md): published on /heli/imu_raw each sample
+    # with the sample's stamp; heli_fault_injector relays it to /heli/imu (IMU faults applied).
+    imu:
+      enable: true                       # publish /heli/imu_raw (sensor_msgs/Imu) each sample
+      gyro_noise: [0.002, 0.002, 0.002]  # rad/s, white-noise std per sample (200 Hz)
+      accel_noise: [0.05, 0.05, 0.05]    # m/s², white-noise std per sample
+      gyro_bias: [0.0, 0.0, 0.0]         # rad/s, constant
+      accel_bias: [0.0, 0.0, 0.0]        # m/s², constant
+      lever_arm: [0.0, 0.0, 0.0]         # m, IMU position from the pivot (body frame)
+      centripetal: false                 # add tangential/centripetal terms of the lever arm
+      g: 9.81                            # m/s² (gravity the accelerometer reads)
+      seed: 7                            # noise generator seed (0 <= seed < 2**32)
     paused: false           # true: hold the plant until set false (heli_experiment starts the sim paused)
     # Model values: Quanser 2-DOF helicopter, manufacturer's data (SPEC section 3).
     model:

@@ -1,7 +1,8 @@
 """ROS 2 node ``heli_sim_node``: the simulated 2-DOF helicopter (thin adapter around :mod:`.plant`).
 
-Publishes ``/heli/joint_states`` (encoder angles) and ``/heli/ground_truth`` (true angles, rates
-and the applied voltages as effort) once per sample, stamped with the plant's own time
+Publishes ``/heli/joint_states`` (encoder angles), ``/heli/ground_truth`` (true angles, rates
+and the applied voltages as effort) and, with ``imu.enable``, ``/heli/imu_raw`` (sensor_msgs/Imu,
+the body IMU of :mod:`.imu`; the injector relays it to ``/heli/imu``) once per sample, stamped with the plant's own time
 ``t_k = k · T_s`` (0 at the first sample, in both modes); applies ``/heli/motor_voltages`` with a
 zero-order hold and ``/heli/disturbance`` torques (``torque.y`` pitch, ``torque.z`` yaw).
 
@@ -36,14 +37,16 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt64
 
 from heli_common.conversions import JOINT_NAMES, ns_to_stamp, stamp_to_ns
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_interfaces.msg import MotorVoltages
-from heli_sim_node.model import PARAM_DOC
+from heli_sim_node.imu import ImuModel, ImuParams
+from heli_sim_node.imu_msg import sample_to_message
+from heli_sim_node.model import PARAM_DOC, dynamics
 from heli_sim_node.plant import EndStops, Plant, plant_params
 
 __all__ = ['SimNode', 'SPECS', 'main']
@@ -51,7 +54,8 @@ __all__ = ['SimNode', 'SPECS', 'main']
 NODE_NAME = 'heli_sim_node'
 
 _MODEL_SPECS = [
-    ParamSpec(f'model.{name}', f'{doc}; live, must be > 0', min=0.0)
+    ParamSpec(f'model.{name}', f'{doc}; live, must be > 0 (and <= 1e6, a sanity bound)',
+              min=0.0, max=1e6)
     for name, doc in PARAM_DOC.items() if name not in ('b_p', 'b_y')
 ]
 
@@ -78,7 +82,10 @@ SPECS = [
     ParamSpec('command_timeout', 'seconds without motor voltages before safe_voltages apply '
               '(realtime: wall time; lockstep: consecutive lockstep timeouts x lockstep.timeout); '
               '0 = never', min=0.0),
-    ParamSpec('safe_voltages', '[V_m,p, V_m,y] applied on command timeout, V (default motors off)'),
+    ParamSpec('safe_voltages', '[V_m,p, V_m,y] applied on command timeout, V (default motors off); '
+              'within the limits model.v_max_p, model.v_max_y'),
+    ParamSpec('disturbance.max_torque', 'largest |torque| per axis accepted on /heli/disturbance, '
+              'N·m; larger ones are dropped like NaN (0 = no limit)', min=0.0),
     ParamSpec('lockstep.timeout', 'wall seconds to wait for the command answering the latest '
               'sample before stepping with the held command', min=0.001, max=3600.0),
     ParamSpec('lockstep.min_subscribers', 'lockstep: publish the first sample only once '
@@ -88,6 +95,19 @@ SPECS = [
     ParamSpec('exit_at_stop', 'exit with code 0 when stop_time is reached'),
     ParamSpec('paused', 'hold the plant (no stepping; lockstep publishes nothing) until set to '
               'false; heli_experiment starts the sim paused and unpauses it once the graph is up'),
+    ParamSpec('imu.enable', 'publish the body IMU on /heli/imu_raw each sample (sensor_msgs/Imu)',
+              read_only=True),
+    ParamSpec('imu.gyro_noise', 'gyro white-noise std per sample [x, y, z], rad/s, >= 0',
+              read_only=True),
+    ParamSpec('imu.accel_noise', 'accelerometer white-noise std per sample [x, y, z], m/s², >= 0',
+              read_only=True),
+    ParamSpec('imu.gyro_bias', 'gyro constant bias [x, y, z], rad/s', read_only=True),
+    ParamSpec('imu.accel_bias', 'accelerometer constant bias [x, y, z], m/s²', read_only=True),
+    ParamSpec('imu.lever_arm', 'IMU position from the pivot, body FRD [x, y, z], m', read_only=True),
+    ParamSpec('imu.centripetal', 'add the tangential and centripetal terms of the lever arm',
+              read_only=True),
+    ParamSpec('imu.g', 'gravity the accelerometer reads, m/s²', min=1e-6, read_only=True),
+    ParamSpec('imu.seed', 'IMU noise generator seed', min=0, max=2**32 - 1, read_only=True),
     *_MODEL_SPECS,
 ]
 
@@ -145,6 +165,11 @@ class SimNode(Node):
 
         self._pub_js = self.create_publisher(JointState, '/heli/joint_states', _RELIABLE)
         self._pub_gt = self.create_publisher(JointState, '/heli/ground_truth', _RELIABLE)
+        self._imu = ImuModel(ImuParams.from_mapping(v)) if v['imu.enable'] else None
+        self._imu_msg: Imu | None = None
+        self._imu_ns = -1
+        self._pub_imu = (self.create_publisher(Imu, '/heli/imu_raw', _RELIABLE)
+                         if self._imu is not None else None)
         self._pub_missed = self.create_publisher(UInt64, '~/missed_periods', _LATCHED)
         self._pub_timeouts = self.create_publisher(UInt64, '~/lockstep_timeouts', _LATCHED)
         self._pub_clock = (self.create_publisher(ClockMsg, '/clock', _RELIABLE)
@@ -189,6 +214,18 @@ class SimNode(Node):
             return f'initial_state must be 4 finite numbers [θ, ψ, θ̇, ψ̇], got {cand["initial_state"]}'
         if not _finite_list(cand['safe_voltages'], 2):
             return f'safe_voltages must be 2 finite numbers [V_m,p, V_m,y], got {cand["safe_voltages"]}'
+        v_lim = (cand['model.v_max_p'], cand['model.v_max_y'])
+        if any(abs(v) > lim for v, lim in zip(cand['safe_voltages'], v_lim)):
+            return (f'safe_voltages {list(cand["safe_voltages"])} V exceed the limits '
+                    f'[{v_lim[0]:g}, {v_lim[1]:g}] V (model.v_max_p, model.v_max_y)')
+        # RK4 on the damping mode x' = -(B/J) x is stable for h*B/J < 2.78: keep a margin
+        h = 1.0 / (float(cand['rate_hz']) * int(cand['substeps']))
+        for axis, j_name in (('pitch', 'model.j_eq_p'), ('yaw', 'model.j_eq_y')):
+            stiff = h * float(cand[f'damping.{axis}']) / float(cand[j_name])
+            if stiff > 2.5:
+                return (f'damping.{axis} = {cand[f"damping.{axis}"]:g} N·m·s/rad with {j_name} = '
+                        f'{cand[j_name]:g} kg·m² and an RK4 step of {h:g} s is beyond the '
+                        f'integrator\'s stability (h·B/J = {stiff:.3g} > 2.5); raise substeps')
         if cand['end_stops.pitch_min'] >= cand['end_stops.pitch_max']:
             return (f'end_stops.pitch_min = {cand["end_stops.pitch_min"]} must be below '
                     f'end_stops.pitch_max = {cand["end_stops.pitch_max"]}')
@@ -196,6 +233,10 @@ class SimNode(Node):
             plant_params(cand)
         except (KeyError, ValueError) as err:
             return f'model parameters refused: {err}'
+        try:
+            ImuParams.from_mapping(cand)
+        except (KeyError, ValueError, TypeError) as err:
+            return f'IMU parameters refused: {err}'
         return None
 
     def _after_set(self, params: list[Parameter]) -> None:
@@ -264,6 +305,13 @@ class SimNode(Node):
             self.dropped_messages += 1
             self.get_logger().warning(f'dropped non-finite disturbance torque {w.tolist()}; '
                                       'keeping the last valid one', throttle_duration_sec=1.0)
+            return
+        w_max = float(self._values['disturbance.max_torque'])
+        if w_max > 0.0 and np.any(np.abs(w) > w_max):
+            self.dropped_messages += 1
+            self.get_logger().warning(f'dropped disturbance torque {w.tolist()} N·m beyond '
+                                      f'disturbance.max_torque = {w_max:g} N·m; keeping the last '
+                                      'valid one', throttle_duration_sec=1.0)
             return
         if self._lockstep:
             # deterministic: applied from the first step that starts at or after its stamp
@@ -366,6 +414,13 @@ class SimNode(Node):
             clock = ClockMsg()
             ns_to_stamp(t_ns, clock.clock)
             self._pub_clock.publish(clock)
+        if self._imu is not None:  # before the encoders: a consumer pairing by stamp has it first
+            if self._imu_msg is None or self._imu_ns != t_ns:  # a re-published sample: same draw
+                x = self.plant.x
+                acc = (dynamics(self.plant.params, x, self.plant.applied)[2:]
+                       if self._imu.needs_acceleration else None)
+                self._imu_msg, self._imu_ns = sample_to_message(self._imu, t_ns, x, acc), t_ns
+            self._pub_imu.publish(self._imu_msg)
         names = list(JOINT_NAMES)
         reading = self.plant.reading()
         js = JointState()

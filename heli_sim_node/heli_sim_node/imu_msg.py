@@ -1,0 +1,64 @@
+"""sensor_msgs/Imu <-> :class:`heli_sim_node.imu.ImuSample` (needs the message package, not rclpy).
+
+The sim node fills one ``sensor_msgs/Imu`` per sample with :func:`sample_to_message` (on
+``/heli/imu_raw``; the injector relays it to ``/heli/imu`` with the IMU faults); the FDI (node or
+controller) reads it back with :func:`imu_arrays`. No orientation estimate is given (``orientation_covariance[0] =
+-1``, the sensor_msgs convention): the IMU has no heading reference (see :mod:`heli_sim_node.imu`).
+"""
+from __future__ import annotations
+
+import numpy as np
+from sensor_msgs.msg import Imu
+
+from heli_common.conversions import MalformedMessage, ns_to_stamp
+from heli_sim_node.imu import ImuModel, ImuSample
+
+__all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message']
+
+#: frame_id of the IMU messages (body frame FRD, see :mod:`heli_sim_node.imu`).
+IMU_FRAME = 'heli_body_frd'
+
+
+def imu_message(stamp_ns: int, sample: ImuSample, model: ImuModel | None = None,
+                frame_id: str = IMU_FRAME) -> Imu:
+    """A sensor_msgs/Imu stamped ``stamp_ns`` holding ``sample`` (gyro rad/s, accel m/s²).
+
+    Args:
+        stamp_ns: stamp, integer ns (the sample's plant time ``t_k``).
+        sample: the reading.
+        model: if given, the covariances are its noise variances (diagonal).
+        frame_id: header frame.
+    """
+    msg = Imu()
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.orientation_covariance[0] = -1.0
+    g, a = (np.asarray(v, dtype=float).reshape(3) for v in sample)
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (float(v) for v in g)
+    msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
+        float(v) for v in a)
+    if model is not None:
+        gv = model.params.gyro_noise ** 2
+        av = model.params.accel_noise ** 2
+        for i in range(3):
+            msg.angular_velocity_covariance[4 * i] = float(gv[i])
+            msg.linear_acceleration_covariance[4 * i] = float(av[i])
+    return msg
+
+
+def sample_to_message(model: ImuModel, stamp_ns: int, x, acc=None) -> Imu:
+    """What the sim calls each sample: measure at state ``x`` and wrap it (see :func:`imu_message`)."""
+    return imu_message(stamp_ns, model.measure(x, acc), model)
+
+
+def imu_arrays(msg: Imu) -> ImuSample:
+    """The gyro and accelerometer vectors of an Imu message, shape (3,) each.
+
+    Raises:
+        MalformedMessage: a non-finite value.
+    """
+    g = np.array([msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z])
+    a = np.array([msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z])
+    if not (np.all(np.isfinite(g)) and np.all(np.isfinite(a))):
+        raise MalformedMessage(f'non-finite IMU reading gyro={g.tolist()} accel={a.tolist()}')
+    return ImuSample(g, a)
