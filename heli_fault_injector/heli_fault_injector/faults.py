@@ -23,7 +23,16 @@ actuator      stuck               ``u_f,i`` held at its value at the fault's fir
 component     additive            ``B_i = B_nom,i + Phi_i`` (eq 49-50), ``Phi_i >= -B_nom,i``
                                   (damping stays >= 0), N*m*s/rad
 component     multiplicative      ``B_i = (1 - phi_i) B_nom,i``, ``phi_i`` in [0, 1]
+imu           additive, ...       the sensor models (all but dropout) on the body gyro rates
+                                  ``[q, r]`` (pitch rate, yaw-axis rate, rad/s) of ``/heli/imu``:
+                                  additive bias in rad/s (any finite), multiplicative gain error
+                                  in [-1, 1], drift in rad/s², noise std rad/s, frozen mask
 ============  ==================  ==============================================================
+
+IMU faults act on the gyro only (``angular_velocity.y``, ``.z``); the accelerometer and ``p`` pass
+unchanged (a pitch-rate gyro bias is what the FDI's IMU pitch estimate integrates, heli_fdi). No
+dropout: the controller's in-loop FDI pairs each measurement with the IMU sample of its stamp, so
+a lost IMU message would stall a lockstep step.
 
 Time window: a fault is *active* at time ``t`` when ``start <= t < start + duration``, or
 ``t >= start`` if ``duration == 0`` (permanent). ``t`` is the stamp of the message being relayed
@@ -59,13 +68,14 @@ __all__ = ['TARGETS', 'MODELS', 'FaultError', 'FaultSpec', 'Fault', 'SensorFault
            'ComponentFault', 'FaultSet', 'make_fault', 'parse_schedule_entry',
            'check_component_range']
 
-TARGETS = ('sensor', 'actuator', 'component')
+TARGETS = ('sensor', 'actuator', 'component', 'imu')
 
 #: Fault models of each target.
 MODELS: dict[str, tuple[str, ...]] = {
     'sensor': ('additive', 'multiplicative', 'drift', 'noise', 'frozen', 'dropout'),
     'actuator': ('additive', 'multiplicative', 'stuck'),
     'component': ('additive', 'multiplicative'),
+    'imu': ('additive', 'multiplicative', 'drift', 'noise', 'frozen'),
 }
 
 #: What the magnitude of each model means (for messages, ``--help`` and the README).
@@ -81,12 +91,17 @@ MAGNITUDE_DOC: dict[tuple[str, str], str] = {
     ('actuator', 'stuck'): 'mask, 0 or 1 (1 = axis stuck)',
     ('component', 'additive'): 'damping change Phi, N*m*s/rad, >= -B_nom',
     ('component', 'multiplicative'): 'damping reduction phi, in [0, 1]',
+    ('imu', 'additive'): 'gyro bias, rad/s, any finite value',
+    ('imu', 'multiplicative'): 'gyro gain error, in [-1, 1]',
+    ('imu', 'drift'): 'gyro bias growth, rad/s^2, any finite value',
+    ('imu', 'noise'): 'gyro noise standard deviation, rad/s, >= 0',
+    ('imu', 'frozen'): 'mask, 0 or 1 (1 = gyro axis frozen)',
 }
 
 _UNIT_RANGE = {('sensor', 'additive'), ('sensor', 'multiplicative'), ('sensor', 'dropout'),
                ('actuator', 'additive'), ('actuator', 'multiplicative'),
                ('component', 'multiplicative')}
-_MASK = {('sensor', 'frozen'), ('actuator', 'stuck')}
+_MASK = {('sensor', 'frozen'), ('actuator', 'stuck'), ('imu', 'frozen')}
 
 
 class FaultError(ValueError):
@@ -163,6 +178,12 @@ class FaultSpec:
             raise FaultError(msg)
         if key == ('sensor', 'noise') and not all(v >= 0.0 for v in mag):
             msg = f'sensor noise standard deviation must be >= 0 rad, got {_fmt(mag)}'
+            raise FaultError(msg)
+        if key == ('imu', 'noise') and not all(v >= 0.0 for v in mag):
+            msg = f'imu noise standard deviation must be >= 0 rad/s, got {_fmt(mag)}'
+            raise FaultError(msg)
+        if key == ('imu', 'multiplicative') and not all(-1.0 <= v <= 1.0 for v in mag):
+            msg = f'imu multiplicative gain error must lie in [-1, 1], got {_fmt(mag)}'
             raise FaultError(msg)
         try:
             start, duration = float(start), float(duration)
@@ -325,7 +346,8 @@ class ComponentFault(Fault):
         raise AssertionError(self.spec.model)
 
 
-_CLASSES = {'sensor': SensorFault, 'actuator': ActuatorFault, 'component': ComponentFault}
+_CLASSES = {'sensor': SensorFault, 'actuator': ActuatorFault, 'component': ComponentFault,
+            'imu': SensorFault}
 
 
 def make_fault(fault_id: int, spec: FaultSpec) -> Fault:
@@ -439,6 +461,23 @@ class FaultSet:
             out = f.apply(t, out)
             if out is None:
                 return None
+        return out
+
+    def measure_imu(self, t: float, gyro: Sequence[float]) -> np.ndarray:
+        """Body gyro rates at ``t`` after every active IMU fault (sensor models, no dropout).
+
+        Args:
+            t: IMU message stamp, s.
+            gyro: shape (3,), ``[p, q, r]``, rad/s; the faults act on ``[q, r]`` (pitch, yaw).
+
+        Returns:
+            shape (3,), rad/s (``p`` unchanged).
+        """
+        out = np.array(gyro, dtype=float)
+        qr = out[1:3]
+        for f in self.active(t, 'imu'):
+            qr = f.apply(t, qr)
+        out[1:3] = qr
         return out
 
     def actuate(self, t: float, u: Sequence[float]) -> np.ndarray:

@@ -4,7 +4,9 @@ Relays, keeping every header stamp and adding no buffering (but see *component f
 
 * ``/heli/joint_states`` -> ``/heli/measured_joint_states`` with the active sensor faults applied
   to the angles (velocity and effort fields, if any, are passed on unchanged);
-* ``/heli/voltage_cmd`` -> ``/heli/motor_voltages`` with the active actuator faults applied.
+* ``/heli/voltage_cmd`` -> ``/heli/motor_voltages`` with the active actuator faults applied;
+* ``/heli/imu_raw`` -> ``/heli/imu`` (sensor_msgs/Imu, the sim's body IMU) with the active IMU
+  faults (target ``imu``) applied to the gyro rates (heli_fdi's analytical redundancy).
 
 Every fault window is evaluated at the **stamp of the message** being relayed, never at the wall
 clock, so lockstep runs are deterministic. "Now" (for a requested start in the past, and for
@@ -45,7 +47,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, finite, joint_state_arrays,
                                      stamp_to_ns)
@@ -79,6 +81,9 @@ SPECS = [
     ParamSpec('dropout_hold_last_command', 'on a measurement dropped by a dropout fault, republish '
               'the last motor voltages with its stamp (zero-order hold; keeps lockstep stepping)',
               read_only=True),
+    ParamSpec('input_timeout', 'wall seconds without /heli/joint_states (sim) or /heli/voltage_cmd '
+              '(controller), after the first one, before a warning that the input went silent; '
+              '0 = never', min=0.0, max=3600.0, read_only=True),
 ]
 SCHEDULE_DOC = ('faults scheduled at start, list of strings "TARGET MODEL PITCH YAW START '
                 '[DURATION [SEED]]" or YAML mappings (see config/schedule_example.yaml)')
@@ -90,6 +95,10 @@ DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+#: Inputs watched for silence, and who publishes them.
+_INPUTS = {'/heli/joint_states': 'heli_sim_node', '/heli/voltage_cmd': 'the controller'}
 
 
 def description_msg(spec: FaultSpec) -> FaultDescription:
@@ -144,12 +153,18 @@ class FaultInjectorNode(Node):
         self._resync = False
         self._hold_from: float | None = None      # hold voltage stamps >= this while pending
         self._held: list[MotorVoltages] = []
+        # input watchdog (wall clock: sim time stands still when the sim is gone)
+        self._input_timeout = float(values['input_timeout'])
+        self._last_input: dict[str, float | None] = {t: None for t in _INPUTS}
+        self._silent: set[str] = set()
 
         self._measured_pub = self.create_publisher(JointState, '/heli/measured_joint_states', DATA_QOS)
         self._motor_pub = self.create_publisher(MotorVoltages, '/heli/motor_voltages', DATA_QOS)
         self._state_pub = self.create_publisher(FaultState, '/heli/fault_state', STATE_QOS)
         self.create_subscription(JointState, '/heli/joint_states', self._on_joint_states, DATA_QOS)
         self.create_subscription(MotorVoltages, '/heli/voltage_cmd', self._on_voltage_cmd, DATA_QOS)
+        self._imu_pub = self.create_publisher(Imu, '/heli/imu', DATA_QOS)
+        self.create_subscription(Imu, '/heli/imu_raw', self._on_imu, DATA_QOS)
         self.create_service(InjectFault, '/heli/fault_injector/inject', self._on_inject)
         self.create_service(ClearFaults, '/heli/fault_injector/clear', self._on_clear)
         self._get_cli = self.create_client(GetParameters, f'{self._sim_node}/get_parameters')
@@ -158,6 +173,7 @@ class FaultInjectorNode(Node):
         self._poll_timer = self.create_timer(float(values['sim_poll_period']), self._poll_sim,
                                              clock=steady)
         self.create_timer(0.05, self._check_hold_timeout, clock=steady)
+        self.create_timer(0.1, self._check_inputs, clock=steady)
         self._publish_state()
         self.get_logger().info(
             f'relaying /heli/joint_states -> /heli/measured_joint_states and /heli/voltage_cmd -> '
@@ -199,7 +215,28 @@ class FaultInjectorNode(Node):
             self._sync_damping(t)
 
     # -- relays ------------------------------------------------------------------------------
+    def _heard(self, topic: str) -> None:
+        self._last_input[topic] = time.monotonic()
+        if topic in self._silent:
+            self._silent.discard(topic)
+            self.get_logger().info(f'{topic} is back ({_INPUTS[topic]} up again): relaying')
+
+    def _check_inputs(self) -> None:
+        """Warn while an input that was flowing has been silent for ``input_timeout`` s."""
+        if self._input_timeout <= 0.0:
+            return
+        now = time.monotonic()
+        for topic, last in self._last_input.items():
+            if last is None or now - last < self._input_timeout:
+                continue
+            self._silent.add(topic)
+            self.get_logger().warning(
+                f'no {topic} for {now - last:.1f} s (input_timeout {self._input_timeout:g} s): is '
+                f'{_INPUTS[topic]} running? Relaying resumes when it is back',
+                throttle_duration_sec=10.0)
+
     def _on_joint_states(self, msg: JointState) -> None:
+        self._heard('/heli/joint_states')
         try:
             pos, vel = joint_state_arrays(msg, need_velocity=len(msg.velocity) > 0)
         except MalformedMessage as err:
@@ -225,7 +262,21 @@ class FaultInjectorNode(Node):
             out.effort = [float(msg.effort[names.index(j)]) for j in JOINT_NAMES]
         self._measured_pub.publish(out)
 
+    def _on_imu(self, msg: Imu) -> None:
+        """Relay the IMU with the IMU faults active at its stamp (gyro [q, r]; nothing else)."""
+        w = msg.angular_velocity
+        if not finite(w.x, w.y, w.z):
+            self.get_logger().warning('dropped /heli/imu_raw: non-finite gyro rates',
+                                      throttle_duration_sec=1.0)
+            return
+        if self._faults.has_target('imu'):
+            t = stamp_to_ns(msg.header.stamp) / 1e9
+            g = self._faults.measure_imu(t, [w.x, w.y, w.z])
+            w.y, w.z = float(g[1]), float(g[2])
+        self._imu_pub.publish(msg)
+
     def _on_voltage_cmd(self, msg: MotorVoltages) -> None:
+        self._heard('/heli/voltage_cmd')
         if not finite(msg.pitch, msg.yaw):
             self.get_logger().warning(f'dropped /heli/voltage_cmd: non-finite voltages '
                                       f'[{msg.pitch}, {msg.yaw}]', throttle_duration_sec=1.0)
