@@ -4,6 +4,12 @@ heli_smc_controller:
   ros__parameters:
     # reaching_law | paper_super_twisting | super_twisting | boundary_layer | pid (SPEC 5, 9)
     law: super_twisting
+    # Fault-tolerant mode (heli_fdi, docs/fdi.md): off = the passive laws only (the paper's results);
+    # monitor = FDI runs on /heli/imu + the measurements, state on /heli/fdi_state, control unchanged;
+    # active = monitor + compensation of the isolated fault. FDI tuning: heli_fdi/config/fdi.yaml.
+    fdi:
+      mode: "off"          # off | monitor | active (quoted: YAML reads a bare off as false)
+      imu_wait: 0.05       # s of wall time a measurement waits for the IMU sample of its stamp
 
     control:
       period: 0.005        # s, nominal measurement period (200 Hz); watchdog tick and gap unit

@@ -8,13 +8,22 @@ on it), ``/heli/voltage_cmd`` (heli_interfaces/MotorVoltages, saturated to ±v_m
 integrators use measurement stamps only, so lockstep runs are deterministic.
 
 Bad input (wrong names, short arrays, NaN/inf) is logged (throttled) and dropped: nothing is
-published for it and the controller state is untouched.
+published for it and the controller state is untouched. A finite but absurd measurement whose
+command overflows (non-finite rate estimate, sliding variable or raw command) is dropped too, and
+the controller re-initialises at the next measurement.
 
 Safe action: a timer on the node's clock (sim time under ``use_sim_time``) checks every
 ``control.period``; when no valid measurement arrived for ``stale.periods`` periods the node
-publishes 0 V on both motors ("motors off") at every check, stamped with the node's clock,
-resets differentiator and law states, and warns (throttled). The next valid measurement
+publishes 0 V on both motors ("motors off") at every check, stamped on the sim's time base
+(the last measurement's stamp plus the silence since, by the node's clock), resets
+differentiator and law states, and warns (throttled). The next valid measurement
 re-initialises the differentiator (no difference across the gap) and control resumes.
+
+Fault-tolerant mode (``fdi.mode``, :mod:`.fdi_mode`; default ``off``, then none of this runs):
+``monitor`` or ``active`` also subscribe ``/heli/imu`` (sensor_msgs/Imu), pair each measurement
+with the IMU sample of the same stamp (waiting for it, at most ``fdi.imu_wait`` wall seconds),
+run heli_fdi's detector on it and publish ``/heli/fdi_state`` (std_msgs/String, JSON, stamped
+``stamp_ns`` = the measurement's); ``active`` also applies the compensation of the isolated fault.
 
 Live parameter changes: gains, model, reference and differentiator settings apply at once;
 changing ``law`` resets the law's states; a gain change of the running law keeps its integral
@@ -23,15 +32,18 @@ state; a differentiator change re-initialises at the next measurement.
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 import numpy as np
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
+from rclpy.clock import Clock, ClockType
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
 
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
-                                     stamp_to_ns)
+                                     ns_to_stamp, stamp_to_ns)
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec
 from heli_interfaces.msg import ControllerState, MotorVoltages
@@ -39,6 +51,7 @@ from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_different
                                       build_nominal, build_reference, controller_defaults)
 from heli_smc_controller.core import ControllerCore
 from heli_smc_controller.differentiator import DIFFERENTIATORS
+from heli_smc_controller.fdi_mode import FDI_MODES, FdiMode
 from heli_smc_controller.laws import LAWS
 from heli_smc_controller.reference import PROFILES, ExternalReference
 from heli_sim_node.model import PARAM_DOC
@@ -77,6 +90,12 @@ SPECS: list[ParamSpec] = [
     ParamSpec('reference.period', 'square and sine period, s', min=1e-3),
     ParamSpec('reference.slope', 'ramp rate, rad/s' + _PAIR),
     ParamSpec('reference.prefilter_omega', 'prefilter omega^2/(s+omega)^2 on jumps, rad/s (0 = plain step)' + _PAIR),
+    ParamSpec('fdi.mode', 'fault-tolerant mode: off (passive laws only), monitor (heli_fdi detection '
+              'published on /heli/fdi_state), active (monitor + compensation of the isolated fault)',
+              choices=FDI_MODES, read_only=True),
+    ParamSpec('fdi.imu_wait', 'monitor/active: longest wall time a measurement waits for the IMU '
+              'sample of its stamp before it is controlled without an FDI update, s',
+              min=0.0, max=10.0, read_only=True),
 ] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
 
 _LAW_PREFIXES = ('surface.', 'reaching_law.', 'paper_super_twisting.', 'super_twisting.',
@@ -98,17 +117,31 @@ class ControllerNode(Node):
         except (KeyError, ValueError) as err:
             msg = f'invalid parameters: {err}'
             raise ValueError(msg) from err
+        self.fdi: FdiMode | None = None
+        if self.values['fdi.mode'] != 'off':
+            try:
+                self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
+            except ImportError as err:
+                msg = f'fdi.mode {self.values["fdi.mode"]} needs heli_fdi installed: {err}'
+                raise ValueError(msg) from err
         self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
         self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', 10)
         self.create_subscription(JointState, '/heli/measured_joint_states', self._on_measurement, 10)
         self.create_subscription(JointState, '/heli/reference', self._on_reference, 10)
         self.last_valid_ns: int | None = None   # node-clock time of the last valid measurement
+        self.last_stamp_ns = 0                  # its header stamp (the sim's plant time)
         self.stale = False
         self.watchdog = self.create_timer(float(self.values['control.period']), self._on_watchdog)
+        if self.fdi is not None:
+            self._pending: dict[int, tuple[JointState, Any, float]] = {}  # stamp -> (msg, y, wall)
+            self._imu: dict[int, Any] = {}
+            self.fdi_pub = self.create_publisher(String, '/heli/fdi_state', 10)
+            self.create_subscription(Imu, '/heli/imu', self._on_imu, 10)
+            self.create_timer(0.005, self._on_imu_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_post_set_parameters_callback(self._apply)
         self.get_logger().info(
             f'law {self.core.law_name}, reference {self.values["reference.profile"]}, '
-            f'differentiator {self.values["differentiator.type"]}')
+            f'differentiator {self.values["differentiator.type"]}, fdi.mode {self.values["fdi.mode"]}')
 
     # -- parameters --------------------------------------------------------------------------
     def _gap(self, values: dict[str, Any] | None = None) -> float:
@@ -138,6 +171,8 @@ class ControllerNode(Node):
         core = self.core
         if any(n.startswith('model.') for n in names):
             core.nominal = build_nominal(self.values)
+            if self.fdi is not None:
+                self.fdi.set_nominal(core.nominal)
         if 'law' in names:
             core.replace_law(build_law(self.values['law'], self.values, core.nominal), keep_state=False)
             self.get_logger().info(f'law -> {core.law_name} (law states reset)')
@@ -155,13 +190,29 @@ class ControllerNode(Node):
 
     # -- input --------------------------------------------------------------------------------
     def _on_measurement(self, msg: JointState) -> None:
+        if self.fdi is not None:
+            self._fdi_measurement(msg)
+            return
         try:
             y, _ = joint_state_arrays(msg)
             out = self.core.update(stamp_to_ns(msg.header.stamp) * 1e-9, y)
         except (MalformedMessage, BadMeasurement) as err:
             self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
             return
+        self._publish(msg, out, out.u_raw, out.u)
+
+    def _publish(self, msg: JointState, out, u_raw, u) -> None:
+        """Publish the command ``u`` answering ``msg`` and the controller state."""
+        if not all(np.all(np.isfinite(a)) for a in (out.u_raw, out.y_dot, out.s)):
+            # finite but absurd input (e.g. 1e300 rad) overflowed: forget it, or the
+            # differentiator and the law would carry NaN into every later command
+            self.core.reset()
+            self.get_logger().warning(
+                f'measurement dropped: {out.y.tolist()} rad gives a non-finite command; '
+                'controller re-initialised', throttle_duration_sec=1.0)
+            return
         self.last_valid_ns = self.get_clock().now().nanoseconds
+        self.last_stamp_ns = stamp_to_ns(msg.header.stamp)
         if self.stale:
             self.stale = False
             self.get_logger().info('measurements resumed; differentiator re-initialised')
@@ -170,7 +221,7 @@ class ControllerNode(Node):
         cmd = MotorVoltages()
         cmd.header.stamp = msg.header.stamp
         cmd.header.frame_id = msg.header.frame_id
-        cmd.pitch, cmd.yaw = float(out.u[0]), float(out.u[1])
+        cmd.pitch, cmd.yaw = float(u[0]), float(u[1])
         self.cmd_pub.publish(cmd)
         st = ControllerState()
         st.header = cmd.header
@@ -184,10 +235,82 @@ class ControllerNode(Node):
         st.error = _f2(out.e)
         st.error_rate = _f2(out.e_dot)
         st.sliding = _f2(out.s)
-        st.command_raw = _f2(out.u_raw)
-        st.command = _f2(out.u)
-        st.saturated = bool(np.any(out.saturated))
+        st.command_raw = _f2(u_raw)
+        st.command = _f2(u)
+        st.saturated = bool(np.any(np.asarray(u) != np.asarray(u_raw)))
         self.state_pub.publish(st)
+
+    # -- fault-tolerant mode (fdi.mode monitor | active) ---------------------------------------
+    def _fdi_measurement(self, msg: JointState) -> None:
+        try:
+            y, _ = joint_state_arrays(msg)
+        except MalformedMessage as err:
+            self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
+            return
+        self._pending[stamp_to_ns(msg.header.stamp)] = (msg, y, time.monotonic())
+        self._fdi_process()
+
+    def _on_imu(self, msg: Imu) -> None:
+        from heli_sim_node.imu_msg import imu_arrays
+        try:
+            sample = imu_arrays(msg)
+        except MalformedMessage as err:
+            self.get_logger().warning(f'IMU sample dropped: {err}', throttle_duration_sec=1.0)
+            return
+        self._imu[stamp_to_ns(msg.header.stamp)] = sample
+        self._fdi_process()
+
+    def _on_imu_wait(self) -> None:
+        if self._pending:
+            self._fdi_process(time.monotonic() - float(self.values['fdi.imu_wait']))
+
+    def _fdi_process(self, expired_before: float | None = None) -> None:
+        """Control the pending measurements in stamp order, each once its IMU sample is in (or
+        a later IMU/measurement stamp arrived, or it waited ``fdi.imu_wait``: then without)."""
+        while self._pending:
+            stamp = min(self._pending)
+            msg, y, wall = self._pending[stamp]
+            imu = self._imu.get(stamp)
+            later = any(s > stamp for s in self._imu) or len(self._pending) > 1
+            if imu is None and not later and (expired_before is None or wall > expired_before):
+                break
+            del self._pending[stamp]
+            if imu is None:
+                self.get_logger().warning(f'no IMU sample stamped {stamp} ns: controlled without '
+                                          'an FDI update', throttle_duration_sec=1.0)
+            self._fdi_control(stamp, msg, y, imu)
+        for s in [s for s in self._imu if self._pending and s < min(self._pending)
+                  or not self._pending and self.fdi.t_last is not None
+                  and s <= round(self.fdi.t_last * 1e9)]:
+            del self._imu[s]
+        while len(self._imu) > 200:
+            del self._imu[min(self._imu)]
+
+    def _fdi_control(self, stamp: int, msg: JointState, y, imu) -> None:
+        fdi = self.fdi
+        t = stamp * 1e-9
+        if fdi.t_last is not None and t < fdi.t_last - 1.0:
+            self.get_logger().warning('stamps jumped back; FDI reset')
+            fdi.reset()
+        try:
+            fdi.observe(t, y, imu)
+        except ValueError as err:
+            self.get_logger().warning(f'FDI sample dropped: {err}', throttle_duration_sec=1.0)
+        b = fdi.damping_update()
+        if b is not None:
+            self.core.law.nominal = self.core.nominal.replace(b_p=float(b[0]), b_y=float(b[1]))
+            self.get_logger().info(f'active FTC: nominal damping B = {b.tolist()} N*m*s/rad')
+        try:
+            out = self.core.update(t, fdi.measurement(y))
+        except BadMeasurement as err:
+            self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
+            return
+        u_raw, u = fdi.command(out.u_raw, out.u)
+        fdi.sent(u)
+        self._publish(msg, out, u_raw, u)
+        text = fdi.state_json(stamp)
+        if text is not None:
+            self.fdi_pub.publish(String(data=text))
 
     def _on_reference(self, msg: JointState) -> None:
         ref = self.core.reference
@@ -220,7 +343,10 @@ class ControllerNode(Node):
             f'no valid measurement for {silent:.3f} s (> {int(self.values["stale.periods"])} periods): '
             'motors off (0 V), controller reset', throttle_duration_sec=1.0)
         cmd = MotorVoltages()
-        cmd.header.stamp = now.to_msg()
+        # stamped on the sim's time base (last stamp + silence), not the node clock: in realtime
+        # the node clock is the wall clock, and a stamp of ~1.7e9 s would end every fault
+        # window in the injector, which evaluates windows at relayed stamps
+        ns_to_stamp(self.last_stamp_ns + now.nanoseconds - self.last_valid_ns, cmd.header.stamp)
         cmd.pitch = 0.0
         cmd.yaw = 0.0
         self.cmd_pub.publish(cmd)

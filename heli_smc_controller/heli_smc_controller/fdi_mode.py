@@ -1,0 +1,161 @@
+"""Active fault-tolerant mode: heli_fdi's detector and compensation inside the controller (pure).
+
+``fdi.mode`` (controller parameter, default ``off``):
+
+* ``off``: nothing of this module runs; the passive laws alone, bit-identical to before.
+* ``monitor``: the FDI core (:class:`heli_fdi.fdi.FdiCore`) runs on every sample and its state
+  is published, the control is unchanged (the passive law with detection, for comparisons).
+* ``active``: as monitor, plus the compensation of :mod:`heli_fdi.compensation` once a fault is
+  isolated: the corrected measurement ``y − b̂`` (eq 17 inverted), the rescaled command
+  ``u / (1 − l̂)`` or ``u + l̂ V_max`` (eq 18 inverted), the nominal damping ``B_nom + ΔB̂`` of
+  the equivalent control (eqs 49–50).
+
+Per sample ``t_k`` (the measurement's stamp), in the order of heli_fdi's pure closed loop
+(:func:`heli_fdi.loop.run_loop`): FDI update with the raw measurement, the IMU sample stamped
+``t_k`` and the command sent for ``t_{k−1}``; compensation of the measurement; the controller core;
+compensation of the command, saturated to ±V_max. Running the FDI here (not in a separate node)
+keeps lockstep runs deterministic: the estimate used at ``t_k`` is always the one from ``t_k``.
+
+heli_fdi depends on this package (its pure loop runs the controller core), so it is imported
+lazily, only when the mode is not ``off``; the FDI tuning is heli_fdi's ``config/fdi.yaml`` (one
+definition) with the controller's own nominal model (``model.*``).
+"""
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from heli_sim_node.model import HeliParams, saturate
+
+__all__ = ['FDI_MODES', 'FdiMode', 'fdi_tuning']
+
+FDI_MODES = ('off', 'monitor', 'active')
+
+
+def fdi_tuning() -> dict[str, Any]:
+    """heli_fdi's defaults (``share/heli_fdi/config/fdi.yaml``, node ``heli_fdi_node``)."""
+    from heli_common.params import package_defaults
+    return package_defaults('heli_fdi', 'fdi.yaml', 'heli_fdi_node')
+
+
+def _clean(x):
+    """JSON-ready: non-finite floats -> None (recursively)."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, (np.integer, np.bool_)):
+        return x.item()
+    return x
+
+
+class FdiMode:
+    """FDI and compensation for one controller (``monitor`` or ``active``).
+
+    Args:
+        mode: ``monitor`` or ``active``.
+        nominal: the controller's nominal model (``model.*``): the FDI's observer model and the
+            equivalent control's damping before compensation.
+        tuning: flattened ``fdi.*`` parameters (default :func:`fdi_tuning`).
+
+    Raises:
+        ImportError: heli_fdi is not installed. ValueError: bad mode or tuning.
+    """
+
+    def __init__(self, mode: str, nominal: HeliParams,
+                 tuning: Mapping[str, Any] | None = None) -> None:
+        if mode not in ('monitor', 'active'):
+            msg = f'fdi mode must be monitor or active here, got {mode!r}'
+            raise ValueError(msg)
+        from heli_fdi import compensation
+        from heli_fdi.fdi import FdiConfig, FdiCore
+        self._comp = compensation
+        self.mode = mode
+        self.active = mode == 'active'
+        values = dict(fdi_tuning() if tuning is None else tuning)
+        self.core = FdiCore(FdiConfig.from_mapping(values), nominal)
+        self.set_nominal(nominal)
+        self.out = None            # FdiOutput of the latest processed sample
+        self.t_last: float | None = None
+        self.u_prev: np.ndarray | None = None
+        self.skipped = 0           # samples without an IMU reading (FDI held)
+
+    def set_nominal(self, nominal: HeliParams) -> None:
+        """The controller's nominal model changed (parameters): new damping base and limits."""
+        self.nominal = nominal
+        self.b_nom = np.array([float(nominal.b_p), float(nominal.b_y)])
+        self.v_max = np.array([float(nominal.v_max_p), float(nominal.v_max_y)])
+        self.damping = self.b_nom.copy()
+
+    def reset(self) -> None:
+        """Forget everything (time jumped back: a restarted simulation)."""
+        self.core.reset()
+        self.out = None
+        self.t_last = None
+        self.u_prev = None
+        self.damping = self.b_nom.copy()
+
+    def observe(self, t: float, y, imu) -> None:
+        """FDI update at stamp ``t`` with the raw angles ``y`` (2,) and ``imu`` (ImuSample or None).
+
+        A repeated or earlier stamp, or a missing IMU sample, leaves the FDI as it was.
+
+        Raises:
+            ValueError: non-finite input (nothing changes).
+        """
+        if imu is None:
+            self.skipped += 1
+            return
+        if self.t_last is not None and t <= self.t_last:
+            return
+        self.out = self.core.update(t, y, imu.gyro, imu.accel, self.u_prev)
+        self.t_last = t
+
+    def measurement(self, y) -> np.ndarray:
+        """The angles the law sees: ``y − b̂`` on isolated encoder axes (active), else ``y``."""
+        if not self.active or self.out is None:
+            return np.asarray(y, dtype=float)
+        return self._comp.compensate_measurement(self.out, y)
+
+    def damping_update(self) -> np.ndarray | None:
+        """The new nominal damping ``[B_p, B_y]`` if an isolated component fault changed it."""
+        if not self.active or self.out is None:
+            return None
+        b = self._comp.compensated_damping(self.out, self.b_nom)
+        if np.array_equal(b, self.damping):
+            return None
+        self.damping = b
+        return b
+
+    def command(self, u_raw, u) -> tuple[np.ndarray, np.ndarray]:
+        """(raw, saturated) command after the actuator compensation (active), V.
+
+        Args:
+            u_raw: the law's unsaturated command (2,), V.
+            u: the core's saturated command (2,), V (returned as is when nothing compensates).
+        """
+        u = np.asarray(u, dtype=float)
+        if self.active and self.out is not None:
+            raw = self._comp.compensate_command(self.out, u_raw, self.v_max)
+            if not np.array_equal(raw, u_raw):
+                return raw, saturate(self.nominal, raw)
+        return np.asarray(u_raw, dtype=float), u
+
+    def sent(self, u) -> None:
+        """The command published for the latest sample (the FDI's ``u_prev`` at the next one)."""
+        self.u_prev = np.array(u, dtype=float)
+
+    def state_json(self, stamp_ns: int) -> str | None:
+        """``/heli/fdi_state`` text (heli_fdi_node's format plus ``mode``), None before the first."""
+        if self.out is None:
+            return None
+        doc = self.out.element()
+        doc['stamp_ns'] = int(stamp_ns)
+        doc['mode'] = self.mode
+        doc['fault']['compensating'] = bool(doc['fault']['compensating'] and self.active)
+        return json.dumps(_clean(doc), allow_nan=False)
