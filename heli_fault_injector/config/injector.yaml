@@ -21,6 +21,9 @@ heli_fault_injector:
     # dropped measurement's stamp (zero-order hold, what the plant sees when the controller misses a
     # sample), so a lockstep sim keeps stepping.
     dropout_hold_last_command: true
+    # Wall seconds without /heli/joint_states (the sim) or /heli/voltage_cmd (the controller), once
+    # they have flowed, before a warning that the input went silent (0 = never warn).
+    input_timeout: 0.5
     # Faults scheduled at start: list of strings, "TARGET MODEL PITCH YAW START [DURATION [SEED]]"
     # or a YAML mapping; see config/schedule_example.yaml.
     schedule: []
