@@ -4,7 +4,8 @@
 list with defaults from the package's params file, and installs one on-set callback that checks
 ranges and choices of the node's own names (others are left alone, as rclpy asks).
 ``run_node`` is the ``main()`` of ros2/demos' talker: init, spin, clean shutdown on Ctrl-C and
-SIGTERM (``ExternalShutdownException``), ``finally`` destroy and ``try_shutdown``.
+SIGTERM (``ExternalShutdownException``), ``finally`` destroy and ``try_shutdown``; it defaults
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` to ``LOCALHOST`` when unset (:func:`default_discovery_range`).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from rclpy.parameter import Parameter
 
 from heli_common.params import ParamSpec, check_value, specs_by_name
 
-__all__ = ['declare_described', 'run_node', 'make_executor']
+__all__ = ['declare_described', 'run_node', 'make_executor', 'default_discovery_range']
 
 
 def _descriptor(spec: ParamSpec, default: Any) -> ParameterDescriptor:
@@ -99,6 +100,18 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
+def default_discovery_range(environ=None) -> str:
+    """Localhost-only DDS discovery unless the user chose otherwise; returns the range in force.
+
+    ``source ./env.sh`` sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` already; this makes a node
+    started from another shell (or by ``ros2 run``) just as private. Must run before ``rclpy.init``.
+    """
+    env = os.environ if environ is None else environ
+    if not env.get('ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+
+
 def run_node(factory: Callable[[], Node], argv: Sequence[str] | None, description: str,
              specs: Iterable[ParamSpec] = (), epilog: str = '') -> int:
     """``main()`` body of a node: ``--help``, init, spin, clean shutdown; returns the exit code."""
@@ -111,6 +124,7 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None, descriptio
                  + '\n'.join(lines) + '\n\n') if lines else '') + epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(user_args)
+    default_discovery_range()
     rclpy.init(args=argv)
     node = None
     executor = make_executor()
