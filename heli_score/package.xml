@@ -10,6 +10,7 @@
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_record</exec_depend>
+  <exec_depend>heli_fdi</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

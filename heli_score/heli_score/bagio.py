@@ -31,6 +31,9 @@ JS = 'sensor_msgs/msg/JointState'
 MV = 'heli_interfaces/msg/MotorVoltages'
 CS = 'heli_interfaces/msg/ControllerState'
 FS = 'heli_interfaces/msg/FaultState'
+STR = 'std_msgs/msg/String'
+#: message types kept as raw bytes and decoded one by one (variable length, few or text)
+_RAW_TYPES = (FS, STR)
 
 #: topic -> (role, expected type)
 TOPICS = {
@@ -41,6 +44,7 @@ TOPICS = {
     '/heli/voltage_cmd': ('voltage_cmd', MV),
     '/heli/motor_voltages': ('motor_voltages', MV),
     '/heli/fault_state': ('fault_state', FS),
+    '/heli/fdi_state': ('fdi_state', STR),   # JSON of heli_fdi (controller fdi.mode monitor/active)
 }
 _BATCH = 100_000
 _JOINTS = ('pitch', 'yaw')
@@ -72,6 +76,7 @@ class RunData:
     series: dict[str, Series] = field(default_factory=dict)
     faults: list[dict] = field(default_factory=list)
     counts: dict[str, int] = field(default_factory=dict)
+    fdi: list[dict] = field(default_factory=list)   # /heli/fdi_state documents, by stamp
 
 
 # ----------------------------------------------------------------------------- CDR layouts
@@ -228,13 +233,13 @@ class _Accum:
     def add_raw(self, raw: bytes) -> None:
         self.rows.setdefault(len(raw), []).append(raw)
         self.pending += 1
-        if self.pending >= _BATCH and self.msgtype != FS:
+        if self.pending >= _BATCH and self.msgtype not in _RAW_TYPES:
             self.drain()
 
     def add_rows(self, buf: np.ndarray) -> None:
         self.rows.setdefault(buf.shape[1], []).append(buf)
         self.pending += buf.shape[0]
-        if self.pending >= _BATCH and self.msgtype != FS:
+        if self.pending >= _BATCH and self.msgtype not in _RAW_TYPES:
             self.drain()
 
     def drain(self) -> None:
@@ -320,6 +325,21 @@ def _fault_rows(raws: list[bytes], store) -> list[dict]:
     return list(seen.values())
 
 
+def _fdi_rows(raws: list[bytes], store) -> list[dict]:
+    """The JSON documents of ``/heli/fdi_state`` in stamp order (``stamp_ns``); bad ones skipped."""
+    import json
+    docs = []
+    for raw in raws:
+        try:
+            doc = json.loads(store.deserialize_cdr(raw, STR).data)
+        except ValueError:
+            continue
+        if isinstance(doc, dict) and isinstance(doc.get('stamp_ns'), int):
+            docs.append(doc)
+    docs.sort(key=lambda d: d['stamp_ns'])
+    return docs
+
+
 def _mcap_fast(storage, conns, accs: dict, counts: dict) -> None:
     """Read wanted messages of an indexed MCAP file chunk by chunk, vectorised.
 
@@ -361,7 +381,7 @@ def _mcap_fast(storage, conns, accs: dict, counts: dict) -> None:
             counts[conn.topic] = counts.get(conn.topic, 0) + int(offs.size)
             for length in np.unique(dlen):
                 sel = start[dlen == length]
-                if acc.msgtype == FS:
+                if acc.msgtype in _RAW_TYPES:
                     for s0 in sel:
                         acc.add_raw(bytes(chunk[s0:s0 + length]))
                 else:
@@ -378,7 +398,7 @@ def _sqlite_fast(storage, conns, accs: dict, counts: dict) -> None:
             if not batch:
                 break
             counts[conn.topic] = counts.get(conn.topic, 0) + len(batch)
-            if acc.msgtype == FS:
+            if acc.msgtype in _RAW_TYPES:
                 for raw in batch:
                     acc.add_raw(raw)
                 continue
@@ -432,6 +452,9 @@ def read_run(path: str | Path) -> RunData:
         for topic, acc in accs.items():
             if acc.msgtype == FS:
                 faults = _fault_rows([r for rows in acc.rows.values() for r in rows], store)
+                continue
+            if acc.msgtype == STR:
+                run.fdi = _fdi_rows([r for rows in acc.rows.values() for r in rows], store)
                 continue
             s = acc.series()
             if len(s):

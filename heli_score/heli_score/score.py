@@ -23,6 +23,11 @@ so a step and a smoothed (pre-filtered) step are both handled. Chattering: on ``
 controller's output; ``/heli/motor_voltages`` if absent); saturated where the controller's raw
 command differs from the saturated one (``controller_state``), else where |u| reaches the limit.
 
+FDI (only when the bag has ``/heli/fdi_state``, the controller's ``fdi.mode`` monitor/active): an
+``fdi`` section (:func:`fdi_section`): detection delay, isolation and its correctness (location and
+axes against the injected fault), false alarms, the largest fault-free statistic, the final
+estimates, and the true tracking error after the fault (heli_fdi.metrics).
+
 Undefined metrics are ``None`` (JSON null).
 """
 from __future__ import annotations
@@ -36,7 +41,7 @@ from heli_common.params import load_params_file, package_config_path
 from heli_score import metrics
 from heli_score.bagio import BagError, RunData, read_run
 
-__all__ = ['CONVENTIONS', 'score_bag', 'score_run', 'load_config', 'fault_start_ns']
+__all__ = ['CONVENTIONS', 'score_bag', 'score_run', 'load_config', 'fault_start_ns', 'fdi_section']
 
 CONVENTIONS = ('seconds', 'samples')
 AXES = ('pitch', 'yaw')
@@ -202,6 +207,9 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
         for ax in AXES:
             control[ax] = metrics.chattering(np.zeros(0), dt, None, float(cfg['hf_cutoff']))
 
+    extra = {}
+    if run.fdi:
+        extra['fdi'] = fdi_section(run, t_ns, ref_truth, y_truth, tf)
     return _clean({
         'case': case if case is not None else run.path.name,
         'law': ctrl.law,
@@ -213,7 +221,63 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
         'convention': convention,
         'bag': str(run.path),
         'topics': dict(sorted(run.counts.items())),
+        **extra,
     })
+
+
+def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndarray,
+                tf: int | None, settle: float = 3.0, tol: float = 0.02) -> dict:
+    """The ``fdi`` metrics of a bag with ``/heli/fdi_state`` (heli_fdi's JSON documents).
+
+    Args:
+        run: the bag (``run.fdi`` non-empty).
+        t_ns: (n,) stamps of the truth samples, ns. ref: (n, 2) setpoint, rad. y_true: (n, 2)
+            true angles, rad.
+        tf: effective start of the first fault, ns (None: fault-free run).
+        settle: s after the fault from which ``steady_abs`` is taken. tol: rad, recovery band.
+
+    Times are stamps in s (the clock of the faults' ``start``); delays relative to ``tf``.
+    """
+    from heli_fdi import metrics as fm
+    docs = run.fdi
+    last = docs[-1]
+    h = float(last.get('threshold') or math.nan)
+    t_fault = tf / 1e9 if tf is not None else None
+    t_det = last.get('t_detect')
+    iso = next((d for d in docs if d.get('isolated')), None)
+    fault = last.get('fault', {})
+    before = [d for d in docs if tf is None or d['stamp_ns'] < tf]
+    stat_max = max((max((v for v in d.get('statistics', {}).values() if v is not None),
+                        default=0.0) for d in before), default=math.nan)
+    duration_ff = ((before[-1]['stamp_ns'] - before[0]['stamp_ns']) / 1e9 if len(before) > 1
+                   else 0.0)
+    alarm_ff = int(t_det is not None and (t_fault is None or t_det < t_fault))
+    out = {
+        'mode': last.get('mode', ''),
+        'samples': len(docs),
+        'threshold': h,
+        'detected': bool(last.get('detected')),
+        't_detect': t_det,
+        'detection_delay': (fm.detection_delay(t_det, t_fault) if t_fault is not None
+                            and t_det is not None else None),
+        'isolated': {'location': fault.get('location', 'none'), 'model': fault.get('model', ''),
+                     'axes': list(fault.get('axes', []))},
+        't_isolate': iso['stamp_ns'] / 1e9 if iso else None,
+        'isolation_delay': (iso['stamp_ns'] / 1e9 - t_fault if iso and t_fault is not None
+                            else None),
+        'isolation_correct': (fm.isolation_correct(fault, fm.true_fault(run.faults))
+                              if run.faults else None),
+        'estimate': fault.get('estimate', {}),
+        'compensating': any(d.get('fault', {}).get('compensating') for d in docs),
+        'false_alarms': alarm_ff,
+        'fault_free_duration': duration_ff,
+        'false_alarms_per_hour': fm.false_alarms_per_hour(alarm_ff, duration_ff),
+        'max_statistic_fault_free': stat_max / h if h > 0 else None,
+    }
+    if t_fault is not None and len(t_ns) > 1:
+        out['tracking_after_fault'] = fm.tracking_after_fault(
+            t_ns / 1e9, ref, y_true, t_fault, settle=settle, tol=tol)
+    return out
 
 
 def score_bag(path: str | Path, case: str | None = None, convention: str = 'seconds',
