@@ -145,6 +145,64 @@ EXPLANATIONS = """\
 """
 
 
+def _ftc(case, m: dict | None) -> str:
+    """``passive`` or ``active``: the controller's fdi.mode (monitor/off = the passive law)."""
+    mode = (m or {}).get('fdi', {}).get('mode') or \
+        case.params.get('heli_smc_controller', {}).get('fdi.mode', 'off')
+    return 'active' if mode == 'active' else 'passive'
+
+
+def active_rows(cases, metrics: dict[str, dict]) -> list[str]:
+    """Markdown of the passive vs active comparison (cases with an ``fdi`` metrics section).
+
+    Cases pair up by (reference profile, fault, law); a pair's passive side is the law alone
+    (fdi.mode monitor or off), its active side fdi.mode active. Detection and isolation come from
+    the active case (the same detector runs in both until it compensates). Errors are the true
+    angle against the setpoint after the fault (heli_fdi.metrics.tracking_after_fault):
+    ``steady`` the mean |e| from 3 s after the fault on, ``recovery`` the time after the fault
+    from which |e| <= 0.02 rad holds.
+    """
+    pairs: dict[tuple, dict[str, dict]] = {}
+    for c in cases:
+        m = metrics.get(c.name)
+        if m is None:
+            continue
+        ref = c.tags.get('reference') or c.params.get('heli_smc_controller', {}).get(
+            'reference.profile', 'step')
+        pairs.setdefault((ref, c.fault, c.law), {})[_ftc(c, m)] = m
+    rows = []
+    for (ref, fault, law), sides in pairs.items():
+        if not any('fdi' in m for m in sides.values()):
+            continue
+        a, p = sides.get('active', {}), sides.get('passive', {})
+        f = (a or p).get('fdi', {})
+
+        def trk(m, axis, key):
+            return m.get('fdi', {}).get('tracking_after_fault', {}).get(axis, {}).get(key)
+        iso = f.get('isolated', {})
+        where = (f'{iso.get("location")} {"+".join(iso.get("axes", []))}'.strip()
+                 if f.get('detected') else 'none')
+        fa = sum(int(m.get('fdi', {}).get('false_alarms') or 0) for m in sides.values())
+        rows.append('| ' + ' | '.join([
+            ref, fault, law, _fmt(f.get('detection_delay')), _fmt(f.get('isolation_delay')), where,
+            {True: 'yes', False: 'no', None: '–'}[f.get('isolation_correct')], str(fa),
+            _fmt(trk(p, 'pitch', 'steady_abs')), _fmt(trk(a, 'pitch', 'steady_abs')),
+            _fmt(trk(p, 'yaw', 'steady_abs')), _fmt(trk(a, 'yaw', 'steady_abs')),
+            _fmt(trk(p, 'pitch', 'recovery_time')), _fmt(trk(a, 'pitch', 'recovery_time'))]) + ' |')
+    if not rows:
+        return []
+    return ['## Passive vs active fault-tolerant control (heli_fdi)', '',
+            'Passive: the law alone (controller `fdi.mode` monitor: the detector runs and is '
+            'recorded, nothing is compensated). Active: `fdi.mode active`, the isolated fault is '
+            'compensated (docs/fdi.md). Delays in s after the fault; steady = mean |e| of the true '
+            'angle from 3 s after the fault on, rad; recovery = s after the fault from which '
+            '|e| <= 0.02 rad holds (– never).', '',
+            '| reference | fault | law | detection s | isolation s | isolated as | correct | '
+            'false alarms | steady θ passive | steady θ active | steady ψ passive | '
+            'steady ψ active | recovery θ passive | recovery θ active |',
+            '|' + '---|' * 14, *rows, '']
+
+
 def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path: str) -> Path:
     """Write ``out/report.md`` (and ``out/plots/summary_ise.png``); returns the report path."""
     out = Path(out)
@@ -158,7 +216,8 @@ def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path
                 pass
     by_case = {}
     for c in cases:
-        if c.name in metrics and not c.name.startswith('moving__'):
+        if (c.name in metrics and not c.name.startswith('moving__')
+                and _ftc(c, metrics[c.name]) != 'active'):  # Table 2 is the passive laws'
             by_case[(c.fault, c.law)] = metrics[c.name]
     laws = list(dict.fromkeys(c.law for c in cases))
     faults = list(dict.fromkeys(c.fault for c in cases))
@@ -177,6 +236,7 @@ def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path
         wins = _wins(by_case, laws)
         lines += ['', 'Cells won (lowest value, 48 cells: 6 faults × 4 metrics × 2 axes): '
                   + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1])) + '.', '']
+    lines += active_rows(cases, metrics)
     lines += ['## Every case', '',
               '| case | status | ISE θ truth | ISE ψ truth | ISE θ meas. | ISE ψ meas. | '
               'ISE θ post-fault | TV V_p | TV V_y | sat. share | settling θ s | settling ψ s |',

@@ -33,6 +33,18 @@ LOOP = (('/heli/joint_states', 'heli_fault_injector'),
         ('/heli/motor_voltages', 'heli_sim_node'))
 
 
+#: extra (topic, subscriber) pairs when the controller runs the FDI (fdi.mode monitor | active)
+FDI_LOOP = (('/heli/imu_raw', 'heli_fault_injector'), ('/heli/imu', 'heli_smc_controller'))
+#: extra (topic, subscriber) pairs when a standalone heli_fdi_node runs
+FDI_NODE_LOOP = (('/heli/imu', 'heli_fdi_node'), ('/heli/measured_joint_states', 'heli_fdi_node'))
+
+
+def fdi_mode(case: Case) -> str:
+    """The controller's ``fdi.mode`` of a case (``off`` unless the case sets it)."""
+    v = case.params.get('heli_smc_controller', {}).get('fdi.mode', 'off')
+    return 'off' if v is False else str(v)
+
+
 class CaseFailed(RuntimeError):
     """A case could not be run; the message names the step and the process logs."""
 
@@ -154,6 +166,14 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         ctrl_params = {'law': case.law, **case.params.get('heli_smc_controller', {})}
         start('heli_smc_controller', ['--ros-args', *sim_time, *_param_args(ctrl_params)])
         start('heli_record', ['-o', str(bag), '--storage', storage, '--ros-args', *sim_time])
+        loop, recorded = list(LOOP), list(RECORDED_TOPICS)
+        if fdi_mode(case) != 'off':
+            loop += FDI_LOOP
+            recorded.append('/heli/fdi_state')
+        if 'heli_fdi_node' in case.params:  # the standalone FDI node (heli_fdi), on request
+            start('heli_fdi_node', ['--ros-args', *sim_time,
+                                    *_param_args(case.params['heli_fdi_node'])])
+            loop += FDI_NODE_LOOP
 
         from heli_interfaces.srv import InjectFault
         from heli_interfaces.msg import FaultDescription
@@ -164,11 +184,11 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         set_sim = control.node.create_client(SetParameters, '/heli_sim_node/set_parameters')
         progress('waiting for the node graph')
         ready = lambda: (inject.service_is_ready() and set_sim.service_is_ready()
-                         and all(control.subscribed(t, n) for t, n in LOOP)
-                         and all(control.subscribed(t, 'heli_record') for t in RECORDED_TOPICS))
+                         and all(control.subscribed(t, n) for t, n in loop)
+                         and all(control.subscribed(t, 'heli_record') for t in recorded))
         if not control.spin_until(ready, setup_timeout, alive):
-            missing = [f'{n} on {t}' for t, n in LOOP if not control.subscribed(t, n)]
-            missing += [f'heli_record on {t}' for t in RECORDED_TOPICS
+            missing = [f'{n} on {t}' for t, n in loop if not control.subscribed(t, n)]
+            missing += [f'heli_record on {t}' for t in recorded
                         if not control.subscribed(t, 'heli_record')]
             raise CaseFailed(f'graph not connected after {setup_timeout} s; missing: '
                              + (', '.join(missing) or 'services'))
