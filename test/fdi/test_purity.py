@@ -5,7 +5,8 @@ import sys
 import pytest
 
 PURE = ['heli_fdi.imu', 'heli_fdi.fdi', 'heli_fdi.compensation', 'heli_fdi.metrics',
-        'heli_fdi.loop', 'heli_fdi.evaluate']
+        'heli_fdi.loop', 'heli_fdi.evaluate', 'heli_sim_node.imu',
+        'heli_smc_controller.fdi_mode']
 
 
 @pytest.mark.parametrize('module', PURE)
