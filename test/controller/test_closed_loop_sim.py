@@ -34,5 +34,9 @@ def test_lockstep_step_response_settles(graph, probe):
     # every sample was answered in time: the sim never stepped on a held command
     assert 'lockstep: no command' not in sim.output()
     cmd_stamps = {stamp_to_ns(c.header.stamp) for c in cmds}
-    assert {stamp_to_ns(m.header.stamp) for m in truth[5:-5]} <= cmd_stamps
+    # (the probe's own subscription may match the controller a few samples late)
+    first = min(cmd_stamps)
+    assert first < 1_000_000_000
+    assert {stamp_to_ns(m.header.stamp) for m in truth[:-5]
+            if stamp_to_ns(m.header.stamp) >= first} <= cmd_stamps
     assert sim.stop() == 0 and ctrl.stop() == 0

@@ -46,6 +46,6 @@ def test_package_xml_installed_for_every_package():
 
 def test_test_module_basenames_are_unique():
     """pytest (rootdir-relative imports) refuses two test modules with one basename."""
-    names = [p.name for p in (ROOT / 'test').rglob('*.py') if p.name != '__init__.py']
+    names = [p.name for p in (ROOT / 'test').rglob('test_*.py')]
     dup = sorted({n for n in names if names.count(n) > 1})
     assert not dup, f'rename: {dup}'
