@@ -1,0 +1,86 @@
+"""Helpers of the reliability suite: the 2 % band, waiting for a closed loop, process scans."""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+#: The setpoint [θ, ψ] of the default reference (rad) and its 2 % band (rad).
+SETPOINT = (1.0, 2.0)
+BAND = (0.02 * SETPOINT[0], 0.02 * SETPOINT[1])
+
+
+def in_band(msg) -> bool:
+    """A ground-truth JointState within 2 % of [1, 2] rad on both axes."""
+    names = list(msg.name)
+    th, ps = msg.position[names.index('pitch')], msg.position[names.index('yaw')]
+    return abs(th - SETPOINT[0]) <= BAND[0] and abs(ps - SETPOINT[1]) <= BAND[1]
+
+
+def wait_loop_closed(probe, truth: list, timeout: float, hold: int = 100, since: int = 0) -> bool:
+    """Spin until the last ``hold`` ground-truth samples (0.5 s at 200 Hz) received after index
+    ``since`` are all in the band; False on timeout."""
+    def settled() -> bool:
+        tail = truth[max(since, len(truth) - hold):]
+        return len(tail) >= hold and all(in_band(m) for m in tail)
+    return probe.spin_until(settled, timeout=timeout)
+
+
+def wait_rate(probe, box: list, n: int, timeout: float) -> bool:
+    """Spin until ``n`` more messages arrived in ``box``."""
+    start = len(box)
+    return probe.spin_until(lambda: len(box) - start >= n, timeout=timeout)
+
+
+# -- processes, without psutil -----------------------------------------------------------------
+def _stat(pid: int) -> list[str] | None:
+    try:
+        text = Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return None
+    # comm may hold spaces: split after the closing parenthesis
+    return [text[:text.rindex(')') + 1]] + text[text.rindex(')') + 2:].split()
+
+
+def descendants(root: int) -> dict[int, tuple[str, str]]:
+    """Every live descendant of ``root``: pid -> (start time in ticks, command line)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            st = _stat(int(entry))
+            if st is not None:
+                children.setdefault(int(st[2]), []).append(int(entry))
+    out: dict[int, tuple[str, str]] = {}
+    todo = list(children.get(root, []))
+    while todo:
+        pid = todo.pop()
+        st = _stat(pid)
+        if st is None:
+            continue
+        try:
+            cmd = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:
+            cmd = ''
+        out[pid] = (st[20], cmd.strip())
+        todo.extend(children.get(pid, []))
+    return out
+
+
+def still_running(procs: dict[int, tuple[str, str]]) -> list[str]:
+    """Those of ``procs`` (from :func:`descendants`) that still run: same pid, same start time,
+    not a zombie."""
+    alive = []
+    for pid, (start, cmd) in procs.items():
+        st = _stat(pid)
+        if st is not None and st[20] == start and st[1] != 'Z':
+            alive.append(f'{pid} {cmd}')
+    return alive
+
+
+def wait_until(pred, timeout: float, step: float = 0.05) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(step)
+    return bool(pred())

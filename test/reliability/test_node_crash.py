@@ -1,0 +1,118 @@
+"""A node dies mid-run (kill -9): the others notice, apply their safe policy, and the loop closes
+again when it comes back, without restarting anything else.
+
+Safe policies under test (docs/reliability.md):
+* controller dies -> sim: no motor voltages for ``command_timeout`` (0.5 s) -> safe voltages
+  [0, 0] V, logged; injector: "no /heli/voltage_cmd" warning. A restarted controller takes the
+  loop back: the true angles return to the 2 % band of [1, 2] rad.
+* injector dies -> sim: safe voltages; controller: stale measurements -> motors off.
+* sim dies -> injector: "no /heli/joint_states" warning. A restarted sim (its time starts at 0
+  again) is controlled back to the setpoint by the same injector and controller.
+* lockstep: the sim cannot wait for an answer forever; after ``lockstep.timeout`` it steps with
+  the held command, then the safe voltages, at one step per timeout, and the loop closes as soon
+  as a restarted controller answers.
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+from reliability_util import in_band, wait_loop_closed
+
+pytestmark = pytest.mark.ros
+
+
+def _truth(probe):
+    from sensor_msgs.msg import JointState
+    return probe.collect(JointState, '/heli/ground_truth', 50)
+
+
+def test_realtime_controller_killed_and_restarted_recovers_the_setpoint(graph, probe):
+    sim = graph.start('heli_sim_node')
+    inj = graph.start('heli_fault_injector')
+    ctl = graph.start('heli_smc_controller')
+    truth = _truth(probe)
+    assert wait_loop_closed(probe, truth, timeout=40), (truth[-1:], ctl.output()[-2000:])
+
+    ctl.kill()                                          # kill -9 mid-run
+    n_kill = len(truth)
+    assert sim.wait_for_output('applying safe voltages', 10), sim.output()[-2000:]
+    assert inj.wait_for_output('no /heli/voltage_cmd', 10), inj.output()[-2000:]
+    # the sim kept publishing, and applies the safe voltages [0, 0] V (effort = applied voltages)
+    assert probe.spin_until(lambda: len(truth) - n_kill > 200, timeout=10)
+    assert list(truth[-1].effort) == [0.0, 0.0]
+    assert sim.alive() and inj.alive()
+    fell = truth[-1].position[0]
+
+    ctl2 = graph.start('heli_smc_controller')            # the others keep running
+    n_restart = len(truth)
+    assert wait_loop_closed(probe, truth, timeout=40, since=n_restart), \
+        (truth[-1].position, ctl2.output()[-2000:])
+    assert sim.wait_for_output('commands are back', 5)
+    assert inj.wait_for_output('/heli/voltage_cmd is back', 5)
+    recovery = (truth[-1].header.stamp.sec + 1e-9 * truth[-1].header.stamp.nanosec
+                - truth[n_restart].header.stamp.sec - 1e-9 * truth[n_restart].header.stamp.nanosec)
+    print(f'\ncontroller kill -9: pitch fell to {fell:.3f} rad under the safe voltages; '
+          f'restarted controller back in the 2 % band after <= {recovery:.1f} s of plant time')
+    assert sim.alive() and inj.alive() and ctl2.alive()
+
+
+def test_lockstep_injector_then_sim_killed_and_restarted(graph, probe):
+    """Lockstep, so that the load of a shared machine cannot blur it (realtime: the controller
+    test above). The sim steps on its timeout when nobody answers."""
+    lock = {'mode': 'lockstep', 'lockstep.timeout': 0.1}
+    sim = graph.start('heli_sim_node', params=lock)
+    inj = graph.start('heli_fault_injector', params={'use_sim_time': True})
+    ctl = graph.start('heli_smc_controller', params={'use_sim_time': True})
+    truth = _truth(probe)
+    assert wait_loop_closed(probe, truth, timeout=60), ctl.output()[-2000:]
+
+    # the injector dies: the sim steps on its timeout with the safe voltages, so sim time moves
+    # on and the controller goes stale (motors off)
+    inj.kill()
+    assert sim.wait_for_output('applying safe voltages', 10), sim.output()[-2000:]
+    assert ctl.wait_for_output('motors off', 10), ctl.output()[-2000:]
+    inj2 = graph.start('heli_fault_injector', params={'use_sim_time': True})
+    n = len(truth)
+    assert wait_loop_closed(probe, truth, timeout=60, since=n), truth[-1].position
+    assert ctl.wait_for_output('measurements resumed', 5)
+    assert sim.wait_for_output('commands are back', 5)
+
+    # the sim dies: the injector warns that joint_states went silent; the others keep running
+    sim.kill()
+    assert inj2.wait_for_output('no /heli/joint_states', 10), inj2.output()[-2000:]
+    assert inj2.alive() and ctl.alive()
+    sim2 = graph.start('heli_sim_node', params=lock)      # plant time restarts at 0
+    n = len(truth)
+    assert wait_loop_closed(probe, truth, timeout=60, since=n), truth[-1].position
+    assert inj2.wait_for_output('/heli/joint_states is back', 5)
+    assert all(math.isfinite(v) for v in truth[-1].position)
+    assert sim2.alive() and inj2.alive() and ctl.alive()
+
+
+def test_lockstep_controller_killed_sim_steps_safely_then_loop_closes(graph, probe):
+    from std_msgs.msg import UInt64
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    sim = graph.start('heli_sim_node', params={'mode': 'lockstep', 'lockstep.timeout': 0.2})
+    inj = graph.start('heli_fault_injector', params={'use_sim_time': True})
+    ctl = graph.start('heli_smc_controller', params={'use_sim_time': True})
+    truth = _truth(probe)
+    timeouts = probe.collect(UInt64, '/heli_sim_node/lockstep_timeouts', latched)
+    assert probe.spin_until(lambda: len(truth) > 400, timeout=40), sim.output()[-2000:]
+
+    ctl.kill()
+    assert sim.wait_for_output('applying safe voltages', 10), sim.output()[-2000:]
+    assert probe.spin_until(lambda: timeouts and timeouts[-1].data >= 4, timeout=10)
+    n_dead = len(truth)
+    assert probe.spin_until(lambda: len(truth) > n_dead + 2, timeout=5)
+    assert list(truth[-1].effort) == [0.0, 0.0]    # safe voltages applied while stepping slowly
+
+    graph.start('heli_smc_controller', params={'use_sim_time': True})
+    n = len(truth)
+    # the loop closes: hundreds of steps per second again, and the setpoint is reached
+    assert probe.spin_until(lambda: len(truth) > n + 400, timeout=30), sim.output()[-2000:]
+    assert sim.wait_for_output('commands are back', 5)
+    assert wait_loop_closed(probe, truth, timeout=60, since=n), truth[-1].position
+    assert in_band(truth[-1]) and sim.alive() and inj.alive()

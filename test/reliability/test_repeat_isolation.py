@@ -1,0 +1,159 @@
+"""Runs that repeat exactly, graphs that do not see each other, broken bags, private discovery.
+
+* Repeatability: ``heli_experiment config/scenarios/smoke.yaml`` twice (lockstep, a sensor fault
+  at 2 s): metrics.json identical bit for bit (every float as written) except the bag path, and
+  the recorded ground truth identical message for message (CDR bytes).
+* Isolation: two cases of different references run at once (``--jobs 2``, each on its leased
+  domain): each bag holds only its own graph (its own setpoint, one message per stamp).
+* A truncated MCAP, a garbage file, a missing metadata.yaml, an empty folder, a non-existent
+  path: ``heli_score`` gives one line each on stderr, exit 1, no traceback.
+* ``run_node`` defaults ROS_AUTOMATIC_DISCOVERY_RANGE to LOCALHOST when it is unset.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+CASE = 'sensor_additive__super_twisting'
+#: metrics.json fields that legitimately differ between two runs (where the run was written)
+WALL_FIELDS = ('bag',)
+
+
+def _experiment(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    res = subprocess.run(['heli_experiment', str(scenario), '--out', str(out), '--no-plots', *extra],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return res
+
+
+def _messages(bag: Path, topic: str) -> list[tuple[int, bytes]]:
+    """(header stamp ns, CDR bytes) of every message on ``topic``, in bag order."""
+    from rosbags.highlevel import AnyReader
+    out = []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            out.append((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec, bytes(raw)))
+    return out
+
+
+@pytest.fixture(scope='module')
+def smoke_twice(tmp_path_factory):
+    base = tmp_path_factory.mktemp('repeat')
+    for run in ('run1', 'run2'):
+        _experiment(ROOT / 'config/scenarios/smoke.yaml', base / run)
+    return base
+
+
+@pytest.mark.ros
+def test_same_lockstep_case_twice_is_bit_identical(smoke_twice):
+    m1, m2 = (json.loads((smoke_twice / r / CASE / 'metrics.json').read_text()) for r in ('run1', 'run2'))
+    for f in WALL_FIELDS:
+        assert m1.pop(f) != m2.pop(f)
+    assert m1 == m2      # JSON floats round-trip exactly: equal means bit-identical
+    g1, g2 = (_messages(smoke_twice / r / CASE / 'bag', '/heli/ground_truth') for r in ('run1', 'run2'))
+    assert len(g1) >= 0.95 * 4.0 / 0.005
+    assert g1 == g2
+    c1, c2 = (_messages(smoke_twice / r / CASE / 'bag', '/heli/controller_state') for r in ('run1', 'run2'))
+    assert c1 == c2
+    print(f'\nrepeatability: {len(g1)} ground-truth and {len(c1)} controller-state messages '
+          'identical byte for byte; metrics.json identical but for the bag path')
+
+
+@pytest.mark.ros
+def test_broken_bags_one_line_error_each(smoke_twice, tmp_path):
+    good = smoke_twice / 'run1' / CASE / 'bag'
+    cut = tmp_path / 'cut'
+    shutil.copytree(good, cut)
+    mcap = next(cut.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 3])
+    garbage = tmp_path / 'garbage'
+    shutil.copytree(good, garbage)
+    g = next(garbage.glob('*.mcap'))
+    g.write_bytes(os.urandom(g.stat().st_size))
+    garbage_file = tmp_path / 'not_a_bag.mcap'
+    garbage_file.write_bytes(os.urandom(4096))
+    no_meta = tmp_path / 'no_meta'
+    shutil.copytree(good, no_meta)
+    (no_meta / 'metadata.yaml').unlink()
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    bad = [cut, garbage, garbage_file, no_meta, empty, tmp_path / 'does_not_exist']
+    for b in bad:
+        res = subprocess.run(['heli_score', str(b)], capture_output=True, text=True, timeout=120)
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 1, (b, res.stderr)
+        assert len(lines) == 1 and lines[0].startswith('heli_score: '), (b, res.stderr)
+        assert 'Traceback' not in res.stderr
+    ok = subprocess.run(['heli_score', str(good), '--json'], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+
+
+ISOLATION = """\
+name: isolation
+defaults: {mode: lockstep, duration: 2.0}
+faults: {none: []}
+cases:
+  - {name: ref_a, law: super_twisting, fault: none,
+     params: {heli_smc_controller: {reference.amplitude: [0.5, 1.0]}}}
+  - {name: ref_b, law: super_twisting, fault: none,
+     params: {heli_smc_controller: {reference.amplitude: [-0.3, -1.5]}}}
+"""
+
+
+@pytest.mark.ros
+def test_two_graphs_side_by_side_see_only_their_own(tmp_path):
+    from rosbags.highlevel import AnyReader
+    scen = tmp_path / 'isolation.yaml'
+    scen.write_text(ISOLATION)
+    out = tmp_path / 'out'
+    _experiment(scen, out, '--jobs', '2')
+    setpoints = {'ref_a': [0.5, 1.0], 'ref_b': [-0.3, -1.5]}
+    for name, sp in setpoints.items():
+        with AnyReader([out / name / 'bag']) as reader:
+            conns = [c for c in reader.connections if c.topic == '/heli/controller_state']
+            stamps, seen = [], set()
+            for conn, _t, raw in reader.messages(connections=conns):
+                msg = reader.deserialize(raw, conn.msgtype)
+                stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+                seen.add(tuple(round(float(v), 9) for v in msg.setpoint))
+            pubs = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+        assert seen == {tuple(sp)}, (name, seen)
+        assert len(stamps) == len(set(stamps)) >= 0.95 * 2.0 / 0.005, name   # one graph only
+        assert '/heli/joint_states' in pubs
+    logs = {n: (out / n / 'logs' / 'heli_sim_node.log').read_text() for n in setpoints}
+    assert all('stop time reached' in t for t in logs.values())
+
+
+def test_run_node_defaults_discovery_to_localhost(tmp_path):
+    """In a fresh interpreter without the variable: run_node sets LOCALHOST before rclpy.init;
+    a value the user set is kept."""
+    code = r'''
+import os, sys
+import rclpy
+from heli_common import node_main
+seen = []
+def fake_init(*a, **k):
+    seen.append(os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'))
+    raise SystemExit(0)
+rclpy.init = fake_init
+try:
+    node_main.run_node(lambda: None, ['x'], 'test')
+except SystemExit:
+    pass
+print(seen[0])
+'''
+    env = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
+    res = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60)
+    assert res.stdout.strip().splitlines()[-1] == 'LOCALHOST', res.stdout + res.stderr
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
+    res = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60)
+    assert res.stdout.strip().splitlines()[-1] == 'SUBNET', res.stdout + res.stderr
