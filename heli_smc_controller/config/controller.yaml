@@ -9,7 +9,8 @@ heli_smc_controller:
     # active = monitor + compensation of the isolated fault. FDI tuning: heli_fdi/config/fdi.yaml.
     fdi:
       mode: "off"          # off | monitor | active (quoted: YAML reads a bare off as false)
-      imu_wait: 0.05       # s of wall time a measurement waits for the IMU sample of its stamp
+      imu_wait: 0.5        # s of wall time a measurement waits for the IMU sample of its stamp
+                           # (lockstep under load; no wait before the first IMU message)
 
     control:
       period: 0.005        # s, nominal measurement period (200 Hz); watchdog tick and gap unit

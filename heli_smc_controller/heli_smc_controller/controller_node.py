@@ -94,7 +94,8 @@ SPECS: list[ParamSpec] = [
               'published on /heli/fdi_state), active (monitor + compensation of the isolated fault)',
               choices=FDI_MODES, read_only=True),
     ParamSpec('fdi.imu_wait', 'monitor/active: longest wall time a measurement waits for the IMU '
-              'sample of its stamp before it is controlled without an FDI update, s',
+              'sample of its stamp before it is controlled without an FDI update (no wait before '
+              'the first IMU message; a later IMU or measurement ends the wait at once), s',
               min=0.0, max=10.0, read_only=True),
 ] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
 
@@ -135,6 +136,7 @@ class ControllerNode(Node):
         if self.fdi is not None:
             self._pending: dict[int, tuple[JointState, Any, float]] = {}  # stamp -> (msg, y, wall)
             self._imu: dict[int, Any] = {}
+            self._imu_seen = False  # no IMU yet (none published?): measurements do not wait
             self.fdi_pub = self.create_publisher(String, '/heli/fdi_state', 10)
             self.create_subscription(Imu, '/heli/imu', self._on_imu, 10)
             self.create_timer(0.005, self._on_imu_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -258,6 +260,7 @@ class ControllerNode(Node):
             self.get_logger().warning(f'IMU sample dropped: {err}', throttle_duration_sec=1.0)
             return
         self._imu[stamp_to_ns(msg.header.stamp)] = sample
+        self._imu_seen = True
         self._fdi_process()
 
     def _on_imu_wait(self) -> None:
@@ -272,12 +275,15 @@ class ControllerNode(Node):
             msg, y, wall = self._pending[stamp]
             imu = self._imu.get(stamp)
             later = any(s > stamp for s in self._imu) or len(self._pending) > 1
-            if imu is None and not later and (expired_before is None or wall > expired_before):
+            waiting = self._imu_seen and (expired_before is None or wall > expired_before)
+            if imu is None and not later and waiting:
                 break
             del self._pending[stamp]
             if imu is None:
                 self.get_logger().warning(f'no IMU sample stamped {stamp} ns: controlled without '
-                                          'an FDI update', throttle_duration_sec=1.0)
+                                          'an FDI update' + ('' if self._imu_seen else
+                                                             ' (nothing on /heli/imu yet)'),
+                                          throttle_duration_sec=1.0)
             self._fdi_control(stamp, msg, y, imu)
         for s in [s for s in self._imu if self._pending and s < min(self._pending)
                   or not self._pending and self.fdi.t_last is not None
