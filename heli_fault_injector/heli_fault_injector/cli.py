@@ -44,7 +44,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
                         help='seconds to wait for the injector (default 5)')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     inj = sub.add_parser('inject', help='inject one fault', description='Inject one fault.')
-    inj.add_argument('--target', required=True, help='sensor | actuator | component')
+    inj.add_argument('--target', required=True, help='sensor | actuator | component | imu')
     inj.add_argument('--model', required=True,
                      help='additive | multiplicative | drift | noise | frozen | dropout | stuck')
     inj.add_argument('--magnitude', required=True, nargs='+', type=_number, metavar='X',
