@@ -3,8 +3,10 @@
 Subscribes (names are parameters ``topics.*``):
 
 * ``/heli/measured_joint_states`` (sensor_msgs/JointState): the angles the controller sees;
-* ``/heli/imu`` (sensor_msgs/Imu): the body IMU (:mod:`heli_fdi.imu`, published by the sim once
-  wired);
+* ``/heli/imu`` (sensor_msgs/Imu): the body IMU (:mod:`heli_sim_node.imu`; the sim publishes
+  ``/heli/imu_raw``, the injector relays it here with the IMU faults). The controller runs the
+  same core in the loop with ``fdi.mode`` monitor/active (deterministic in lockstep); this node is
+  the standalone monitor (heli_experiment starts it for a case with a ``heli_fdi_node:`` key);
 * ``/heli/voltage_cmd`` (heli_interfaces/MotorVoltages): the command answering each measurement;
 * ``/heli/controller_state`` (heli_interfaces/ControllerState): its ``command`` is used when a
   voltage_cmd is missing for a stamp.
