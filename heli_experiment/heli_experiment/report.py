@@ -146,9 +146,9 @@ EXPLANATIONS = """\
 
 
 def _ftc(case, m: dict | None) -> str:
-    """``passive`` or ``active``: the controller's fdi.mode (monitor/off = the passive law)."""
+    """``passive`` or ``active``: the controller's fdi.mode (monitor/disabled = the passive law)."""
     mode = (m or {}).get('fdi', {}).get('mode') or \
-        case.params.get('heli_smc_controller', {}).get('fdi.mode', 'off')
+        case.params.get('heli_smc_controller', {}).get('fdi.mode', 'disabled')
     return 'active' if mode == 'active' else 'passive'
 
 
@@ -156,7 +156,7 @@ def active_rows(cases, metrics: dict[str, dict]) -> list[str]:
     """Markdown of the passive vs active comparison (cases with an ``fdi`` metrics section).
 
     Cases pair up by (reference profile, fault, law); a pair's passive side is the law alone
-    (fdi.mode monitor or off), its active side fdi.mode active. Detection and isolation come from
+    (fdi.mode monitor or disabled), its active side fdi.mode active. Detection and isolation come from
     the active case (the same detector runs in both until it compensates). Errors are the true
     angle against the setpoint after the fault (heli_fdi.metrics.tracking_after_fault):
     ``steady`` the mean |e| from 3 s after the fault on, ``recovery`` the time after the fault

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import signal
+import subprocess
 import threading
 import time
 from dataclasses import dataclass, field
@@ -40,9 +41,9 @@ FDI_NODE_LOOP = (('/heli/imu', 'heli_fdi_node'), ('/heli/measured_joint_states',
 
 
 def fdi_mode(case: Case) -> str:
-    """The controller's ``fdi.mode`` of a case (``off`` unless the case sets it)."""
-    v = case.params.get('heli_smc_controller', {}).get('fdi.mode', 'off')
-    return 'off' if v is False else str(v)
+    """The controller's ``fdi.mode`` of a case (``disabled`` unless the case sets it)."""
+    v = case.params.get('heli_smc_controller', {}).get('fdi.mode', 'disabled')
+    return 'disabled' if v is False else str(v)
 
 
 class CaseFailed(RuntimeError):
@@ -77,16 +78,17 @@ class _Control:
 
     def __init__(self, domain_id: int) -> None:
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from heli_common.node_main import make_executor
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('heli_experiment_control', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.last_stamp = 0.0
         from sensor_msgs.msg import JointState
-        self.node.create_subscription(JointState, '/heli/ground_truth', self._on_truth, 10)
+        # progress only: keep-last 1, read a few times a second (see drain), never the bottleneck
+        self.node.create_subscription(JointState, '/heli/ground_truth', self._on_truth, 1)
 
     def _on_truth(self, msg) -> None:
         self.last_stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
@@ -99,6 +101,11 @@ class _Control:
             alive()
             self.executor.spin_once(timeout_sec=0.02)
         return pred()
+
+    def drain(self, limit: int = 20) -> None:
+        """Handle what is queued now (at most ``limit`` callbacks), without waiting."""
+        for _ in range(limit):
+            self.executor.spin_once(timeout_sec=0.0)
 
     def subscribed(self, topic: str, node_prefix: str) -> bool:
         return any(i.node_name.startswith(node_prefix)
@@ -167,7 +174,7 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         start('heli_smc_controller', ['--ros-args', *sim_time, *_param_args(ctrl_params)])
         start('heli_record', ['-o', str(bag), '--storage', storage, '--ros-args', *sim_time])
         loop, recorded = list(LOOP), list(RECORDED_TOPICS)
-        if fdi_mode(case) != 'off':
+        if fdi_mode(case) != 'disabled':
             loop += FDI_LOOP
             recorded.append('/heli/fdi_state')
         if 'heli_fdi_node' in case.params:  # the standalone FDI node (heli_fdi), on request
@@ -207,9 +214,16 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         last = -1.0
         # the sim exits by itself at stop_time (exit_at_stop); realtime needs duration of wall time
         limit = max(120.0, (case.duration if lockstep else 1.5 * case.duration) * 3.0)
+        sim = procs['heli_sim_node'].proc
         while procs['heli_sim_node'].alive():
             alive()
-            control.executor.spin_once(timeout_sec=0.05)
+            # sleep in the kernel, not in a wait set: on 2 cores this runner competes with the
+            # four-hop loop for CPU (benchmarks/results.md); a few wake-ups a second suffice
+            try:
+                sim.wait(timeout=0.25)
+            except subprocess.TimeoutExpired:
+                pass
+            control.drain()
             now = time.monotonic()
             if now - t_run > limit:
                 raise CaseFailed(f'sim did not reach stop_time {case.duration} s within {limit:.0f} s')

@@ -2,6 +2,7 @@
 string TARGET_SENSOR=sensor
 string TARGET_ACTUATOR=actuator
 string TARGET_COMPONENT=component
+string TARGET_IMU=imu
 string MODEL_ADDITIVE=additive
 string MODEL_MULTIPLICATIVE=multiplicative
 string MODEL_DRIFT=drift
@@ -10,7 +11,7 @@ string MODEL_FROZEN=frozen
 string MODEL_DROPOUT=dropout
 string MODEL_STUCK=stuck
 
-string target          # sensor | actuator | component
+string target          # sensor | actuator | component | imu (gyro rates)
 string model           # additive | multiplicative | drift | noise | frozen | dropout | stuck
 float64[] magnitude    # per axis [pitch, yaw]; meaning depends on the model (see heli_fault_injector docs)
 float64 start          # s on the injector's clock (sim time with use_sim_time); in the past = now

@@ -8,7 +8,7 @@ heli_smc_controller:
     # monitor = FDI runs on /heli/imu + the measurements, state on /heli/fdi_state, control unchanged;
     # active = monitor + compensation of the isolated fault. FDI tuning: heli_fdi/config/fdi.yaml.
     fdi:
-      mode: "off"          # off | monitor | active (quoted: YAML reads a bare off as false)
+      mode: disabled       # disabled | monitor | active ("off" would read as a YAML boolean)
       imu_wait: 0.5        # s of wall time a measurement waits for the IMU sample of its stamp
                            # (lockstep under load; no wait before the first IMU message)
 

@@ -19,7 +19,7 @@ publishes 0 V on both motors ("motors off") at every check, stamped on the sim's
 differentiator and law states, and warns (throttled). The next valid measurement
 re-initialises the differentiator (no difference across the gap) and control resumes.
 
-Fault-tolerant mode (``fdi.mode``, :mod:`.fdi_mode`; default ``off``, then none of this runs):
+Fault-tolerant mode (``fdi.mode``, :mod:`.fdi_mode`; default ``disabled``, then none of this runs):
 ``monitor`` or ``active`` also subscribe ``/heli/imu`` (sensor_msgs/Imu), pair each measurement
 with the IMU sample of the same stamp (waiting for it, at most ``fdi.imu_wait`` wall seconds),
 run heli_fdi's detector on it and publish ``/heli/fdi_state`` (std_msgs/String, JSON, stamped
@@ -90,7 +90,7 @@ SPECS: list[ParamSpec] = [
     ParamSpec('reference.period', 'square and sine period, s', min=1e-3),
     ParamSpec('reference.slope', 'ramp rate, rad/s' + _PAIR),
     ParamSpec('reference.prefilter_omega', 'prefilter omega^2/(s+omega)^2 on jumps, rad/s (0 = plain step)' + _PAIR),
-    ParamSpec('fdi.mode', 'fault-tolerant mode: off (passive laws only), monitor (heli_fdi detection '
+    ParamSpec('fdi.mode', 'fault-tolerant mode: disabled (passive laws only), monitor (heli_fdi detection '
               'published on /heli/fdi_state), active (monitor + compensation of the isolated fault)',
               choices=FDI_MODES, read_only=True),
     ParamSpec('fdi.imu_wait', 'monitor/active: longest wall time a measurement waits for the IMU '
@@ -119,7 +119,7 @@ class ControllerNode(Node):
             msg = f'invalid parameters: {err}'
             raise ValueError(msg) from err
         self.fdi: FdiMode | None = None
-        if self.values['fdi.mode'] != 'off':
+        if self.values['fdi.mode'] != 'disabled':
             try:
                 self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
             except ImportError as err:

@@ -1,8 +1,8 @@
 """Active fault-tolerant mode: heli_fdi's detector and compensation inside the controller (pure).
 
-``fdi.mode`` (controller parameter, default ``off``):
+``fdi.mode`` (controller parameter, default ``disabled``):
 
-* ``off``: nothing of this module runs; the passive laws alone, bit-identical to before.
+* ``disabled``: nothing of this module runs; the passive laws alone, bit-identical to before.
 * ``monitor``: the FDI core (:class:`heli_fdi.fdi.FdiCore`) runs on every sample and its state
   is published, the control is unchanged (the passive law with detection, for comparisons).
 * ``active``: as monitor, plus the compensation of :mod:`heli_fdi.compensation` once a fault is
@@ -17,7 +17,7 @@ compensation of the command, saturated to ±V_max. Running the FDI here (not in 
 keeps lockstep runs deterministic: the estimate used at ``t_k`` is always the one from ``t_k``.
 
 heli_fdi depends on this package (its pure loop runs the controller core), so it is imported
-lazily, only when the mode is not ``off``; the FDI tuning is heli_fdi's ``config/fdi.yaml`` (one
+lazily, only when the mode is not ``disabled``; the FDI tuning is heli_fdi's ``config/fdi.yaml`` (one
 definition) with the controller's own nominal model (``model.*``).
 """
 from __future__ import annotations
@@ -32,7 +32,7 @@ from heli_sim_node.model import HeliParams, saturate
 
 __all__ = ['FDI_MODES', 'FdiMode', 'fdi_tuning']
 
-FDI_MODES = ('off', 'monitor', 'active')
+FDI_MODES = ('disabled', 'monitor', 'active')
 
 
 def fdi_tuning() -> dict[str, Any]:

@@ -42,7 +42,7 @@ def _nominal():
 def test_controller_default_is_off_and_monitor_never_changes_the_control():
     from heli_smc_controller.core import controller_defaults
     from heli_smc_controller.fdi_mode import FdiMode
-    assert controller_defaults()['fdi.mode'] == 'off'
+    assert controller_defaults()['fdi.mode'] == 'disabled'
     from heli_common.params import package_defaults
     imu = ImuModel(ImuParams.from_mapping(package_defaults('heli_sim_node', 'sim.yaml',
                                                            'heli_sim_node')))
