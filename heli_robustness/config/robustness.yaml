@@ -25,6 +25,7 @@ heli_montecarlo:
       # (law, fault) batch of 1000 runs is as fast per run as 3000 packed runs (the per-element
       # cost dominates beyond ~1000), so 1000 = one batch per (law, fault).
       max_batch_runs: 1000
+      jobs: 2              # worker processes, one law each (this machine has 2 cores)
 
     criterion:
       bound: 0.1           # rad, |e| < bound on both axes for the whole window = "within the bound"

@@ -36,6 +36,8 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
     p.add_argument('--no-sweep', action='store_true', help='skip the fault-magnitude sweeps')
     p.add_argument('--no-montecarlo', action='store_true', help='only the sweeps')
     p.add_argument('--no-plots', action='store_true', help='no PNG figures')
+    p.add_argument('--jobs', type=int, help=f'worker processes, one law each (default {cfg["study.jobs"]}); '
+                   'results are identical for any value')
     return p
 
 
@@ -54,12 +56,13 @@ def main(argv=None) -> int:
                          ('study.seed', args.seed), ('study.laws', args.laws),
                          ('study.faults', args.faults), ('study.duration', args.duration),
                          ('criterion.bound', args.bound), ('criterion.window_start', args.window_start),
-                         ('sweep.points', args.sweep_points), ('scenario', args.scenario)):
+                         ('sweep.points', args.sweep_points), ('scenario', args.scenario),
+                         ('study.jobs', args.jobs)):
             if val is not None:
                 cfg[key] = val
         _check(cfg)
         from heli_robustness.report import write_outputs
-        from heli_robustness.study import load_setup, run_montecarlo, run_sweeps
+        from heli_robustness.study import load_setup, run_montecarlo, run_parallel, run_sweeps
         from heli_smc_controller.laws import LAWS
         bad = [l for l in cfg['study.laws'] if l not in LAWS]
         if bad:
@@ -79,10 +82,10 @@ def main(argv=None) -> int:
             n, laws, faults = cfg['study.runs'], cfg['study.laws'], cfg['study.faults']
             progress(f'Monte-Carlo: {n} plants × {len(laws)} laws × {len(faults)} faults, '
                      f'{cfg["study.duration"]:g} s each, ±{100 * cfg["study.spread"]:g} %, seed {cfg["study.seed"]}')
-            mc = run_montecarlo(setup, cfg, progress=progress)
+            mc = run_parallel(run_montecarlo, setup, cfg, int(cfg['study.jobs']))
         if not args.no_sweep and cfg['sweep.enable']:
             progress('Sweeps: largest tolerated fault magnitude per law on the nominal plant')
-            sw = run_sweeps(setup, cfg, progress=progress)
+            sw = run_parallel(run_sweeps, setup, cfg, int(cfg['study.jobs']))
     except KeyboardInterrupt:
         print('heli_montecarlo: interrupted; nothing written for the unfinished part', file=sys.stderr)
         if mc is None and sw is None:
@@ -110,6 +113,8 @@ def _check(cfg: dict) -> None:
         raise ValueError(f'--duration must be > 0 s, got {cfg["study.duration"]}')
     if not float(cfg['criterion.bound']) > 0:
         raise ValueError(f'--bound must be > 0 rad, got {cfg["criterion.bound"]}')
+    if int(cfg['study.jobs']) < 1:
+        raise ValueError(f'--jobs must be >= 1, got {cfg["study.jobs"]}')
     if int(cfg['sweep.points']) < 2:
         raise ValueError(f'--sweep-points must be >= 2, got {cfg["sweep.points"]}')
     if float(cfg['criterion.window_start']) >= float(cfg['study.duration']):

@@ -275,6 +275,41 @@ def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress |
             'timing': timing, 'wall_s': time.perf_counter() - t_all}
 
 
+def _print(msg: str) -> None:
+    print(msg, flush=True)
+
+
+def _one_law(fn, setup: Setup, cfg: Mapping[str, Any], law: str, i: int, n: int) -> dict[str, Any]:
+    return fn(setup, {**cfg, 'study.laws': [law]}, progress=lambda m: _print(f'[law {i}/{n}] {m}'))
+
+
+def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int) -> dict[str, Any]:
+    """Run :func:`run_montecarlo` or :func:`run_sweeps` one law per worker process; merged result.
+
+    Every law's computation is independent of the others (same plant draw, same seed), so the
+    merged result equals the single-process one whatever ``jobs`` is.
+    """
+    laws = list(cfg['study.laws'])
+    t0 = time.perf_counter()
+    if jobs <= 1 or len(laws) == 1:
+        return fn(setup, cfg, progress=_print)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(max_workers=min(jobs, len(laws)),
+                             mp_context=multiprocessing.get_context('fork')) as pool:
+        n = len(laws)
+        parts = list(pool.map(_one_law, [fn] * n, [setup] * n, [cfg] * n, laws, range(1, n + 1), [n] * n))
+    merged = dict(parts[0])
+    merged['settings'] = {**parts[0]['settings'], 'laws': laws}
+    for key in ('cells', 'runs', 'laws'):
+        if key in merged:
+            merged[key] = {k: v for part in parts for k, v in part[key].items()}
+    if 'timing' in merged:
+        merged['timing'] = [t for part in parts for t in part['timing']]
+    merged['wall_s'] = time.perf_counter() - t0
+    return merged
+
+
 # -- sweeps --------------------------------------------------------------------------------------
 def threshold_from_grid(grid: np.ndarray, ok: np.ndarray) -> dict[str, Any]:
     """Largest tolerated magnitude on an increasing grid.

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from heli_robustness.study import (criterion, load_config, load_setup, predicted_tolerance,
-                                   run_montecarlo, sweep_thresholds, threshold_from_grid)
+                                   run_montecarlo, run_parallel, sweep_thresholds,
+                                   threshold_from_grid)
 
 
 @pytest.fixture(scope='module')
@@ -86,6 +87,20 @@ def test_montecarlo_is_reproducible(setup):
     assert not np.array_equal(a['runs']['super_twisting']['none']['ISE'], c['runs']['super_twisting']['none']['ISE'])
 
 
+def test_parallel_laws_equal_one_process(setup):
+    cfg = load_config()
+    cfg.update({'study.runs': 2, 'study.duration': 0.5, 'study.laws': ['super_twisting', 'pid'],
+                'study.faults': ['none', 'actuator_multiplicative'], 'criterion.window_start': 0.25})
+    one = run_montecarlo(setup, cfg)
+    two = run_parallel(run_montecarlo, setup, cfg, jobs=2)
+    assert list(two['cells']) == ['super_twisting', 'pid'] and two['settings']['laws'] == cfg['study.laws']
+    for law in cfg['study.laws']:
+        for f in cfg['study.faults']:
+            for k in ('ISE', 'total_variation', 'max_error_window'):
+                np.testing.assert_array_equal(one['runs'][law][f][k], two['runs'][law][f][k])
+            assert one['cells'][law][f] == two['cells'][law][f]
+
+
 def test_cli_writes_json_md_png_for_a_tiny_study(tmp_path):
     out = tmp_path / 'study'
     cmd = ['heli_montecarlo', '--out', str(out), '--runs', '3', '--duration', '2.0', '--window-start', '1.5',
@@ -93,7 +108,9 @@ def test_cli_writes_json_md_png_for_a_tiny_study(tmp_path):
            'sensor_additive', '--sweep-points', '3']
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=280)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert '[montecarlo 1/2]' in proc.stdout and '[sweep 2/2]' in proc.stdout  # progress lines
+    # progress lines (one worker per law, --jobs 2 by default)
+    for line in ('[law 1/2] [montecarlo', '[law 2/2] [montecarlo', '[law 1/2] [sweep', '[law 2/2] [sweep'):
+        assert line in proc.stdout, proc.stdout
     doc = json.loads((out / 'report.json').read_text())
     cells = doc['montecarlo']['cells']
     assert set(cells) == {'super_twisting', 'reaching_law'}
