@@ -18,7 +18,7 @@ test: setup
 	@$(RUN) python -m pytest test $(PYTEST_ARGS)
 
 paper: setup
-	@$(RUN) heli_experiment config/scenarios/paper.yaml --out runs/paper $(EXPERIMENT_ARGS)
+	@$(RUN) heli_experiment config/scenarios/paper.yaml --out runs/paper --jobs 2 $(EXPERIMENT_ARGS)
 
 robustness: setup
 	@$(RUN) heli_montecarlo --out runs/robustness $(ROBUSTNESS_ARGS)
