@@ -24,7 +24,7 @@ from rclpy.parameter import Parameter
 
 from heli_common.params import ParamSpec, check_value, specs_by_name
 
-__all__ = ['declare_described', 'run_node', 'make_executor', 'default_discovery_range']
+__all__ = ['declare_described', 'run_node', 'make_executor', 'spin', 'default_discovery_range']
 
 
 def _descriptor(spec: ParamSpec, default: Any) -> ParameterDescriptor:
@@ -92,12 +92,29 @@ def declare_described(node: Node, specs: Iterable[ParamSpec], defaults: dict[str
     return values
 
 
-def make_executor():
-    """The executor the nodes spin in: ``HELI_EXECUTOR=events`` picks rclpy's EventsExecutor."""
+def make_executor(context=None):
+    """The executor the nodes spin in: ``HELI_EXECUTOR=events`` picks rclpy's EventsExecutor.
+
+    The EventsExecutor dispatches from rmw event callbacks instead of rebuilding a wait set for
+    every callback: a bare four-hop rclpy chain runs about 1.6x faster with it and a lockstep
+    case about 2x. It is not the default: the faster loop lets heli_record fall more than the
+    publishers' keep-last 10 behind in bursts, and it then loses samples (benchmarks/results.md).
+    Spin it with :func:`spin` (its ``spin()`` dispatches nothing in this rclpy 7.1.5).
+    """
     if os.environ.get('HELI_EXECUTOR', 'single') == 'events':
         from rclpy.experimental.events_executor import EventsExecutor
-        return EventsExecutor()
-    return SingleThreadedExecutor()
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(executor, period: float = 0.5) -> None:
+    """Spin ``executor`` until its context shuts down (a ``spin_once`` loop, any executor).
+
+    Raises:
+        ExternalShutdownException: as ``Executor.spin`` does on an external shutdown.
+    """
+    while executor.context.ok():
+        executor.spin_once(timeout_sec=period)
 
 
 def default_discovery_range(environ=None) -> str:
@@ -131,7 +148,7 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None, descriptio
     try:
         node = factory()
         executor.add_node(node)
-        executor.spin()
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (KeyError, ValueError, ParameterException) as err:
