@@ -52,11 +52,12 @@ def run_bare(steps: int, executor: str, tmp: Path, depth: int = 10) -> float:
         py = sys.executable
         script = str(HERE / 'bare_chain.py')
         common = ['--executor', executor, '--depth', str(depth)]
+        tag = f'{executor}_{time.time_ns()}'  # logs are appended to: one file per run
         procs = [NodeProcess(py, [script, role, *common], env=env,
-                             log_path=tmp / f'bare_{role}_{executor}.log')
+                             log_path=tmp / f'bare_{role}_{tag}.log')
                  for role in ('relay', 'ctrl')]
         sim = NodeProcess(py, [script, 'sim', '--steps', str(steps), *common], env=env,
-                          log_path=tmp / f'bare_sim_{executor}.log')
+                          log_path=tmp / f'bare_sim_{tag}.log')
         try:
             return _wait_line(sim, 60.0 + steps / 50.0)['steps_per_s']
         finally:

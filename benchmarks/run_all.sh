@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Every benchmark, one after the other (never in parallel: 2 shared cores); raw outputs go to
+# benchmarks/out/*.txt, the summary with baselines and readings is benchmarks/results.md
+# (edited by hand from these outputs: figures on a shared machine need a reading).
+# `make bench` runs this after `make setup`. BENCH_QUICK=1 for a short smoke pass.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+out="$here/out"
+mkdir -p "$out"
+quick=${BENCH_QUICK:-0}
+if [ "$quick" = 1 ]; then reps=1; steps=500; mc_runs=100; else reps=3; steps=2000; mc_runs=1000; fi
+
+machine() {
+    echo "date: $(date -u +%FT%TZ)"
+    echo "nproc: $(nproc); cpu: $(lscpu | sed -n 's/^Model name: *//p' | head -1)"
+    echo "loadavg: $(cut -d' ' -f1-3 /proc/loadavg)"
+}
+
+{ machine; python "$here/bench_model.py" --repeats "$reps"; } 2>&1 | tee "$out/model.txt"
+{ machine; python "$here/bench_montecarlo.py" --repeats "$reps" --runs "$mc_runs"; } 2>&1 \
+    | tee "$out/montecarlo.txt"
+# lockstep: bare chain and graph in the same run, default executor, then HELI_EXECUTOR=events
+{ machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps" \
+    --variants bare-single,bare-events,graph,graph-rec --executor single; } 2>&1 \
+    | tee "$out/lockstep-single.txt"
+{ machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps" \
+    --variants bare-events,graph,graph-rec --executor events; } 2>&1 \
+    | tee "$out/lockstep-events.txt"
+# the whole command of the 50 s paper case
+{ machine; tmp=$(mktemp -d)
+  /usr/bin/time -f 'wall %e s, user %U s, sys %S s, maxrss %M kB' \
+      heli_experiment "$here/../config/scenarios/paper.yaml" --out "$tmp" \
+      --case sensor_additive__super_twisting
+  rm -rf "$tmp"; } 2>&1 | tee "$out/paper-case.txt"
+echo "raw outputs in $out; summary: $here/results.md"
