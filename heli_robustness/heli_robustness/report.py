@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from heli_common.jsonsafe import json_safe
+
 __all__ = ['write_outputs', 'most_robust', 'fmt']
 
 AXES = ('pitch', 'yaw')
@@ -37,21 +39,7 @@ def _pct(v: float | None) -> str:
 
 
 def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else (None if math.isnan(f) else ('inf' if f > 0 else '-inf'))
-    return obj
-
+    return json_safe(obj, inf_as_text=True)
 
 def _sensor(fault: str, setup_faults: dict) -> bool:
     lst = setup_faults.get(fault) or []

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from heli_common.params import load_params_file, package_config_path
+from heli_common.jsonsafe import json_safe
 from heli_score import metrics
 from heli_score.bagio import BagError, RunData, read_run
 
@@ -54,17 +55,7 @@ def load_config(overrides: dict | None = None) -> dict:
     return cfg
 
 
-def _clean(x):
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
-
+_clean = json_safe
 
 def _pair(ta: np.ndarray, tb: np.ndarray, min_fraction: float):
     """Indices (ia, ib) pairing stamps of a with b: equal stamps, else zero-order hold of b."""

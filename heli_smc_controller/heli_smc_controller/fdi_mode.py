@@ -23,11 +23,11 @@ definition) with the controller's own nominal model (``model.*``).
 from __future__ import annotations
 
 import json
-import math
 from typing import Any, Mapping
 
 import numpy as np
 
+from heli_common.jsonsafe import json_safe
 from heli_sim_node.model import HeliParams, saturate
 
 __all__ = ['FDI_MODES', 'FdiMode', 'fdi_tuning']
@@ -41,18 +41,7 @@ def fdi_tuning() -> dict[str, Any]:
     return package_defaults('heli_fdi', 'fdi.yaml', 'heli_fdi_node')
 
 
-def _clean(x):
-    """JSON-ready: non-finite floats -> None (recursively)."""
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, (np.integer, np.bool_)):
-        return x.item()
-    return x
-
+_clean = json_safe
 
 class FdiMode:
     """FDI and compensation for one controller (``monitor`` or ``active``).
