@@ -82,7 +82,8 @@ class _Control:
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('heli_experiment_control', context=self.context)
+        # one name per domain: --jobs N runs several of these in one process (rosout would warn)
+        self.node = rclpy.create_node(f'heli_experiment_control_{domain_id}', context=self.context)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self.last_stamp = 0.0
@@ -212,8 +213,10 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
             raise CaseFailed(f'could not unpause the sim: {res.results[0].reason}')
         t_run = time.monotonic()
         last = -1.0
-        # the sim exits by itself at stop_time (exit_at_stop); realtime needs duration of wall time
-        limit = max(120.0, (case.duration if lockstep else 1.5 * case.duration) * 3.0)
+        # the sim exits by itself at stop_time (exit_at_stop). No wall-clock limit on the whole run
+        # (a loaded machine is slow, not broken); a plant time that stops advancing is a failure.
+        stalled_after = 60.0
+        progress_stamp, progress_wall = control.last_stamp, time.monotonic()
         sim = procs['heli_sim_node'].proc
         while procs['heli_sim_node'].alive():
             alive()
@@ -225,8 +228,11 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
                 pass
             control.drain()
             now = time.monotonic()
-            if now - t_run > limit:
-                raise CaseFailed(f'sim did not reach stop_time {case.duration} s within {limit:.0f} s')
+            if control.last_stamp != progress_stamp:
+                progress_stamp, progress_wall = control.last_stamp, now
+            elif now - progress_wall > stalled_after:
+                raise CaseFailed(f'plant time stuck at {progress_stamp:.3f} s for {stalled_after:.0f} s '
+                                 f'of wall time (stop_time {case.duration} s); see {logs}/')
             if now - last >= 1.0:
                 last = now
                 rate = control.last_stamp / max(now - t_run, 1e-9)
