@@ -105,8 +105,12 @@ class Probe:
             self.executor.spin_once(timeout_sec=0.01)
         return bool(predicate())
 
-    def collect(self, msg_type, topic: str, qos=10) -> list:
-        """Subscribe and return the list the messages are appended to."""
+    def collect(self, msg_type, topic: str, qos=1000) -> list:
+        """Subscribe and return the list the messages are appended to.
+
+        The reader history is deep by default: a realtime sim catching up missed periods on a
+        loaded machine sends bursts, and a keep-last 10 reader would drop some of them.
+        """
         box: list = []
         self.node.create_subscription(msg_type, topic, box.append, qos)
         return box

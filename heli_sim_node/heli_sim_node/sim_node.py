@@ -111,7 +111,9 @@ SPECS = [
     *_MODEL_SPECS,
 ]
 
-_RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# Depth 100, not 10: catching up missed periods in realtime sends up to 50 samples in one burst,
+# and a reliable keep-last writer drops what a slower reader (the recorder) has not acknowledged.
+_RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 _LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Cap on periods stepped in one realtime tick (the rest follow on the next ticks).

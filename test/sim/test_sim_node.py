@@ -88,7 +88,8 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
         js_times.append(time.monotonic())
         js.append(msg)
 
-    probe.node.create_subscription(JointState, '/heli/joint_states', on_js, 10)
+    # deep reader history: the sim catching up missed periods sends bursts on a loaded machine
+    probe.node.create_subscription(JointState, '/heli/joint_states', on_js, 1000)
     gt = probe.collect(JointState, '/heli/ground_truth')
     pub = probe.node.create_publisher(MotorVoltages, '/heli/motor_voltages', 10)
     cmd = MotorVoltages(pitch=u[0], yaw=u[1])
@@ -98,11 +99,16 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     n0 = len(js)
     probe.spin_for(2.5)
     window = js[n0:]
-    times = js_times[n0:]
-    rate = (len(window) - 1) / (times[-1] - times[0])
-    print(f'joint_states rate {rate:.2f} Hz over {len(window)} samples')
-    assert 190.0 < rate < 210.0, rate
+    times = np.array(js_times[n0:])
     stamps = np.array([stamp_ns(m) for m in window])
+    # arrival rate = samples per plant second (200, no gaps: below) x plant seconds per wall second;
+    # the latter is the least-squares slope of plant time against arrival time, so a late burst
+    # (the sim catching up missed periods on a loaded machine) does not bias it as end points would
+    slope = np.polyfit(times - times[0], (stamps - stamps[0]) * 1e-9, 1)[0]
+    rate = 200.0 * slope
+    print(f'joint_states rate {rate:.2f} Hz over {len(window)} samples '
+          f'(end points: {(len(window) - 1) / (times[-1] - times[0]):.2f} Hz)')
+    assert 190.0 < rate < 210.0, rate
     assert np.all(np.diff(stamps) == T_S_NS)  # plant time, no gaps
     pos = np.array([list(m.position) for m in window])
     np.testing.assert_allclose(pos / RES, np.round(pos / RES), atol=1e-6)
