@@ -208,9 +208,17 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
             if not resp.success:
                 raise CaseFailed(f'fault {f} refused: {resp.message}')
         req = SetParameters.Request(parameters=[Parameter('paused', value=False).to_parameter_msg()])
-        res = control.call(set_sim, req, 20.0, alive)
-        if not res.results[0].successful:
-            raise CaseFailed(f'could not unpause the sim: {res.results[0].reason}')
+        # Seen once in CI: the first answer said "undeclared parameter(s): []" (a sim whose
+        # parameters were not declared yet, or stale discovery of a sim of an earlier case on this
+        # domain); such an answer is retried for a while, any other refusal fails the case.
+        deadline = time.monotonic() + 20.0
+        while True:
+            res = control.call(set_sim, req, 20.0, alive)
+            if res.results[0].successful:
+                break
+            if 'undeclared' not in res.results[0].reason or time.monotonic() > deadline:
+                raise CaseFailed(f'could not unpause the sim: {res.results[0].reason}')
+            control.spin_until(lambda: False, 0.2, alive)
         t_run = time.monotonic()
         last = -1.0
         # the sim exits by itself at stop_time (exit_at_stop). No wall-clock limit on the whole run
