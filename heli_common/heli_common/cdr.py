@@ -1,0 +1,177 @@
+"""Serialized (CDR) form of the loop's messages, for raw publishers and subscriptions.
+
+Building a rosidl Python message and converting it to C costs tens of microseconds per hop
+(``benchmarks/results.md``); the lockstep loop moves seven messages per control step. The nodes
+publish and take the loop topics as bytes instead, encoded and decoded here with ``struct``:
+JointState, MotorVoltages, ControllerState and rosgraph_msgs/Clock, in the little-endian
+XCDR1 layout rmw_fastrtps uses (4-byte encapsulation header, then primitives aligned to their
+size from the start of the body). ``test/workspace/test_cdr.py`` checks every codec against
+``rclpy.serialization`` both ways. No rclpy import here.
+"""
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple, Sequence
+
+from heli_common.conversions import MalformedMessage
+
+__all__ = ['JointStateData', 'MotorVoltagesData', 'decode_joint_state', 'encode_joint_state',
+           'decode_motor_voltages', 'encode_motor_voltages', 'encode_controller_state',
+           'encode_clock', 'CONTROLLER_STATE_PAIRS']
+
+_ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+_F2 = struct.Struct('<2d')
+#: ControllerState's float64[2] fields, in message order (heli_interfaces/msg/ControllerState.msg)
+CONTROLLER_STATE_PAIRS = ('reference', 'reference_rate', 'reference_accel', 'measured',
+                          'rate_estimate', 'error', 'error_rate', 'sliding', 'command_raw',
+                          'command', 'setpoint')
+_PAIRS = struct.Struct('<22d?')
+
+
+class JointStateData(NamedTuple):
+    """A decoded sensor_msgs/JointState (sequences as tuples)."""
+    stamp_ns: int
+    frame_id: str
+    name: tuple[str, ...]
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
+
+
+class MotorVoltagesData(NamedTuple):
+    """A decoded heli_interfaces/MotorVoltages (volts)."""
+    stamp_ns: int
+    frame_id: str
+    pitch: float
+    yaw: float
+
+
+def _pad(n: int, align: int) -> int:
+    return -n % align
+
+
+def _string(text: str, at: int) -> bytes:
+    """CDR string at body offset ``at`` (aligned to 4 first): length with NUL, bytes, NUL."""
+    raw = text.encode()
+    return b'\x00' * _pad(at, 4) + _U32.pack(len(raw) + 1) + raw + b'\x00'
+
+
+def _header(stamp_ns: int, frame_id: str) -> bytes:
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return _STAMP.pack(sec, nsec) + _string(frame_id, 8)
+
+
+class _Reader:
+    """Sequential CDR reader over one message body; every overrun is a MalformedMessage."""
+
+    __slots__ = ('b', 'o')
+
+    def __init__(self, data: bytes) -> None:
+        if len(data) < 12 or data[:2] != b'\x00\x01':
+            raise MalformedMessage('not a little-endian CDR message')
+        self.b = memoryview(data)[4:]
+        self.o = 0
+
+    def _take(self, fmt: struct.Struct, align: int):
+        self.o += _pad(self.o, align)
+        try:
+            out = fmt.unpack_from(self.b, self.o)
+        except struct.error as err:
+            raise MalformedMessage(f'truncated message ({err})') from None
+        self.o += fmt.size
+        return out
+
+    def u32(self) -> int:
+        return self._take(_U32, 4)[0]
+
+    def string(self) -> str:
+        n = self.u32()
+        end = self.o + n
+        if n == 0 or end > len(self.b):
+            raise MalformedMessage('bad string length')
+        try:
+            text = bytes(self.b[self.o:end - 1]).decode()
+        except UnicodeDecodeError as err:
+            raise MalformedMessage(f'string is not UTF-8 ({err})') from None
+        self.o = end
+        return text
+
+    def doubles(self, count: int | None = None) -> tuple[float, ...]:
+        if count is None:
+            count = self.u32()
+        if count == 0:
+            return ()
+        if count > len(self.b):
+            raise MalformedMessage('bad sequence length')
+        return self._take(struct.Struct(f'<{count}d'), 8)
+
+    def header(self) -> tuple[int, str]:
+        sec, nsec = self._take(_STAMP, 4)
+        return sec * 1_000_000_000 + nsec, self.string()
+
+
+def decode_joint_state(data: bytes) -> JointStateData:
+    """sensor_msgs/JointState from its serialized form.
+
+    Raises:
+        MalformedMessage: not CDR little-endian, truncated, or inconsistent lengths.
+    """
+    r = _Reader(data)
+    stamp_ns, frame_id = r.header()
+    count = r.u32()
+    if count > len(r.b):
+        raise MalformedMessage('bad name count')
+    names = tuple(r.string() for _ in range(count))
+    return JointStateData(stamp_ns, frame_id, names, r.doubles(), r.doubles(), r.doubles())
+
+
+def encode_joint_state(stamp_ns: int, name: Sequence[str], position: Sequence[float],
+                       velocity: Sequence[float] = (), effort: Sequence[float] = (),
+                       frame_id: str = '') -> bytes:
+    """Serialized sensor_msgs/JointState."""
+    body = bytearray(_header(stamp_ns, frame_id))
+    body += b'\x00' * _pad(len(body), 4) + _U32.pack(len(name))
+    for n in name:
+        body += _string(n, len(body))
+    for seq in (position, velocity, effort):
+        body += b'\x00' * _pad(len(body), 4) + _U32.pack(len(seq))
+        if seq:
+            body += b'\x00' * _pad(len(body), 8) + struct.pack(f'<{len(seq)}d', *seq)
+    return _ENCAPSULATION + bytes(body)
+
+
+def decode_motor_voltages(data: bytes) -> MotorVoltagesData:
+    """heli_interfaces/MotorVoltages from its serialized form (values unchecked: may be NaN).
+
+    Raises:
+        MalformedMessage: not CDR little-endian or truncated.
+    """
+    r = _Reader(data)
+    stamp_ns, frame_id = r.header()
+    pitch, yaw = r._take(_F2, 8)
+    return MotorVoltagesData(stamp_ns, frame_id, pitch, yaw)
+
+
+def encode_motor_voltages(stamp_ns: int, pitch: float, yaw: float, frame_id: str = '') -> bytes:
+    """Serialized heli_interfaces/MotorVoltages."""
+    head = _header(stamp_ns, frame_id)
+    return _ENCAPSULATION + head + b'\x00' * _pad(len(head), 8) + _F2.pack(pitch, yaw)
+
+
+def encode_controller_state(stamp_ns: int, frame_id: str, law: str,
+                            pairs: Sequence[Sequence[float]], saturated: bool) -> bytes:
+    """Serialized heli_interfaces/ControllerState; ``pairs`` in :data:`CONTROLLER_STATE_PAIRS` order."""
+    body = _header(stamp_ns, frame_id)
+    body += _string(law, len(body))
+    flat = [float(v) for p in pairs for v in (p[0], p[1])]
+    return (_ENCAPSULATION + body + b'\x00' * _pad(len(body), 8)
+            + _PAIRS.pack(*flat, bool(saturated)))
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """Serialized rosgraph_msgs/Clock."""
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return _ENCAPSULATION + _STAMP.pack(sec, nsec)
+

@@ -1,0 +1,102 @@
+"""heli_common.cdr against rclpy's own serialization, both ways, on random and edge-case messages."""
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+from heli_interfaces.msg import ControllerState, MotorVoltages
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from heli_common import cdr
+from heli_common.conversions import MalformedMessage
+
+NAMES = [(), ('pitch',), ('pitch', 'yaw'), ('yaw', 'pitch'), ('a', 'bb', 'ccc'), ('jöint', 'x' * 7)]
+FRAMES = ['', 'b', 'base', 'frame_1234567']
+
+
+def _stamp(rng: random.Random) -> int:
+    return rng.randrange(0, 2**31) * 1_000_000_000 + rng.randrange(0, 1_000_000_000)
+
+
+def _js_msg(ns, frame, names, pos, vel, eff) -> JointState:
+    m = JointState()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    m.header.frame_id = frame
+    m.name, m.position, m.velocity, m.effort = list(names), list(pos), list(vel), list(eff)
+    return m
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_joint_state_both_ways(seed):
+    rng = random.Random(seed)
+    names = rng.choice(NAMES)
+    n = len(names)
+    pos = [rng.uniform(-1e3, 1e3) for _ in range(n)]
+    vel = [rng.uniform(-10, 10) for _ in range(rng.choice([0, n]))]
+    eff = [rng.uniform(-24, 24) for _ in range(rng.choice([0, n, n + 1]))]
+    ns, frame = _stamp(rng), rng.choice(FRAMES)
+    ours = cdr.encode_joint_state(ns, names, pos, vel, eff, frame)
+    back = deserialize_message(ours, JointState)
+    assert (back.header.stamp.sec * 1_000_000_000 + back.header.stamp.nanosec) == ns
+    assert back.header.frame_id == frame and tuple(back.name) == names
+    assert list(back.position) == pos and list(back.velocity) == vel and list(back.effort) == eff
+    theirs = serialize_message(_js_msg(ns, frame, names, pos, vel, eff))
+    assert cdr.decode_joint_state(theirs) == cdr.JointStateData(
+        ns, frame, names, tuple(pos), tuple(vel), tuple(eff))
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_motor_voltages_both_ways(seed):
+    rng = random.Random(seed)
+    ns, frame = _stamp(rng), rng.choice(FRAMES)
+    p, y = rng.uniform(-24, 24), rng.choice([rng.uniform(-15, 15), math.inf])
+    ours = cdr.encode_motor_voltages(ns, p, y, frame)
+    back = deserialize_message(ours, MotorVoltages)
+    assert (back.pitch, back.yaw, back.header.frame_id) == (p, y, frame)
+    m = MotorVoltages(pitch=p, yaw=y)
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    m.header.frame_id = frame
+    assert cdr.decode_motor_voltages(serialize_message(m)) == (ns, frame, p, y)
+
+
+def test_nan_voltages_decode_as_nan():
+    d = cdr.decode_motor_voltages(cdr.encode_motor_voltages(5, math.nan, 1.0))
+    assert math.isnan(d.pitch) and d.yaw == 1.0
+
+
+@pytest.mark.parametrize('law', ['', 'pid', 'super_twisting', 'boundary_layer'])
+@pytest.mark.parametrize('frame', FRAMES)
+def test_controller_state(law, frame):
+    rng = random.Random(len(law) * 7 + len(frame))
+    pairs = [(rng.uniform(-5, 5), rng.uniform(-5, 5)) for _ in cdr.CONTROLLER_STATE_PAIRS]
+    raw = cdr.encode_controller_state(123_456_789_012, frame, law, pairs, True)
+    m = deserialize_message(raw, ControllerState)
+    assert (m.law, m.header.frame_id, m.saturated) == (law, frame, True)
+    assert m.header.stamp.sec == 123 and m.header.stamp.nanosec == 456_789_012
+    for name, pair in zip(cdr.CONTROLLER_STATE_PAIRS, pairs):
+        assert list(getattr(m, name)) == list(pair), name
+
+
+def test_clock():
+    m = deserialize_message(cdr.encode_clock(7_000_000_123), Clock)
+    assert (m.clock.sec, m.clock.nanosec) == (7, 123)
+
+
+def test_message_fields_match_the_codec():
+    """A field added to ControllerState must be added to the codec too."""
+    fields = list(ControllerState.get_fields_and_field_types())
+    assert fields == ['header', 'law', *cdr.CONTROLLER_STATE_PAIRS, 'saturated']
+
+
+@pytest.mark.parametrize('bad', [b'', b'\x00\x01\x00\x00', b'\x01\x00\x00\x00' + b'\x00' * 40,
+                                 cdr.encode_joint_state(1, ('pitch', 'yaw'), (1.0, 2.0))[:-3],
+                                 cdr.encode_joint_state(1, ('pitch', 'yaw'), (1.0, 2.0))[:20],
+                                 b'\x00\x01\x00\x00' + b'\x00' * 8 + b'\xff\xff\xff\x7f' + b'\x00' * 8])
+def test_malformed_bytes_are_refused(bad):
+    with pytest.raises(MalformedMessage):
+        cdr.decode_joint_state(bad)
+    with pytest.raises(MalformedMessage):
+        cdr.decode_motor_voltages(bad[:14])
