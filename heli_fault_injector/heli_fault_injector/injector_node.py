@@ -49,6 +49,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
+from heli_common.cdr import (MotorVoltagesData, decode_joint_state, decode_motor_voltages,
+                             encode_joint_state, encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, finite, joint_state_arrays,
                                      stamp_to_ns)
 from heli_common.node_main import declare_described, run_node
@@ -142,7 +144,7 @@ class FaultInjectorNode(Node):
         # relay state
         self._t_latest: float | None = None   # latest relayed stamp, s
         self._last_active: frozenset[int] = frozenset()
-        self._last_motor: MotorVoltages | None = None
+        self._last_motor: MotorVoltagesData | None = None
         # component-fault state (damping on the sim)
         self._nominal: np.ndarray | None = None   # B_nom read from the sim
         self._applied: np.ndarray | None = None   # what we last set on the sim (None: untouched)
@@ -152,7 +154,7 @@ class FaultInjectorNode(Node):
         self._pending_target: np.ndarray | None = None
         self._resync = False
         self._hold_from: float | None = None      # hold voltage stamps >= this while pending
-        self._held: list[MotorVoltages] = []
+        self._held: list[MotorVoltagesData] = []
         # input watchdog (wall clock: sim time stands still when the sim is gone)
         self._input_timeout = float(values['input_timeout'])
         self._last_input: dict[str, float | None] = {t: None for t in _INPUTS}
@@ -161,8 +163,12 @@ class FaultInjectorNode(Node):
         self._measured_pub = self.create_publisher(JointState, '/heli/measured_joint_states', DATA_QOS)
         self._motor_pub = self.create_publisher(MotorVoltages, '/heli/motor_voltages', DATA_QOS)
         self._state_pub = self.create_publisher(FaultState, '/heli/fault_state', STATE_QOS)
-        self.create_subscription(JointState, '/heli/joint_states', self._on_joint_states, DATA_QOS)
-        self.create_subscription(MotorVoltages, '/heli/voltage_cmd', self._on_voltage_cmd, DATA_QOS)
+        # the loop's topics are taken and published serialized (heli_common.cdr): no rosidl
+        # message is built per control step
+        self.create_subscription(JointState, '/heli/joint_states', self._on_joint_states, DATA_QOS,
+                                 raw=True)
+        self.create_subscription(MotorVoltages, '/heli/voltage_cmd', self._on_voltage_cmd, DATA_QOS,
+                                 raw=True)
         self._imu_pub = self.create_publisher(Imu, '/heli/imu', DATA_QOS)
         self.create_subscription(Imu, '/heli/imu_raw', self._on_imu, DATA_QOS)
         self.create_service(InjectFault, '/heli/fault_injector/inject', self._on_inject)
@@ -235,32 +241,29 @@ class FaultInjectorNode(Node):
                 f'{_INPUTS[topic]} running? Relaying resumes when it is back',
                 throttle_duration_sec=10.0)
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _on_joint_states(self, data: bytes) -> None:
         self._heard('/heli/joint_states')
         try:
+            msg = decode_joint_state(data)
             pos, vel = joint_state_arrays(msg, need_velocity=len(msg.velocity) > 0)
         except MalformedMessage as err:
             self.get_logger().warning(f'dropped /heli/joint_states: {err}', throttle_duration_sec=1.0)
             return
-        t = stamp_to_ns(msg.header.stamp) / 1e9
+        t = msg.stamp_ns / 1e9
         self._t_latest = t
         self._advance(t)
         y = self._faults.measure(t, pos)
         if y is None:  # a dropout fault lost this measurement
             if self._dropout_hold and self._last_motor is not None:
-                zoh = MotorVoltages(header=msg.header, pitch=self._last_motor.pitch,
-                                    yaw=self._last_motor.yaw)
+                zoh = self._last_motor._replace(stamp_ns=msg.stamp_ns, frame_id=msg.frame_id)
                 self._emit_voltage(zoh, t)
             return
-        out = JointState(header=msg.header)
-        out.name = list(JOINT_NAMES)
-        out.position = [float(y[0]), float(y[1])]
-        if vel is not None:
-            out.velocity = [float(vel[0]), float(vel[1])]
+        velocity = () if vel is None else (float(vel[0]), float(vel[1]))
+        effort = ()
         if len(msg.effort) == len(msg.name):
-            names = list(msg.name)
-            out.effort = [float(msg.effort[names.index(j)]) for j in JOINT_NAMES]
-        self._measured_pub.publish(out)
+            effort = tuple(float(msg.effort[msg.name.index(j)]) for j in JOINT_NAMES)
+        self._measured_pub.publish(encode_joint_state(
+            msg.stamp_ns, JOINT_NAMES, (float(y[0]), float(y[1])), velocity, effort, msg.frame_id))
 
     def _on_imu(self, msg: Imu) -> None:
         """Relay the IMU with the IMU faults active at its stamp (gyro [q, r]; nothing else)."""
@@ -275,32 +278,39 @@ class FaultInjectorNode(Node):
             w.y, w.z = float(g[1]), float(g[2])
         self._imu_pub.publish(msg)
 
-    def _on_voltage_cmd(self, msg: MotorVoltages) -> None:
+    def _on_voltage_cmd(self, data: bytes) -> None:
         self._heard('/heli/voltage_cmd')
+        try:
+            msg = decode_motor_voltages(data)
+        except MalformedMessage as err:
+            self.get_logger().warning(f'dropped /heli/voltage_cmd: {err}', throttle_duration_sec=1.0)
+            return
         if not finite(msg.pitch, msg.yaw):
             self.get_logger().warning(f'dropped /heli/voltage_cmd: non-finite voltages '
                                       f'[{msg.pitch}, {msg.yaw}]', throttle_duration_sec=1.0)
             return
-        t = stamp_to_ns(msg.header.stamp) / 1e9
+        t = msg.stamp_ns / 1e9
         self._t_latest = t
         self._advance(t)
         u = self._faults.actuate(t, [msg.pitch, msg.yaw])
-        self._emit_voltage(MotorVoltages(header=msg.header, pitch=float(u[0]), yaw=float(u[1])), t)
+        self._emit_voltage(msg._replace(pitch=float(u[0]), yaw=float(u[1])), t)
 
-    def _emit_voltage(self, msg: MotorVoltages, t: float) -> None:
+    def _emit_voltage(self, msg: MotorVoltagesData, t: float) -> None:
         """Publish, unless a damping change the sim must see first is in flight (then hold)."""
         if self._held or (self._pending is not None and self._hold_from is not None
                           and t >= self._hold_from):
             self._held.append(msg)
             return
-        self._motor_pub.publish(msg)
+        self._publish_motor(msg)
+
+    def _publish_motor(self, msg: MotorVoltagesData) -> None:
+        self._motor_pub.publish(encode_motor_voltages(msg.stamp_ns, msg.pitch, msg.yaw, msg.frame_id))
         self._last_motor = msg
 
     def _flush_held(self) -> None:
         held, self._held, self._hold_from = self._held, [], None
         for msg in held:
-            self._motor_pub.publish(msg)
-            self._last_motor = msg
+            self._publish_motor(msg)
 
     # -- services ----------------------------------------------------------------------------
     def _on_inject(self, request: InjectFault.Request, response: InjectFault.Response):

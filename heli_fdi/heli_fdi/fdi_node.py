@@ -86,8 +86,8 @@ _RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 class FdiNode(Node):
     """The FDI node; see the module docstring and docs/fdi.md."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
         defaults = package_defaults('heli_fdi', 'fdi.yaml', NODE_NAME)
         self._values = declare_described(self, SPECS, defaults)
         v = self._values

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import rclpy
@@ -40,7 +40,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import UInt64
 
-from heli_common.conversions import JOINT_NAMES, ns_to_stamp, stamp_to_ns
+from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_state
+from heli_common.conversions import JOINT_NAMES, MalformedMessage, stamp_to_ns
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_interfaces.msg import MotorVoltages
@@ -128,8 +129,11 @@ def _finite_list(value: Any, n: int) -> bool:
 class SimNode(Node):
     """The plant node; see the module docstring and heli_sim_node/README.md."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        #: called once stop_time is reached with exit_at_stop (default :meth:`_exit`: ends the
+        #: process); a process hosting several nodes replaces it (heli_stack)
+        self.on_exit: Callable[[], None] = self._exit
         defaults = package_defaults('heli_sim_node', 'sim.yaml', NODE_NAME)
         try:
             self._values = declare_described(self, SPECS, defaults, self._check)
@@ -176,7 +180,8 @@ class SimNode(Node):
         self._pub_timeouts = self.create_publisher(UInt64, '~/lockstep_timeouts', _LATCHED)
         self._pub_clock = (self.create_publisher(ClockMsg, '/clock', _RELIABLE)
                            if self._lockstep else None)
-        self.create_subscription(MotorVoltages, '/heli/motor_voltages', self._on_voltages, _RELIABLE)
+        self.create_subscription(MotorVoltages, '/heli/motor_voltages', self._on_voltages, _RELIABLE,
+                                 raw=True)
         self.create_subscription(WrenchStamped, '/heli/disturbance', self._on_disturbance, _RELIABLE)
         self._publish_counter(self._pub_missed, 0)
         self._publish_counter(self._pub_timeouts, 0)
@@ -267,7 +272,15 @@ class SimNode(Node):
         self.get_logger().info('parameters set: ' + ', '.join(f'{k} = {val}' for k, val in own.items()))
 
     # -- inputs -------------------------------------------------------------------------------
-    def _on_voltages(self, msg: MotorVoltages) -> None:
+    def _on_voltages(self, data: bytes) -> None:
+        # a raw subscription (heli_common.cdr): no rosidl message built per control step
+        try:
+            msg = decode_motor_voltages(data)
+        except MalformedMessage as err:
+            self.dropped_messages += 1
+            self.get_logger().warning(f'dropped malformed motor voltages: {err}',
+                                      throttle_duration_sec=1.0)
+            return
         u = np.array([msg.pitch, msg.yaw], dtype=float)
         if not np.all(np.isfinite(u)):
             self.dropped_messages += 1
@@ -279,7 +292,7 @@ class SimNode(Node):
         if self._lockstep:
             if self._paused:
                 return
-            stamp = stamp_to_ns(msg.header.stamp)
+            stamp = msg.stamp_ns
             if stamp != self.plant.time_ns:
                 self.get_logger().debug(f'ignored motor voltages stamped {stamp} ns, waiting for '
                                         f'{self.plant.time_ns} ns')
@@ -405,17 +418,19 @@ class SimNode(Node):
         self.get_logger().info(f'stop time reached (t = {self.plant.time:.3f} s, '
                                f'{self.plant.k} steps)')
         if self._values['exit_at_stop']:
-            for pub in (self._pub_js, self._pub_gt):
-                pub.wait_for_all_acked(Duration(seconds=2.0))
-            rclpy.try_shutdown(context=self.context)
+            self.on_exit()
+
+    def _exit(self) -> None:
+        """Let the readers in other processes acknowledge the last sample, then shut down."""
+        for pub in (self._pub_js, self._pub_gt):
+            pub.wait_for_all_acked(Duration(seconds=2.0))
+        rclpy.try_shutdown(context=self.context)
 
     # -- outputs ------------------------------------------------------------------------------
     def _publish_sample(self) -> None:
         t_ns = self.plant.time_ns
         if self._pub_clock is not None:
-            clock = ClockMsg()
-            ns_to_stamp(t_ns, clock.clock)
-            self._pub_clock.publish(clock)
+            self._pub_clock.publish(encode_clock(t_ns))
         if self._imu is not None:  # before the encoders: a consumer pairing by stamp has it first
             if self._imu_msg is None or self._imu_ns != t_ns:  # a re-published sample: same draw
                 x = self.plant.x
@@ -423,21 +438,14 @@ class SimNode(Node):
                        if self._imu.needs_acceleration else None)
                 self._imu_msg, self._imu_ns = sample_to_message(self._imu, t_ns, x, acc), t_ns
             self._pub_imu.publish(self._imu_msg)
-        names = list(JOINT_NAMES)
+        # serialized directly (heli_common.cdr): the loop's hot path builds no rosidl messages
         reading = self.plant.reading()
-        js = JointState()
-        ns_to_stamp(t_ns, js.header.stamp)
-        js.name = names
-        js.position = [float(reading[0]), float(reading[1])]
-        self._pub_js.publish(js)
-        x = self.plant.x
-        gt = JointState()
-        gt.header.stamp = js.header.stamp
-        gt.name = names
-        gt.position = [float(x[0]), float(x[1])]
-        gt.velocity = [float(x[2]), float(x[3])]
-        gt.effort = [float(self.plant.applied[0]), float(self.plant.applied[1])]
-        self._pub_gt.publish(gt)
+        self._pub_js.publish(encode_joint_state(t_ns, JOINT_NAMES,
+                                                (float(reading[0]), float(reading[1]))))
+        x, u = self.plant.x, self.plant.applied
+        self._pub_gt.publish(encode_joint_state(t_ns, JOINT_NAMES, (float(x[0]), float(x[1])),
+                                                (float(x[2]), float(x[3])),
+                                                (float(u[0]), float(u[1]))))
 
     @staticmethod
     def _publish_counter(pub, value: int) -> None:

@@ -42,6 +42,8 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
+from heli_common.cdr import (JointStateData, decode_joint_state, encode_controller_state,
+                             encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
                                      ns_to_stamp, stamp_to_ns)
 from heli_common.node_main import declare_described, run_node
@@ -106,8 +108,8 @@ _LAW_PREFIXES = ('surface.', 'reaching_law.', 'paper_super_twisting.', 'super_tw
 class ControllerNode(Node):
     """The controller node; see the module docstring for topics and behaviour."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
         self.values: dict[str, Any] = declare_described(self, SPECS, controller_defaults(),
                                                         extra_check=self._check)
         try:
@@ -127,7 +129,9 @@ class ControllerNode(Node):
                 raise ValueError(msg) from err
         self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
         self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', 10)
-        self.create_subscription(JointState, '/heli/measured_joint_states', self._on_measurement, 10)
+        # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step
+        self.create_subscription(JointState, '/heli/measured_joint_states', self._on_measurement, 10,
+                                 raw=True)
         self.create_subscription(JointState, '/heli/reference', self._on_reference, 10)
         self.last_valid_ns: int | None = None   # node-clock time of the last valid measurement
         self.last_stamp_ns = 0                  # its header stamp (the sim's plant time)
@@ -191,19 +195,24 @@ class ControllerNode(Node):
                 self.watchdog = self.create_timer(float(self.values['control.period']), self._on_watchdog)
 
     # -- input --------------------------------------------------------------------------------
-    def _on_measurement(self, msg: JointState) -> None:
+    def _on_measurement(self, data: bytes) -> None:
+        try:
+            msg = decode_joint_state(data)
+        except MalformedMessage as err:
+            self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
+            return
         if self.fdi is not None:
             self._fdi_measurement(msg)
             return
         try:
             y, _ = joint_state_arrays(msg)
-            out = self.core.update(stamp_to_ns(msg.header.stamp) * 1e-9, y)
+            out = self.core.update(msg.stamp_ns * 1e-9, y)
         except (MalformedMessage, BadMeasurement) as err:
             self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
             return
         self._publish(msg, out, out.u_raw, out.u)
 
-    def _publish(self, msg: JointState, out, u_raw, u) -> None:
+    def _publish(self, msg: JointStateData, out, u_raw, u) -> None:
         """Publish the command ``u`` answering ``msg`` and the controller state."""
         if not all(np.all(np.isfinite(a)) for a in (out.u_raw, out.y_dot, out.s)):
             # finite but absurd input (e.g. 1e300 rad) overflowed: forget it, or the
@@ -214,42 +223,28 @@ class ControllerNode(Node):
                 'controller re-initialised', throttle_duration_sec=1.0)
             return
         self.last_valid_ns = self.get_clock().now().nanoseconds
-        self.last_stamp_ns = stamp_to_ns(msg.header.stamp)
+        self.last_stamp_ns = msg.stamp_ns
         if self.stale:
             self.stale = False
             self.get_logger().info('measurements resumed; differentiator re-initialised')
         if out.reinitialised and self.last_valid_ns is not None:
             self.get_logger().debug(f'controller (re)initialised at t = {out.t:.3f} s')
-        cmd = MotorVoltages()
-        cmd.header.stamp = msg.header.stamp
-        cmd.header.frame_id = msg.header.frame_id
-        cmd.pitch, cmd.yaw = float(u[0]), float(u[1])
-        self.cmd_pub.publish(cmd)
-        st = ControllerState()
-        st.header = cmd.header
-        st.law = self.core.law_name
-        st.reference = _f2(out.r)
-        st.setpoint = _f2(out.r_set)
-        st.reference_rate = _f2(out.r_dot)
-        st.reference_accel = _f2(out.r_ddot)
-        st.measured = _f2(out.y)
-        st.rate_estimate = _f2(out.y_dot)
-        st.error = _f2(out.e)
-        st.error_rate = _f2(out.e_dot)
-        st.sliding = _f2(out.s)
-        st.command_raw = _f2(u_raw)
-        st.command = _f2(u)
-        st.saturated = bool(np.any(np.asarray(u) != np.asarray(u_raw)))
-        self.state_pub.publish(st)
+        u0, u1 = float(u[0]), float(u[1])
+        self.cmd_pub.publish(encode_motor_voltages(msg.stamp_ns, u0, u1, msg.frame_id))
+        pairs = (out.r, out.r_dot, out.r_ddot, out.y, out.y_dot, out.e, out.e_dot, out.s, u_raw,
+                 (u0, u1), out.r_set)   # heli_common.cdr.CONTROLLER_STATE_PAIRS order
+        saturated = u0 != float(u_raw[0]) or u1 != float(u_raw[1])
+        self.state_pub.publish(encode_controller_state(msg.stamp_ns, msg.frame_id,
+                                                       self.core.law_name, pairs, saturated))
 
     # -- fault-tolerant mode (fdi.mode monitor | active) ---------------------------------------
-    def _fdi_measurement(self, msg: JointState) -> None:
+    def _fdi_measurement(self, msg: JointStateData) -> None:
         try:
             y, _ = joint_state_arrays(msg)
         except MalformedMessage as err:
             self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
             return
-        self._pending[stamp_to_ns(msg.header.stamp)] = (msg, y, time.monotonic())
+        self._pending[msg.stamp_ns] = (msg, y, time.monotonic())
         self._fdi_process()
 
     def _on_imu(self, msg: Imu) -> None:
@@ -356,11 +351,6 @@ class ControllerNode(Node):
         cmd.pitch = 0.0
         cmd.yaw = 0.0
         self.cmd_pub.publish(cmd)
-
-
-def _f2(a) -> list[float]:
-    a = np.asarray(a, dtype=float).reshape(-1)
-    return [float(a[0]), float(a[1])]
 
 
 def main(argv: list[str] | None = None) -> int:
