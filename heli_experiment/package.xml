@@ -15,6 +15,7 @@
   <exec_depend>heli_fault_injector</exec_depend>
   <exec_depend>heli_record</exec_depend>
   <exec_depend>heli_score</exec_depend>
+  <exec_depend>heli_fdi</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -107,14 +107,26 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin(executor, period: float = 0.5) -> None:
-    """Spin ``executor`` until its context shuts down (a ``spin_once`` loop, any executor).
+def spin(executor, period: float = 0.5, until: Callable[[], bool] | None = None) -> None:
+    """Spin ``executor`` until its context shuts down or ``until()`` is true (any executor).
+
+    The EventsExecutor's ``spin_once`` handles one event: a lockstep step is about twenty of them,
+    so its context is checked every 64 calls, not every call (``Context.ok`` takes a lock and
+    cost ~9 % of a lockstep case when checked per call). rclpy's Python executors fail in
+    ``spin_once`` after a shutdown, so theirs is checked before every call.
 
     Raises:
         ExternalShutdownException: as ``Executor.spin`` does on an external shutdown.
     """
-    while executor.context.ok():
+    from rclpy.executors import Executor
+    ok = executor.context.ok
+    every = 1 if isinstance(executor, Executor) else 64
+    n = 0
+    while n % every or ok():
         executor.spin_once(timeout_sec=period)
+        n += 1
+        if until is not None and until():
+            return
 
 
 def default_discovery_range(environ=None) -> str:

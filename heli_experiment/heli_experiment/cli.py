@@ -51,7 +51,7 @@ def _run_one(case, out: Path, progress: _Progress, stop: threading.Event, args) 
     t0 = time.monotonic()
     try:
         run_case(case, out, progress=lambda m: progress.status(case.name, m), stop_event=stop,
-                 storage=args.storage)
+                 storage=args.storage, isolated=args.isolated)
         metrics = score_case(case, out / case.name, plots_dir=None if args.no_plots else out / 'plots')
         return {'name': case.name, 'status': 'ok', 'wall_time': time.monotonic() - t0,
                 'metrics': metrics}
@@ -75,6 +75,9 @@ def main(argv=None) -> int:
     parser.add_argument('--storage', choices=['mcap', 'sqlite3'], default='mcap')
     parser.add_argument('--resume', action='store_true', help='skip cases that already have metrics.json')
     parser.add_argument('--no-plots', action='store_true', help='no per-case figures')
+    parser.add_argument('--isolated', action='store_true',
+                        help='one process per node in lockstep cases too (default: the nodes of a '
+                             'lockstep case share one heli_stack process; same results, faster)')
     parser.add_argument('--list', action='store_true', help='list the cases and exit')
     args = parser.parse_args(argv)
     if args.jobs < 1:

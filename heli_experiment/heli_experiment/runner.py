@@ -21,7 +21,8 @@ from heli_common.rosenv import lease_domain, ros_environment
 
 from heli_experiment.scenario import Case
 
-__all__ = ['CaseResult', 'CaseFailed', 'run_case', 'RECORDED_TOPICS']
+__all__ = ['CaseResult', 'CaseFailed', 'run_case', 'node_params', 'write_params_file',
+           'RECORDED_TOPICS']
 
 #: Topics the recorder must be subscribed to before the sim is unpaused.
 RECORDED_TOPICS = ('/heli/joint_states', '/heli/ground_truth', '/heli/measured_joint_states',
@@ -58,6 +59,33 @@ class CaseResult:
     message: str = ''
     metrics: dict | None = None
     paths: dict = field(default_factory=dict)
+
+
+def node_params(case: Case) -> dict[str, dict]:
+    """Parameters of every node of ``case``, by node name (what the runner passes)."""
+    lockstep = case.mode == 'lockstep'
+    needs_imu = fdi_mode(case) != 'disabled' or 'heli_fdi_node' in case.params
+    sim_time = {'use_sim_time': lockstep}
+    out = {
+        # the IMU costs two topics per sample: only where an FDI reads it
+        'heli_sim_node': {'mode': case.mode, 'stop_time': float(case.duration),
+                          'exit_at_stop': True, 'paused': True, 'lockstep.min_subscribers': 2,
+                          'imu.enable': needs_imu, **case.params.get('heli_sim_node', {})},
+        'heli_fault_injector': {**sim_time, **case.params.get('heli_fault_injector', {})},
+        'heli_smc_controller': {**sim_time, 'law': case.law,
+                                **case.params.get('heli_smc_controller', {})},
+        'heli_record': dict(sim_time),
+    }
+    if 'heli_fdi_node' in case.params:
+        out['heli_fdi_node'] = {**sim_time, **case.params['heli_fdi_node']}
+    return out
+
+
+def write_params_file(path: Path, params: dict[str, dict]) -> None:
+    """A ROS 2 params file with one section per node name."""
+    import yaml
+    doc = {node: {'ros__parameters': dict(values)} for node, values in params.items()}
+    Path(path).write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
 def _param_args(params: dict) -> list[str]:
@@ -126,8 +154,11 @@ class _Control:
 
 def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None = None,
              stop_event: threading.Event | None = None, storage: str = 'mcap',
-             setup_timeout: float = 60.0) -> CaseResult:
+             setup_timeout: float = 60.0, isolated: bool = False) -> CaseResult:
     """Run ``case`` and write ``out_dir/<case>/{bag/, logs/, case.yaml}``; scoring is separate.
+
+    A lockstep case runs its nodes in one ``heli_stack`` process (``params.yaml`` beside the bag
+    holds their parameters); ``isolated=True``, and every realtime case, runs one process per node.
 
     Raises:
         CaseFailed: a process died, the graph did not connect, or a fault was refused.
@@ -147,7 +178,6 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
     lease = lease_domain()
     env = ros_environment(lease.domain_id, logs / 'ros')
     lockstep = case.mode == 'lockstep'
-    sim_time = ['-p', f'use_sim_time:={"true" if lockstep else "false"}']
     procs: dict[str, NodeProcess] = {}
     control = None
 
@@ -155,7 +185,8 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         if stop_event.is_set():
             raise KeyboardInterrupt
         for name, p in procs.items():
-            if not p.alive() and not (name == 'heli_sim_node' and p.proc.returncode == 0):
+            if not p.alive() and not (name in ('heli_sim_node', 'heli_stack')
+                                      and p.proc.returncode == 0):
                 raise CaseFailed(f'{name} exited with {p.proc.returncode} during the case; '
                                  f'see {p.log_path}:\n' + p.output()[-2000:])
 
@@ -165,23 +196,32 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
     try:
         # paused until the graph is up; then sample 0 waits for the injector and the recorder
         # (joint_states) and the recorder and this runner (ground_truth)
-        sim_params = {'mode': case.mode, 'stop_time': case.duration, 'exit_at_stop': True,
-                      'paused': True, 'lockstep.min_subscribers': 2,
-                      **case.params.get('heli_sim_node', {})}
-        start('heli_sim_node', ['--ros-args', *_param_args(sim_params)])
-        start('heli_fault_injector', ['--ros-args', *sim_time,
-                                      *_param_args(case.params.get('heli_fault_injector', {}))])
-        ctrl_params = {'law': case.law, **case.params.get('heli_smc_controller', {})}
-        start('heli_smc_controller', ['--ros-args', *sim_time, *_param_args(ctrl_params)])
-        start('heli_record', ['-o', str(bag), '--storage', storage, '--ros-args', *sim_time])
         loop, recorded = list(LOOP), list(RECORDED_TOPICS)
+        fdi_node = 'heli_fdi_node' in case.params   # the standalone FDI node (heli_fdi), on request
         if fdi_mode(case) != 'disabled':
             loop += FDI_LOOP
             recorded.append('/heli/fdi_state')
-        if 'heli_fdi_node' in case.params:  # the standalone FDI node (heli_fdi), on request
-            start('heli_fdi_node', ['--ros-args', *sim_time,
-                                    *_param_args(case.params['heli_fdi_node'])])
+        if fdi_node:
             loop += FDI_NODE_LOOP
+        params = node_params(case)
+        composed = lockstep and not isolated
+        if composed:
+            # one process, one executor (heli_experiment.stack): same result, several times faster
+            params_file = case_dir / 'params.yaml'
+            write_params_file(params_file, params)
+            roles = ['sim', 'injector', 'controller', 'record'] + (['fdi'] if fdi_node else [])
+            start('heli_stack', ['--nodes', ','.join(roles), '--record-output', str(bag),
+                                 '--storage', storage, '--ros-args', '--params-file',
+                                 str(params_file)])
+            sim_proc = rec_proc = 'heli_stack'
+        else:
+            for exe in ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller'):
+                start(exe, ['--ros-args', *_param_args(params[exe])])
+            start('heli_record', ['-o', str(bag), '--storage', storage, '--ros-args',
+                                  *_param_args(params['heli_record'])])
+            if fdi_node:
+                start('heli_fdi_node', ['--ros-args', *_param_args(params['heli_fdi_node'])])
+            sim_proc, rec_proc = 'heli_sim_node', 'heli_record'
 
         from heli_interfaces.srv import InjectFault
         from heli_interfaces.msg import FaultDescription
@@ -225,8 +265,8 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         # (a loaded machine is slow, not broken); a plant time that stops advancing is a failure.
         stalled_after = 60.0
         progress_stamp, progress_wall = control.last_stamp, time.monotonic()
-        sim = procs['heli_sim_node'].proc
-        while procs['heli_sim_node'].alive():
+        sim = procs[sim_proc].proc
+        while procs[sim_proc].alive():
             alive()
             # sleep in the kernel, not in a wait set: on 2 cores this runner competes with the
             # four-hop loop for CPU (benchmarks/results.md); a few wake-ups a second suffice
@@ -245,13 +285,15 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
                 last = now
                 rate = control.last_stamp / max(now - t_run, 1e-9)
                 progress(f't = {control.last_stamp:5.1f}/{case.duration:.0f} s ({rate:4.1f}x real time)')
-        if procs['heli_sim_node'].proc.returncode != 0:
-            raise CaseFailed(f'sim exited with {procs["heli_sim_node"].proc.returncode}')
-        # let the last answers reach the recorder, then stop it first so it closes the bag
-        control.spin_until(lambda: False, 0.3, lambda: None)
-        rc = procs.pop('heli_record').stop(timeout=30.0)
-        if rc != 0:
-            raise CaseFailed(f'heli_record exited with {rc} on SIGINT; see {logs}/heli_record.log')
+        if procs[sim_proc].proc.returncode != 0:
+            raise CaseFailed(f'{sim_proc} exited with {procs[sim_proc].proc.returncode}; '
+                             f'see {logs}/{sim_proc}.log')
+        if not composed:  # the stack closed its bag itself before exiting
+            # let the last answers reach the recorder, then stop it first so it closes the bag
+            control.spin_until(lambda: False, 0.3, lambda: None)
+            rc = procs.pop(rec_proc).stop(timeout=30.0)
+            if rc != 0:
+                raise CaseFailed(f'heli_record exited with {rc} on SIGINT; see {logs}/heli_record.log')
         return CaseResult(case.name, 'ok', time.monotonic() - t0, paths={'bag': str(bag)})
     finally:
         for p in procs.values():

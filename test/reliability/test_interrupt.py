@@ -31,22 +31,26 @@ cases:
 """
 
 
-def test_heli_experiment_ctrl_c_stops_everything_keeps_finished_cases(tmp_path, ros_env):
+@pytest.mark.parametrize('mode', ['composed', 'isolated'])
+def test_heli_experiment_ctrl_c_stops_everything_keeps_finished_cases(tmp_path, ros_env, mode):
     scen = tmp_path / 'interrupt.yaml'
     scen.write_text(SCENARIO)
     out = tmp_path / 'out'
     log = open(tmp_path / 'experiment.log', 'wb')
-    proc = subprocess.Popen(['heli_experiment', str(scen), '--out', str(out), '--no-plots'],
+    extra = ['--isolated'] if mode == 'isolated' else []
+    proc = subprocess.Popen(['heli_experiment', str(scen), '--out', str(out), '--no-plots', *extra],
                             env=ros_env, stdout=log, stderr=subprocess.STDOUT)
     try:
         # interrupt while the second (long) case is running: its sim has stepped for a while
-        sim_log = out / 'b_long' / 'logs' / 'heli_sim_node.log'
+        sim_log = out / 'b_long' / 'logs' / ('heli_sim_node.log' if mode == 'isolated'
+                                            else 'heli_stack.log')
         assert wait_until(lambda: (out / 'a_short' / 'metrics.json').is_file()
                           and sim_log.is_file() and 'parameters set: paused = False' in sim_log.read_text(),
                           timeout=120), (tmp_path / 'experiment.log').read_text()
         kids = descendants(proc.pid)
         heli = {pid: v for pid, v in kids.items() if 'heli_' in v[1]}
-        assert len(heli) >= 4, kids           # sim, injector, controller, recorder
+        # sim, injector, controller, recorder: as processes, or in one heli_stack
+        assert len(heli) >= (4 if mode == 'isolated' else 1), kids
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(60)
