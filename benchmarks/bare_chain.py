@@ -13,6 +13,8 @@ Usage (one process per role, same ROS_DOMAIN_ID):
     python benchmarks/bare_chain.py sim --steps 3000 [--executor single|events] [--depth 10]
     python benchmarks/bare_chain.py relay
     python benchmarks/bare_chain.py ctrl
+or all three nodes in one process and one executor (what heli_stack does):
+    python benchmarks/bare_chain.py all --steps 3000 --executor events
 ``bench_lockstep.py`` starts all three on a leased domain.
 """
 from __future__ import annotations
@@ -27,6 +29,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
+from heli_common.node_main import spin
+
 
 def _executor(kind: str):
     if kind == 'events':
@@ -35,25 +39,14 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('role', choices=('sim', 'relay', 'ctrl'))
-    ap.add_argument('--steps', type=int, default=3000)
-    ap.add_argument('--executor', choices=('single', 'events'), default='single')
-    ap.add_argument('--depth', type=int, default=10)
-    args = ap.parse_args(argv)
-    rclpy.init()
-    node = rclpy.create_node(f'bare_{args.role}')
-    qos = QoSProfile(depth=args.depth, reliability=ReliabilityPolicy.RELIABLE)
-    executor = _executor(args.executor)
-    state = {'k': 0, 't0': None, 'done': False, 'last': time.monotonic(), 'resends': 0}
-
-    if args.role == 'relay':
+def _build(role: str, node, qos, state: dict, steps: int) -> None:
+    """Publishers, subscriptions and timers of ``role`` on ``node``."""
+    if role == 'relay':
         p_meas = node.create_publisher(Header, '/bare/meas', qos)
         p_volt = node.create_publisher(Header, '/bare/volt', qos)
         node.create_subscription(Header, '/bare/js', p_meas.publish, qos)
         node.create_subscription(Header, '/bare/cmd', p_volt.publish, qos)
-    elif args.role == 'ctrl':
+    elif role == 'ctrl':
         p_cmd = node.create_publisher(Header, '/bare/cmd', qos)
         node.create_subscription(Header, '/bare/meas', p_cmd.publish, qos)
     else:
@@ -72,10 +65,10 @@ def main(argv=None) -> int:
                 state['t0'] = time.perf_counter()
             state['k'] = k + 1
             state['last'] = time.monotonic()
-            if state['k'] > args.steps:
+            if state['k'] > steps:
                 dt = time.perf_counter() - state['t0']
-                print(json.dumps({'steps': args.steps, 'seconds': dt,
-                                  'steps_per_s': args.steps / dt,
+                print(json.dumps({'steps': steps, 'seconds': dt,
+                                  'steps_per_s': steps / dt,
                                   'resends': state['resends']}), flush=True)
                 state['done'] = True
                 rclpy.try_shutdown()
@@ -93,16 +86,33 @@ def main(argv=None) -> int:
                 publish(state['k'])
 
         node.create_timer(0.2, kick)
-    executor.add_node(node)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('role', choices=('sim', 'relay', 'ctrl', 'all'))
+    ap.add_argument('--steps', type=int, default=3000)
+    ap.add_argument('--executor', choices=('single', 'events'), default='single')
+    ap.add_argument('--depth', type=int, default=10)
+    args = ap.parse_args(argv)
+    rclpy.init()
+    qos = QoSProfile(depth=args.depth, reliability=ReliabilityPolicy.RELIABLE)
+    executor = _executor(args.executor)
+    state = {'k': 0, 't0': None, 'done': False, 'last': time.monotonic(), 'resends': 0}
+    roles = ('relay', 'ctrl', 'sim') if args.role == 'all' else (args.role,)
+    nodes = [rclpy.create_node(f'bare_{role}') for role in roles]
+    for role, node in zip(roles, nodes):
+        _build(role, node, qos, state, args.steps)
+        executor.add_node(node)
     try:
-        # EventsExecutor.spin() of this rclpy (7.1.5, experimental) dispatches nothing; a
-        # spin_once loop works (and is what SingleThreadedExecutor.spin() does anyway)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
+        # EventsExecutor.spin() of this rclpy (7.1.5, experimental) dispatches nothing; the
+        # spin_once loop the heli nodes use (context checked every 64 events with EventsExecutor)
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.destroy_node()
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 

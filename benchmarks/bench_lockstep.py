@@ -8,13 +8,17 @@ Variants (each ``--repeats`` times, interleaved so load drifts hit all alike; me
                (super_twisting, use_sim_time), one probe subscribed to /heli/ground_truth (as the
                heli_experiment runner is); HELI_EXECUTOR as in the environment (default of
                heli_common.node_main.make_executor)
-  graph-rec    graph plus heli_record recording every topic (what heli_experiment runs)
+  graph-rec    graph plus heli_record recording every topic (heli_experiment --isolated)
+  bare-composed  the bare chain's three nodes in one process, EventsExecutor
+  stack        sim + injector + controller in one heli_stack process (EventsExecutor), probe
+  stack-rec    stack plus the recorder in the same process (what heli_experiment runs)
 
 Steps/s are timed inside the graph: from the first to the last sample the probe receives
 (``--steps`` samples of 5 ms), so process start-up and discovery are not counted.
 
 Usage:  source ./env.sh && python benchmarks/bench_lockstep.py [--steps 2000] [--repeats 3]
-        [--variants bare-single,bare-events,graph,graph-rec] [--executor single|events]
+        [--variants bare-single,bare-events,bare-composed,graph,graph-rec,stack,stack-rec]
+        [--executor single|events]
 """
 from __future__ import annotations
 
@@ -45,7 +49,7 @@ def _wait_line(proc: NodeProcess, timeout: float) -> dict:
     raise RuntimeError(f'no result within {timeout} s: {proc.output()[-1500:]}')
 
 
-def run_bare(steps: int, executor: str, tmp: Path, depth: int = 10) -> float:
+def run_bare(steps: int, executor: str, tmp: Path, depth: int = 10, composed: bool = False) -> float:
     """Steps/s of the bare chain."""
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp / 'ros')
@@ -53,10 +57,11 @@ def run_bare(steps: int, executor: str, tmp: Path, depth: int = 10) -> float:
         script = str(HERE / 'bare_chain.py')
         common = ['--executor', executor, '--depth', str(depth)]
         tag = f'{executor}_{time.time_ns()}'  # logs are appended to: one file per run
-        procs = [NodeProcess(py, [script, role, *common], env=env,
-                             log_path=tmp / f'bare_{role}_{tag}.log')
-                 for role in ('relay', 'ctrl')]
-        sim = NodeProcess(py, [script, 'sim', '--steps', str(steps), *common], env=env,
+        procs = ([] if composed else
+                 [NodeProcess(py, [script, role, *common], env=env,
+                              log_path=tmp / f'bare_{role}_{tag}.log') for role in ('relay', 'ctrl')])
+        sim = NodeProcess(py, [script, 'all' if composed else 'sim', '--steps', str(steps), *common],
+                          env=env,
                           log_path=tmp / f'bare_sim_{tag}.log')
         try:
             return _wait_line(sim, 60.0 + steps / 50.0)['steps_per_s']
@@ -65,7 +70,29 @@ def run_bare(steps: int, executor: str, tmp: Path, depth: int = 10) -> float:
                 p.stop(timeout=5.0)
 
 
-def run_graph(steps: int, tmp: Path, record: bool, executor: str | None) -> float:
+def _start_graph(steps: int, tmp: Path, record: bool, env: dict, need: int,
+                 procs: list) -> NodeProcess:
+    """One process per node (heli_experiment --isolated); returns the sim."""
+    st = ['-p', 'use_sim_time:=true']
+    if record:
+        procs.append(NodeProcess('heli_record', ['-o', str(tmp / f'bag{time.time_ns()}'),
+                                                 '--ros-args', *st], env=env,
+                                 log_path=tmp / 'rec.log'))
+    procs += [NodeProcess('heli_fault_injector', ['--ros-args', *st], env=env,
+                          log_path=tmp / 'inj.log'),
+              NodeProcess('heli_smc_controller', ['--ros-args', *st, '-p', 'law:=super_twisting'],
+                          env=env, log_path=tmp / 'ctrl.log')]
+    sim = NodeProcess('heli_sim_node', [
+        '--ros-args', '-p', 'mode:=lockstep', '-p', f'stop_time:={steps * 0.005}',
+        '-p', 'exit_at_stop:=true', '-p', f'lockstep.min_subscribers:={need}',
+        '-p', 'imu.enable:=false'],
+        env=env, log_path=tmp / 'sim.log')
+    procs.append(sim)
+    return sim
+
+
+def run_graph(steps: int, tmp: Path, record: bool, executor: str | None,
+              composed: bool = False) -> float:
     """Steps/s of the heli-ftc graph, timed by a probe on /heli/ground_truth."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -83,24 +110,28 @@ def run_graph(steps: int, tmp: Path, record: bool, executor: str | None) -> floa
         times: list[float] = []
         node.create_subscription(JointState, '/heli/ground_truth',
                                  lambda _m: times.append(time.perf_counter()), 10)
-        st = ['-p', 'use_sim_time:=true']
         # joint_states: injector (+ recorder); ground_truth: this probe (+ recorder)
         need = 2 if record else 1
         procs = []
         try:
-            if record:
-                procs.append(NodeProcess('heli_record', ['-o', str(tmp / f'bag{time.time_ns()}'),
-                                                         '--ros-args', *st], env=env,
-                                         log_path=tmp / 'rec.log'))
-            procs += [NodeProcess('heli_fault_injector', ['--ros-args', *st], env=env,
-                                  log_path=tmp / 'inj.log'),
-                      NodeProcess('heli_smc_controller', ['--ros-args', *st, '-p', 'law:=super_twisting'],
-                                  env=env, log_path=tmp / 'ctrl.log')]
-            sim = NodeProcess('heli_sim_node', [
-                '--ros-args', '-p', 'mode:=lockstep', '-p', f'stop_time:={steps * 0.005}',
-                '-p', 'exit_at_stop:=true', '-p', f'lockstep.min_subscribers:={need}'],
-                env=env, log_path=tmp / 'sim.log')
-            procs.append(sim)
+            if composed:
+                from heli_experiment.runner import write_params_file
+                pfile = tmp / f'stack{time.time_ns()}.yaml'
+                write_params_file(pfile, {
+                    'heli_sim_node': {'mode': 'lockstep', 'stop_time': steps * 0.005,
+                                      'exit_at_stop': True, 'lockstep.min_subscribers': need,
+                                      'imu.enable': False},
+                    'heli_fault_injector': {'use_sim_time': True},
+                    'heli_smc_controller': {'use_sim_time': True, 'law': 'super_twisting'},
+                    'heli_record': {'use_sim_time': True}})
+                roles = 'record,sim,injector,controller' if record else 'sim,injector,controller'
+                sim = NodeProcess('heli_stack', ['--nodes', roles, '--record-output',
+                                                 str(tmp / f'bag{time.time_ns()}'), '--ros-args',
+                                                 '--params-file', str(pfile)],
+                                  env=env, log_path=tmp / 'stack.log')
+                procs.append(sim)
+            else:
+                sim = _start_graph(steps, tmp, record, env, need, procs)
             end = time.monotonic() + 60.0 + steps / 20.0
             while sim.alive() and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.05)
@@ -124,7 +155,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--steps', type=int, default=2000)
     ap.add_argument('--repeats', type=int, default=3)
-    ap.add_argument('--variants', default='bare-single,bare-events,graph,graph-rec')
+    ap.add_argument('--variants', default='bare-single,bare-events,bare-composed,graph,graph-rec,'
+                                          'stack,stack-rec')
     ap.add_argument('--executor', default=None, help='HELI_EXECUTOR for the graph variants')
     ap.add_argument('--json', default=None, help='write the results here')
     ap.add_argument('--keep', default=None, help='keep the logs in this folder')
@@ -137,11 +169,13 @@ def main() -> None:
         tmp.mkdir(parents=True, exist_ok=True)
         for r in range(args.repeats):
             for v in variants:
-                if v.startswith('bare-'):
+                if v == 'bare-composed':
+                    rate = run_bare(args.steps, 'events', tmp, composed=True)
+                elif v.startswith('bare-'):
                     rate = run_bare(args.steps, v.split('-', 1)[1], tmp)
                 else:
-                    rate = run_graph(args.steps, tmp, record=(v == 'graph-rec'),
-                                     executor=args.executor)
+                    rate = run_graph(args.steps, tmp, record=v.endswith('-rec'),
+                                     executor=args.executor, composed=v.startswith('stack'))
                 res[v].append(rate)
                 print(f'  repeat {r + 1} {v}: {rate:.0f} steps/s', flush=True)
     load1 = os.getloadavg()

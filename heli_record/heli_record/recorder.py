@@ -108,6 +108,7 @@ class Recorder(Node):
         self._timers: list = []
         self._t_start = 0.0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._clock_handle = self.get_clock().handle   # ROS time: sim time with use_sim_time
         if autostart:
             self.start()
 
@@ -196,7 +197,10 @@ class Recorder(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.sink is not None:
-            self.sink.write(topic, self.get_clock().now().nanoseconds, data)
+            # the clock's handle, not Clock.now(): no Time object per message (7 per lockstep step)
+            with self._clock_handle:
+                now = self._clock_handle.get_now().nanoseconds
+            self.sink.write(topic, now, data)
 
     def flush(self) -> None:
         if self.sink is not None:

@@ -157,7 +157,7 @@ def test_two_graphs_side_by_side_see_only_their_own(tmp_path):
         assert seen == {tuple(sp)}, (name, seen)
         assert len(stamps) == len(set(stamps)) >= 0.95 * 2.0 / 0.005, name   # one graph only
         assert '/heli/joint_states' in pubs
-    logs = {n: (out / n / 'logs' / 'heli_sim_node.log').read_text() for n in setpoints}
+    logs = {n: (out / n / 'logs' / 'heli_stack.log').read_text() for n in setpoints}  # composed
     assert all('stop time reached' in t for t in logs.values())
 
 
