@@ -19,17 +19,14 @@ machine() {
 { machine; python "$here/bench_model.py" --repeats "$reps"; } 2>&1 | tee "$out/model.txt"
 { machine; python "$here/bench_montecarlo.py" --repeats "$reps" --runs "$mc_runs"; } 2>&1 \
     | tee "$out/montecarlo.txt"
-# lockstep: bare chain and graph in the same run, default executor, then HELI_EXECUTOR=events
+# lockstep: bare chains and the graph (one process per node, and composed in heli_stack) in the
+# same run, default executor; then the isolated graph with HELI_EXECUTOR=events
 { machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps" \
-    --variants bare-single,bare-events,graph,graph-rec --executor single; } 2>&1 \
-    | tee "$out/lockstep-single.txt"
+    --variants bare-single,bare-events,bare-composed,graph,graph-rec,stack,stack-rec; } 2>&1 \
+    | tee "$out/lockstep.txt"
 { machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps" \
     --variants bare-events,graph,graph-rec --executor events; } 2>&1 \
     | tee "$out/lockstep-events.txt"
-# the whole command of the 50 s paper case
-{ machine; tmp=$(mktemp -d)
-  /usr/bin/time -f 'wall %e s, user %U s, sys %S s, maxrss %M kB' \
-      heli_experiment "$here/../config/scenarios/paper.yaml" --out "$tmp" \
-      --case sensor_additive__super_twisting
-  rm -rf "$tmp"; } 2>&1 | tee "$out/paper-case.txt"
+# the whole command of the 50 s paper case, composed (default) and --isolated
+{ machine; python "$here/bench_case.py" --repeats "$reps"; } 2>&1 | tee "$out/paper-case.txt"
 echo "raw outputs in $out; summary: $here/results.md"
