@@ -7,6 +7,11 @@ which is how Monte-Carlo batches run.
 
 This module is the one definition of eqs 7–15: the plant integrates it with the true parameters,
 the controllers' equivalent control inverts it with the nominal ones (:func:`inverse_dynamics`).
+The equations are written once (``_inertia_sc``, ``_forces_sc``, ``_accel``, ``_inverse``) on
+floats or arrays alike, with the parameter combinations formed once per parameter set
+(:class:`ModelTerms`); one state runs them on Python floats, batches on NumPy arrays, and the
+Monte-Carlo loop integrates a batch held as rows ``[θ; ψ; θ̇; ψ̇]`` in preallocated buffers
+(:class:`BatchRK4`), bit for bit what :func:`rk4_step` gives.
 
 References
 ----------
@@ -16,14 +21,15 @@ sliding-mode control" (``shared/paper``), eqs 2–3 (energy), 7–14 (motion), 1
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from functools import cached_property
 import math
 from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ['HeliParams', 'DAMPING_ALIASES', 'inertia', 'generalized_forces', 'input_matrix', 'dynamics',
-           'rk4_step', 'inverse_dynamics', 'equilibrium_voltages', 'energy', 'linearize',
-           'saturate', 'quantize']
+__all__ = ['HeliParams', 'ModelTerms', 'DAMPING_ALIASES', 'inertia', 'generalized_forces',
+           'input_matrix', 'dynamics', 'rk4_step', 'BatchRK4', 'inverse_dynamics', 'inverse_dynamics_at',
+           'equilibrium_voltages', 'energy', 'linearize', 'saturate', 'quantize']
 
 #: Parameter names as in the params file, with their paper symbol and unit.
 PARAM_DOC = {
@@ -124,25 +130,77 @@ class HeliParams:
     def as_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
+    @cached_property
+    def terms(self) -> 'ModelTerms':
+        """The parameter combinations of the equations (:class:`ModelTerms`), formed on first use.
 
-def _inertia_sc(p: HeliParams, c):
-    """``J_θ`` (eq 11) and ``J_ψ`` (eq 12) from ``c = cos θ``; floats or arrays alike."""
-    ml2 = p.m_heli * p.l_cm**2
-    return p.j_eq_p + ml2 + 0.0 * c, p.j_eq_y + ml2 * c * c
+        Cached: array fields must not be changed in place (make a new set with :meth:`replace`).
+        """
+        return ModelTerms(self)
 
 
-def _forces_sc(p: HeliParams, s, c, thd, psd):
+class ModelTerms:
+    """Parameter combinations of eqs 9–14 and 27–29, formed once per parameter set.
+
+    Each combination is computed with the same operations, in the same order, as the equations'
+    terms (``m_heli·g·l_cm`` as ``(m_heli·g)·l_cm``, ``J_θ = J_eq,p + m l²``), so using them
+    changes no result: it only saves re-deriving them at every evaluation. Attributes are
+    floats, or arrays of shape (B,) where the parameters are batched. Get them from
+    :attr:`HeliParams.terms` (cached per parameter set).
+    """
+
+    __slots__ = ('ml2', 'mgl', 'two_ml2', 'j_th', 'j_eq_y', 'b_p', 'b_y', 'k_pp', 'k_py', 'k_yp',
+                 'k_yy', 'neg_k_yp', 'k_inv', 'scalar', 'v_hi', 'v_lo')
+
+    def __init__(self, p: 'HeliParams') -> None:
+        self.ml2 = p.m_heli * p.l_cm**2            # m l² (eqs 11–14)
+        self.mgl = p.m_heli * p.g * p.l_cm         # m g l (gravity, eq 13)
+        self.two_ml2 = 2.0 * self.ml2              # Coriolis, eq 14
+        self.j_th = p.j_eq_p + self.ml2            # J_θ (eq 11), independent of θ
+        self.j_eq_y = p.j_eq_y
+        self.b_p, self.b_y = p.b_p, p.b_y
+        self.k_pp, self.k_py, self.k_yp, self.k_yy = p.k_pp, p.k_py, p.k_yp, p.k_yy
+        self.neg_k_yp = -p.k_yp
+        self.k_inv = 1.0 / (p.k_pp * p.k_yy - p.k_py * p.k_yp)   # K_1 (eq 29)
+        #: every parameter a Python number: one state can run on floats (see _scalar_case)
+        self.scalar = all(isinstance(getattr(p, f.name), (int, float)) for f in fields(p))
+        lim = np.stack(np.broadcast_arrays(np.asarray(p.v_max_p, dtype=float),
+                                           np.asarray(p.v_max_y, dtype=float)), axis=-1)
+        self.v_hi, self.v_lo = lim, -lim           # saturation bounds, shape (..., 2)
+
+
+def _inertia_sc(k: ModelTerms, c):
+    """``J_θ`` (eq 11) and ``J_ψ`` (eq 12) from ``c = cos θ``; floats or arrays alike.
+
+    ``J_θ`` does not depend on θ: it is returned as is (a float or the parameters' shape).
+    """
+    return k.j_th, k.j_eq_y + k.ml2 * c * c
+
+
+def _forces_sc(k: ModelTerms, s, c, thd, psd):
     """``q_θ`` (eq 13) and ``q_ψ`` (eq 14) from ``s = sin θ``, ``c = cos θ``; floats or arrays."""
-    ml2 = p.m_heli * p.l_cm**2
     sc = s * c
-    q_theta = p.b_p * thd + p.m_heli * p.g * p.l_cm * c + ml2 * sc * psd * psd
-    q_psi = p.b_y * psd - 2.0 * ml2 * sc * thd * psd
+    q_theta = k.b_p * thd + k.mgl * c + k.ml2 * sc * psd * psd
+    q_psi = k.b_y * psd - k.two_ml2 * sc * thd * psd
     return q_theta, q_psi
 
 
+def _accel(k: ModelTerms, s, c, thd, psd, t_th, t_ps):
+    """``(θ̈, ψ̈)`` of eqs 9–10 given the total torques ``t_θ, t_ψ``; floats or arrays alike.
+
+    The one definition of the accelerations: the single-state path (floats), the array path of
+    :func:`dynamics` / :func:`rk4_step` and :class:`BatchRK4` all evaluate it.
+    """
+    j_th, j_ps = _inertia_sc(k, c)
+    q_th, q_ps = _forces_sc(k, s, c, thd, psd)
+    return (t_th - q_th) / j_th, (t_ps - q_ps) / j_ps
+
+
 def inertia(p: HeliParams, theta):
-    """Effective inertias ``J_θ`` (eq 11) and ``J_ψ(θ)`` (eq 12), kg·m²."""
-    return _inertia_sc(p, np.cos(theta))
+    """Effective inertias ``J_θ`` (eq 11) and ``J_ψ(θ)`` (eq 12), kg·m², shaped like ``theta``."""
+    c = np.cos(theta)
+    j_th, j_ps = _inertia_sc(p.terms, c)
+    return j_th + 0.0 * c, j_ps
 
 
 def generalized_forces(p: HeliParams, x):
@@ -153,7 +211,7 @@ def generalized_forces(p: HeliParams, x):
     """
     x = np.asarray(x, dtype=float)
     th = x[..., 0]
-    return _forces_sc(p, np.sin(th), np.cos(th), x[..., 2], x[..., 3])
+    return _forces_sc(p.terms, np.sin(th), np.cos(th), x[..., 2], x[..., 3])
 
 
 def _scalar_case(p: HeliParams, x, u, w) -> bool:
@@ -162,22 +220,14 @@ def _scalar_case(p: HeliParams, x, u, w) -> bool:
     NumPy's per-call overhead on 0-d arrays dominates a single 2-DOF state (about 10x), so
     :func:`dynamics` and :func:`rk4_step` evaluate the same eqs 9–14 helpers on Python floats.
     """
-    return (np.shape(x) == (4,) and np.shape(u) == (2,) and (w is None or np.shape(w) == (2,))
-            and all(isinstance(getattr(p, f.name), (int, float)) for f in fields(p)))
+    return p.terms.scalar and np.shape(x) == (4,) and np.shape(u) == (2,) \
+        and (w is None or np.shape(w) == (2,))
 
 
-def _deriv_scalar(p: HeliParams, th, thd, psd, t_th, t_ps):
-    """``(θ̈, ψ̈)`` of eqs 9–10 on Python floats, given the total torques ``t_θ, t_ψ``."""
-    s, c = math.sin(th), math.cos(th)
-    j_th, j_ps = _inertia_sc(p, c)
-    q_th, q_ps = _forces_sc(p, s, c, thd, psd)
-    return (t_th - q_th) / j_th, (t_ps - q_ps) / j_ps
-
-
-def _scalar_torques(p: HeliParams, u, w):
+def _scalar_torques(k: ModelTerms, u, w):
     up, uy = float(u[0]), float(u[1])
-    t_th = p.k_pp * up + p.k_py * uy
-    t_ps = p.k_yp * up + p.k_yy * uy
+    t_th = k.k_pp * up + k.k_py * uy
+    t_ps = k.k_yp * up + k.k_yy * uy
     if w is not None:
         t_th += float(w[0])
         t_ps += float(w[1])
@@ -190,10 +240,17 @@ def input_matrix(p: HeliParams):
     return k.reshape(k.shape[:-1] + (2, 2))
 
 
-def _torques(p: HeliParams, u):
+def _torques(k: ModelTerms, u, w=None):
+    """Torques ``K u (+ w)`` of eqs 9–10 for voltages ``u`` (..., 2), as two arrays (...,)."""
     u = np.asarray(u, dtype=float)
     up, uy = u[..., 0], u[..., 1]
-    return p.k_pp * up + p.k_py * uy, p.k_yp * up + p.k_yy * uy
+    t_th = k.k_pp * up + k.k_py * uy
+    t_ps = k.k_yp * up + k.k_yy * uy
+    if w is not None:
+        w = np.asarray(w, dtype=float)
+        t_th = t_th + w[..., 0]
+        t_ps = t_ps + w[..., 1]
+    return t_th, t_ps
 
 
 def dynamics(p: HeliParams, x, u, w=None):
@@ -207,21 +264,37 @@ def dynamics(p: HeliParams, x, u, w=None):
     Returns:
         ndarray, shape (..., 4).
     """
+    k = p.terms
     if _scalar_case(p, x, u, w):
         th, _, thd, psd = (float(v) for v in x)
-        thdd, psdd = _deriv_scalar(p, th, thd, psd, *_scalar_torques(p, u, w))
+        thdd, psdd = _accel(k, math.sin(th), math.cos(th), thd, psd, *_scalar_torques(k, u, w))
         return np.array([thd, psd, thdd, psdd])
     x = np.asarray(x, dtype=float)
-    j_th, j_ps = inertia(p, x[..., 0])
-    q_th, q_ps = generalized_forces(p, x)
-    t_th, t_ps = _torques(p, u)
-    if w is not None:
-        w = np.asarray(w, dtype=float)
-        t_th = t_th + w[..., 0]
-        t_ps = t_ps + w[..., 1]
-    thdd = (t_th - q_th) / j_th
-    psdd = (t_ps - q_ps) / j_ps
+    th = x[..., 0]
+    t_th, t_ps = _torques(k, u, w)
+    thdd, psdd = _accel(k, np.sin(th), np.cos(th), x[..., 2], x[..., 3], t_th, t_ps)
     return np.stack(np.broadcast_arrays(x[..., 2], x[..., 3], thdd, psdd), axis=-1)
+
+
+def _rk4(k: ModelTerms, th, ps, thd, psd, t_th, t_ps, h: float, substeps: int, sin, cos):
+    """Classical RK4 of eq 15 on the state's components, torques held; floats or arrays alike.
+
+    ``sin``/``cos`` are :mod:`math`'s for floats, NumPy's for arrays. Returns ``(θ, ψ, θ̇, ψ̇)``.
+    """
+    h2, h6 = 0.5 * h, h / 6.0
+    for _ in range(substeps):
+        a1, b1 = _accel(k, sin(th), cos(th), thd, psd, t_th, t_ps)
+        th2, v2, r2 = th + h2 * thd, thd + h2 * a1, psd + h2 * b1
+        a2, b2 = _accel(k, sin(th2), cos(th2), v2, r2, t_th, t_ps)
+        th3, v3, r3 = th + h2 * v2, thd + h2 * a2, psd + h2 * b2
+        a3, b3 = _accel(k, sin(th3), cos(th3), v3, r3, t_th, t_ps)
+        th4, v4, r4 = th + h * v3, thd + h * a3, psd + h * b3
+        a4, b4 = _accel(k, sin(th4), cos(th4), v4, r4, t_th, t_ps)
+        th = th + h6 * (thd + 2.0 * v2 + 2.0 * v3 + v4)
+        ps = ps + h6 * (psd + 2.0 * r2 + 2.0 * r3 + r4)
+        thd = thd + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        psd = psd + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    return th, ps, thd, psd
 
 
 def rk4_step(p: HeliParams, x, u, dt: float, w=None, substeps: int = 1):
@@ -236,36 +309,68 @@ def rk4_step(p: HeliParams, x, u, dt: float, w=None, substeps: int = 1):
         ndarray, shape (..., 4): the state at ``t + dt``.
     """
     h = dt / substeps
+    k = p.terms
     if _scalar_case(p, x, u, w):
-        return _rk4_scalar(p, x, u, w, h, substeps)
+        th, ps, thd, psd = (float(v) for v in x)
+        return np.array(_rk4(k, th, ps, thd, psd, *_scalar_torques(k, u, w), h, substeps,
+                             math.sin, math.cos))
     x = np.asarray(x, dtype=float)
-    for _ in range(substeps):
-        k1 = dynamics(p, x, u, w)
-        k2 = dynamics(p, x + 0.5 * h * k1, u, w)
-        k3 = dynamics(p, x + 0.5 * h * k2, u, w)
-        k4 = dynamics(p, x + h * k3, u, w)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
+    t_th, t_ps = _torques(k, u, w)
+    out = _rk4(k, x[..., 0], x[..., 1], x[..., 2], x[..., 3], t_th, t_ps, h, substeps, np.sin, np.cos)
+    return np.stack(np.broadcast_arrays(*out), axis=-1)
 
 
-def _rk4_scalar(p: HeliParams, x, u, w, h: float, substeps: int):
-    """The same RK4 on Python floats for one state (see :func:`_scalar_case`)."""
-    t_th, t_ps = _scalar_torques(p, u, w)
-    th, ps, thd, psd = (float(v) for v in x)
-    h2, h6 = 0.5 * h, h / 6.0
-    for _ in range(substeps):
-        a1, b1 = _deriv_scalar(p, th, thd, psd, t_th, t_ps)
-        a2, b2 = _deriv_scalar(p, th + h2 * thd, thd + h2 * a1, psd + h2 * b1, t_th, t_ps)
-        v2, r2 = thd + h2 * a1, psd + h2 * b1
-        a3, b3 = _deriv_scalar(p, th + h2 * v2, thd + h2 * a2, psd + h2 * b2, t_th, t_ps)
-        v3, r3 = thd + h2 * a2, psd + h2 * b2
-        a4, b4 = _deriv_scalar(p, th + h * v3, thd + h * a3, psd + h * b3, t_th, t_ps)
-        v4, r4 = thd + h * a3, psd + h * b3
-        th += h6 * (thd + 2.0 * v2 + 2.0 * v3 + v4)
-        ps += h6 * (psd + 2.0 * r2 + 2.0 * r3 + r4)
-        thd += h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        psd += h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    return np.array([th, ps, thd, psd])
+class BatchRK4:
+    """:func:`rk4_step` for a batch held as rows ``X = [θ; ψ; θ̇; ψ̇]``, shape (4, B), in place.
+
+    The same scheme and the same :func:`_accel` (eqs 9–14), so ``X`` ends bit for bit where
+    ``rk4_step`` takes ``X.T``; what it saves is allocation: the four stage slopes and the stage
+    state live in buffers allocated once, and each RK4 combination is one operation on all four
+    rows instead of four (the batched closed loop's plant step: :mod:`heli_robustness.batch`).
+
+    Args:
+        size: B, runs of the batch.
+    """
+
+    def __init__(self, size: int) -> None:
+        self.size = int(size)
+        self._k = [np.empty((4, self.size)) for _ in range(4)]
+        self._s = np.empty((4, self.size))
+        self._t = np.empty((4, self.size))
+
+    def step(self, p: HeliParams, X: np.ndarray, u, dt: float, substeps: int = 1, w=None) -> None:
+        """Advance ``X`` (shape (4, B), C-contiguous, changed in place) by ``dt`` seconds.
+
+        Args:
+            p: parameters, fields floats or shape (B,).
+            u: voltages, shape (B, 2) (or broadcastable), V, held; w: torques or None, N·m.
+        """
+        k = p.terms
+        t_th, t_ps = _torques(k, u, w)
+        h = dt / substeps
+        h2, h6 = 0.5 * h, h / 6.0
+        k1, k2, k3, k4 = self._k
+        s, tmp = self._s, self._t
+        mul, add = np.multiply, np.add
+        for _ in range(substeps):
+            # k_i = [θ̇_i, ψ̇_i, θ̈_i, ψ̈_i] at stage state s (s = X for the first stage)
+            k1[0:2] = X[2:4]
+            k1[2], k1[3] = _accel(k, np.sin(X[0]), np.cos(X[0]), X[2], X[3], t_th, t_ps)
+            add(X, mul(h2, k1, out=tmp), out=s)
+            k2[0:2] = s[2:4]
+            k2[2], k2[3] = _accel(k, np.sin(s[0]), np.cos(s[0]), s[2], s[3], t_th, t_ps)
+            add(X, mul(h2, k2, out=tmp), out=s)
+            k3[0:2] = s[2:4]
+            k3[2], k3[3] = _accel(k, np.sin(s[0]), np.cos(s[0]), s[2], s[3], t_th, t_ps)
+            add(X, mul(h, k3, out=tmp), out=s)
+            k4[0:2] = s[2:4]
+            k4[2], k4[3] = _accel(k, np.sin(s[0]), np.cos(s[0]), s[2], s[3], t_th, t_ps)
+            # X += h/6 (k1 + 2 k2 + 2 k3 + k4), summed left to right as rk4_step does
+            add(k1, mul(2.0, k2, out=tmp), out=s)
+            s += mul(2.0, k3, out=tmp)
+            s += k4
+            s *= h6
+            X += s
 
 
 def inverse_dynamics(p: HeliParams, x, acc):
@@ -282,22 +387,67 @@ def inverse_dynamics(p: HeliParams, x, acc):
         ndarray, shape (..., 2), unsaturated voltages, V.
     """
     x = np.asarray(x, dtype=float)
+    return inverse_dynamics_at(p, x[..., 0:2], x[..., 2:4], acc)
+
+
+def _inverse(k: ModelTerms, s, c, thd, psd, a_th, a_ps):
+    """``(V_p, V_y)`` of eqs 27–29 for accelerations ``a_θ, a_ψ``; floats or arrays alike."""
+    j_th, j_ps = _inertia_sc(k, c)
+    q_th, q_ps = _forces_sc(k, s, c, thd, psd)
+    r_th = j_th * a_th + q_th
+    r_ps = j_ps * a_ps + q_ps
+    return (k.k_inv * (k.k_yy * r_th - k.k_py * r_ps),
+            k.k_inv * (k.neg_k_yp * r_th + k.k_pp * r_ps))
+
+
+def _pair_out(a, b, like_shape):
+    """``stack([a, b], axis=-1)`` for per-axis results, shape (..., 2), axis-major (Fortran order).
+
+    Each axis's values are then one contiguous run, the layout the batched laws keep
+    (:mod:`heli_smc_controller.laws`); the values do not depend on it.
+    """
+    shape = np.broadcast_shapes(np.shape(a), np.shape(b), tuple(like_shape)[:-1]) + (2,)
+    out = np.empty(shape, order='F')
+    out[..., 0] = a
+    out[..., 1] = b
+    return out
+
+
+def inverse_dynamics_at(p: HeliParams, y, y_dot, acc):
+    """:func:`inverse_dynamics` at ``x̂ = [y, ẏ]`` without building ``x̂`` (what the laws call).
+
+    Args:
+        y: shape (..., 2), angles ``[θ, ψ]`` (only θ enters), rad.
+        y_dot: shape (..., 2), rates ``[θ̇, ψ̇]``, rad/s.
+        acc: shape (..., 2), desired accelerations, rad/s².
+
+    Returns:
+        ndarray, shape (..., 2) (the broadcast of the inputs and parameters), V.
+    """
+    k = p.terms
+    if k.scalar and np.shape(y) == (2,) and np.shape(y_dot) == (2,) and np.shape(acc) == (2,):
+        th = float(y[0])  # one state: Python floats (see _scalar_case)
+        return np.array(_inverse(k, math.sin(th), math.cos(th), float(y_dot[0]), float(y_dot[1]),
+                                 float(acc[0]), float(acc[1])))
+    y = np.asarray(y, dtype=float)
+    y_dot = np.asarray(y_dot, dtype=float)
     acc = np.asarray(acc, dtype=float)
-    j_th, j_ps = inertia(p, x[..., 0])
-    q_th, q_ps = generalized_forces(p, x)
-    r_th = j_th * acc[..., 0] + q_th
-    r_ps = j_ps * acc[..., 1] + q_ps
-    k1 = 1.0 / (p.k_pp * p.k_yy - p.k_py * p.k_yp)
-    v_p = k1 * (p.k_yy * r_th - p.k_py * r_ps)
-    v_y = k1 * (-p.k_yp * r_th + p.k_pp * r_ps)
-    return np.stack(np.broadcast_arrays(v_p, v_y), axis=-1)
+    th = y[..., 0]
+    v_p, v_y = _inverse(k, np.sin(th), np.cos(th), y_dot[..., 0], y_dot[..., 1], acc[..., 0],
+                        acc[..., 1])
+    return _pair_out(v_p, v_y, np.shape(y))
 
 
 def equilibrium_voltages(p: HeliParams, theta, psi=0.0):
     """Voltages that hold the helicopter at rest at pitch ``theta`` (rad), shape (..., 2)."""
+    k = p.terms
     theta = np.asarray(theta, dtype=float)
-    x = np.stack(np.broadcast_arrays(theta, psi, 0.0 * theta, 0.0 * theta), axis=-1)
-    return inverse_dynamics(p, x, np.zeros(x.shape[:-1] + (2,)))
+    if k.scalar and theta.ndim == 0 and np.ndim(psi) == 0:  # one pitch: Python floats
+        th = float(theta)
+        return np.array(_inverse(k, math.sin(th), math.cos(th), 0.0 * th, 0.0 * th, 0.0, 0.0))
+    zero = 0.0 * theta  # at rest: θ̇ = ψ̇ = 0, zero accelerations
+    v_p, v_y = _inverse(k, np.sin(theta), np.cos(theta), zero, zero, 0.0, 0.0)
+    return _pair_out(v_p, v_y, np.shape(psi) + (2,))
 
 
 def energy(p: HeliParams, x):
@@ -334,12 +484,11 @@ def saturate(p: HeliParams, u):
             and isinstance(p.v_max_y, (int, float)):  # one command: skip NumPy's overhead
         up, uy = float(u[0]), float(u[1])
         return np.array([min(max(up, -p.v_max_p), p.v_max_p), min(max(uy, -p.v_max_y), p.v_max_y)])
-    u = np.asarray(u, dtype=float)
-    lim = np.stack(np.broadcast_arrays(p.v_max_p, p.v_max_y), axis=-1)
-    return np.clip(u, -lim, lim)
+    k = p.terms
+    return np.minimum(np.maximum(np.asarray(u, dtype=float), k.v_lo), k.v_hi)  # = np.clip, cheaper
 
 
 def quantize(angles, counts_per_rev):
     """Encoder reading: angles rounded to ``2π/counts`` (rad); counts shape broadcast to (..., 2)."""
     res = 2.0 * np.pi / np.asarray(counts_per_rev, dtype=float)
-    return np.round(np.asarray(angles, dtype=float) / res) * res
+    return np.rint(np.asarray(angles, dtype=float) / res) * res  # rint = round to nearest even, as np.round

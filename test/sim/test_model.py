@@ -254,3 +254,47 @@ def test_single_state_fast_path_equals_batched_path(params):
     out = model.rk4_step(pb, np.zeros((2, 4)), np.full((2, 2), 5.0), 0.005)
     assert out.shape == (2, 4)
     assert abs(out[0, 2]) > abs(out[1, 2])  # less damping, faster (falling) pitch rate
+
+
+def _perturbed(params, n, seed):
+    rng = np.random.default_rng(seed)
+    return params.replace(**{k: getattr(params, k) * rng.uniform(0.8, 1.2, n)
+                             for k in ('k_pp', 'k_yy', 'k_py', 'k_yp', 'b_p', 'b_y', 'm_heli', 'l_cm',
+                                       'j_eq_p', 'j_eq_y')})
+
+
+@pytest.mark.parametrize('substeps', [1, 2, 3])
+@pytest.mark.parametrize('torque', [False, True])
+def test_batch_rk4_equals_rk4_step_bit_for_bit(params, substeps, torque):
+    """BatchRK4 (the Monte-Carlo loop's plant step, rows [θ; ψ; θ̇; ψ̇]) is rk4_step in buffers."""
+    rng = np.random.default_rng(substeps)
+    p = _perturbed(params, 300, 3)
+    x = rng.normal(size=(300, 4)) * [1.0, 2.0, 3.0, 3.0]
+    u = rng.normal(size=(300, 2)) * 10.0
+    w = rng.normal(size=(300, 2)) * 0.1 if torque else None
+    rows = np.ascontiguousarray(x.T)
+    step = model.BatchRK4(300)
+    step.step(p, rows, u, 0.005, substeps=substeps, w=w)
+    np.testing.assert_array_equal(rows.T, model.rk4_step(p, x, u, 0.005, w=w, substeps=substeps))
+    # and a single run's float path gives the same numbers as its row of the batch
+    for i in range(0, 300, 37):
+        pi = HeliParams(**{k: (float(v[i]) if np.ndim(v) else v) for k, v in p.as_dict().items()})
+        one = model.rk4_step(pi, x[i], u[i], 0.005, w=None if w is None else w[i], substeps=substeps)
+        np.testing.assert_allclose(one, rows[:, i], rtol=1e-15, atol=1e-15)
+
+
+def test_model_terms_follow_the_parameters(params):
+    """The cached parameter combinations belong to one parameter set: replace() forms new ones."""
+    assert params.terms is params.terms
+    assert params.terms.ml2 == params.m_heli * params.l_cm**2
+    assert params.terms.j_th == params.j_eq_p + params.m_heli * params.l_cm**2
+    assert params.terms.scalar
+    other = params.replace(b_p=np.array([0.4, 0.8]))
+    assert not other.terms.scalar and other.terms is not params.terms
+    np.testing.assert_array_equal(other.terms.b_p, [0.4, 0.8])
+    u = model.inverse_dynamics(params, [1.0, 0.5, 0.2, -0.1], [0.3, -0.2])
+    x = np.array([1.0, 0.5, 0.2, -0.1])
+    j_th, j_ps = model.inertia(params, x[0])
+    q_th, q_ps = model.generalized_forces(params, x)
+    np.testing.assert_allclose(model.input_matrix(params) @ u, [j_th * 0.3 + q_th, j_ps * -0.2 + q_ps],
+                               rtol=1e-12)
