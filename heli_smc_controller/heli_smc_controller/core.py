@@ -38,6 +38,25 @@ class BadMeasurement(ValueError):
     """A measurement that must not reach the output (non-finite, wrong shape)."""
 
 
+def _all_finite(y: np.ndarray) -> bool:
+    """``np.all(np.isfinite(y))``, cheaper: one sum (any NaN or inf makes it non-finite)."""
+    if y.shape == (2,):
+        return math.isfinite(y[0]) and math.isfinite(y[1])
+    return math.isfinite(np.add.reduce(y, axis=None)) or bool(np.all(np.isfinite(y)))
+
+
+def _broadcast(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``np.broadcast_to(a, shape)`` (read-only view), a itself when it has the shape already."""
+    if a.shape == shape:
+        return a
+    if a.ndim == 1 and a.dtype == float and a.flags.c_contiguous and shape[-1:] == a.shape:
+        # the same zero-stride view as broadcast_to, built directly (a third of its cost)
+        v = np.ndarray(shape, float, a, 0, (0,) * (len(shape) - 1) + a.strides)
+        v.flags.writeable = False
+        return v
+    return np.broadcast_to(a, shape)
+
+
 class ControlOutput(NamedTuple):
     """What one update computed; arrays of shape (..., 2) [pitch, yaw]."""
 
@@ -195,10 +214,11 @@ class ControllerCore:
         """
         y = np.asarray(y, dtype=float)
         t = float(t)
-        if y.ndim < 1 or y.shape[-1] != 2:
+        shape = y.shape
+        if not shape or shape[-1] != 2:
             msg = f'measurement must be [pitch, yaw], got shape {y.shape}'
             raise BadMeasurement(msg)
-        if not (math.isfinite(t) and np.all(np.isfinite(y))):
+        if not (math.isfinite(t) and _all_finite(y)):
             msg = f'non-finite measurement t={t} y={y.tolist()}'
             raise BadMeasurement(msg)
         reinit = False
@@ -221,11 +241,11 @@ class ControllerCore:
         e_dot = r_dot - y_dot
         u_raw = self.law.step(dt, e, e_dot, r_ddot, y, y_dot)
         u = saturate(self.nominal, u_raw)
-        out = ControlOutput(t=t, r=np.broadcast_to(r, y.shape), r_dot=np.broadcast_to(r_dot, y.shape),
-                            r_ddot=np.broadcast_to(r_ddot, y.shape), y=y, y_dot=y_dot, e=e,
-                            e_dot=e_dot, s=np.broadcast_to(self.law.s, y.shape), u_raw=u_raw, u=u,
-                            saturated=u != u_raw, reinitialised=reinit,
-                            r_set=np.broadcast_to(self._setpoint(t, r), y.shape))
+        out = ControlOutput(t=t, r=_broadcast(r, shape), r_dot=_broadcast(r_dot, shape),
+                            r_ddot=_broadcast(r_ddot, shape), y=y, y_dot=y_dot, e=e,
+                            e_dot=e_dot, s=_broadcast(np.asarray(self.law.s), shape), u_raw=u_raw,
+                            u=u, saturated=u != u_raw, reinitialised=reinit,
+                            r_set=_broadcast(np.asarray(self._setpoint(t, r)), shape))
         self.last_t = t
         self.last = out
         return out

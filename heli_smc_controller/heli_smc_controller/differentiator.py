@@ -67,6 +67,12 @@ class LevantDifferentiator:
         self.order = int(order)
         self.substeps = int(substeps)
         self.z: np.ndarray | None = None
+        lam = _LAMBDA[self.order]
+        # the gains of the update, formed once as the update used to form them each step
+        if self.order == 1:
+            self._g = (-lam[1] * np.sqrt(lip), -lam[0] * lip)
+        else:
+            self._g = (-lam[2] * np.cbrt(lip), -lam[1] * np.sqrt(lip), -lam[0] * lip)
 
     def reset(self) -> None:
         self.z = None
@@ -74,28 +80,36 @@ class LevantDifferentiator:
     def update(self, dt: float, y) -> np.ndarray:
         y = np.asarray(y, dtype=float)
         if self.z is None or self.z.shape[:-1] != y.shape:
-            self.z = np.zeros(y.shape + (self.order + 1,))
+            self.z = np.zeros(y.shape + (self.order + 1,), order='F')  # z[..., i] laid out as y
             self.z[..., 0] = y
             return np.array(self.z[..., 1])
         h = float(dt) / self.substeps
         if h <= 0:
             return np.array(self.z[..., 1])
-        lam = _LAMBDA[self.order]
-        L = self.lipschitz
         z = self.z
+        sign, sqrt, absolute = np.sign, np.sqrt, np.abs
         for _ in range(self.substeps):
-            d0 = z[..., 0] - y
+            z0, z1 = z[..., 0], z[..., 1]
+            d0 = z0 - y
+            new = np.empty_like(z)
             if self.order == 1:
-                v0 = -lam[1] * np.sqrt(L) * np.sqrt(np.abs(d0)) * np.sign(d0) + z[..., 1]
-                v1 = -lam[0] * L * np.sign(d0)
-                z = z + h * np.stack([v0, v1], axis=-1)
+                g0, g1 = self._g
+                v0 = g0 * sqrt(absolute(d0)) * sign(d0) + z1
+                v1 = g1 * sign(d0)
+                new[..., 0] = z0 + h * v0
+                new[..., 1] = z1 + h * v1
             else:
-                v0 = -lam[2] * np.cbrt(L) * np.abs(d0) ** (2.0 / 3.0) * np.sign(d0) + z[..., 1]
-                d1 = z[..., 1] - v0
-                v1 = -lam[1] * np.sqrt(L) * np.sqrt(np.abs(d1)) * np.sign(d1) + z[..., 2]
-                d2 = z[..., 2] - v1
-                v2 = -lam[0] * L * np.sign(d2)
-                z = z + h * np.stack([v0, v1, v2], axis=-1)
+                g0, g1, g2 = self._g
+                z2 = z[..., 2]
+                v0 = g0 * absolute(d0) ** (2.0 / 3.0) * sign(d0) + z1
+                d1 = z1 - v0
+                v1 = g1 * sqrt(absolute(d1)) * sign(d1) + z2
+                d2 = z2 - v1
+                v2 = g2 * sign(d2)
+                new[..., 0] = z0 + h * v0
+                new[..., 1] = z1 + h * v1
+                new[..., 2] = z2 + h * v2
+            z = new
         self.z = z
         return np.array(z[..., 1])
 
@@ -120,6 +134,8 @@ class FilteredDifference:
         self.cutoff = wc
         self.prev: np.ndarray | None = None
         self.rate: np.ndarray | None = None
+        self._dt = None
+        self._alpha = self._beta = None
 
     def reset(self) -> None:
         self.prev = None
@@ -134,8 +150,11 @@ class FilteredDifference:
         dt = float(dt)
         if dt <= 0:
             return np.array(self.rate)
-        alpha = np.exp(-self.cutoff * dt)
-        self.rate = alpha * self.rate + (1.0 - alpha) * (y - self.prev) / dt
+        if dt != self._dt:  # α = exp(−ω_c dt), formed again only when the interval changes
+            self._dt = dt
+            self._alpha = np.exp(-self.cutoff * dt)
+            self._beta = 1.0 - self._alpha
+        self.rate = self._alpha * self.rate + self._beta * (y - self.prev) / dt
         self.prev = np.array(y)
         return np.array(self.rate)
 

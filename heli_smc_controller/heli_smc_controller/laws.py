@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, equilibrium_voltages, inverse_dynamics
+from heli_sim_node.model import HeliParams, equilibrium_voltages, inverse_dynamics_at
 
 __all__ = ['LAWS', 'SlidingSurface', 'SlidingModeLaw', 'ReachingLaw', 'PaperSuperTwisting',
            'SuperTwisting', 'BoundaryLayer', 'PID', 'sat', 'state_estimate']
@@ -93,9 +93,20 @@ def _pair(value: Any, name: str, *, positive: bool = False, nonneg: bool = False
     return arr
 
 
+def _zeros(shape: tuple[int, ...]) -> np.ndarray:
+    """Zero states for a batch of leading shape ``shape``, shape ``shape + (2,)``.
+
+    Batched states are kept axis-major (Fortran order: all pitch values, then all yaw values),
+    the layout of :mod:`heli_robustness.batch`'s measurements: a per-axis gain of shape (2,)
+    then broadcasts along contiguous runs of B values instead of B runs of 2 (about 3x cheaper
+    per operation at B = 1000). Results do not depend on the layout.
+    """
+    return np.zeros(tuple(shape) + (2,), order='F')
+
+
 def sat(x):
     """Saturation ``sat(x) = clip(x, −1, 1)`` of the boundary layer."""
-    return np.clip(x, -1.0, 1.0)
+    return np.minimum(np.maximum(x, -1.0), 1.0)  # = np.clip, without its per-call overhead
 
 
 def state_estimate(y, y_dot) -> np.ndarray:
@@ -149,8 +160,8 @@ class SlidingModeLaw:
     # -- state ----------------------------------------------------------------------------
     def reset(self, shape: tuple[int, ...] = ()) -> None:
         """Zero the internal states for a batch of leading shape ``shape``."""
-        self.s = np.zeros(tuple(shape) + (2,))
-        self.v = np.zeros(tuple(shape) + (2,))
+        self.s = _zeros(shape)
+        self.v = _zeros(shape)
 
     def state(self) -> dict[str, np.ndarray]:
         """Copy of the internal states (empty for memoryless laws)."""
@@ -169,7 +180,7 @@ class SlidingModeLaw:
 
     def equivalent(self, y, y_dot, acc) -> np.ndarray:
         """Voltages ``K⁻¹ (J ⊙ acc + q)`` at ``x̂ = [y, ẏ]`` (eqs 27–29), V."""
-        return inverse_dynamics(self.nominal, state_estimate(y, y_dot), acc)
+        return inverse_dynamics_at(self.nominal, y, y_dot, acc)
 
     def step(self, dt: float, e, e_dot, r_ddot, y, y_dot) -> np.ndarray:
         """One control step; returns raw voltages ``[V_m,p, V_m,y]``, shape (..., 2), V."""
@@ -220,10 +231,11 @@ class PaperSuperTwisting(SlidingModeLaw):
     def __init__(self, nominal: HeliParams, c, xi) -> None:
         super().__init__(nominal, c)
         self.xi = _pair(xi, 'xi', nonneg=True)
+        self._a, self._b = 1.1 * self.xi, np.sqrt(self.xi)  # 1.1 ξ and √ξ, formed once
 
     def switching(self, s, dt):
         sg = np.sign(s)
-        return 1.1 * self.xi * sg + np.sqrt(self.xi) * np.sqrt(np.abs(s)) * sg
+        return self._a * sg + self._b * np.sqrt(np.abs(s)) * sg
 
 
 class SuperTwisting(SlidingModeLaw):
@@ -258,10 +270,13 @@ class SuperTwisting(SlidingModeLaw):
         self.z_max = _pair(z_max, 'z_max', nonneg=True)
         self.v_max = _pair(v_max, 'v_max', positive=True)
         self.z = np.zeros(2)
+        # formed once: −k₂, the lower bounds
+        self._neg_k2, self._neg_z_max, self._neg_v_max = -self.k2, -self.z_max, -self.v_max
+        self._sg = self._sg_of = None
 
     def reset(self, shape: tuple[int, ...] = ()) -> None:
         super().reset(shape)
-        self.z = np.zeros(tuple(shape) + (2,))
+        self.z = _zeros(shape)
 
     def state(self):
         return {'z': np.array(self.z, copy=True)}
@@ -272,15 +287,17 @@ class SuperTwisting(SlidingModeLaw):
 
     def switching(self, s, dt):
         sg = np.sign(s)
+        self._sg, self._sg_of = sg, s  # sgn(s) again in _after
         return self.k1 * np.sqrt(np.abs(s)) * sg - self.z
 
     def _after(self, s, u, dt):
-        z_dot = -self.k2 * np.sign(s)
+        sg = self._sg if s is self._sg_of else np.sign(s)
+        z_dot = self._neg_k2 * sg
         # z down raises the voltage of its axis: freeze while that would deepen saturation.
         over = u > self.v_max
-        under = u < -self.v_max
+        under = u < self._neg_v_max
         z_dot = np.where((over & (z_dot < 0)) | (under & (z_dot > 0)), 0.0, z_dot)
-        self.z = np.clip(self.z + z_dot * float(dt), -self.z_max, self.z_max)
+        self.z = np.minimum(np.maximum(self.z + z_dot * float(dt), self._neg_z_max), self.z_max)
 
 
 class BoundaryLayer(SlidingModeLaw):
@@ -330,11 +347,15 @@ class PID:
         self.i_max = _pair(i_max, 'i_max', nonneg=True)
         self.v_max = _pair(v_max, 'v_max', positive=True)
         self.gravity_ff = bool(gravity_ff)
+        # formed once: the lower bounds and the bound of the stored integral, |∫e| <= i_max/k_i
+        self._neg_i_max, self._neg_v_max = -self.i_max, -self.v_max
+        self._int_max = np.where(self.ki > 0, self.i_max / np.where(self.ki > 0, self.ki, 1.0), 0.0)
+        self._neg_int_max = -self._int_max
         self.reset()
 
     def reset(self, shape: tuple[int, ...] = ()) -> None:
-        self.integral = np.zeros(tuple(shape) + (2,))
-        self.s = np.zeros(tuple(shape) + (2,))
+        self.integral = _zeros(shape)
+        self.s = _zeros(shape)
 
     def state(self):
         return {'integral': np.array(self.integral, copy=True)}
@@ -348,14 +369,13 @@ class PID:
         e = np.asarray(e, dtype=float)
         e_dot = np.asarray(e_dot, dtype=float)
         self.s = np.zeros(np.broadcast_shapes(e.shape, e_dot.shape))
-        i_term = np.clip(self.ki * self.integral, -self.i_max, self.i_max)
+        i_term = np.minimum(np.maximum(self.ki * self.integral, self._neg_i_max), self.i_max)
         u = self.kp * e + i_term + self.kd * e_dot
         if self.gravity_ff:
             u = u + equilibrium_voltages(self.nominal, np.asarray(y, dtype=float)[..., 0])
         grow = e * float(dt)
-        frozen = ((u > self.v_max) & (grow > 0)) | ((u < -self.v_max) & (grow < 0))
+        frozen = ((u > self.v_max) & (grow > 0)) | ((u < self._neg_v_max) & (grow < 0))
         integral = self.integral + np.where(frozen, 0.0, grow)
         # clamp the stored integral so that |k_i ∫e| never exceeds i_max
-        lim = np.where(self.ki > 0, self.i_max / np.where(self.ki > 0, self.ki, 1.0), 0.0)
-        self.integral = np.clip(integral, -lim, lim)
+        self.integral = np.minimum(np.maximum(integral, self._neg_int_max), self._int_max)
         return u

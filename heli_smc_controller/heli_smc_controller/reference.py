@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any, Mapping
 
 import numpy as np
@@ -123,6 +124,48 @@ class Reference:
                    amplitude=_pair(get('amplitude'), 'amplitude'), start_time=start,
                    period=period, slope=_pair(get('slope'), 'slope'), prefilter_omega=omega)
 
+    # -- derived once (the fields are frozen) ----------------------------------------------
+    @cached_property
+    def _filter(self):
+        """``(kind, ω_safe, [ω_safe² per axis], [ω > 0 per axis], keep-horizon ω)`` of the
+        prefilter; kind: none | all | mixed (as :func:`filtered_step` splits it)."""
+        w = self.prefilter_omega
+        pos = w > 0
+        kind = 'all' if np.all(pos) else ('none' if not np.any(pos) else 'mixed')
+        safe = np.where(pos, w, 1.0)
+        return (kind, safe, (safe**2).tolist(), pos.tolist(),
+                float(np.min(w[pos])) if np.any(pos) else None)
+
+    @cached_property
+    def _step_edge(self) -> np.ndarray:
+        """Height of the edge at ``start_time`` (step, sine, ramp: the only edge)."""
+        return self._level(0) - self.initial
+
+    @cached_property
+    def _unfiltered(self) -> 'Reference':
+        return replace(self, prefilter_omega=np.zeros(2))
+
+    def _filtered_edge(self, tau: float):
+        """:func:`filtered_step` ``(h, ḣ, ḧ)`` at ``tau`` for this reference's ω, per axis as
+        Python floats (the same operations; e^{−ωτ} by NumPy as there). ``(h, None, None)``
+        without a filter: ``h = 1``, ``ḣ = ḧ = 0``."""
+        kind, safe, safe2, pos, _ = self._filter
+        if kind == 'none':
+            return (1.0, 1.0), None, None
+        x = safe * tau
+        ex = np.exp(-x).tolist()
+        h, hd, hdd = [], [], []
+        for xi, ei, s2, on in zip(x.tolist(), ex, safe2, pos):
+            if on:
+                h.append(1.0 - (1.0 + xi) * ei)
+                hd.append(s2 * tau * ei)
+                hdd.append(s2 * (1.0 - xi) * ei)
+            else:  # this axis unfiltered
+                h.append(1.0)
+                hd.append(0.0)
+                hdd.append(0.0)
+        return h, hd, hdd
+
     # -- piecewise-constant part ------------------------------------------------------------
     def _level(self, n: int) -> np.ndarray:
         """Unfiltered value after edge ``n`` (n = −1: before the start)."""
@@ -139,50 +182,60 @@ class Reference:
         if t < self.start_time:
             return self.initial, []
         if self.profile != 'square':
-            return self.initial, [(self.start_time, self._level(0) - self.initial)]
+            return self.initial, [(self.start_time, self._step_edge)]
         half = 0.5 * self.period
         n = int(math.floor((t - self.start_time) / half))
-        w = self.prefilter_omega
-        if not np.any(w > 0):
+        w_min = self._filter[4]
+        if w_min is None:
             return self._level(n), []
-        keep = int(math.ceil(_HORIZON / float(np.min(w[w > 0])) / half)) + 1
+        keep = int(math.ceil(_HORIZON / w_min / half)) + 1
         j0 = max(0, n - keep + 1)
         edges = [(self.start_time + j * half, self._level(j) - self._level(j - 1))
                  for j in range(j0, n + 1)]
         return self._level(j0 - 1), edges
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(r, ṙ, r̈)`` at time ``t`` (s), each shape (2,)."""
+        """``(r, ṙ, r̈)`` at time ``t`` (s), each shape (2,).
+
+        Evaluated per axis on Python floats (one call per controller sample: NumPy's per-call
+        cost on 2 values would dominate), the same operations as on arrays.
+        """
         t = float(t)
         base, edges = self._edges(t)
-        r = np.array(base, dtype=float)
-        rd = np.zeros(2)
-        rdd = np.zeros(2)
+        r = base.tolist()
+        rd = [0.0, 0.0]
+        rdd = [0.0, 0.0]
         for tj, delta in edges:
-            h, hd, hdd = filtered_step(t - tj, self.prefilter_omega)
-            r += delta * h
-            rd += delta * hd
-            rdd += delta * hdd
+            h, hd, hdd = self._filtered_edge(t - tj)
+            d = delta.tolist()
+            for i in (0, 1):
+                r[i] += d[i] * h[i]
+                if hd is not None:  # no filter: ḣ = ḧ = 0, and 0 + Δ·0 = 0 exactly
+                    rd[i] += d[i] * hd[i]
+                    rdd[i] += d[i] * hdd[i]
         if t >= self.start_time:
             tau = t - self.start_time
             if self.profile == 'sine':
                 w = 2.0 * math.pi / self.period
-                r += self.amplitude * math.sin(w * tau)
-                rd += self.amplitude * w * math.cos(w * tau)
-                rdd += -self.amplitude * w * w * math.sin(w * tau)
+                sn, cs = math.sin(w * tau), math.cos(w * tau)
+                for i, a in enumerate(self.amplitude.tolist()):
+                    r[i] += a * sn
+                    rd[i] += a * w * cs
+                    rdd[i] += -a * w * w * sn
             elif self.profile == 'ramp':
-                r += self.slope * tau
-                rd += self.slope
-        return r, rd, rdd
+                for i, sl in enumerate(self.slope.tolist()):
+                    r[i] += sl * tau
+                    rd[i] += sl
+        return np.array(r), np.array(rd), np.array(rdd)
 
     def setpoint(self, t: float) -> np.ndarray:
         """The reference before the prefilter at time ``t`` (what the user asked for), rad, shape (2,).
 
         Tracking metrics are taken against this, as the paper's e = r − y with r the setpoint.
         """
-        if not np.any(self.prefilter_omega):
+        if self._filter[0] == 'none':
             return self(t)[0]
-        return replace(self, prefilter_omega=np.zeros(2))(t)[0]
+        return self._unfiltered(t)[0]
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Evaluate at every time of ``t`` (shape (n,)); arrays of shape (n, 2)."""
