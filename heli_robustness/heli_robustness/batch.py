@@ -25,16 +25,17 @@ The paper (``shared/paper``): eqs 7–15 (plant), 17 (sensor bias), 18 (actuator
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
 from heli_fault_injector.faults import FaultError, FaultSet, FaultSpec, check_component_range
-from heli_sim_node.model import HeliParams, quantize, rk4_step, saturate
+from heli_sim_node.model import BatchRK4, HeliParams, quantize, saturate
 
 __all__ = ['BatchError', 'FaultGroup', 'BatchResult', 'make_fault_set', 'simulate_batch',
-           'broadcast_params', 'samples', 'BATCHABLE']
+           'broadcast_params', 'samples', 'BATCHABLE', 'MIN_ROWS_PER_JOB']
 
 #: Fault models that act on a batch exactly as on one run (stateless, or holding one value per
 #: run). Noise and dropout draw one random number per message for the whole batch, so they
@@ -160,7 +161,7 @@ def make_fault_set(faults: Sequence[Mapping[str, Any]], size: int, v_max: Sequen
 
 def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, substeps: int,
                    counts_per_rev: Sequence[float] | None, groups: Sequence[FaultGroup] = (),
-                   size: int | None = None, x0=None) -> BatchResult:
+                   size: int | None = None, x0=None, jobs: int = 1) -> BatchResult:
     """Run ``B`` closed loops for ``t_end`` seconds from rest at the origin (or ``x0``).
 
     Args:
@@ -173,12 +174,19 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
         groups: fault groups (disjoint row ranges); rows in no group run fault-free.
         size: B; default: the largest of the groups' ends and the parameter arrays' lengths.
         x0: initial state, shape (4,) or (B, 4), rad and rad/s.
+        jobs: processes; > 1 splits the rows into that many contiguous parts, each stepped by a
+            forked copy of this process (``core`` and the fault sets are copied, the caller's are
+            left as they were), the series written into shared memory. Every run's result is
+            the same whatever ``jobs`` is (runs do not interact); at least
+            :data:`MIN_ROWS_PER_JOB` rows per part, else fewer parts.
 
     Returns:
-        :class:`BatchResult`.
+        :class:`BatchResult`. The ``(n, B, 2)`` series are stored axis-major (memory order
+        ``(n, 2, B)``), the layout the loop produces them in.
 
     Raises:
-        BatchError: overlapping groups, or a batch size that does not fit the parameters.
+        BatchError: overlapping groups, a batch size that does not fit the parameters, or a
+            failed worker process.
     """
     lengths = [np.size(v) for v in plant.as_dict().values()] + [g.rows.stop for g in groups]
     b = int(size if size is not None else max(lengths + [1]))
@@ -190,36 +198,61 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
             raise BatchError(f'fault group {g.name!r} rows {g.rows} overlap or exceed the batch of {b}')
         taken[g.rows] = True
     period_ns = int(round(1e9 / rate_hz))
-    dt = period_ns * 1e-9
-    n = int(round(t_end / dt))
+    n = int(round(t_end / (period_ns * 1e-9)))
     p0 = broadcast_params(plant, b)
-    b_nom = _damping(p0, b)
     x = np.zeros((b, 4)) if x0 is None else np.array(np.broadcast_to(x0, (b, 4)), dtype=float)
+    parts = max(1, min(int(jobs), b // MIN_ROWS_PER_JOB))
+    if parts == 1:
+        series = tuple(np.empty((n, 2, b)).transpose(0, 2, 1) for _ in range(3))
+        return _loop(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, series)
+    return _split(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, parts)
+
+
+#: Fewest rows a worker process of :func:`simulate_batch` gets (below, the fork does not pay).
+MIN_ROWS_PER_JOB = 64
+
+
+def _loop(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_per_rev,
+          groups: Sequence[FaultGroup], x0: np.ndarray, series) -> BatchResult:
+    """The closed loop of :func:`simulate_batch` (validated inputs), into ``series``.
+
+    Args:
+        p0: parameters, every field shape (B,). x0: shape (B, 4).
+        series: ``(theta, y, u)`` arrays of shape (n, B, 2) to fill (views are fine).
+    """
+    b = x0.shape[0]
+    dt = period_ns * 1e-9
+    b_nom = _damping(p0, b)
+    # the state as rows [θ; ψ; θ̇; ψ̇], shape (4, B): each row contiguous for the model's columns
+    x = np.ascontiguousarray(x0.T)
+    plant_step = BatchRK4(b)
     counts = None if counts_per_rev is None else np.asarray(counts_per_rev, dtype=float)
     sensor = [g for g in groups if g.faults.has_target('sensor')]
     actuator = [g for g in groups if g.faults.has_target('actuator')]
     component = [g for g in groups if g.faults.has_target('component')]
-    theta = np.empty((n, b, 2))
-    ys = np.empty((n, b, 2))
-    us = np.empty((n, b, 2))
+    theta, ys, us = series
     refs = np.empty((n, 2))
     sets = np.empty((n, 2))
-    sat = np.zeros((b, 2), dtype=np.int64)
+    sat = np.zeros((2, b), dtype=np.int64).T
     diverged = np.zeros(b, dtype=bool)
     core.reset()
     p, active = p0, None
     for k in range(n):
         t = (k * period_ns) * 1e-9
-        y = quantize(x[:, :2], counts) if counts is not None else np.array(x[:, :2])
+        angles = theta[k]
+        angles[...] = x[:2].T  # true angles at t_k, stored as they are read
+        # the encoder reading, (B, 2) axis-major (Fortran order) like x[:2].T: see laws._zeros
+        y = quantize(angles, counts) if counts is not None else np.array(angles, order='F')
         for g in sensor:
             ym = g.faults.measure(t, y[g.rows])
             if ym is None:  # pragma: no cover - dropout is refused by make_fault_set
                 raise BatchError('a dropout fault dropped a batched measurement')
             y[g.rows] = ym
-        bad = ~np.all(np.isfinite(y), axis=-1)
-        if np.any(bad):
-            diverged |= bad
-            y[bad] = 0.0
+        if not math.isfinite(np.add.reduce(y, axis=None)):  # one sum first: NaN/inf make it so
+            bad = ~np.all(np.isfinite(y), axis=-1)
+            if np.any(bad):
+                diverged |= bad
+                y[bad] = 0.0
         out = core.update(t, y)
         u = out.u
         if actuator:
@@ -235,16 +268,96 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
                 p = p0.replace(b_p=damp[:, 0], b_y=damp[:, 1])
                 active = key
         applied = saturate(p, u)
-        theta[k] = x[:, :2]
         ys[k] = y
         us[k] = out.u
         refs[k] = out.r[0]
         r_set = getattr(out, 'r_set', None)  # older cores have no setpoint: the tracked reference
         sets[k] = out.r[0] if r_set is None else r_set[0]
         sat += out.saturated
-        x = rk4_step(p, x, applied, dt, substeps=substeps)
+        plant_step.step(p, x, applied, dt, substeps=substeps)
     t = (np.arange(n) * period_ns) * 1e-9
-    return BatchResult(t, sets, refs, theta, ys, us, sat, diverged, x)
+    return BatchResult(t, sets, refs, theta, ys, us, sat, diverged, np.ascontiguousarray(x.T))
+
+
+def _rows(p: HeliParams, lo: int, hi: int) -> HeliParams:
+    """Parameters of rows ``lo:hi`` (every field has shape (B,))."""
+    return HeliParams(**{k: v[lo:hi] for k, v in p.as_dict().items()})
+
+
+def _slice_faults(fs: FaultSet, lo: int, hi: int) -> FaultSet:
+    """The fault set of rows ``lo:hi`` of its group: per-run magnitudes (and held values)
+    sliced, the same composition order (start, then id)."""
+    out = FaultSet(fs.v_max)
+    for f in fs.faults:  # by id: the new ids keep their order
+        mag = np.asarray(f.spec.magnitude, dtype=float)
+        spec = replace(f.spec, magnitude=mag[lo:hi]) if mag.ndim == 2 else f.spec
+        new = out.add(spec, require_nominal=False)
+        if f._held is not None:
+            new._held = f._held[lo:hi] if np.ndim(f._held) == 2 else f._held
+    return out
+
+
+def _part_groups(groups: Sequence[FaultGroup], lo: int, hi: int) -> list[FaultGroup]:
+    """``groups`` restricted to rows ``lo:hi``, renumbered from 0."""
+    out = []
+    for g in groups:
+        a, z = max(g.rows.start, lo), min(g.rows.stop, hi)
+        if a < z:
+            out.append(FaultGroup(g.name, slice(a - lo, z - lo),
+                                  _slice_faults(g.faults, a - g.rows.start, z - g.rows.start)))
+    return out
+
+
+def _split(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_per_rev,
+           groups: Sequence[FaultGroup], x0: np.ndarray, parts: int) -> BatchResult:
+    """:func:`_loop` over ``parts`` contiguous row ranges in forked processes, the series in
+    one anonymous shared mapping (memory order (3, n, 2, B): the layout of a serial run)."""
+    import mmap
+    import multiprocessing
+    import traceback
+    b = x0.shape[0]
+    bounds = np.linspace(0, b, parts + 1).round().astype(int)
+    shm = mmap.mmap(-1, 3 * n * 2 * b * 8)  # MAP_SHARED | MAP_ANONYMOUS: the children write here
+    mem = np.frombuffer(shm, dtype=float).reshape(3, n, 2, b)
+    ctx = multiprocessing.get_context('fork')
+    procs = []
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        recv, send = ctx.Pipe(duplex=False)
+
+        def work(lo=int(lo), hi=int(hi), send=send):
+            try:
+                series = tuple(mem[i, :, :, lo:hi].transpose(0, 2, 1) for i in range(3))
+                res = _loop(_rows(p0, lo, hi), core, period_ns, n, substeps, counts_per_rev,
+                            _part_groups(groups, lo, hi), x0[lo:hi], series)
+                send.send(('ok', res.r, res.r_tracked, res.saturated, res.diverged, res.x_end))
+            except BaseException:  # noqa: BLE001 - reported to the parent, which raises
+                send.send(('error', traceback.format_exc()))
+            finally:
+                send.close()
+
+        proc = ctx.Process(target=work, daemon=True)
+        proc.start()
+        send.close()
+        procs.append((proc, recv, lo, hi))
+    sat = np.zeros((2, b), dtype=np.int64).T
+    diverged = np.zeros(b, dtype=bool)
+    x_end = np.empty((b, 4))
+    errors, r = [], None
+    for proc, recv, lo, hi in procs:
+        try:
+            msg = recv.recv()
+        except EOFError:
+            msg = ('error', f'worker for rows {lo}:{hi} exited with code {proc.exitcode}')
+        proc.join()
+        if msg[0] != 'ok':
+            errors.append(msg[1])
+            continue
+        r, r_tracked, sat[lo:hi], diverged[lo:hi], x_end[lo:hi] = msg[1:]
+    if errors:
+        raise BatchError('a batch worker failed:\n' + '\n'.join(errors))
+    t = (np.arange(n) * period_ns) * 1e-9
+    theta, ys, us = (mem[i].transpose(0, 2, 1) for i in range(3))
+    return BatchResult(t, r, r_tracked, theta, ys, us, sat, diverged, x_end)
 
 
 def samples(t_end: float, rate_hz: float) -> int:

@@ -142,3 +142,48 @@ def test_core_does_not_import_rclpy(module):
     code = f"import sys, {module}; assert 'rclpy' not in sys.modules, 'rclpy imported'"
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
+
+
+def test_split_over_processes_equals_one_process(nominal, values):
+    """jobs > 1 forks workers over contiguous row ranges: every array of the result is the same,
+    with groups that cross the split, per-run magnitudes, held (stuck) values and damping faults."""
+    n = 200
+    plants, _ = draw_plants(nominal, n, 0.2, 3, PERTURBED)
+    b_nom = np.stack([plants.b_p, plants.b_y], -1)
+    core = build_core(values, law='super_twisting')
+
+    def groups():
+        mags = np.repeat(np.linspace(0.0, 0.3, 90)[:, None], 2, axis=1)
+        return [FaultGroup('s', slice(20, 110), make_fault_set(FAULTS['sensor_additive'], 90, [24, 15],
+                                                               magnitudes=mags)),
+                FaultGroup('st', slice(110, 150), make_fault_set(
+                    [{'target': 'actuator', 'model': 'stuck', 'magnitude': [1, 0], 'start': 0.5, 'duration': 0.5}],
+                    40, [24, 15])),
+                FaultGroup('c', slice(150, 200), make_fault_set(FAULTS['component_multiplicative'], 50, [24, 15],
+                                                                b_nom[150:200]))]
+
+    def run(jobs):
+        return simulate_batch(plants, core, t_end=1.5, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
+                              groups=groups(), jobs=jobs)
+
+    one = run(1)
+    for jobs in (2, 3):
+        many = run(jobs)
+        for field in one._fields:
+            np.testing.assert_array_equal(getattr(many, field), getattr(one, field), err_msg=field)
+
+
+def test_controller_results_do_not_depend_on_the_memory_layout(values):
+    """The loop feeds the controller axis-major (Fortran-order) arrays; C order gives the same."""
+    rng = np.random.default_rng(4)
+    y = rng.uniform(-1.0, 2.0, size=(50, 300, 2))
+    for law in ('super_twisting', 'reaching_law', 'paper_super_twisting', 'boundary_layer', 'pid'):
+        outs = []
+        for order in ('C', 'F'):
+            core = build_core(values, law=law)
+            rows = []
+            for k in range(y.shape[0]):
+                out = core.update(k * 0.005, np.array(y[k], order=order))
+                rows.append(np.array(out.u))
+            outs.append(np.array(rows))
+        np.testing.assert_array_equal(outs[0], outs[1], err_msg=law)
