@@ -21,11 +21,13 @@ heli_montecarlo:
       # they are physics and the amplifier, not the helicopter).
       perturbed: [k_pp, k_yy, k_py, k_yp, b_p, b_y, m_heli, l_cm, j_eq_p, j_eq_y]
       # Runs stepped together in one batched closed loop: the faults of one law are packed into
-      # batches of at most this many runs (memory ~0.5 MB per run for 50 s). Measured here: one
-      # (law, fault) batch of 1000 runs is as fast per run as 3000 packed runs (the per-element
-      # cost dominates beyond ~1000), so 1000 = one batch per (law, fault).
-      max_batch_runs: 1000
-      jobs: 2              # worker processes, one law each (this machine has 2 cores)
+      # batches of at most this many runs (memory ~0.5 MB per run for 50 s, ~2 GB per batch of
+      # 4000). The loop's per-sample cost is mostly per-call overhead, so bigger batches cost less
+      # per run (CPU per run-step measured here: 1.0 us at 1000 rows, 0.6 us at 4000, 0.54 us at
+      # 7000, benchmarks/results-montecarlo.md): 4000 packs each law's seven faults in two
+      # batches (4 + 3 faults), ten batches for the two workers.
+      max_batch_runs: 4000
+      jobs: 2              # worker processes (this machine has 2 cores), one batch or one law's sweeps each
 
     criterion:
       bound: 0.1           # rad, |e| < bound on both axes for the whole window = "within the bound"

@@ -36,8 +36,8 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
     p.add_argument('--no-sweep', action='store_true', help='skip the fault-magnitude sweeps')
     p.add_argument('--no-montecarlo', action='store_true', help='only the sweeps')
     p.add_argument('--no-plots', action='store_true', help='no PNG figures')
-    p.add_argument('--jobs', type=int, help=f'worker processes, one law each (default {cfg["study.jobs"]}); '
-                   'results are identical for any value')
+    p.add_argument('--jobs', type=int, help=f'worker processes (default {cfg["study.jobs"]}), each running one '
+                   'Monte-Carlo batch or one law\'s sweeps at a time; results are identical for any value')
     return p
 
 

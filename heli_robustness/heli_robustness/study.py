@@ -42,7 +42,8 @@ from heli_smc_controller.core import build_core, controller_defaults, sim_defaul
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 
-__all__ = ['Setup', 'load_config', 'load_setup', 'run_montecarlo', 'run_sweeps', 'sweep_thresholds',
+__all__ = ['Setup', 'load_config', 'load_setup', 'run_montecarlo', 'run_sweeps', 'run_parallel',
+           'fault_packs', 'sweep_thresholds',
            'threshold_from_grid', 'predicted_tolerance', 'criterion', 'METRICS', 'AXES']
 
 METRICS = ('ISE', 'IAE', 'ITSE', 'ITAE')
@@ -187,6 +188,14 @@ def _crit_kw(cfg: Mapping[str, Any]) -> dict[str, float]:
             'divergence': float(cfg['criterion.divergence'])}
 
 
+def fault_packs(cfg: Mapping[str, Any]) -> list[list[str]]:
+    """The faults of ``study.faults`` in batches of at most ``study.max_batch_runs`` runs
+    (``study.runs`` per fault; at least one fault per batch), in their order."""
+    faults = list(cfg['study.faults'])
+    per_batch = max(1, int(cfg['study.max_batch_runs']) // int(cfg['study.runs']))
+    return [faults[i:i + per_batch] for i in range(0, len(faults), per_batch)]
+
+
 def _tile_params(p: HeliParams, reps: int) -> HeliParams:
     return HeliParams(**{k: (np.tile(v, reps) if np.ndim(v) else v) for k, v in p.as_dict().items()})
 
@@ -214,8 +223,7 @@ def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress |
                          f'(defined: {", ".join(sorted(setup.faults))})')
     plants, factors = draw_plants(setup.plant, n, float(cfg['study.spread']), int(cfg['study.seed']),
                                   list(cfg['study.perturbed']))
-    per_batch = max(1, int(cfg['study.max_batch_runs']) // n)
-    packs = [faults[i:i + per_batch] for i in range(0, len(faults), per_batch)]
+    packs = fault_packs(cfg)
     duration = float(cfg['study.duration'])
     crit = _crit_kw(cfg)
     cells: dict[str, dict[str, Any]] = {}
@@ -279,31 +287,56 @@ def _print(msg: str) -> None:
     print(msg, flush=True)
 
 
-def _one_law(fn, setup: Setup, cfg: Mapping[str, Any], law: str, i: int, n: int) -> dict[str, Any]:
-    return fn(setup, {**cfg, 'study.laws': [law]}, progress=lambda m: _print(f'[law {i}/{n}] {m}'))
+def _unit(fn, setup: Setup, cfg: Mapping[str, Any], law: str, faults: list[str] | None,
+          label: str) -> dict[str, Any]:
+    sub = {**cfg, 'study.laws': [law]}
+    if faults is not None:
+        sub['study.faults'] = faults
+    return fn(setup, sub, progress=lambda m: _print(f'[{label}] {m}'))
 
 
 def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int) -> dict[str, Any]:
-    """Run :func:`run_montecarlo` or :func:`run_sweeps` one law per worker process; merged result.
+    """Run :func:`run_montecarlo` or :func:`run_sweeps` over ``jobs`` worker processes; merged result.
 
-    Every law's computation is independent of the others (same plant draw, same seed), so the
-    merged result equals the single-process one whatever ``jobs`` is.
+    Work units: for the Monte-Carlo one batch (a law and one pack of its faults,
+    :func:`fault_packs`), for the sweeps one law; they go to the workers largest first, so
+    two workers stay busy to the end (one law per worker left the last of five laws alone on
+    one core). Every unit is independent of the others (same plant draw, same seed, and the
+    runs of a batch do not interact), so the merged result equals the single-process one
+    whatever ``jobs`` is.
     """
     laws = list(cfg['study.laws'])
     t0 = time.perf_counter()
-    if jobs <= 1 or len(laws) == 1:
+    if fn is run_montecarlo:
+        units = [(law, pack) for law in laws for pack in fault_packs(cfg)]
+        kind = 'batch'
+    else:
+        units = [(law, None) for law in laws]
+        kind = 'law'
+    if jobs <= 1 or len(units) == 1:
         return fn(setup, cfg, progress=_print)
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
-    with ProcessPoolExecutor(max_workers=min(jobs, len(laws)),
+    n = len(units)
+    order = sorted(range(n), key=lambda i: -len(units[i][1] or ()))  # stable: biggest first
+    with ProcessPoolExecutor(max_workers=min(jobs, n),
                              mp_context=multiprocessing.get_context('fork')) as pool:
-        n = len(laws)
-        parts = list(pool.map(_one_law, [fn] * n, [setup] * n, [cfg] * n, laws, range(1, n + 1), [n] * n))
+        done = pool.map(_unit, [fn] * n, [setup] * n, [cfg] * n, [units[i][0] for i in order],
+                        [units[i][1] for i in order], [f'{kind} {i + 1}/{n}' for i in order])
+        parts = [None] * n
+        for i, part in zip(order, done):
+            parts[i] = part
     merged = dict(parts[0])
     merged['settings'] = {**parts[0]['settings'], 'laws': laws}
+    if fn is run_montecarlo:
+        merged['settings']['faults'] = list(cfg['study.faults'])
     for key in ('cells', 'runs', 'laws'):
         if key in merged:
-            merged[key] = {k: v for part in parts for k, v in part[key].items()}
+            out: dict[str, Any] = {}
+            for part in parts:  # units are law-major, packs in fault order
+                for law, by_fault in part[key].items():
+                    out.setdefault(law, {}).update(by_fault)
+            merged[key] = out
     if 'timing' in merged:
         merged['timing'] = [t for part in parts for t in part['timing']]
     merged['wall_s'] = time.perf_counter() - t0

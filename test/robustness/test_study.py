@@ -87,14 +87,19 @@ def test_montecarlo_is_reproducible(setup):
     assert not np.array_equal(a['runs']['super_twisting']['none']['ISE'], c['runs']['super_twisting']['none']['ISE'])
 
 
-def test_parallel_laws_equal_one_process(setup):
+@pytest.mark.parametrize('max_batch_runs', [1000, 4])
+def test_parallel_laws_equal_one_process(setup, max_batch_runs):
+    """Work units of one law each, or of one batch (a law and a pack of faults) each."""
     cfg = load_config()
     cfg.update({'study.runs': 2, 'study.duration': 0.5, 'study.laws': ['super_twisting', 'pid'],
-                'study.faults': ['none', 'actuator_multiplicative'], 'criterion.window_start': 0.25})
+                'study.faults': ['none', 'actuator_multiplicative', 'sensor_additive'],
+                'criterion.window_start': 0.25, 'study.max_batch_runs': max_batch_runs})
     one = run_montecarlo(setup, cfg)
     two = run_parallel(run_montecarlo, setup, cfg, jobs=2)
     assert list(two['cells']) == ['super_twisting', 'pid'] and two['settings']['laws'] == cfg['study.laws']
+    assert two['settings']['faults'] == cfg['study.faults']
     for law in cfg['study.laws']:
+        assert list(two['cells'][law]) == cfg['study.faults']
         for f in cfg['study.faults']:
             for k in ('ISE', 'total_variation', 'max_error_window'):
                 np.testing.assert_array_equal(one['runs'][law][f][k], two['runs'][law][f][k])
@@ -108,8 +113,8 @@ def test_cli_writes_json_md_png_for_a_tiny_study(tmp_path):
            'sensor_additive', '--sweep-points', '3']
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=280)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    # progress lines (one worker per law, --jobs 2 by default)
-    for line in ('[law 1/2] [montecarlo', '[law 2/2] [montecarlo', '[law 1/2] [sweep', '[law 2/2] [sweep'):
+    # progress lines (--jobs 2 by default: one Monte-Carlo batch, or one law's sweeps, per work unit)
+    for line in ('[batch 1/2] [montecarlo', '[batch 2/2] [montecarlo', '[law 1/2] [sweep', '[law 2/2] [sweep'):
         assert line in proc.stdout, proc.stdout
     doc = json.loads((out / 'report.json').read_text())
     cells = doc['montecarlo']['cells']
