@@ -51,18 +51,20 @@ def joint_state_arrays(msg: JointState, need_velocity: bool = False):
         raise MalformedMessage(f'joint names must be {list(JOINT_NAMES)}, got {names}')
     if len(msg.position) != len(names):
         raise MalformedMessage(f'{len(names)} names but {len(msg.position)} positions')
-    order = [names.index(j) for j in JOINT_NAMES]
-    pos = np.array([msg.position[i] for i in order], dtype=float)
-    if not np.all(np.isfinite(pos)):
-        raise MalformedMessage(f'non-finite position {pos.tolist()}')
+    # plain floats and math.isfinite: this runs twice per lockstep step, NumPy calls cost more
+    i, j = (0, 1) if names[0] == JOINT_NAMES[0] else (1, 0)
+    p0, p1 = float(msg.position[i]), float(msg.position[j])
+    if not (math.isfinite(p0) and math.isfinite(p1)):
+        raise MalformedMessage(f'non-finite position {[p0, p1]}')
     vel = None
     if need_velocity:
         if len(msg.velocity) != len(names):
             raise MalformedMessage(f'{len(names)} names but {len(msg.velocity)} velocities')
-        vel = np.array([msg.velocity[i] for i in order], dtype=float)
-        if not np.all(np.isfinite(vel)):
-            raise MalformedMessage(f'non-finite velocity {vel.tolist()}')
-    return pos, vel
+        v0, v1 = float(msg.velocity[i]), float(msg.velocity[j])
+        if not (math.isfinite(v0) and math.isfinite(v1)):
+            raise MalformedMessage(f'non-finite velocity {[v0, v1]}')
+        vel = np.array((v0, v1))
+    return np.array((p0, p1)), vel
 
 
 def finite(*values: float) -> bool:

@@ -71,6 +71,26 @@ def _executor(kind: str):
     return SingleThreadedExecutor()
 
 
+def share_time_source(nodes: list) -> int:
+    """Let the sim-time nodes of this process follow /clock through one subscription.
+
+    Each rclpy node subscribes to /clock for its own clock: in lockstep that is one event and one
+    Python callback per node per step, for the same value. Here the first sim-time node's
+    TimeSource also drives the other nodes' clocks, whose own /clock subscriptions are dropped.
+    Uses rclpy's ``Node._time_source`` (rclpy 7, Jazzy); without it nothing changes. Returns how
+    many subscriptions were dropped.
+    """
+    sim_time = [n for n in nodes if n.get_parameter('use_sim_time').value
+                and getattr(n, '_time_source', None) is not None]
+    if len(sim_time) < 2:
+        return 0
+    shared = sim_time[0]._time_source
+    for node in sim_time[1:]:
+        node._time_source.detach_node()
+        shared.attach_clock(node.get_clock())
+    return len(sim_time) - 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Console script ``heli_stack``; returns the exit code (2: bad arguments or parameters)."""
     argv = list(sys.argv if argv is None else argv)
@@ -105,6 +125,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             executor.add_node(node)
         if 'sim' in nodes:
             nodes['sim'].on_exit = lambda: finished.append(time.monotonic())
+        share_time_source(list(nodes.values()))
         spin(executor, until=lambda: bool(finished))
         if finished:
             spin(executor, 0.05, until=lambda: time.monotonic() - finished[0] >= DRAIN_S)

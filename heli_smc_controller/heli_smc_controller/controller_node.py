@@ -31,6 +31,7 @@ state; a differentiator change re-initialises at the next measurement.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
@@ -214,7 +215,7 @@ class ControllerNode(Node):
 
     def _publish(self, msg: JointStateData, out, u_raw, u) -> None:
         """Publish the command ``u`` answering ``msg`` and the controller state."""
-        if not all(np.all(np.isfinite(a)) for a in (out.u_raw, out.y_dot, out.s)):
+        if not all(math.isfinite(float(v)) for a in (out.u_raw, out.y_dot, out.s) for v in a):
             # finite but absurd input (e.g. 1e300 rad) overflowed: forget it, or the
             # differentiator and the law would carry NaN into every later command
             self.core.reset()
