@@ -545,6 +545,7 @@ def main(argv=None) -> int:
     for ref in args.compare_ref:
         name = f'score@{ref}'
         REF_PATHS[name] = extract_ref(ref, refdir / ref.replace('/', '_'))
+        REF_PATHS[f'read@{ref}'] = REF_PATHS[name]
         modes.insert(modes.index('score') if 'score' in modes else 0, name)
     rounds = []
     for r in range(args.repeats):
@@ -597,7 +598,8 @@ def main(argv=None) -> int:
         say('|---:|---:|---|---:|---:|---:|---:|---:|---:|---|')
         for mins in [float(x) for x in args.scaling.split(',') if x]:
             b = cached_bag(mins, args.cache)
-            for m in ('read', 'score'):
+            for m in ['read', 'score'] + [f'{k}@{ref}' for ref in args.compare_ref
+                                          for k in ('read', 'score')]:
                 x = run_child(m, b)
                 base = x['rss_imports_kb'] / 1024
                 peak = x['maxrss_kb'] / 1024
