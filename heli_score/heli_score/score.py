@@ -57,10 +57,28 @@ def load_config(overrides: dict | None = None) -> dict:
 
 _clean = json_safe
 
+def _increasing(t: np.ndarray) -> bool:
+    return t.size < 2 or bool(np.all(t[1:] > t[:-1]))
+
+
+def _common(ta: np.ndarray, tb: np.ndarray):
+    """``np.intersect1d(ta, tb, return_indices=True)[1:]``; by binary search when both increase.
+
+    For strictly increasing stamps (every bag heli-ftc writes) the result is the same, without
+    intersect1d's sort of both arrays (a sixth of the time and memory of a one-hour bag's score).
+    """
+    if not (_increasing(ta) and _increasing(tb)) or not tb.size:
+        _, ia, ib = np.intersect1d(ta, tb, assume_unique=False, return_indices=True)
+        return ia, ib
+    j = np.searchsorted(tb, ta)
+    hit = tb[np.minimum(j, tb.size - 1)] == ta
+    return np.flatnonzero(hit), j[hit]
+
+
 def _pair(ta: np.ndarray, tb: np.ndarray, min_fraction: float):
     """Indices (ia, ib) pairing stamps of a with b: equal stamps, else zero-order hold of b."""
-    common, ia, ib = np.intersect1d(ta, tb, assume_unique=False, return_indices=True)
-    if ta.size and common.size >= min_fraction * min(ta.size, tb.size):
+    ia, ib = _common(ta, tb)
+    if ta.size and ia.size >= min_fraction * min(ta.size, tb.size):
         return ia, ib
     ib = np.searchsorted(tb, ta, side='right') - 1
     keep = ib >= 0
@@ -131,7 +149,9 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     t_ns = truth.t[it]
     t0 = int(t_ns[0])
     steps = np.diff(truth.t)
-    dt = float(np.median(steps[steps > 0])) / 1e9 if np.any(steps > 0) else float('nan')
+    steps = steps[steps > 0]
+    dt = float(np.median(steps)) / 1e9 if steps.size else float('nan')
+    del steps   # n-sized temporaries are dropped as soon as used (a one-hour bag: 6 MB each)
     tf = fault_start_ns(run)
 
     def tk(stamps):
@@ -144,12 +164,14 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     ref_key = 'setpoint' if 'setpoint' in ctrl.fields else 'reference'
     ref_truth = ctrl.fields[ref_key][ic]
     y_truth = truth.fields['position'][it]
+    del it, ic
     meas = run.series.get('measured')
     if meas is not None and len(meas):
         im, icm = _pair(meas.t, ctrl.t, minf)
         keep = meas.t[im] >= t0
         im, icm = im[keep], icm[keep]
         m_ns, y_meas, ref_meas = meas.t[im], meas.fields['position'][im], ctrl.fields[ref_key][icm]
+        del im, icm, keep
     else:
         m_ns, y_meas, ref_meas = np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))
 
@@ -166,6 +188,8 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
                 post = stamps >= tf
                 entry[f'{label}_post_fault'] = metrics.error_integrals(t[post], e[post])
                 entry[f'{label}_samples_post_fault'] = metrics.error_sums(k[post], e[post])
+                del post
+            del e, t, k
         # step metrics: truth before the fault, while the reference moves one way (a step or a
         # smoothed step); the target is the reference where that window ends
         end = t_ns.size
@@ -180,20 +204,24 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
                                           settling_threshold=float(cfg['settling_threshold']),
                                           rise_limits=tuple(cfg['rise_limits']))
         axes[ax] = entry
+        del t_step
+    del m_ns, y_meas, ref_meas, stamps, r, y
 
     control = {}
     volt = run.series.get('voltage_cmd') or run.series.get('motor_voltages')
     if volt is not None and len(volt):
         u = volt.fields['voltage']
-        sat = None
-        if 'command_raw' in ctrl.fields:
-            iv, ic2 = _pair(volt.t, ctrl.t, minf)
-            raw, cmd = ctrl.fields['command_raw'][ic2], ctrl.fields['command'][ic2]
-            sat = np.abs(raw - cmd) > 1e-9 * np.maximum(1.0, np.abs(raw))
+        ic2 = _pair(volt.t, ctrl.t, minf)[1] if 'command_raw' in ctrl.fields else None
         for j, ax in enumerate(AXES):
             limit = float(cfg['v_max_p' if ax == 'pitch' else 'v_max_y'])
-            s = sat[:, j] if sat is not None else np.abs(u[:, j]) >= limit * (1 - 1e-9)
+            if ic2 is not None:   # one axis at a time: the same values, half the temporaries
+                raw, cmd = ctrl.fields['command_raw'][ic2, j], ctrl.fields['command'][ic2, j]
+                s = np.abs(raw - cmd) > 1e-9 * np.maximum(1.0, np.abs(raw))
+                del raw, cmd
+            else:
+                s = np.abs(u[:, j]) >= limit * (1 - 1e-9)
             control[ax] = metrics.chattering(u[:, j], dt, s, float(cfg['hf_cutoff']))
+            del s
     else:
         for ax in AXES:
             control[ax] = metrics.chattering(np.zeros(0), dt, None, float(cfg['hf_cutoff']))
