@@ -13,11 +13,13 @@
    Message bytes come from a typestore-serialised template per topic (padded to 4 bytes, as
    rmw_fastrtps hands them to heli_record) with the stamps and float fields patched in with
    NumPy; the first and last rows of every block are checked against ``serialize_cdr``.
-2. Runs each measurement in a fresh child process; peak RSS is that child's ``ru_maxrss``
-   (``os.wait4``), wall time is measured around the child (interpreter start included) and,
+2. Runs each measurement in a fresh child process; peak RSS is that child's ``VmHWM`` (not
+   ``ru_maxrss``, which Linux inherits from the parent across fork + exec), cpu seconds come
+   from ``os.wait4``, wall time is measured around the child (interpreter start included) and,
    inside it, around the calls themselves:
 
-   * ``cli``: the ``heli_score --json BAG`` command itself;
+   * ``cli``: the ``heli_score --json BAG`` command: ``heli_score.cli.main``, which its console
+     script calls, run in the child with stdout to a file;
    * ``score``: the CLI's call path in-process (``load_config``, ``read_run``, ``score_run``,
      ``json.dumps``) with the phases timed, the size of the arrays ``read_run`` returned, and a
      digest of the metrics (identical across code changes = same results);
@@ -30,7 +32,8 @@
 3. Memory scaling (``--scaling 10,30,60``): ``read`` (``read_run`` only) and ``score`` children on
    bags of those lengths: peak RSS, RSS after imports, and the bytes of the returned arrays.
 
-Writes ``benchmarks/out/score-hour.txt`` (``--out``). ``--minutes 5`` for a short pass.
+Writes ``benchmarks/out/score-hour.txt`` (``--out``). ``--minutes 5`` for a short pass. The cached
+bags (1.2 GB for the hour) stay in ``--cache`` for the next run; delete the folder to free them.
 """
 from __future__ import annotations
 
@@ -383,9 +386,17 @@ def _rss_now_kb() -> int:
         return int(f.read().split()[1]) * os.sysconf('SC_PAGE_SIZE') // 1024
 
 
-def _maxrss_kb() -> int:
-    import resource
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+def _hwm_kb() -> int:
+    """Peak RSS of this process image (VmHWM).
+
+    Not ``ru_maxrss``: Linux carries that over ``fork`` + ``exec`` from the parent, so a child
+    of a parent with 500 MB resident reports at least 500 MB whatever it does.
+    """
+    with open('/proc/self/status') as f:
+        for line in f:
+            if line.startswith('VmHWM:'):
+                return int(line.split()[1])
+    return 0
 
 
 def _arrays_nbytes(run) -> int:
@@ -398,9 +409,27 @@ def _arrays_nbytes(run) -> int:
 def child(mode: str, bag: str) -> dict:
     out: dict = {}
     t0 = time.perf_counter()
-    if mode == 'rosbags':
+    if mode == 'cli':   # the heli_score command (its console script calls exactly this main)
+        from heli_score.cli import main as cli_main
+        out['rss_imports_kb'] = _rss_now_kb()
+        t1 = time.perf_counter()
+        with tempfile.TemporaryFile('w+') as f:
+            real, sys.stdout = sys.stdout, f
+            try:
+                rc = cli_main(['--json', bag])
+            finally:
+                sys.stdout = real
+            f.seek(0)
+            m = json.loads(f.read().splitlines()[-1])
+        out['t_call'] = time.perf_counter() - t1
+        if rc:
+            raise SystemExit(f'heli_score exited {rc}')
+        m.pop('bag', None)
+        m['case'] = 'bench'
+        out['digest'] = hashlib.sha256(json.dumps(m, sort_keys=True).encode()).hexdigest()[:16]
+    elif mode == 'rosbags':
         from rosbags.highlevel import AnyReader
-        out['rss_imports_kb'] = _maxrss_kb()
+        out['rss_imports_kb'] = _rss_now_kb()
         n = 0
         t1 = time.perf_counter()
         with AnyReader([Path(bag)]) as reader:
@@ -417,13 +446,13 @@ def child(mode: str, bag: str) -> dict:
         if mode == 'plots':
             from heli_score.plots import plot_run
         cfg = load_config()
-        out['rss_imports_kb'] = _maxrss_kb()
+        out['rss_imports_kb'] = _rss_now_kb()
         t1 = time.perf_counter()
         run = read_run(bag)
         t2 = time.perf_counter()
         out['t_read'] = t2 - t1
         out['rss_after_read_kb'] = _rss_now_kb()
-        out['maxrss_read_kb'] = _maxrss_kb()
+        out['hwm_read_kb'] = _hwm_kb()
         out['arrays_bytes'] = _arrays_nbytes(run)
         out['messages'] = sum(run.counts.values())
         if mode != 'read':
@@ -445,6 +474,7 @@ def child(mode: str, bag: str) -> dict:
     else:
         raise SystemExit(f'unknown mode {mode}')
     out['t_child'] = time.perf_counter() - t0
+    out['hwm_kb'] = _hwm_kb()
     return out
 
 
@@ -463,7 +493,7 @@ def extract_ref(ref: str, dest: Path) -> Path:
 
 
 def run_child(mode: str, bag: Path) -> dict:
-    """One fresh process; wall (incl. interpreter start) and peak RSS from ``os.wait4``."""
+    """One fresh process: wall (interpreter start included), cpu (``os.wait4``), peak RSS (VmHWM)."""
     load = loadavg()
     env = dict(os.environ)
     child_mode = mode
@@ -471,10 +501,7 @@ def run_child(mode: str, bag: Path) -> dict:
         env['PYTHONPATH'] = os.pathsep.join([str(REF_PATHS[mode]), env.get('PYTHONPATH', '')])
         child_mode = mode.split('@')[0]
     with tempfile.TemporaryFile('w+') as fout:
-        if mode == 'cli':
-            argv = [shutil.which('heli_score') or 'heli_score', '--json', str(bag)]
-        else:
-            argv = [sys.executable, str(Path(__file__).resolve()), '--child', child_mode, str(bag)]
+        argv = [sys.executable, str(Path(__file__).resolve()), '--child', child_mode, str(bag)]
         t0 = time.perf_counter()
         p = subprocess.Popen(argv, stdout=fout, env=env)
         _, status, ru = os.wait4(p.pid, 0)
@@ -484,15 +511,8 @@ def run_child(mode: str, bag: Path) -> dict:
         text = fout.read()
     if p.returncode != 0:
         raise RuntimeError(f'{mode} child failed ({p.returncode}): {text[-500:]}')
-    res = {'mode': mode, 'wall': wall, 'maxrss_kb': ru.ru_maxrss, 'cpu': ru.ru_utime + ru.ru_stime,
-           'load': load}
-    if mode == 'cli':
-        m = json.loads(text.splitlines()[-1])
-        m.pop('bag', None)
-        m['case'] = 'bench'
-        res['digest'] = hashlib.sha256(json.dumps(m, sort_keys=True).encode()).hexdigest()[:16]
-    else:
-        res.update(json.loads(text.splitlines()[-1]))
+    res = {'mode': mode, 'wall': wall, 'cpu': ru.ru_utime + ru.ru_stime, 'load': load}
+    res.update(json.loads(text.splitlines()[-1]))
     return res
 
 
@@ -531,8 +551,7 @@ def main(argv=None) -> int:
         print(s, flush=True)
         lines.append(s)
 
-    say(f'# bench_score_hour.py --minutes {args.minutes:g} --repeats {args.repeats} '
-        f'--modes {args.modes} --scaling "{args.scaling}"')
+    say('# bench_score_hour.py ' + ' '.join(sys.argv[1:] if argv is None else argv))
     say(f'date: {time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}; nproc: {os.cpu_count()}; '
         f'python {sys.version.split()[0]}; numpy {np.__version__}; '
         f'rosbags {_version("rosbags")}; loadavg at start {loadavg()}')
@@ -555,34 +574,40 @@ def main(argv=None) -> int:
             x = row[m]
             say(f'round {r + 1} {m:12s} wall {x["wall"]:7.2f} s  call {x.get("t_call", float("nan")):7.2f} s'
                 f'  read {x.get("t_read", float("nan")):6.2f}  score {x.get("t_score", float("nan")):5.2f}'
-                f'  cpu {x["cpu"]:7.2f} s  maxrss {x["maxrss_kb"] / 1024:7.0f} MB'
+                f'  cpu {x["cpu"]:7.2f} s  peak {x["hwm_kb"] / 1024:7.0f} MB'
                 f'  msgs {x.get("messages", "-")}  digest {x.get("digest", "-")}  load {x["load"]}')
         rounds.append(row)
     if args.plots:
         x = run_child('plots', bag)
         say(f'plots    wall {x["wall"]:7.2f} s  read {x["t_read"]:6.2f}  score {x["t_score"]:5.2f}'
-            f'  plots {x["t_plots"]:5.2f} s  maxrss {x["maxrss_kb"] / 1024:7.0f} MB  load {x["load"]}')
+            f'  plots {x["t_plots"]:5.2f} s  peak {x["hwm_kb"] / 1024:7.0f} MB  load {x["load"]}')
 
     say()
     say(f'## medians of {args.repeats} rounds, {args.minutes:g} min bag')
-    say('| mode | wall s (process) | call s | read_run s | score_run s | peak RSS MB | load avg |')
-    say('|---|---:|---:|---:|---:|---:|---|')
+    say('| mode | wall s (process) | cpu s (process) | call s | read_run s | score_run s | '
+        'peak RSS MB | load avg |')
+    say('|---|---:|---:|---:|---:|---:|---:|---|')
     for m in modes:
         xs = [row[m] for row in rounds]
-        say(f'| {m} | {_med([x["wall"] for x in xs]):.2f} | '
+        say(f'| {m} | {_med([x["wall"] for x in xs]):.2f} | {_med([x["cpu"] for x in xs]):.2f} | '
             f'{_med([x.get("t_call") for x in xs]):.2f} | {_med([x.get("t_read") for x in xs]):.2f} | '
-            f'{_med([x.get("t_score") for x in xs]):.2f} | {_med([x["maxrss_kb"] for x in xs]) / 1024:.0f} | '
+            f'{_med([x.get("t_score") for x in xs]):.2f} | {_med([x["hwm_kb"] for x in xs]) / 1024:.0f} | '
             f'{", ".join(x["load"].split()[0] for x in xs)} |')
     if 'rosbags' in modes:
         for m in [x for x in modes if x.startswith('score')] + ['cli']:
             if m in modes:
                 key = 'wall' if m == 'cli' else 't_call'
                 ratios = [row['rosbags']['t_call'] / row[m][key] for row in rounds]
+                cpu = [row['rosbags']['cpu'] / row[m]['cpu'] for row in rounds]
                 say(f'ratio rosbags deserialise / {m} ({key}), per round: '
-                    + ', '.join(f'{q:.1f}' for q in ratios) + f'; median {_med(ratios):.1f}x')
+                    + ', '.join(f'{q:.1f}' for q in ratios) + f'; median {_med(ratios):.1f}x'
+                    + f' (process cpu s: median {_med(cpu):.1f}x)')
     for m in [x for x in modes if '@' in x]:
         r = [row[m]['t_call'] / row['score']['t_call'] for row in rounds]
         say(f'ratio {m} / score (t_call), per round: ' + ', '.join(f'{q:.1f}' for q in r)
+            + f'; median {_med(r):.1f}x')
+        r = [row[m]['t_read'] / row['score']['t_read'] for row in rounds]
+        say(f'ratio {m} / score (read_run), per round: ' + ', '.join(f'{q:.1f}' for q in r)
             + f'; median {_med(r):.1f}x')
     digests = {m: sorted({row[m].get('digest') for row in rounds}) for m in modes
                if rounds[0][m].get('digest')}
@@ -593,8 +618,10 @@ def main(argv=None) -> int:
     if args.scaling:
         say()
         say('## memory scaling (one child each)')
-        say('| bag min | messages | mode | arrays MB | RSS after imports MB | peak RSS MB | '
-            'peak - imports MB | (peak - imports) / arrays | read_run s | load avg |')
+        say('MB = MiB; arrays: bytes of every array read_run returned; beyond = peak - RSS after '
+            'imports - arrays')
+        say('| bag min | messages read | mode | arrays MB | RSS after imports MB | peak RSS MB | '
+            'beyond arrays MB | (peak - imports) / arrays | read_run s | load avg |')
         say('|---:|---:|---|---:|---:|---:|---:|---:|---:|---|')
         for mins in [float(x) for x in args.scaling.split(',') if x]:
             b = cached_bag(mins, args.cache)
@@ -602,10 +629,11 @@ def main(argv=None) -> int:
                                           for k in ('read', 'score')]:
                 x = run_child(m, b)
                 base = x['rss_imports_kb'] / 1024
-                peak = x['maxrss_kb'] / 1024
+                peak = x['hwm_kb'] / 1024
                 arr = x['arrays_bytes'] / 2**20
                 say(f'| {mins:g} | {x["messages"]} | {m} | {arr:.0f} | {base:.0f} | {peak:.0f} | '
-                    f'{peak - base:.0f} | {(peak - base) / arr:.2f} | {x["t_read"]:.2f} | {x["load"]} |')
+                    f'{peak - base - arr:.0f} | {(peak - base) / arr:.2f} | {x["t_read"]:.2f} | '
+                    f'{x["load"]} |')
     shutil.rmtree(refdir, ignore_errors=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text('\n'.join(lines) + '\n')

@@ -9,6 +9,9 @@ out="$here/out"
 mkdir -p "$out"
 quick=${BENCH_QUICK:-0}
 if [ "$quick" = 1 ]; then reps=1; steps=500; mc_runs=100; else reps=3; steps=2000; mc_runs=1000; fi
+# heli_score on a synthetic long bag (cached in $TMPDIR/heli-bench-score: 1.2 GB for the hour)
+if [ "$quick" = 1 ]; then score_args=(--minutes 5 --repeats 1 --scaling 1,5)
+else score_args=(--minutes 60 --repeats 3 --scaling 10,30,60 --plots); fi
 
 machine() {
     echo "date: $(date -u +%FT%TZ)"
@@ -32,4 +35,6 @@ machine() {
       heli_experiment "$here/../config/scenarios/paper.yaml" --out "$tmp" \
       --case sensor_additive__super_twisting
   rm -rf "$tmp"; } 2>&1 | tee "$out/paper-case.txt"
+# heli_score on a one-hour 200 Hz bag beside rosbags deserialisation (writes out/score-hour.txt)
+{ machine; python "$here/bench_score_hour.py" "${score_args[@]}" --out "$out/score-hour.txt"; } 2>&1
 echo "raw outputs in $out; summary: $here/results.md"
