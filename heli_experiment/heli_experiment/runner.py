@@ -244,9 +244,17 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
             desc = FaultDescription(target=f['target'], model=f['model'],
                                     magnitude=list(f['magnitude']), start=f['start'],
                                     duration=f['duration'], seed=f['seed'])
-            resp = control.call(inject, InjectFault.Request(fault=desc), 20.0, alive)
-            if not resp.success:
-                raise CaseFailed(f'fault {f} refused: {resp.message}')
+            # a component fault is checked against the sim's nominal damping, which the injector
+            # reads from the sim's parameter service shortly after start: until then it answers
+            # 'not known yet' (seen on a loaded machine); that answer is retried for a while
+            deadline = time.monotonic() + 20.0
+            while True:
+                resp = control.call(inject, InjectFault.Request(fault=desc), 20.0, alive)
+                if resp.success:
+                    break
+                if 'not known yet' not in resp.message or time.monotonic() > deadline:
+                    raise CaseFailed(f'fault {f} refused: {resp.message}')
+                control.spin_until(lambda: False, 0.2, alive)
         req = SetParameters.Request(parameters=[Parameter('paused', value=False).to_parameter_msg()])
         # Seen once in CI: the first answer said "undeclared parameter(s): []" (a sim whose
         # parameters were not declared yet, or stale discovery of a sim of an earlier case on this
