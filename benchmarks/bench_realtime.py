@@ -1,0 +1,533 @@
+"""Realtime mode at 200 Hz: missed periods, period jitter and answer latency, beside bare baselines.
+
+Phases (one after the other, each on a leased ROS domain of its own, same run):
+
+  bare-1hop       benchmarks/bare_realtime.py timer + echo (the issue's "bare one-hop timer");
+                  the timer anchors its grid at its first tick, as heli_sim_node does
+  bare-1hop-half  the same with half a period of tolerance in the anchor (the proposed sim fix)
+  bare-4hop       bare_realtime.py timer + relay + ctrl: the heli graph's four hops, no work
+  graph           heli_sim_node (mode realtime) + heli_fault_injector + heli_smc_controller
+                  (super_twisting, step [1, 2] rad); nodes and bare scripts use --executor
+                  (HELI_EXECUTOR for the nodes)
+  graph-noimu     the same with the sim's imu.enable:=false (no /heli/imu_raw, /heli/imu)
+
+Each phase runs a **probe in a process of its own** that does not spin an executor: every 20 ms
+it takes whatever its deep-history (1000) raw subscriptions hold, with the DDS sample info.
+All times are Fast DDS's own: ``source_timestamp`` (set by the writer when it publishes) and
+``received_timestamp`` (set by the probe's DDS receive thread), both CLOCK_REALTIME on this one
+machine, so the probe's own scheduling delays do not enter any figure. Every node copies the
+measurement's header stamp into its answer (controller ``_publish``: ``cmd.header.stamp =
+msg.header.stamp``; injector: ``header=msg.header``), so a sample and its answers pair by stamp.
+
+Figures over the measurement window (``--seconds`` after ``--warmup`` s of the first sample):
+
+* samples published / expected, missed periods (graph: the sim's ``~/missed_periods`` counter over
+  the window; all: samples published within T/2 of the previous one = caught up in a burst);
+* period jitter: |inter-publication interval - T| (writer timestamps of /heli/joint_states) and
+  |inter-arrival - T| at the probe; tick lateness: publication time minus the ideal grid t0 + k T
+  (realtime clock mapped to the monotonic clock with pairs read every second; t0 = the earliest);
+* latency: arrival of the answer at the probe (``/heli/motor_voltages`` stamped t_k, received
+  timestamp) minus publication of the sample (``/heli/joint_states`` t_k, source timestamp): all
+  four hops and both nodes' callbacks, up to the plant's DDS reader (a proxy: the probe is a second
+  reader of the same write, served one unicast send before or after the sim; the sim's own
+  executor dispatch of the answer is not in it); share of answers later than T; answers missing;
+* per hop (writer timestamps): sim -> injector publishes measured, -> controller publishes cmd,
+  -> injector publishes motor voltages, -> arrival at the probe;
+* applied on time (graph, exact, from the plant itself): ``/heli/ground_truth`` t_{k+1} carries
+  in ``effort`` the voltages the plant applied over [t_k, t_{k+1}]; the answer to sample k was in
+  time iff they equal the answer stamped t_k (samples whose answer equals the previous one are
+  ambiguous and left out).
+
+Usage:  source ./env.sh && python benchmarks/bench_realtime.py [--seconds 600]
+        [--baseline-seconds 60] [--executor single|events]
+        [--variants bare-1hop,bare-1hop-half,bare-4hop,graph[,graph-noimu]]
+        [--out benchmarks/out/realtime.txt] [--json FILE] [--keep DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pickle
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from heli_common.procs import NodeProcess
+from heli_common.rosenv import lease_domain, ros_environment
+
+HERE = Path(__file__).resolve().parent
+T_NS = 5_000_000  # 200 Hz
+CLK_TCK = os.sysconf('SC_CLK_TCK')
+
+GRAPH_TOPICS = {
+    'js': ('/heli/joint_states', 'JointState'),
+    'meas': ('/heli/measured_joint_states', 'JointState'),
+    'cmd': ('/heli/voltage_cmd', 'MotorVoltages'),
+    'mv': ('/heli/motor_voltages', 'MotorVoltages'),
+    'gt': ('/heli/ground_truth', 'JointState'),
+    'missed': ('/heli_sim_node/missed_periods', 'UInt64'),
+}
+BARE4_TOPICS = {'js': ('/bare/js', 'Header'), 'meas': ('/bare/meas', 'Header'),
+                'cmd': ('/bare/cmd', 'Header'), 'mv': ('/bare/volt', 'Header')}
+BARE1_TOPICS = {'js': ('/bare/js', 'Header'), 'mv': ('/bare/volt', 'Header')}
+KEEP_RAW = ('mv', 'gt', 'missed')  # roles whose payload the analysis needs
+
+
+# ---------------------------------------------------------------------------------------------
+# probe (its own process)
+def probe_main(out: str, topics: dict, seconds: float, deadline: float) -> int:
+    """Take every sample of ``topics`` with its DDS timestamps until ``seconds`` after the first
+    /js sample (or ``deadline`` wall s without one); pickle them to ``out``."""
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header, UInt64
+    from heli_interfaces.msg import MotorVoltages
+    types = {'JointState': JointState, 'MotorVoltages': MotorVoltages, 'Header': Header,
+             'UInt64': UInt64}
+    rclpy.init()
+    node = rclpy.create_node('rt_probe')
+    deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    subs = {}
+    rec = {}
+    for role, (name, tname) in topics.items():
+        subs[role] = node.create_subscription(types[tname], name, lambda _m: None,
+                                              latched if tname == 'UInt64' else deep, raw=True)
+        rec[role] = {'topic': name, 'stamp': [], 'src': [], 'rcv': [], 'raw': []}
+    pairs = []
+
+    def clock_pair() -> None:
+        m1 = time.monotonic_ns()
+        r = time.time_ns()
+        m2 = time.monotonic_ns()
+        pairs.append((r, (m1 + m2) // 2, m2 - m1))
+
+    start = time.monotonic()
+    first = None
+    next_pair = 0.0
+    clock_pair()
+    try:
+        while True:
+            now = time.monotonic()
+            if first is None and now - start > deadline:
+                print('probe: no sample within the deadline', flush=True)
+                break
+            if first is not None and now - first > seconds:
+                break
+            if now >= next_pair:
+                clock_pair()
+                next_pair = now + 1.0
+            for role, sub in subs.items():
+                r = rec[role]
+                keep = role in KEEP_RAW
+                with sub.handle:
+                    while True:
+                        got = sub.handle.take_message(sub.msg_type, True)
+                        if got is None:
+                            break
+                        data, info = got
+                        if role == 'missed':
+                            r['stamp'].append(struct.unpack_from('<Q', data, 4)[0])
+                        else:
+                            sec, nsec = struct.unpack_from('<iI', data, 4)
+                            r['stamp'].append(sec * 1_000_000_000 + nsec)
+                        r['src'].append(info['source_timestamp'])
+                        r['rcv'].append(info['received_timestamp'])
+                        if keep:
+                            r['raw'].append(data)
+                        if first is None and role == 'js':
+                            first = time.monotonic()
+                            print('probe: first sample', flush=True)
+            time.sleep(0.02)
+    finally:
+        clock_pair()
+        with open(out, 'wb') as f:
+            pickle.dump({'topics': rec, 'clock_pairs': pairs}, f)
+        print('probe: done', flush=True)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# statistics
+def _pct(a) -> dict:
+    a = np.asarray(a, dtype=float)
+    if a.size == 0:
+        return {'n': 0, 'p50': float('nan'), 'p99': float('nan'), 'max': float('nan')}
+    return {'n': int(a.size), 'p50': float(np.percentile(a, 50)),
+            'p99': float(np.percentile(a, 99)), 'max': float(a.max())}
+
+
+def _by_stamp(r: dict) -> dict[int, int]:
+    """Stamp -> index of its first sample."""
+    idx: dict[int, int] = {}
+    for i, s in enumerate(r['stamp']):
+        idx.setdefault(s, i)
+    return idx
+
+
+def _values(raw: list[bytes], tname: str) -> np.ndarray:
+    from rclpy.serialization import deserialize_message
+    if tname == 'MotorVoltages':
+        from heli_interfaces.msg import MotorVoltages
+        return np.array([[m.pitch, m.yaw] for m in
+                         (deserialize_message(b, MotorVoltages) for b in raw)], dtype=float)
+    from sensor_msgs.msg import JointState
+    out = []
+    for b in raw:
+        m = deserialize_message(b, JointState)
+        out.append(list(m.effort[:2]) if len(m.effort) >= 2 else [np.nan, np.nan])
+    return np.array(out, dtype=float)
+
+
+def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
+    rec = data['topics']
+    js = rec['js']
+    if not js['stamp']:
+        raise RuntimeError('no sample received')
+    k_all = np.array(js['stamp'], dtype=np.int64) // T_NS
+    src_all = np.array(js['src'], dtype=np.int64)
+    rcv_all = np.array(js['rcv'], dtype=np.int64)
+    order = np.argsort(k_all, kind='stable')
+    k_all, src_all, rcv_all = k_all[order], src_all[order], rcv_all[order]
+    keep = np.concatenate([[True], np.diff(k_all) != 0])  # first copy of each stamp
+    k_all, src_all, rcv_all = k_all[keep], src_all[keep], rcv_all[keep]
+    t_first = src_all[0]
+    w0 = t_first + int(warmup * 1e9)
+    w1 = w0 + int(seconds * 1e9)
+    win = (src_all >= w0) & (src_all < w1)
+    k, src, rcv = k_all[win], src_all[win], rcv_all[win]
+    res: dict = {'window_s': seconds, 'samples': int(k.size), 'expected': int(seconds * 1e9 // T_NS)}
+    res['stamp_gaps'] = int(np.sum(np.diff(k) - 1))  # stamps never published (should be 0)
+
+    # period jitter and bursts
+    contiguous = np.diff(k) == 1
+    ipi = np.diff(src)[contiguous]
+    iai = np.diff(rcv)[contiguous]
+    res['burst_samples'] = int(np.sum(ipi < T_NS // 2))
+    # ticks: samples published within T/2 of the previous one belong to the same tick. A tick of
+    # two samples after a normal gap (< 1.5 T) and followed by a skipped tick (> 1.5 T) is the
+    # sim's anchor artefact: t0 is set from the first tick's wall time, so a tick only slightly
+    # later than the first one (< T/2) finds two samples due and the next one none
+    gaps = np.diff(src)
+    starts = np.concatenate([[0], np.nonzero(gaps >= T_NS // 2)[0] + 1])
+    sizes = np.diff(np.concatenate([starts, [src.size]]))
+    before = np.concatenate([[T_NS], gaps[starts[1:] - 1]])
+    after = np.concatenate([gaps[starts[1:] - 1], [T_NS]])
+    res['ticks'] = int(starts.size)
+    res['burst_ticks'] = int(np.sum(sizes > 1))
+    res['spurious_double_ticks'] = int(np.sum((sizes == 2) & (before < 1.5 * T_NS)
+                                              & (after > 1.5 * T_NS)))
+    res['jitter_pub_ms'] = _pct(np.abs(ipi - T_NS) / 1e6)
+    res['jitter_arr_ms'] = _pct(np.abs(iai - T_NS) / 1e6)
+    # tick lateness against the ideal grid: realtime -> monotonic with the probe's clock pairs
+    pairs = np.array(data['clock_pairs'], dtype=np.int64)
+    off = pairs[:, 1] - pairs[:, 0]  # monotonic - realtime
+    mono = src + np.interp(src.astype(float), pairs[:, 0].astype(float), off.astype(float)).astype(np.int64)
+    late = mono - k * T_NS
+    late = late - late.min()
+    res['tick_late_ms'] = _pct(late / 1e6)
+    res['clock_offset_drift_us'] = float((off.max() - off.min()) / 1e3)
+    res['ticks_late_gt_T'] = int(np.sum(late > T_NS))
+
+    # latency to the answer
+    mv = rec['mv']
+    mv_idx = _by_stamp(mv)
+    # answers stamped off the 5 ms grid within the window: the controller's watchdog (0 V)
+    res['answers_off_grid'] = int(sum(1 for s in mv_idx
+                                      if k[0] * T_NS <= s <= k[-1] * T_NS and s % T_NS))
+    lat, lat_pub, dead = [], [], []
+    missing = 0
+    next_src = dict(zip((k_all * T_NS).tolist(), np.roll(src_all, -1).tolist()))
+    for kk, s_js in zip(k.tolist(), src.tolist()):
+        i = mv_idx.get(kk * T_NS)
+        if i is None:
+            missing += 1
+            continue
+        lat.append(mv['rcv'][i] - s_js)
+        lat_pub.append(mv['src'][i] - s_js)
+        dead.append(mv['rcv'][i] > next_src[kk * T_NS])
+    lat = np.array(lat, dtype=float)
+    res['answers_missing'] = missing
+    res['latency_ms'] = _pct(lat / 1e6)
+    res['latency_gt_T'] = int(np.sum(lat > T_NS))
+    res['latency_gt_T_share'] = float(np.mean(lat > T_NS)) if lat.size else float('nan')
+    res['latency_answer_pub_ms'] = _pct(np.array(lat_pub) / 1e6)
+    res['after_next_sample'] = int(np.sum(dead))
+    res['after_next_sample_share'] = float(np.mean(dead)) if dead else float('nan')
+
+    # per hop, writer timestamps
+    if 'meas' in rec and 'cmd' in rec:
+        chain = [('js', src_all, dict(zip((k_all * T_NS).tolist(), src_all.tolist())))]
+        for role in ('meas', 'cmd', 'mv'):
+            r = rec[role]
+            d = {}
+            for s, t in zip(r['stamp'], r['src']):
+                d.setdefault(s, t)
+            chain.append((role, None, d))
+        hops = {}
+        names = ['sim->inj pub measured', 'inj->ctrl pub cmd', 'ctrl->inj pub voltages']
+        for (a, _, da), (b, _, db), name in zip(chain[:-1], chain[1:], names):
+            v = [db[s] - da[s] for s in (k * T_NS).tolist() if s in da and s in db]
+            hops[name] = _pct(np.array(v) / 1e6)
+        v = [mv['rcv'][i] - mv['src'][i] for s, i in mv_idx.items()
+             if w0 <= mv['src'][i] < w1 + T_NS]
+        hops['inj->plant reader (probe)'] = _pct(np.array(v) / 1e6)
+        res['hops_ms'] = hops
+
+    # missed periods of the sim, over the window (latched counter: value before w0 vs last)
+    if 'missed' in rec and rec['missed']['stamp']:
+        vals = rec['missed']['stamp']
+        src_m = rec['missed']['src']
+        before = [v for v, t in zip(vals, src_m) if t < w0]
+        upto = [v for v, t in zip(vals, src_m) if t < w1]
+        res['sim_missed_periods'] = int((upto[-1] if upto else 0) - (before[-1] if before else 0))
+        res['sim_missed_periods_total'] = int(vals[-1])
+
+    # applied on time: ground truth t_{k+1}.effort is the command the plant held over
+    # [t_k, t_{k+1}]; find which answer it was (values are float64, exact): lag 1 = on time
+    if 'gt' in rec and rec['gt']['stamp']:
+        gt = rec['gt']
+        gt_idx = _by_stamp(gt)
+        eff = _values(gt['raw'], 'JointState')
+        u = _values(mv['raw'], 'MotorVoltages') if mv['raw'] else np.zeros((0, 2))
+        newest: dict[tuple, int] = {}
+        for x, s in zip(u.tolist(), mv['stamp']):
+            newest[tuple(x)] = max(s, newest.get(tuple(x), s))
+        lags, unknown, ambiguous = [], 0, 0
+        for kk in k.tolist():
+            j = gt_idx.get((kk + 1) * T_NS)
+            if j is None:
+                continue
+            i_now, i_prev = mv_idx.get(kk * T_NS), mv_idx.get((kk - 1) * T_NS)
+            if (i_now is not None and i_prev is not None
+                    and np.array_equal(u[i_now], u[i_prev])):
+                ambiguous += 1  # the same voltages twice: cannot tell which one was applied
+                continue
+            s = newest.get(tuple(eff[j].tolist()))
+            if s is None or s > kk * T_NS:
+                unknown += 1  # safe voltages, or an answer the probe never saw
+                continue
+            lags.append((kk + 1) - s // T_NS)  # periods from the sample to the step using it
+        lags = np.array(lags, dtype=int)
+        n = lags.size + unknown
+        res['applied'] = {'n': int(n), 'on_time': int(np.sum(lags == 1)),
+                          'late': int(np.sum(lags > 1) + unknown),
+                          'unknown': int(unknown), 'ambiguous': int(ambiguous),
+                          'late_share': float((np.sum(lags > 1) + unknown) / n) if n else float('nan'),
+                          'lag_periods': _pct(lags)}
+    return res
+
+
+# ---------------------------------------------------------------------------------------------
+# phases
+def _cpu_s(pid: int) -> float:
+    try:
+        f = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(f[11]) + int(f[12])) / CLK_TCK
+    except (OSError, IndexError, ValueError):
+        return float('nan')
+
+
+def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path,
+              keep_data: bool = False) -> dict:
+    topics = {'graph': GRAPH_TOPICS, 'graph-noimu': GRAPH_TOPICS, 'bare-4hop': BARE4_TOPICS,
+              'bare-1hop': BARE1_TOPICS, 'bare-1hop-half': BARE1_TOPICS}[kind]
+    load0 = os.getloadavg()
+    with lease_domain() as lease:
+        env = ros_environment(lease.domain_id, tmp / 'ros')
+        env['HELI_EXECUTOR'] = executor
+        tag = f'{kind}_{executor}_{time.time_ns()}'
+        out = tmp / f'probe_{tag}.pkl'
+        probe = NodeProcess(sys.executable, [__file__, '--probe', str(out), '--probe-topics',
+                                             json.dumps(topics), '--probe-seconds',
+                                             str(warmup + seconds + 1.5)],
+                            env=env, log_path=tmp / f'probe_{tag}.log')
+        procs: list[NodeProcess] = []
+        py, bare = sys.executable, str(HERE / 'bare_realtime.py')
+        ex = ['--executor', executor]
+        try:
+            time.sleep(1.0)  # the probe subscribes first
+            if kind.startswith('graph'):
+                procs.append(NodeProcess('heli_fault_injector', [], env=env,
+                                         log_path=tmp / f'inj_{tag}.log'))
+                procs.append(NodeProcess('heli_smc_controller',
+                                         ['--ros-args', '-p', 'law:=super_twisting'], env=env,
+                                         log_path=tmp / f'ctrl_{tag}.log'))
+                time.sleep(2.0)
+                imu = ['-p', 'imu.enable:=false'] if kind == 'graph-noimu' else []
+                procs.append(NodeProcess('heli_sim_node', ['--ros-args', '-p', 'mode:=realtime',
+                                                           *imu],
+                                         env=env, log_path=tmp / f'sim_{tag}.log'))
+            else:
+                roles = ('echo',) if kind.startswith('bare-1hop') else ('relay', 'ctrl')
+                for role in roles:
+                    procs.append(NodeProcess(py, [bare, role, *ex], env=env,
+                                             log_path=tmp / f'bare_{role}_{tag}.log'))
+                time.sleep(2.0)
+                anchor = ['--anchor', 'half'] if kind.endswith('-half') else []
+                procs.append(NodeProcess(py, [bare, 'timer', *ex, *anchor], env=env,
+                                         log_path=tmp / f'bare_timer_{tag}.log'))
+            if not probe.wait_for_output('probe: first sample', timeout=60.0):
+                raise RuntimeError(f'no sample: {probe.output()[-800:]} '
+                                   f'{procs[-1].output()[-1500:]}')
+            time.sleep(warmup)
+            labels = {id(p): (p.name.replace('heli_', '') if 'python' not in p.name
+                              else p.cmd[2]) for p in procs}
+            labels[id(probe)] = 'probe'
+            cpu0 = {labels[id(p)]: _cpu_s(p.pid) for p in [*procs, probe]}
+            c0 = time.monotonic()
+            cpu_probe = [_cpu_s(probe.pid)]
+            while probe.alive() and time.monotonic() - c0 < seconds + 120.0:
+                cpu_probe[0] = _cpu_s(probe.pid)  # the last reading before it exits
+                time.sleep(0.5)
+            c1 = time.monotonic()
+            cpu1 = {labels[id(p)]: _cpu_s(p.pid) for p in procs}
+            cpu1['probe'] = cpu_probe[0]
+            dead = [p.name for p in procs if not p.alive()]
+        finally:
+            for p in procs:
+                p.stop(timeout=10.0)
+            probe.stop(timeout=10.0)
+        if dead:
+            raise RuntimeError(f'died during the run: {dead}')
+        with open(out, 'rb') as f:
+            data = pickle.load(f)
+    res = analyse(data, topics, warmup, seconds)
+    span = c1 - c0
+    res['cpu_pct'] = {n: 100.0 * (cpu1[n] - cpu0[n]) / span for n in cpu1}
+    res['load'] = [load0[0], os.getloadavg()[0]]
+    logs = ' '.join(p.output() for p in procs)
+    for line in logs.splitlines():
+        if 'missed periods:' in line:
+            res['log_missed_line'] = line.strip()
+    if keep_data:
+        res['probe_data'] = str(out)
+    else:
+        out.unlink()
+    return res
+
+
+# ---------------------------------------------------------------------------------------------
+# report
+def _fmt_pct(d: dict) -> str:
+    return f'{d["p50"]:.3f} / {d["p99"]:.3f} / {d["max"]:.2f}'
+
+
+def report(results: dict, executor: str, meta: dict) -> str:
+    L = []
+    L.append(f'uptime start: {meta["uptime0"]}')
+    L.append(f'uptime end:   {meta["uptime1"]}')
+    L.append(f'nproc {os.cpu_count()}; executor of the nodes and bare scripts: {executor}; '
+             f'probe: polling (no executor), DDS timestamps; T = 5 ms')
+    kinds = list(results)
+    L.append('')
+    L.append('| figure (ms: p50 / p99 / max) | ' + ' | '.join(kinds) + ' |')
+    L.append('|---|' + '---:|' * len(kinds))
+
+    def row(name, f):
+        cells = []
+        for kd in kinds:
+            try:
+                cells.append(f(results[kd]))
+            except (KeyError, TypeError):
+                cells.append('–')
+        L.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+
+    row('window s, load avg start-end', lambda r: f'{r["window_s"]:g} s, {r["load"][0]:.2f}-{r["load"][1]:.2f}')
+    row('samples / expected', lambda r: f'{r["samples"]} / {r["expected"]}')
+    row('missed periods (node counter)', lambda r: f'{r["sim_missed_periods"]}')
+    row('samples caught up in a burst', lambda r: f'{r["burst_samples"]} ({100 * r["burst_samples"] / r["samples"]:.3f} %)')
+    row('of which double ticks of the anchor artefact', lambda r: f'{r["spurious_double_ticks"]}')
+    row('period jitter |publication interval - T|', lambda r: _fmt_pct(r['jitter_pub_ms']))
+    row('period jitter |arrival interval - T| (probe)', lambda r: _fmt_pct(r['jitter_arr_ms']))
+    row('tick lateness vs ideal grid', lambda r: _fmt_pct(r['tick_late_ms']))
+    row('**latency** sample published -> answer at plant reader', lambda r: _fmt_pct(r['latency_ms']))
+    row('answers later than T (5 ms)', lambda r: f'{r["latency_gt_T"]} ({100 * r["latency_gt_T_share"]:.3f} %)')
+    row('answers after the next sample was published', lambda r: f'{r["after_next_sample"]} ({100 * r["after_next_sample_share"]:.3f} %)')
+    row('answers missing', lambda r: f'{r["answers_missing"]}')
+    row('answer published (last node) - sample published', lambda r: _fmt_pct(r['latency_answer_pub_ms']))
+    for h in ('sim->inj pub measured', 'inj->ctrl pub cmd', 'ctrl->inj pub voltages',
+              'inj->plant reader (probe)'):
+        row(f'hop: {h}', lambda r, h=h: _fmt_pct(r['hops_ms'][h]))
+    row('steps not using the answer to the sample before (exact, ground truth)',
+        lambda r: f'{r["applied"]["late"]} / {r["applied"]["n"]} '
+                  f'({100 * r["applied"]["late_share"]:.3f} %; {r["applied"]["ambiguous"]} ambiguous)')
+    row('age of the command applied, periods (1 = on time)',
+        lambda r: f'{r["applied"]["lag_periods"]["p50"]:.0f} / {r["applied"]["lag_periods"]["p99"]:.0f} / '
+                  f'{r["applied"]["lag_periods"]["max"]:.0f}')
+    row('CPU % of one core per process', lambda r: ', '.join(
+        f'{n} {v:.0f}'
+        for n, v in r['cpu_pct'].items() if v == v))
+    L.append('')
+    for gk in [kd for kd in results if kd.startswith('graph')]:
+        g = results[gk]
+        for base in ('bare-1hop', 'bare-4hop'):
+            if base in results:
+                b = results[base]
+                L.append(f'ratio {gk} / {base}: latency p50 '
+                         f'{g["latency_ms"]["p50"] / b["latency_ms"]["p50"]:.2f}x, '
+                         f'p99 {g["latency_ms"]["p99"] / b["latency_ms"]["p99"]:.2f}x; '
+                         f'period jitter p99 {g["jitter_pub_ms"]["p99"] / b["jitter_pub_ms"]["p99"]:.2f}x')
+        ok1 = g['latency_gt_T_share'] < 0.001
+        ok2 = g['latency_ms']['p99'] < 3.0
+        L.append(f'{gk}: goal < 0.1 % of answers later than 5 ms: {"met" if ok1 else "NOT met"} '
+                 f'({100 * g["latency_gt_T_share"]:.3f} %); goal p99 latency < 3 ms: '
+                 f'{"met" if ok2 else "NOT met"} ({g["latency_ms"]["p99"]:.2f} ms)')
+    for kd, r in results.items():
+        if 'log_missed_line' in r:
+            L.append(f'{kd} log: {r["log_missed_line"]}')
+        if r.get('stamp_gaps') or r.get('answers_off_grid'):
+            L.append(f'{kd}: stamp gaps {r["stamp_gaps"]}, answers off the 5 ms grid '
+                     f'(controller watchdog) {r["answers_off_grid"]}')
+    return '\n'.join(L)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--seconds', type=float, default=600.0, help='graph measurement window, s')
+    ap.add_argument('--baseline-seconds', type=float, default=60.0, help='each bare baseline, s')
+    ap.add_argument('--warmup', type=float, default=5.0, help='s after the first sample not counted')
+    ap.add_argument('--executor', choices=('single', 'events'), default='single')
+    ap.add_argument('--variants', default='bare-1hop,bare-1hop-half,bare-4hop,graph')
+    ap.add_argument('--out', default=str(HERE / 'out' / 'realtime.txt'))
+    ap.add_argument('--json', default=None)
+    ap.add_argument('--keep', default=None, help='keep the logs in this folder')
+    ap.add_argument('--probe', default=None, help=argparse.SUPPRESS)
+    ap.add_argument('--probe-topics', default=None, help=argparse.SUPPRESS)
+    ap.add_argument('--probe-seconds', type=float, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.probe:
+        sys.exit(probe_main(args.probe, json.loads(args.probe_topics), args.probe_seconds, 60.0))
+    meta = {'uptime0': subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}
+    results = {}
+    with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
+        tmp = Path(args.keep or d)
+        tmp.mkdir(parents=True, exist_ok=True)
+        for kind in args.variants.split(','):
+            secs = args.seconds if kind.startswith('graph') else args.baseline_seconds
+            print(f'  {kind}: {secs:g} s (+{args.warmup:g} s warm-up) ...', flush=True)
+            results[kind] = run_phase(kind, secs, args.warmup, args.executor, tmp,
+                                      keep_data=bool(args.keep))
+    meta['uptime1'] = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
+    text = report(results, args.executor, meta)
+    print(text, flush=True)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + '\n')
+    if args.json:
+        Path(args.json).write_text(json.dumps({'meta': meta, 'executor': args.executor,
+                                               'results': results}, indent=1))
+
+
+if __name__ == '__main__':
+    main()
