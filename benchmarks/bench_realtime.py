@@ -40,7 +40,8 @@ Figures over the measurement window (``--seconds`` after ``--warmup`` s of the f
 
 Usage:  source ./env.sh && python benchmarks/bench_realtime.py [--seconds 600]
         [--baseline-seconds 60] [--executor single|events]
-        [--variants bare-1hop,bare-1hop-half,bare-4hop,graph[,graph-noimu]]
+        [--variants bare-1hop,bare-1hop-half,bare-4hop,graph,bare-1hop:after,bare-4hop:after]
+        [--profile DIR]   (a variant named KIND:TAG is KIND run again, e.g. after the graph)
         [--out benchmarks/out/realtime.txt] [--json FILE] [--keep DIR]
 """
 from __future__ import annotations
@@ -338,8 +339,25 @@ def _cpu_s(pid: int) -> float:
         return float('nan')
 
 
+def _machine_busy_s() -> float:
+    """CPU seconds all cores spent busy since boot (/proc/stat: all but idle and iowait)."""
+    f = [int(x) for x in Path('/proc/stat').read_text().splitlines()[0].split()[1:]]
+    return (sum(f[:8]) - f[3] - f[4]) / CLK_TCK
+
+
+def _start_profiles(procs: list, labels: dict, seconds: float, outdir: Path) -> list:
+    """py-spy (raw collapsed stacks, --nonblocking) on every node process for ``seconds``."""
+    spy = os.environ.get('PY_SPY', 'py-spy')
+    outdir.mkdir(parents=True, exist_ok=True)
+    return [subprocess.Popen([spy, 'record', '--nonblocking', '--format', 'raw', '-r', '200',
+                              '-d', str(int(seconds)), '-p', str(p.pid),
+                              '-o', str(outdir / f'{labels[id(p)]}.txt')],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            for p in procs]
+
+
 def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path,
-              keep_data: bool = False) -> dict:
+              keep_data: bool = False, profile: Path | None = None) -> dict:
     topics = {'graph': GRAPH_TOPICS, 'graph-noimu': GRAPH_TOPICS, 'bare-4hop': BARE4_TOPICS,
               'bare-1hop': BARE1_TOPICS, 'bare-1hop-half': BARE1_TOPICS}[kind]
     load0 = os.getloadavg()
@@ -386,11 +404,20 @@ def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path
             labels[id(probe)] = 'probe'
             cpu0 = {labels[id(p)]: _cpu_s(p.pid) for p in [*procs, probe]}
             c0 = time.monotonic()
+            busy0 = _machine_busy_s()
+            loads = [os.getloadavg()[0]]
+            spies = (_start_profiles(procs, labels, min(seconds, 30.0), profile / kind)
+                     if profile else [])
             cpu_probe = [_cpu_s(probe.pid)]
             while probe.alive() and time.monotonic() - c0 < seconds + 120.0:
                 cpu_probe[0] = _cpu_s(probe.pid)  # the last reading before it exits
+                if time.monotonic() - c0 > 10.0 * len(loads):
+                    loads.append(os.getloadavg()[0])
                 time.sleep(0.5)
             c1 = time.monotonic()
+            busy1 = _machine_busy_s()
+            for sp in spies:
+                sp.wait(timeout=60.0)
             cpu1 = {labels[id(p)]: _cpu_s(p.pid) for p in procs}
             cpu1['probe'] = cpu_probe[0]
             dead = [p.name for p in procs if not p.alive()]
@@ -406,6 +433,11 @@ def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path
     span = c1 - c0
     res['cpu_pct'] = {n: 100.0 * (cpu1[n] - cpu0[n]) / span for n in cpu1}
     res['load'] = [load0[0], os.getloadavg()[0]]
+    res['load_samples'] = loads  # 1-min load average every 10 s of the window
+    machine = 100.0 * (busy1 - busy0) / span  # % of one core, all cores
+    ours = sum(res['cpu_pct'].values())
+    res['machine_cpu_pct'] = machine
+    res['others_cpu_pct'] = machine - ours  # everything not of this phase (other engineers)
     logs = ' '.join(p.output() for p in procs)
     for line in logs.splitlines():
         if 'missed periods:' in line:
@@ -444,6 +476,9 @@ def report(results: dict, executor: str, meta: dict) -> str:
         L.append(f'| {name} | ' + ' | '.join(cells) + ' |')
 
     row('window s, load avg start-end', lambda r: f'{r["window_s"]:g} s, {r["load"][0]:.2f}-{r["load"][1]:.2f}')
+    row('load avg over the window min / mean / max', lambda r: f'{min(r["load_samples"]):.2f} / '
+        f'{sum(r["load_samples"]) / len(r["load_samples"]):.2f} / {max(r["load_samples"]):.2f}')
+    row('CPU of others on the machine, % of one core (of 200)', lambda r: f'{r["others_cpu_pct"]:.0f}')
     row('samples / expected', lambda r: f'{r["samples"]} / {r["expected"]}')
     row('missed periods (node counter)', lambda r: f'{r["sim_missed_periods"]}')
     row('samples caught up in a burst', lambda r: f'{r["burst_samples"]} ({100 * r["burst_samples"] / r["samples"]:.3f} %)')
@@ -471,13 +506,12 @@ def report(results: dict, executor: str, meta: dict) -> str:
     L.append('')
     for gk in [kd for kd in results if kd.startswith('graph')]:
         g = results[gk]
-        for base in ('bare-1hop', 'bare-4hop'):
-            if base in results:
-                b = results[base]
-                L.append(f'ratio {gk} / {base}: latency p50 '
-                         f'{g["latency_ms"]["p50"] / b["latency_ms"]["p50"]:.2f}x, '
-                         f'p99 {g["latency_ms"]["p99"] / b["latency_ms"]["p99"]:.2f}x; '
-                         f'period jitter p99 {g["jitter_pub_ms"]["p99"] / b["jitter_pub_ms"]["p99"]:.2f}x')
+        for base in [kd for kd in results if kd.split(':')[0] in ('bare-1hop', 'bare-4hop')]:
+            b = results[base]
+            L.append(f'ratio {gk} / {base}: latency p50 '
+                     f'{g["latency_ms"]["p50"] / b["latency_ms"]["p50"]:.2f}x, '
+                     f'p99 {g["latency_ms"]["p99"] / b["latency_ms"]["p99"]:.2f}x; '
+                     f'period jitter p99 {g["jitter_pub_ms"]["p99"] / b["jitter_pub_ms"]["p99"]:.2f}x')
         ok1 = g['latency_gt_T_share'] < 0.001
         ok2 = g['latency_ms']['p99'] < 3.0
         L.append(f'{gk}: goal < 0.1 % of answers later than 5 ms: {"met" if ok1 else "NOT met"} '
@@ -498,10 +532,13 @@ def main() -> None:
     ap.add_argument('--baseline-seconds', type=float, default=60.0, help='each bare baseline, s')
     ap.add_argument('--warmup', type=float, default=5.0, help='s after the first sample not counted')
     ap.add_argument('--executor', choices=('single', 'events'), default='single')
-    ap.add_argument('--variants', default='bare-1hop,bare-1hop-half,bare-4hop,graph')
+    ap.add_argument('--variants', default='bare-1hop,bare-1hop-half,bare-4hop,graph,'
+                    'bare-1hop:after,bare-4hop:after')
     ap.add_argument('--out', default=str(HERE / 'out' / 'realtime.txt'))
     ap.add_argument('--json', default=None)
-    ap.add_argument('--keep', default=None, help='keep the logs in this folder')
+    ap.add_argument('--keep', default=None, help='keep the logs (and probe data) in this folder')
+    ap.add_argument('--profile', default=None, help='also py-spy every node for the first 30 s of '
+                    'each window into this folder (PY_SPY= its path; perturbs the figures)')
     ap.add_argument('--probe', default=None, help=argparse.SUPPRESS)
     ap.add_argument('--probe-topics', default=None, help=argparse.SUPPRESS)
     ap.add_argument('--probe-seconds', type=float, default=None, help=argparse.SUPPRESS)
@@ -513,11 +550,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
         tmp = Path(args.keep or d)
         tmp.mkdir(parents=True, exist_ok=True)
-        for kind in args.variants.split(','):
+        for name in args.variants.split(','):
+            kind = name.split(':')[0]  # 'bare-1hop:after' = a second run of bare-1hop
             secs = args.seconds if kind.startswith('graph') else args.baseline_seconds
-            print(f'  {kind}: {secs:g} s (+{args.warmup:g} s warm-up) ...', flush=True)
-            results[kind] = run_phase(kind, secs, args.warmup, args.executor, tmp,
-                                      keep_data=bool(args.keep))
+            print(f'  {name}: {secs:g} s (+{args.warmup:g} s warm-up) ...', flush=True)
+            results[name] = run_phase(kind, secs, args.warmup, args.executor, tmp,
+                                      keep_data=bool(args.keep),
+                                      profile=Path(args.profile) if args.profile else None)
     meta['uptime1'] = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
     text = report(results, args.executor, meta)
     print(text, flush=True)
