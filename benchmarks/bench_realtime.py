@@ -10,6 +10,8 @@ Phases (one after the other, each on a leased ROS domain of its own, same run):
                   (super_twisting, step [1, 2] rad); nodes and bare scripts use --executor
                   (HELI_EXECUTOR for the nodes)
   graph-noimu     the same with the sim's imu.enable:=false (no /heli/imu_raw, /heli/imu)
+  graph-wd25      the same with the controller's watchdog timer at 25 ms instead of 5 ms
+                  (control.period:=0.025, stale.periods:=2: the same 50 ms before motors off)
 
 Each phase runs a **probe in a process of its own** that does not spin an executor: every 20 ms
 it takes whatever its deep-history (1000) raw subscriptions hold, with the DDS sample info.
@@ -59,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_common.procs import NodeProcess
+from heli_common.procs import NodeProcess, find_executable
 from heli_common.rosenv import lease_domain, ros_environment
 
 HERE = Path(__file__).resolve().parent
@@ -357,51 +359,56 @@ def _start_profiles(procs: list, labels: dict, seconds: float, outdir: Path) -> 
 
 
 def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path,
-              keep_data: bool = False, profile: Path | None = None) -> dict:
-    topics = {'graph': GRAPH_TOPICS, 'graph-noimu': GRAPH_TOPICS, 'bare-4hop': BARE4_TOPICS,
-              'bare-1hop': BARE1_TOPICS, 'bare-1hop-half': BARE1_TOPICS}[kind]
+              keep_data: bool = False, profile: Path | None = None, rt_prio: int = 0) -> dict:
+    topics = {'graph': GRAPH_TOPICS, 'graph-noimu': GRAPH_TOPICS, 'graph-wd25': GRAPH_TOPICS,
+              'bare-4hop': BARE4_TOPICS, 'bare-1hop': BARE1_TOPICS,
+              'bare-1hop-half': BARE1_TOPICS}[kind]
     load0 = os.getloadavg()
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp / 'ros')
         env['HELI_EXECUTOR'] = executor
         tag = f'{kind}_{executor}_{time.time_ns()}'
         out = tmp / f'probe_{tag}.pkl'
-        probe = NodeProcess(sys.executable, [__file__, '--probe', str(out), '--probe-topics',
-                                             json.dumps(topics), '--probe-seconds',
-                                             str(warmup + seconds + 1.5)],
-                            env=env, log_path=tmp / f'probe_{tag}.log')
+        labels: dict[int, str] = {}
+
+        def start(label: str, exe: str, args: list[str]) -> NodeProcess:
+            if rt_prio:  # SCHED_FIFO: chrt execs the program, so the pid is the program's
+                args, exe = ['-f', str(rt_prio), exe if os.sep in exe else find_executable(exe),
+                             *args], 'chrt'
+            p = NodeProcess(exe, args, env=env, log_path=tmp / f'{label}_{tag}.log')
+            labels[id(p)] = label
+            return p
+
+        probe = start('probe', sys.executable, [__file__, '--probe', str(out), '--probe-topics',
+                                                json.dumps(topics), '--probe-seconds',
+                                                str(warmup + seconds + 1.5)])
         procs: list[NodeProcess] = []
         py, bare = sys.executable, str(HERE / 'bare_realtime.py')
         ex = ['--executor', executor]
         try:
             time.sleep(1.0)  # the probe subscribes first
             if kind.startswith('graph'):
-                procs.append(NodeProcess('heli_fault_injector', [], env=env,
-                                         log_path=tmp / f'inj_{tag}.log'))
-                procs.append(NodeProcess('heli_smc_controller',
-                                         ['--ros-args', '-p', 'law:=super_twisting'], env=env,
-                                         log_path=tmp / f'ctrl_{tag}.log'))
+                procs.append(start('fault_injector', 'heli_fault_injector', []))
+                # graph-wd25: the controller's watchdog at 40 Hz instead of 200 Hz, same 50 ms gap
+                wd = (['-p', 'control.period:=0.025', '-p', 'stale.periods:=2']
+                      if kind == 'graph-wd25' else [])
+                procs.append(start('smc_controller', 'heli_smc_controller',
+                                   ['--ros-args', '-p', 'law:=super_twisting', *wd]))
                 time.sleep(2.0)
                 imu = ['-p', 'imu.enable:=false'] if kind == 'graph-noimu' else []
-                procs.append(NodeProcess('heli_sim_node', ['--ros-args', '-p', 'mode:=realtime',
-                                                           *imu],
-                                         env=env, log_path=tmp / f'sim_{tag}.log'))
+                procs.append(start('sim_node', 'heli_sim_node',
+                                   ['--ros-args', '-p', 'mode:=realtime', *imu]))
             else:
                 roles = ('echo',) if kind.startswith('bare-1hop') else ('relay', 'ctrl')
                 for role in roles:
-                    procs.append(NodeProcess(py, [bare, role, *ex], env=env,
-                                             log_path=tmp / f'bare_{role}_{tag}.log'))
+                    procs.append(start(role, py, [bare, role, *ex]))
                 time.sleep(2.0)
                 anchor = ['--anchor', 'half'] if kind.endswith('-half') else []
-                procs.append(NodeProcess(py, [bare, 'timer', *ex, *anchor], env=env,
-                                         log_path=tmp / f'bare_timer_{tag}.log'))
+                procs.append(start('timer', py, [bare, 'timer', *ex, *anchor]))
             if not probe.wait_for_output('probe: first sample', timeout=60.0):
                 raise RuntimeError(f'no sample: {probe.output()[-800:]} '
                                    f'{procs[-1].output()[-1500:]}')
             time.sleep(warmup)
-            labels = {id(p): (p.name.replace('heli_', '') if 'python' not in p.name
-                              else p.cmd[2]) for p in procs}
-            labels[id(probe)] = 'probe'
             cpu0 = {labels[id(p)]: _cpu_s(p.pid) for p in [*procs, probe]}
             c0 = time.monotonic()
             busy0 = _machine_busy_s()
@@ -457,10 +464,14 @@ def _fmt_pct(d: dict) -> str:
 
 def report(results: dict, executor: str, meta: dict) -> str:
     L = []
+    cpu = next((ln.split(':', 1)[1].strip() for ln in Path('/proc/cpuinfo').read_text().splitlines()
+                if ln.startswith('model name')), '?')
+    L.append(f'date: {meta.get("date", "?")}; cpu: {cpu}')
     L.append(f'uptime start: {meta["uptime0"]}')
     L.append(f'uptime end:   {meta["uptime1"]}')
     L.append(f'nproc {os.cpu_count()}; executor of the nodes and bare scripts: {executor}; '
-             f'probe: polling (no executor), DDS timestamps; T = 5 ms')
+             f'probe: polling (no executor), DDS timestamps; T = 5 ms; scheduling: '
+             f'{"SCHED_FIFO " + str(meta["chrt"]) if meta.get("chrt") else "normal (CFS)"}')
     kinds = list(results)
     L.append('')
     L.append('| figure (ms: p50 / p99 / max) | ' + ' | '.join(kinds) + ' |')
@@ -537,6 +548,9 @@ def main() -> None:
     ap.add_argument('--out', default=str(HERE / 'out' / 'realtime.txt'))
     ap.add_argument('--json', default=None)
     ap.add_argument('--keep', default=None, help='keep the logs (and probe data) in this folder')
+    ap.add_argument('--chrt', type=int, default=0, metavar='PRIO',
+                    help='run every process of a phase (nodes, bare scripts, probe) SCHED_FIFO at '
+                         'PRIO (chrt -f; the kernel keeps 5 %% for the rest); 0 = normal')
     ap.add_argument('--profile', default=None, help='also py-spy every node for the first 30 s of '
                     'each window into this folder (PY_SPY= its path; perturbs the figures)')
     ap.add_argument('--probe', default=None, help=argparse.SUPPRESS)
@@ -545,7 +559,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.probe:
         sys.exit(probe_main(args.probe, json.loads(args.probe_topics), args.probe_seconds, 60.0))
-    meta = {'uptime0': subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}
+    meta = {'date': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
+            'uptime0': subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}
     results = {}
     with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
         tmp = Path(args.keep or d)
@@ -556,7 +571,9 @@ def main() -> None:
             print(f'  {name}: {secs:g} s (+{args.warmup:g} s warm-up) ...', flush=True)
             results[name] = run_phase(kind, secs, args.warmup, args.executor, tmp,
                                       keep_data=bool(args.keep),
-                                      profile=Path(args.profile) if args.profile else None)
+                                      profile=Path(args.profile) if args.profile else None,
+                                      rt_prio=args.chrt)
+    meta['chrt'] = args.chrt
     meta['uptime1'] = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
     text = report(results, args.executor, meta)
     print(text, flush=True)

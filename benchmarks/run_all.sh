@@ -8,7 +8,8 @@ here=$(cd "$(dirname "$0")" && pwd)
 out="$here/out"
 mkdir -p "$out"
 quick=${BENCH_QUICK:-0}
-if [ "$quick" = 1 ]; then reps=1; steps=500; mc_runs=100; else reps=3; steps=2000; mc_runs=1000; fi
+if [ "$quick" = 1 ]; then reps=1; steps=500; mc_runs=100; rt_s=60; rt_base=20; rt_events=30
+else reps=3; steps=2000; mc_runs=1000; rt_s=600; rt_base=60; rt_events=120; fi
 
 machine() {
     echo "date: $(date -u +%FT%TZ)"
@@ -26,6 +27,19 @@ machine() {
 { machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps" \
     --variants bare-events,graph,graph-rec --executor events; } 2>&1 \
     | tee "$out/lockstep-events.txt"
+# realtime at 200 Hz: bare baselines before and after the graph, same run; then HELI_EXECUTOR=events
+# (the script writes its table, with date, CPU and uptime at start and end, to --out itself)
+python "$here/bench_realtime.py" --seconds "$rt_s" --baseline-seconds "$rt_base" \
+    --executor single --out "$out/realtime.txt"
+python "$here/bench_realtime.py" --seconds "$rt_events" --baseline-seconds "$rt_base" \
+    --executor events --out "$out/realtime-events.txt"
+# the same with every process SCHED_FIFO (needs CAP_SYS_NICE; skipped without)
+if chrt -f 10 true 2>/dev/null; then
+  for ex in single events; do
+    python "$here/bench_realtime.py" --seconds "$rt_events" --baseline-seconds "$rt_base" \
+        --executor "$ex" --chrt 10 --out "$out/realtime-fifo$([ "$ex" = events ] && echo -events).txt"
+  done
+fi
 # the whole command of the 50 s paper case
 { machine; tmp=$(mktemp -d)
   /usr/bin/time -f 'wall %e s, user %U s, sys %S s, maxrss %M kB' \
