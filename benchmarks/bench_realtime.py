@@ -43,7 +43,7 @@ Figures over the measurement window (``--seconds`` after ``--warmup`` s of the f
 Usage:  source ./env.sh && python benchmarks/bench_realtime.py [--seconds 600]
         [--baseline-seconds 60] [--executor single|events]
         [--variants bare-1hop,bare-1hop-half,bare-4hop,graph,bare-1hop:after,bare-4hop:after]
-        [--profile DIR]   (a variant named KIND:TAG is KIND run again, e.g. after the graph)
+        [--chrt PRIO] [--profile DIR]   (a variant KIND:TAG is KIND run again, e.g. after the graph)
         [--out benchmarks/out/realtime.txt] [--json FILE] [--keep DIR]
 """
 from __future__ import annotations
