@@ -126,6 +126,10 @@ def _finite_list(value: Any, n: int) -> bool:
             and all(isinstance(v, (int, float)) and math.isfinite(v) for v in value))
 
 
+#: a lockstep timeout that fires later than this after it was due means the process was stalled
+_STALL_S = 0.1
+
+
 class SimNode(Node):
     """The plant node; see the module docstring and heli_sim_node/README.md."""
 
@@ -190,6 +194,7 @@ class SimNode(Node):
         if not self._paused:
             self._open_loop()
         if self._lockstep:
+            self._armed_at = time.monotonic()   # when the lockstep timeout was last (re)started
             self._timer = self.create_timer(v['lockstep.timeout'], self._on_lockstep_timeout,
                                             clock=self._steady)
         else:
@@ -266,7 +271,7 @@ class SimNode(Node):
                 self._last_cmd_wall = time.monotonic()
                 if self._lockstep:
                     self._open_loop()  # sample k opens the loop again
-                    self._timer.reset()
+                    self._reset_lockstep_timer()
                 else:
                     self._t0_ns = None  # re-anchor plant time to the wall clock at the next tick
         self.get_logger().info('parameters set: ' + ', '.join(f'{k} = {val}' for k, val in own.items()))
@@ -302,7 +307,7 @@ class SimNode(Node):
             self._consecutive_timeouts = 0
             self._step_once()
             if not self._stopped:
-                self._timer.reset()
+                self._reset_lockstep_timer()
         else:
             self._accept_command(u)
 
@@ -363,7 +368,10 @@ class SimNode(Node):
             return
         now = time.monotonic_ns()
         if self._t0_ns is None:
-            self._t0_ns = now - self.plant.period_ns
+            # half a period of slack: a tick slightly later than the first one would otherwise
+            # step twice and the next one not at all (a missed period that was not;
+            # benchmarks/results.md section 2)
+            self._t0_ns = now - self.plant.period_ns - self.plant.period_ns // 2
             self._last_cmd_wall = time.monotonic()
         due = (now - self._t0_ns) // self.plant.period_ns
         n = min(due - self.plant.k, _MAX_CATCH_UP)
@@ -381,8 +389,23 @@ class SimNode(Node):
             if self._stopped:
                 break
 
+    def _reset_lockstep_timer(self) -> None:
+        self._timer.reset()
+        self._armed_at = time.monotonic()
+
     def _on_lockstep_timeout(self) -> None:
         if self._stopped or self._paused:
+            return
+        now = time.monotonic()
+        late = now - self._armed_at - float(self._values['lockstep.timeout'])
+        self._armed_at = now
+        if late > _STALL_S and self._loop_closed:
+            # the timer fired well after it was due: this process was not running (a loaded
+            # machine, a blocked disk write), so the answer may be queued behind this event. A
+            # lost answer would fire the timer on time next period; stepping now would not be
+            # deterministic.
+            self.get_logger().info(f'lockstep: timeout fired {late:.2f} s late (process stalled); '
+                                   'waiting another period', throttle_duration_sec=5.0)
             return
         if not self._loop_closed:
             if self._wait_timer is not None:
