@@ -397,16 +397,21 @@ class SimNode(Node):
         if self._stopped or self._paused:
             return
         now = time.monotonic()
-        late = now - self._armed_at - float(self._values['lockstep.timeout'])
-        self._armed_at = now
-        if late > _STALL_S and self._loop_closed:
+        elapsed = now - self._armed_at
+        timeout = float(self._values['lockstep.timeout'])
+        if elapsed < 0.9 * timeout:
+            return  # a period that expired during a stall, dispatched late: not a silence
+        if elapsed - timeout > _STALL_S and self._loop_closed:
             # the timer fired well after it was due: this process was not running (a loaded
             # machine, a blocked disk write), so the answer may be queued behind this event. A
-            # lost answer would fire the timer on time next period; stepping now would not be
+            # lost answer fires the timer on time a period from now; stepping now would not be
             # deterministic.
-            self.get_logger().info(f'lockstep: timeout fired {late:.2f} s late (process stalled); '
-                                   'waiting another period', throttle_duration_sec=5.0)
+            self._reset_lockstep_timer()
+            self.get_logger().info(f'lockstep: timeout fired {elapsed - timeout:.2f} s late '
+                                   '(process stalled); waiting another period',
+                                   throttle_duration_sec=5.0)
             return
+        self._armed_at = now
         if not self._loop_closed:
             if self._wait_timer is not None:
                 return  # still waiting for subscribers
