@@ -137,12 +137,16 @@ def criterion(t: np.ndarray, e: np.ndarray, *, bound: float, window_start: float
     end = t[-1] if window_end <= 0 else window_end
     w = (t >= window_start) & (t <= end + 1e-12)
     ae = np.abs(e)
-    if np.any(w):
-        mx = np.max(ae[w], axis=0)
-    else:
+    idx = np.flatnonzero(w)
+    if not idx.size:
         mx = np.full(e.shape[1:], np.nan)
-    finite = np.all(np.isfinite(e), axis=(0, 2))
-    diverged = ~finite | np.any(np.nan_to_num(ae, nan=np.inf) > divergence, axis=(0, 2))
+    elif idx[-1] - idx[0] + 1 == idx.size:  # the window is a range of samples: no copy
+        mx = np.max(ae[idx[0]:idx[-1] + 1], axis=0)
+    else:
+        mx = np.max(ae[w], axis=0)
+    # one pass: the largest |e| of a run is NaN if any sample is NaN, inf if any is inf
+    peak = np.max(ae, axis=(0, 2))
+    diverged = ~np.isfinite(peak) | (peak > divergence)
     within = ~diverged & np.all(mx < bound, axis=-1)
     return {'within': within, 'diverged': diverged, 'max_window': mx}
 
@@ -171,6 +175,28 @@ def run_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray) -> dict[str, np.nda
             tv[i, j] = metrics.total_variation(u[i, j])
     out['total_variation'] = tv
     return out
+
+
+#: Runs scored at a time by :func:`_group_scores`: its (n, runs, 2) temporaries stay ~20 MB for
+#: 50 s runs, so they are reused from the heap instead of fresh (kernel-zeroed) pages each time.
+SCORE_CHUNK = 128
+
+
+def _group_scores(res, rows: slice, crit: Mapping[str, float]):
+    """:func:`criterion` on the true and the measured error, and :func:`run_metrics`, of the runs
+    ``rows`` of a batch result, :data:`SCORE_CHUNK` runs at a time (each run's figures depend on
+    its own series only, so the result is the same as all at once).
+
+    Returns:
+        ``(criterion on r − θ, criterion on r − y, run_metrics)``, arrays concatenated over runs.
+    """
+    parts = []
+    for lo in range(rows.start, rows.stop, SCORE_CHUNK):
+        cut = slice(lo, min(lo + SCORE_CHUNK, rows.stop))
+        e = res.r[:, None, :] - res.theta[:, cut]
+        parts.append((criterion(res.t, e, **crit), criterion(res.t, res.r[:, None, :] - res.y[:, cut], **crit),
+                      run_metrics(res.t, e, res.u[:, cut])))
+    return tuple({k: np.concatenate([p[i][k] for p in parts]) for k in parts[0][i]} for i in range(3))
 
 
 def _summary(a: np.ndarray) -> dict[str, float]:
@@ -246,13 +272,8 @@ def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress |
                                  counts_per_rev=setup.counts, groups=groups, size=n * len(pack))
             t_sim = time.perf_counter() - t0
             for g in groups:
-                th, y, u = res.theta[:, g.rows], res.y[:, g.rows], res.u[:, g.rows]
-                e = res.r[:, None, :] - th
-                em = res.r[:, None, :] - y
-                c = criterion(res.t, e, **crit)
-                cm = criterion(res.t, em, **crit)
+                c, cm, m = _group_scores(res, g.rows, crit)
                 diverged = c['diverged'] | res.diverged[g.rows]
-                m = run_metrics(res.t, e, u)
                 sat = res.saturated[g.rows] / res.t.size
                 cell = {'runs': n, 'within_truth': float(np.mean(c['within'] & ~diverged)),
                         'within_measured': float(np.mean(cm['within'] & ~diverged)),

@@ -139,3 +139,40 @@ def test_cli_refuses_bad_settings(tmp_path):
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
         assert msg in proc.stderr, (args, proc.stderr)
+
+
+def test_criterion_equals_its_definition_with_nan_and_inf():
+    """The one-pass form of criterion() against the flags written out (NaN, inf, windows)."""
+    rng = np.random.default_rng(2)
+    t = np.arange(400) * 0.005
+    e = rng.normal(0.0, 0.05, size=(400, 30, 2))
+    e[50, 3, 0] = np.nan
+    e[399, 4, 1] = np.inf
+    e[10, 5, 0] = -7.0  # beyond the divergence bound
+    e[300:, 6, 1] = 0.2  # out of the bound in the window only
+    for ws, we in ((1.0, 0.0), (0.0, 1.5), (5.0, 0.0)):
+        got = criterion(t, e, bound=0.1, window_start=ws, window_end=we, divergence=6.2832)
+        end = t[-1] if we <= 0 else we
+        w = (t >= ws) & (t <= end + 1e-12)
+        ae = np.abs(e)
+        mx = np.max(ae[w], axis=0) if w.any() else np.full((30, 2), np.nan)
+        div = ~np.all(np.isfinite(e), axis=(0, 2)) | np.any(np.nan_to_num(ae, nan=np.inf) > 6.2832, axis=(0, 2))
+        np.testing.assert_array_equal(got['max_window'], mx)
+        np.testing.assert_array_equal(got['diverged'], div)
+        np.testing.assert_array_equal(got['within'], ~div & np.all(mx < 0.1, axis=-1))
+    assert got['diverged'][[3, 4, 5]].all() and not got['diverged'][6]
+
+
+def test_scoring_in_chunks_equals_scoring_at_once(setup, monkeypatch):
+    """run_montecarlo scores a batch SCORE_CHUNK runs at a time: the same figures as all at once."""
+    from heli_robustness import study
+    cfg = load_config()
+    cfg.update({'study.runs': 5, 'study.duration': 0.5, 'study.laws': ['reaching_law'],
+                'study.faults': ['none', 'sensor_additive'], 'criterion.window_start': 0.25})
+    whole = run_montecarlo(setup, cfg)
+    monkeypatch.setattr(study, 'SCORE_CHUNK', 2)
+    chunked = run_montecarlo(setup, cfg)
+    assert chunked['cells'] == whole['cells']
+    for f in cfg['study.faults']:
+        for k, v in whole['runs']['reaching_law'][f].items():
+            np.testing.assert_array_equal(chunked['runs']['reaching_law'][f][k], v, err_msg=k)
