@@ -166,6 +166,7 @@ class ModelTerms:
         self.scalar = all(isinstance(getattr(p, f.name), (int, float)) for f in fields(p))
         lim = np.stack(np.broadcast_arrays(np.asarray(p.v_max_p, dtype=float),
                                            np.asarray(p.v_max_y, dtype=float)), axis=-1)
+        lim = np.asfortranarray(lim)  # batched: axis-major like the batched commands
         self.v_hi, self.v_lo = lim, -lim           # saturation bounds, shape (..., 2)
 
 
@@ -324,9 +325,11 @@ class BatchRK4:
     """:func:`rk4_step` for a batch held as rows ``X = [θ; ψ; θ̇; ψ̇]``, shape (4, B), in place.
 
     The same scheme and the same :func:`_accel` (eqs 9–14), so ``X`` ends bit for bit where
-    ``rk4_step`` takes ``X.T``; what it saves is allocation: the four stage slopes and the stage
-    state live in buffers allocated once, and each RK4 combination is one operation on all four
-    rows instead of four (the batched closed loop's plant step: :mod:`heli_robustness.batch`).
+    ``rk4_step`` takes ``X.T``; what it saves is allocation and copies. Each stage ``i`` has a
+    buffer of rows ``[θ, ψ, θ̇, ψ̇, θ̈, ψ̈]``, allocated once: the stage state is rows 0–3, its
+    slope ``k_i = [θ̇, ψ̇, θ̈, ψ̈]`` rows 2–5 (the velocities serve both, not copied), and each
+    RK4 combination is one operation on four rows (the batched closed loop's plant step,
+    :mod:`heli_robustness.batch`).
 
     Args:
         size: B, runs of the batch.
@@ -334,9 +337,10 @@ class BatchRK4:
 
     def __init__(self, size: int) -> None:
         self.size = int(size)
-        self._k = [np.empty((4, self.size)) for _ in range(4)]
-        self._s = np.empty((4, self.size))
-        self._t = np.empty((4, self.size))
+        self._stage = [np.empty((6, self.size)) for _ in range(4)]
+        self._sin, self._cos = np.empty(self.size), np.empty(self.size)
+        self._sum = np.empty((4, self.size))
+        self._tmp = np.empty((4, self.size))
 
     def step(self, p: HeliParams, X: np.ndarray, u, dt: float, substeps: int = 1, w=None) -> None:
         """Advance ``X`` (shape (4, B), C-contiguous, changed in place) by ``dt`` seconds.
@@ -349,28 +353,25 @@ class BatchRK4:
         t_th, t_ps = _torques(k, u, w)
         h = dt / substeps
         h2, h6 = 0.5 * h, h / 6.0
-        k1, k2, k3, k4 = self._k
-        s, tmp = self._s, self._t
-        mul, add = np.multiply, np.add
+        b1, b2, b3, b4 = self._stage
+        k1, k2, k3, k4 = b1[2:6], b2[2:6], b3[2:6], b4[2:6]
+        sn, cs, acc, tmp = self._sin, self._cos, self._sum, self._tmp
+        mul, add, sin, cos = np.multiply, np.add, np.sin, np.cos
         for _ in range(substeps):
-            # k_i = [θ̇_i, ψ̇_i, θ̈_i, ψ̈_i] at stage state s (s = X for the first stage)
-            k1[0:2] = X[2:4]
-            k1[2], k1[3] = _accel(k, np.sin(X[0]), np.cos(X[0]), X[2], X[3], t_th, t_ps)
-            add(X, mul(h2, k1, out=tmp), out=s)
-            k2[0:2] = s[2:4]
-            k2[2], k2[3] = _accel(k, np.sin(s[0]), np.cos(s[0]), s[2], s[3], t_th, t_ps)
-            add(X, mul(h2, k2, out=tmp), out=s)
-            k3[0:2] = s[2:4]
-            k3[2], k3[3] = _accel(k, np.sin(s[0]), np.cos(s[0]), s[2], s[3], t_th, t_ps)
-            add(X, mul(h, k3, out=tmp), out=s)
-            k4[0:2] = s[2:4]
-            k4[2], k4[3] = _accel(k, np.sin(s[0]), np.cos(s[0]), s[2], s[3], t_th, t_ps)
+            b1[2:4] = X[2:4]  # stage 1 is X itself; its slope needs the velocities beside θ̈, ψ̈
+            b1[4], b1[5] = _accel(k, sin(X[0], out=sn), cos(X[0], out=cs), X[2], X[3], t_th, t_ps)
+            add(X, mul(h2, k1, out=tmp), out=b2[0:4])
+            b2[4], b2[5] = _accel(k, sin(b2[0], out=sn), cos(b2[0], out=cs), b2[2], b2[3], t_th, t_ps)
+            add(X, mul(h2, k2, out=tmp), out=b3[0:4])
+            b3[4], b3[5] = _accel(k, sin(b3[0], out=sn), cos(b3[0], out=cs), b3[2], b3[3], t_th, t_ps)
+            add(X, mul(h, k3, out=tmp), out=b4[0:4])
+            b4[4], b4[5] = _accel(k, sin(b4[0], out=sn), cos(b4[0], out=cs), b4[2], b4[3], t_th, t_ps)
             # X += h/6 (k1 + 2 k2 + 2 k3 + k4), summed left to right as rk4_step does
-            add(k1, mul(2.0, k2, out=tmp), out=s)
-            s += mul(2.0, k3, out=tmp)
-            s += k4
-            s *= h6
-            X += s
+            add(k1, mul(2.0, k2, out=tmp), out=acc)
+            acc += mul(2.0, k3, out=tmp)
+            acc += k4
+            acc *= h6
+            X += acc
 
 
 def inverse_dynamics(p: HeliParams, x, acc):

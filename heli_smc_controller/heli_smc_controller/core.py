@@ -57,6 +57,16 @@ def _broadcast(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return np.broadcast_to(a, shape)
 
 
+def _broadcast_pairs(pairs, shape: tuple[int, ...]) -> list[np.ndarray]:
+    """``[np.broadcast_to(a, shape) for a in pairs]`` for (2,) arrays, as read-only views of one
+    stacked copy (one view built instead of one per array)."""
+    rows = np.array(pairs, dtype=float)
+    v = np.ndarray((len(pairs),) + shape, float, rows, 0,
+                   (rows.strides[0],) + (0,) * (len(shape) - 1) + (rows.strides[1],))
+    v.flags.writeable = False
+    return list(v)
+
+
 class ControlOutput(NamedTuple):
     """What one update computed; arrays of shape (..., 2) [pitch, yaw]."""
 
@@ -241,11 +251,14 @@ class ControllerCore:
         e_dot = r_dot - y_dot
         u_raw = self.law.step(dt, e, e_dot, r_ddot, y, y_dot)
         u = saturate(self.nominal, u_raw)
-        out = ControlOutput(t=t, r=_broadcast(r, shape), r_dot=_broadcast(r_dot, shape),
-                            r_ddot=_broadcast(r_ddot, shape), y=y, y_dot=y_dot, e=e,
+        refs = (r, r_dot, r_ddot, np.asarray(self._setpoint(t, r)))
+        if shape != (2,) and shape[-1:] == (2,) and all(np.shape(a) == (2,) for a in refs):
+            refs = _broadcast_pairs(refs, shape)  # a batch: the (2,) reference as (..., 2) views
+        else:
+            refs = [_broadcast(np.asarray(a), shape) for a in refs]
+        out = ControlOutput(t=t, r=refs[0], r_dot=refs[1], r_ddot=refs[2], y=y, y_dot=y_dot, e=e,
                             e_dot=e_dot, s=_broadcast(np.asarray(self.law.s), shape), u_raw=u_raw,
-                            u=u, saturated=u != u_raw, reinitialised=reinit,
-                            r_set=_broadcast(np.asarray(self._setpoint(t, r)), shape))
+                            u=u, saturated=u != u_raw, reinitialised=reinit, r_set=refs[3])
         self.last_t = t
         self.last = out
         return out
