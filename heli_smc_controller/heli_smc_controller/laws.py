@@ -271,8 +271,7 @@ class SuperTwisting(SlidingModeLaw):
         self.v_max = _pair(v_max, 'v_max', positive=True)
         self.z = np.zeros(2)
         # formed once: −k₂, the lower bounds
-        self._neg_k2, self._neg_z_max = -self.k2, -self.z_max
-        self._k2_on = (self.k2 > 0).astype(float)  # 1 where z integrates, 0 where k₂ = 0
+        self._neg_k2, self._neg_z_max, self._neg_v_max = -self.k2, -self.z_max, -self.v_max
         self._sg = self._sg_of = None
 
     def reset(self, shape: tuple[int, ...] = ()) -> None:
@@ -294,11 +293,10 @@ class SuperTwisting(SlidingModeLaw):
     def _after(self, s, u, dt):
         sg = self._sg if s is self._sg_of else np.sign(s)
         z_dot = self._neg_k2 * sg
-        # z down raises the voltage of its axis: freeze while that would deepen saturation,
-        # i.e. where (u > v_max and ż < 0) or (u < −v_max and ż > 0). With d = −sgn(ż)
-        # (= sgn(s) where k₂ > 0, else 0) that is exactly u·d > v_max (u·(±1) is exact).
-        frozen = u * (sg * self._k2_on) > self.v_max
-        z_dot = np.where(frozen, 0.0, z_dot)
+        # z down raises the voltage of its axis: freeze while that would deepen saturation.
+        over = u > self.v_max
+        under = u < self._neg_v_max
+        z_dot = np.where((over & (z_dot < 0)) | (under & (z_dot > 0)), 0.0, z_dot)
         self.z = np.minimum(np.maximum(self.z + z_dot * float(dt), self._neg_z_max), self.z_max)
 
 
@@ -350,7 +348,7 @@ class PID:
         self.v_max = _pair(v_max, 'v_max', positive=True)
         self.gravity_ff = bool(gravity_ff)
         # formed once: the lower bounds and the bound of the stored integral, |∫e| <= i_max/k_i
-        self._neg_i_max = -self.i_max
+        self._neg_i_max, self._neg_v_max = -self.i_max, -self.v_max
         self._int_max = np.where(self.ki > 0, self.i_max / np.where(self.ki > 0, self.ki, 1.0), 0.0)
         self._neg_int_max = -self._int_max
         self.reset()
@@ -376,8 +374,7 @@ class PID:
         if self.gravity_ff:
             u = u + equilibrium_voltages(self.nominal, np.asarray(y, dtype=float)[..., 0])
         grow = e * float(dt)
-        # frozen where (u > v_max and growing) or (u < −v_max and shrinking): u·sgn(grow) > v_max
-        frozen = u * np.sign(grow) > self.v_max
+        frozen = ((u > self.v_max) & (grow > 0)) | ((u < self._neg_v_max) & (grow < 0))
         integral = self.integral + np.where(frozen, 0.0, grow)
         # clamp the stored integral so that |k_i ∫e| never exceeds i_max
         self.integral = np.minimum(np.maximum(integral, self._neg_int_max), self._int_max)

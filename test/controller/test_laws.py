@@ -152,3 +152,35 @@ def test_core_modules_do_not_import_rclpy(module):
     code = (f'import sys, heli_smc_controller.{module}; '
             "assert 'rclpy' not in sys.modules, 'rclpy imported'")
     subprocess.run([sys.executable, '-c', code], check=True)
+
+
+def test_anti_windup_freezes_exactly_as_written_out(nominal):
+    """The integral states move as the conditional integration reads, written out in full:
+    SuperTwisting (with a k2 = 0 axis) and PID, voltages around and beyond the limits, inf."""
+    rng = np.random.default_rng(5)
+    v_max = np.array([24.0, 15.0])
+    for k2 in ([20.0, 10.0], [20.0, 0.0]):
+        law = SuperTwisting(nominal, [4.0, 3.0], [6.5, 4.5], k2, [40.0, 25.0], v_max)
+        law.reset((500,))
+        z0 = rng.uniform(-30, 30, (500, 2))
+        law.z = z0.copy()
+        s = rng.choice([-1.0, 0.0, 1.0], (500, 2)) * rng.uniform(0.1, 2, (500, 2))
+        u = rng.uniform(-40, 40, (500, 2))
+        u[0] = [np.inf, -np.inf]
+        law._after(s, u, 0.005)
+        z_dot = -np.asarray(k2) * np.sign(s)
+        frozen = ((u > v_max) & (z_dot < 0)) | ((u < -v_max) & (z_dot > 0))
+        want = np.clip(z0 + np.where(frozen, 0.0, z_dot) * 0.005, -law.z_max, law.z_max)
+        np.testing.assert_array_equal(law.z, want)
+    pid = PID(nominal, [60, 40], [20, 15], [12, 15], [10, 8], v_max, gravity_ff=False)
+    pid.reset((500,))
+    i0 = rng.uniform(-0.3, 0.3, (500, 2))
+    pid.integral = i0.copy()
+    e = rng.choice([-1.0, 0.0, 1.0], (500, 2)) * rng.uniform(0.01, 1, (500, 2))
+    e_dot = rng.uniform(-5, 5, (500, 2))
+    y = np.zeros((500, 2))
+    u = pid.step(0.005, e, e_dot, None, y, y)
+    grow = e * 0.005
+    frozen = ((u > v_max) & (grow > 0)) | ((u < -v_max) & (grow < 0))
+    lim = pid.i_max / pid.ki
+    np.testing.assert_array_equal(pid.integral, np.clip(i0 + np.where(frozen, 0.0, grow), -lim, lim))
