@@ -5,7 +5,7 @@ Variants (the paper's scenario: 10 000 samples at 200 Hz = 50 s from the origin,
 gains from heli_smc_controller/config/controller.yaml):
 
   update      the nodes' per-message path, one run: ControllerCore.update on shape (2,) and
-              heli_sim_node.plant.Plant.step, ``--steps`` samples; microseconds per call
+              heli_sim_node.plant.Plant.step, ``--steps`` samples; CPU microseconds per call
   single      one run: model + law + differentiator + fault + quantisation (batch of 1)
   batch-1000  1000 perturbed plants (±20 %) in one batched closed loop: the issue's goal is
               under 10 s for one law/fault batch
@@ -51,11 +51,12 @@ def _timed(fn, repeats: int) -> tuple[list[float], object, list[float]]:
 
 
 def _node_path(setup, law: str, steps: int) -> tuple[float, float]:
-    """Seconds per ControllerCore.update and per Plant.step call of one run (the nodes' path)."""
+    """CPU seconds per ControllerCore.update and per Plant.step call of one run (the nodes' path;
+    CPU time: a per-call wall clock on this shared machine mostly measures the other users)."""
     plant = Plant(setup.plant, rate_hz=setup.rate_hz, substeps=setup.substeps,
                   counts_per_rev=[int(c) for c in setup.counts])
     core = build_core(setup.controller, law=law)
-    clock = time.perf_counter
+    clock = time.process_time
     t_core = t_plant = 0.0
     for k in range(steps):
         y = plant.reading()
@@ -101,7 +102,7 @@ def main() -> None:
     upd = statistics.median(c for c, _ in per_call) * 1e6
     stp = statistics.median(p for _, p in per_call) * 1e6
     print(f'update      ControllerCore.update {upd:.1f} us/call, Plant.step {stp:.1f} us/call '
-          f'(median of {args.repeats} runs of {args.steps} samples)', flush=True)
+          f'(CPU time, median of {args.repeats} runs of {args.steps} samples)', flush=True)
     ts, _, cpu = _timed(lambda: run(setup.plant, 1, None), args.repeats)
     rows.append(('single', 1, ts, cpu))
     print(f'single      median {statistics.median(ts):7.2f} s', flush=True)
@@ -126,7 +127,8 @@ def main() -> None:
         rate = n * args.steps / med
         print(f'| `{name}` | {n} | {med:.2f} | {min(ts):.2f} | {max(ts):.2f} | {statistics.median(cpu):.2f} | '
               f'{rate:,.0f} | {n * t_end / med:,.0f} |'.replace(',', ' '))
-    print(f'\nControllerCore.update {upd:.1f} us per call, Plant.step {stp:.1f} us per call (one run, {args.law})')
+    print(f'\nControllerCore.update {upd:.1f} us per call, Plant.step {stp:.1f} us per call '
+          f'(CPU time, one run, {args.law})')
 
 
 if __name__ == '__main__':
