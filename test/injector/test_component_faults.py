@@ -80,15 +80,18 @@ def test_lockstep_damping_change_lands_on_its_step(graph, probe, tmp_path):
     pub = probe.node.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
 
     def answer(msg: JointState) -> None:
-        # close the loop only once the ground truth reaches us (the sim re-sends sample 0 until then)
-        if gt_sub.get_publisher_count() > 0:
+        # close the loop only once sample 0's ground truth reached us (the sim re-sends sample 0
+        # until then): a matched publisher alone does not mean its first sample got here
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp > 0 or 0 in truth:
             pub.publish(MotorVoltages(header=msg.header, pitch=u[0], yaw=u[1]))
 
     def record(msg: JointState) -> None:
         truth[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = list(msg.position)
 
-    probe.node.create_subscription(JointState, '/heli/measured_joint_states', answer, 10)
-    gt_sub = probe.node.create_subscription(JointState, '/heli/ground_truth', record, 10)
+    # deep reader histories: under load a repaired sample can arrive after newer ones
+    probe.node.create_subscription(JointState, '/heli/measured_joint_states', answer, 1000)
+    probe.node.create_subscription(JointState, '/heli/ground_truth', record, 1000)
     inj = graph.start('heli_fault_injector', '--ros-args', '--params-file', str(sched))
     assert probe.spin_until(lambda: inj.wait_for_output('relaying', 0.01), 20), inj.output()
     sim = graph.start('heli_sim_node', params={'mode': 'lockstep', 'stop_time': steps * 0.005})
@@ -112,6 +115,8 @@ def test_lockstep_damping_change_lands_on_its_step(graph, probe, tmp_path):
             out.append(plant.x[:2].copy())
         return np.array(out)
 
+    missing = [k for k in range(steps + 1) if k * 5_000_000 not in truth]
+    assert not missing, f'ground truth of steps {missing} never arrived\n{sim.output()[-2000:]}'
     got = np.array([truth[k * 5_000_000] for k in range(steps + 1)])
     np.testing.assert_allclose(got, offline(40, 80), rtol=0, atol=1e-12)
     # the comparison can tell a one-step slip
