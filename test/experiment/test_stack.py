@@ -106,10 +106,13 @@ def test_sigint_closes_the_bag(ros_env, tmp_path):
                              str(tmp_path / 'p.yaml')], env=ros_env, stdout=log,
                             stderr=subprocess.STDOUT)
     try:
+        # recording for real: the recorder's periodic flush has put messages in the MCAP file
+        def recorded() -> bool:
+            return any(f.stat().st_size > 50_000 for f in bag.glob('*.mcap'))
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and 'fault(s) scheduled' not in (tmp_path / 'stack.log').read_text():
-            time.sleep(0.2)
-        time.sleep(2.0)   # stepping by now
+        while time.monotonic() < deadline and not recorded():
+            time.sleep(0.1)
+        assert recorded(), (tmp_path / 'stack.log').read_text()[-2000:]
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(30)
     finally:
