@@ -21,8 +21,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_experiment = heli_experiment.cli:main',
-            'heli_stack = heli_experiment.stack:main',
+            'heli_experiment = heli_experiment.entry:experiment',
+            'heli_stack = heli_experiment.entry:stack',
         ],
     },
 )

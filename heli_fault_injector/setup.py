@@ -21,8 +21,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_fault_injector = heli_fault_injector.injector_node:main',
-            'heli_fault = heli_fault_injector.cli:main'
+            'heli_fault_injector = heli_fault_injector.entry:injector_node',
+            'heli_fault = heli_fault_injector.entry:fault_cli'
         ],
     },
 )

@@ -22,7 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_fdi_node = heli_fdi.fdi_node:main',
+            'heli_fdi_node = heli_fdi.entry:fdi_node',
             'heli_fdi_eval = heli_fdi.evaluate:main',
         ],
     },

@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_record = heli_record.recorder:main'
+            'heli_record = heli_record.entry:recorder'
         ],
     },
 )

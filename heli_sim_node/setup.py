@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_sim_node = heli_sim_node.sim_node:main'
+            'heli_sim_node = heli_sim_node.entry:sim_node'
         ],
     },
 )

@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_smc_controller = heli_smc_controller.controller_node:main'
+            'heli_smc_controller = heli_smc_controller.entry:controller_node'
         ],
     },
 )

@@ -3,9 +3,10 @@
 ``declare_described`` declares a node's parameters from its :class:`~heli_common.params.ParamSpec`
 list with defaults from the package's params file, and installs one on-set callback that checks
 ranges and choices of the node's own names (others are left alone, as rclpy asks).
-``run_node`` is the ``main()`` of ros2/demos' talker: init, spin, clean shutdown on Ctrl-C and
-SIGTERM (``ExternalShutdownException``), ``finally`` destroy and ``try_shutdown``; it defaults
-``ROS_AUTOMATIC_DISCOVERY_RANGE`` to ``LOCALHOST`` when unset (:func:`default_discovery_range`).
+``run_node`` is the ``main()`` of ros2/demos' talker: init, spin, ``finally`` close, destroy and
+``try_shutdown``; it defaults ``ROS_AUTOMATIC_DISCOVERY_RANGE`` to ``LOCALHOST`` when unset
+(:func:`default_discovery_range`). Ctrl-C and SIGTERM end the spin loop through
+:mod:`heli_common.shutdown` (:func:`init` keeps rclpy's own handlers out), at any moment: exit 0.
 """
 from __future__ import annotations
 
@@ -21,10 +22,17 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
+from rclpy.signals import SignalHandlerOptions
+from rclpy._rclpy_pybind11 import RCLError
+
+from heli_common.shutdown import STOP
+from heli_common.shutdown import install as install_stop_handlers
 
 from heli_common.params import ParamSpec, check_value, specs_by_name
 
-__all__ = ['declare_described', 'run_node', 'make_executor', 'spin', 'default_discovery_range']
+__all__ = ['HeliNode', 'declare_described', 'run_node', 'make_executor', 'init', 'spin',
+           'default_discovery_range']
 
 
 def _descriptor(spec: ParamSpec, default: Any) -> ParameterDescriptor:
@@ -92,38 +100,70 @@ def declare_described(node: Node, specs: Iterable[ParamSpec], defaults: dict[str
     return values
 
 
+class HeliNode(Node):
+    """A Node whose parameter services start only once the subclass says it is ready.
+
+    rclpy creates ``~/get_parameters``, ``~/set_parameters``, ... in ``Node.__init__``, before a
+    subclass has declared anything: a client that found the service (e.g. heli_experiment
+    unpausing the sim) could be answered "undeclared parameter(s)" by a node half built. A
+    subclass calls :meth:`ready` at the end of its ``__init__``; a node whose services answer
+    has every parameter declared and every topic in place.
+    """
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        self._serve_parameters = kwargs.pop('start_parameter_services', True)
+        super().__init__(node_name, start_parameter_services=False, **kwargs)
+
+    def ready(self) -> None:
+        if self._serve_parameters and getattr(self, '_parameter_service', None) is None:
+            self._parameter_service = ParameterService(self)
+
+
 def make_executor(context=None):
-    """The executor the nodes spin in: ``HELI_EXECUTOR=events`` picks rclpy's EventsExecutor.
+    """The executor the nodes spin in: rclpy's EventsExecutor; ``HELI_EXECUTOR=single`` picks
+    the SingleThreadedExecutor.
 
     The EventsExecutor dispatches from rmw event callbacks instead of rebuilding a wait set for
-    every callback: a bare four-hop rclpy chain runs about 1.6x faster with it and a lockstep
-    case about 2x. It is not the default: the faster loop lets heli_record fall more than the
-    publishers' keep-last 10 behind in bursts, and it then loses samples (benchmarks/results.md).
-    Spin it with :func:`spin` (its ``spin()`` dispatches nothing in this rclpy 7.1.5).
+    every callback: at 200 Hz the three nodes take less than half the CPU with it
+    (benchmarks/results.md section 2). Spin it with :func:`spin` (its ``spin()`` dispatches
+    nothing in this rclpy 7.1.5).
     """
-    if os.environ.get('HELI_EXECUTOR', 'single') == 'events':
-        from rclpy.experimental.events_executor import EventsExecutor
-        return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
+    if os.environ.get('HELI_EXECUTOR', 'events') == 'single':
+        return SingleThreadedExecutor(context=context)
+    from rclpy.experimental.events_executor import EventsExecutor
+    return EventsExecutor(context=context)
 
 
-def spin(executor, period: float = 0.5, until: Callable[[], bool] | None = None) -> None:
-    """Spin ``executor`` until its context shuts down or ``until()`` is true (any executor).
+def init(args: Sequence[str] | None = None, context=None, domain_id: int | None = None) -> None:
+    """``rclpy.init`` without rclpy's signal handlers: SIGINT/SIGTERM become a stop request
+    (:mod:`heli_common.shutdown`) that :func:`spin` reads, so the context is shut down only by
+    the executable itself, after its loop has left and its files are closed."""
+    install_stop_handlers()
+    kwargs = {} if domain_id is None else {'domain_id': domain_id}
+    rclpy.init(args=None if args is None else list(args), context=context,
+               signal_handler_options=SignalHandlerOptions.NO, **kwargs)
 
-    The EventsExecutor's ``spin_once`` handles one event: a lockstep step is about twenty of them,
-    so its context is checked every 64 calls, not every call (``Context.ok`` takes a lock and
-    cost ~9 % of a lockstep case when checked per call). rclpy's Python executors fail in
-    ``spin_once`` after a shutdown, so theirs is checked before every call.
 
-    Raises:
-        ExternalShutdownException: as ``Executor.spin`` does on an external shutdown.
+def spin(executor, period: float = 0.1, until: Callable[[], bool] | None = None) -> None:
+    """Spin ``executor`` until a stop signal, its context's shutdown or ``until()`` (any executor).
+
+    A stop request is seen within ``period`` s (the longest a ``spin_once`` waits for work).
+    The EventsExecutor's ``spin_once`` handles one event: a lockstep step is about twenty of
+    them, so its context is checked every 64 calls, not every call (``Context.ok`` takes a
+    lock); a ``spin_once`` that fails because the executable's own code shut the context down
+    in a callback (the sim at ``stop_time``) ends the loop like the check would.
     """
     from rclpy.executors import Executor
     ok = executor.context.ok
     every = 1 if isinstance(executor, Executor) else 64
     n = 0
-    while n % every or ok():
-        executor.spin_once(timeout_sec=period)
+    while not STOP and (n % every or ok()):
+        try:
+            executor.spin_once(timeout_sec=period)
+        except (ExternalShutdownException, RCLError):
+            if ok():
+                raise
+            return
         n += 1
         if until is not None and until():
             return
@@ -154,7 +194,7 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None, descriptio
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(user_args)
     default_discovery_range()
-    rclpy.init(args=argv)
+    init(argv)
     node = None
     executor = make_executor()
     try:

@@ -12,6 +12,8 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from heli_common.shutdown import block_in_child
+
 __all__ = ['NodeProcess', 'find_executable']
 
 
@@ -36,16 +38,25 @@ class NodeProcess:
         args: command-line arguments (e.g. ``['--ros-args', '-p', 'mode:=lockstep']``).
         env: environment (see :func:`heli_common.rosenv.ros_environment`).
         log_path: file receiving stdout and stderr.
+        hold_signals: start the child with SIGINT and SIGTERM blocked; a heli-ftc executable
+            unblocks them once its stop handlers are in (:mod:`heli_common.shutdown`), so a
+            :meth:`stop` sent at any moment of its start-up waits until it can be handled
+            cleanly, and is never lost. Default: for the heli-ftc console scripts (``heli_*``);
+            any other program would never see the signals.
     """
 
     def __init__(self, exe: str, args: Sequence[str] = (), env: dict[str, str] | None = None,
-                 log_path: str | os.PathLike | None = None) -> None:
+                 log_path: str | os.PathLike | None = None,
+                 hold_signals: bool | None = None) -> None:
         self.name = Path(exe).name
+        if hold_signals is None:
+            hold_signals = self.name.startswith('heli_')
         self.cmd = [exe if os.sep in exe else find_executable(exe), *args]
         self.log_path = Path(log_path) if log_path else None
         self._log = open(self.log_path, 'ab') if self.log_path else subprocess.DEVNULL
         self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=block_in_child if hold_signals else None)
 
     @property
     def pid(self) -> int:

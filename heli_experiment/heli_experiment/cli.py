@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
+from heli_common.shutdown import install as install_stop_handlers
 from heli_experiment.scenario import ScenarioError, load_scenario
 
 __all__ = ['main']
@@ -106,7 +106,7 @@ def main(argv=None) -> int:
     progress.event(f'heli_experiment: {len(todo)} case(s) of {args.scenario} -> {out}/ '
                    f'(jobs={args.jobs})')
     stop = threading.Event()
-    prev = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    install_stop_handlers().add_callback(stop.set)  # Ctrl-C and SIGTERM alike
     results: list[dict] = []
     t0 = time.monotonic()
     pool = ThreadPoolExecutor(max_workers=args.jobs)
@@ -147,7 +147,6 @@ def main(argv=None) -> int:
               file=sys.stderr)
     finally:
         pool.shutdown(wait=True)
-        signal.signal(signal.SIGTERM, prev)
     from heli_experiment.report import write_report
     report = write_report(out, doc, cases, results, args.scenario)
     ok = sum(r['status'] == 'ok' for r in results)

@@ -106,13 +106,15 @@ class _Control:
 
     def __init__(self, domain_id: int) -> None:
         import rclpy
-        from heli_common.node_main import make_executor
+        from rclpy.executors import SingleThreadedExecutor
+
+        from heli_common.node_main import init
         self.rclpy = rclpy
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
+        init(context=self.context, domain_id=domain_id)
         # one name per domain: --jobs N runs several of these in one process (rosout would warn)
         self.node = rclpy.create_node(f'heli_experiment_control_{domain_id}', context=self.context)
-        self.executor = make_executor(self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)  # not on the hot path
         self.executor.add_node(self.node)
         self.last_stamp = 0.0
         from sensor_msgs.msg import JointState
@@ -256,17 +258,11 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
                     raise CaseFailed(f'fault {f} refused: {resp.message}')
                 control.spin_until(lambda: False, 0.2, alive)
         req = SetParameters.Request(parameters=[Parameter('paused', value=False).to_parameter_msg()])
-        # Seen once in CI: the first answer said "undeclared parameter(s): []" (a sim whose
-        # parameters were not declared yet, or stale discovery of a sim of an earlier case on this
-        # domain); such an answer is retried for a while, any other refusal fails the case.
-        deadline = time.monotonic() + 20.0
-        while True:
-            res = control.call(set_sim, req, 20.0, alive)
-            if res.results[0].successful:
-                break
-            if 'undeclared' not in res.results[0].reason or time.monotonic() > deadline:
-                raise CaseFailed(f'could not unpause the sim: {res.results[0].reason}')
-            control.spin_until(lambda: False, 0.2, alive)
+        # the sim's parameter services start only once it is complete (heli_common.node_main
+        # .HeliNode), so its answer is final
+        res = control.call(set_sim, req, 20.0, alive)
+        if not res.results[0].successful:
+            raise CaseFailed(f'could not unpause the sim: {res.results[0].reason}')
         t_run = time.monotonic()
         last = -1.0
         # the sim exits by itself at stop_time (exit_at_stop). No wall-clock limit on the whole run

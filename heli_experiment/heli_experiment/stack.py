@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
-    from heli_common.node_main import default_discovery_range, spin
+    from heli_common.node_main import default_discovery_range, init, spin
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     roles = _roles(args.nodes, parser)
@@ -110,7 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.path.exists(args.record_output):
             parser.error(f'{args.record_output} exists already')
     default_discovery_range()
-    rclpy.init(args=argv)
+    init(argv)
     nodes: dict[str, object] = {}
     finished: list[float] = []
     code = 0

@@ -8,7 +8,8 @@
     heli_fault set-damping BP BY       # set heli_sim_node's damping.pitch / damping.yaw directly
 
 Exit codes: 0 done, 1 refused by the injector (the reason is printed), 2 bad command line,
-3 the injector (or the sim) is not reachable within ``--timeout`` seconds.
+3 the injector (or the sim) is not reachable within ``--timeout`` seconds, 130 interrupted
+(Ctrl-C or SIGTERM before the answer came).
 Standard ``--ros-args`` (remaps, ``-p use_sim_time:=true``) may follow the command.
 """
 from __future__ import annotations
@@ -21,13 +22,16 @@ import sys
 import time
 from typing import Sequence
 
-EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_UNREACHABLE = 0, 1, 2, 3
+from heli_common.shutdown import requested
+
+EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_UNREACHABLE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 INJECT_SERVICE = '/heli/fault_injector/inject'
 CLEAR_SERVICE = '/heli/fault_injector/clear'
 STATE_TOPIC = '/heli/fault_state'
 
-__all__ = ['main', 'build_parser', 'EXIT_OK', 'EXIT_REFUSED', 'EXIT_USAGE', 'EXIT_UNREACHABLE']
+__all__ = ['main', 'build_parser', 'EXIT_OK', 'EXIT_REFUSED', 'EXIT_USAGE', 'EXIT_UNREACHABLE',
+           'EXIT_INTERRUPTED']
 
 
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
@@ -86,27 +90,33 @@ class _Client:
     def __init__(self, argv: list[str]) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
+        from heli_common.node_main import default_discovery_range, init
         self.rclpy = rclpy
         self.context = rclpy.Context()
-        rclpy.init(args=argv, context=self.context)
+        default_discovery_range()
+        init(argv, context=self.context)
         self.node = rclpy.create_node(f'heli_fault_cli_{os.getpid()}', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def wait_service(self, client, timeout: float) -> bool:
+    def spin_until(self, done, timeout: float) -> bool:
+        """Spin until ``done()`` or ``timeout`` s; KeyboardInterrupt on Ctrl-C/SIGTERM (exit 130)."""
         end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if client.service_is_ready():
-                return True
+        while not done():
+            if requested():
+                raise KeyboardInterrupt
+            if time.monotonic() >= end:
+                return False
             self.executor.spin_once(timeout_sec=0.05)
-        return client.service_is_ready()
+        return True
+
+    def wait_service(self, client, timeout: float) -> bool:
+        return self.spin_until(client.service_is_ready, timeout)
 
     def call(self, client, request, timeout: float):
         fut = client.call_async(request)
-        end = time.monotonic() + timeout
-        while not fut.done() and time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.05)
-        return fut.result() if fut.done() else None
+        return fut.result() if self.spin_until(fut.done, timeout) else None
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -164,10 +174,7 @@ def _list(c: _Client, args) -> int:
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
     box: list = []
     c.node.create_subscription(FaultState, STATE_TOPIC, box.append, qos)
-    end = time.monotonic() + args.timeout
-    while not box and time.monotonic() < end:
-        c.executor.spin_once(timeout_sec=0.05)
-    if not box:
+    if not c.spin_until(lambda: bool(box), args.timeout):
         return _unreachable(f'topic {STATE_TOPIC}', args.timeout)
     state = box[-1]
     rows = [{'id': f.id, 'active': f.active, 'target': f.description.target,
@@ -228,13 +235,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(user)  # exits 2 on a bad command line, 0 on --help
     if not math.isfinite(args.timeout) or args.timeout <= 0:
         parser.error('--timeout must be a positive number of seconds')
-    client = _Client([argv[0] if argv else 'heli_fault', *ros])
+    try:
+        client = _Client([argv[0] if argv else 'heli_fault', *ros])
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
     try:
         handler = {'inject': _inject, 'clear': _clear, 'list': _list,
                    'set-damping': _set_damping}[args.command]
         return handler(client, args)
     except KeyboardInterrupt:
-        return 130
+        return EXIT_INTERRUPTED
     finally:
         client.close()
 

@@ -34,6 +34,7 @@ The fault models and their composition order are in :mod:`heli_fault_injector.fa
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any, Sequence
@@ -44,7 +45,6 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
@@ -53,7 +53,7 @@ from heli_common.cdr import (MotorVoltagesData, decode_joint_state, decode_motor
                              encode_joint_state, encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, finite, joint_state_arrays,
                                      stamp_to_ns)
-from heli_common.node_main import declare_described, run_node
+from heli_common.node_main import HeliNode, declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_fault_injector.faults import (FaultError, FaultSet, FaultSpec, check_component_range,
                                         parse_schedule_entry)
@@ -118,7 +118,7 @@ def _param_float(value: ParameterValue) -> float | None:
     return None
 
 
-class FaultInjectorNode(Node):
+class FaultInjectorNode(HeliNode):
     """The injector node (one instance per graph); see the module docstring."""
 
     def __init__(self, **kwargs: Any) -> None:
@@ -159,6 +159,7 @@ class FaultInjectorNode(Node):
         self._input_timeout = float(values['input_timeout'])
         self._last_input: dict[str, float | None] = {t: None for t in _INPUTS}
         self._silent: set[str] = set()
+        self._warned: dict[str, float] = {}   # topic -> when its silence was last warned about
 
         self._measured_pub = self.create_publisher(JointState, '/heli/measured_joint_states', DATA_QOS)
         self._motor_pub = self.create_publisher(MotorVoltages, '/heli/motor_voltages', DATA_QOS)
@@ -184,6 +185,7 @@ class FaultInjectorNode(Node):
         self.get_logger().info(
             f'relaying /heli/joint_states -> /heli/measured_joint_states and /heli/voltage_cmd -> '
             f'/heli/motor_voltages; {len(self._faults)} fault(s) scheduled; damping via {self._sim_node}')
+        self.ready()  # parameter services last: a node that answers is complete
 
     def _declare_schedule(self, default: Sequence[Any]) -> list[str]:
         desc = ParameterDescriptor(description=SCHEDULE_DOC, read_only=True)
@@ -225,6 +227,7 @@ class FaultInjectorNode(Node):
         self._last_input[topic] = time.monotonic()
         if topic in self._silent:
             self._silent.discard(topic)
+            self._warned.pop(topic, None)
             self.get_logger().info(f'{topic} is back ({_INPUTS[topic]} up again): relaying')
 
     def _check_inputs(self) -> None:
@@ -236,10 +239,14 @@ class FaultInjectorNode(Node):
             if last is None or now - last < self._input_timeout:
                 continue
             self._silent.add(topic)
+            # throttled per topic: one throttled call site for both inputs let a warning about
+            # one silence hide the other's for 10 s
+            if now - self._warned.get(topic, -math.inf) < 10.0:
+                continue
+            self._warned[topic] = now
             self.get_logger().warning(
                 f'no {topic} for {now - last:.1f} s (input_timeout {self._input_timeout:g} s): is '
-                f'{_INPUTS[topic]} running? Relaying resumes when it is back',
-                throttle_duration_sec=10.0)
+                f'{_INPUTS[topic]} running? Relaying resumes when it is back')
 
     def _on_joint_states(self, data: bytes) -> None:
         self._heard('/heli/joint_states')

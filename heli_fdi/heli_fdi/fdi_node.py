@@ -28,13 +28,12 @@ import sys
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from heli_common.conversions import MalformedMessage, joint_state_arrays, stamp_to_ns
-from heli_common.node_main import declare_described, run_node
+from heli_common.node_main import HeliNode, declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_interfaces.msg import ControllerState, MotorVoltages
 from heli_sim_node.model import PARAM_DOC, HeliParams
@@ -83,7 +82,7 @@ SPECS = [
 _RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-class FdiNode(Node):
+class FdiNode(HeliNode):
     """The FDI node; see the module docstring and docs/fdi.md."""
 
     def __init__(self, **kwargs: Any) -> None:
@@ -112,6 +111,7 @@ class FdiNode(Node):
             f'FDI on {v["topics.measured"]} + {v["topics.imu"]} + {v["topics.command"]} -> '
             f'{v["topics.state"]}; threshold h = {self.core.h:.3f} '
             f'({v["fdi.false_alarms_per_hour"]:g} false alarms/h bound)')
+        self.ready()  # parameter services last: a node that answers is complete
 
     # -- inputs -------------------------------------------------------------------------------
     def _drop(self, what: str, err: Exception | str) -> None:

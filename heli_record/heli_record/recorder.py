@@ -25,11 +25,11 @@ from pathlib import Path
 from typing import Sequence
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
-from heli_common.node_main import declare_described, make_executor
+from heli_common.node_main import (HeliNode, declare_described, default_discovery_range, init,
+                                   make_executor, spin)
 from heli_common.params import ParamSpec, package_defaults
 from heli_record.bag import BagRepairError, BagSink, reindex
 from heli_record.types import heli_typestore
@@ -75,7 +75,7 @@ def _message_class(msgtype: str):
 
 
 
-class Recorder(Node):
+class Recorder(HeliNode):
     """The recorder node: ``start()`` opens the bag and records, ``stop()`` closes it.
 
     Args:
@@ -111,6 +111,7 @@ class Recorder(Node):
         self._clock_handle = self.get_clock().handle   # ROS time: sim time with use_sim_time
         if autostart:
             self.start()
+        self.ready()  # parameter services last: a node that answers is complete
 
     # ------------------------------------------------------------------ control
     def start(self) -> None:
@@ -254,15 +255,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if os.path.exists(output):
         print(f'{parser.prog}: {output} exists already; choose a new folder with -o', file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
+    default_discovery_range()
+    init(argv)
     node = None
     code = 0
     try:
         executor = make_executor()
         node = Recorder(output, args.storage, duration=args.duration)
         executor.add_node(node)
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
+        spin(executor, until=lambda: node.done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (KeyError, ValueError, OSError) as err:

@@ -33,7 +33,6 @@ from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -42,7 +41,7 @@ from std_msgs.msg import UInt64
 
 from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_state
 from heli_common.conversions import JOINT_NAMES, MalformedMessage, stamp_to_ns
-from heli_common.node_main import declare_described, run_node
+from heli_common.node_main import HeliNode, declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_interfaces.msg import MotorVoltages
 from heli_sim_node.imu import ImuModel, ImuParams
@@ -130,7 +129,7 @@ def _finite_list(value: Any, n: int) -> bool:
 _STALL_S = 0.1
 
 
-class SimNode(Node):
+class SimNode(HeliNode):
     """The plant node; see the module docstring and heli_sim_node/README.md."""
 
     def __init__(self, **kwargs: Any) -> None:
@@ -204,6 +203,7 @@ class SimNode(Node):
             f'{v["mode"]} at {v["rate_hz"]:g} Hz, {self.plant.substeps} RK4 substeps, '
             f'x0 = {self.plant.x.tolist()}, B = [{v["damping.pitch"]}, {v["damping.yaw"]}], '
             f'stop_time = {v["stop_time"]:g} s')
+        self.ready()  # parameter services last: a node that answers is complete
 
     # -- parameters ---------------------------------------------------------------------------
     @staticmethod

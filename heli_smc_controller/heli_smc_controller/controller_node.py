@@ -37,7 +37,6 @@ import time
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu, JointState
@@ -47,7 +46,7 @@ from heli_common.cdr import (JointStateData, decode_joint_state, encode_controll
                              encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
                                      ns_to_stamp, stamp_to_ns)
-from heli_common.node_main import declare_described, run_node
+from heli_common.node_main import HeliNode, declare_described, run_node
 from heli_common.params import ParamSpec
 from heli_interfaces.msg import ControllerState, MotorVoltages
 from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_differentiator, build_law,
@@ -106,7 +105,7 @@ _LAW_PREFIXES = ('surface.', 'reaching_law.', 'paper_super_twisting.', 'super_tw
                  'boundary_layer.', 'pid.')
 
 
-class ControllerNode(Node):
+class ControllerNode(HeliNode):
     """The controller node; see the module docstring for topics and behaviour."""
 
     def __init__(self, **kwargs: Any) -> None:
@@ -149,6 +148,7 @@ class ControllerNode(Node):
         self.get_logger().info(
             f'law {self.core.law_name}, reference {self.values["reference.profile"]}, '
             f'differentiator {self.values["differentiator.type"]}, fdi.mode {self.values["fdi.mode"]}')
+        self.ready()  # parameter services last: a node that answers is complete
 
     # -- parameters --------------------------------------------------------------------------
     def _gap(self, values: dict[str, Any] | None = None) -> float:

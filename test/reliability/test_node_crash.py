@@ -67,9 +67,6 @@ def test_realtime_controller_killed_safe_voltages_then_restarted_takes_over(grap
     assert sim.alive() and inj.alive() and ctl2.alive()
 
 
-# Flaky once in a fresh-clone CI run (the injector warned on voltage_cmd, not joint_states, in
-# time); rerun while the cause is looked into (closing note of session 1).
-@pytest.mark.flaky(reruns=2)
 def test_lockstep_injector_then_sim_killed_and_restarted(graph, probe):
     """Lockstep, so that the load of a shared machine cannot blur it (realtime: the controller
     test above). The sim steps on its timeout when nobody answers."""
