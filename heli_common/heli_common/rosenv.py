@@ -24,6 +24,7 @@ class DomainLease:
 
     def release(self) -> None:
         if self._fd >= 0:
+            _touch(self._fd)   # the end of use is what makes an id recently used
             os.close(self._fd)
             self._fd = -1
 
@@ -34,22 +35,41 @@ class DomainLease:
         self.release()
 
 
+def _touch(fd: int) -> None:
+    try:
+        os.utime(fd)
+    except OSError:
+        pass
+
+
+def _last_used(path: Path) -> float:
+    try:
+        return path.stat().st_mtime
+    except OSError:
+        return 0.0
+
+
 def lease_domain(lo: int = 30, hi: int = 100) -> DomainLease:
-    """Lease the first free ROS domain id in ``[lo, hi]``.
+    """Lease the free ROS domain id in ``[lo, hi]`` that was used least recently.
+
+    Not the first free one: the participants of a run that just ended (above all, killed ones)
+    stay in Fast DDS's discovery data for a lease period, and a new run on their domain would
+    see their endpoints and services as if they were its own. The lock file's modification
+    time records the last use of each id, across processes.
 
     Raises:
         RuntimeError: every id in the range is held.
     """
     _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    start = lo + os.getpid() % (hi - lo + 1)
-    for k in range(hi - lo + 1):
-        domain = lo + (start - lo + k) % (hi - lo + 1)
+    ids = sorted(range(lo, hi + 1), key=lambda d: (_last_used(_LOCK_DIR / f'{d}.lock'), d))
+    for domain in ids:
         fd = os.open(_LOCK_DIR / f'{domain}.lock', os.O_RDWR | os.O_CREAT, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             os.close(fd)
             continue
+        _touch(fd)
         return DomainLease(domain, fd)
     msg = f'no free ROS domain id in [{lo}, {hi}]'
     raise RuntimeError(msg)
