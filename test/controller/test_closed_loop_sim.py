@@ -15,14 +15,17 @@ def test_lockstep_step_response_settles(graph, probe):
     from heli_interfaces.msg import MotorVoltages
 
     truth = probe.collect(JointState, '/heli/ground_truth', qos=2000)
-    cmds = probe.collect(MotorVoltages, '/heli/voltage_cmd', qos=2000)
-    # the sim first: it waits for the first command, so the probe can match it before stepping starts
+    cmds: list = []
+    cmd_sub = probe.node.create_subscription(MotorVoltages, '/heli/voltage_cmd', cmds.append, 2000)
+    # the controller first, and the sim only once the probe is matched with the controller's
+    # command publisher: the loop then cannot run ahead of the probe's discovery
+    ctrl = graph.start('heli_smc_controller', '--ros-args', '-r', '/heli/measured_joint_states:=/heli/joint_states',
+                       params={'use_sim_time': True})
+    assert probe.spin_until(lambda: cmd_sub.get_publisher_count() >= 1, 60), ctrl.output()
     sim = graph.start('heli_sim_node', '--ros-args', '-r', '/heli/motor_voltages:=/heli/voltage_cmd',
                       params={'mode': 'lockstep', 'stop_time': 4.5,
                               'lockstep.timeout': 3.0})  # generous: 2 cores shared by the team
     assert probe.spin_until(lambda: len(truth) > 0, 60), sim.output()
-    ctrl = graph.start('heli_smc_controller', '--ros-args', '-r', '/heli/measured_joint_states:=/heli/joint_states',
-                       params={'use_sim_time': True})
     done = lambda: truth and stamp_to_ns(truth[-1].header.stamp) >= 4_400_000_000  # noqa: E731
     assert probe.spin_until(done, 120), sim.output()[-2000:] + ctrl.output()[-2000:]
     t = np.array([stamp_to_ns(m.header.stamp) for m in truth]) * 1e-9
@@ -34,9 +37,6 @@ def test_lockstep_step_response_settles(graph, probe):
     # every sample was answered in time: the sim never stepped on a held command
     assert 'lockstep: no command' not in sim.output()
     cmd_stamps = {stamp_to_ns(c.header.stamp) for c in cmds}
-    # (the probe's own subscription may match the controller a few samples late)
-    first = min(cmd_stamps)
-    assert first < 1_000_000_000
-    assert {stamp_to_ns(m.header.stamp) for m in truth[:-5]
-            if stamp_to_ns(m.header.stamp) >= first} <= cmd_stamps
+    assert min(cmd_stamps) == 0   # matched before the loop ran: every answer was seen
+    assert {stamp_to_ns(m.header.stamp) for m in truth[:-5]} <= cmd_stamps
     assert sim.stop() == 0 and ctrl.stop() == 0
