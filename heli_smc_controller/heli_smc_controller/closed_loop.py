@@ -4,7 +4,9 @@
 Per sample ``k`` (``t_k = k·dt``): the encoder reading ``y_k = quantize(θ, ψ)`` (optional),
 the sensor-fault hook, the controller's saturated command, the actuator-fault hook, the plant's own
 saturation (what the sim applies), the plant-fault hook (parameters at ``t_k``), then ``substeps``
-RK4 steps to ``t_{k+1}``. Batches: ``x0`` of shape (..., 4) runs many loops at once if the law and
+RK4 steps to ``t_{k+1}``. With ``delay = d`` the command computed from sample ``k`` reaches the
+plant at ``t_{k+d}`` (a transport delay of ``d`` periods; 0 V before the first one arrives).
+Batches: ``x0`` of shape (..., 4) runs many loops at once if the law and
 plant parameters broadcast against it.
 
 Example::
@@ -56,7 +58,8 @@ class SimResult(NamedTuple):
 def simulate(plant: HeliParams, controller: ControllerCore, t_end: float, dt: float = 0.005,
              substeps: int = 4, *, x0=None, counts_per_rev=None,
              sensor_fault: Callable | None = None, actuator_fault: Callable | None = None,
-             plant_fault: Callable | None = None, disturbance: Callable | None = None) -> SimResult:
+             plant_fault: Callable | None = None, disturbance: Callable | None = None,
+             delay: int = 0) -> SimResult:
     """Run the closed loop from ``x0`` (default: rest at the origin) for ``t_end`` seconds.
 
     Args:
@@ -71,12 +74,17 @@ def simulate(plant: HeliParams, controller: ControllerCore, t_end: float, dt: fl
         actuator_fault: ``f(t, u) -> u`` on the command.
         plant_fault: ``f(t, plant) -> HeliParams`` (e.g. halved damping after 25 s).
         disturbance: ``f(t) -> w``, external torques [w_θ, w_ψ], N·m.
+        delay: transport delay of the command, whole sample periods (>= 0).
     """
+    if int(delay) != delay or delay < 0:
+        msg = f'delay must be a whole number of periods >= 0, got {delay}'
+        raise ValueError(msg)
     n = int(round(t_end / dt))
     x = np.zeros(4) if x0 is None else np.array(x0, dtype=float)
     controller.reset()
     ts = np.arange(n) * dt
     xs, ys, us, ucs, urs, rs, yds, ss = ([] for _ in range(8))
+    in_flight: list[np.ndarray] = []
     for k in range(n):
         t = float(ts[k])
         y = x[..., :2]
@@ -86,6 +94,9 @@ def simulate(plant: HeliParams, controller: ControllerCore, t_end: float, dt: fl
             y = sensor_fault(t, y)
         out = controller.update(t, y)
         u = out.u if actuator_fault is None else actuator_fault(t, out.u)
+        if delay:
+            in_flight.append(u)
+            u = in_flight.pop(0) if len(in_flight) > delay else np.zeros_like(u)
         p = plant if plant_fault is None else plant_fault(t, plant)
         u = saturate(p, u)
         w = None if disturbance is None else disturbance(t)

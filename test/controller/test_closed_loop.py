@@ -119,3 +119,21 @@ def test_monte_carlo_batch(plant):
     res = simulate(batch, build_core(controller_defaults()), 4.0, x0=np.zeros((n, 4)), counts_per_rev=COUNTS)
     assert res.x.shape == (800, n, 4) and res.u.shape == (800, n, 2)
     assert np.all(np.abs(res.x[-1, :, :2] - TARGET) < 0.05)
+
+
+def test_transport_delay_applies_each_command_d_periods_later(plant):
+    values = controller_defaults()
+    res = simulate(plant, build_core(values), 0.5, counts_per_rev=COUNTS, delay=3)
+    np.testing.assert_array_equal(res.u[:3], 0.0)           # nothing has arrived yet
+    np.testing.assert_array_equal(res.u[3:], res.u_cmd[:-3])  # within the limits already
+    with pytest.raises(ValueError, match='whole number'):
+        simulate(plant, build_core(values), 0.1, delay=1.5)
+
+
+@pytest.mark.parametrize('delay', [1, 2, 3])
+def test_default_law_holds_the_2_percent_band_with_a_transport_delay(plant, delay):
+    """SPEC 2 realtime: an answer may reach the plant a few periods late (docs/gains.md)."""
+    values = controller_defaults()
+    res = simulate(plant, build_core(values), 12.0, counts_per_rev=COUNTS, delay=delay)
+    worst = np.abs(res.x[res.t >= 5.0][:, :2] - TARGET).max(axis=0)
+    assert np.all(worst <= 0.02 * TARGET), f'{values["law"]}, delay {delay}: worst |e| {worst}'
