@@ -10,6 +10,7 @@ size from the start of the body). ``test/workspace/test_cdr.py`` checks every co
 """
 from __future__ import annotations
 
+import math
 import struct
 from typing import NamedTuple, Sequence
 
@@ -27,7 +28,7 @@ _F2 = struct.Struct('<2d')
 CONTROLLER_STATE_PAIRS = ('reference', 'reference_rate', 'reference_accel', 'measured',
                           'rate_estimate', 'error', 'error_rate', 'sliding', 'command_raw',
                           'command', 'setpoint')
-_PAIRS = struct.Struct('<22d?')
+_PAIRS = struct.Struct('<22d?7xd')   # the pairs, saturated, padding, measurement_age
 
 
 class JointStateData(NamedTuple):
@@ -161,13 +162,14 @@ def encode_motor_voltages(stamp_ns: int, pitch: float, yaw: float, frame_id: str
 
 
 def encode_controller_state(stamp_ns: int, frame_id: str, law: str,
-                            pairs: Sequence[Sequence[float]], saturated: bool) -> bytes:
+                            pairs: Sequence[Sequence[float]], saturated: bool,
+                            measurement_age: float = math.nan) -> bytes:
     """Serialized heli_interfaces/ControllerState; ``pairs`` in :data:`CONTROLLER_STATE_PAIRS` order."""
     body = _header(stamp_ns, frame_id)
     body += _string(law, len(body))
     flat = [float(v) for p in pairs for v in (p[0], p[1])]
     return (_ENCAPSULATION + body + b'\x00' * _pad(len(body), 8)
-            + _PAIRS.pack(*flat, bool(saturated)))
+            + _PAIRS.pack(*flat, bool(saturated), float(measurement_age)))
 
 
 def encode_clock(stamp_ns: int) -> bytes:

@@ -31,7 +31,8 @@ from heli_common.shutdown import install as install_stop_handlers
 
 from heli_common.params import ParamSpec, check_value, specs_by_name
 
-__all__ = ['HeliNode', 'declare_described', 'run_node', 'make_executor', 'init', 'spin',
+__all__ = ['HeliNode', 'declare_described', 'realtime_scheduling', 'run_node', 'make_executor',
+           'init', 'spin',
            'default_discovery_range']
 
 
@@ -117,6 +118,32 @@ class HeliNode(Node):
     def ready(self) -> None:
         if self._serve_parameters and getattr(self, '_parameter_service', None) is None:
             self._parameter_service = ParameterService(self)
+
+
+def realtime_scheduling(node: Node, priority: int) -> bool:
+    """Every thread of this process under SCHED_FIFO at ``priority`` (1-99; 0: leave as is).
+
+    What ros2_control's controller manager does with its ``thread_priority``: a 200 Hz loop of
+    three processes on a machine busy with other work (a build, a browser, another test) is
+    otherwise scheduled late by several periods now and then (benchmarks/results.md section 2).
+    The nodes wait for events almost all the time, so the priority costs the rest of the machine
+    nothing but the nodes' own CPU. Called once the node exists, so the DDS threads are there.
+    Logs what it did on ``node``'s logger and returns True under SCHED_FIFO; without the
+    privilege (CAP_SYS_NICE or an ``rtprio`` limit) the process keeps normal scheduling and the
+    warning says how to grant it.
+    """
+    if priority <= 0:
+        return False
+    try:
+        for tid in os.listdir('/proc/self/task'):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, ValueError) as err:
+        node.get_logger().warning(
+            f'normal scheduling: SCHED_FIFO {priority} refused ({err}); grant it with an rtprio '
+            'limit in /etc/security/limits.conf or CAP_SYS_NICE, or set realtime.priority 0')
+        return False
+    node.get_logger().info(f'SCHED_FIFO priority {priority} on every thread')
+    return True
 
 
 def make_executor(context=None):

@@ -24,6 +24,11 @@ heli_fault_injector:
     # Wall seconds without /heli/joint_states (the sim) or /heli/voltage_cmd (the controller), once
     # they have flowed, before a warning that the input went silent (0 = never warn).
     input_timeout: 0.5
+    # Without use_sim_time (realtime): SCHED_FIFO priority of the node's threads (1-99, below
+    # threaded IRQs at 50), so the 200 Hz loop keeps its period on a busy machine; 0 = normal
+    # scheduling. Needs root, CAP_SYS_NICE or an rtprio limit; without it the node warns.
+    realtime:
+      priority: 30
     # Faults scheduled at start: list of strings, "TARGET MODEL PITCH YAW START [DURATION [SEED]]"
     # or a YAML mapping; see config/schedule_example.yaml.
     schedule: []

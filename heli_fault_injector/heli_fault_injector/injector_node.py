@@ -6,7 +6,8 @@ Relays, keeping every header stamp and adding no buffering (but see *component f
   to the angles (velocity and effort fields, if any, are passed on unchanged);
 * ``/heli/voltage_cmd`` -> ``/heli/motor_voltages`` with the active actuator faults applied;
 * ``/heli/imu_raw`` -> ``/heli/imu`` (sensor_msgs/Imu, the sim's body IMU) with the active IMU
-  faults (target ``imu``) applied to the gyro rates (heli_fdi's analytical redundancy).
+  faults (target ``imu``) applied to the gyro rates (heli_fdi's analytical redundancy); in
+  realtime only while ``/heli/imu`` has a reader (the sim then publishes it only while relayed).
 
 Every fault window is evaluated at the **stamp of the message** being relayed, never at the wall
 clock, so lockstep runs are deterministic. "Now" (for a requested start in the past, and for
@@ -46,22 +47,22 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValu
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
 from heli_common.cdr import (MotorVoltagesData, decode_joint_state, decode_motor_voltages,
                              encode_joint_state, encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, finite, joint_state_arrays,
                                      stamp_to_ns)
-from heli_common.node_main import HeliNode, declare_described, run_node
+from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
+from heli_common.qos import DATA, FRESHEST, LATCHED
 from heli_fault_injector.faults import (FaultError, FaultSet, FaultSpec, check_component_range,
                                         parse_schedule_entry)
 from heli_interfaces.msg import Fault as FaultMsg
 from heli_interfaces.msg import FaultDescription, FaultState, MotorVoltages
 from heli_interfaces.srv import ClearFaults, InjectFault
 
-__all__ = ['FaultInjectorNode', 'main', 'SPECS', 'DATA_QOS', 'STATE_QOS']
+__all__ = ['FaultInjectorNode', 'main', 'SPECS']
 
 NODE_NAME = 'heli_fault_injector'
 
@@ -86,17 +87,13 @@ SPECS = [
     ParamSpec('input_timeout', 'wall seconds without /heli/joint_states (sim) or /heli/voltage_cmd '
               '(controller), after the first one, before a warning that the input went silent; '
               '0 = never', min=0.0, max=3600.0, read_only=True),
+    ParamSpec('realtime.priority', 'without use_sim_time: SCHED_FIFO priority of every thread '
+              'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
+              'scheduling with a warning', min=0, max=99, read_only=True),
 ]
 SCHEDULE_DOC = ('faults scheduled at start, list of strings "TARGET MODEL PITCH YAW START '
                 '[DURATION [SEED]]" or YAML mappings (see config/schedule_example.yaml)')
 
-#: Data topics: reliable, keep-last 10.
-DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                      reliability=ReliabilityPolicy.RELIABLE)
-#: /heli/fault_state: reliable, transient-local, depth 1 (late joiners get the latest).
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 #: Inputs watched for silence, and who publishes them.
@@ -161,17 +158,25 @@ class FaultInjectorNode(HeliNode):
         self._silent: set[str] = set()
         self._warned: dict[str, float] = {}   # topic -> when its silence was last warned about
 
-        self._measured_pub = self.create_publisher(JointState, '/heli/measured_joint_states', DATA_QOS)
-        self._motor_pub = self.create_publisher(MotorVoltages, '/heli/motor_voltages', DATA_QOS)
-        self._state_pub = self.create_publisher(FaultState, '/heli/fault_state', STATE_QOS)
+        self._measured_pub = self.create_publisher(JointState, '/heli/measured_joint_states', DATA)
+        self._motor_pub = self.create_publisher(MotorVoltages, '/heli/motor_voltages', DATA)
+        self._state_pub = self.create_publisher(FaultState, '/heli/fault_state', LATCHED)
         # the loop's topics are taken and published serialized (heli_common.cdr): no rosidl
-        # message is built per control step
-        self.create_subscription(JointState, '/heli/joint_states', self._on_joint_states, DATA_QOS,
+        # message is built per control step; keep-last 1: the newest input is relayed, no
+        # queue of overtaken ones (SPEC 2)
+        self.create_subscription(JointState, '/heli/joint_states', self._on_joint_states, FRESHEST,
                                  raw=True)
-        self.create_subscription(MotorVoltages, '/heli/voltage_cmd', self._on_voltage_cmd, DATA_QOS,
+        self.create_subscription(MotorVoltages, '/heli/voltage_cmd', self._on_voltage_cmd, FRESHEST,
                                  raw=True)
-        self._imu_pub = self.create_publisher(Imu, '/heli/imu', DATA_QOS)
-        self.create_subscription(Imu, '/heli/imu_raw', self._on_imu, DATA_QOS)
+        self._imu_pub = self.create_publisher(Imu, '/heli/imu', DATA)
+        # realtime: relay the IMU only while someone reads /heli/imu (the sim then stops
+        # publishing it too); lockstep: always, so every sample's draw is relayed
+        self._imu_sub = None
+        if self.get_parameter('use_sim_time').value:
+            self._watch_imu_readers()
+        else:
+            self.create_timer(0.5, self._watch_imu_readers,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_service(InjectFault, '/heli/fault_injector/inject', self._on_inject)
         self.create_service(ClearFaults, '/heli/fault_injector/clear', self._on_clear)
         self._get_cli = self.create_client(GetParameters, f'{self._sim_node}/get_parameters')
@@ -185,6 +190,8 @@ class FaultInjectorNode(HeliNode):
         self.get_logger().info(
             f'relaying /heli/joint_states -> /heli/measured_joint_states and /heli/voltage_cmd -> '
             f'/heli/motor_voltages; {len(self._faults)} fault(s) scheduled; damping via {self._sim_node}')
+        if not self.get_parameter('use_sim_time').value:
+            realtime_scheduling(self, int(values['realtime.priority']))
         self.ready()  # parameter services last: a node that answers is complete
 
     def _declare_schedule(self, default: Sequence[Any]) -> list[str]:
@@ -271,6 +278,15 @@ class FaultInjectorNode(HeliNode):
             effort = tuple(float(msg.effort[msg.name.index(j)]) for j in JOINT_NAMES)
         self._measured_pub.publish(encode_joint_state(
             msg.stamp_ns, JOINT_NAMES, (float(y[0]), float(y[1])), velocity, effort, msg.frame_id))
+
+    def _watch_imu_readers(self) -> None:
+        wanted = (self.get_parameter('use_sim_time').value
+                  or self._imu_pub.get_subscription_count() > 0)
+        if wanted and self._imu_sub is None:
+            self._imu_sub = self.create_subscription(Imu, '/heli/imu_raw', self._on_imu, DATA)
+        elif not wanted and self._imu_sub is not None:
+            self.destroy_subscription(self._imu_sub)
+            self._imu_sub = None
 
     def _on_imu(self, msg: Imu) -> None:
         """Relay the IMU with the IMU faults active at its stamp (gyro [q, r]; nothing else)."""

@@ -14,3 +14,4 @@ float64[2] command_raw       # [V_p, V_y] before saturation, V
 float64[2] command           # [V_p, V_y] after saturation, V
 float64[2] setpoint          # what was asked for: the reference before the prefilter, rad; metrics use it
 bool saturated               # true if either axis hit its voltage limit
+float64 measurement_age       # s from when the measured sample was due at the sim to this answer (realtime: from /heli_sim_node/time_reference, NaN until it arrives); 0 in lockstep (use_sim_time: the sim waits for every answer)

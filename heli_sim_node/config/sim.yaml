@@ -39,6 +39,11 @@ heli_sim_node:
       centripetal: false                 # add tangential/centripetal terms of the lever arm
       g: 9.81                            # m/s² (gravity the accelerometer reads)
       seed: 7                            # noise generator seed (0 <= seed < 2**32)
+    # realtime mode: SCHED_FIFO priority of the node's threads (1-99, below threaded IRQs at 50), so
+    # the 200 Hz loop keeps its period on a busy machine; 0 = normal scheduling. Needs root,
+    # CAP_SYS_NICE or an rtprio limit; without it the node warns and runs normally.
+    realtime:
+      priority: 30
     paused: false           # true: hold the plant until set false (heli_experiment starts the sim paused)
     # Model values: Quanser 2-DOF helicopter, manufacturer's data (SPEC section 3).
     model:

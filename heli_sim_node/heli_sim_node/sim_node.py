@@ -2,15 +2,23 @@
 
 Publishes ``/heli/joint_states`` (encoder angles), ``/heli/ground_truth`` (true angles, rates
 and the applied voltages as effort) and, with ``imu.enable``, ``/heli/imu_raw`` (sensor_msgs/Imu,
-the body IMU of :mod:`.imu`; the injector relays it to ``/heli/imu``) once per sample, stamped with the plant's own time
+the body IMU of :mod:`.imu`; the injector relays it to ``/heli/imu``; in realtime only while it
+has a reader) once per sample, stamped with the plant's own time
 ``t_k = k · T_s`` (0 at the first sample, in both modes); applies ``/heli/motor_voltages`` with a
 zero-order hold and ``/heli/disturbance`` torques (``torque.y`` pitch, ``torque.z`` yaw).
 
 Modes (parameter ``mode``):
 
-* ``realtime``: a 200 Hz steady-clock timer; on each tick the plant steps as many periods as the
-  wall clock says (rclpy skips late ticks), the extra ones are counted as missed periods
-  (``~/missed_periods``, std_msgs/UInt64, transient-local; also logged at shutdown).
+* ``realtime``: a 200 Hz tick on absolute monotonic deadlines, in a thread of its own
+  (:class:`heli_common.periodic.PeriodicThread`; rclpy's timers drift); on each tick the plant
+  steps as many periods as the wall clock says with the newest command (zero-order hold). Two
+  counters (std_msgs/UInt64, transient-local, published once a second when they changed, and
+  logged at shutdown): ``~/missed_periods``, the periods the sim was late for (stepped in a
+  catch-up); ``~/late_answers``, the samples whose answer had not arrived by the next tick (the
+  step used an older command). Either one warns at most once a second with its share over that
+  second. ``~/time_reference`` (sensor_msgs/TimeReference, transient-local) maps plant time to
+  wall time: ``header.stamp`` is the wall time at which the sample of plant time ``time_ref``
+  was due; the controller reports each answer's ``measurement_age`` from it.
 * ``lockstep``: publishes ``/clock = t_k`` then the samples, and steps only when
   ``/heli/motor_voltages`` stamped ``t_k`` arrives; after ``lockstep.timeout`` wall seconds it
   logs, holds the last command and steps (counted in ``~/lockstep_timeouts``). Until the first
@@ -24,6 +32,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from typing import Any, Callable
 
@@ -34,15 +43,16 @@ from rclpy.exceptions import ParameterException
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import UInt64
 
 from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_state
-from heli_common.conversions import JOINT_NAMES, MalformedMessage, stamp_to_ns
-from heli_common.node_main import HeliNode, declare_described, run_node
+from heli_common.conversions import JOINT_NAMES, MalformedMessage, ns_to_stamp, stamp_to_ns
+from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
+from heli_common.periodic import PeriodicThread
+from heli_common.qos import DATA, FRESHEST, LATCHED
 from heli_interfaces.msg import MotorVoltages
 from heli_sim_node.imu import ImuModel, ImuParams
 from heli_sim_node.imu_msg import sample_to_message
@@ -108,14 +118,12 @@ SPECS = [
               read_only=True),
     ParamSpec('imu.g', 'gravity the accelerometer reads, m/s²', min=1e-6, read_only=True),
     ParamSpec('imu.seed', 'IMU noise generator seed', min=0, max=2**32 - 1, read_only=True),
+    ParamSpec('realtime.priority', 'realtime mode: SCHED_FIFO priority of every thread of the '
+              'process (1-99; 0 = normal scheduling); refused privileges leave normal scheduling '
+              'with a warning', min=0, max=99, read_only=True),
     *_MODEL_SPECS,
 ]
 
-# Depth 100, not 10: catching up missed periods in realtime sends up to 50 samples in one burst,
-# and a reliable keep-last writer drops what a slower reader (the recorder) has not acknowledged.
-_RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Cap on periods stepped in one realtime tick (the rest follow on the next ticks).
 _MAX_CATCH_UP = 50
 
@@ -127,6 +135,20 @@ def _finite_list(value: Any, n: int) -> bool:
 
 #: a lockstep timeout that fires later than this after it was due means the process was stalled
 _STALL_S = 0.1
+
+
+#: realtime: the GIL switch interval, s (Python's 5 ms default would let a callback of the
+#: executor thread hold the tick thread back by a whole period)
+_SWITCH_S = 0.0005
+
+
+class _Second:
+    """Realtime loop health over one second: ticks that stepped, late answers, missed periods."""
+
+    __slots__ = ('ticks', 'late', 'missed')
+
+    def __init__(self) -> None:
+        self.ticks = self.late = self.missed = 0
 
 
 class SimNode(HeliNode):
@@ -166,27 +188,43 @@ class SimNode(HeliNode):
 
         # counters a test or a runner can read without parameters
         self.missed_periods = 0
+        self.late_answers = 0
+        self._cmd_stamp_ns = -1        # stamp of the newest command received
+        self._second = _Second()       # realtime: what the last second held, for the warnings
         self.lockstep_timeouts = 0
         self.dropped_messages = 0
         self._loop_closed = False
         self._stopped = False
         self._paused = bool(v['paused'])
+        self._lock = threading.Lock()   # plant and command state: executor vs realtime tick
 
-        self._pub_js = self.create_publisher(JointState, '/heli/joint_states', _RELIABLE)
-        self._pub_gt = self.create_publisher(JointState, '/heli/ground_truth', _RELIABLE)
+        # deep writers: a catch-up sends up to 50 samples in one burst, and a reliable keep-last
+        # writer drops what a slower reader (the recorder) has not acknowledged yet
+        self._pub_js = self.create_publisher(JointState, '/heli/joint_states', DATA)
+        self._pub_gt = self.create_publisher(JointState, '/heli/ground_truth', DATA)
         self._imu = ImuModel(ImuParams.from_mapping(v)) if v['imu.enable'] else None
         self._imu_msg: Imu | None = None
         self._imu_ns = -1
-        self._pub_imu = (self.create_publisher(Imu, '/heli/imu_raw', _RELIABLE)
+        self._pub_imu = (self.create_publisher(Imu, '/heli/imu_raw', DATA)
                          if self._imu is not None else None)
-        self._pub_missed = self.create_publisher(UInt64, '~/missed_periods', _LATCHED)
-        self._pub_timeouts = self.create_publisher(UInt64, '~/lockstep_timeouts', _LATCHED)
-        self._pub_clock = (self.create_publisher(ClockMsg, '/clock', _RELIABLE)
+        # realtime: the IMU only while someone reads it (looked at twice a second); lockstep
+        # always, or the noise draws would depend on when discovery matched a reader
+        self._imu_wanted = self._imu is not None
+        if self._imu is not None and not self._lockstep:
+            self._imu_wanted = False
+            self.create_timer(0.5, self._watch_imu_readers, clock=self._steady)
+        self._pub_missed = self.create_publisher(UInt64, '~/missed_periods', LATCHED)
+        self._pub_late = self.create_publisher(UInt64, '~/late_answers', LATCHED)
+        self._pub_timeouts = self.create_publisher(UInt64, '~/lockstep_timeouts', LATCHED)
+        self._pub_time_ref = self.create_publisher(TimeReference, '~/time_reference', LATCHED)
+        self._pub_clock = (self.create_publisher(ClockMsg, '/clock', DATA)
                            if self._lockstep else None)
-        self.create_subscription(MotorVoltages, '/heli/motor_voltages', self._on_voltages, _RELIABLE,
-                                 raw=True)
-        self.create_subscription(WrenchStamped, '/heli/disturbance', self._on_disturbance, _RELIABLE)
+        # keep-last 1: the newest command is the one applied (SPEC 2, freshest sample wins)
+        self.create_subscription(MotorVoltages, '/heli/motor_voltages', self._on_voltages,
+                                 FRESHEST, raw=True)
+        self.create_subscription(WrenchStamped, '/heli/disturbance', self._on_disturbance, DATA)
         self._publish_counter(self._pub_missed, 0)
+        self._publish_counter(self._pub_late, 0)
         self._publish_counter(self._pub_timeouts, 0)
 
         self._wait_timer = None
@@ -197,12 +235,18 @@ class SimNode(HeliNode):
             self._timer = self.create_timer(v['lockstep.timeout'], self._on_lockstep_timeout,
                                             clock=self._steady)
         else:
-            self._t0_ns: int | None = None  # anchored at the first tick (spinning has begun)
-            self._timer = self.create_timer(self.plant.dt, self._on_tick, clock=self._steady)
+            self._t0_ns: int | None = None  # anchored at the first tick
+            self._timer = PeriodicThread(self.plant.dt, self._tick_in_thread, name='heli_sim_tick')
+            self.create_timer(1.0, self._each_second, clock=self._steady)
         self.get_logger().info(
             f'{v["mode"]} at {v["rate_hz"]:g} Hz, {self.plant.substeps} RK4 substeps, '
             f'x0 = {self.plant.x.tolist()}, B = [{v["damping.pitch"]}, {v["damping.yaw"]}], '
             f'stop_time = {v["stop_time"]:g} s')
+        if not self._lockstep:
+            realtime_scheduling(self, int(v['realtime.priority']))
+        if not self._lockstep:
+            sys.setswitchinterval(_SWITCH_S)
+            self._timer.start()
         self.ready()  # parameter services last: a node that answers is complete
 
     # -- parameters ---------------------------------------------------------------------------
@@ -256,15 +300,16 @@ class SimNode(HeliNode):
         own = {p.name: p.value for p in params if p.name in self._values}
         if not own:
             return
-        self._values.update(own)
-        v = self._values
-        self.plant.set_params(plant_params(v))
-        self.plant.set_substeps(v['substeps'])
-        self.plant.set_counts(self._counts(v))
-        self.plant.end_stops = self._end_stops(v)
-        self._stop_ns = self._stop_time_ns(v)
-        if self._safe_active or not self._have_cmd:
-            self._cmd = np.asarray(v['safe_voltages'], dtype=float)
+        with self._lock:  # the realtime tick thread steps this plant
+            self._values.update(own)
+            v = self._values
+            self.plant.set_params(plant_params(v))
+            self.plant.set_substeps(v['substeps'])
+            self.plant.set_counts(self._counts(v))
+            self.plant.end_stops = self._end_stops(v)
+            self._stop_ns = self._stop_time_ns(v)
+            if self._safe_active or not self._have_cmd:
+                self._cmd = np.asarray(v['safe_voltages'], dtype=float)
         if 'paused' in own and bool(own['paused']) != self._paused:
             self._paused = bool(own['paused'])
             if not self._paused:
@@ -294,6 +339,7 @@ class SimNode(HeliNode):
             return
         if self._stopped:
             return
+        self._cmd_stamp_ns = msg.stamp_ns
         if self._lockstep:
             if self._paused:
                 return
@@ -312,11 +358,12 @@ class SimNode(HeliNode):
             self._accept_command(u)
 
     def _accept_command(self, u: np.ndarray) -> None:
-        self._cmd = u
-        self._have_cmd = True
-        self._last_cmd_wall = time.monotonic()
-        if self._safe_active:
-            self._safe_active = False
+        with self._lock:
+            self._cmd = u
+            self._have_cmd = True
+            self._last_cmd_wall = time.monotonic()
+            back, self._safe_active = self._safe_active, False
+        if back:
             self.get_logger().info(f'commands are back, applying them ({u.tolist()} V)')
 
     def _on_disturbance(self, msg: WrenchStamped) -> None:
@@ -362,32 +409,77 @@ class SimNode(HeliNode):
         if self._stop_ns > 0 and self.plant.time_ns >= self._stop_ns:
             self._stop()
 
+    def _tick_in_thread(self) -> None:
+        with self._lock:
+            try:
+                self._on_tick()
+            except Exception as err:  # noqa: BLE001 - a thread's exception would end the sim
+                if not self.context.ok():
+                    self._timer.cancel()
+                    return
+                self.get_logger().error(f'realtime tick failed: {err!r}', throttle_duration_sec=1.0)
+
     def _on_tick(self) -> None:
         """Realtime: step as many periods as the wall clock says, count the extra ones."""
         if self._stopped or self._paused:
             return
         now = time.monotonic_ns()
+        period = self.plant.period_ns
         if self._t0_ns is None:
-            # half a period of slack: a tick slightly later than the first one would otherwise
-            # step twice and the next one not at all (a missed period that was not;
-            # benchmarks/results.md section 2)
-            self._t0_ns = now - self.plant.period_ns - self.plant.period_ns // 2
+            # anchored on this tick's grid point (not on when it ran: a first tick that ran late
+            # would shift every later one against the anchor) so that it steps once (also after
+            # a pause, from any k), with half a period of slack: a tick a little late would
+            # otherwise step twice and the next one not at all (a missed period that was not)
+            self._t0_ns = self._timer.deadline_ns - (self.plant.k + 1) * period - period // 2
             self._last_cmd_wall = time.monotonic()
-        due = (now - self._t0_ns) // self.plant.period_ns
+            self._publish_time_reference(self._t0_ns)
+        due = (now - self._t0_ns) // period
         n = min(due - self.plant.k, _MAX_CATCH_UP)
         if n <= 0:
             return
         self._safe_check(time.monotonic() - self._last_cmd_wall)
+        sec = self._second
+        sec.ticks += 1
+        if self._have_cmd and self._cmd_stamp_ns < self.plant.time_ns:
+            # the answer to the sample published last has not come in time for this step
+            self.late_answers += 1
+            sec.late += 1
         if n > 1:
             self.missed_periods += n - 1
-            self._publish_counter(self._pub_missed, self.missed_periods)
-            self.get_logger().warning(f'late by {n - 1} period(s), stepping them now '
-                                      f'({self.missed_periods} missed so far)',
-                                      throttle_duration_sec=1.0)
+            sec.missed += n - 1
         for _ in range(n):
             self._step_once()
             if self._stopped:
                 break
+
+    def _each_second(self) -> None:
+        """Realtime: publish changed counters; warn with the shares of the last second."""
+        with self._lock:
+            sec, self._second = self._second, _Second()
+        if sec.missed:
+            self._publish_counter(self._pub_missed, self.missed_periods)
+            self.get_logger().warning(
+                f'late for {sec.missed} period(s) in the last second, stepped in catch-ups '
+                f'({sec.missed / (sec.ticks + sec.missed):.1%} of the periods; '
+                f'{self.missed_periods} so far)')
+        if sec.late:
+            self._publish_counter(self._pub_late, self.late_answers)
+            self.get_logger().warning(
+                f'{sec.late} of {sec.ticks} answer(s) in the last second came after the next tick '
+                f'({sec.late / max(sec.ticks, 1):.1%}; the plant used the previous command; '
+                f'{self.late_answers} so far)')
+
+    def _publish_time_reference(self, t0_mono_ns: int) -> None:
+        """Plant time <-> wall time on the system clock. Sample ``j`` is due at the tick with
+        ``monotonic >= t0 + j T``; with the half period of slack that tick comes at about
+        ``t0 + (j + 1/2) T``."""
+        wall_t0 = time.time_ns() - (time.monotonic_ns() - t0_mono_ns)
+        period = self.plant.period_ns
+        msg = TimeReference(source='heli_sim_node realtime: wall time at which the sample of '
+                                   'plant time time_ref was due')
+        ns_to_stamp(wall_t0 + self.plant.k * period + period // 2, msg.header.stamp)
+        ns_to_stamp(self.plant.time_ns, msg.time_ref)
+        self._pub_time_ref.publish(msg)
 
     def _reset_lockstep_timer(self) -> None:
         self._timer.reset()
@@ -459,7 +551,7 @@ class SimNode(HeliNode):
         t_ns = self.plant.time_ns
         if self._pub_clock is not None:
             self._pub_clock.publish(encode_clock(t_ns))
-        if self._imu is not None:  # before the encoders: a consumer pairing by stamp has it first
+        if self._imu_wanted:  # before the encoders: a consumer pairing by stamp has it first
             if self._imu_msg is None or self._imu_ns != t_ns:  # a re-published sample: same draw
                 x = self.plant.x
                 acc = (dynamics(self.plant.params, x, self.plant.applied)[2:]
@@ -475,14 +567,20 @@ class SimNode(HeliNode):
                                                 (float(x[2]), float(x[3])),
                                                 (float(u[0]), float(u[1]))))
 
+    def _watch_imu_readers(self) -> None:
+        self._imu_wanted = self._pub_imu.get_subscription_count() > 0
+
     @staticmethod
     def _publish_counter(pub, value: int) -> None:
         pub.publish(UInt64(data=int(value)))
 
     def close(self) -> None:
-        """Called by run_node at shutdown: the counters, once."""
+        """Called by run_node at shutdown: stop the realtime tick, then the counters, once."""
+        if not self._lockstep:
+            self._timer.cancel()
         line = (f'heli_sim_node: shutdown at t = {self.plant.time:.3f} s after {self.plant.k} steps; '
-                f'missed periods: {self.missed_periods}; lockstep timeouts: '
+                f'missed periods: {self.missed_periods}; late answers: {self.late_answers}; '
+                f'lockstep timeouts: '
                 f'{self.lockstep_timeouts}; dropped messages: {self.dropped_messages}')
         print(line, file=sys.stderr, flush=True)
 

@@ -13,9 +13,17 @@ heli_smc_controller:
                            # (lockstep under load; no wait before the first IMU message)
 
     control:
-      period: 0.005        # s, nominal measurement period (200 Hz); watchdog tick and gap unit
+      period: 0.005        # s, nominal measurement period (200 Hz); unit of stale.periods
     stale:
-      periods: 10          # measurements missing for this many periods -> motors off (0 V), reset
+      # measurements missing for this many periods (0.5 s, the sim's command_timeout) -> motors
+      # off (0 V), controller reset; a shorter gap (a busy machine) leaves the law as it is
+      periods: 100
+
+    # Without use_sim_time (realtime): SCHED_FIFO priority of the node's threads (1-99, below
+    # threaded IRQs at 50), so the 200 Hz loop keeps its period on a busy machine; 0 = normal
+    # scheduling. Needs root, CAP_SYS_NICE or an rtprio limit; without it the node warns.
+    realtime:
+      priority: 30
 
     surface:
       c: [4.0, 3.0]        # 1/s, sliding surface s = c*e + de/dt (eq 21)

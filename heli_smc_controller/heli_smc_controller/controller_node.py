@@ -12,12 +12,20 @@ published for it and the controller state is untouched. A finite but absurd meas
 command overflows (non-finite rate estimate, sliding variable or raw command) is dropped too, and
 the controller re-initialises at the next measurement.
 
-Safe action: a timer on the node's clock (sim time under ``use_sim_time``) checks every
-``control.period``; when no valid measurement arrived for ``stale.periods`` periods the node
-publishes 0 V on both motors ("motors off") at every check, stamped on the sim's time base
-(the last measurement's stamp plus the silence since, by the node's clock), resets
-differentiator and law states, and warns (throttled). The next valid measurement
-re-initialises the differentiator (no difference across the gap) and control resumes.
+Freshest sample wins (SPEC 2): the measurement reader keeps the newest sample only, so a
+measurement that a newer one overtook is never answered late; the stamps never answered are
+counted (``~/skipped_measurements``, std_msgs/UInt64, transient-local). ``ControllerState``
+carries ``measurement_age``: in realtime the seconds from when the sample was due at the sim
+(``/heli_sim_node/time_reference``, sensor_msgs/TimeReference: the wall time at which the
+sample of plant time ``time_ref`` was due) to the answer; 0 in lockstep.
+
+Safe action: a timer on the node's clock (sim time under ``use_sim_time``) checks ten times per
+``stale.periods`` × ``control.period`` (0.5 s by default, the sim's own command timeout); when
+no valid measurement arrived for that long the node publishes 0 V on both motors ("motors off")
+at every check, stamped on the sim's time base (the last measurement's stamp plus the silence
+since, by the node's clock), resets differentiator and law states, and warns (throttled). The
+next valid measurement re-initialises the differentiator (no difference across the gap) and
+control resumes. Shorter gaps (a busy machine) change nothing: the sim holds the last command.
 
 Fault-tolerant mode (``fdi.mode``, :mod:`.fdi_mode`; default ``disabled``, then none of this runs):
 ``monitor`` or ``active`` also subscribe ``/heli/imu`` (sensor_msgs/Imu), pair each measurement
@@ -39,15 +47,16 @@ from typing import Any
 import numpy as np
 from rclpy.parameter import Parameter
 from rclpy.clock import Clock, ClockType
-from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import String
+from sensor_msgs.msg import Imu, JointState, TimeReference
+from std_msgs.msg import String, UInt64
 
 from heli_common.cdr import (JointStateData, decode_joint_state, encode_controller_state,
                              encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
                                      ns_to_stamp, stamp_to_ns)
-from heli_common.node_main import HeliNode, declare_described, run_node
+from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec
+from heli_common.qos import DATA, FRESHEST, LATCHED
 from heli_interfaces.msg import ControllerState, MotorVoltages
 from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_differentiator, build_law,
                                       build_nominal, build_reference, controller_defaults)
@@ -64,8 +73,9 @@ _PAIR = ' [pitch, yaw]'
 
 SPECS: list[ParamSpec] = [
     ParamSpec('law', 'control law', choices=LAWS),
-    ParamSpec('control.period', 'nominal measurement period (watchdog tick), s', min=1e-4, max=1.0),
-    ParamSpec('stale.periods', 'periods without a valid measurement before motors off', min=1, max=100000),
+    ParamSpec('control.period', 'nominal measurement period, s', min=1e-4, max=1.0),
+    ParamSpec('stale.periods', 'periods without a valid measurement before motors off and a '
+              'controller reset (checked ten times per stale interval)', min=1, max=100000),
     ParamSpec('surface.c', 'sliding-surface slope c of s = c e + de/dt (eq 21), 1/s, > 0' + _PAIR),
     ParamSpec('reaching_law.xi', 'reaching-law gain xi (eq 26), rad/s^2, >= 0' + _PAIR),
     ParamSpec('paper_super_twisting.xi', "paper's super-twisting gain xi (eq 30), >= 0" + _PAIR),
@@ -99,6 +109,9 @@ SPECS: list[ParamSpec] = [
               'sample of its stamp before it is controlled without an FDI update (no wait before '
               'the first IMU message; a later IMU or measurement ends the wait at once), s',
               min=0.0, max=10.0, read_only=True),
+    ParamSpec('realtime.priority', 'without use_sim_time: SCHED_FIFO priority of every thread '
+              'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
+              'scheduling with a warning', min=0, max=99, read_only=True),
 ] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
 
 _LAW_PREFIXES = ('surface.', 'reaching_law.', 'paper_super_twisting.', 'super_twisting.',
@@ -127,16 +140,25 @@ class ControllerNode(HeliNode):
             except ImportError as err:
                 msg = f'fdi.mode {self.values["fdi.mode"]} needs heli_fdi installed: {err}'
                 raise ValueError(msg) from err
-        self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
-        self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', 10)
-        # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step
-        self.create_subscription(JointState, '/heli/measured_joint_states', self._on_measurement, 10,
-                                 raw=True)
+        self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', DATA)
+        self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', DATA)
+        # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step;
+        # keep-last 1: only the newest measurement is answered (SPEC 2, freshest sample wins)
+        self.create_subscription(JointState, '/heli/measured_joint_states', self._on_measurement,
+                                 FRESHEST, raw=True)
         self.create_subscription(JointState, '/heli/reference', self._on_reference, 10)
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._time_ref: tuple[int, int] | None = None   # (wall ns, plant ns) of one due sample
+        self.create_subscription(TimeReference, '/heli_sim_node/time_reference',
+                                 self._on_time_reference, LATCHED)
         self.last_valid_ns: int | None = None   # node-clock time of the last valid measurement
         self.last_stamp_ns = 0                  # its header stamp (the sim's plant time)
         self.stale = False
-        self.watchdog = self.create_timer(float(self.values['control.period']), self._on_watchdog)
+        #: measurement stamps never answered: overtaken by a newer one, or lost on the way
+        self.skipped = 0
+        self._skipped_pub = self.create_publisher(UInt64, '~/skipped_measurements', LATCHED)
+        self._skipped_published = -1
+        self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
         if self.fdi is not None:
             self._pending: dict[int, tuple[JointState, Any, float]] = {}  # stamp -> (msg, y, wall)
             self._imu: dict[int, Any] = {}
@@ -148,12 +170,18 @@ class ControllerNode(HeliNode):
         self.get_logger().info(
             f'law {self.core.law_name}, reference {self.values["reference.profile"]}, '
             f'differentiator {self.values["differentiator.type"]}, fdi.mode {self.values["fdi.mode"]}')
+        if not self._sim_time:
+            realtime_scheduling(self, int(self.values['realtime.priority']))
         self.ready()  # parameter services last: a node that answers is complete
 
     # -- parameters --------------------------------------------------------------------------
     def _gap(self, values: dict[str, Any] | None = None) -> float:
         v = self.values if values is None else values
         return float(v['control.period']) * float(v['stale.periods'])
+
+    def _watchdog_period(self) -> float:
+        """Ten checks per stale interval (not one per period: 200 callbacks/s for nothing)."""
+        return max(float(self.values['control.period']), self._gap() / 10.0)
 
     def _check(self, proposed: dict[str, Any]) -> str | None:
         """Refuse a change that would not build (cross-parameter and array checks)."""
@@ -191,9 +219,8 @@ class ControllerNode(HeliNode):
             core.reference = build_reference(self.values)
         if names & {'control.period', 'stale.periods'}:
             core.gap = self._gap()
-            if 'control.period' in names:
-                self.destroy_timer(self.watchdog)
-                self.watchdog = self.create_timer(float(self.values['control.period']), self._on_watchdog)
+            self.destroy_timer(self.watchdog)
+            self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
 
     # -- input --------------------------------------------------------------------------------
     def _on_measurement(self, data: bytes) -> None:
@@ -224,6 +251,9 @@ class ControllerNode(HeliNode):
                 'controller re-initialised', throttle_duration_sec=1.0)
             return
         self.last_valid_ns = self.get_clock().now().nanoseconds
+        period_ns = float(self.values['control.period']) * 1e9
+        if self.last_stamp_ns and msg.stamp_ns > self.last_stamp_ns:
+            self.skipped += max(0, round((msg.stamp_ns - self.last_stamp_ns) / period_ns) - 1)
         self.last_stamp_ns = msg.stamp_ns
         if self.stale:
             self.stale = False
@@ -236,7 +266,20 @@ class ControllerNode(HeliNode):
                  (u0, u1), out.r_set)   # heli_common.cdr.CONTROLLER_STATE_PAIRS order
         saturated = u0 != float(u_raw[0]) or u1 != float(u_raw[1])
         self.state_pub.publish(encode_controller_state(msg.stamp_ns, msg.frame_id,
-                                                       self.core.law_name, pairs, saturated))
+                                                       self.core.law_name, pairs, saturated,
+                                                       self._age(msg.stamp_ns)))
+
+    def _on_time_reference(self, msg: TimeReference) -> None:
+        self._time_ref = (stamp_to_ns(msg.header.stamp), stamp_to_ns(msg.time_ref))
+
+    def _age(self, stamp_ns: int) -> float:
+        """Seconds since the sample stamped ``stamp_ns`` was due at the sim (realtime)."""
+        if self._sim_time:
+            return 0.0
+        if self._time_ref is None:
+            return math.nan
+        wall, plant = self._time_ref
+        return (time.time_ns() - wall - (stamp_ns - plant)) * 1e-9
 
     # -- fault-tolerant mode (fdi.mode monitor | active) ---------------------------------------
     def _fdi_measurement(self, msg: JointStateData) -> None:
@@ -330,8 +373,16 @@ class ControllerNode(HeliNode):
         except (MalformedMessage, ValueError) as err:
             self.get_logger().warning(f'reference dropped: {err}', throttle_duration_sec=1.0)
 
+    def close(self) -> None:
+        """Called by run_node at shutdown: the counter, once."""
+        print(f'heli_smc_controller: shutdown; measurements never answered (overtaken or lost): '
+              f'{self.skipped}', file=sys.stderr, flush=True)
+
     # -- watchdog -----------------------------------------------------------------------------
     def _on_watchdog(self) -> None:
+        if self.skipped != self._skipped_published:
+            self._skipped_published = self.skipped
+            self._skipped_pub.publish(UInt64(data=self.skipped))
         if self.last_valid_ns is None:
             return  # nothing commanded yet: nothing to make safe
         now = self.get_clock().now()

@@ -18,12 +18,13 @@ def test_lockstep_step_response_settles(graph, probe):
     cmds: list = []
     cmd_sub = probe.node.create_subscription(MotorVoltages, '/heli/voltage_cmd', cmds.append, 2000)
     # the controller first, and the sim only once the probe is matched with the controller's
-    # command publisher: the loop then cannot run ahead of the probe's discovery
+    # command publisher; the sim's first sample waits for a reader of its ground truth (the
+    # probe) and of its joint states (the controller): the loop cannot run ahead of discovery
     ctrl = graph.start('heli_smc_controller', '--ros-args', '-r', '/heli/measured_joint_states:=/heli/joint_states',
                        params={'use_sim_time': True})
     assert probe.spin_until(lambda: cmd_sub.get_publisher_count() >= 1, 60), ctrl.output()
     sim = graph.start('heli_sim_node', '--ros-args', '-r', '/heli/motor_voltages:=/heli/voltage_cmd',
-                      params={'mode': 'lockstep', 'stop_time': 4.5,
+                      params={'mode': 'lockstep', 'stop_time': 4.5, 'lockstep.min_subscribers': 1,
                               'lockstep.timeout': 3.0})  # generous: 2 cores shared by the team
     assert probe.spin_until(lambda: len(truth) > 0, 60), sim.output()
     done = lambda: truth and stamp_to_ns(truth[-1].header.stamp) >= 4_400_000_000  # noqa: E731

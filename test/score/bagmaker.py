@@ -40,7 +40,8 @@ def controller_state(ns, ref, sliding=(0.0, 0.0), cmd=(0.0, 0.0), raw=None, law=
     return T[CS](header=header(ns), law=law, reference=np.array(ref, float), reference_rate=z,
                  reference_accel=z, measured=z, rate_estimate=z, error=z, error_rate=z,
                  sliding=np.array(sliding, float), command_raw=np.array(raw, float),
-                 command=np.array(cmd, float), setpoint=np.array(setpoint, float), saturated=bool(np.any(np.array(raw) != np.array(cmd))))
+                 command=np.array(cmd, float), setpoint=np.array(setpoint, float),
+                 saturated=bool(np.any(np.array(raw) != np.array(cmd))), measurement_age=0.0)
 
 
 def fault_state(ns, faults):

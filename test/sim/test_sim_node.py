@@ -169,7 +169,7 @@ def test_realtime_does_not_fall_behind_and_counts_missed_periods(graph, probe):
     assert abs(lag) < 0.1, lag
     assert sim.stop() == 0
     out = sim.output()
-    assert 'missed periods:' in out and 'late by' in out
+    assert 'missed periods:' in out and 'in the last second, stepped in catch-ups' in out
 
 
 def test_safe_voltages_on_command_timeout_and_back(graph, probe):

@@ -72,12 +72,19 @@ def test_nan_voltages_decode_as_nan():
 def test_controller_state(law, frame):
     rng = random.Random(len(law) * 7 + len(frame))
     pairs = [(rng.uniform(-5, 5), rng.uniform(-5, 5)) for _ in cdr.CONTROLLER_STATE_PAIRS]
-    raw = cdr.encode_controller_state(123_456_789_012, frame, law, pairs, True)
+    age = rng.uniform(0.0, 0.01)
+    raw = cdr.encode_controller_state(123_456_789_012, frame, law, pairs, True, age)
     m = deserialize_message(raw, ControllerState)
-    assert (m.law, m.header.frame_id, m.saturated) == (law, frame, True)
+    assert (m.law, m.header.frame_id, m.saturated, m.measurement_age) == (law, frame, True, age)
     assert m.header.stamp.sec == 123 and m.header.stamp.nanosec == 456_789_012
     for name, pair in zip(cdr.CONTROLLER_STATE_PAIRS, pairs):
         assert list(getattr(m, name)) == list(pair), name
+
+
+def test_controller_state_age_defaults_to_nan():
+    raw = cdr.encode_controller_state(1, '', 'pid', [(0.0, 0.0)] * len(cdr.CONTROLLER_STATE_PAIRS),
+                                      False)
+    assert math.isnan(deserialize_message(raw, ControllerState).measurement_age)
 
 
 def test_clock():
@@ -88,7 +95,7 @@ def test_clock():
 def test_message_fields_match_the_codec():
     """A field added to ControllerState must be added to the codec too."""
     fields = list(ControllerState.get_fields_and_field_types())
-    assert fields == ['header', 'law', *cdr.CONTROLLER_STATE_PAIRS, 'saturated']
+    assert fields == ['header', 'law', *cdr.CONTROLLER_STATE_PAIRS, 'saturated', 'measurement_age']
 
 
 @pytest.mark.parametrize('bad', [b'', b'\x00\x01\x00\x00', b'\x01\x00\x00\x00' + b'\x00' * 40,
