@@ -10,8 +10,8 @@ Phases (one after the other, each on a leased ROS domain of its own, same run):
                   (super_twisting, step [1, 2] rad); nodes and bare scripts use --executor
                   (HELI_EXECUTOR for the nodes)
   graph-noimu     the same with the sim's imu.enable:=false (no /heli/imu_raw, /heli/imu)
-  graph-wd25      the same with the controller's watchdog timer at 25 ms instead of 5 ms
-                  (control.period:=0.025, stale.periods:=2: the same 50 ms before motors off)
+  graph-rec       graph + heli_record (the main use: the three nodes recorded as a user does)
+  graph-rec-hog   graph-rec while a busy loop (``python -c 'while True: pass'``) hogs a core
 
 Each phase runs a **probe in a process of its own** that does not spin an executor: every 20 ms
 it takes whatever its deep-history (1000) raw subscriptions hold, with the DDS sample info.
@@ -75,11 +75,12 @@ GRAPH_TOPICS = {
     'mv': ('/heli/motor_voltages', 'MotorVoltages'),
     'gt': ('/heli/ground_truth', 'JointState'),
     'missed': ('/heli_sim_node/missed_periods', 'UInt64'),
+    'late': ('/heli_sim_node/late_answers', 'UInt64'),
 }
 BARE4_TOPICS = {'js': ('/bare/js', 'Header'), 'meas': ('/bare/meas', 'Header'),
                 'cmd': ('/bare/cmd', 'Header'), 'mv': ('/bare/volt', 'Header')}
 BARE1_TOPICS = {'js': ('/bare/js', 'Header'), 'mv': ('/bare/volt', 'Header')}
-KEEP_RAW = ('mv', 'gt', 'missed')  # roles whose payload the analysis needs
+KEEP_RAW = ('mv', 'gt', 'missed', 'late')  # roles whose payload the analysis needs
 
 
 # ---------------------------------------------------------------------------------------------
@@ -176,6 +177,14 @@ def _by_stamp(r: dict) -> dict[int, int]:
     for i, s in enumerate(r['stamp']):
         idx.setdefault(s, i)
     return idx
+
+
+def _positions(raw: list[bytes]) -> np.ndarray:
+    """JointState positions [pitch, yaw], shape (n, 2)."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    return np.array([list(deserialize_message(b, JointState).position[:2]) for b in raw],
+                    dtype=float).reshape(-1, 2)
 
 
 def _values(raw: list[bytes], tname: str) -> np.ndarray:
@@ -287,14 +296,26 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
         hops['inj->plant reader (probe)'] = _pct(np.array(v) / 1e6)
         res['hops_ms'] = hops
 
-    # missed periods of the sim, over the window (latched counter: value before w0 vs last)
-    if 'missed' in rec and rec['missed']['stamp']:
-        vals = rec['missed']['stamp']
-        src_m = rec['missed']['src']
-        before = [v for v, t in zip(vals, src_m) if t < w0]
-        upto = [v for v, t in zip(vals, src_m) if t < w1]
-        res['sim_missed_periods'] = int((upto[-1] if upto else 0) - (before[-1] if before else 0))
-        res['sim_missed_periods_total'] = int(vals[-1])
+    # the sim's counters over the window (latched, published once a second when changed: the
+    # value before w0 against the last one before w1)
+    for role, key in (('missed', 'sim_missed_periods'), ('late', 'sim_late_answers')):
+        if role in rec and rec[role]['stamp']:
+            vals, src_m = rec[role]['stamp'], rec[role]['src']
+            before = [v for v, t in zip(vals, src_m) if t < w0]
+            upto = [v for v, t in zip(vals, src_m) if t < w1]
+            res[key] = int((upto[-1] if upto else 0) - (before[-1] if before else 0))
+            res[key + '_total'] = int(vals[-1])
+
+    # the setpoint held: worst true |e| against [1, 2] rad over the window (ground truth)
+    if 'gt' in rec and rec['gt']['stamp']:
+        g_src = np.array(rec['gt']['src'], dtype=np.int64)
+        inside = (g_src >= w0) & (g_src < w1)
+        if inside.any():
+            pos = _positions([b for b, i in zip(rec['gt']['raw'], inside) if i])
+            err = np.abs(pos - [1.0, 2.0]).max(axis=0)
+            res['worst_error'] = err.tolist()
+            res['band_held'] = {f'{b:.0%}': bool(err[0] <= b and err[1] <= 2 * b)
+                                for b in (0.02, 0.05)}
 
     # applied on time: ground truth t_{k+1}.effort is the command the plant held over
     # [t_k, t_{k+1}]; find which answer it was (values are float64, exact): lag 1 = on time
@@ -360,7 +381,8 @@ def _start_profiles(procs: list, labels: dict, seconds: float, outdir: Path) -> 
 
 def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path,
               keep_data: bool = False, profile: Path | None = None, rt_prio: int = 0) -> dict:
-    topics = {'graph': GRAPH_TOPICS, 'graph-noimu': GRAPH_TOPICS, 'graph-wd25': GRAPH_TOPICS,
+    topics = {'graph': GRAPH_TOPICS, 'graph-noimu': GRAPH_TOPICS, 'graph-rec': GRAPH_TOPICS,
+              'graph-rec-hog': GRAPH_TOPICS,
               'bare-4hop': BARE4_TOPICS, 'bare-1hop': BARE1_TOPICS,
               'bare-1hop-half': BARE1_TOPICS}[kind]
     load0 = os.getloadavg()
@@ -384,16 +406,18 @@ def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path
                                                 str(warmup + seconds + 1.5)])
         procs: list[NodeProcess] = []
         py, bare = sys.executable, str(HERE / 'bare_realtime.py')
+        # (the hog, if any, is in procs so that it is stopped; its CPU is reported apart)
         ex = ['--executor', executor]
         try:
             time.sleep(1.0)  # the probe subscribes first
+            if kind.endswith('-hog'):
+                procs.append(start('hog', py, ['-c', 'while True: pass']))
             if kind.startswith('graph'):
                 procs.append(start('fault_injector', 'heli_fault_injector', []))
-                # graph-wd25: the controller's watchdog at 40 Hz instead of 200 Hz, same 50 ms gap
-                wd = (['-p', 'control.period:=0.025', '-p', 'stale.periods:=2']
-                      if kind == 'graph-wd25' else [])
                 procs.append(start('smc_controller', 'heli_smc_controller',
-                                   ['--ros-args', '-p', 'law:=super_twisting', *wd]))
+                                   ['--ros-args', '-p', 'law:=super_twisting']))
+                if kind.startswith('graph-rec'):
+                    procs.append(start('heli_record', 'heli_record', ['-o', str(tmp / f'bag_{tag}')]))
                 time.sleep(2.0)
                 imu = ['-p', 'imu.enable:=false'] if kind == 'graph-noimu' else []
                 procs.append(start('sim_node', 'heli_sim_node',
@@ -492,6 +516,10 @@ def report(results: dict, executor: str, meta: dict) -> str:
     row('CPU of others on the machine, % of one core (of 200)', lambda r: f'{r["others_cpu_pct"]:.0f}')
     row('samples / expected', lambda r: f'{r["samples"]} / {r["expected"]}')
     row('missed periods (node counter)', lambda r: f'{r["sim_missed_periods"]}')
+    row('late answers (node counter: answer after the next tick)',
+        lambda r: f'{r["sim_late_answers"]} ({100 * r["sim_late_answers"] / r["samples"]:.3f} %)')
+    row('worst true |e| pitch / yaw, rad; 2 % band held', lambda r: (
+        f'{r["worst_error"][0]:.4f} / {r["worst_error"][1]:.4f}; {"yes" if r["band_held"]["2%"] else "NO"}'))
     row('samples caught up in a burst', lambda r: f'{r["burst_samples"]} ({100 * r["burst_samples"] / r["samples"]:.3f} %)')
     row('of which double ticks of the anchor artefact', lambda r: f'{r["spurious_double_ticks"]}')
     row('period jitter |publication interval - T|', lambda r: _fmt_pct(r['jitter_pub_ms']))
@@ -515,8 +543,16 @@ def report(results: dict, executor: str, meta: dict) -> str:
         f'{n} {v:.0f}'
         for n, v in r['cpu_pct'].items() if v == v))
     L.append('')
+    nodes = ('sim_node', 'fault_injector', 'smc_controller')
+    bare4 = next((results[kd] for kd in results if kd.split(':')[0] == 'bare-4hop'), None)
     for gk in [kd for kd in results if kd.startswith('graph')]:
         g = results[gk]
+        if bare4 is not None:
+            ours = sum(g['cpu_pct'].get(n, 0.0) for n in nodes)
+            theirs = sum(bare4['cpu_pct'].get(n, 0.0) for n in ('timer', 'relay', 'ctrl'))
+            L.append(f'{gk}: CPU of the three nodes {ours:.0f} % of a core, bare four-hop chain '
+                     f'{theirs:.0f} %: {ours / theirs:.2f}x (goal 1.2x); heli_record '
+                     f'{g["cpu_pct"].get("heli_record", float("nan")):.0f} % (goal < 20 %)')
         for base in [kd for kd in results if kd.split(':')[0] in ('bare-1hop', 'bare-4hop')]:
             b = results[base]
             L.append(f'ratio {gk} / {base}: latency p50 '
