@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FaultDescription.msg"
   "msg/Fault.msg"
   "msg/FaultState.msg"
+  "msg/FdiState.msg"
   "srv/InjectFault.srv"
   "srv/ClearFaults.srv"
   DEPENDENCIES std_msgs builtin_interfaces

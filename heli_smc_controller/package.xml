@@ -9,7 +9,6 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <!-- heli_fdi: optional at run time (fdi.mode monitor/active), imported lazily; not declared
        because heli_fdi depends on this package (its pure loop runs the controller core) -->
   <exec_depend>heli_interfaces</exec_depend>

@@ -15,7 +15,7 @@ IMU sensor                     nothing (the encoders are right; the FDI only rep
 
 The corrected command is saturated by the caller as before. Two forms: array functions on an
 :class:`~heli_fdi.fdi.FdiOutput` (batches, the pure closed loop) and :class:`Compensator` on the
-JSON state the FDI node publishes (what the controller node would use).
+``heli_interfaces/FdiState`` messages the FDI node publishes (for a controller fed by that node).
 
 References
 ----------
@@ -23,9 +23,8 @@ The paper (``shared/paper``): eqs 17, 18, 49–50.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +64,7 @@ def compensated_damping(out: FdiOutput, b_nom) -> np.ndarray:
 
 @dataclass
 class Compensator:
-    """The controller-side hook, fed with the FDI node's JSON state (``/heli/fdi_state``).
+    """The controller-side hook, fed with the FDI node's state (``/heli/fdi_state``, FdiState).
 
     Args:
         enable: active mode; False (default) makes every method the identity.
@@ -74,7 +73,7 @@ class Compensator:
 
     Example (in the controller, per measurement)::
 
-        comp.update(fdi_state_json)          # on each /heli/fdi_state message
+        comp.update(fdi_state)               # on each /heli/fdi_state message
         y = comp.measurement(y)              # before core.update(t, y)
         u = saturate(nominal, comp.command(out.u))
         law.nominal = comp.nominal(nominal)  # when comp.changed
@@ -89,28 +88,30 @@ class Compensator:
     damping_delta: np.ndarray = field(default_factory=lambda: np.zeros(2))
     changed: bool = False
 
-    def update(self, state: str | Mapping[str, Any]) -> None:
-        """Take the estimates of one FDI state (JSON text or its dict); malformed -> ValueError."""
-        doc = json.loads(state) if isinstance(state, str) else state
+    def update(self, state: Any) -> None:
+        """Take the estimates of one ``heli_interfaces/FdiState`` (the rclpy message or any
+        object with its fields, e.g. one decoded from a bag); malformed -> ValueError."""
         try:
-            fault = doc['fault']
-            loc, axes, est = fault['location'], set(fault['axes']), fault['estimate']
-            on = bool(fault.get('compensating', False))
-        except (KeyError, TypeError) as err:
+            loc, model, on = str(state.location), str(state.model), bool(state.compensating)
+            mask = np.asarray(state.axes, dtype=bool)
+            bias, loss, delta = (np.asarray(v, dtype=float)
+                                 for v in (state.bias, state.loss, state.damping_delta))
+        except (AttributeError, TypeError, ValueError) as err:
             msg = f'not an FDI state: {err}'
             raise ValueError(msg) from err
-        mask = np.array(['pitch' in axes, 'yaw' in axes])
+        if not all(a.shape == (2,) for a in (mask, bias, loss, delta)):
+            msg = 'not an FDI state: axes and estimates must have two values [pitch, yaw]'
+            raise ValueError(msg)
         zero = np.zeros(2)
         old = (self.bias.copy(), self.loss.copy(), self.loss_model, self.damping_delta.copy())
         self.bias, self.loss, self.loss_model, self.damping_delta = zero, zero.copy(), '', zero.copy()
         if on and loc == 'sensor':
-            self.bias = np.where(mask, np.asarray(est['bias'], dtype=float), 0.0)
+            self.bias = np.where(mask, bias, 0.0)
         elif on and loc == 'actuator':
-            self.loss = np.where(mask, np.clip(np.asarray(est['loss'], dtype=float), 0.0,
-                                               self.max_loss), 0.0)
-            self.loss_model = str(fault['model'])
+            self.loss = np.where(mask, np.clip(loss, 0.0, self.max_loss), 0.0)
+            self.loss_model = model
         elif on and loc == 'component':
-            self.damping_delta = np.where(mask, np.asarray(est['damping_delta'], dtype=float), 0.0)
+            self.damping_delta = np.where(mask, delta, 0.0)
         for arr in (self.bias, self.loss, self.damping_delta):
             if not np.all(np.isfinite(arr)):
                 msg = 'non-finite FDI estimate'

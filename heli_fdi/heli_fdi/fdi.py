@@ -80,7 +80,7 @@ import numpy as np
 from heli_sim_node.model import HeliParams, generalized_forces, inertia, input_matrix
 from heli_fdi.imu import euler_rates_from_gyro, pitch_from_accel
 
-__all__ = ['CHANNELS', 'LOCATIONS', 'FdiConfig', 'FdiCore', 'FdiOutput', 'threshold',
+__all__ = ['CHANNELS', 'LOCATIONS', 'ESTIMATE_FIELDS', 'FdiConfig', 'FdiCore', 'FdiOutput', 'threshold',
            'normal_quantile']
 
 CHANNELS = ('angle_pitch', 'angle_yaw', 'rate_pitch', 'rate_yaw', 'model_pitch', 'model_yaw')
@@ -90,6 +90,12 @@ LOCATIONS = ('none', 'sensor', 'imu', 'actuator', 'component')
 #: Model names per location (index -> name) of :attr:`FdiOutput.model`.
 SENSOR_MODELS = ('additive', 'multiplicative', 'drift')
 PLANT_MODELS = ('multiplicative', 'additive', 'multiplicative')  # am, aa, component (phi)
+_SENSOR_ESTIMATES = {'bias': 'bias', 'additive': 'sensor_additive',
+                     'multiplicative': 'sensor_multiplicative', 'drift_rate': 'sensor_drift_rate'}
+#: Per isolated location, the estimates of :meth:`FdiOutput.element` (``fault.estimate`` keys,
+#: also metrics.json's) and the ``heli_interfaces/FdiState`` fields that carry them.
+ESTIMATE_FIELDS = {'none': {}, 'sensor': _SENSOR_ESTIMATES, 'imu': _SENSOR_ESTIMATES,
+                   'actuator': {'loss': 'loss'}, 'component': {'damping_delta': 'damping_delta'}}
 _S, _R, _M = slice(0, 2), slice(2, 4), slice(4, 6)
 
 

@@ -16,14 +16,11 @@ both in; the command used over ``[t_{k−1}, t_k)`` is the one stamped ``t_{k−
 answer), held from before if it never came (counted). Everything is evaluated at the message
 stamps, never the wall clock, so lockstep runs are deterministic.
 
-Publishes ``/heli/fdi_state`` (std_msgs/String, JSON of :meth:`heli_fdi.fdi.FdiOutput.element`
-plus ``stamp_ns``) once per processed sample. A typed ``heli_interfaces/msg/FdiState`` is proposed
-in docs/fdi.md.
+Publishes ``/heli/fdi_state`` (heli_interfaces/msg/FdiState, :mod:`heli_fdi.fdi_msg`, stamped
+with the measurement's stamp) once per processed sample.
 """
 from __future__ import annotations
 
-import json
-import math
 import sys
 from typing import Any
 
@@ -31,14 +28,14 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import String
 
 from heli_common.conversions import MalformedMessage, joint_state_arrays, stamp_to_ns
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
-from heli_interfaces.msg import ControllerState, MotorVoltages
+from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
 from heli_sim_node.model import PARAM_DOC, HeliParams
 from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
+from heli_fdi.fdi_msg import fdi_state_message
 from heli_fdi.imu_msg import imu_arrays
 
 __all__ = ['FdiNode', 'SPECS', 'main']
@@ -73,7 +70,7 @@ SPECS = [
     ParamSpec('topics.imu', 'IMU topic (sensor_msgs/Imu)', read_only=True),
     ParamSpec('topics.command', 'controller command topic (MotorVoltages)', read_only=True),
     ParamSpec('topics.controller_state', 'controller state topic', read_only=True),
-    ParamSpec('topics.state', 'FDI state output topic (std_msgs/String, JSON)', read_only=True),
+    ParamSpec('topics.state', 'FDI state output topic (heli_interfaces/FdiState)', read_only=True),
     ParamSpec('sync.max_pending', 'samples kept while waiting for the matching IMU/command',
               min=1, max=100000, read_only=True),
     *(ParamSpec(f'model.{k}', f'nominal {d}', min=0.0, read_only=True)
@@ -102,7 +99,7 @@ class FdiNode(Node):
         self.processed = 0
         self.held_commands = 0
         self.dropped_messages = 0
-        self._pub = self.create_publisher(String, v['topics.state'], _RELIABLE)
+        self._pub = self.create_publisher(FdiState, v['topics.state'], _RELIABLE)
         self.create_subscription(JointState, v['topics.measured'], self._on_measured, _RELIABLE)
         self.create_subscription(Imu, v['topics.imu'], self._on_imu, _RELIABLE)
         self.create_subscription(MotorVoltages, v['topics.command'], self._on_command, _RELIABLE)
@@ -191,11 +188,10 @@ class FdiNode(Node):
         if u is not None:
             self._last_u = u
         self.processed += 1
-        doc = out.element()
-        doc['stamp_ns'] = stamp
-        self._pub.publish(String(data=json.dumps(doc, allow_nan=False, default=_finite)))
-        if doc['detected'] and self.core.k > 0 and self.processed and doc['t_detect'] == doc['t']:
-            self.get_logger().warning(f'fault detected at t = {doc["t"]:.3f} s')
+        msg = fdi_state_message(out, stamp)
+        self._pub.publish(msg)
+        if msg.detected and self.core.k > 0 and msg.detect_time == msg.header.stamp:
+            self.get_logger().warning(f'fault detected at t = {stamp * 1e-9:.3f} s')
         self._trim()
 
     def _trim(self) -> None:
@@ -212,16 +208,11 @@ class FdiNode(Node):
               f'commands, {self.dropped_messages} dropped messages', file=sys.stderr, flush=True)
 
 
-def _finite(v):
-    f = float(v)
-    return f if math.isfinite(f) else None
-
-
 def main(argv: list[str] | None = None) -> int:
     """Console script ``heli_fdi_node``."""
     return run_node(FdiNode, argv, description='Fault detection and isolation for the 2-DOF '
                     'helicopter: residuals from the nominal model and the IMU, windowed test, '
-                    'isolation and estimation; publishes /heli/fdi_state (JSON).', specs=SPECS,
+                    'isolation and estimation; publishes /heli/fdi_state (FdiState).', specs=SPECS,
                     epilog='see docs/fdi.md')
 
 

@@ -41,9 +41,9 @@ JS = 'sensor_msgs/msg/JointState'
 MV = 'heli_interfaces/msg/MotorVoltages'
 CS = 'heli_interfaces/msg/ControllerState'
 FS = 'heli_interfaces/msg/FaultState'
-STR = 'std_msgs/msg/String'
+FDI = 'heli_interfaces/msg/FdiState'
 #: message types kept as raw bytes and decoded one by one (variable length, few or text)
-_RAW_TYPES = (FS, STR)
+_RAW_TYPES = (FS, FDI)
 
 #: topic -> (role, expected type)
 TOPICS = {
@@ -54,7 +54,7 @@ TOPICS = {
     '/heli/voltage_cmd': ('voltage_cmd', MV),
     '/heli/motor_voltages': ('motor_voltages', MV),
     '/heli/fault_state': ('fault_state', FS),
-    '/heli/fdi_state': ('fdi_state', STR),   # JSON of heli_fdi (controller fdi.mode monitor/active)
+    '/heli/fdi_state': ('fdi_state', FDI),   # controller fdi.mode monitor/active, heli_fdi_node
 }
 _BATCH = 100_000         # rows of one topic decoded at a time
 _BLOCK = 16 << 20        # bytes of consecutive uncompressed MCAP chunks read at once
@@ -88,7 +88,7 @@ class RunData:
     series: dict[str, Series] = field(default_factory=dict)
     faults: list[dict] = field(default_factory=list)
     counts: dict[str, int] = field(default_factory=dict)
-    fdi: list[dict] = field(default_factory=list)   # /heli/fdi_state documents, by stamp
+    fdi: list = field(default_factory=list)   # /heli/fdi_state FdiState messages, by stamp
 
 
 # ----------------------------------------------------------------------------- CDR layouts
@@ -278,7 +278,7 @@ class _Accum:
     rows (the bag's message count; grown if it was too small), so that memory stays the returned
     arrays plus one batch. :meth:`series` drops rows that were not kept and sorts by stamp
     (stable, so equal stamps stay in bag order; skipped when the stamps already increase).
-    Fields are those every decoded row has. FaultState and String rows are only collected
+    Fields are those every decoded row has. FaultState and FdiState rows are only collected
     (:meth:`messages`).
     """
 
@@ -318,7 +318,7 @@ class _Accum:
             self.drain()
 
     def messages(self) -> list[bytes]:
-        """The collected raw messages (FaultState, String), by length, in bag order within one."""
+        """The collected raw messages (FaultState, FdiState), by length, in bag order within one."""
         return [r for items in self.rows.values() for _, r in items]
 
     def drain(self) -> None:
@@ -498,19 +498,11 @@ def _fault_rows(raws: list[bytes], store) -> list[dict]:
     return list(seen.values())
 
 
-def _fdi_rows(raws: list[bytes], store) -> list[dict]:
-    """The JSON documents of ``/heli/fdi_state`` in stamp order (``stamp_ns``); bad ones skipped."""
-    import json
-    docs = []
-    for raw in raws:
-        try:
-            doc = json.loads(store.deserialize_cdr(raw, STR).data)
-        except ValueError:
-            continue
-        if isinstance(doc, dict) and isinstance(doc.get('stamp_ns'), int):
-            docs.append(doc)
-    docs.sort(key=lambda d: d['stamp_ns'])
-    return docs
+def _fdi_rows(raws: list[bytes], store) -> list:
+    """The decoded ``/heli/fdi_state`` messages (FdiState) in stamp order (stable)."""
+    msgs = [store.deserialize_cdr(raw, FDI) for raw in raws]
+    msgs.sort(key=lambda m: m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+    return msgs
 
 
 def _chunk_end(ch) -> int:
@@ -633,7 +625,7 @@ def _records(src: np.ndarray, offs: np.ndarray, rec, size):
 
 def _raw_records(src: np.ndarray, offs: np.ndarray, rec: int, size: int, acc, counts: dict,
                  topic: str) -> None:
-    """The records of one chunk of a FaultState/String topic, as bytes, by length."""
+    """The records of one chunk of a FaultState/FdiState topic, as bytes, by length."""
     start, dlen = _records(src, offs, rec, size)
     counts[topic] = counts.get(topic, 0) + int(start.size)
     for length in np.unique(dlen):
@@ -717,7 +709,7 @@ def read_run(path: str | Path) -> RunData:
             if acc.msgtype == FS:
                 faults = _fault_rows(acc.messages(), store)
                 continue
-            if acc.msgtype == STR:
+            if acc.msgtype == FDI:
                 run.fdi = _fdi_rows(acc.messages(), store)
                 continue
             s = acc.series()

@@ -39,6 +39,8 @@ import numpy as np
 
 from heli_common.params import load_params_file, package_config_path
 from heli_common.jsonsafe import json_safe
+from heli_fdi import metrics as fm
+from heli_fdi.fdi import ESTIMATE_FIELDS
 from heli_score import metrics
 from heli_score.bagio import BagError, RunData, read_run
 
@@ -246,7 +248,7 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
 
 def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndarray,
                 tf: int | None, settle: float = 3.0, tol: float = 0.02) -> dict:
-    """The ``fdi`` metrics of a bag with ``/heli/fdi_state`` (heli_fdi's JSON documents).
+    """The ``fdi`` metrics of a bag with ``/heli/fdi_state`` (heli_interfaces/FdiState messages).
 
     Args:
         run: the bag (``run.fdi`` non-empty).
@@ -257,37 +259,37 @@ def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndar
 
     Times are stamps in s (the clock of the faults' ``start``); delays relative to ``tf``.
     """
-    from heli_fdi import metrics as fm
-    docs = run.fdi
-    last = docs[-1]
-    h = float(last.get('threshold') or math.nan)
+    msgs = run.fdi
+    stamps = [_ns(m.header.stamp) for m in msgs]
+    last = msgs[-1]
+    h = float(last.threshold)
     t_fault = tf / 1e9 if tf is not None else None
-    t_det = last.get('t_detect')
-    iso = next((d for d in docs if d.get('isolated')), None)
-    fault = last.get('fault', {})
-    before = [d for d in docs if tf is None or d['stamp_ns'] < tf]
-    stat_max = max((max((v for v in d.get('statistics', {}).values() if v is not None),
-                        default=0.0) for d in before), default=math.nan)
-    duration_ff = ((before[-1]['stamp_ns'] - before[0]['stamp_ns']) / 1e9 if len(before) > 1
-                   else 0.0)
+    t_det = _ns(last.detect_time) * 1e-9 if last.detected else None  # the core's t: stamp·1e-9
+    iso = next((s for s, m in zip(stamps, msgs) if m.isolated), None)
+    isolated = {'location': last.location, 'model': last.model,
+                'axes': [a for a, on in zip(('pitch', 'yaw'), last.axes) if on]}
+    before = [(s, m) for s, m in zip(stamps, msgs) if tf is None or s < tf]
+    stat_max = max((max((float(v) for v in m.statistics if math.isfinite(v)), default=0.0)
+                    for _, m in before), default=math.nan)
+    duration_ff = (before[-1][0] - before[0][0]) / 1e9 if len(before) > 1 else 0.0
     alarm_ff = int(t_det is not None and (t_fault is None or t_det < t_fault))
     out = {
-        'mode': last.get('mode', ''),
-        'samples': len(docs),
+        'mode': last.mode,
+        'samples': len(msgs),
         'threshold': h,
-        'detected': bool(last.get('detected')),
+        'detected': bool(last.detected),
         't_detect': t_det,
         'detection_delay': (fm.detection_delay(t_det, t_fault) if t_fault is not None
                             and t_det is not None else None),
-        'isolated': {'location': fault.get('location', 'none'), 'model': fault.get('model', ''),
-                     'axes': list(fault.get('axes', []))},
-        't_isolate': iso['stamp_ns'] / 1e9 if iso else None,
-        'isolation_delay': (iso['stamp_ns'] / 1e9 - t_fault if iso and t_fault is not None
+        'isolated': isolated,
+        't_isolate': iso / 1e9 if iso is not None else None,
+        'isolation_delay': (iso / 1e9 - t_fault if iso is not None and t_fault is not None
                             else None),
-        'isolation_correct': (fm.isolation_correct(fault, fm.true_fault(run.faults))
+        'isolation_correct': (fm.isolation_correct(isolated, fm.true_fault(run.faults))
                               if run.faults else None),
-        'estimate': fault.get('estimate', {}),
-        'compensating': any(d.get('fault', {}).get('compensating') for d in docs),
+        'estimate': {key: [float(v) for v in getattr(last, name)]
+                     for key, name in ESTIMATE_FIELDS.get(last.location, {}).items()},
+        'compensating': any(bool(m.compensating) for m in msgs),
         'false_alarms': alarm_ff,
         'fault_free_duration': duration_ff,
         'false_alarms_per_hour': fm.false_alarms_per_hour(alarm_ff, duration_ff),
@@ -297,6 +299,11 @@ def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndar
         out['tracking_after_fault'] = fm.tracking_after_fault(
             t_ns / 1e9, ref, y_true, t_fault, settle=settle, tol=tol)
     return out
+
+
+def _ns(stamp) -> int:
+    """builtin_interfaces/Time -> integer ns."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def score_bag(path: str | Path, case: str | None = None, convention: str = 'seconds',

@@ -22,8 +22,8 @@ re-initialises the differentiator (no difference across the gap) and control res
 Fault-tolerant mode (``fdi.mode``, :mod:`.fdi_mode`; default ``disabled``, then none of this runs):
 ``monitor`` or ``active`` also subscribe ``/heli/imu`` (sensor_msgs/Imu), pair each measurement
 with the IMU sample of the same stamp (waiting for it, at most ``fdi.imu_wait`` wall seconds),
-run heli_fdi's detector on it and publish ``/heli/fdi_state`` (std_msgs/String, JSON, stamped
-``stamp_ns`` = the measurement's); ``active`` also applies the compensation of the isolated fault.
+run heli_fdi's detector on it and publish ``/heli/fdi_state`` (heli_interfaces/FdiState, stamped
+with the measurement's stamp); ``active`` also applies the compensation of the isolated fault.
 
 Live parameter changes: gains, model, reference and differentiator settings apply at once;
 changing ``law`` resets the law's states; a gain change of the running law keeps its integral
@@ -41,7 +41,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import String
 
 from heli_common.cdr import (JointStateData, decode_joint_state, encode_controller_state,
                              encode_motor_voltages)
@@ -49,7 +48,8 @@ from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_
                                      ns_to_stamp, stamp_to_ns)
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec
-from heli_interfaces.msg import ControllerState, MotorVoltages
+from heli_fdi.fdi_msg import fdi_state_message
+from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
 from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_differentiator, build_law,
                                       build_nominal, build_reference, controller_defaults)
 from heli_smc_controller.core import ControllerCore
@@ -142,7 +142,7 @@ class ControllerNode(Node):
             self._pending: dict[int, tuple[JointState, Any, float]] = {}  # stamp -> (msg, y, wall)
             self._imu: dict[int, Any] = {}
             self._imu_seen = False  # no IMU yet (none published?): measurements do not wait
-            self.fdi_pub = self.create_publisher(String, '/heli/fdi_state', 10)
+            self.fdi_pub = self.create_publisher(FdiState, '/heli/fdi_state', 10)
             self.create_subscription(Imu, '/heli/imu', self._on_imu, 10)
             self.create_timer(0.005, self._on_imu_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_post_set_parameters_callback(self._apply)
@@ -310,9 +310,9 @@ class ControllerNode(Node):
         u_raw, u = fdi.command(out.u_raw, out.u)
         fdi.sent(u)
         self._publish(msg, out, u_raw, u)
-        text = fdi.state_json(stamp)
-        if text is not None:
-            self.fdi_pub.publish(String(data=text))
+        if fdi.out is not None:
+            self.fdi_pub.publish(fdi_state_message(fdi.out, stamp, mode=fdi.mode,
+                                                   compensating=fdi.compensating))
 
     def _on_reference(self, msg: JointState) -> None:
         ref = self.core.reference

@@ -22,12 +22,10 @@ definition) with the controller's own nominal model (``model.*``).
 """
 from __future__ import annotations
 
-import json
 from typing import Any, Mapping
 
 import numpy as np
 
-from heli_common.jsonsafe import json_safe
 from heli_sim_node.model import HeliParams, saturate
 
 __all__ = ['FDI_MODES', 'FdiMode', 'fdi_tuning']
@@ -40,8 +38,6 @@ def fdi_tuning() -> dict[str, Any]:
     from heli_common.params import package_defaults
     return package_defaults('heli_fdi', 'fdi.yaml', 'heli_fdi_node')
 
-
-_clean = json_safe
 
 class FdiMode:
     """FDI and compensation for one controller (``monitor`` or ``active``).
@@ -139,12 +135,7 @@ class FdiMode:
         """The command published for the latest sample (the FDI's ``u_prev`` at the next one)."""
         self.u_prev = np.array(u, dtype=float)
 
-    def state_json(self, stamp_ns: int) -> str | None:
-        """``/heli/fdi_state`` text (heli_fdi_node's format plus ``mode``), None before the first."""
-        if self.out is None:
-            return None
-        doc = self.out.element()
-        doc['stamp_ns'] = int(stamp_ns)
-        doc['mode'] = self.mode
-        doc['fault']['compensating'] = bool(doc['fault']['compensating'] and self.active)
-        return json.dumps(_clean(doc), allow_nan=False)
+    @property
+    def compensating(self) -> bool:
+        """The latest estimates are applied: active mode and the core says they apply."""
+        return self.active and self.out is not None and bool(self.out.applicable)

@@ -51,23 +51,27 @@ def _truth_error(bag: Path):
     return common / 1e9, e, run
 
 
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 @pytest.mark.ros
 def test_sensor_fault_isolated_within_1s_and_compensated_within_3s(runs):
     t, e, run = _truth_error(runs / 'active' / 'bag')
-    docs = run.fdi
-    assert docs and docs[-1]['mode'] == 'active'
-    assert len(docs) >= 0.95 * len(t)  # one FDI state per controlled sample
+    msgs = run.fdi
+    assert msgs and msgs[-1].mode == 'active'
+    assert len(msgs) >= 0.95 * len(t)  # one FDI state per controlled sample
     # no alarm before the fault, detection and isolation to the encoders within 1 s
-    assert all(not d['detected'] for d in docs if d['stamp_ns'] < T_FAULT * 1e9)
-    iso = next(d for d in docs if d['isolated'])
-    delay = iso['stamp_ns'] / 1e9 - T_FAULT
-    print(f'isolated {iso["fault"]["location"]} {iso["fault"]["axes"]} {delay:.3f} s after the '
-          f'fault; bias estimate {docs[-1]["fault"]["estimate"]["bias"]}')
+    assert all(not m.detected for m in msgs if _ns(m.header.stamp) < T_FAULT * 1e9)
+    iso = next(m for m in msgs if m.isolated)
+    delay = _ns(iso.header.stamp) / 1e9 - T_FAULT
+    print(f'isolated {iso.location} {list(iso.axes)} {delay:.3f} s after the '
+          f'fault; bias estimate {list(msgs[-1].bias)}')
     assert 0.0 <= delay <= 1.0
-    assert iso['fault']['location'] == 'sensor'
-    assert set(iso['fault']['axes']) == {'pitch', 'yaw'}
-    assert docs[-1]['fault']['compensating']
-    np.testing.assert_allclose(docs[-1]['fault']['estimate']['bias'], [0.2, 0.2], atol=0.01)
+    assert iso.location == 'sensor'
+    assert list(iso.axes) == [True, True]
+    assert msgs[-1].compensating
+    np.testing.assert_allclose(msgs[-1].bias, [0.2, 0.2], atol=0.01)
     # true pitch error below 0.02 rad from 3 s after the fault to the end
     late = t >= T_FAULT + 3.0
     print(f'active: max |e_pitch| from fault+3 s {np.abs(e[late, 0]).max():.4f} rad')
@@ -81,8 +85,8 @@ def test_sensor_fault_isolated_within_1s_and_compensated_within_3s(runs):
 @pytest.mark.ros
 def test_without_compensation_the_true_error_stays_at_the_bias(runs):
     t, e, run = _truth_error(runs / 'passive' / 'bag')
-    assert run.fdi and run.fdi[-1]['mode'] == 'monitor'
-    assert run.fdi[-1]['isolated'] and not run.fdi[-1]['fault']['compensating']
+    assert run.fdi and run.fdi[-1].mode == 'monitor'
+    assert run.fdi[-1].isolated and not run.fdi[-1].compensating
     late = t >= T_FAULT + 2.0
     print(f'passive: mean |e_pitch| from fault+2 s {np.abs(e[late, 0]).mean():.4f} rad')
     assert abs(np.abs(e[late, 0]).mean() - 0.2) < 0.03

@@ -1,13 +1,12 @@
 """heli_fdi_node over DDS: a probe publishes measured angles, IMU readings and commands stamp by
 stamp (lockstep style) and reads /heli/fdi_state back."""
-import json
 import math
 import subprocess
 
 import numpy as np
 import pytest
 
-from heli_common.conversions import joint_state, ns_to_stamp
+from heli_common.conversions import joint_state, ns_to_stamp, stamp_to_ns
 from heli_sim_node.model import HeliParams, equilibrium_voltages
 
 pytestmark = pytest.mark.ros
@@ -40,13 +39,12 @@ def _cmd(ns, u):
 
 def test_node_publishes_state_from_topics_and_isolates_an_encoder_bias(graph, probe):
     from sensor_msgs.msg import Imu, JointState
-    from std_msgs.msg import String
-    from heli_interfaces.msg import MotorVoltages
+    from heli_interfaces.msg import FdiState, MotorVoltages
     from heli_fdi.loop import fdi_defaults
 
     proc = graph.start('heli_fdi_node')
     node = probe.node
-    states = probe.collect(String, '/heli/fdi_state')
+    states = probe.collect(FdiState, '/heli/fdi_state')
     pub_y = node.create_publisher(JointState, '/heli/measured_joint_states', 10)
     pub_imu = node.create_publisher(Imu, '/heli/imu', 10)
     pub_u = node.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
@@ -70,16 +68,19 @@ def test_node_publishes_state_from_topics_and_isolates_an_encoder_bias(graph, pr
         pub_imu.publish(_imu(ns))
         assert probe.spin_until(lambda: len(states) > k, timeout=10), (k, proc.output())
 
-    docs = [json.loads(m.data) for m in states]
-    assert [d['stamp_ns'] for d in docs] == [k * PERIOD_NS for k in range(n_ok + n_fault)]
-    assert all(d['t'] == pytest.approx(d['stamp_ns'] * 1e-9) for d in docs)
-    assert not any(d['detected'] for d in docs[:n_ok])
-    last = docs[-1]
-    assert last['detected'] and last['t_detect'] == pytest.approx(n_ok * PERIOD_NS * 1e-9)
-    assert last['fault']['location'] == 'sensor' and last['fault']['axes'] == ['pitch']
-    assert last['fault']['estimate']['bias'][0] == pytest.approx(0.2, abs=0.02)
-    assert set(last['residuals']) == {'angle_pitch', 'angle_yaw', 'rate_pitch', 'rate_yaw',
-                                      'model_pitch', 'model_yaw'}
+    # one state per sample, stamped with the measurement's stamp
+    assert [stamp_to_ns(m.header.stamp) for m in states] == [k * PERIOD_NS
+                                                             for k in range(n_ok + n_fault)]
+    assert all(m.mode == '' for m in states)   # the standalone node, not a controller mode
+    assert not any(m.detected for m in states[:n_ok])
+    last = states[-1]
+    assert last.detected and stamp_to_ns(last.detect_time) == n_ok * PERIOD_NS
+    assert last.location == 'sensor' and list(last.axes) == [True, False]
+    assert last.bias[0] == pytest.approx(0.2, abs=0.02)
+    assert list(last.channels) == ['angle_pitch', 'angle_yaw', 'rate_pitch', 'rate_yaw',
+                                   'model_pitch', 'model_yaw']
+    assert len(last.residuals) == len(last.statistics) == 6
+    assert last.threshold == pytest.approx(5.97, abs=0.01)
     assert proc.alive()
     assert proc.stop() == 0
     assert 'dropped joint state' in proc.output()

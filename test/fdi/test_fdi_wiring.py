@@ -60,11 +60,15 @@ def test_controller_default_is_off_and_monitor_never_changes_the_control():
     np.testing.assert_array_equal(mon.measurement([0.7, 0.2]), [0.7, 0.2])
     assert mon.command([30.0, 1.0], [24.0, 1.0])[1].tolist() == [24.0, 1.0]
     np.testing.assert_allclose(act.measurement([0.7, 0.2]), [0.5, 0.2], atol=0.01)
-    import json
-    doc = json.loads(act.state_json(123))
-    assert doc['stamp_ns'] == 123 and doc['mode'] == 'active'
-    assert doc['fault']['location'] == 'sensor' and doc['fault']['axes'] == ['pitch']
-    assert not json.loads(mon.state_json(1))['fault']['compensating']
+    from heli_common.conversions import stamp_to_ns
+    from heli_fdi.fdi_msg import fdi_state_message
+    msg = fdi_state_message(act.out, 123, mode=act.mode, compensating=act.compensating)
+    assert stamp_to_ns(msg.header.stamp) == 123 and msg.mode == 'active'
+    assert msg.location == 'sensor' and list(msg.axes) == [True, False]
+    assert msg.compensating and act.compensating
+    assert not mon.compensating
+    assert not fdi_state_message(mon.out, 1, mode=mon.mode,
+                                 compensating=mon.compensating).compensating
 
 
 @pytest.mark.ros
