@@ -11,6 +11,7 @@ EXECUTABLES = {
     'heli_smc_controller': ['heli_smc_controller'],
     'heli_fault_injector': ['heli_fault_injector', 'heli_fault'],
     'heli_record': ['heli_record'],
+    'heli_play': ['heli_play'],
     'heli_score': ['heli_score'],
     'heli_experiment': ['heli_experiment'],
     'heli_robustness': ['heli_montecarlo'],

@@ -1,0 +1,277 @@
+"""``heli_play BAG``: publish a recorded bag's messages again, with their original relative timing.
+
+Each topic of the bag (or of ``--topics``) gets a publisher of its recorded type, resolved to the
+installed rosidl Python class (``pkg/msg/Name`` -> ``pkg.msg.Name``), with the QoS its recorded
+publishers offered (reliable unless one was best effort, transient-local if all were; keep-last
+depth at least 100 for volatile topics). The stored CDR bytes are published as they are
+(``Publisher.publish(bytes)``): nothing is decoded, so what a subscriber gets is byte for byte
+what was recorded. A message stamped ``t`` in the bag goes out ``(t − t_first) / rate`` seconds
+after the pass started.
+
+``--clock`` publishes ``rosgraph_msgs/Clock`` with the bag timestamp of each message before the
+message itself (nodes with ``use_sim_time`` then follow the bag's time); the bag's own ``/clock``
+is then not played. ``--loop`` starts over at the end (the time then jumps back).
+``--wait-for-subscribers S`` holds the start until every played topic has a subscriber (at most
+S seconds, then 0.5 s for the subscribers' side of the match), so that a recorder or a node
+started at the same time misses nothing. At the end
+the player waits (at most 5 s) until reliable subscribers acknowledged everything.
+
+Exit codes: 0 at the end, and on Ctrl-C or SIGTERM; 1 for a bag that is missing, unreadable or
+corrupt (a one-line message); 2 for bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import time
+from typing import Sequence
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from heli_common.node_main import default_discovery_range
+from heli_play.source import BagReadError, BagSource, Track, wall_offset
+
+__all__ = ['Player', 'main', 'message_class', 'playback_qos']
+
+CLOCK_TOPIC = '/clock'
+_MIN_DEPTH = 100          # keep-last depth of volatile publishers (bursts at --rate > 1)
+_NAP = 0.05               # s, longest sleep between checks for Ctrl-C/SIGTERM
+_SETTLE = 0.5             # s after the publishers matched before --wait-for-subscribers starts
+_PROGRESS_PERIOD = 1.0    # s between progress lines
+
+
+def message_class(msgtype: str):
+    """The installed rosidl class of ``pkg/msg/Name``.
+
+    Raises:
+        ImportError: the package or the type is not installed.
+    """
+    pkg, kind, name = msgtype.split('/')
+    try:
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+    except AttributeError as err:
+        msg = f'{msgtype} is not installed'
+        raise ImportError(msg) from err
+
+
+def playback_qos(track: Track) -> QoSProfile:
+    """The publisher QoS for a track, from the profiles its recorded publishers offered."""
+    # rosbags' Qos enums carry rmw's values, as rclpy's policies do
+    reliable = all(q.reliability.value == ReliabilityPolicy.RELIABLE.value for q in track.qos)
+    latched = bool(track.qos) and all(
+        q.durability.value == DurabilityPolicy.TRANSIENT_LOCAL.value for q in track.qos)
+    depth = max((int(q.depth) for q in track.qos), default=0)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                      depth=max(1, depth) if latched else max(_MIN_DEPTH, depth),
+                      reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                  else DurabilityPolicy.VOLATILE))
+
+
+class _Stopped(Exception):
+    """The context was shut down (Ctrl-C, SIGTERM)."""
+
+
+class Player(Node):
+    """Publishers for the tracks of a :class:`BagSource`, and the timed playback loop.
+
+    Args:
+        source: the open bag.
+        rate: speed factor, > 0.
+        clock: publish ``/clock`` from the bag timestamps.
+        **kwargs: passed to ``rclpy.node.Node``.
+
+    Raises:
+        ImportError: a track's type is not installed (the message names it).
+    """
+
+    def __init__(self, source: BagSource, rate: float = 1.0, clock: bool = False,
+                 **kwargs) -> None:
+        super().__init__('heli_play', **kwargs)
+        self.source = source
+        self.rate = float(rate)
+        self.pubs = {t.topic: self.create_publisher(message_class(t.msgtype), t.topic,
+                                                    playback_qos(t))
+                     for t in source.tracks}
+        self.clock_pub = None
+        if clock:
+            self._clock_msg = Clock()
+            self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
+        self.played = 0
+        self.passes = 0
+
+    def _nap(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while True:
+            if not self.context.ok():
+                raise _Stopped
+            left = end - time.monotonic()
+            if left <= 0:
+                return
+            time.sleep(min(left, _NAP))
+
+    def wait_for_subscribers(self, timeout: float) -> bool:
+        """Wait until every publisher has a matched subscription (at most ``timeout`` s), then
+        :data:`_SETTLE` s more: the publisher sees the match before the subscriber has matched
+        the publisher, and a volatile subscriber drops what arrives before that."""
+        end = time.monotonic() + timeout
+        pubs = [*self.pubs.values(), *([self.clock_pub] if self.clock_pub else [])]
+        while not all(p.get_subscription_count() > 0 for p in pubs):
+            if time.monotonic() >= end:
+                return False
+            self._nap(0.01)
+        self._nap(_SETTLE)
+        return True
+
+    def flush(self, timeout: float = 5.0) -> bool:
+        """Wait until every reliable subscriber acknowledged what was published (at most
+        ``timeout`` s in all), so that ending the process loses nothing in flight."""
+        end = time.monotonic() + timeout
+        pubs = [*self.pubs.values(), *([self.clock_pub] if self.clock_pub else [])]
+        return all(p.wait_for_all_acked(Duration(nanoseconds=max(0, int(
+            (end - time.monotonic()) * 1e9)))) for p in pubs)
+
+    def play_once(self, progress) -> None:
+        """One pass over the bag at the original relative timing (divided by the rate)."""
+        origin = self.source.start_ns
+        t0 = time.monotonic()
+        last_clock = None
+        for topic, stamp, raw in self.source.messages():
+            due = t0 + wall_offset(stamp, origin, self.rate)
+            self._nap(due - time.monotonic())
+            if self.clock_pub is not None and stamp != last_clock:
+                self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(stamp, 10**9)
+                self.clock_pub.publish(self._clock_msg)
+                last_clock = stamp
+            self.pubs[topic].publish(raw)
+            self.played += 1
+            progress(stamp - origin)
+        self.passes += 1
+
+
+class _Progress:
+    """A progress line on stderr (rewritten in place on a terminal), at most once a second."""
+
+    def __init__(self, player: Player, prog: str) -> None:
+        self.player, self.prog = player, prog
+        self.tty = sys.stderr.isatty()
+        self.next = 0.0
+        self.total = player.source.duration_ns * 1e-9
+
+    def __call__(self, elapsed_ns: int, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now < self.next:
+            return
+        self.next = now + _PROGRESS_PERIOD
+        p = self.player
+        line = (f'{self.prog}: {elapsed_ns * 1e-9:7.2f} / {self.total:.2f} s of bag time, '
+                f'{p.played} messages, pass {p.passes + 1}')
+        print(('\r' + line) if self.tty else line, end='' if self.tty else '\n',
+              file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        if self.tty:
+            print(file=sys.stderr)
+
+
+def _parser(prog: str | None) -> argparse.ArgumentParser:
+    def positive(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float('nan')
+        if not value > 0 or value == float('inf'):
+            msg = f'must be a number > 0, got {text!r}'
+            raise argparse.ArgumentTypeError(msg)
+        return value
+
+    p = argparse.ArgumentParser(
+        prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Play a rosbag2 bag (MCAP or sqlite3) back onto its topics with its '
+                    'original relative timing; the recorded bytes are published as they are. '
+                    'Ctrl-C or SIGTERM stops.',
+        epilog='exit codes: 0 done or stopped, 1 missing/unreadable/corrupt bag, 2 bad arguments')
+    p.add_argument('bag', metavar='BAG', help='bag folder (the one holding metadata.yaml)')
+    p.add_argument('--rate', type=positive, default=1.0, metavar='R',
+                   help='speed factor (2 = twice as fast; default 1)')
+    p.add_argument('--topics', nargs='+', metavar='T', help='play only these topics')
+    p.add_argument('--clock', action='store_true',
+                   help='publish /clock from the bag timestamps (the bag\'s own /clock is then '
+                        'not played)')
+    p.add_argument('--loop', action='store_true', help='start over at the end, until stopped')
+    p.add_argument('--wait-for-subscribers', type=positive, metavar='S',
+                   help='start only once every played topic has a subscriber (at most S s)')
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console script ``heli_play``."""
+    argv = list(sys.argv if argv is None else argv)
+    parser = _parser(os.path.basename(argv[0]) if argv else None)
+    args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    prog = parser.prog
+    exclude = [CLOCK_TOPIC] if args.clock else []
+    try:
+        source = BagSource(args.bag, args.topics, exclude=exclude)
+    except BagReadError as err:
+        print(f'{prog}: {err}', file=sys.stderr)
+        return 1
+    except ValueError as err:
+        print(f'{prog}: {err}', file=sys.stderr)
+        return 2
+    if not source.tracks:
+        print(f'{prog}: {args.bag}: nothing to play', file=sys.stderr)
+        source.close()
+        return 1
+    default_discovery_range()
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    progress = None
+    try:
+        node = Player(source, args.rate, args.clock)
+        progress = _Progress(node, prog)
+        if args.wait_for_subscribers is not None:
+            if not node.wait_for_subscribers(args.wait_for_subscribers):
+                print(f'{prog}: not every topic has a subscriber after '
+                      f'{args.wait_for_subscribers:g} s; playing anyway', file=sys.stderr)
+        while True:
+            node.play_once(progress)
+            if not args.loop:
+                break
+        progress(source.duration_ns, force=True)
+        node.flush()
+    except (KeyboardInterrupt, ExternalShutdownException, _Stopped):
+        pass
+    except ImportError as err:
+        print(f'{prog}: cannot publish: {err}', file=sys.stderr)
+        code = 1
+    except BagReadError as err:
+        print(f'{prog}: {err}', file=sys.stderr)
+        code = 1
+    except Exception:  # noqa: BLE001 - a publish after the context went down (SIGTERM race)
+        if rclpy.ok():
+            raise
+    finally:
+        if progress is not None:
+            progress.done()
+        if node is not None:
+            print(f'{prog}: played {node.played} messages of {len(source.tracks)} topics'
+                  f'{f" in {node.passes} passes" if node.passes > 1 else ""}',
+                  file=sys.stderr, flush=True)
+            node.destroy_node()
+        source.close()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'heli_play'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='heli-ftc developers',
+    maintainer_email='heli-ftc@example.com',
+    description='Plays a rosbag2 bag (MCAP or sqlite3) back onto its topics with its original '
+                'timing, read with rosbags.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'heli_play = heli_play.player:main'
+        ],
+    },
+)
