@@ -6,7 +6,7 @@ parameters from ``heli_sim_node/config/sim.yaml``. Each variant runs ``--repeats
 median wall time is reported.
 
 Variants:
-  plant       heli_sim_node.plant.Plant.step, default substeps (what the node does per sample)
+  plant       heli_model.plant.Plant.step, default substeps (what the node does per sample)
   rk4-scalar  model.rk4_step on one state (pure-Python fast path), same substeps
   rk4-numpy   model.rk4_step on a batch of one state (the vectorised NumPy path)
   batch-1000  model.rk4_step on 1000 states at once (Monte-Carlo throughput, state-steps/s)
@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from heli_common.params import load_params_file
-from heli_sim_node import model
-from heli_sim_node.plant import Plant, plant_params
+from heli_model import model
+from heli_model.plant import Plant, plant_params
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,7 +5,7 @@ Variants (the paper's scenario: 10 000 samples at 200 Hz = 50 s from the origin,
 gains from heli_smc_controller/config/controller.yaml):
 
   update      the nodes' per-message path, one run: ControllerCore.update on shape (2,) and
-              heli_sim_node.plant.Plant.step, ``--steps`` samples; CPU microseconds per call
+              heli_model.plant.Plant.step, ``--steps`` samples; CPU microseconds per call
   single      one run: model + law + differentiator + fault + quantisation (batch of 1)
   batch-1000  1000 perturbed plants (±20 %) in one batched closed loop: the issue's goal is
               under 10 s for one law/fault batch
@@ -34,7 +34,7 @@ import numpy as np
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 from heli_robustness.study import load_config, load_setup, run_metrics
-from heli_sim_node.plant import Plant
+from heli_model.plant import Plant
 from heli_smc_controller.core import build_core
 
 ROOT = Path(__file__).resolve().parents[1]

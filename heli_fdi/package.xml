@@ -11,9 +11,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
-  <exec_depend>heli_sim_node</exec_depend>
-  <exec_depend>heli_smc_controller</exec_depend>
-  <exec_depend>heli_fault_injector</exec_depend>
+  <exec_depend>heli_model</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -13,7 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools'],
+    install_requires=['setuptools', 'heli_model'],
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
@@ -23,7 +23,6 @@ setup(
     entry_points={
         'console_scripts': [
             'heli_fdi_node = heli_fdi.fdi_node:main',
-            'heli_fdi_eval = heli_fdi.evaluate:main',
         ],
     },
 )

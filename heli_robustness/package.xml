@@ -8,7 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>heli_common</exec_depend>
+  <exec_depend>heli_model</exec_depend>
   <exec_depend>heli_sim_node</exec_depend>
+  <exec_depend>heli_fdi</exec_depend>
   <exec_depend>heli_smc_controller</exec_depend>
   <exec_depend>heli_fault_injector</exec_depend>
   <exec_depend>heli_score</exec_depend>

@@ -13,7 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools'],
+    install_requires=['setuptools', 'heli_model'],
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
@@ -22,7 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_montecarlo = heli_robustness.cli:main'
+            'heli_montecarlo = heli_robustness.cli:main',
+            'heli_fdi_eval = heli_robustness.fdi_eval:main',
         ],
     },
 )

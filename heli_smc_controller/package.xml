@@ -9,11 +9,10 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <!-- heli_fdi: optional at run time (fdi.mode monitor/active), imported lazily; not declared
-       because heli_fdi depends on this package (its pure loop runs the controller core) -->
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
-  <exec_depend>heli_sim_node</exec_depend>
+  <exec_depend>heli_model</exec_depend>
+  <exec_depend>heli_fdi</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

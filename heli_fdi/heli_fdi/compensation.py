@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams
+from heli_model.model import HeliParams
 from heli_fdi.fdi import FdiOutput
 
 __all__ = ['compensate_measurement', 'compensate_command', 'compensated_damping', 'Compensator']

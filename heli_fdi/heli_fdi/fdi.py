@@ -14,7 +14,7 @@ Residuals (six channels, ``CHANNELS``)
 2. ``angle_yaw``: ``y_ψ − ψ_dr − ref_ψ``: encoder yaw minus the gyro dead reckoning ``ψ_dr``
    (``ψ̇ = r cos θ̂ − p sin θ̂`` integrated, started at the first encoder reading), less a slow
    reference ``ref_ψ`` (a low-pass with ``yaw_reference_tau`` that absorbs the gyro drift while no
-   fault is suspected, frozen from a detection on). Yaw is relative: see :mod:`heli_fdi.imu`.
+   fault is suspected, frozen from a detection on). Yaw is relative: see :mod:`heli_model.imu`.
 3. ``rate_pitch``, ``rate_yaw``: encoder rates (backward difference) minus gyro rates (mean over the
    same interval), both through the same first-order low-pass (``rate_filter_tau``).
 4. ``model_pitch``, ``model_yaw``: generalised-momentum observer (De Luca & Mattone 2003) on the
@@ -77,8 +77,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, generalized_forces, inertia, input_matrix
-from heli_fdi.imu import euler_rates_from_gyro, pitch_from_accel
+from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
+from heli_model.imu import euler_rates_from_gyro, pitch_from_accel
 
 __all__ = ['CHANNELS', 'LOCATIONS', 'ESTIMATE_FIELDS', 'FdiConfig', 'FdiCore', 'FdiOutput', 'threshold',
            'normal_quantile']

@@ -3,7 +3,7 @@
 Subscribes (names are parameters ``topics.*``):
 
 * ``/heli/measured_joint_states`` (sensor_msgs/JointState): the angles the controller sees;
-* ``/heli/imu`` (sensor_msgs/Imu): the body IMU (:mod:`heli_sim_node.imu`; the sim publishes
+* ``/heli/imu`` (sensor_msgs/Imu): the body IMU (:mod:`heli_model.imu`; the sim publishes
   ``/heli/imu_raw``, the injector relays it here with the IMU faults). The controller runs the
   same core in the loop with ``fdi.mode`` monitor/active (deterministic in lockstep); this node is
   the standalone monitor (heli_experiment starts it for a case with a ``heli_fdi_node:`` key);
@@ -33,10 +33,10 @@ from heli_common.conversions import MalformedMessage, joint_state_arrays, stamp_
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
-from heli_sim_node.model import PARAM_DOC, HeliParams
+from heli_model.model import PARAM_DOC, HeliParams
 from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
 from heli_fdi.fdi_msg import fdi_state_message
-from heli_fdi.imu_msg import imu_arrays
+from heli_common.imu_msg import imu_arrays
 
 __all__ = ['FdiNode', 'SPECS', 'main']
 

@@ -4,14 +4,14 @@ One call of :func:`simulate_batch` steps ``B`` closed loops at once, arrays ``(B
 ``(B, 4)``, with the same code the ROS graph runs, in the graph's order per sample ``k``
 (``t_k = k·T_s``, SPEC 2 lockstep protocol):
 
-1. encoder reading ``y_k = quantize([θ, ψ])`` (:func:`heli_sim_node.model.quantize`, as the sim);
+1. encoder reading ``y_k = quantize([θ, ψ])`` (:func:`heli_model.model.quantize`, as the sim);
 2. sensor faults (:class:`heli_fault_injector.faults.FaultSet` ``measure``, as the injector);
 3. the controller (:class:`heli_smc_controller.core.ControllerCore` ``update``: differentiator,
    reference at ``t_k``, law, saturation to the nominal limits, as the controller node);
 4. actuator faults (``FaultSet.actuate``), component faults (``FaultSet.damping``: the damping the
    injector sets on the sim, effective from the step that starts at ``t_k``);
 5. the plant's own saturation and ``substeps`` RK4 steps of eqs 7–15 to ``t_{k+1}``
-   (:func:`heli_sim_node.model.rk4_step`, as :class:`heli_sim_node.plant.Plant`).
+   (:func:`heli_model.model.rk4_step`, as :class:`heli_model.plant.Plant`).
 
 The runs of a batch may differ in their plant parameters (every :class:`HeliParams` field may
 have shape ``(B,)``) and in their faults: the batch is split into contiguous :class:`FaultGroup`
@@ -32,7 +32,7 @@ from typing import Any, Mapping, NamedTuple, Sequence
 import numpy as np
 
 from heli_fault_injector.faults import FaultError, FaultSet, FaultSpec, check_component_range
-from heli_sim_node.model import BatchRK4, HeliParams, quantize, saturate
+from heli_model.model import BatchRK4, HeliParams, quantize, saturate
 
 __all__ = ['BatchError', 'FaultGroup', 'BatchResult', 'make_fault_set', 'simulate_batch',
            'broadcast_params', 'samples', 'BATCHABLE', 'MIN_ROWS_PER_JOB']

@@ -1,6 +1,6 @@
 """The perturbed plants of a Monte-Carlo study: parameters drawn within ±p % of nominal (pure NumPy).
 
-Each perturbed field ``q`` of :class:`heli_sim_node.model.HeliParams` becomes an array of shape
+Each perturbed field ``q`` of :class:`heli_model.model.HeliParams` becomes an array of shape
 ``(n,)``, ``q_i = q_nom · (1 + δ_i)``, ``δ_i ~ U(−p, p)`` independent per field and run, drawn
 from ``numpy.random.default_rng(seed)`` in the order of ``names`` (so a seed fixes the plants,
 whatever the laws and faults: every law and fault of a study meets the same plants).
@@ -12,7 +12,7 @@ from typing import Sequence
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams
+from heli_model.model import HeliParams
 
 __all__ = ['draw_plants', 'FIELDS']
 

@@ -36,9 +36,10 @@ import numpy as np
 
 from heli_common.params import package_defaults
 from heli_score import metrics
-from heli_sim_node.model import HeliParams, generalized_forces, inertia, input_matrix
-from heli_sim_node.plant import plant_params
-from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
+from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
+from heli_model.plant import plant_params
+from heli_sim_node.defaults import sim_defaults
+from heli_smc_controller.core import build_core, controller_defaults
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 

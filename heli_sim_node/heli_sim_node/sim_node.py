@@ -45,10 +45,10 @@ from heli_common.conversions import JOINT_NAMES, MalformedMessage, stamp_to_ns
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_interfaces.msg import MotorVoltages
-from heli_sim_node.imu import ImuModel, ImuParams
-from heli_sim_node.imu_msg import sample_to_message
-from heli_sim_node.model import PARAM_DOC, dynamics
-from heli_sim_node.plant import EndStops, Plant, plant_params
+from heli_model.imu import ImuModel, ImuParams
+from heli_common.imu_msg import sample_to_message
+from heli_model.model import PARAM_DOC, dynamics
+from heli_model.plant import EndStops, Plant, plant_params
 
 __all__ = ['SimNode', 'SPECS', 'main']
 

@@ -1,5 +1,5 @@
 """Closed loop on the pure plant model: the node's logic (:class:`~.core.ControllerCore`) against
-:func:`heli_sim_node.model.rk4_step`, sampled at ``dt`` with a zero-order hold. No rclpy.
+:func:`heli_model.model.rk4_step`, sampled at ``dt`` with a zero-order hold. No rclpy.
 
 Per sample ``k`` (``t_k = k·dt``): the encoder reading ``y_k = quantize(θ, ψ)`` (optional),
 the sensor-fault hook, the controller's saturated command, the actuator-fault hook, the plant's own
@@ -9,8 +9,9 @@ plant parameters broadcast against it.
 
 Example::
 
-    from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
-    from heli_sim_node.model import HeliParams
+    from heli_sim_node.defaults import sim_defaults
+    from heli_smc_controller.core import build_core, controller_defaults
+    from heli_model.model import HeliParams
     plant = HeliParams.from_mapping(sim_defaults(), prefix='model.')
     res = simulate(plant, build_core(controller_defaults()), t_end=5.0, counts_per_rev=(4096, 8192))
     res.x[-1]      # final state
@@ -21,7 +22,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, quantize, rk4_step, saturate
+from heli_model.model import HeliParams, quantize, rk4_step, saturate
 from heli_smc_controller.core import ControllerCore
 
 __all__ = ['SimResult', 'simulate']

@@ -46,6 +46,7 @@ from heli_common.cdr import (JointStateData, decode_joint_state, encode_controll
                              encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
                                      ns_to_stamp, stamp_to_ns)
+from heli_common.imu_msg import imu_arrays
 from heli_common.node_main import declare_described, run_node
 from heli_common.params import ParamSpec
 from heli_fdi.fdi_msg import fdi_state_message
@@ -57,7 +58,7 @@ from heli_smc_controller.differentiator import DIFFERENTIATORS
 from heli_smc_controller.fdi_mode import FDI_MODES, FdiMode
 from heli_smc_controller.laws import LAWS
 from heli_smc_controller.reference import PROFILES, ExternalReference
-from heli_sim_node.model import PARAM_DOC
+from heli_model.model import PARAM_DOC
 
 __all__ = ['ControllerNode', 'SPECS', 'main']
 
@@ -123,11 +124,7 @@ class ControllerNode(Node):
             raise ValueError(msg) from err
         self.fdi: FdiMode | None = None
         if self.values['fdi.mode'] != 'disabled':
-            try:
-                self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
-            except ImportError as err:
-                msg = f'fdi.mode {self.values["fdi.mode"]} needs heli_fdi installed: {err}'
-                raise ValueError(msg) from err
+            self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
         self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
         self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', 10)
         # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step
@@ -249,7 +246,6 @@ class ControllerNode(Node):
         self._fdi_process()
 
     def _on_imu(self, msg: Imu) -> None:
-        from heli_sim_node.imu_msg import imu_arrays
         try:
             sample = imu_arrays(msg)
         except MalformedMessage as err:

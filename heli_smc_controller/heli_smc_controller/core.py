@@ -21,15 +21,14 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, saturate
+from heli_model.model import HeliParams, saturate
 from heli_smc_controller.differentiator import DIFFERENTIATORS, make_differentiator
 from heli_smc_controller.laws import (LAWS, PID, BoundaryLayer, PaperSuperTwisting, ReachingLaw,
                                       SuperTwisting)
 from heli_smc_controller.reference import ExternalReference, Reference
 
 __all__ = ['BadMeasurement', 'ControlOutput', 'ControllerCore', 'build_nominal', 'build_law',
-           'build_differentiator', 'build_reference', 'build_core', 'controller_defaults',
-           'sim_defaults', 'sim_plant']
+           'build_differentiator', 'build_reference', 'build_core', 'controller_defaults']
 
 NODE_NAME = 'heli_smc_controller'
 
@@ -90,28 +89,6 @@ def controller_defaults() -> dict[str, Any]:
     """The defaults of ``config/controller.yaml`` (flattened names)."""
     from heli_common.params import package_defaults
     return package_defaults('heli_smc_controller', 'controller.yaml', NODE_NAME)
-
-
-def sim_defaults() -> dict[str, Any]:
-    """The plant defaults of ``heli_sim_node/config/sim.yaml`` (flattened names)."""
-    from heli_common.params import package_defaults
-    return package_defaults('heli_sim_node', 'sim.yaml', 'heli_sim_node')
-
-
-def sim_plant(values: Mapping[str, Any] | None = None) -> tuple[HeliParams, tuple[int, int]]:
-    """True plant parameters and encoder counts [pitch, yaw] the way heli_sim_node builds them.
-
-    Args:
-        values: the sim's flattened parameters (default: :func:`sim_defaults`).
-    """
-    values = sim_defaults() if values is None else dict(values)
-    try:
-        from heli_sim_node.plant import plant_params
-        plant = plant_params(values)
-    except ImportError:  # an older heli_sim_node: damping inside model.*
-        plant = HeliParams.from_mapping(values, prefix='model.')
-    counts = (int(values['encoder.counts_pitch']), int(values['encoder.counts_yaw']))
-    return plant, counts
 
 
 def build_nominal(values: Mapping[str, Any]) -> HeliParams:

@@ -10,15 +10,14 @@
   ``u / (1 − l̂)`` or ``u + l̂ V_max`` (eq 18 inverted), the nominal damping ``B_nom + ΔB̂`` of
   the equivalent control (eqs 49–50).
 
-Per sample ``t_k`` (the measurement's stamp), in the order of heli_fdi's pure closed loop
-(:func:`heli_fdi.loop.run_loop`): FDI update with the raw measurement, the IMU sample stamped
+Per sample ``t_k`` (the measurement's stamp), in the order of the pure closed loop of the FDI
+study (:func:`heli_robustness.fdi_loop.run_loop`): FDI update with the raw measurement, the IMU sample stamped
 ``t_k`` and the command sent for ``t_{k−1}``; compensation of the measurement; the controller core;
 compensation of the command, saturated to ±V_max. Running the FDI here (not in a separate node)
 keeps lockstep runs deterministic: the estimate used at ``t_k`` is always the one from ``t_k``.
 
-heli_fdi depends on this package (its pure loop runs the controller core), so it is imported
-lazily, only when the mode is not ``disabled``; the FDI tuning is heli_fdi's ``config/fdi.yaml`` (one
-definition) with the controller's own nominal model (``model.*``).
+The FDI tuning is heli_fdi's ``config/fdi.yaml`` (one definition) with the controller's own
+nominal model (``model.*``).
 """
 from __future__ import annotations
 
@@ -26,7 +25,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, saturate
+from heli_common.params import package_defaults
+from heli_fdi import compensation
+from heli_fdi.fdi import FdiConfig, FdiCore
+from heli_model.model import HeliParams, saturate
 
 __all__ = ['FDI_MODES', 'FdiMode', 'fdi_tuning']
 
@@ -35,7 +37,6 @@ FDI_MODES = ('disabled', 'monitor', 'active')
 
 def fdi_tuning() -> dict[str, Any]:
     """heli_fdi's defaults (``share/heli_fdi/config/fdi.yaml``, node ``heli_fdi_node``)."""
-    from heli_common.params import package_defaults
     return package_defaults('heli_fdi', 'fdi.yaml', 'heli_fdi_node')
 
 
@@ -49,7 +50,7 @@ class FdiMode:
         tuning: flattened ``fdi.*`` parameters (default :func:`fdi_tuning`).
 
     Raises:
-        ImportError: heli_fdi is not installed. ValueError: bad mode or tuning.
+        ValueError: bad mode or tuning.
     """
 
     def __init__(self, mode: str, nominal: HeliParams,
@@ -57,8 +58,6 @@ class FdiMode:
         if mode not in ('monitor', 'active'):
             msg = f'fdi mode must be monitor or active here, got {mode!r}'
             raise ValueError(msg)
-        from heli_fdi import compensation
-        from heli_fdi.fdi import FdiConfig, FdiCore
         self._comp = compensation
         self.mode = mode
         self.active = mode == 'active'

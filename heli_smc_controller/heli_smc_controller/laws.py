@@ -4,7 +4,7 @@ Pure NumPy (no rclpy). Every law works on arrays with a trailing axis of length 
 and any leading batch axes ``(...)``: a Monte-Carlo runner can step 1000 closed loops at once by
 passing arrays of shape ``(1000, 2)`` (gains may also be batched, shape broadcastable to ``(..., 2)``;
 the model parameters of the equivalent control may be batched like the plant's,
-see :mod:`heli_sim_node.model`).
+see :mod:`heli_model.model`).
 
 API
 ---
@@ -25,7 +25,7 @@ with, all of shape ``(..., 2)`` ``[pitch, yaw]``:
   ``x̂ = [θ, ψ, θ̇, ψ̇]`` at which the equivalent control evaluates J(θ) and q(x̂) (eqs 11–14).
 
 It returns the raw (unsaturated) voltages ``[V_m,p, V_m,y]`` (V), shape ``(..., 2)``. Saturation is
-the caller's (:func:`heli_sim_node.model.saturate`); laws with an integral state take the limits
+the caller's (:func:`heli_model.model.saturate`); laws with an integral state take the limits
 ``v_max`` for their anti-windup only. After a step, ``law.s`` holds the sliding variable
 ``s = c e + ė`` (eq 21) it used (NaN-free), and :meth:`state` / :meth:`load_state` copy the internal
 states (to keep them across a live gain change).
@@ -35,7 +35,7 @@ Sliding-mode laws (:class:`ReachingLaw`, :class:`PaperSuperTwisting`, :class:`Su
 
     a = c ė + r̈ + v(s)        so that, with a perfect model,   ṡ = c ė + r̈ − ÿ = −v(s),
 
-and obtain the voltages ``u = K⁻¹ (J ⊙ a + q)`` from :func:`heli_sim_node.model.inverse_dynamics`
+and obtain the voltages ``u = K⁻¹ (J ⊙ a + q)`` from :func:`heli_model.model.inverse_dynamics`
 (the plant's own model code, with the controller's nominal parameters). The laws differ in the
 switching term ``v(s)`` only:
 
@@ -64,7 +64,7 @@ from typing import Any
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, equilibrium_voltages, inverse_dynamics_at
+from heli_model.model import HeliParams, equilibrium_voltages, inverse_dynamics_at
 
 __all__ = ['LAWS', 'SlidingSurface', 'SlidingModeLaw', 'ReachingLaw', 'PaperSuperTwisting',
            'SuperTwisting', 'BoundaryLayer', 'PID', 'sat', 'state_estimate']
@@ -325,7 +325,7 @@ class PID:
     """Per-axis PID baseline ``u = k_p e + k_i ∫e dt + k_d ė (+ u_g(θ))``, with anti-windup.
 
     ``u_g`` (optional, ``gravity_ff``) is the voltage pair that holds the helicopter still at the
-    measured pitch (:func:`heli_sim_node.model.equilibrium_voltages`, eqs 9–14 at rest).
+    measured pitch (:func:`heli_model.model.equilibrium_voltages`, eqs 9–14 at rest).
     Anti-windup: the integral of an axis is frozen while its raw voltage is beyond ``v_max`` in the
     direction the error pushes, and ``|k_i ∫e| ≤ i_max``.
 

@@ -1,13 +1,14 @@
-"""Closed loop on the pure plant (heli_sim_node.model.rk4_step, sim.yaml defaults, encoder
+"""Closed loop on the pure plant (heli_model.model.rk4_step, sim.yaml defaults, encoder
 quantisation, 200 Hz, zero-order hold): settling, chattering, anti-windup, bad measurements."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from heli_sim_node.model import HeliParams
+from heli_model.model import HeliParams
 from heli_smc_controller.closed_loop import simulate
-from heli_smc_controller.core import BadMeasurement, build_core, controller_defaults, sim_plant
+from heli_sim_node.defaults import sim_plant
+from heli_smc_controller.core import BadMeasurement, build_core, controller_defaults
 from heli_smc_controller.laws import SuperTwisting
 
 PLANT, COUNTS = sim_plant()      # heli_sim_node/config/sim.yaml, as the sim builds it

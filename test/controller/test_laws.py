@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from heli_sim_node.model import HeliParams, dynamics
+from heli_model.model import HeliParams, dynamics
 from heli_smc_controller.core import build_nominal, controller_defaults
 from heli_smc_controller.laws import (PID, BoundaryLayer, PaperSuperTwisting, ReachingLaw,
                                       SlidingSurface, SuperTwisting)
@@ -104,7 +104,7 @@ def test_sign_convention_gives_s_dot_minus_switching(nominal):
 
 
 def test_pid_per_axis_with_gravity_feed_forward(nominal):
-    from heli_sim_node.model import equilibrium_voltages
+    from heli_model.model import equilibrium_voltages
     kp, ki, kd = np.array([30.0, 10.0]), np.array([10.0, 3.0]), np.array([10.0, 6.0])
     pid = PID(nominal, kp, ki, kd, i_max=[100, 100], v_max=[1e9, 1e9], gravity_ff=True)
     e, e_dot, r_ddot, y, y_dot = random_states()

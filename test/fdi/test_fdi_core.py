@@ -11,7 +11,7 @@ import pytest
 
 from heli_fdi.compensation import Compensator, compensate_command, compensate_measurement
 from heli_fdi.fdi import CHANNELS, LOCATIONS, FdiConfig, normal_quantile, threshold
-from heli_fdi.loop import build_fdi, build_imu, fdi_defaults, run_loop
+from heli_robustness.fdi_loop import build_fdi, build_imu, fdi_defaults, run_loop
 from heli_fdi.metrics import (detection_delay, false_alarms_per_hour, isolation_correct,
                               recovery_time, tracking_after_fault, true_fault)
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from heli_common.conversions import joint_state, ns_to_stamp, stamp_to_ns
-from heli_sim_node.model import HeliParams, equilibrium_voltages
+from heli_model.model import HeliParams, equilibrium_voltages
 
 pytestmark = pytest.mark.ros
 
@@ -40,7 +40,7 @@ def _cmd(ns, u):
 def test_node_publishes_state_from_topics_and_isolates_an_encoder_bias(graph, probe):
     from sensor_msgs.msg import Imu, JointState
     from heli_interfaces.msg import FdiState, MotorVoltages
-    from heli_fdi.loop import fdi_defaults
+    from heli_robustness.fdi_loop import fdi_defaults
 
     proc = graph.start('heli_fdi_node')
     node = probe.node

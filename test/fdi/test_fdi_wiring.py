@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from heli_fault_injector.faults import MODELS, FaultError, FaultSet, FaultSpec
-from heli_sim_node.imu import ImuModel, ImuParams
+from heli_model.imu import ImuModel, ImuParams
 
 
 @pytest.mark.parametrize('model,mag,match', [
@@ -47,7 +47,7 @@ def test_controller_default_is_off_and_monitor_never_changes_the_control():
     imu = ImuModel(ImuParams.from_mapping(package_defaults('heli_sim_node', 'sim.yaml',
                                                            'heli_sim_node')))
     mon, act = FdiMode('monitor', _nominal()), FdiMode('active', _nominal())
-    from heli_sim_node.model import equilibrium_voltages
+    from heli_model.model import equilibrium_voltages
     x = np.array([0.5, 0.2, 0.0, 0.0])
     u_eq = np.asarray(equilibrium_voltages(_nominal(), 0.5), dtype=float)  # holds it at rest
     for k in range(400):  # a standing encoder bias of 0.2 rad on pitch from 1 s

@@ -1,10 +1,10 @@
-"""The IMU model against closed forms (heli_fdi.imu); pure, no rclpy."""
+"""The IMU model against closed forms (heli_model.imu); pure, no rclpy."""
 import numpy as np
 import pytest
 
-from heli_fdi.imu import (ImuModel, ImuParams, body_rates, euler_rates_from_gyro,
+from heli_model.imu import (ImuModel, ImuParams, body_rates, euler_rates_from_gyro,
                           pitch_from_accel, specific_force)
-from heli_fdi.loop import imu_defaults
+from heli_robustness.fdi_loop import imu_defaults
 
 G = 9.81
 

@@ -69,7 +69,7 @@ def test_lockstep_damping_change_lands_on_its_step(graph, probe, tmp_path):
     offline Plant whose damping is halved exactly for the steps starting in [0.2, 0.4) s."""
     from heli_interfaces.msg import MotorVoltages
     from heli_common.params import package_defaults
-    from heli_sim_node.plant import Plant, plant_params
+    from heli_model.plant import Plant, plant_params
     from sensor_msgs.msg import JointState
     u = (12.0, 4.0)
     steps = 120

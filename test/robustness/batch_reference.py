@@ -2,7 +2,7 @@
 
 ``cases()`` runs a small batch for every law (two differentiators), every batchable fault model
 and per-run magnitudes, plus single runs through :class:`ControllerCore` and
-:class:`heli_sim_node.plant.Plant` (the ROS nodes' per-message path); ``python
+:class:`heli_model.plant.Plant` (the ROS nodes' per-message path); ``python
 test/robustness/batch_reference.py`` writes their results to ``data/batch_reference.json``.
 The committed file was written by the code before the speed-up of the Monte-Carlo loop (commit
 2bc6c71), so ``test_batch_reference.py`` fails on any change of the results beyond rounding.
@@ -18,8 +18,9 @@ import numpy as np
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 from heli_robustness.study import run_metrics
-from heli_sim_node.plant import Plant, plant_params
-from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
+from heli_model.plant import Plant, plant_params
+from heli_sim_node.defaults import sim_defaults
+from heli_smc_controller.core import build_core, controller_defaults
 from heli_smc_controller.laws import LAWS
 
 DATA = Path(__file__).resolve().parent / 'data' / 'batch_reference.json'

@@ -9,10 +9,11 @@ import pytest
 from heli_fault_injector.faults import FaultSet
 from heli_robustness.batch import BatchError, FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import FIELDS, draw_plants
-from heli_sim_node.model import HeliParams
-from heli_sim_node.plant import plant_params
+from heli_model.model import HeliParams
+from heli_model.plant import plant_params
 from heli_smc_controller.closed_loop import simulate
-from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
+from heli_sim_node.defaults import sim_defaults
+from heli_smc_controller.core import build_core, controller_defaults
 
 COUNTS = (4096, 8192)
 PERTURBED = ['k_pp', 'k_yy', 'k_py', 'k_yp', 'b_p', 'b_y', 'm_heli', 'l_cm', 'j_eq_p', 'j_eq_y']

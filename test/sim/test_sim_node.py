@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from heli_common.params import load_params_file
-from heli_sim_node import model
-from heli_sim_node.plant import Plant, plant_params
+from heli_model import model
+from heli_model.plant import Plant, plant_params
 
 pytestmark = pytest.mark.ros
 

@@ -14,8 +14,8 @@ EXECUTABLES = {
     'heli_play': ['heli_play'],
     'heli_score': ['heli_score'],
     'heli_experiment': ['heli_experiment'],
-    'heli_robustness': ['heli_montecarlo'],
-    'heli_fdi': ['heli_fdi_node', 'heli_fdi_eval'],
+    'heli_robustness': ['heli_montecarlo', 'heli_fdi_eval'],
+    'heli_fdi': ['heli_fdi_node'],
 }
 CASES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from heli_common.params import load_params_file
-from heli_sim_node import model
-from heli_sim_node.model import HeliParams
-from heli_sim_node.plant import EndStops, Plant, period_ns, plant_params
+from heli_model import model
+from heli_model.model import HeliParams
+from heli_model.plant import EndStops, Plant, period_ns, plant_params
 
 CONFIG = Path(__file__).resolve().parents[2] / 'heli_sim_node' / 'config'
 
@@ -225,7 +225,7 @@ def test_live_parameter_change_takes_effect_next_step(params):
     np.testing.assert_array_equal(a.x, b.x)
 
 
-@pytest.mark.parametrize('module', ['heli_sim_node.model', 'heli_sim_node.plant'])
+@pytest.mark.parametrize('module', ['heli_model.model', 'heli_model.plant'])
 def test_core_is_pure(module):
     code = f"import sys, {module}; assert 'rclpy' not in sys.modules, 'rclpy imported'"
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)

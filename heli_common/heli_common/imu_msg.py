@@ -1,9 +1,9 @@
-"""sensor_msgs/Imu <-> :class:`heli_sim_node.imu.ImuSample` (needs the message package, not rclpy).
+"""sensor_msgs/Imu <-> :class:`heli_model.imu.ImuSample` (needs the message package, not rclpy).
 
 The sim node fills one ``sensor_msgs/Imu`` per sample with :func:`sample_to_message` (on
 ``/heli/imu_raw``; the injector relays it to ``/heli/imu`` with the IMU faults); the FDI (node or
 controller) reads it back with :func:`imu_arrays`. No orientation estimate is given (``orientation_covariance[0] =
--1``, the sensor_msgs convention): the IMU has no heading reference (see :mod:`heli_sim_node.imu`).
+-1``, the sensor_msgs convention): the IMU has no heading reference (see :mod:`heli_model.imu`).
 """
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ import numpy as np
 from sensor_msgs.msg import Imu
 
 from heli_common.conversions import MalformedMessage, ns_to_stamp
-from heli_sim_node.imu import ImuModel, ImuSample
+from heli_model.imu import ImuModel, ImuSample
 
 __all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message']
 
-#: frame_id of the IMU messages (body frame FRD, see :mod:`heli_sim_node.imu`).
+#: frame_id of the IMU messages (body frame FRD, see :mod:`heli_model.imu`).
 IMU_FRAME = 'heli_body_frd'
 
 

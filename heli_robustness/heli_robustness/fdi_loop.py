@@ -1,9 +1,9 @@
 """Closed loop with FDI and (optionally) compensation on the pure core (no rclpy).
 
 The same pieces the node graph runs, without ROS: the plant model
-(:func:`heli_sim_node.model.rk4_step`, the sim's RK4 with zero-order hold), the encoders
-(:func:`~heli_sim_node.model.quantize`), the injector's fault models
-(:class:`heli_fault_injector.faults.FaultSet`), the IMU (:class:`heli_fdi.imu.ImuModel`), the
+(:func:`heli_model.model.rk4_step`, the sim's RK4 with zero-order hold), the encoders
+(:func:`~heli_model.model.quantize`), the injector's fault models
+(:class:`heli_fault_injector.faults.FaultSet`), the IMU (:class:`heli_model.imu.ImuModel`), the
 controller (:class:`heli_smc_controller.core.ControllerCore`), the FDI and the compensation.
 
 Per sample ``k`` (``t_k = k dt``), in the lockstep order of the graph: encoder reading, sensor
@@ -21,11 +21,12 @@ import numpy as np
 
 from heli_common.params import package_defaults
 from heli_fault_injector.faults import FaultSet, FaultSpec
-from heli_sim_node.model import HeliParams, dynamics, quantize, rk4_step, saturate
-from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
 from heli_fdi.compensation import compensate_command, compensate_measurement, compensated_damping
 from heli_fdi.fdi import FdiConfig, FdiCore
-from heli_fdi.imu import ImuModel, ImuParams
+from heli_model.imu import ImuModel, ImuParams
+from heli_model.model import HeliParams, dynamics, quantize, rk4_step, saturate
+from heli_sim_node.defaults import sim_defaults
+from heli_smc_controller.core import build_core, controller_defaults
 
 __all__ = ['LoopResult', 'run_loop', 'fdi_defaults', 'imu_defaults', 'build_fdi', 'build_imu']
 

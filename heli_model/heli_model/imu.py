@@ -22,8 +22,8 @@ accelerations are added (optional)::
 
 (the angular accelerations θ̈, ψ̈ come from the plant, eqs 7–10).
 
-Lives in heli_sim_node (the sim publishes it; heli_fdi imports it from here: one definition,
-no build cycle). What this gives the fault detection (:mod:`heli_fdi.fdi`): the absolute pitch angle
+Lives in heli_model (the sim publishes it, heli_fdi and its study use it: one definition, below
+both). What this gives the fault detection (:mod:`heli_fdi.fdi`): the absolute pitch angle
 ``θ = atan2(f_x, −f_z)`` (gravity is a pitch reference), the pitch rate ``θ̇ = q`` and the yaw rate
 ``ψ̇ = r cos θ − p sin θ``. It does **not** give the yaw angle: gravity is parallel to the yaw axis,
 so no accelerometer reading changes with ψ; without a heading reference (magnetometer, camera)

@@ -1,4 +1,4 @@
-"""A stateful plant around :mod:`heli_sim_node.model` (pure NumPy, no rclpy).
+"""A stateful plant around :mod:`heli_model.model` (pure NumPy, no rclpy).
 
 :class:`Plant` holds the state ``x = [θ, ψ, θ̇, ψ̇]`` and the sample index ``k`` of the fixed
 control period ``T_s`` (0.005 s at 200 Hz), and advances one period per :meth:`Plant.step` with
@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, quantize, rk4_step, saturate
+from heli_model.model import HeliParams, quantize, rk4_step, saturate
 
 __all__ = ['EndStops', 'Plant', 'plant_params', 'period_ns']
 

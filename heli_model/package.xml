@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>heli_model</name>
+  <version>0.1.0</version>
+  <description>2-DOF helicopter model (paper eqs 7-15), plant integrator and IMU model; pure NumPy, no rclpy.</description>
+  <maintainer email="heli-ftc@example.com">heli-ftc developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

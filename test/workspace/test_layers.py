@@ -1,0 +1,167 @@
+"""The packages' layers run one way: read every package's imports (ast) and its package.xml.
+
+Fails on a ``heli_*`` import (at module level or inside a function) that the importing package's
+package.xml does not declare (``depend`` or ``exec_depend``), on a cycle among the packages
+(by their imports or by their declarations), on an ``except ImportError`` around a ``heli_*``
+import (a compatibility fallback) and on ``from heli_... import *`` (a re-export shim).
+The checker itself is tested on a small made-up workspace, so it is known to find each of these.
+"""
+from __future__ import annotations
+
+import ast
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+_IMPORT_ERRORS = {'ImportError', 'ModuleNotFoundError'}
+
+
+def packages(root: Path) -> dict[str, Path]:
+    """``{name: package folder}`` of every ``heli_*`` package (a folder with a package.xml)."""
+    out = {}
+    for xml in sorted(root.glob('heli_*/package.xml')):
+        name = ET.parse(xml).getroot().findtext('name')
+        out[name] = xml.parent
+    return out
+
+
+def declared(folder: Path) -> set[str]:
+    """The ``heli_*`` packages a package.xml declares for run time."""
+    root = ET.parse(folder / 'package.xml').getroot()
+    return {e.text.strip() for tag in ('depend', 'exec_depend') for e in root.iter(tag)
+            if e.text and e.text.strip().startswith('heli_')}
+
+
+def _modules(node: ast.AST) -> list[str]:
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+        return [node.module]
+    return []
+
+
+def _heli(module: str) -> str | None:
+    top = module.split('.')[0]
+    return top if top.startswith('heli_') else None
+
+
+def scan(name: str, folder: Path) -> tuple[dict[str, list[str]], list[str]]:
+    """``({imported heli package: [where]}, [fallbacks and shims])`` of the package's Python."""
+    uses: dict[str, list[str]] = {}
+    bad: list[str] = []
+    for path in sorted((folder / name).rglob('*.py')):
+        rel = path.relative_to(folder.parent)
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            for module in _modules(node):
+                dep = _heli(module)
+                if dep and dep != name:
+                    uses.setdefault(dep, []).append(f'{rel}:{node.lineno}')
+                if dep and isinstance(node, ast.ImportFrom) and any(a.name == '*'
+                                                                   for a in node.names):
+                    bad.append(f'{rel}:{node.lineno}: `from {module} import *` (a re-export shim)')
+            if isinstance(node, ast.Try):
+                guarded = [m for stmt in node.body for sub in ast.walk(stmt)
+                           for m in _modules(sub) if _heli(m)]
+                caught = {n.id for h in node.handlers if h.type is not None
+                          for n in ast.walk(h.type) if isinstance(n, ast.Name)}
+                if guarded and caught & _IMPORT_ERRORS:
+                    bad.append(f'{rel}:{node.lineno}: except ImportError around an import of '
+                               f'{guarded[0]} (a compatibility fallback)')
+    return uses, bad
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of the directed graph as ``[a, b, ..., a]``, or None."""
+    state: dict[str, int] = {}      # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(n: str) -> list[str] | None:
+        state[n] = 1
+        path.append(n)
+        for m in sorted(graph.get(n, ())):
+            if state.get(m) == 1:
+                return path[path.index(m):] + [m]
+            if m not in state:
+                found = visit(m)
+                if found:
+                    return found
+        path.pop()
+        state[n] = 2
+        return None
+
+    for n in sorted(graph):
+        if n not in state:
+            found = visit(n)
+            if found:
+                return found
+    return None
+
+
+def check_workspace(root: Path) -> list[str]:
+    """Every problem found, one line each (empty: the layers are fine)."""
+    problems: list[str] = []
+    pkgs = packages(root)
+    imports: dict[str, set[str]] = {}
+    declarations: dict[str, set[str]] = {}
+    for name, folder in pkgs.items():
+        uses, bad = scan(name, folder)
+        problems += bad
+        declarations[name] = declared(folder)
+        imports[name] = set(uses)
+        for dep, where in sorted(uses.items()):
+            if dep not in declarations[name]:
+                problems.append(f'{name} imports {dep} ({", ".join(where)}) but its package.xml '
+                                'does not declare it')
+    for what, graph in (('imports', imports), ('package.xml declarations', declarations)):
+        cycle = find_cycle(graph)
+        if cycle:
+            problems.append(f'cycle in the {what}: {" -> ".join(cycle)}')
+    return problems
+
+
+def test_every_heli_import_is_declared_and_the_layers_have_no_cycle():
+    problems = check_workspace(ROOT)
+    assert not problems, '\n'.join(problems)
+
+
+def test_the_model_is_the_bottom_layer_and_the_controller_does_not_need_the_simulator():
+    pkgs = packages(ROOT)
+    uses, _ = scan('heli_model', pkgs['heli_model'])
+    assert uses == {}
+    assert declared(pkgs['heli_model']) == set()
+    ctl, _ = scan('heli_smc_controller', pkgs['heli_smc_controller'])
+    assert 'heli_model' in ctl and 'heli_fdi' in ctl and 'heli_sim_node' not in ctl
+    assert 'heli_sim_node' not in declared(pkgs['heli_smc_controller'])
+    fdi, _ = scan('heli_fdi', pkgs['heli_fdi'])
+    assert not {'heli_smc_controller', 'heli_sim_node', 'heli_robustness'} & set(fdi)
+
+
+def _package(root: Path, name: str, deps: list[str], files: dict[str, str]) -> None:
+    folder = root / name
+    (folder / name).mkdir(parents=True)
+    depends = ''.join(f'<exec_depend>{d}</exec_depend>' for d in deps)
+    (folder / 'package.xml').write_text(f'<package format="3"><name>{name}</name>{depends}'
+                                        '</package>')
+    for fname, text in files.items():
+        (folder / name / fname).write_text(text)
+
+
+def test_the_check_finds_undeclared_imports_cycles_fallbacks_and_shims(tmp_path):
+    _package(tmp_path, 'heli_low', [], {
+        '__init__.py': '',
+        'core.py': 'def f():\n    from heli_high.api import g  # lazy and undeclared\n',
+        'shim.py': 'from heli_high.api import *\n',
+    })
+    _package(tmp_path, 'heli_high', ['heli_low'], {
+        'api.py': 'try:\n    from heli_low.core import f\nexcept ImportError:\n    f = None\n',
+    })
+    problems = check_workspace(tmp_path)
+    text = '\n'.join(problems)
+    assert 'heli_low imports heli_high (heli_low/heli_low/core.py:2, ' in text
+    assert 'cycle in the imports: heli_high -> heli_low -> heli_high' in text
+    assert 'heli_high/heli_high/api.py:1: except ImportError around an import of heli_low' in text
+    assert 'heli_low/heli_low/shim.py:1: `from heli_high.api import *`' in text
+    assert 'cycle in the package.xml' not in text    # the declarations alone are one way
+    assert len(problems) == 4, text
+    assert find_cycle({'a': {'b'}, 'b': {'c'}, 'c': set()}) is None
