@@ -19,7 +19,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'heli_play = heli_play.player:main'
+            'heli_play = heli_play.entry:play'
         ],
     },
 )

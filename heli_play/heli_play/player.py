@@ -30,12 +30,12 @@ from typing import Sequence
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from heli_common.node_main import default_discovery_range
+from heli_common.node_main import default_discovery_range, init
+from heli_common.shutdown import requested
 from heli_play.source import BagReadError, BagSource, Track, wall_offset
 
 __all__ = ['Player', 'main', 'message_class', 'playback_qos']
@@ -77,7 +77,7 @@ def playback_qos(track: Track) -> QoSProfile:
 
 
 class _Stopped(Exception):
-    """The context was shut down (Ctrl-C, SIGTERM)."""
+    """A stop request (Ctrl-C, SIGTERM: :mod:`heli_common.shutdown`) or the context went down."""
 
 
 class Player(Node):
@@ -111,7 +111,7 @@ class Player(Node):
     def _nap(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while True:
-            if not self.context.ok():
+            if requested() or not self.context.ok():
                 raise _Stopped
             left = end - time.monotonic()
             if left <= 0:
@@ -232,7 +232,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         source.close()
         return 1
     default_discovery_range()
-    rclpy.init(args=argv)
+    init(argv)    # Ctrl-C/SIGTERM: a stop request the playback loop reads (heli_common.shutdown)
     node = None
     code = 0
     progress = None
@@ -249,7 +249,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 break
         progress(source.duration_ns, force=True)
         node.flush()
-    except (KeyboardInterrupt, ExternalShutdownException, _Stopped):
+    except (KeyboardInterrupt, _Stopped):   # KeyboardInterrupt: Ctrl-C twice
         pass
     except ImportError as err:
         print(f'{prog}: cannot publish: {err}', file=sys.stderr)
@@ -257,9 +257,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BagReadError as err:
         print(f'{prog}: {err}', file=sys.stderr)
         code = 1
-    except Exception:  # noqa: BLE001 - a publish after the context went down (SIGTERM race)
-        if rclpy.ok():
-            raise
     finally:
         if progress is not None:
             progress.done()
