@@ -188,3 +188,22 @@ def test_loop_repeats_until_stopped_and_exits_0(graph, probe, tmp_path, storage,
     assert proc.stop(sig=sig) == 0
     assert [m.pitch for m in mv[:2 * N]] == [float(i % N) for i in range(2 * N)]
     assert 'Traceback' not in proc.output() and 'passes' in proc.output()
+
+
+@pytest.mark.ros
+def test_a_signal_at_any_moment_exits_0_without_a_traceback(ros_env, tmp_path):
+    """SIGINT/SIGTERM during start-up (imports, bag opening, rclpy init) or playback."""
+    import random
+    from heli_common.procs import NodeProcess
+    bag = make_bag(tmp_path / 'bag', 'mcap')
+    rng = random.Random(7)
+    for i in range(6):
+        sig, delay = (signal.SIGINT, signal.SIGTERM)[i % 2], rng.uniform(0.0, 1.5)
+        proc = NodeProcess('heli_play', [str(bag), '--loop'], env=ros_env,
+                           log_path=tmp_path / f'play-{i}.log')
+        time.sleep(delay)    # the moment of the signal is the point of the test
+        proc.send_signal(sig)
+        rc = proc.proc.wait(15)
+        proc.close_log()
+        out = proc.output()
+        assert rc == 0 and 'Traceback' not in out, (i, sig, delay, rc, out[-1500:])
