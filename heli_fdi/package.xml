@@ -8,13 +8,10 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
-  <exec_depend>heli_sim_node</exec_depend>
-  <exec_depend>heli_smc_controller</exec_depend>
-  <exec_depend>heli_fault_injector</exec_depend>
+  <exec_depend>heli_model</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

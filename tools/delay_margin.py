@@ -14,9 +14,9 @@ import argparse
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams
+from heli_sim_node.defaults import sim_plant
 from heli_smc_controller.closed_loop import simulate
-from heli_smc_controller.core import build_core, controller_defaults, sim_defaults
+from heli_smc_controller.core import build_core, controller_defaults
 from heli_smc_controller.laws import LAWS
 
 SETPOINT = np.array([1.0, 2.0])
@@ -26,9 +26,8 @@ def worst_error(law: str, delay: int, duration: float, since: float) -> np.ndarr
     """Worst true |e| [pitch, yaw] from ``since`` on, rad."""
     values = controller_defaults()
     values['law'] = law
-    plant = HeliParams.from_mapping(sim_defaults(), prefix='model.')
-    res = simulate(plant, build_core(values), t_end=duration, counts_per_rev=(4096, 8192),
-                   delay=delay)
+    plant, counts = sim_plant()     # heli_sim_node/config/sim.yaml, as the sim builds it
+    res = simulate(plant, build_core(values), t_end=duration, counts_per_rev=counts, delay=delay)
     return np.abs(res.x[res.t >= since][:, :2] - SETPOINT).max(axis=0)
 
 

@@ -30,8 +30,8 @@ control resumes. Shorter gaps (a busy machine) change nothing: the sim holds the
 Fault-tolerant mode (``fdi.mode``, :mod:`.fdi_mode`; default ``disabled``, then none of this runs):
 ``monitor`` or ``active`` also subscribe ``/heli/imu`` (sensor_msgs/Imu), pair each measurement
 with the IMU sample of the same stamp (waiting for it, at most ``fdi.imu_wait`` wall seconds),
-run heli_fdi's detector on it and publish ``/heli/fdi_state`` (std_msgs/String, JSON, stamped
-``stamp_ns`` = the measurement's); ``active`` also applies the compensation of the isolated fault.
+run heli_fdi's detector on it and publish ``/heli/fdi_state`` (heli_interfaces/FdiState, stamped
+with the measurement's stamp); ``active`` also applies the compensation of the isolated fault.
 
 Live parameter changes: gains, model, reference and differentiator settings apply at once;
 changing ``law`` resets the law's states; a gain change of the running law keeps its integral
@@ -48,16 +48,18 @@ import numpy as np
 from rclpy.parameter import Parameter
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu, JointState, TimeReference
-from std_msgs.msg import String, UInt64
+from std_msgs.msg import UInt64
 
 from heli_common.cdr import (JointStateData, decode_joint_state, encode_controller_state,
                              encode_motor_voltages)
 from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
                                      ns_to_stamp, stamp_to_ns)
+from heli_common.imu_msg import imu_arrays
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec
 from heli_common.qos import DATA, FRESHEST, LATCHED
-from heli_interfaces.msg import ControllerState, MotorVoltages
+from heli_fdi.fdi_msg import fdi_state_message
+from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
 from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_differentiator, build_law,
                                       build_nominal, build_reference, controller_defaults)
 from heli_smc_controller.core import ControllerCore
@@ -65,7 +67,7 @@ from heli_smc_controller.differentiator import DIFFERENTIATORS
 from heli_smc_controller.fdi_mode import FDI_MODES, FdiMode
 from heli_smc_controller.laws import LAWS
 from heli_smc_controller.reference import PROFILES, ExternalReference
-from heli_sim_node.model import PARAM_DOC
+from heli_model.model import PARAM_DOC
 
 __all__ = ['ControllerNode', 'SPECS', 'main']
 
@@ -135,11 +137,7 @@ class ControllerNode(HeliNode):
             raise ValueError(msg) from err
         self.fdi: FdiMode | None = None
         if self.values['fdi.mode'] != 'disabled':
-            try:
-                self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
-            except ImportError as err:
-                msg = f'fdi.mode {self.values["fdi.mode"]} needs heli_fdi installed: {err}'
-                raise ValueError(msg) from err
+            self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
         self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', DATA)
         self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', DATA)
         # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step;
@@ -163,7 +161,7 @@ class ControllerNode(HeliNode):
             self._pending: dict[int, tuple[JointState, Any, float]] = {}  # stamp -> (msg, y, wall)
             self._imu: dict[int, Any] = {}
             self._imu_seen = False  # no IMU yet (none published?): measurements do not wait
-            self.fdi_pub = self.create_publisher(String, '/heli/fdi_state', 10)
+            self.fdi_pub = self.create_publisher(FdiState, '/heli/fdi_state', 10)
             self.create_subscription(Imu, '/heli/imu', self._on_imu, 10)
             self.create_timer(0.005, self._on_imu_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_post_set_parameters_callback(self._apply)
@@ -292,7 +290,6 @@ class ControllerNode(HeliNode):
         self._fdi_process()
 
     def _on_imu(self, msg: Imu) -> None:
-        from heli_sim_node.imu_msg import imu_arrays
         try:
             sample = imu_arrays(msg)
         except MalformedMessage as err:
@@ -353,9 +350,9 @@ class ControllerNode(HeliNode):
         u_raw, u = fdi.command(out.u_raw, out.u)
         fdi.sent(u)
         self._publish(msg, out, u_raw, u)
-        text = fdi.state_json(stamp)
-        if text is not None:
-            self.fdi_pub.publish(String(data=text))
+        if fdi.out is not None:
+            self.fdi_pub.publish(fdi_state_message(fdi.out, stamp, mode=fdi.mode,
+                                                   compensating=fdi.compensating))
 
     def _on_reference(self, msg: JointState) -> None:
         ref = self.core.reference

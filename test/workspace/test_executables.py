@@ -11,10 +11,11 @@ EXECUTABLES = {
     'heli_smc_controller': ['heli_smc_controller'],
     'heli_fault_injector': ['heli_fault_injector', 'heli_fault'],
     'heli_record': ['heli_record'],
+    'heli_play': ['heli_play'],
     'heli_score': ['heli_score'],
     'heli_experiment': ['heli_experiment'],
-    'heli_robustness': ['heli_montecarlo'],
-    'heli_fdi': ['heli_fdi_node', 'heli_fdi_eval'],
+    'heli_robustness': ['heli_montecarlo', 'heli_fdi_eval'],
+    'heli_fdi': ['heli_fdi_node'],
 }
 CASES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
 
