@@ -26,14 +26,12 @@ from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
 from rclpy._rclpy_pybind11 import RCLError
 
+from heli_common.params import ParamSpec, check_value, specs_by_name
 from heli_common.shutdown import STOP
 from heli_common.shutdown import install as install_stop_handlers
 
-from heli_common.params import ParamSpec, check_value, specs_by_name
-
 __all__ = ['HeliNode', 'declare_described', 'realtime_scheduling', 'run_node', 'make_executor',
-           'init', 'spin',
-           'default_discovery_range']
+           'init', 'spin', 'default_discovery_range']
 
 
 def _descriptor(spec: ParamSpec, default: Any) -> ParameterDescriptor:
