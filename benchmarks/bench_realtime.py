@@ -138,7 +138,7 @@ def probe_main(out: str, topics: dict, seconds: float, deadline: float) -> int:
                         if got is None:
                             break
                         data, info = got
-                        if role == 'missed':
+                        if role in ('missed', 'late'):   # std_msgs/UInt64 counters
                             r['stamp'].append(struct.unpack_from('<Q', data, 4)[0])
                         else:
                             sec, nsec = struct.unpack_from('<iI', data, 4)

@@ -3,7 +3,7 @@
 Building a rosidl Python message and converting it to C costs tens of microseconds per hop
 (``benchmarks/results.md``); the lockstep loop moves seven messages per control step. The nodes
 publish and take the loop topics as bytes instead, encoded and decoded here with ``struct``:
-JointState, MotorVoltages, ControllerState and rosgraph_msgs/Clock, in the little-endian
+JointState, MotorVoltages, ControllerState, sensor_msgs/Imu and rosgraph_msgs/Clock, in the little-endian
 XCDR1 layout rmw_fastrtps uses (4-byte encapsulation header, then primitives aligned to their
 size from the start of the body). ``test/workspace/test_cdr.py`` checks every codec against
 ``rclpy.serialization`` both ways. No rclpy import here.
@@ -18,7 +18,7 @@ from heli_common.conversions import MalformedMessage
 
 __all__ = ['JointStateData', 'MotorVoltagesData', 'decode_joint_state', 'encode_joint_state',
            'decode_motor_voltages', 'encode_motor_voltages', 'encode_controller_state',
-           'encode_clock', 'CONTROLLER_STATE_PAIRS']
+           'encode_clock', 'CONTROLLER_STATE_PAIRS', 'ImuData', 'decode_imu', 'encode_imu']
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
 _U32 = struct.Struct('<I')
@@ -39,6 +39,23 @@ class JointStateData(NamedTuple):
     position: tuple[float, ...]
     velocity: tuple[float, ...]
     effort: tuple[float, ...]
+
+
+class ImuData(NamedTuple):
+    """A decoded sensor_msgs/Imu (vectors and row-major 3x3 covariances as tuples)."""
+    stamp_ns: int
+    frame_id: str
+    orientation: tuple[float, ...]                     # quaternion x, y, z, w
+    orientation_covariance: tuple[float, ...]
+    angular_velocity: tuple[float, ...]                # rad/s
+    angular_velocity_covariance: tuple[float, ...]
+    linear_acceleration: tuple[float, ...]             # m/s²
+    linear_acceleration_covariance: tuple[float, ...]
+
+
+#: sensor_msgs/Imu after the header: 4 + 9 + 3 + 9 + 3 + 9 float64 (quaternion, vectors, covariances)
+_IMU = struct.Struct('<37d')
+_IMU_SPLIT = (4, 9, 3, 9, 3, 9)
 
 
 class MotorVoltagesData(NamedTuple):
@@ -170,6 +187,34 @@ def encode_controller_state(stamp_ns: int, frame_id: str, law: str,
     flat = [float(v) for p in pairs for v in (p[0], p[1])]
     return (_ENCAPSULATION + body + b'\x00' * _pad(len(body), 8)
             + _PAIRS.pack(*flat, bool(saturated), float(measurement_age)))
+
+
+def decode_imu(data: bytes) -> ImuData:
+    """sensor_msgs/Imu from its serialized form (values unchecked: may be NaN).
+
+    Raises:
+        MalformedMessage: not CDR little-endian or truncated.
+    """
+    r = _Reader(data)
+    stamp_ns, frame_id = r.header()
+    values = r._take(_IMU, 8)
+    parts, i = [], 0
+    for n in _IMU_SPLIT:
+        parts.append(values[i:i + n])
+        i += n
+    return ImuData(stamp_ns, frame_id, *parts)
+
+
+def encode_imu(stamp_ns: int, frame_id: str, orientation: Sequence[float],
+               orientation_covariance: Sequence[float], angular_velocity: Sequence[float],
+               angular_velocity_covariance: Sequence[float], linear_acceleration: Sequence[float],
+               linear_acceleration_covariance: Sequence[float]) -> bytes:
+    """Serialized sensor_msgs/Imu (orientation as a quaternion x, y, z, w)."""
+    head = _header(stamp_ns, frame_id)
+    return (_ENCAPSULATION + head + b'\x00' * _pad(len(head), 8)
+            + _IMU.pack(*orientation, *orientation_covariance, *angular_velocity,
+                        *angular_velocity_covariance, *linear_acceleration,
+                        *linear_acceleration_covariance))
 
 
 def encode_clock(stamp_ns: int) -> bytes:

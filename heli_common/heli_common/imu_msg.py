@@ -10,10 +10,11 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import Imu
 
+from heli_common.cdr import encode_imu
 from heli_common.conversions import MalformedMessage, ns_to_stamp
 from heli_model.imu import ImuModel, ImuSample
 
-__all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message']
+__all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message', 'sample_to_cdr']
 
 #: frame_id of the IMU messages (body frame FRD, see :mod:`heli_model.imu`).
 IMU_FRAME = 'heli_body_frd'
@@ -49,6 +50,23 @@ def imu_message(stamp_ns: int, sample: ImuSample, model: ImuModel | None = None,
 def sample_to_message(model: ImuModel, stamp_ns: int, x, acc=None) -> Imu:
     """What the sim calls each sample: measure at state ``x`` and wrap it (see :func:`imu_message`)."""
     return imu_message(stamp_ns, model.measure(x, acc), model)
+
+
+def _diagonal(variances) -> tuple[float, ...]:
+    v = [float(x) for x in variances]
+    return (v[0], 0.0, 0.0, 0.0, v[1], 0.0, 0.0, 0.0, v[2])
+
+
+_NO_ORIENTATION = ((0.0, 0.0, 0.0, 1.0), (-1.0,) + (0.0,) * 8)
+
+
+def sample_to_cdr(model: ImuModel, stamp_ns: int, x, acc=None, frame_id: str = IMU_FRAME) -> bytes:
+    """:func:`sample_to_message` serialized directly (heli_common.cdr): the same bytes, without
+    building a rosidl message each sample (the sim's hot path)."""
+    g, a = (np.asarray(v, dtype=float).reshape(3) for v in model.measure(x, acc))
+    p = model.params
+    return encode_imu(stamp_ns, frame_id, *_NO_ORIENTATION, g.tolist(),
+                      _diagonal(p.gyro_noise ** 2), a.tolist(), _diagonal(p.accel_noise ** 2))
 
 
 def imu_arrays(msg: Imu) -> ImuSample:

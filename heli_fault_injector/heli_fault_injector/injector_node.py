@@ -49,10 +49,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
-from heli_common.cdr import (MotorVoltagesData, decode_joint_state, decode_motor_voltages,
-                             encode_joint_state, encode_motor_voltages)
-from heli_common.conversions import (JOINT_NAMES, MalformedMessage, finite, joint_state_arrays,
-                                     stamp_to_ns)
+from heli_common.cdr import (MotorVoltagesData, decode_imu, decode_joint_state,
+                             decode_motor_voltages, encode_imu, encode_joint_state,
+                             encode_motor_voltages)
+from heli_common.conversions import JOINT_NAMES, MalformedMessage, finite, joint_state_arrays
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.qos import DATA, FRESHEST, LATCHED
@@ -283,23 +283,31 @@ class FaultInjectorNode(HeliNode):
         wanted = (self.get_parameter('use_sim_time').value
                   or self._imu_pub.get_subscription_count() > 0)
         if wanted and self._imu_sub is None:
-            self._imu_sub = self.create_subscription(Imu, '/heli/imu_raw', self._on_imu, DATA)
+            self._imu_sub = self.create_subscription(Imu, '/heli/imu_raw', self._on_imu, DATA,
+                                                     raw=True)
         elif not wanted and self._imu_sub is not None:
             self.destroy_subscription(self._imu_sub)
             self._imu_sub = None
 
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, data: bytes) -> None:
         """Relay the IMU with the IMU faults active at its stamp (gyro [q, r]; nothing else)."""
-        w = msg.angular_velocity
-        if not finite(w.x, w.y, w.z):
+        try:
+            msg = decode_imu(data)
+        except MalformedMessage as err:
+            self.get_logger().warning(f'dropped /heli/imu_raw: {err}', throttle_duration_sec=1.0)
+            return
+        if not finite(*msg.angular_velocity):
             self.get_logger().warning('dropped /heli/imu_raw: non-finite gyro rates',
                                       throttle_duration_sec=1.0)
             return
         if self._faults.has_target('imu'):
-            t = stamp_to_ns(msg.header.stamp) / 1e9
-            g = self._faults.measure_imu(t, [w.x, w.y, w.z])
-            w.y, w.z = float(g[1]), float(g[2])
-        self._imu_pub.publish(msg)
+            g = self._faults.measure_imu(msg.stamp_ns / 1e9, list(msg.angular_velocity))
+            data = encode_imu(msg.stamp_ns, msg.frame_id, msg.orientation,
+                              msg.orientation_covariance,
+                              (msg.angular_velocity[0], float(g[1]), float(g[2])),
+                              msg.angular_velocity_covariance, msg.linear_acceleration,
+                              msg.linear_acceleration_covariance)
+        self._imu_pub.publish(data)
 
     def _on_voltage_cmd(self, data: bytes) -> None:
         self._heard('/heli/voltage_cmd')

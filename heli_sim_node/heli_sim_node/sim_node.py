@@ -55,7 +55,7 @@ from heli_common.periodic import PeriodicThread
 from heli_common.qos import DATA, FRESHEST, LATCHED
 from heli_interfaces.msg import MotorVoltages
 from heli_model.imu import ImuModel, ImuParams
-from heli_common.imu_msg import sample_to_message
+from heli_common.imu_msg import sample_to_cdr
 from heli_model.model import PARAM_DOC, dynamics
 from heli_model.plant import EndStops, Plant, plant_params
 
@@ -203,7 +203,7 @@ class SimNode(HeliNode):
         self._pub_js = self.create_publisher(JointState, '/heli/joint_states', DATA)
         self._pub_gt = self.create_publisher(JointState, '/heli/ground_truth', DATA)
         self._imu = ImuModel(ImuParams.from_mapping(v)) if v['imu.enable'] else None
-        self._imu_msg: Imu | None = None
+        self._imu_msg: bytes | None = None   # the serialized sample (re-published as it is)
         self._imu_ns = -1
         self._pub_imu = (self.create_publisher(Imu, '/heli/imu_raw', DATA)
                          if self._imu is not None else None)
@@ -556,7 +556,7 @@ class SimNode(HeliNode):
                 x = self.plant.x
                 acc = (dynamics(self.plant.params, x, self.plant.applied)[2:]
                        if self._imu.needs_acceleration else None)
-                self._imu_msg, self._imu_ns = sample_to_message(self._imu, t_ns, x, acc), t_ns
+                self._imu_msg, self._imu_ns = sample_to_cdr(self._imu, t_ns, x, acc), t_ns
             self._pub_imu.publish(self._imu_msg)
         # serialized directly (heli_common.cdr): the loop's hot path builds no rosidl messages
         reading = self.plant.reading()

@@ -87,6 +87,37 @@ def test_controller_state_age_defaults_to_nan():
     assert math.isnan(deserialize_message(raw, ControllerState).measurement_age)
 
 
+@pytest.mark.parametrize('frame', FRAMES)
+def test_imu_both_ways(frame):
+    from sensor_msgs.msg import Imu
+    rng = random.Random(len(frame))
+    parts = [tuple(rng.uniform(-9, 9) for _ in range(n)) for n in (4, 9, 3, 9, 3, 9)]
+    raw = cdr.encode_imu(7_000_000_123, frame, *parts)
+    m = deserialize_message(raw, Imu)
+    assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id) == (7, 123, frame)
+    q = m.orientation
+    assert (q.x, q.y, q.z, q.w) == parts[0]
+    assert (m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z) == parts[2]
+    assert list(m.linear_acceleration_covariance) == list(parts[5])
+    # (Fast CDR leaves padding bytes as they were: compare values, not bytes)
+    assert cdr.decode_imu(serialize_message(m)) == (7_000_000_123, frame, *parts)
+
+
+def test_sim_imu_bytes_equal_the_typed_message():
+    """The sim publishes sample_to_cdr; readers of /heli/imu_raw see sample_to_message."""
+    from sensor_msgs.msg import Imu
+
+    from heli_common.imu_msg import sample_to_cdr, sample_to_message
+    from heli_model.imu import ImuModel, ImuParams
+    params = ImuParams.from_mapping({
+        'imu.gyro_noise': [0.002, 0.003, 0.004], 'imu.accel_noise': [0.05, 0.06, 0.07],
+        'imu.gyro_bias': [0.0, 0.01, 0.0], 'imu.accel_bias': [0.0, 0.0, 0.1],
+        'imu.lever_arm': [0.0, 0.0, 0.0], 'imu.centripetal': False, 'imu.g': 9.81, 'imu.seed': 3})
+    x = [0.3, -1.2, 0.5, 0.1]
+    raw = sample_to_cdr(ImuModel(params), 5_000_000, x)
+    assert deserialize_message(raw, Imu) == sample_to_message(ImuModel(params), 5_000_000, x)
+
+
 def test_clock():
     m = deserialize_message(cdr.encode_clock(7_000_000_123), Clock)
     assert (m.clock.sec, m.clock.nanosec) == (7, 123)
