@@ -13,6 +13,11 @@ One call of :func:`simulate_batch` steps ``B`` closed loops at once, arrays ``(B
 5. the plant's own saturation and ``substeps`` RK4 steps of eqs 7–15 to ``t_{k+1}``
    (:func:`heli_sim_node.model.rk4_step`, as :class:`heli_sim_node.plant.Plant`).
 
+A transport delay of ``d`` samples (``delay``, per run) sits between step 4 and step 5: the
+voltage computed from measurement ``k`` drives the plant from the step that starts at
+``t_{k+d}``, and 0 V drives it before ``t_d`` (a delay margin check: does a law still hold with
+its command ``d`` periods late?). ``d = 0`` is the loop above, untouched.
+
 The runs of a batch may differ in their plant parameters (every :class:`HeliParams` field may
 have shape ``(B,)``) and in their faults: the batch is split into contiguous :class:`FaultGroup`
 row ranges, each with a fault set whose magnitudes may themselves be per-run arrays ``(n, 2)``
@@ -161,7 +166,7 @@ def make_fault_set(faults: Sequence[Mapping[str, Any]], size: int, v_max: Sequen
 
 def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, substeps: int,
                    counts_per_rev: Sequence[float] | None, groups: Sequence[FaultGroup] = (),
-                   size: int | None = None, x0=None, jobs: int = 1) -> BatchResult:
+                   size: int | None = None, x0=None, jobs: int = 1, delay=0) -> BatchResult:
     """Run ``B`` closed loops for ``t_end`` seconds from rest at the origin (or ``x0``).
 
     Args:
@@ -179,14 +184,18 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
             left as they were), the series written into shared memory. Every run's result is
             the same whatever ``jobs`` is (runs do not interact); at least
             :data:`MIN_ROWS_PER_JOB` rows per part, else fewer parts.
+        delay: transport delay ``d`` of the command, integer samples >= 0, scalar or shape
+            (B,) (one per run): the voltage computed from measurement ``k`` (after actuator
+            faults) is applied from plant step ``k + d``, 0 V before. The result's ``u`` is
+            still the command as computed (at ``t_k``).
 
     Returns:
         :class:`BatchResult`. The ``(n, B, 2)`` series are stored axis-major (memory order
         ``(n, 2, B)``), the layout the loop produces them in.
 
     Raises:
-        BatchError: overlapping groups, a batch size that does not fit the parameters, or a
-            failed worker process.
+        BatchError: overlapping groups, a batch size that does not fit the parameters, a
+            delay that is not a non-negative integer, or a failed worker process.
     """
     lengths = [np.size(v) for v in plant.as_dict().values()] + [g.rows.stop for g in groups]
     b = int(size if size is not None else max(lengths + [1]))
@@ -197,6 +206,7 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
         if g.rows.start < 0 or g.rows.stop > b or np.any(taken[g.rows]):
             raise BatchError(f'fault group {g.name!r} rows {g.rows} overlap or exceed the batch of {b}')
         taken[g.rows] = True
+    delays = _delays(delay, b)
     period_ns = int(round(1e9 / rate_hz))
     n = int(round(t_end / (period_ns * 1e-9)))
     p0 = broadcast_params(plant, b)
@@ -204,8 +214,43 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
     parts = max(1, min(int(jobs), b // MIN_ROWS_PER_JOB))
     if parts == 1:
         series = tuple(np.empty((n, 2, b)).transpose(0, 2, 1) for _ in range(3))
-        return _loop(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, series)
-    return _split(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, parts)
+        return _loop(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, series, delays)
+    return _split(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, parts, delays)
+
+
+def _delays(delay, b: int) -> np.ndarray | None:
+    """``delay`` as an int array of shape (B,), or None when every run has none."""
+    d = np.asarray(delay)
+    if d.ndim > 1 or (d.ndim == 1 and d.size != b):
+        raise BatchError(f'delay must be a scalar or shape ({b},), got shape {d.shape}')
+    if d.dtype.kind not in 'iu' and not (d.dtype.kind == 'f' and np.all(d == np.round(d))):
+        raise BatchError(f'delay must be whole samples, got {delay!r}')
+    d = np.broadcast_to(d.astype(np.int64), (b,))
+    if np.any(d < 0):
+        raise BatchError(f'delay must be >= 0 samples, got {int(d.min())}')
+    return None if not np.any(d) else np.array(d)
+
+
+class _Delay:
+    """The transport delay of :func:`simulate_batch`: a ring of the last ``max(d) + 1`` commands.
+
+    Args:
+        d: shape (B,), samples per run (>= 0).
+    """
+
+    def __init__(self, d: np.ndarray) -> None:
+        self.slots = int(d.max()) + 1
+        self.ring = np.zeros((self.slots, d.size, 2))  # 0 V until a run's first command arrives
+        self.d = d
+        self.same = bool(np.all(d == d[0]))
+        self.rows = np.arange(d.size)
+
+    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
+        """Store the command of sample ``k``; return the one computed at ``k − d`` (0 before)."""
+        self.ring[k % self.slots] = u
+        if self.same:
+            return self.ring[(k - int(self.d[0])) % self.slots]
+        return self.ring[(k - self.d) % self.slots, self.rows]
 
 
 #: Fewest rows a worker process of :func:`simulate_batch` gets (below, the fork does not pay).
@@ -213,12 +258,13 @@ MIN_ROWS_PER_JOB = 64
 
 
 def _loop(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_per_rev,
-          groups: Sequence[FaultGroup], x0: np.ndarray, series) -> BatchResult:
+          groups: Sequence[FaultGroup], x0: np.ndarray, series, delays=None) -> BatchResult:
     """The closed loop of :func:`simulate_batch` (validated inputs), into ``series``.
 
     Args:
         p0: parameters, every field shape (B,). x0: shape (B, 4).
         series: ``(theta, y, u)`` arrays of shape (n, B, 2) to fill (views are fine).
+        delays: None (no delay) or shape (B,) samples of transport delay (:class:`_Delay`).
     """
     b = x0.shape[0]
     dt = period_ns * 1e-9
@@ -236,6 +282,7 @@ def _loop(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_pe
     sat = np.zeros((2, b), dtype=np.int64).T
     diverged = np.zeros(b, dtype=bool)
     core.reset()
+    late = None if delays is None else _Delay(delays)
     p, active = p0, None
     for k in range(n):
         t = (k * period_ns) * 1e-9
@@ -267,6 +314,8 @@ def _loop(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_pe
                     damp[g.rows] = g.faults.damping(t, b_nom[g.rows])
                 p = p0.replace(b_p=damp[:, 0], b_y=damp[:, 1])
                 active = key
+        if late is not None:
+            u = late(k, u)
         applied = saturate(p, u)
         ys[k] = y
         us[k] = out.u
@@ -309,7 +358,7 @@ def _part_groups(groups: Sequence[FaultGroup], lo: int, hi: int) -> list[FaultGr
 
 
 def _split(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_per_rev,
-           groups: Sequence[FaultGroup], x0: np.ndarray, parts: int) -> BatchResult:
+           groups: Sequence[FaultGroup], x0: np.ndarray, parts: int, delays=None) -> BatchResult:
     """:func:`_loop` over ``parts`` contiguous row ranges in forked processes, the series in
     one anonymous shared mapping (memory order (3, n, 2, B): the layout of a serial run)."""
     import mmap
@@ -328,7 +377,8 @@ def _split(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_p
             try:
                 series = tuple(mem[i, :, :, lo:hi].transpose(0, 2, 1) for i in range(3))
                 res = _loop(_rows(p0, lo, hi), core, period_ns, n, substeps, counts_per_rev,
-                            _part_groups(groups, lo, hi), x0[lo:hi], series)
+                            _part_groups(groups, lo, hi), x0[lo:hi], series,
+                            None if delays is None or not np.any(delays[lo:hi]) else delays[lo:hi])
                 send.send(('ok', res.r, res.r_tracked, res.saturated, res.diverged, res.x_end))
             except BaseException:  # noqa: BLE001 - reported to the parent, which raises
                 send.send(('error', traceback.format_exc()))

@@ -37,7 +37,14 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
     p.add_argument('--no-montecarlo', action='store_true', help='only the sweeps')
     p.add_argument('--no-plots', action='store_true', help='no PNG figures')
     p.add_argument('--jobs', type=int, help=f'worker processes (default {cfg["study.jobs"]}), each running one '
-                   'Monte-Carlo batch or one law\'s sweeps at a time; results are identical for any value')
+                   'Monte-Carlo batch or one law\'s sweeps at a time, on a local Dask cluster; results are '
+                   'identical for any value (1: everything in this process)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='an existing Dask scheduler (tcp://HOST:8786) whose workers run the batches '
+                   'instead of a local cluster (see the README: dask scheduler / dask worker)')
+    p.add_argument('--engine', choices=('dask', 'pool'), default='dask',
+                   help='dask (default): dask.distributed; pool: the forked process pool of before '
+                   '(benchmarks); same results')
     return p
 
 
@@ -75,6 +82,11 @@ def main(argv=None) -> int:
     def progress(msg: str) -> None:
         print(msg, flush=True)
 
+    from heli_robustness.engine import EngineError
+    where = {'scheduler': args.scheduler, 'engine': args.engine}
+    if args.scheduler and args.engine != 'dask':
+        print('heli_montecarlo: --scheduler needs --engine dask', file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     mc = sw = None
     try:
@@ -82,15 +94,15 @@ def main(argv=None) -> int:
             n, laws, faults = cfg['study.runs'], cfg['study.laws'], cfg['study.faults']
             progress(f'Monte-Carlo: {n} plants × {len(laws)} laws × {len(faults)} faults, '
                      f'{cfg["study.duration"]:g} s each, ±{100 * cfg["study.spread"]:g} %, seed {cfg["study.seed"]}')
-            mc = run_parallel(run_montecarlo, setup, cfg, int(cfg['study.jobs']))
+            mc = run_parallel(run_montecarlo, setup, cfg, int(cfg['study.jobs']), **where)
         if not args.no_sweep and cfg['sweep.enable']:
             progress('Sweeps: largest tolerated fault magnitude per law on the nominal plant')
-            sw = run_parallel(run_sweeps, setup, cfg, int(cfg['study.jobs']))
+            sw = run_parallel(run_sweeps, setup, cfg, int(cfg['study.jobs']), **where)
     except KeyboardInterrupt:
         print('heli_montecarlo: interrupted; nothing written for the unfinished part', file=sys.stderr)
         if mc is None and sw is None:
             return 130
-    except ValueError as err:
+    except (ValueError, EngineError) as err:
         print(f'heli_montecarlo: {err}', file=sys.stderr)
         return 2
     if mc is None and sw is None:

@@ -44,7 +44,8 @@ from heli_robustness.perturb import draw_plants
 
 __all__ = ['Setup', 'load_config', 'load_setup', 'run_montecarlo', 'run_sweeps', 'run_parallel',
            'fault_packs', 'sweep_thresholds',
-           'threshold_from_grid', 'predicted_tolerance', 'criterion', 'METRICS', 'AXES']
+           'threshold_from_grid', 'predicted_tolerance', 'fault_coefficients', 'xi_equivalent',
+           'criterion', 'crit_kw', 'score_group', 'tile_params', 'METRICS', 'AXES']
 
 METRICS = ('ISE', 'IAE', 'ITSE', 'ITAE')
 AXES = ('pitch', 'yaw')
@@ -177,12 +178,12 @@ def run_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray) -> dict[str, np.nda
     return out
 
 
-#: Runs scored at a time by :func:`_group_scores`: its (n, runs, 2) temporaries stay ~20 MB for
+#: Runs scored at a time by :func:`score_group`: its (n, runs, 2) temporaries stay ~20 MB for
 #: 50 s runs, so they are reused from the heap instead of fresh (kernel-zeroed) pages each time.
 SCORE_CHUNK = 128
 
 
-def _group_scores(res, rows: slice, crit: Mapping[str, float]):
+def score_group(res, rows: slice, crit: Mapping[str, float]):
     """:func:`criterion` on the true and the measured error, and :func:`run_metrics`, of the runs
     ``rows`` of a batch result, :data:`SCORE_CHUNK` runs at a time (each run's figures depend on
     its own series only, so the result is the same as all at once).
@@ -208,7 +209,7 @@ def _summary(a: np.ndarray) -> dict[str, float]:
             'mean': float(np.mean(a))}
 
 
-def _crit_kw(cfg: Mapping[str, Any]) -> dict[str, float]:
+def crit_kw(cfg: Mapping[str, Any]) -> dict[str, float]:
     return {'bound': float(cfg['criterion.bound']), 'window_start': float(cfg['criterion.window_start']),
             'window_end': float(cfg['criterion.window_end']),
             'divergence': float(cfg['criterion.divergence'])}
@@ -222,7 +223,7 @@ def fault_packs(cfg: Mapping[str, Any]) -> list[list[str]]:
     return [faults[i:i + per_batch] for i in range(0, len(faults), per_batch)]
 
 
-def _tile_params(p: HeliParams, reps: int) -> HeliParams:
+def tile_params(p: HeliParams, reps: int) -> HeliParams:
     return HeliParams(**{k: (np.tile(v, reps) if np.ndim(v) else v) for k, v in p.as_dict().items()})
 
 
@@ -251,7 +252,7 @@ def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress |
                                   list(cfg['study.perturbed']))
     packs = fault_packs(cfg)
     duration = float(cfg['study.duration'])
-    crit = _crit_kw(cfg)
+    crit = crit_kw(cfg)
     cells: dict[str, dict[str, Any]] = {}
     runs: dict[str, dict[str, Any]] = {}
     timing = []
@@ -267,12 +268,12 @@ def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress |
                                  make_fault_set(setup.faults[f], n, setup.v_max, nominal_damping=b_nom))
                       for i, f in enumerate(pack)]
             t0 = time.perf_counter()
-            res = simulate_batch(_tile_params(plants, len(pack)), core, t_end=duration,
+            res = simulate_batch(tile_params(plants, len(pack)), core, t_end=duration,
                                  rate_hz=setup.rate_hz, substeps=setup.substeps,
                                  counts_per_rev=setup.counts, groups=groups, size=n * len(pack))
             t_sim = time.perf_counter() - t0
             for g in groups:
-                c, cm, m = _group_scores(res, g.rows, crit)
+                c, cm, m = score_group(res, g.rows, crit)
                 diverged = c['diverged'] | res.diverged[g.rows]
                 sat = res.saturated[g.rows] / res.t.size
                 cell = {'runs': n, 'within_truth': float(np.mean(c['within'] & ~diverged)),
@@ -309,23 +310,37 @@ def _print(msg: str) -> None:
 
 
 def _unit(fn, setup: Setup, cfg: Mapping[str, Any], law: str, faults: list[str] | None,
-          label: str) -> dict[str, Any]:
+          label: str) -> tuple[dict[str, Any], list[str]]:
+    """One work unit of :func:`run_parallel` (runs wherever the engine puts it): the result and
+    its progress lines, each prefixed by ``label`` (printed by the caller's process, so a remote
+    worker's progress shows where the study was started)."""
     sub = {**cfg, 'study.laws': [law]}
     if faults is not None:
         sub['study.faults'] = faults
-    return fn(setup, sub, progress=lambda m: _print(f'[{label}] {m}'))
+    lines: list[str] = []
+    return fn(setup, sub, progress=lambda m: lines.append(f'[{label}] {m}')), lines
 
 
-def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int) -> dict[str, Any]:
-    """Run :func:`run_montecarlo` or :func:`run_sweeps` over ``jobs`` worker processes; merged result.
+def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int, *, scheduler: str | None = None,
+                 engine: str = 'dask') -> dict[str, Any]:
+    """Run :func:`run_montecarlo` or :func:`run_sweeps` as work units on an engine; merged result.
 
     Work units: for the Monte-Carlo one batch (a law and one pack of its faults,
-    :func:`fault_packs`), for the sweeps one law; they go to the workers largest first, so
+    :func:`fault_packs`), for the sweeps one law; they are submitted largest first, so
     two workers stay busy to the end (one law per worker left the last of five laws alone on
     one core). Every unit is independent of the others (same plant draw, same seed, and the
     runs of a batch do not interact), so the merged result equals the single-process one
-    whatever ``jobs`` is.
+    whatever the engine and ``jobs`` are.
+
+    Args:
+        jobs: worker processes of the local cluster (or pool); 1 without ``scheduler``: this
+            process.
+        scheduler: an existing Dask scheduler's address (``tcp://HOST:8786``) instead of a
+            local cluster.
+        engine: ``'dask'`` (``dask.distributed``, default) or ``'pool'`` (forked process pool),
+            :mod:`heli_robustness.engine`.
     """
+    from heli_robustness.engine import open_engine
     laws = list(cfg['study.laws'])
     t0 = time.perf_counter()
     if fn is run_montecarlo:
@@ -334,19 +349,19 @@ def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int) -> dict[st
     else:
         units = [(law, None) for law in laws]
         kind = 'law'
-    if jobs <= 1 or len(units) == 1:
+    if (jobs <= 1 and not scheduler) or len(units) == 1:
         return fn(setup, cfg, progress=_print)
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
     n = len(units)
     order = sorted(range(n), key=lambda i: -len(units[i][1] or ()))  # stable: biggest first
-    with ProcessPoolExecutor(max_workers=min(jobs, n),
-                             mp_context=multiprocessing.get_context('fork')) as pool:
-        done = pool.map(_unit, [fn] * n, [setup] * n, [cfg] * n, [units[i][0] for i in order],
-                        [units[i][1] for i in order], [f'{kind} {i + 1}/{n}' for i in order])
-        parts = [None] * n
-        for i, part in zip(order, done):
-            parts[i] = part
+
+    def done(_i: int, result) -> None:
+        for line in result[1]:
+            _print(line)
+
+    with open_engine(min(jobs, n), scheduler=scheduler, engine=engine) as eng:
+        parts = [p for p, _ in eng.map(_unit, [(fn, setup, cfg, law, pack, f'{kind} {i + 1}/{n}')
+                                               for i, (law, pack) in enumerate(units)],
+                                       order=order, done=done)]
     merged = dict(parts[0])
     merged['settings'] = {**parts[0]['settings'], 'laws': laws}
     if fn is run_montecarlo:
@@ -418,7 +433,7 @@ def sweep_thresholds(evaluate: Callable[[dict[str, np.ndarray]], dict[str, np.nd
     return out
 
 
-def _xi_equivalent(law: str, values: Mapping[str, Any]) -> np.ndarray | None:
+def xi_equivalent(law: str, values: Mapping[str, Any]) -> np.ndarray | None:
     """ξ the Remarks compare with, per axis [pitch, yaw] (rad/s²), from the gains in use.
 
     reaching_law, boundary_layer: ξ; paper_super_twisting: 1.1 ξ (the √ξ√|s| term vanishes on
@@ -432,6 +447,42 @@ def _xi_equivalent(law: str, values: Mapping[str, Any]) -> np.ndarray | None:
     if law == 'super_twisting':
         return np.asarray(values['super_twisting.z_max'], dtype=float)
     return None
+
+
+def fault_coefficients(fault: Mapping[str, Any], setup: Setup,
+                       operating_point: Sequence[float]) -> tuple[np.ndarray | None, str]:
+    """``a_i`` of the fault's term ``δ_i = m · a_i`` in the sliding dynamics (Remarks 1–3), per axis.
+
+    At the operating point ``x* = [r_θ, r_ψ, 0, 0]`` on the nominal model (controller.yaml
+    ``model.*``); see :func:`predicted_tolerance` for each fault's ``a_i``. A Remark reads
+    ``ξ_i > m · a_i``.
+
+    Args:
+        fault: one fault mapping (target, model, ...).
+        operating_point: [r_θ, r_ψ], rad.
+
+    Returns:
+        ``(a, remark)``: a, shape (2,) in rad/s² per unit magnitude (None: no Remark for it).
+    """
+    key = (fault['target'], fault['model'])
+    nom = HeliParams.from_mapping(setup.controller, prefix='model.')
+    x = np.array([operating_point[0], operating_point[1], 0.0, 0.0])
+    j = np.array(inertia(nom, x[0]), dtype=float)
+    q = np.abs(np.array(generalized_forces(nom, x), dtype=float))
+    if key == ('sensor', 'additive'):
+        return 1.0 / j, 'Remark 1: ξ > |b/J|'
+    if key == ('sensor', 'multiplicative'):
+        return np.abs(x[:2]) / j, 'Remark 1 with b·r: ξ > |b r/J|'
+    if key == ('actuator', 'multiplicative'):
+        return q / j, 'Remark 2: ξ > l|q/J|'
+    if key == ('actuator', 'additive'):
+        kv = np.abs(input_matrix(nom) @ np.array(setup.v_max))
+        return kv / j, 'Remark 2 for u − l·V_max: ξ > l|K V_max/J|'
+    if key[0] == 'component':
+        rates = np.abs(x[2:])
+        scale = np.array([float(nom.b_p), float(nom.b_y)]) if key[1] == 'multiplicative' else 1.0
+        return scale * rates / j, 'Remark 3: ξ > |Φ θ̇/J| (θ̇ = 0 at rest)'
+    return None, f'no Remark for {key[0]} {key[1]}'
 
 
 def predicted_tolerance(law: str, fault: Sequence[Mapping[str, Any]], setup: Setup,
@@ -453,30 +504,12 @@ def predicted_tolerance(law: str, fault: Sequence[Mapping[str, Any]], setup: Set
     Returns:
         ``{'bound': float or inf or None (law without ξ), 'remark': str, 'per_axis': [..]}``.
     """
-    xi = _xi_equivalent(law, setup.controller)
+    xi = xi_equivalent(law, setup.controller)
     if not fault:
         return {'bound': None, 'remark': '', 'per_axis': None}
-    f = fault[0]
-    key = (f['target'], f['model'])
-    nom = HeliParams.from_mapping(setup.controller, prefix='model.')
-    x = np.array([operating_point[0], operating_point[1], 0.0, 0.0])
-    j = np.array(inertia(nom, x[0]), dtype=float)
-    q = np.abs(np.array(generalized_forces(nom, x), dtype=float))
-    if key == ('sensor', 'additive'):
-        a, remark = 1.0 / j, 'Remark 1: ξ > |b/J|'
-    elif key == ('sensor', 'multiplicative'):
-        a, remark = np.abs(x[:2]) / j, 'Remark 1 with b·r: ξ > |b r/J|'
-    elif key == ('actuator', 'multiplicative'):
-        a, remark = q / j, 'Remark 2: ξ > l|q/J|'
-    elif key == ('actuator', 'additive'):
-        kv = np.abs(input_matrix(nom) @ np.array(setup.v_max))
-        a, remark = kv / j, 'Remark 2 for u − l·V_max: ξ > l|K V_max/J|'
-    elif key[0] == 'component':
-        rates = np.abs(x[2:])
-        scale = np.array([float(nom.b_p), float(nom.b_y)]) if key[1] == 'multiplicative' else 1.0
-        a, remark = scale * rates / j, 'Remark 3: ξ > |Φ θ̇/J| (θ̇ = 0 at rest)'
-    else:
-        return {'bound': None, 'remark': f'no Remark for {key[0]} {key[1]}', 'per_axis': None}
+    a, remark = fault_coefficients(fault[0], setup, operating_point)
+    if a is None:
+        return {'bound': None, 'remark': remark, 'per_axis': None}
     if xi is None:
         return {'bound': None, 'remark': remark + ' (no ξ: n/a)', 'per_axis': None}
     with np.errstate(divide='ignore'):
@@ -505,7 +538,7 @@ def run_sweeps(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | Non
     for f in faults:
         if len(setup.faults[f]) != 1:
             raise ValueError(f'fault {f!r} is a list of {len(setup.faults[f])} faults; a sweep needs one')
-    crit = _crit_kw(cfg)
+    crit = crit_kw(cfg)
     duration = float(cfg['study.duration'])
     points = int(cfg['sweep.points'])
     ref = np.asarray(setup.controller['reference.offset'], dtype=float) + \
