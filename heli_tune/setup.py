@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'heli_tune'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='heli-ftc developers',
+    maintainer_email='heli-ftc@example.com',
+    description='Robust gain search for every heli-ftc law (Optuna) on the batched pure closed loop.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'heli_tune = heli_tune.cli:main'
+        ],
+    },
+)
