@@ -1,0 +1,90 @@
+"""heli_tune as a command: outputs of a quick run, one-line errors, Ctrl-C keeping the storage."""
+import json
+import signal
+import subprocess
+import time
+
+import pytest
+import yaml
+
+from heli_common.params import load_params_file
+
+from tune_fixtures import SCENARIO
+
+
+def _files(tmp_path):
+    scen = tmp_path / 'scenario.yaml'
+    scen.write_text(yaml.safe_dump(SCENARIO))
+    conf = tmp_path / 'tune.yaml'
+    conf.write_text(yaml.safe_dump({'heli_tune': {'ros__parameters': {
+        'criterion': {'window_start': 4.0},
+        'constraints': {'max_saturation': 0.15},
+        'search': {'startup': 4},
+        'envelope': {'duration': 5.0, 'runs': 2,
+                     'faults': ['none', 'actuator_multiplicative', 'sensor_additive']}}}}))
+    return ['--scenario', str(scen), '--config', str(conf)]
+
+
+def test_quick_run_writes_overlays_report_and_plots(tmp_path):
+    out, gains = tmp_path / 'out', tmp_path / 'gains'
+    cmd = ['heli_tune', *_files(tmp_path), '--laws', 'reaching_law', 'pid', '--budget', '4',
+           '--out', str(out), '--gains-dir', str(gains), '--mc-runs', '2', '--workers', '2']
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert '[tune reaching_law 4/4]' in proc.stdout and '[tune pid 2/4]' in proc.stdout
+    assert 'engine dask with 2 worker(s)' in proc.stdout
+    for law in ('reaching_law', 'pid'):
+        values = load_params_file(gains / f'{law}.yaml', 'heli_smc_controller')
+        assert values['law'] == law
+        doc = json.loads((out / 'tune.json').read_text())['laws'][law]
+        for name, v in doc['gains'].items():
+            assert values[name] == v
+        assert (out / law / 'study.journal').stat().st_size > 0
+        assert (out / 'plots' / f'pareto_{law}.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert (out / 'plots' / 'convergence.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    md = (out / 'report.md').read_text()
+    for text in ('## reaching_law', 'Remark 2: ξ > l|q/J|', 'corrected: ξ > l/(1 − l)·|q/J|',
+                 '## Monte-Carlo: share of 2 plants within the bound, default → tuned'):
+        assert text in md, text
+
+
+@pytest.mark.parametrize('args, msg', [
+    (['--budget', '0'], 'search.budget must be >= 1'),
+    (['--laws', 'bang_bang'], 'unknown laws'),
+    (['--faults', 'meteor'], 'not defined'),
+    (['--runs', 'x'], "invalid int value: 'x'"),
+    (['--scheduler', 'tcp://127.0.0.1:9', '--budget', '1'], 'cannot start or reach the Dask scheduler'),
+])
+def test_bad_arguments_exit_2_with_one_line(tmp_path, args, msg):
+    proc = subprocess.run(['heli_tune', '--out', str(tmp_path / 'o'), '--gains-dir', str(tmp_path / 'g'), *args],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('heli_tune: ') and msg in lines[0], proc.stderr
+
+
+def test_ctrl_c_stops_cleanly_and_a_rerun_resumes(tmp_path):
+    out = tmp_path / 'out'
+    base = ['heli_tune', *_files(tmp_path), '--laws', 'reaching_law', '--out', str(out),
+            '--gains-dir', str(tmp_path / 'g'), '--mc-runs', '0', '--no-plots', '--workers', '1']
+    proc = subprocess.Popen([*base, '--budget', '500'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = ''
+        end = time.monotonic() + 120
+        while '[tune reaching_law 4/500]' not in line and time.monotonic() < end:
+            line = proc.stdout.readline()  # blocks until a progress line: one per round
+            assert line or proc.poll() is None, proc.stderr.read()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert 'interrupted; finished candidates are kept in' in err and 'Traceback' not in err
+    journal = out / 'reaching_law' / 'study.journal'
+    assert journal.stat().st_size > 0
+    again = subprocess.run([*base, '--budget', '6'], capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stdout + again.stderr
+    rounds = [ln for ln in again.stdout.splitlines() if ln.startswith('[tune reaching_law ')]
+    assert rounds and rounds[-1].startswith('[tune reaching_law 6/6]')
+    assert len(rounds) < 3, again.stdout  # resumed from the stored candidates, not from 0
