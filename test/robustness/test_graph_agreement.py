@@ -22,9 +22,10 @@ from heli_smc_controller.core import build_core
 SMOKE = 'config/scenarios/smoke.yaml'
 
 
-def _core_run(case):
+def _core_run(case, controller=None):
+    """The case on the pure core; ``controller``: values over controller.yaml's (an overlay)."""
     setup = load_setup(SMOKE)
-    core = build_core(setup.controller, law=case.law)
+    core = build_core({**setup.controller, **(controller or {})}, law=case.law)
     groups = [FaultGroup(case.fault, slice(0, 1), make_fault_set(case.faults, 1, setup.v_max))]
     res = simulate_batch(setup.plant, core, t_end=case.duration, rate_hz=setup.rate_hz,
                          substeps=setup.substeps, counts_per_rev=setup.counts, groups=groups, size=1)
@@ -42,12 +43,16 @@ def smoke_case():
     return cases[0]
 
 
-@pytest.mark.ros
-def test_core_agrees_with_the_lockstep_graph(graph, probe, smoke_case):
+def lockstep_truth(graph, probe, case, controller_args=(), controller_params=None):
+    """Run ``case`` on the lockstep graph (sim, injector with the case's faults as its schedule,
+    controller started with ``controller_args`` and ``controller_params``); the true angles.
+
+    Returns:
+        ``(stamps, pos)``: shape (m,) int ns and (m, 2) rad, one row per sample, in order.
+    """
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
-    case = smoke_case
     sched = [f"{f['target']} {f['model']} {f['magnitude'][0]} {f['magnitude'][1]} {f['start']} {f['duration']}"
              for f in case.faults]
     truth = probe.collect(JointState, '/heli/ground_truth', 1000)
@@ -55,7 +60,8 @@ def test_core_agrees_with_the_lockstep_graph(graph, probe, smoke_case):
                                                'exit_at_stop': True, 'paused': True})
     graph.start('heli_fault_injector', params={'use_sim_time': True,
                                                'schedule': '[' + ','.join(f"'{s}'" for s in sched) + ']'})
-    graph.start('heli_smc_controller', params={'use_sim_time': True, 'law': case.law})
+    graph.start('heli_smc_controller', *controller_args,
+                params={'use_sim_time': True, 'law': case.law, **(controller_params or {})})
     node = probe.node
 
     def subscribed(topic, name):
@@ -74,9 +80,12 @@ def test_core_agrees_with_the_lockstep_graph(graph, probe, smoke_case):
     stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in truth])
     pos = np.array([list(m.position) for m in truth])
     _, idx = np.unique(stamps, return_index=True)  # sample 0 may be re-published while waiting
-    stamps, pos = stamps[idx], pos[idx]
+    return stamps[idx], pos[idx]
 
-    setup, res = _core_run(case)
+
+def assert_graph_matches_core(setup, res, stamps, pos):
+    """The graph's true angles equal the core's to half an encoder count, and (when every sample
+    arrived) their ISE/IAE/ITSE/ITAE to 1 %."""
     k = np.rint(stamps / (1e9 / setup.rate_hz)).astype(int)
     keep = k < res.t.size
     k, pos = k[keep], pos[keep]
@@ -89,6 +98,13 @@ def test_core_agrees_with_the_lockstep_graph(graph, probe, smoke_case):
         for got, want in zip(_integrals(t, res.r, pos), _integrals(t, res.r, res.theta[:, 0])):
             for m in ('ISE', 'IAE', 'ITSE', 'ITAE'):
                 assert got[m] == pytest.approx(want[m], rel=1e-2, abs=1e-9), m
+
+
+@pytest.mark.ros
+def test_core_agrees_with_the_lockstep_graph(graph, probe, smoke_case):
+    stamps, pos = lockstep_truth(graph, probe, smoke_case)
+    setup, res = _core_run(smoke_case)
+    assert_graph_matches_core(setup, res, stamps, pos)
 
 
 @pytest.mark.ros
