@@ -10,6 +10,7 @@ heli_tune:
     scenario: config/scenarios/paper.yaml   # fault definitions (the paper's six, at t = 25 s)
     out: runs/tune                          # report, plots, study storage
     gains_dir: config/gains                 # params-file overlays, one per law (<law>.yaml)
+    tuned_scenario: config/scenarios/paper_tuned.yaml  # the scenario's cases at the overlays' gains ('' = none)
     laws: [reaching_law, paper_super_twisting, super_twisting, boundary_layer, pid]
 
     search:

@@ -31,6 +31,8 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, help=f'seed of the TPE sampler (default {cfg["search.seed"]})')
     p.add_argument('--out', help=f'report, plots and study storage (default {cfg["out"]})')
     p.add_argument('--gains-dir', help=f'where the overlays <law>.yaml go (default {cfg["gains_dir"]})')
+    p.add_argument('--tuned-scenario', help=f'where the scenario at the tuned gains goes (default '
+                   f'{cfg["tuned_scenario"]}; "" = none)')
     p.add_argument('--storage', help='Optuna storage: an SQLAlchemy URL (sqlite:///tune.db, postgresql://...); '
                    'default: a journal file OUT/<law>/study.journal')
     p.add_argument('--workers', type=int, help=f'local Dask worker processes (default {cfg["search.workers"]}; '
@@ -60,6 +62,7 @@ def _settings(argv):
         cfg = load_settings(args.config)
     for key, val in (('laws', args.laws), ('search.budget', args.budget), ('search.seed', args.seed),
                      ('out', args.out), ('gains_dir', args.gains_dir), ('search.storage', args.storage),
+                     ('tuned_scenario', args.tuned_scenario),
                      ('search.workers', args.workers), ('envelope.runs', args.runs),
                      ('envelope.duration', args.duration), ('envelope.faults', args.faults),
                      ('scenario', args.scenario), ('objective.lambda_tv', args.lambda_tv),

@@ -96,4 +96,7 @@ def finish(results: Mapping[str, dict[str, Any]], plan, env: Envelope, cfg: Mapp
                              'tuned': {law: mc_shares(parts[len(laws) + i], law, env.sensor)
                                        for i, law in enumerate(laws)}}
     paths = write_report(Path(out), doc, plots=plots and bool(cfg['plots.enable']), dpi=int(cfg['plots.dpi']))
+    if cfg.get('tuned_scenario'):
+        from heli_tune.scenario import write_tuned_scenario
+        written.append(write_tuned_scenario(setup.scenario, gains_dir, cfg['tuned_scenario']))
     return written + list(paths.values())

@@ -27,8 +27,10 @@ def _files(tmp_path):
 
 def test_quick_run_writes_overlays_report_and_plots(tmp_path):
     out, gains = tmp_path / 'out', tmp_path / 'gains'
+    scen = tmp_path / 'tuned.yaml'
     cmd = ['heli_tune', *_files(tmp_path), '--laws', 'reaching_law', 'pid', '--budget', '4',
-           '--out', str(out), '--gains-dir', str(gains), '--mc-runs', '2', '--workers', '2']
+           '--out', str(out), '--gains-dir', str(gains), '--mc-runs', '2', '--workers', '2',
+           '--tuned-scenario', str(scen)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert '[tune reaching_law 4/4]' in proc.stdout and '[tune pid 2/4]' in proc.stdout
@@ -42,6 +44,14 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         assert (out / law / 'study.journal').stat().st_size > 0
         assert (out / 'plots' / f'pareto_{law}.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert (out / 'plots' / 'convergence.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    # the scenario at the tuned gains: every case of the source, with its law's overlay
+    from heli_experiment.scenario import load_scenario
+    _, cases = load_scenario(scen)
+    assert {c.fault for c in cases} == {'none', 'actuator_multiplicative', 'sensor_additive'}
+    for c in cases:
+        if c.law in ('reaching_law', 'pid'):
+            tuned = load_params_file(gains / f'{c.law}.yaml', 'heli_smc_controller')
+            assert all(c.params['heli_smc_controller'][k] == v for k, v in tuned.items() if k != 'law')
     md = (out / 'report.md').read_text()
     for text in ('## reaching_law', 'Remark 2: ξ > l|q/J|', 'corrected: ξ > l/(1 − l)·|q/J|',
                  '## Monte-Carlo: share of 2 plants within the bound, default → tuned'):
@@ -56,7 +66,8 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
     (['--scheduler', 'tcp://127.0.0.1:9', '--budget', '1'], 'cannot start or reach the Dask scheduler'),
 ])
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, msg):
-    proc = subprocess.run(['heli_tune', '--out', str(tmp_path / 'o'), '--gains-dir', str(tmp_path / 'g'), *args],
+    proc = subprocess.run(['heli_tune', '--out', str(tmp_path / 'o'), '--gains-dir', str(tmp_path / 'g'),
+                           '--tuned-scenario', '', *args],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     lines = proc.stderr.strip().splitlines()
@@ -66,7 +77,8 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path, args, msg):
 def test_ctrl_c_stops_cleanly_and_a_rerun_resumes(tmp_path):
     out = tmp_path / 'out'
     base = ['heli_tune', *_files(tmp_path), '--laws', 'reaching_law', '--out', str(out),
-            '--gains-dir', str(tmp_path / 'g'), '--mc-runs', '0', '--no-plots', '--workers', '1']
+            '--gains-dir', str(tmp_path / 'g'), '--mc-runs', '0', '--no-plots', '--workers', '1',
+            '--tuned-scenario', '']
     proc = subprocess.Popen([*base, '--budget', '500'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = ''

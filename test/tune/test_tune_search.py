@@ -106,3 +106,13 @@ def test_default_gains_lie_in_the_declared_ranges():
         for r in law_ranges(ranges, law, values):
             v = np.asarray(values[r.name], dtype=float)
             assert np.all(v >= r.low) and np.all(v <= r.high), (law, r.name, v)
+
+
+def test_tuning_and_engine_modules_do_not_import_rclpy():
+    import subprocess
+    import sys
+    code = ('import sys, heli_tune.envelope, heli_tune.search, heli_tune.run, heli_tune.report, '
+            'heli_tune.scenario, heli_tune.cli, heli_robustness.engine; '
+            'assert "rclpy" not in sys.modules, "rclpy imported"')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
