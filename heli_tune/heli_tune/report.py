@@ -20,7 +20,12 @@ import yaml
 
 from heli_robustness.study import Setup, fault_coefficients, xi_equivalent
 
-__all__ = ['write_overlay', 'overlay_values', 'remark_rows', 'pareto_front', 'write_report', 'mc_shares']
+__all__ = ['write_overlay', 'overlay_values', 'remark_rows', 'pareto_front', 'write_report', 'mc_shares',
+           'mc_medians', 'verdicts']
+
+#: The paper's two sliding-mode laws (section 3) and the law its name promises (SPEC 5, 7.2).
+PAPER_SMC = ('reaching_law', 'paper_super_twisting')
+SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
 
 
 def overlay_values(law: str, gains: Mapping[str, Sequence[float]]) -> dict[str, Any]:
@@ -94,6 +99,75 @@ def mc_shares(result: Mapping[str, Any], law: str, sensor: Mapping[str, bool]) -
     """Fault -> share of Monte-Carlo runs within the bound (measured error for sensor faults)."""
     cells = result['cells'][law]
     return {f: cells[f]['within_measured' if sensor[f] else 'within_truth'] for f in cells}
+
+
+def mc_medians(result: Mapping[str, Any], law: str) -> dict[str, dict[str, float | None]]:
+    """Fault -> median over the Monte-Carlo runs of ITAE θ + ψ (rad·s²) and TV p + y (V)."""
+    out = {}
+    for f, cell in result['cells'][law].items():
+        ax = cell['axes']
+        med = {k: [ax[a][k]['median'] for a in ('pitch', 'yaw')] for k in ('ITAE', 'total_variation')}
+        out[f] = {k: (None if None in v else float(sum(v))) for k, v in med.items()}
+    return out
+
+
+def verdicts(mc: Mapping[str, Any], min_within: float) -> list[dict[str, Any]]:
+    """The paper's claims at equal tuning effort, from the Monte-Carlo study with tuned gains.
+
+    (a) both SMC laws tolerate all six faults: every fault's share within the bound >= min_within;
+    (b) super-twisting chatters less than the reaching law: median TV lower under every fault;
+    (c) super-twisting tracks better: median ITAE lower under every fault. (b) and (c) are judged
+    for the paper's law (eq 30) and Levant's; "holds only if" names the one for which it holds.
+
+    Returns:
+        ``[{'claim', 'verdict', 'numbers'}]``.
+    """
+    faults = [f for f in mc['faults'] if f != 'none']
+    shares, med = mc['tuned'], mc['medians']['tuned']
+    laws = [l for l in PAPER_SMC if l in shares]
+    out = []
+    if laws:
+        bad = {l: {f: shares[l][f] for f in faults if shares[l][f] < min_within} for l in laws}
+        numbers = '; '.join(f'{l}: min {100 * min(shares[l][f] for f in faults):.1f} %'
+                            + (f' (below: {", ".join(f"{f} {100 * v:.1f} %" for f, v in bad[l].items())})'
+                               if bad[l] else '') for l in laws)
+        ok = [l for l in laws if not bad[l]]
+        st = shares.get('super_twisting')
+        if len(ok) == len(laws):
+            verdict = 'holds'
+        elif st is not None and all(st[f] >= min_within for f in faults):
+            verdict = 'holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
+            numbers += f'; super_twisting: min {100 * min(st[f] for f in faults):.1f} %'
+        elif ok:
+            verdict = f'holds only for {", ".join(ok)}'
+        else:
+            verdict = 'does not hold'
+        out.append({'claim': '(a) both SMC laws tolerate all six faults '
+                    f'(≥ {100 * min_within:g} % of the plants within the bound)', 'verdict': verdict,
+                    'numbers': numbers})
+    if 'reaching_law' in med:
+        for key, claim in (('total_variation', '(b) super-twisting chatters less than the reaching law'),
+                           ('ITAE', '(c) super-twisting tracks better than the reaching law')):
+            holds, parts = [], []
+            for law in SUPER_TWISTING:
+                if law not in med:
+                    continue
+                lower = [f for f in mc['faults'] if None not in (med[law][f][key], med['reaching_law'][f][key])
+                         and med[law][f][key] < med['reaching_law'][f][key]]
+                parts.append(f'{law} lower under {len(lower)}/{len(mc["faults"])} faults (' + ', '.join(
+                    f'{f} {_fmt(med[law][f][key], 3)} vs {_fmt(med["reaching_law"][f][key], 3)}'
+                    for f in mc['faults']) + ')')
+                if len(lower) == len(mc['faults']):
+                    holds.append(law)
+            if len(holds) == 2:
+                verdict = 'holds'
+            elif holds:
+                verdict = f'holds only if "super-twisting" is {holds[0]}'
+            else:
+                verdict = 'does not hold'
+            out.append({'claim': claim + f' (median {"TV p+y, V" if key != "ITAE" else "ITAE θ+ψ, rad·s²"})',
+                        'verdict': verdict, 'numbers': '; '.join(parts)})
+    return out
 
 
 def _fmt(v, digits=4) -> str:
@@ -225,6 +299,12 @@ def write_report(out: Path, doc: Mapping[str, Any], *, plots: bool = True, dpi: 
             cells = [f'{100 * mc["default"][law][f]:.1f} → **{100 * mc["tuned"][law][f]:.1f}**' for f in faults]
             lines.append(f'| {law} | ' + ' | '.join(cells) + ' |')
         lines.append('')
+        if 'medians' in mc:
+            lines += ['## The paper\'s claims at equal tuning effort (Monte-Carlo, tuned gains)', '',
+                      '| claim | verdict | numbers |', '|---|---|---|']
+            for v in verdicts(mc, float(s['constraints.min_within'])):
+                lines.append(f'| {v["claim"]} | **{v["verdict"]}** | {v["numbers"]} |')
+            lines.append('')
     if figs:
         lines += ['## Figures', ''] + [f'![{k}](plots/{p.name})' for k, p in figs.items()] + ['']
     paths['md'].write_text('\n'.join(lines))

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from heli_tune.envelope import Envelope
-from heli_tune.report import mc_shares, remark_rows, write_overlay, write_report
+from heli_tune.report import mc_medians, mc_shares, remark_rows, write_overlay, write_report
 from heli_tune.search import Range, trial_gains, tune_law
 
 __all__ = ['tune_all', 'finish', 'mc_unit']
@@ -94,7 +94,9 @@ def finish(results: Mapping[str, dict[str, Any]], plan, env: Envelope, cfg: Mapp
         doc['montecarlo'] = {'runs': n_mc, 'seed': int(mc_cfg['study.seed']), 'faults': list(env.faults),
                              'default': {law: mc_shares(parts[i], law, env.sensor) for i, law in enumerate(laws)},
                              'tuned': {law: mc_shares(parts[len(laws) + i], law, env.sensor)
-                                       for i, law in enumerate(laws)}}
+                                       for i, law in enumerate(laws)},
+                             'medians': {kind: {law: mc_medians(parts[off + i], law) for i, law in enumerate(laws)}
+                                         for kind, off in (('default', 0), ('tuned', len(laws)))}}
     paths = write_report(Path(out), doc, plots=plots and bool(cfg['plots.enable']), dpi=int(cfg['plots.dpi']))
     if cfg.get('tuned_scenario'):
         from heli_tune.scenario import write_tuned_scenario

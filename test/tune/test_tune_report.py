@@ -1,0 +1,63 @@
+"""Report pieces: the Pareto front, the verdicts on the paper's claims, overlays, Remarks rows."""
+import numpy as np
+import pytest
+
+from heli_common.params import load_params_file
+from heli_robustness.study import load_setup
+from heli_tune.report import pareto_front, remark_rows, verdicts, write_overlay
+
+FAULTS = ['none', 'sensor_additive', 'actuator_additive']
+
+
+def test_pareto_front_is_the_non_dominated_set():
+    pts = np.array([[1.0, 9.0], [2.0, 4.0], [3.0, 5.0], [4.0, 1.0], [2.5, 4.0], [5.0, 0.5]])
+    assert pareto_front(pts).tolist() == [0, 1, 3, 5]
+
+
+def _mc(shares, itae, tv):
+    laws = list(shares)
+    return {'faults': FAULTS,
+            'tuned': {l: dict(zip(FAULTS, shares[l])) for l in laws},
+            'medians': {'tuned': {l: {f: {'ITAE': itae[l][i], 'total_variation': tv[l][i]}
+                                      for i, f in enumerate(FAULTS)} for l in laws}}}
+
+
+def test_verdicts_name_the_law_a_claim_holds_for():
+    mc = _mc({'reaching_law': [1.0, 1.0, 0.4], 'paper_super_twisting': [1.0, 1.0, 0.95],
+              'super_twisting': [1.0, 1.0, 1.0]},
+             itae={'reaching_law': [5, 5, 5], 'paper_super_twisting': [6, 6, 6], 'super_twisting': [4, 4, 4]},
+             tv={'reaching_law': [9, 9, 9], 'paper_super_twisting': [8, 8, 8], 'super_twisting': [1, 1, 1]})
+    a, b, c = verdicts(mc, 0.99)
+    assert a['verdict'].startswith('holds only if') and 'super_twisting' in a['verdict']
+    assert 'actuator_additive 40.0 %' in a['numbers']
+    assert b['verdict'] == 'holds'
+    assert c['verdict'] == 'holds only if "super-twisting" is super_twisting'
+    mc['tuned']['reaching_law']['actuator_additive'] = 1.0
+    mc['tuned']['paper_super_twisting']['actuator_additive'] = 0.99
+    assert verdicts(mc, 0.99)[0]['verdict'] == 'holds'
+    mc['medians']['tuned']['super_twisting']['none']['ITAE'] = 7
+    assert verdicts(mc, 0.99)[2]['verdict'] == 'does not hold'
+
+
+def test_overlay_is_a_params_file_of_the_controller(tmp_path):
+    p = write_overlay(tmp_path / 'g' / 'boundary_layer.yaml', 'boundary_layer',
+                      {'surface.c': [4.5, 3.25], 'boundary_layer.phi': [0.1, 0.3]}, 'a comment\nsecond line')
+    assert p.read_text().startswith('# a comment\n# second line\nheli_smc_controller:')
+    values = load_params_file(p, 'heli_smc_controller')
+    assert values == {'law': 'boundary_layer', 'surface.c': [4.5, 3.25], 'boundary_layer.phi': [0.1, 0.3]}
+
+
+def test_remark_rows_give_the_gains_md_bounds():
+    """docs/gains.md §4: actuator ×0.7 at θ = 1 rad needs ξ_θ > 4.75 (Remark 2) and 6.78 (corrected);
+    the additive actuator fault 0.3·V_max needs ξ_θ > 17.4."""
+    setup = load_setup('config/scenarios/paper.yaml')
+    tuned = {**setup.controller, 'reaching_law.xi': [20.0, 9.0]}
+    rows = {(r['fault'], r['remark'][:9]): r for r in
+            remark_rows('reaching_law', setup, setup.controller, tuned,
+                        ['actuator_multiplicative', 'actuator_additive'])}
+    mult = rows[('actuator_multiplicative', 'Remark 2:')]
+    assert mult['required'][0] == pytest.approx(4.75, abs=0.01)
+    assert rows[('actuator_multiplicative', 'corrected')]['required'][0] == pytest.approx(6.78, abs=0.01)
+    add = rows[('actuator_additive', 'Remark 2 ')]
+    assert add['required'][0] == pytest.approx(17.4, abs=0.1)
+    assert add['default_met'] is False and add['tuned_met'] is True
