@@ -12,6 +12,8 @@ from pathlib import Path
 
 import yaml
 
+from heli_experiment.equal_effort import equal_effort_rows
+
 __all__ = ['write_report', 'table2_rows', 'PAPER_TABLE2']
 
 METRICS = ('ISE', 'IAE', 'ITSE', 'ITAE')
@@ -236,6 +238,7 @@ def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path
         wins = _wins(by_case, laws)
         lines += ['', 'Cells won (lowest value, 48 cells: 6 faults × 4 metrics × 2 axes): '
                   + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1])) + '.', '']
+        lines += equal_effort_rows(cases, metrics, wins)
     lines += active_rows(cases, metrics)
     lines += ['## Every case', '',
               '| case | status | ISE θ truth | ISE ψ truth | ISE θ meas. | ISE ψ meas. | '

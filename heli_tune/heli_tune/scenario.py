@@ -39,7 +39,7 @@ def tuned_scenario(source: str | os.PathLike, gains: Mapping[str, Mapping[str, A
         params.setdefault('heli_smc_controller', {}).update(
             {k: list(v) if isinstance(v, (list, tuple)) else v for k, v in gains.get(c.law, {}).items()})
         specs.append({'name': c.name, 'law': c.law, 'fault': c.fault, 'mode': c.mode, 'duration': c.duration,
-                      'params': params, 'tags': dict(c.tags)})
+                      'params': params, 'tags': {**c.tags, 'gains': 'tuned' if c.law in gains else 'default'}})
     return {'name': f'{doc.get("name", "scenario")}_tuned',
             'description': f'{doc.get("description", "")} Every law at its heli_tune gains (config/gains/).'.strip(),
             'faults': doc['faults'], 'cases': specs}

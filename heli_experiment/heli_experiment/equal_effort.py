@@ -1,0 +1,115 @@
+"""The "Equal tuning effort" section of ``report.md``: the paper's claims with every law tuned.
+
+Applies to the cases tagged ``gains: tuned`` (``config/scenarios/paper_tuned.yaml``, written by
+``heli_tune``: the paper's cases with each law at its ``config/gains/<law>.yaml``). From their
+metrics.json (SPEC 8): Table 2's cells won at the tuned gains and a verdict per claim of the paper:
+
+(a) both SMC laws tolerate all six faults: a fault is tolerated when the mean |e| after the fault
+    (``*_post_fault`` IAE over the post-fault time) is below ``bound`` on both axes, on the true
+    angle (the measured one for sensor faults, SPEC 7.4);
+(b) super-twisting chatters less than the reaching law: total variation V_p + V_y lower under
+    every fault (fault-free included);
+(c) super-twisting tracks better: ISE θ + ψ (true angles, whole run) lower under every fault.
+
+(b) and (c) are judged for the paper's eq 30 (``paper_super_twisting``) and Levant's
+(``super_twisting``); "holds only if" names the one it holds for. Pure Python.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+__all__ = ['equal_effort_rows', 'tolerated']
+
+PAPER_SMC = ('reaching_law', 'paper_super_twisting')
+SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
+
+
+def tolerated(case, m: Mapping[str, Any], bound: float) -> bool | None:
+    """Mean |e| after the fault below ``bound`` (rad) on both axes; None without post-fault data."""
+    if not case.faults:
+        return None
+    kind = 'measured_post_fault' if case.faults[0]['target'] == 'sensor' else 'truth_post_fault'
+    span = float(m['samples']) * float(m['dt']) - float(case.faults[0]['start'])
+    try:
+        iae = [m['axes'][a][kind]['IAE'] for a in ('pitch', 'yaw')]
+    except (KeyError, TypeError):
+        return None
+    return span > 0 and all(v is not None and v / span < bound for v in iae)
+
+
+def _sum(m: Mapping[str, Any] | None, get) -> float | None:
+    try:
+        vals = [get(m, a) for a in ('pitch', 'yaw')]
+    except (KeyError, TypeError):
+        return None
+    return None if None in vals else float(sum(vals))
+
+
+def _lower_everywhere(by: Mapping[tuple[str, str], Any], faults: Sequence[str], get) -> tuple[list[str], list[str]]:
+    holds, parts = [], []
+    for law in SUPER_TWISTING:
+        pairs = [(f, _sum(by.get((f, law)), get), _sum(by.get((f, 'reaching_law')), get)) for f in faults]
+        pairs = [(f, a, b) for f, a, b in pairs if a is not None and b is not None]
+        if not pairs:
+            continue
+        lower = [f for f, a, b in pairs if a < b]
+        parts.append(f'{law} lower under {len(lower)}/{len(pairs)} faults (' +
+                     ', '.join(f'{f} {a:.4g} vs {b:.4g}' for f, a, b in pairs) + ')')
+        if len(lower) == len(pairs) == len(faults):
+            holds.append(law)
+    return holds, parts
+
+
+def _verdict(holds: list[str], judged: int) -> str:
+    if judged and len(holds) == judged:
+        return 'holds'
+    if holds:
+        return f'holds only if "super-twisting" is {holds[0]}'
+    return 'does not hold'
+
+
+def equal_effort_rows(cases, metrics: Mapping[str, Mapping[str, Any]], wins: Mapping[str, int],
+                      bound: float = 0.1) -> list[str]:
+    """Markdown of the section (empty when no case is tagged ``gains: tuned``).
+
+    Args:
+        cases: the scenario's cases; metrics: case name -> metrics.json;
+        wins: law -> Table 2 cells won (the report's count over these cases);
+        bound: rad, the tracking bound of (a) (heli_robustness's ``criterion.bound``).
+    """
+    tuned = [c for c in cases if c.tags.get('gains') == 'tuned' and not c.name.startswith('moving__')
+             and c.name in metrics]
+    if not tuned:
+        return []
+    by = {(c.fault, c.law): metrics[c.name] for c in tuned}
+    faults = list(dict.fromkeys(c.fault for c in tuned))
+    fault6 = [f for f in faults if f != 'none']
+    ok = {(c.fault, c.law): tolerated(c, metrics[c.name], bound) for c in tuned if c.fault != 'none'}
+    rows = []
+    smc = [l for l in PAPER_SMC if any(k[1] == l for k in ok)]
+    failed = {l: [f for f in fault6 if ok.get((f, l)) is False] for l in list(smc) + ['super_twisting']}
+    if smc:
+        good = [l for l in smc if not failed[l]]
+        if len(good) == len(smc):
+            verdict = 'holds'
+        elif ('super_twisting' in {k[1] for k in ok}) and not failed['super_twisting']:
+            verdict = 'holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
+        elif good:
+            verdict = f'holds only for {", ".join(good)}'
+        else:
+            verdict = 'does not hold'
+        nums = '; '.join(f'{l}: ' + (f'fails {", ".join(failed[l])}' if failed[l] else 'all tolerated')
+                         for l in failed if any(k[1] == l for k in ok))
+        rows.append(f'| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault < {bound:g} rad) '
+                    f'| **{verdict}** | {nums} |')
+    for claim, get in (('(b) super-twisting chatters less (TV V_p + V_y, V)',
+                        lambda m, a: m['control'][a]['total_variation']),
+                       ('(c) super-twisting tracks better (ISE θ + ψ, true angles, rad²·s)',
+                        lambda m, a: m['axes'][a]['truth']['ISE'])):
+        holds, parts = _lower_everywhere(by, faults, get)
+        rows.append(f'| {claim} | **{_verdict(holds, len(parts))}** | {"; ".join(parts)} |')
+    return ['## Equal tuning effort', '',
+            'Every law at its `heli_tune` gains (`config/gains/<law>.yaml`: one seeded search per law over '
+            'the same envelope of perturbed plants and faults, `runs/tune/report.md`). Table 2 cells won at '
+            'these gains: ' + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1]))
+            + '.', '', '| claim of the paper | verdict | numbers |', '|---|---|---|', *rows, '']
