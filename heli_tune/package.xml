@@ -12,6 +12,7 @@
   <exec_depend>heli_smc_controller</exec_depend>
   <exec_depend>heli_robustness</exec_depend>
   <exec_depend>heli_score</exec_depend>
+  <exec_depend>heli_experiment</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

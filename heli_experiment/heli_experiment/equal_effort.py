@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-__all__ = ['equal_effort_rows', 'tolerated']
+__all__ = ['equal_effort_rows', 'tolerated', 'pair_verdict']
 
 PAPER_SMC = ('reaching_law', 'paper_super_twisting')
 SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
@@ -60,6 +60,21 @@ def _lower_everywhere(by: Mapping[tuple[str, str], Any], faults: Sequence[str], 
     return holds, parts
 
 
+def pair_verdict(ok: Mapping[str, bool]) -> str:
+    """Claim (a) for the pair (reaching law, super-twisting): the paper's eq 30, else Levant's.
+
+    Args:
+        ok: law -> it tolerates every fault.
+    """
+    if not ok.get('reaching_law', False):
+        return 'does not hold (the reaching law fails)'
+    if ok.get('paper_super_twisting', False):
+        return 'holds'
+    if ok.get('super_twisting', False):
+        return 'holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
+    return 'does not hold'
+
+
 def _verdict(holds: list[str], judged: int) -> str:
     if judged and len(holds) == judged:
         return 'holds'
@@ -86,22 +101,13 @@ def equal_effort_rows(cases, metrics: Mapping[str, Mapping[str, Any]], wins: Map
     fault6 = [f for f in faults if f != 'none']
     ok = {(c.fault, c.law): tolerated(c, metrics[c.name], bound) for c in tuned if c.fault != 'none'}
     rows = []
-    smc = [l for l in PAPER_SMC if any(k[1] == l for k in ok)]
-    failed = {l: [f for f in fault6 if ok.get((f, l)) is False] for l in list(smc) + ['super_twisting']}
-    if smc:
-        good = [l for l in smc if not failed[l]]
-        if len(good) == len(smc):
-            verdict = 'holds'
-        elif ('super_twisting' in {k[1] for k in ok}) and not failed['super_twisting']:
-            verdict = 'holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
-        elif good:
-            verdict = f'holds only for {", ".join(good)}'
-        else:
-            verdict = 'does not hold'
+    judged = [l for l in (*PAPER_SMC, 'super_twisting') if any(k[1] == l for k in ok)]
+    failed = {l: [f for f in fault6 if ok.get((f, l)) is False] for l in judged}
+    if 'reaching_law' in judged:
         nums = '; '.join(f'{l}: ' + (f'fails {", ".join(failed[l])}' if failed[l] else 'all tolerated')
-                         for l in failed if any(k[1] == l for k in ok))
+                         for l in judged)
         rows.append(f'| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault < {bound:g} rad) '
-                    f'| **{verdict}** | {nums} |')
+                    f'| **{pair_verdict({l: not failed[l] for l in judged})}** | {nums} |')
     for claim, get in (('(b) super-twisting chatters less (TV V_p + V_y, V)',
                         lambda m, a: m['control'][a]['total_variation']),
                        ('(c) super-twisting tracks better (ISE θ + ψ, true angles, rad²·s)',

@@ -18,6 +18,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
+from heli_experiment.equal_effort import pair_verdict
 from heli_robustness.study import Setup, fault_coefficients, xi_equivalent
 
 __all__ = ['write_overlay', 'overlay_values', 'remark_rows', 'pareto_front', 'write_report', 'mc_shares',
@@ -51,13 +52,16 @@ def write_overlay(path: Path, law: str, gains: Mapping[str, Sequence[float]], co
 
 
 def remark_rows(law: str, setup: Setup, default: Mapping[str, Any], tuned: Mapping[str, Any],
-                faults: Sequence[str]) -> list[dict[str, Any]]:
+                faults: Sequence[str], plants=None) -> list[dict[str, Any]]:
     """The Remarks 1–3 bounds at the paper's fault magnitudes beside the law's ξ (default, tuned).
 
     Required ``ξ_i = m_i · a_i`` (:func:`heli_robustness.study.fault_coefficients`, at rest on
     the reference); for the multiplicative actuator fault also the corrected
     ``m/(1 − m) · a_i`` (docs/gains.md §4). ``ξ`` of the law: :func:`heli_robustness.study.
     xi_equivalent` (z_max for super_twisting, 1.1 ξ for paper_super_twisting, None for pid).
+    With ``plants`` (HeliParams, fields scalars or shape (n,)), ``required_worst`` is the largest
+    ``m · a_i`` over those plants (each plant's own K, J, q in place of the nominal model's): a law
+    must dominate the term of the plant it actually drives.
     """
     ref = np.asarray(setup.controller['reference.offset'], dtype=float) + \
         np.asarray(setup.controller['reference.amplitude'], dtype=float)
@@ -73,13 +77,32 @@ def remark_rows(law: str, setup: Setup, default: Mapping[str, Any], tuned: Mappi
             needs = [(remark, m * a)]
             if (spec['target'], spec['model']) == ('actuator', 'multiplicative'):
                 needs.append(('corrected: ξ > l/(1 − l)·|q/J|', m / (1.0 - m) * a))
-            for text, req in needs:
-                rows.append({'fault': f, 'remark': text, 'required': req.tolist(),
+            worst = _worst(spec, setup, ref, plants, m) if plants is not None else None
+            for j, (text, req) in enumerate(needs):
+                w = None
+                if worst is not None:
+                    w = (worst if j == 0 else m / (1.0 - m) * worst / np.where(m > 0, m, 1.0)).tolist()
+                rows.append({'fault': f, 'remark': text, 'required': req.tolist(), 'required_worst': w,
                              'default': None if xi_d is None else xi_d.tolist(),
                              'tuned': None if xi_t is None else xi_t.tolist(),
                              'default_met': None if xi_d is None else bool(np.all(xi_d > req)),
                              'tuned_met': None if xi_t is None else bool(np.all(xi_t > req))})
     return rows
+
+
+def _worst(spec, setup: Setup, ref: np.ndarray, plants, m: np.ndarray) -> np.ndarray:
+    """max over ``plants`` of ``m · a_i`` (:func:`heli_robustness.study.fault_coefficients` with
+    each plant as the model), shape (2,)."""
+    from dataclasses import replace
+    fields = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in plants.as_dict().items()
+              if f'model.{k}' in setup.controller}
+    n = max(v.size for v in fields.values())
+    worst = np.zeros(2)
+    for i in range(n):
+        values = {**setup.controller, **{f'model.{k}': float(v[i if v.size > 1 else 0]) for k, v in fields.items()}}
+        a, _ = fault_coefficients(spec, replace(setup, controller=values), ref)
+        worst = np.maximum(worst, m * a)
+    return worst
 
 
 def pareto_front(points: np.ndarray) -> np.ndarray:
@@ -127,21 +150,12 @@ def verdicts(mc: Mapping[str, Any], min_within: float) -> list[dict[str, Any]]:
     laws = [l for l in PAPER_SMC if l in shares]
     out = []
     if laws:
-        bad = {l: {f: shares[l][f] for f in faults if shares[l][f] < min_within} for l in laws}
+        judged = [l for l in ('reaching_law', 'paper_super_twisting', 'super_twisting') if l in shares]
+        bad = {l: {f: shares[l][f] for f in faults if shares[l][f] < min_within} for l in judged}
         numbers = '; '.join(f'{l}: min {100 * min(shares[l][f] for f in faults):.1f} %'
                             + (f' (below: {", ".join(f"{f} {100 * v:.1f} %" for f, v in bad[l].items())})'
-                               if bad[l] else '') for l in laws)
-        ok = [l for l in laws if not bad[l]]
-        st = shares.get('super_twisting')
-        if len(ok) == len(laws):
-            verdict = 'holds'
-        elif st is not None and all(st[f] >= min_within for f in faults):
-            verdict = 'holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
-            numbers += f'; super_twisting: min {100 * min(st[f] for f in faults):.1f} %'
-        elif ok:
-            verdict = f'holds only for {", ".join(ok)}'
-        else:
-            verdict = 'does not hold'
+                               if bad[l] else '') for l in judged)
+        verdict = pair_verdict({l: not bad[l] for l in judged})
         out.append({'claim': '(a) both SMC laws tolerate all six faults '
                     f'(≥ {100 * min_within:g} % of the plants within the bound)', 'verdict': verdict,
                     'numbers': numbers})
@@ -282,10 +296,12 @@ def write_report(out: Path, doc: Mapping[str, Any], *, plots: bool = True, dpi: 
         if d['remarks']:
             lines += ['Remarks 1–3 at the paper\'s magnitudes (ξ of the law: ξ; 1.1 ξ for '
                       'paper_super_twisting; z_max for super_twisting; rad/s², [pitch, yaw]):', '',
-                      '| fault | condition | required ξ | default ξ | met | tuned ξ | met |', '|---|---|---|---|---|---|---|']
+                      '| fault | condition | required ξ (nominal) | worst over the Monte-Carlo plants | default ξ | met '
+                      '| tuned ξ | met (nominal) |', '|---|---|---|---|---|---|---|---|']
             for row in d['remarks']:
-                lines.append(f'| {row["fault"]} | {row["remark"]} | {_fmt(row["required"], 3)} | '
-                             f'{_fmt(row["default"], 3)} | {_yn(row["default_met"])} | {_fmt(row["tuned"], 3)} | '
+                remark = row['remark'].replace('|', '\\|')  # a Markdown cell: escape the pipes
+                lines.append(f'| {row["fault"]} | {remark} | {_fmt(row["required"], 3)} | '
+                             f'{_fmt(row.get("required_worst"), 3)} | {_fmt(row["default"], 3)} | {_yn(row["default_met"])} | {_fmt(row["tuned"], 3)} | '
                              f'{_yn(row["tuned_met"])} |')
             lines.append('')
     mc = doc.get('montecarlo')

@@ -50,6 +50,11 @@ def finish(results: Mapping[str, dict[str, Any]], plan, env: Envelope, cfg: Mapp
     gains_dir = Path(cfg['gains_dir'])
     written: list[Path] = []
     laws_doc: dict[str, Any] = {}
+    from heli_robustness.perturb import draw_plants
+    from heli_robustness.study import load_config
+    rob = load_config()
+    mc_plants, _ = draw_plants(setup.plant, max(1, int(cfg['montecarlo.runs'])), float(cfg['study.spread']),
+                               int(rob['study.seed']), list(cfg['study.perturbed']))
     tuned_values: dict[str, dict[str, Any]] = {}
     for law, res in results.items():
         rngs, start = plan[law]
@@ -77,13 +82,13 @@ def finish(results: Mapping[str, dict[str, Any]], plan, env: Envelope, cfg: Mapp
             'start': _trial_doc(res['start_trial']), 'best': _trial_doc(best), 'curve': curve,
             'trials': [_trial_doc(t) for t in trials], 'storage': res['storage'], 'wall_s': res['wall_s'],
             'evaluated': res['evaluated'], 'eval_s': res['eval_s'],
-            'remarks': remark_rows(law, setup, {**setup.controller, **start}, tuned_values[law], env.faults)}
+            'remarks': remark_rows(law, setup, {**setup.controller, **start}, tuned_values[law], env.faults,
+                                   plants=mc_plants)}
     doc: dict[str, Any] = {'settings': {**{k: v for k, v in cfg.items()}, 'budget': int(cfg['search.budget'])},
                            'laws': laws_doc}
     n_mc = int(cfg['montecarlo.runs'])
     if n_mc > 0:
-        from heli_robustness.study import load_config
-        mc_cfg = {**load_config(), 'study.runs': n_mc, 'study.faults': list(env.faults),
+        mc_cfg = {**rob, 'study.runs': n_mc, 'study.faults': list(env.faults),
                   'study.duration': env.duration, **{k: v for k, v in cfg.items() if k.startswith('criterion.')}}
         laws = list(results)
         units = [(setup, mc_cfg, law) for law in laws] + \

@@ -34,9 +34,9 @@ def test_tuned_scenario_report_has_verdicts(tmp_path):
     assert st.params['heli_smc_controller']['super_twisting.k2'] == [30.0, 15.0]
     out = tmp_path / 'run'
     for c in cases:
-        # reaching law loses the additive actuator fault (mean |e| 0.5 rad over the 25 s after it);
+        # eq 30 loses the additive actuator fault (mean |e| 0.5 rad over the 25 s after it);
         # Levant's super-twisting chatters least and tracks best; eq 30 chatters most
-        lost = c.law == 'reaching_law' and c.fault == 'actuator_additive'
+        lost = c.law == 'paper_super_twisting' and c.fault == 'actuator_additive'
         tv = {'super_twisting': 50.0, 'paper_super_twisting': 900.0}.get(c.law, 500.0)
         ise = {'super_twisting': 0.5}.get(c.law, 1.0)
         (out / c.name).mkdir(parents=True)
@@ -45,6 +45,6 @@ def test_tuned_scenario_report_has_verdicts(tmp_path):
     sec = md.split('## Equal tuning effort', 1)[1].split('\n## ', 1)[0]
     assert '| (a) both SMC laws tolerate all six faults' in sec
     assert '**holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30**' in sec
-    assert 'reaching_law: fails actuator_additive' in sec
+    assert 'paper_super_twisting: fails actuator_additive' in sec and 'reaching_law: all tolerated' in sec
     assert '(b) super-twisting chatters less (TV V_p + V_y, V) | **holds only if "super-twisting" is super_twisting**' in sec
     assert '(c) super-twisting tracks better' in sec and 'super_twisting lower under 7/7 faults' in sec

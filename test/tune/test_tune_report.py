@@ -23,18 +23,19 @@ def _mc(shares, itae, tv):
 
 
 def test_verdicts_name_the_law_a_claim_holds_for():
-    mc = _mc({'reaching_law': [1.0, 1.0, 0.4], 'paper_super_twisting': [1.0, 1.0, 0.95],
+    mc = _mc({'reaching_law': [1.0, 1.0, 1.0], 'paper_super_twisting': [1.0, 1.0, 0.95],
               'super_twisting': [1.0, 1.0, 1.0]},
              itae={'reaching_law': [5, 5, 5], 'paper_super_twisting': [6, 6, 6], 'super_twisting': [4, 4, 4]},
              tv={'reaching_law': [9, 9, 9], 'paper_super_twisting': [8, 8, 8], 'super_twisting': [1, 1, 1]})
     a, b, c = verdicts(mc, 0.99)
     assert a['verdict'].startswith('holds only if') and 'super_twisting' in a['verdict']
-    assert 'actuator_additive 40.0 %' in a['numbers']
+    assert 'actuator_additive 95.0 %' in a['numbers']
     assert b['verdict'] == 'holds'
     assert c['verdict'] == 'holds only if "super-twisting" is super_twisting'
-    mc['tuned']['reaching_law']['actuator_additive'] = 1.0
     mc['tuned']['paper_super_twisting']['actuator_additive'] = 0.99
     assert verdicts(mc, 0.99)[0]['verdict'] == 'holds'
+    mc['tuned']['reaching_law']['actuator_additive'] = 0.4  # whatever super-twisting does
+    assert verdicts(mc, 0.99)[0]['verdict'] == 'does not hold (the reaching law fails)'
     mc['medians']['tuned']['super_twisting']['none']['ITAE'] = 7
     assert verdicts(mc, 0.99)[2]['verdict'] == 'does not hold'
 
@@ -52,12 +53,19 @@ def test_remark_rows_give_the_gains_md_bounds():
     the additive actuator fault 0.3·V_max needs ξ_θ > 17.4."""
     setup = load_setup('config/scenarios/paper.yaml')
     tuned = {**setup.controller, 'reaching_law.xi': [20.0, 9.0]}
+    from heli_robustness.perturb import draw_plants
+    plants, _ = draw_plants(setup.plant, 50, 0.2, 1, ['k_pp', 'j_eq_p'])
     rows = {(r['fault'], r['remark'][:9]): r for r in
             remark_rows('reaching_law', setup, setup.controller, tuned,
-                        ['actuator_multiplicative', 'actuator_additive'])}
+                        ['actuator_multiplicative', 'actuator_additive'], plants=plants)}
     mult = rows[('actuator_multiplicative', 'Remark 2:')]
     assert mult['required'][0] == pytest.approx(4.75, abs=0.01)
     assert rows[('actuator_multiplicative', 'corrected')]['required'][0] == pytest.approx(6.78, abs=0.01)
     add = rows[('actuator_additive', 'Remark 2 ')]
     assert add['required'][0] == pytest.approx(17.4, abs=0.1)
     assert add['default_met'] is False and add['tuned_met'] is True
+    # a plant with more thrust gain and less inertia than nominal meets a larger term (K V_max / J)
+    assert 17.4 < add['required_worst'][0] < 17.4 * 1.2 / 0.8
+    nominal_only = remark_rows('reaching_law', setup, setup.controller, tuned, ['actuator_additive'],
+                               plants=setup.plant)[0]
+    assert nominal_only['required_worst'] == pytest.approx(nominal_only['required'], rel=1e-12)
