@@ -53,7 +53,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
             tuned = load_params_file(gains / f'{c.law}.yaml', 'heli_smc_controller')
             assert all(c.params['heli_smc_controller'][k] == v for k, v in tuned.items() if k != 'law')
     md = (out / 'report.md').read_text()
-    for text in ('## reaching_law', 'Remark 2: ξ > l|q/J|', 'corrected: ξ > l/(1 − l)·|q/J|',
+    for text in ('## reaching_law', r'Remark 2: ξ > l\|q/J\|', r'corrected: ξ > l/(1 − l)·\|q/J\|',
                  '## Monte-Carlo: share of 2 plants within the bound, default → tuned'):
         assert text in md, text
 
