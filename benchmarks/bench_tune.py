@@ -64,12 +64,12 @@ def _study_cfg(runs: int, laws=None, faults=None):
     return cfg
 
 
-def study(runs: int, workers: int) -> None:
+def study(runs: int, workers: int, engines=('pool', 'dask')) -> None:
     from heli_robustness.study import load_setup, run_montecarlo, run_parallel
     cfg = _study_cfg(runs)
     setup = load_setup(cfg['scenario'])
     results, times = {}, {}
-    for engine in ('pool', 'dask'):
+    for engine in engines:
         t0 = time.perf_counter()
         results[engine] = run_parallel(run_montecarlo, setup, cfg, workers, engine=engine)
         times[engine] = time.perf_counter() - t0
@@ -103,6 +103,7 @@ def main() -> None:
     p.add_argument('--candidates', type=int, default=6)
     p.add_argument('--sections', default='candidates,study,scaling')
     p.add_argument('--scale-runs', default='100,200,400')
+    p.add_argument('--engines', default='pool,dask', help='order of the study section (e.g. dask,pool)')
     p.add_argument('--scale-workers', default='1,2')
     a = p.parse_args()
     print(f'# bench_tune on {_machine()}; {time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}', flush=True)
@@ -110,7 +111,7 @@ def main() -> None:
     if 'candidates' in sections:
         candidates(a.workers, a.candidates)
     if 'study' in sections:
-        study(a.runs, a.workers)
+        study(a.runs, a.workers, a.engines.split(','))
     if 'scaling' in sections:
         scaling([int(x) for x in a.scale_runs.split(',')], [int(x) for x in a.scale_workers.split(',')])
     print(f'# done; loadavg {" ".join(open("/proc/loadavg").read().split()[:3])}')
