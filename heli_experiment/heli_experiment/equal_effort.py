@@ -45,8 +45,10 @@ def _sum(m: Mapping[str, Any] | None, get) -> float | None:
     return None if None in vals else float(sum(vals))
 
 
-def _lower_everywhere(by: Mapping[tuple[str, str], Any], faults: Sequence[str], get) -> tuple[list[str], list[str]]:
-    holds, parts = [], []
+def _lower_everywhere(by: Mapping[tuple[str, str], Any], faults: Sequence[str], get):
+    """(law -> lower than the reaching law under every fault, None when a case is missing;
+    the numbers)."""
+    judged, parts = {}, []
     for law in SUPER_TWISTING:
         pairs = [(f, _sum(by.get((f, law)), get), _sum(by.get((f, 'reaching_law')), get)) for f in faults]
         pairs = [(f, a, b) for f, a, b in pairs if a is not None and b is not None]
@@ -54,29 +56,37 @@ def _lower_everywhere(by: Mapping[tuple[str, str], Any], faults: Sequence[str], 
             continue
         lower = [f for f, a, b in pairs if a < b]
         parts.append(f'{law} lower under {len(lower)}/{len(pairs)} faults (' +
-                     ', '.join(f'{f} {a:.4g} vs {b:.4g}' for f, a, b in pairs) + ')')
-        if len(lower) == len(pairs) == len(faults):
-            holds.append(law)
-    return holds, parts
+                     ', '.join(f'{f} {a:.4g} vs {b:.4g}' for f, a, b in pairs) + ')'
+                     + ('' if len(pairs) == len(faults) else f' [{len(faults) - len(pairs)} cases missing]'))
+        judged[law] = len(lower) == len(faults) if len(pairs) == len(faults) else None
+    return judged, parts
 
 
-def pair_verdict(ok: Mapping[str, bool]) -> str:
+def pair_verdict(ok: Mapping[str, bool | None]) -> str:
     """Claim (a) for the pair (reaching law, super-twisting): the paper's eq 30, else Levant's.
 
     Args:
-        ok: law -> it tolerates every fault.
+        ok: law -> it tolerates every fault (None or absent: not judged, cases missing).
     """
-    if not ok.get('reaching_law', False):
+    rl, pst, st = (ok.get(k) for k in ('reaching_law', 'paper_super_twisting', 'super_twisting'))
+    if rl is None or (pst is None and st is None):
+        return 'not judged (cases missing)'
+    if rl is False:
         return 'does not hold (the reaching law fails)'
-    if ok.get('paper_super_twisting', False):
+    if pst:
         return 'holds'
-    if ok.get('super_twisting', False):
-        return 'holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
+    if st:
+        return ('holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
+                if pst is False else 'holds with Levant\'s super_twisting (eq 30 not judged)')
     return 'does not hold'
 
 
-def _verdict(holds: list[str], judged: int) -> str:
-    if judged and len(holds) == judged:
+def _verdict(judged: Mapping[str, bool | None]) -> str:
+    known = {l: v for l, v in judged.items() if v is not None}
+    if not known:
+        return 'not judged (cases missing)'
+    holds = [l for l, v in known.items() if v]
+    if len(holds) == len(SUPER_TWISTING):
         return 'holds'
     if holds:
         return f'holds only if "super-twisting" is {holds[0]}'
@@ -92,28 +102,30 @@ def equal_effort_rows(cases, metrics: Mapping[str, Mapping[str, Any]], wins: Map
         wins: law -> Table 2 cells won (the report's count over these cases);
         bound: rad, the tracking bound of (a) (heli_robustness's ``criterion.bound``).
     """
-    tuned = [c for c in cases if c.tags.get('gains') == 'tuned' and not c.name.startswith('moving__')
-             and c.name in metrics]
+    planned = [c for c in cases if c.tags.get('gains') == 'tuned' and not c.name.startswith('moving__')]
+    tuned = [c for c in planned if c.name in metrics]
     if not tuned:
         return []
     by = {(c.fault, c.law): metrics[c.name] for c in tuned}
-    faults = list(dict.fromkeys(c.fault for c in tuned))
+    faults = list(dict.fromkeys(c.fault for c in planned))  # every fault of the scenario, run or not
     fault6 = [f for f in faults if f != 'none']
     ok = {(c.fault, c.law): tolerated(c, metrics[c.name], bound) for c in tuned if c.fault != 'none'}
     rows = []
-    judged = [l for l in (*PAPER_SMC, 'super_twisting') if any(k[1] == l for k in ok)]
-    failed = {l: [f for f in fault6 if ok.get((f, l)) is False] for l in judged}
-    if 'reaching_law' in judged:
-        nums = '; '.join(f'{l}: ' + (f'fails {", ".join(failed[l])}' if failed[l] else 'all tolerated')
-                         for l in judged)
-        rows.append(f'| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault < {bound:g} rad) '
-                    f'| **{pair_verdict({l: not failed[l] for l in judged})}** | {nums} |')
+    laws = [l for l in (*PAPER_SMC, 'super_twisting') if any(k[1] == l for k in ok)]
+    failed = {l: [f for f in fault6 if ok.get((f, l)) is False] for l in laws}
+    complete = {l: all(ok.get((f, l)) is not None for f in fault6) for l in laws}
+    nums = '; '.join(f'{l}: ' + (f'fails {", ".join(failed[l])}' if failed[l] else
+                                 ('all tolerated' if complete[l] else 'none failed so far'))
+                     + ('' if complete[l] else ' [cases missing]') for l in laws)
+    verdict = pair_verdict({l: (False if failed[l] else (True if complete[l] else None)) for l in laws})
+    rows.append(f'| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault < {bound:g} rad) '
+                f'| **{verdict}** | {nums} |')
     for claim, get in (('(b) super-twisting chatters less (TV V_p + V_y, V)',
                         lambda m, a: m['control'][a]['total_variation']),
                        ('(c) super-twisting tracks better (ISE θ + ψ, true angles, rad²·s)',
                         lambda m, a: m['axes'][a]['truth']['ISE'])):
-        holds, parts = _lower_everywhere(by, faults, get)
-        rows.append(f'| {claim} | **{_verdict(holds, len(parts))}** | {"; ".join(parts)} |')
+        judged, parts = _lower_everywhere(by, faults, get)
+        rows.append(f'| {claim} | **{_verdict(judged)}** | {"; ".join(parts)} |')
     return ['## Equal tuning effort', '',
             'Every law at its `heli_tune` gains (`config/gains/<law>.yaml`: one seeded search per law over '
             'the same envelope of perturbed plants and faults, `runs/tune/report.md`). Table 2 cells won at '

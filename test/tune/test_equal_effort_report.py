@@ -48,3 +48,19 @@ def test_tuned_scenario_report_has_verdicts(tmp_path):
     assert 'paper_super_twisting: fails actuator_additive' in sec and 'reaching_law: all tolerated' in sec
     assert '(b) super-twisting chatters less (TV V_p + V_y, V) | **holds only if "super-twisting" is super_twisting**' in sec
     assert '(c) super-twisting tracks better' in sec and 'super_twisting lower under 7/7 faults' in sec
+
+
+def test_missing_cases_are_not_judged(tmp_path):
+    doc = tuned_scenario('config/scenarios/paper.yaml', GAINS)
+    path = tmp_path / 'paper_tuned.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    _, cases = load_scenario(path)
+    out = tmp_path / 'run'
+    ran = [c for c in cases if c.fault == 'actuator_additive' and c.law in ('reaching_law', 'super_twisting')]
+    for c in ran:
+        (out / c.name).mkdir(parents=True)
+        (out / c.name / 'metrics.json').write_text(json.dumps(_metrics(c, 0.25, 10.0, 1.0)))
+    md = write_report(out, doc, cases, [], str(path)).read_text()
+    sec = md.split('## Equal tuning effort', 1)[1].split('\n## ', 1)[0]
+    assert sec.count('**not judged (cases missing)**') == 3, sec
+    assert 'reaching_law: none failed so far [cases missing]' in sec
