@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>heli_common</exec_depend>
+  <exec_depend>heli_model</exec_depend>
   <exec_depend>heli_sim_node</exec_depend>
   <exec_depend>heli_smc_controller</exec_depend>
   <exec_depend>heli_robustness</exec_depend>

@@ -14,7 +14,7 @@ Residuals (six channels, ``CHANNELS``)
 2. ``angle_yaw``: ``y_ψ − ψ_dr − ref_ψ``: encoder yaw minus the gyro dead reckoning ``ψ_dr``
    (``ψ̇ = r cos θ̂ − p sin θ̂`` integrated, started at the first encoder reading), less a slow
    reference ``ref_ψ`` (a low-pass with ``yaw_reference_tau`` that absorbs the gyro drift while no
-   fault is suspected, frozen from a detection on). Yaw is relative: see :mod:`heli_fdi.imu`.
+   fault is suspected, frozen from a detection on). Yaw is relative: see :mod:`heli_model.imu`.
 3. ``rate_pitch``, ``rate_yaw``: encoder rates (backward difference) minus gyro rates (mean over the
    same interval), both through the same first-order low-pass (``rate_filter_tau``).
 4. ``model_pitch``, ``model_yaw``: generalised-momentum observer (De Luca & Mattone 2003) on the
@@ -77,10 +77,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from heli_sim_node.model import HeliParams, generalized_forces, inertia, input_matrix
-from heli_fdi.imu import euler_rates_from_gyro, pitch_from_accel
+from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
+from heli_model.imu import euler_rates_from_gyro, pitch_from_accel
 
-__all__ = ['CHANNELS', 'LOCATIONS', 'FdiConfig', 'FdiCore', 'FdiOutput', 'threshold',
+__all__ = ['CHANNELS', 'LOCATIONS', 'ESTIMATE_FIELDS', 'FdiConfig', 'FdiCore', 'FdiOutput', 'threshold',
            'normal_quantile']
 
 CHANNELS = ('angle_pitch', 'angle_yaw', 'rate_pitch', 'rate_yaw', 'model_pitch', 'model_yaw')
@@ -90,6 +90,12 @@ LOCATIONS = ('none', 'sensor', 'imu', 'actuator', 'component')
 #: Model names per location (index -> name) of :attr:`FdiOutput.model`.
 SENSOR_MODELS = ('additive', 'multiplicative', 'drift')
 PLANT_MODELS = ('multiplicative', 'additive', 'multiplicative')  # am, aa, component (phi)
+_SENSOR_ESTIMATES = {'bias': 'bias', 'additive': 'sensor_additive',
+                     'multiplicative': 'sensor_multiplicative', 'drift_rate': 'sensor_drift_rate'}
+#: Per isolated location, the estimates of :meth:`FdiOutput.element` (``fault.estimate`` keys,
+#: also metrics.json's) and the ``heli_interfaces/FdiState`` fields that carry them.
+ESTIMATE_FIELDS = {'none': {}, 'sensor': _SENSOR_ESTIMATES, 'imu': _SENSOR_ESTIMATES,
+                   'actuator': {'loss': 'loss'}, 'component': {'damping_delta': 'damping_delta'}}
 _S, _R, _M = slice(0, 2), slice(2, 4), slice(4, 6)
 
 

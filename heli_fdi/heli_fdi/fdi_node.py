@@ -3,7 +3,7 @@
 Subscribes (names are parameters ``topics.*``):
 
 * ``/heli/measured_joint_states`` (sensor_msgs/JointState): the angles the controller sees;
-* ``/heli/imu`` (sensor_msgs/Imu): the body IMU (:mod:`heli_sim_node.imu`; the sim publishes
+* ``/heli/imu`` (sensor_msgs/Imu): the body IMU (:mod:`heli_model.imu`; the sim publishes
   ``/heli/imu_raw``, the injector relays it here with the IMU faults). The controller runs the
   same core in the loop with ``fdi.mode`` monitor/active (deterministic in lockstep); this node is
   the standalone monitor (heli_experiment starts it for a case with a ``heli_fdi_node:`` key);
@@ -16,30 +16,26 @@ both in; the command used over ``[t_{k−1}, t_k)`` is the one stamped ``t_{k−
 answer), held from before if it never came (counted). Everything is evaluated at the message
 stamps, never the wall clock, so lockstep runs are deterministic.
 
-Publishes ``/heli/fdi_state`` (std_msgs/String, JSON of :meth:`heli_fdi.fdi.FdiOutput.element`
-plus ``stamp_ns``) once per processed sample. A typed ``heli_interfaces/msg/FdiState`` is proposed
-in docs/fdi.md.
+Publishes ``/heli/fdi_state`` (heli_interfaces/msg/FdiState, :mod:`heli_fdi.fdi_msg`, stamped
+with the measurement's stamp) once per processed sample.
 """
 from __future__ import annotations
 
-import json
-import math
 import sys
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import String
 
 from heli_common.conversions import MalformedMessage, joint_state_arrays, stamp_to_ns
-from heli_common.node_main import declare_described, run_node
+from heli_common.node_main import HeliNode, declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
-from heli_interfaces.msg import ControllerState, MotorVoltages
-from heli_sim_node.model import PARAM_DOC, HeliParams
+from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
+from heli_model.model import PARAM_DOC, HeliParams
 from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
-from heli_fdi.imu_msg import imu_arrays
+from heli_fdi.fdi_msg import fdi_state_message
+from heli_common.imu_msg import imu_arrays
 
 __all__ = ['FdiNode', 'SPECS', 'main']
 
@@ -73,7 +69,7 @@ SPECS = [
     ParamSpec('topics.imu', 'IMU topic (sensor_msgs/Imu)', read_only=True),
     ParamSpec('topics.command', 'controller command topic (MotorVoltages)', read_only=True),
     ParamSpec('topics.controller_state', 'controller state topic', read_only=True),
-    ParamSpec('topics.state', 'FDI state output topic (std_msgs/String, JSON)', read_only=True),
+    ParamSpec('topics.state', 'FDI state output topic (heli_interfaces/FdiState)', read_only=True),
     ParamSpec('sync.max_pending', 'samples kept while waiting for the matching IMU/command',
               min=1, max=100000, read_only=True),
     *(ParamSpec(f'model.{k}', f'nominal {d}', min=0.0, read_only=True)
@@ -83,7 +79,7 @@ SPECS = [
 _RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-class FdiNode(Node):
+class FdiNode(HeliNode):
     """The FDI node; see the module docstring and docs/fdi.md."""
 
     def __init__(self, **kwargs: Any) -> None:
@@ -102,7 +98,7 @@ class FdiNode(Node):
         self.processed = 0
         self.held_commands = 0
         self.dropped_messages = 0
-        self._pub = self.create_publisher(String, v['topics.state'], _RELIABLE)
+        self._pub = self.create_publisher(FdiState, v['topics.state'], _RELIABLE)
         self.create_subscription(JointState, v['topics.measured'], self._on_measured, _RELIABLE)
         self.create_subscription(Imu, v['topics.imu'], self._on_imu, _RELIABLE)
         self.create_subscription(MotorVoltages, v['topics.command'], self._on_command, _RELIABLE)
@@ -112,6 +108,7 @@ class FdiNode(Node):
             f'FDI on {v["topics.measured"]} + {v["topics.imu"]} + {v["topics.command"]} -> '
             f'{v["topics.state"]}; threshold h = {self.core.h:.3f} '
             f'({v["fdi.false_alarms_per_hour"]:g} false alarms/h bound)')
+        self.ready()  # parameter services last: a node that answers is complete
 
     # -- inputs -------------------------------------------------------------------------------
     def _drop(self, what: str, err: Exception | str) -> None:
@@ -191,11 +188,10 @@ class FdiNode(Node):
         if u is not None:
             self._last_u = u
         self.processed += 1
-        doc = out.element()
-        doc['stamp_ns'] = stamp
-        self._pub.publish(String(data=json.dumps(doc, allow_nan=False, default=_finite)))
-        if doc['detected'] and self.core.k > 0 and self.processed and doc['t_detect'] == doc['t']:
-            self.get_logger().warning(f'fault detected at t = {doc["t"]:.3f} s')
+        msg = fdi_state_message(out, stamp)
+        self._pub.publish(msg)
+        if msg.detected and self.core.k > 0 and msg.detect_time == msg.header.stamp:
+            self.get_logger().warning(f'fault detected at t = {stamp * 1e-9:.3f} s')
         self._trim()
 
     def _trim(self) -> None:
@@ -212,16 +208,11 @@ class FdiNode(Node):
               f'commands, {self.dropped_messages} dropped messages', file=sys.stderr, flush=True)
 
 
-def _finite(v):
-    f = float(v)
-    return f if math.isfinite(f) else None
-
-
 def main(argv: list[str] | None = None) -> int:
     """Console script ``heli_fdi_node``."""
     return run_node(FdiNode, argv, description='Fault detection and isolation for the 2-DOF '
                     'helicopter: residuals from the nominal model and the IMU, windowed test, '
-                    'isolation and estimation; publishes /heli/fdi_state (JSON).', specs=SPECS,
+                    'isolation and estimation; publishes /heli/fdi_state (FdiState).', specs=SPECS,
                     epilog='see docs/fdi.md')
 
 

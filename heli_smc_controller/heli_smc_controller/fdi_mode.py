@@ -10,25 +10,25 @@
   ``u / (1 − l̂)`` or ``u + l̂ V_max`` (eq 18 inverted), the nominal damping ``B_nom + ΔB̂`` of
   the equivalent control (eqs 49–50).
 
-Per sample ``t_k`` (the measurement's stamp), in the order of heli_fdi's pure closed loop
-(:func:`heli_fdi.loop.run_loop`): FDI update with the raw measurement, the IMU sample stamped
+Per sample ``t_k`` (the measurement's stamp), in the order of the pure closed loop of the FDI
+study (:func:`heli_robustness.fdi_loop.run_loop`): FDI update with the raw measurement, the IMU sample stamped
 ``t_k`` and the command sent for ``t_{k−1}``; compensation of the measurement; the controller core;
 compensation of the command, saturated to ±V_max. Running the FDI here (not in a separate node)
 keeps lockstep runs deterministic: the estimate used at ``t_k`` is always the one from ``t_k``.
 
-heli_fdi depends on this package (its pure loop runs the controller core), so it is imported
-lazily, only when the mode is not ``disabled``; the FDI tuning is heli_fdi's ``config/fdi.yaml`` (one
-definition) with the controller's own nominal model (``model.*``).
+The FDI tuning is heli_fdi's ``config/fdi.yaml`` (one definition) with the controller's own
+nominal model (``model.*``).
 """
 from __future__ import annotations
 
-import json
 from typing import Any, Mapping
 
 import numpy as np
 
-from heli_common.jsonsafe import json_safe
-from heli_sim_node.model import HeliParams, saturate
+from heli_common.params import package_defaults
+from heli_fdi import compensation
+from heli_fdi.fdi import FdiConfig, FdiCore
+from heli_model.model import HeliParams, saturate
 
 __all__ = ['FDI_MODES', 'FdiMode', 'fdi_tuning']
 
@@ -37,11 +37,8 @@ FDI_MODES = ('disabled', 'monitor', 'active')
 
 def fdi_tuning() -> dict[str, Any]:
     """heli_fdi's defaults (``share/heli_fdi/config/fdi.yaml``, node ``heli_fdi_node``)."""
-    from heli_common.params import package_defaults
     return package_defaults('heli_fdi', 'fdi.yaml', 'heli_fdi_node')
 
-
-_clean = json_safe
 
 class FdiMode:
     """FDI and compensation for one controller (``monitor`` or ``active``).
@@ -53,7 +50,7 @@ class FdiMode:
         tuning: flattened ``fdi.*`` parameters (default :func:`fdi_tuning`).
 
     Raises:
-        ImportError: heli_fdi is not installed. ValueError: bad mode or tuning.
+        ValueError: bad mode or tuning.
     """
 
     def __init__(self, mode: str, nominal: HeliParams,
@@ -61,8 +58,6 @@ class FdiMode:
         if mode not in ('monitor', 'active'):
             msg = f'fdi mode must be monitor or active here, got {mode!r}'
             raise ValueError(msg)
-        from heli_fdi import compensation
-        from heli_fdi.fdi import FdiConfig, FdiCore
         self._comp = compensation
         self.mode = mode
         self.active = mode == 'active'
@@ -139,12 +134,7 @@ class FdiMode:
         """The command published for the latest sample (the FDI's ``u_prev`` at the next one)."""
         self.u_prev = np.array(u, dtype=float)
 
-    def state_json(self, stamp_ns: int) -> str | None:
-        """``/heli/fdi_state`` text (heli_fdi_node's format plus ``mode``), None before the first."""
-        if self.out is None:
-            return None
-        doc = self.out.element()
-        doc['stamp_ns'] = int(stamp_ns)
-        doc['mode'] = self.mode
-        doc['fault']['compensating'] = bool(doc['fault']['compensating'] and self.active)
-        return json.dumps(_clean(doc), allow_nan=False)
+    @property
+    def compensating(self) -> bool:
+        """The latest estimates are applied: active mode and the core says they apply."""
+        return self.active and self.out is not None and bool(self.out.applicable)

@@ -33,7 +33,7 @@ import numpy as np
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 from heli_robustness.study import Setup, crit_kw, score_group, tile_params
-from heli_sim_node.model import HeliParams
+from heli_model.model import HeliParams
 from heli_smc_controller.core import build_core
 
 __all__ = ['Envelope', 'build_envelope', 'evaluate', 'CONSTRAINTS']

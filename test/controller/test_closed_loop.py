@@ -1,13 +1,14 @@
-"""Closed loop on the pure plant (heli_sim_node.model.rk4_step, sim.yaml defaults, encoder
+"""Closed loop on the pure plant (heli_model.model.rk4_step, sim.yaml defaults, encoder
 quantisation, 200 Hz, zero-order hold): settling, chattering, anti-windup, bad measurements."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from heli_sim_node.model import HeliParams
+from heli_model.model import HeliParams
 from heli_smc_controller.closed_loop import simulate
-from heli_smc_controller.core import BadMeasurement, build_core, controller_defaults, sim_plant
+from heli_sim_node.defaults import sim_plant
+from heli_smc_controller.core import BadMeasurement, build_core, controller_defaults
 from heli_smc_controller.laws import SuperTwisting
 
 PLANT, COUNTS = sim_plant()      # heli_sim_node/config/sim.yaml, as the sim builds it
@@ -119,3 +120,21 @@ def test_monte_carlo_batch(plant):
     res = simulate(batch, build_core(controller_defaults()), 4.0, x0=np.zeros((n, 4)), counts_per_rev=COUNTS)
     assert res.x.shape == (800, n, 4) and res.u.shape == (800, n, 2)
     assert np.all(np.abs(res.x[-1, :, :2] - TARGET) < 0.05)
+
+
+def test_transport_delay_applies_each_command_d_periods_later(plant):
+    values = controller_defaults()
+    res = simulate(plant, build_core(values), 0.5, counts_per_rev=COUNTS, delay=3)
+    np.testing.assert_array_equal(res.u[:3], 0.0)           # nothing has arrived yet
+    np.testing.assert_array_equal(res.u[3:], res.u_cmd[:-3])  # within the limits already
+    with pytest.raises(ValueError, match='whole number'):
+        simulate(plant, build_core(values), 0.1, delay=1.5)
+
+
+@pytest.mark.parametrize('delay', [1, 2, 3])
+def test_default_law_holds_the_2_percent_band_with_a_transport_delay(plant, delay):
+    """SPEC 2 realtime: an answer may reach the plant a few periods late (docs/gains.md)."""
+    values = controller_defaults()
+    res = simulate(plant, build_core(values), 12.0, counts_per_rev=COUNTS, delay=delay)
+    worst = np.abs(res.x[res.t >= 5.0][:, :2] - TARGET).max(axis=0)
+    assert np.all(worst <= 0.02 * TARGET), f'{values["law"]}, delay {delay}: worst |e| {worst}'

@@ -4,7 +4,7 @@ import pytest
 
 from heli_robustness.batch import BatchError, FaultGroup, broadcast_params, make_fault_set, simulate_batch
 from heli_robustness.study import load_setup
-from heli_sim_node.model import BatchRK4, saturate
+from heli_model.model import BatchRK4, saturate
 from heli_smc_controller.core import build_core
 
 
