@@ -16,6 +16,7 @@ EXECUTABLES = {
     'heli_experiment': ['heli_experiment'],
     'heli_robustness': ['heli_montecarlo', 'heli_fdi_eval'],
     'heli_fdi': ['heli_fdi_node'],
+    'heli_tune': ['heli_tune'],
 }
 CASES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
 
