@@ -14,20 +14,17 @@ import math
 import struct
 from typing import NamedTuple, Sequence
 
-from heli_common.conversions import MalformedMessage
+from heli_common.errors import MalformedMessage
+from heli_common.graph import CONTROLLER_STATE_PAIRS
 
 __all__ = ['JointStateData', 'MotorVoltagesData', 'decode_joint_state', 'encode_joint_state',
            'decode_motor_voltages', 'encode_motor_voltages', 'encode_controller_state',
-           'encode_clock', 'CONTROLLER_STATE_PAIRS']
+           'encode_clock']
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _F2 = struct.Struct('<2d')
-#: ControllerState's float64[2] fields, in message order (heli_interfaces/msg/ControllerState.msg)
-CONTROLLER_STATE_PAIRS = ('reference', 'reference_rate', 'reference_accel', 'measured',
-                          'rate_estimate', 'error', 'error_rate', 'sliding', 'command_raw',
-                          'command', 'setpoint')
 _PAIRS = struct.Struct('<22d?7xd')   # the pairs, saturated, padding, measurement_age
 
 
@@ -164,7 +161,10 @@ def encode_motor_voltages(stamp_ns: int, pitch: float, yaw: float, frame_id: str
 def encode_controller_state(stamp_ns: int, frame_id: str, law: str,
                             pairs: Sequence[Sequence[float]], saturated: bool,
                             measurement_age: float = math.nan) -> bytes:
-    """Serialized heli_interfaces/ControllerState; ``pairs`` in :data:`CONTROLLER_STATE_PAIRS` order."""
+    """Serialized heli_interfaces/ControllerState.
+
+    ``pairs`` in :data:`heli_common.graph.CONTROLLER_STATE_PAIRS` order.
+    """
     body = _header(stamp_ns, frame_id)
     body += _string(law, len(body))
     flat = [float(v) for p in pairs for v in (p[0], p[1])]

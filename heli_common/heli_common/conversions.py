@@ -6,14 +6,10 @@ import math
 import numpy as np
 from sensor_msgs.msg import JointState
 
-__all__ = ['JOINT_NAMES', 'MalformedMessage', 'stamp_to_ns', 'ns_to_stamp', 'joint_state',
-           'joint_state_arrays']
+from heli_common.errors import MalformedMessage
+from heli_common.graph import JOINT_NAMES
 
-JOINT_NAMES = ('pitch', 'yaw')
-
-
-class MalformedMessage(ValueError):
-    """A message that cannot be used: wrong names, short arrays, non-finite values."""
+__all__ = ['stamp_to_ns', 'ns_to_stamp', 'joint_state', 'joint_state_arrays', 'finite']
 
 
 def stamp_to_ns(stamp) -> int:

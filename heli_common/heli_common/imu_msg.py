@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import Imu
 
-from heli_common.conversions import MalformedMessage, ns_to_stamp
+from heli_common.conversions import ns_to_stamp
+from heli_common.errors import MalformedMessage
 from heli_model.imu import ImuModel, ImuSample
 
 __all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message']

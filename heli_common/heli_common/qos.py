@@ -1,25 +1,31 @@
-"""QoS profiles of the loop topics, shared by the nodes (SPEC section 2).
+"""rclpy QoS profiles of the graph's QoS data (:mod:`heli_common.graph`, SPEC section 2).
 
-* :data:`FRESHEST`: what a node of the loop reads its input with (the controller its
-  measurements, the injector both relays, the sim its commands). Keep-last 1: a sample that a
-  newer one overtook before the node got to it is replaced in the reader, so the node answers
-  the newest input only, never a queue of old ones (realtime), and loses nothing in lockstep,
-  where one sample is in flight at a time.
-* :data:`DATA`: what the loop's writers offer. Reliable keep-last 200 (1 s at 200 Hz): a reader
-  that falls behind for a moment (heli_record on a busy machine) still gets every sample.
-* :data:`LATCHED`: state and counters, reliable transient-local depth 1 (late joiners get the
-  latest).
+:func:`profile` turns a :class:`~heli_common.graph.QosSpec` into a ``QoSProfile``;
+:data:`FRESHEST`, :data:`DATA`, :data:`LATCHED` and :data:`EVENTS` are those of the graph's
+named specs (what each is for: :mod:`heli_common.graph`).
 """
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['FRESHEST', 'DATA', 'LATCHED']
+from heli_common import graph
 
-FRESHEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                      reliability=ReliabilityPolicy.RELIABLE)
-DATA = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
-                  reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+__all__ = ['profile', 'FRESHEST', 'DATA', 'LATCHED', 'EVENTS']
+
+_RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+                'best_effort': ReliabilityPolicy.BEST_EFFORT}
+_DURABILITY = {'volatile': DurabilityPolicy.VOLATILE,
+               'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
+
+
+def profile(spec: graph.QosSpec) -> QoSProfile:
+    """The keep-last rclpy profile of ``spec``."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+                      reliability=_RELIABILITY[spec.reliability],
+                      durability=_DURABILITY[spec.durability])
+
+
+FRESHEST = profile(graph.FRESHEST)
+DATA = profile(graph.DATA)
+LATCHED = profile(graph.LATCHED)
+EVENTS = profile(graph.EVENTS)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from heli_common import graph
 from heli_common.procs import NodeProcess
 from heli_common.rosenv import lease_domain, ros_environment
 
@@ -25,25 +26,27 @@ __all__ = ['CaseResult', 'CaseFailed', 'run_case', 'node_params', 'write_params_
            'RECORDED_TOPICS']
 
 #: Topics the recorder must be subscribed to before the sim is unpaused.
-RECORDED_TOPICS = ('/heli/joint_states', '/heli/ground_truth', '/heli/measured_joint_states',
-                   '/heli/voltage_cmd', '/heli/motor_voltages', '/heli/controller_state',
-                   '/heli/fault_state')
+RECORDED_TOPICS = tuple(t.name for t in (
+    graph.JOINT_STATES, graph.GROUND_TRUTH, graph.MEASURED_JOINT_STATES, graph.VOLTAGE_CMD,
+    graph.MOTOR_VOLTAGES_TOPIC, graph.CONTROLLER_STATE_TOPIC, graph.FAULT_STATE_TOPIC))
 #: (topic, node that must subscribe to it) for a closed loop.
-LOOP = (('/heli/joint_states', 'heli_fault_injector'),
-        ('/heli/measured_joint_states', 'heli_smc_controller'),
-        ('/heli/voltage_cmd', 'heli_fault_injector'),
-        ('/heli/motor_voltages', 'heli_sim_node'))
+LOOP = ((graph.JOINT_STATES.name, graph.INJECTOR_NODE),
+        (graph.MEASURED_JOINT_STATES.name, graph.CONTROLLER_NODE),
+        (graph.VOLTAGE_CMD.name, graph.INJECTOR_NODE),
+        (graph.MOTOR_VOLTAGES_TOPIC.name, graph.SIM_NODE))
 
 
 #: extra (topic, subscriber) pairs when the controller runs the FDI (fdi.mode monitor | active)
-FDI_LOOP = (('/heli/imu_raw', 'heli_fault_injector'), ('/heli/imu', 'heli_smc_controller'))
+FDI_LOOP = ((graph.IMU_RAW.name, graph.INJECTOR_NODE),
+            (graph.IMU_TOPIC.name, graph.CONTROLLER_NODE))
 #: extra (topic, subscriber) pairs when a standalone heli_fdi_node runs
-FDI_NODE_LOOP = (('/heli/imu', 'heli_fdi_node'), ('/heli/measured_joint_states', 'heli_fdi_node'))
+FDI_NODE_LOOP = ((graph.IMU_TOPIC.name, graph.FDI_NODE),
+                 (graph.MEASURED_JOINT_STATES.name, graph.FDI_NODE))
 
 
 def fdi_mode(case: Case) -> str:
     """The controller's ``fdi.mode`` of a case (``disabled`` unless the case sets it)."""
-    v = case.params.get('heli_smc_controller', {}).get('fdi.mode', 'disabled')
+    v = case.params.get(graph.CONTROLLER_NODE, {}).get('fdi.mode', 'disabled')
     return 'disabled' if v is False else str(v)
 
 
@@ -64,20 +67,20 @@ class CaseResult:
 def node_params(case: Case) -> dict[str, dict]:
     """Parameters of every node of ``case``, by node name (what the runner passes)."""
     lockstep = case.mode == 'lockstep'
-    needs_imu = fdi_mode(case) != 'disabled' or 'heli_fdi_node' in case.params
+    needs_imu = fdi_mode(case) != 'disabled' or graph.FDI_NODE in case.params
     sim_time = {'use_sim_time': lockstep}
     out = {
         # the IMU costs two topics per sample: only where an FDI reads it
-        'heli_sim_node': {'mode': case.mode, 'stop_time': float(case.duration),
-                          'exit_at_stop': True, 'paused': True, 'lockstep.min_subscribers': 2,
-                          'imu.enable': needs_imu, **case.params.get('heli_sim_node', {})},
-        'heli_fault_injector': {**sim_time, **case.params.get('heli_fault_injector', {})},
-        'heli_smc_controller': {**sim_time, 'law': case.law,
-                                **case.params.get('heli_smc_controller', {})},
-        'heli_record': dict(sim_time),
+        graph.SIM_NODE: {'mode': case.mode, 'stop_time': float(case.duration),
+                         'exit_at_stop': True, 'paused': True, 'lockstep.min_subscribers': 2,
+                         'imu.enable': needs_imu, **case.params.get(graph.SIM_NODE, {})},
+        graph.INJECTOR_NODE: {**sim_time, **case.params.get(graph.INJECTOR_NODE, {})},
+        graph.CONTROLLER_NODE: {**sim_time, 'law': case.law,
+                                **case.params.get(graph.CONTROLLER_NODE, {})},
+        graph.RECORD_NODE: dict(sim_time),
     }
-    if 'heli_fdi_node' in case.params:
-        out['heli_fdi_node'] = {**sim_time, **case.params['heli_fdi_node']}
+    if graph.FDI_NODE in case.params:
+        out[graph.FDI_NODE] = {**sim_time, **case.params[graph.FDI_NODE]}
     return out
 
 
@@ -118,8 +121,11 @@ class _Control:
         self.executor.add_node(self.node)
         self.last_stamp = 0.0
         from sensor_msgs.msg import JointState
+
+        from heli_common.qos import FRESHEST
         # progress only: keep-last 1, read a few times a second (see drain), never the bottleneck
-        self.node.create_subscription(JointState, '/heli/ground_truth', self._on_truth, 1)
+        self.node.create_subscription(JointState, graph.GROUND_TRUTH.name, self._on_truth,
+                                      FRESHEST)
 
     def _on_truth(self, msg) -> None:
         self.last_stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
@@ -199,10 +205,10 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         # paused until the graph is up; then sample 0 waits for the injector and the recorder
         # (joint_states) and the recorder and this runner (ground_truth)
         loop, recorded = list(LOOP), list(RECORDED_TOPICS)
-        fdi_node = 'heli_fdi_node' in case.params   # the standalone FDI node (heli_fdi), on request
+        fdi_node = graph.FDI_NODE in case.params   # the standalone FDI node (heli_fdi), on request
         if fdi_mode(case) != 'disabled':
             loop += FDI_LOOP
-            recorded.append('/heli/fdi_state')
+            recorded.append(graph.FDI_STATE_TOPIC.name)
         if fdi_node:
             loop += FDI_NODE_LOOP
         params = node_params(case)
@@ -230,16 +236,16 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
         control = _Control(lease.domain_id)
-        inject = control.node.create_client(InjectFault, '/heli/fault_injector/inject')
-        set_sim = control.node.create_client(SetParameters, '/heli_sim_node/set_parameters')
+        inject = control.node.create_client(InjectFault, graph.INJECT_SERVICE)
+        set_sim = control.node.create_client(SetParameters, f'/{graph.SIM_NODE}/set_parameters')
         progress('waiting for the node graph')
         ready = lambda: (inject.service_is_ready() and set_sim.service_is_ready()
                          and all(control.subscribed(t, n) for t, n in loop)
-                         and all(control.subscribed(t, 'heli_record') for t in recorded))
+                         and all(control.subscribed(t, graph.RECORD_NODE) for t in recorded))
         if not control.spin_until(ready, setup_timeout, alive):
             missing = [f'{n} on {t}' for t, n in loop if not control.subscribed(t, n)]
-            missing += [f'heli_record on {t}' for t in recorded
-                        if not control.subscribed(t, 'heli_record')]
+            missing += [f'{graph.RECORD_NODE} on {t}' for t in recorded
+                        if not control.subscribed(t, graph.RECORD_NODE)]
             raise CaseFailed(f'graph not connected after {setup_timeout} s; missing: '
                              + (', '.join(missing) or 'services'))
         for f in case.faults:

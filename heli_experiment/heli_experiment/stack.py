@@ -21,15 +21,17 @@ import sys
 import time
 from typing import Sequence
 
+from heli_common import graph
+
 __all__ = ['ROLES', 'main']
 
 #: role -> (module, class, node name) of each node a stack can host
 ROLES = {
-    'sim': ('heli_sim_node.sim_node', 'SimNode', 'heli_sim_node'),
-    'injector': ('heli_fault_injector.injector_node', 'FaultInjectorNode', 'heli_fault_injector'),
-    'controller': ('heli_smc_controller.controller_node', 'ControllerNode', 'heli_smc_controller'),
-    'fdi': ('heli_fdi.fdi_node', 'FdiNode', 'heli_fdi_node'),
-    'record': ('heli_record.recorder', 'Recorder', 'heli_record'),
+    'sim': ('heli_sim_node.sim_node', 'SimNode', graph.SIM_NODE),
+    'injector': ('heli_fault_injector.injector_node', 'FaultInjectorNode', graph.INJECTOR_NODE),
+    'controller': ('heli_smc_controller.controller_node', 'ControllerNode', graph.CONTROLLER_NODE),
+    'fdi': ('heli_fdi.fdi_node', 'FdiNode', graph.FDI_NODE),
+    'record': ('heli_record.recorder', 'Recorder', graph.RECORD_NODE),
 }
 #: seconds spun after the sim stopped, for the last answers to reach the recorder
 DRAIN_S = 0.3

@@ -49,10 +49,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
+from heli_common import graph
 from heli_common.cdr import (MotorVoltagesData, decode_joint_state, decode_motor_voltages,
                              encode_joint_state, encode_motor_voltages)
-from heli_common.conversions import (JOINT_NAMES, MalformedMessage, finite, joint_state_arrays,
-                                     stamp_to_ns)
+from heli_common.conversions import finite, joint_state_arrays, stamp_to_ns
+from heli_common.errors import MalformedMessage
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.qos import DATA, FRESHEST, LATCHED
@@ -64,7 +65,7 @@ from heli_interfaces.srv import ClearFaults, InjectFault
 
 __all__ = ['FaultInjectorNode', 'main', 'SPECS']
 
-NODE_NAME = 'heli_fault_injector'
+NODE_NAME = graph.INJECTOR_NODE
 
 SPECS = [
     ParamSpec('v_max.pitch', 'V_p, pitch voltage limit scaling the actuator additive fault '
@@ -97,7 +98,7 @@ SCHEDULE_DOC = ('faults scheduled at start, list of strings "TARGET MODEL PITCH 
 
 
 #: Inputs watched for silence, and who publishes them.
-_INPUTS = {'/heli/joint_states': 'heli_sim_node', '/heli/voltage_cmd': 'the controller'}
+_INPUTS = {graph.JOINT_STATES.name: 'heli_sim_node', graph.VOLTAGE_CMD.name: 'the controller'}
 
 
 def description_msg(spec: FaultSpec) -> FaultDescription:
@@ -158,17 +159,19 @@ class FaultInjectorNode(HeliNode):
         self._silent: set[str] = set()
         self._warned: dict[str, float] = {}   # topic -> when its silence was last warned about
 
-        self._measured_pub = self.create_publisher(JointState, '/heli/measured_joint_states', DATA)
-        self._motor_pub = self.create_publisher(MotorVoltages, '/heli/motor_voltages', DATA)
-        self._state_pub = self.create_publisher(FaultState, '/heli/fault_state', LATCHED)
+        self._measured_pub = self.create_publisher(JointState, graph.MEASURED_JOINT_STATES.name,
+                                                   DATA)
+        self._motor_pub = self.create_publisher(MotorVoltages, graph.MOTOR_VOLTAGES_TOPIC.name,
+                                                DATA)
+        self._state_pub = self.create_publisher(FaultState, graph.FAULT_STATE_TOPIC.name, LATCHED)
         # the loop's topics are taken and published serialized (heli_common.cdr): no rosidl
         # message is built per control step; keep-last 1: the newest input is relayed, no
         # queue of overtaken ones (SPEC 2)
-        self.create_subscription(JointState, '/heli/joint_states', self._on_joint_states, FRESHEST,
-                                 raw=True)
-        self.create_subscription(MotorVoltages, '/heli/voltage_cmd', self._on_voltage_cmd, FRESHEST,
-                                 raw=True)
-        self._imu_pub = self.create_publisher(Imu, '/heli/imu', DATA)
+        self.create_subscription(JointState, graph.JOINT_STATES.name, self._on_joint_states,
+                                 FRESHEST, raw=True)
+        self.create_subscription(MotorVoltages, graph.VOLTAGE_CMD.name, self._on_voltage_cmd,
+                                 FRESHEST, raw=True)
+        self._imu_pub = self.create_publisher(Imu, graph.IMU_TOPIC.name, DATA)
         # realtime: relay the IMU only while someone reads /heli/imu (the sim then stops
         # publishing it too); lockstep: always, so every sample's draw is relayed
         self._imu_sub = None
@@ -177,8 +180,8 @@ class FaultInjectorNode(HeliNode):
         else:
             self.create_timer(0.5, self._watch_imu_readers,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.create_service(InjectFault, '/heli/fault_injector/inject', self._on_inject)
-        self.create_service(ClearFaults, '/heli/fault_injector/clear', self._on_clear)
+        self.create_service(InjectFault, graph.INJECT_SERVICE, self._on_inject)
+        self.create_service(ClearFaults, graph.CLEAR_SERVICE, self._on_clear)
         self._get_cli = self.create_client(GetParameters, f'{self._sim_node}/get_parameters')
         self._set_cli = self.create_client(SetParameters, f'{self._sim_node}/set_parameters')
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -256,7 +259,7 @@ class FaultInjectorNode(HeliNode):
                 f'{_INPUTS[topic]} running? Relaying resumes when it is back')
 
     def _on_joint_states(self, data: bytes) -> None:
-        self._heard('/heli/joint_states')
+        self._heard(graph.JOINT_STATES.name)
         try:
             msg = decode_joint_state(data)
             pos, vel = joint_state_arrays(msg, need_velocity=len(msg.velocity) > 0)
@@ -275,15 +278,15 @@ class FaultInjectorNode(HeliNode):
         velocity = () if vel is None else (float(vel[0]), float(vel[1]))
         effort = ()
         if len(msg.effort) == len(msg.name):
-            effort = tuple(float(msg.effort[msg.name.index(j)]) for j in JOINT_NAMES)
+            effort = tuple(float(msg.effort[msg.name.index(j)]) for j in graph.JOINT_NAMES)
         self._measured_pub.publish(encode_joint_state(
-            msg.stamp_ns, JOINT_NAMES, (float(y[0]), float(y[1])), velocity, effort, msg.frame_id))
+            msg.stamp_ns, graph.JOINT_NAMES, (float(y[0]), float(y[1])), velocity, effort, msg.frame_id))
 
     def _watch_imu_readers(self) -> None:
         wanted = (self.get_parameter('use_sim_time').value
                   or self._imu_pub.get_subscription_count() > 0)
         if wanted and self._imu_sub is None:
-            self._imu_sub = self.create_subscription(Imu, '/heli/imu_raw', self._on_imu, DATA)
+            self._imu_sub = self.create_subscription(Imu, graph.IMU_RAW.name, self._on_imu, DATA)
         elif not wanted and self._imu_sub is not None:
             self.destroy_subscription(self._imu_sub)
             self._imu_sub = None
@@ -302,7 +305,7 @@ class FaultInjectorNode(HeliNode):
         self._imu_pub.publish(msg)
 
     def _on_voltage_cmd(self, data: bytes) -> None:
-        self._heard('/heli/voltage_cmd')
+        self._heard(graph.VOLTAGE_CMD.name)
         try:
             msg = decode_motor_voltages(data)
         except MalformedMessage as err:

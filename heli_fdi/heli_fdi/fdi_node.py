@@ -25,12 +25,14 @@ import sys
 from typing import Any
 
 import numpy as np
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
-from heli_common.conversions import MalformedMessage, joint_state_arrays, stamp_to_ns
+from heli_common import graph
+from heli_common.conversions import joint_state_arrays, stamp_to_ns
+from heli_common.errors import MalformedMessage
 from heli_common.node_main import HeliNode, declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
+from heli_common.qos import EVENTS
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
 from heli_model.model import PARAM_DOC, HeliParams
 from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
@@ -39,7 +41,7 @@ from heli_common.imu_msg import imu_arrays
 
 __all__ = ['FdiNode', 'SPECS', 'main']
 
-NODE_NAME = 'heli_fdi_node'
+NODE_NAME = graph.FDI_NODE
 
 _FDI_DOC = {
     'rate_hz': 'sample rate, Hz (one test per channel per sample)',
@@ -76,9 +78,6 @@ SPECS = [
       for k, d in PARAM_DOC.items()),
 ]
 
-_RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
 class FdiNode(HeliNode):
     """The FDI node; see the module docstring and docs/fdi.md."""
 
@@ -98,12 +97,12 @@ class FdiNode(HeliNode):
         self.processed = 0
         self.held_commands = 0
         self.dropped_messages = 0
-        self._pub = self.create_publisher(FdiState, v['topics.state'], _RELIABLE)
-        self.create_subscription(JointState, v['topics.measured'], self._on_measured, _RELIABLE)
-        self.create_subscription(Imu, v['topics.imu'], self._on_imu, _RELIABLE)
-        self.create_subscription(MotorVoltages, v['topics.command'], self._on_command, _RELIABLE)
+        self._pub = self.create_publisher(FdiState, v['topics.state'], EVENTS)
+        self.create_subscription(JointState, v['topics.measured'], self._on_measured, EVENTS)
+        self.create_subscription(Imu, v['topics.imu'], self._on_imu, EVENTS)
+        self.create_subscription(MotorVoltages, v['topics.command'], self._on_command, EVENTS)
         self.create_subscription(ControllerState, v['topics.controller_state'],
-                                 self._on_controller_state, _RELIABLE)
+                                 self._on_controller_state, EVENTS)
         self.get_logger().info(
             f'FDI on {v["topics.measured"]} + {v["topics.imu"]} + {v["topics.command"]} -> '
             f'{v["topics.state"]}; threshold h = {self.core.h:.3f} '

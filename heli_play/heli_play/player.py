@@ -34,13 +34,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from heli_common import graph
 from heli_common.node_main import default_discovery_range, init
+from heli_common.qos import EVENTS
 from heli_common.shutdown import requested
 from heli_play.source import BagReadError, BagSource, Track, wall_offset
 
 __all__ = ['Player', 'main', 'message_class', 'playback_qos']
 
-CLOCK_TOPIC = '/clock'
 _MIN_DEPTH = 100          # keep-last depth of volatile publishers (bursts at --rate > 1)
 _NAP = 0.05               # s, longest sleep between checks for Ctrl-C/SIGTERM
 _SETTLE = 0.5             # s after the publishers matched before --wait-for-subscribers starts
@@ -95,7 +96,7 @@ class Player(Node):
 
     def __init__(self, source: BagSource, rate: float = 1.0, clock: bool = False,
                  **kwargs) -> None:
-        super().__init__('heli_play', **kwargs)
+        super().__init__(graph.PLAY_NODE, **kwargs)
         self.source = source
         self.rate = float(rate)
         self.pubs = {t.topic: self.create_publisher(message_class(t.msgtype), t.topic,
@@ -104,7 +105,7 @@ class Player(Node):
         self.clock_pub = None
         if clock:
             self._clock_msg = Clock()
-            self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
+            self.clock_pub = self.create_publisher(Clock, graph.CLOCK_TOPIC.name, EVENTS)
         self.played = 0
         self.passes = 0
 
@@ -218,7 +219,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     prog = parser.prog
-    exclude = [CLOCK_TOPIC] if args.clock else []
+    exclude = [graph.CLOCK_TOPIC.name] if args.clock else []
     try:
         source = BagSource(args.bag, args.topics, exclude=exclude)
     except BagReadError as err:

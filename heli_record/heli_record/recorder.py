@@ -28,6 +28,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
+from heli_common import graph
 from heli_common.node_main import (HeliNode, declare_described, default_discovery_range, init,
                                    make_executor, spin)
 from heli_common.params import ParamSpec, package_defaults
@@ -88,9 +89,9 @@ class Recorder(HeliNode):
 
     def __init__(self, output: str | os.PathLike, storage: str = 'mcap',
                  duration: float | None = None, autostart: bool = True, **kwargs) -> None:
-        super().__init__('heli_record', **kwargs)
+        super().__init__(graph.RECORD_NODE, **kwargs)
         values = declare_described(self, SPECS, package_defaults('heli_record', 'recorder.yaml',
-                                                                  'heli_record'))
+                                                                  graph.RECORD_NODE))
         self.prefixes = tuple(values['include_prefixes'])
         self.exact = tuple(values['include_topics'])
         self.discovery_period = float(values['discovery_period'])

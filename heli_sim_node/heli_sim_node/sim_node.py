@@ -47,8 +47,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import UInt64
 
+from heli_common import graph
 from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_state
-from heli_common.conversions import JOINT_NAMES, MalformedMessage, ns_to_stamp, stamp_to_ns
+from heli_common.conversions import ns_to_stamp, stamp_to_ns
+from heli_common.errors import MalformedMessage
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.periodic import PeriodicThread
@@ -61,7 +63,7 @@ from heli_model.plant import EndStops, Plant, plant_params
 
 __all__ = ['SimNode', 'SPECS', 'main']
 
-NODE_NAME = 'heli_sim_node'
+NODE_NAME = graph.SIM_NODE
 
 _MODEL_SPECS = [
     ParamSpec(f'model.{name}', f'{doc}; live, must be > 0 (and <= 1e6, a sanity bound)',
@@ -200,12 +202,12 @@ class SimNode(HeliNode):
 
         # deep writers: a catch-up sends up to 50 samples in one burst, and a reliable keep-last
         # writer drops what a slower reader (the recorder) has not acknowledged yet
-        self._pub_js = self.create_publisher(JointState, '/heli/joint_states', DATA)
-        self._pub_gt = self.create_publisher(JointState, '/heli/ground_truth', DATA)
+        self._pub_js = self.create_publisher(JointState, graph.JOINT_STATES.name, DATA)
+        self._pub_gt = self.create_publisher(JointState, graph.GROUND_TRUTH.name, DATA)
         self._imu = ImuModel(ImuParams.from_mapping(v)) if v['imu.enable'] else None
         self._imu_msg: Imu | None = None
         self._imu_ns = -1
-        self._pub_imu = (self.create_publisher(Imu, '/heli/imu_raw', DATA)
+        self._pub_imu = (self.create_publisher(Imu, graph.IMU_RAW.name, DATA)
                          if self._imu is not None else None)
         # realtime: the IMU only while someone reads it (looked at twice a second); lockstep
         # always, or the noise draws would depend on when discovery matched a reader
@@ -213,16 +215,18 @@ class SimNode(HeliNode):
         if self._imu is not None and not self._lockstep:
             self._imu_wanted = False
             self.create_timer(0.5, self._watch_imu_readers, clock=self._steady)
-        self._pub_missed = self.create_publisher(UInt64, '~/missed_periods', LATCHED)
-        self._pub_late = self.create_publisher(UInt64, '~/late_answers', LATCHED)
-        self._pub_timeouts = self.create_publisher(UInt64, '~/lockstep_timeouts', LATCHED)
-        self._pub_time_ref = self.create_publisher(TimeReference, '~/time_reference', LATCHED)
-        self._pub_clock = (self.create_publisher(ClockMsg, '/clock', DATA)
+        self._pub_missed = self.create_publisher(UInt64, graph.SIM_MISSED_PERIODS.name, LATCHED)
+        self._pub_late = self.create_publisher(UInt64, graph.SIM_LATE_ANSWERS.name, LATCHED)
+        self._pub_timeouts = self.create_publisher(UInt64, graph.SIM_LOCKSTEP_TIMEOUTS.name,
+                                                   LATCHED)
+        self._pub_time_ref = self.create_publisher(TimeReference, graph.SIM_TIME_REFERENCE.name,
+                                                   LATCHED)
+        self._pub_clock = (self.create_publisher(ClockMsg, graph.CLOCK_TOPIC.name, DATA)
                            if self._lockstep else None)
         # keep-last 1: the newest command is the one applied (SPEC 2, freshest sample wins)
-        self.create_subscription(MotorVoltages, '/heli/motor_voltages', self._on_voltages,
-                                 FRESHEST, raw=True)
-        self.create_subscription(WrenchStamped, '/heli/disturbance', self._on_disturbance, DATA)
+        self.create_subscription(MotorVoltages, graph.MOTOR_VOLTAGES_TOPIC.name,
+                                 self._on_voltages, FRESHEST, raw=True)
+        self.create_subscription(WrenchStamped, graph.DISTURBANCE.name, self._on_disturbance, DATA)
         self._publish_counter(self._pub_missed, 0)
         self._publish_counter(self._pub_late, 0)
         self._publish_counter(self._pub_timeouts, 0)
@@ -560,10 +564,10 @@ class SimNode(HeliNode):
             self._pub_imu.publish(self._imu_msg)
         # serialized directly (heli_common.cdr): the loop's hot path builds no rosidl messages
         reading = self.plant.reading()
-        self._pub_js.publish(encode_joint_state(t_ns, JOINT_NAMES,
+        self._pub_js.publish(encode_joint_state(t_ns, graph.JOINT_NAMES,
                                                 (float(reading[0]), float(reading[1]))))
         x, u = self.plant.x, self.plant.applied
-        self._pub_gt.publish(encode_joint_state(t_ns, JOINT_NAMES, (float(x[0]), float(x[1])),
+        self._pub_gt.publish(encode_joint_state(t_ns, graph.JOINT_NAMES, (float(x[0]), float(x[1])),
                                                 (float(x[2]), float(x[3])),
                                                 (float(u[0]), float(u[1]))))
 

@@ -50,14 +50,15 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import UInt64
 
+from heli_common import graph
 from heli_common.cdr import (JointStateData, decode_joint_state, encode_controller_state,
                              encode_motor_voltages)
-from heli_common.conversions import (JOINT_NAMES, MalformedMessage, joint_state_arrays,
-                                     ns_to_stamp, stamp_to_ns)
+from heli_common.conversions import joint_state_arrays, ns_to_stamp, stamp_to_ns
+from heli_common.errors import MalformedMessage
 from heli_common.imu_msg import imu_arrays
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec
-from heli_common.qos import DATA, FRESHEST, LATCHED
+from heli_common.qos import DATA, EVENTS, FRESHEST, LATCHED
 from heli_fdi.fdi_msg import fdi_state_message
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
 from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_differentiator, build_law,
@@ -138,31 +139,33 @@ class ControllerNode(HeliNode):
         self.fdi: FdiMode | None = None
         if self.values['fdi.mode'] != 'disabled':
             self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
-        self.cmd_pub = self.create_publisher(MotorVoltages, '/heli/voltage_cmd', DATA)
-        self.state_pub = self.create_publisher(ControllerState, '/heli/controller_state', DATA)
+        self.cmd_pub = self.create_publisher(MotorVoltages, graph.VOLTAGE_CMD.name, DATA)
+        self.state_pub = self.create_publisher(ControllerState, graph.CONTROLLER_STATE_TOPIC.name,
+                                               DATA)
         # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step;
         # keep-last 1: only the newest measurement is answered (SPEC 2, freshest sample wins)
-        self.create_subscription(JointState, '/heli/measured_joint_states', self._on_measurement,
-                                 FRESHEST, raw=True)
-        self.create_subscription(JointState, '/heli/reference', self._on_reference, 10)
+        self.create_subscription(JointState, graph.MEASURED_JOINT_STATES.name,
+                                 self._on_measurement, FRESHEST, raw=True)
+        self.create_subscription(JointState, graph.REFERENCE.name, self._on_reference, EVENTS)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._time_ref: tuple[int, int] | None = None   # (wall ns, plant ns) of one due sample
-        self.create_subscription(TimeReference, '/heli_sim_node/time_reference',
+        self.create_subscription(TimeReference,
+                                 graph.private_name(graph.SIM_NODE, graph.SIM_TIME_REFERENCE),
                                  self._on_time_reference, LATCHED)
         self.last_valid_ns: int | None = None   # node-clock time of the last valid measurement
         self.last_stamp_ns = 0                  # its header stamp (the sim's plant time)
         self.stale = False
         #: measurement stamps never answered: overtaken by a newer one, or lost on the way
         self.skipped = 0
-        self._skipped_pub = self.create_publisher(UInt64, '~/skipped_measurements', LATCHED)
+        self._skipped_pub = self.create_publisher(UInt64, graph.CONTROLLER_SKIPPED.name, LATCHED)
         self._skipped_published = -1
         self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
         if self.fdi is not None:
             self._pending: dict[int, tuple[JointState, Any, float]] = {}  # stamp -> (msg, y, wall)
             self._imu: dict[int, Any] = {}
             self._imu_seen = False  # no IMU yet (none published?): measurements do not wait
-            self.fdi_pub = self.create_publisher(FdiState, '/heli/fdi_state', 10)
-            self.create_subscription(Imu, '/heli/imu', self._on_imu, 10)
+            self.fdi_pub = self.create_publisher(FdiState, graph.FDI_STATE_TOPIC.name, EVENTS)
+            self.create_subscription(Imu, graph.IMU_TOPIC.name, self._on_imu, EVENTS)
             self.create_timer(0.005, self._on_imu_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_post_set_parameters_callback(self._apply)
         self.get_logger().info(
@@ -261,7 +264,7 @@ class ControllerNode(HeliNode):
         u0, u1 = float(u[0]), float(u[1])
         self.cmd_pub.publish(encode_motor_voltages(msg.stamp_ns, u0, u1, msg.frame_id))
         pairs = (out.r, out.r_dot, out.r_ddot, out.y, out.y_dot, out.e, out.e_dot, out.s, u_raw,
-                 (u0, u1), out.r_set)   # heli_common.cdr.CONTROLLER_STATE_PAIRS order
+                 (u0, u1), out.r_set)   # heli_common.graph.CONTROLLER_STATE_PAIRS order
         saturated = u0 != float(u_raw[0]) or u1 != float(u_raw[1])
         self.state_pub.publish(encode_controller_state(msg.stamp_ns, msg.frame_id,
                                                        self.core.law_name, pairs, saturated,
@@ -361,7 +364,7 @@ class ControllerNode(HeliNode):
         try:
             r, _ = joint_state_arrays(msg)
             names = list(msg.name)
-            order = [names.index(j) for j in JOINT_NAMES]
+            order = [names.index(j) for j in graph.JOINT_NAMES]
             rd = [msg.velocity[i] for i in order] if len(msg.velocity) == len(names) else None
             rdd = [msg.effort[i] for i in order] if len(msg.effort) == len(names) else None
             if (msg.velocity and rd is None) or (msg.effort and rdd is None):

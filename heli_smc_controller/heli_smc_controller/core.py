@@ -21,6 +21,7 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
+from heli_common import graph
 from heli_model.model import HeliParams, saturate
 from heli_smc_controller.differentiator import DIFFERENTIATORS, make_differentiator
 from heli_smc_controller.laws import (LAWS, PID, BoundaryLayer, PaperSuperTwisting, ReachingLaw,
@@ -30,7 +31,7 @@ from heli_smc_controller.reference import ExternalReference, Reference
 __all__ = ['BadMeasurement', 'ControlOutput', 'ControllerCore', 'build_nominal', 'build_law',
            'build_differentiator', 'build_reference', 'build_core', 'controller_defaults']
 
-NODE_NAME = 'heli_smc_controller'
+NODE_NAME = graph.CONTROLLER_NODE
 
 
 class BadMeasurement(ValueError):

@@ -61,13 +61,14 @@ def test_composed_and_isolated_runs_are_identical(tmp_path):
 
 def _payload(topic: str, raw: bytes):
     from heli_common import cdr
+    from heli_common.graph import CONTROLLER_STATE_PAIRS
     if topic in ('/heli/ground_truth', '/heli/measured_joint_states'):
         return cdr.decode_joint_state(raw)
     if topic == '/heli/controller_state':
         from rclpy.serialization import deserialize_message
         from heli_interfaces.msg import ControllerState
         m = deserialize_message(raw, ControllerState)
-        return [list(getattr(m, f)) for f in cdr.CONTROLLER_STATE_PAIRS] + [m.law, m.saturated]
+        return [list(getattr(m, f)) for f in CONTROLLER_STATE_PAIRS] + [m.law, m.saturated]
     return cdr.decode_motor_voltages(raw)
 
 

@@ -174,7 +174,8 @@ def test_every_generated_fault_is_refused_by_the_core(seed):
 @settings(max_examples=1000, deadline=None)
 @given(st.integers(min_value=0, max_value=2**32 - 1))
 def test_every_generated_joint_state_is_refused_or_huge(seed):
-    from heli_common.conversions import MalformedMessage, joint_state_arrays
+    from heli_common.conversions import joint_state_arrays
+    from heli_common.errors import MalformedMessage
     kind, fields = bad_joint_state(random.Random(seed))
     msg = _joint_state(fields)
     if kind == 'huge':   # well-formed: the controller must survive it (tested over DDS above)

@@ -11,7 +11,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from heli_common import cdr
-from heli_common.conversions import MalformedMessage
+from heli_common.errors import MalformedMessage
+from heli_common.graph import CONTROLLER_STATE_PAIRS
 
 NAMES = [(), ('pitch',), ('pitch', 'yaw'), ('yaw', 'pitch'), ('a', 'bb', 'ccc'), ('jöint', 'x' * 7)]
 FRAMES = ['', 'b', 'base', 'frame_1234567']
@@ -71,18 +72,18 @@ def test_nan_voltages_decode_as_nan():
 @pytest.mark.parametrize('frame', FRAMES)
 def test_controller_state(law, frame):
     rng = random.Random(len(law) * 7 + len(frame))
-    pairs = [(rng.uniform(-5, 5), rng.uniform(-5, 5)) for _ in cdr.CONTROLLER_STATE_PAIRS]
+    pairs = [(rng.uniform(-5, 5), rng.uniform(-5, 5)) for _ in CONTROLLER_STATE_PAIRS]
     age = rng.uniform(0.0, 0.01)
     raw = cdr.encode_controller_state(123_456_789_012, frame, law, pairs, True, age)
     m = deserialize_message(raw, ControllerState)
     assert (m.law, m.header.frame_id, m.saturated, m.measurement_age) == (law, frame, True, age)
     assert m.header.stamp.sec == 123 and m.header.stamp.nanosec == 456_789_012
-    for name, pair in zip(cdr.CONTROLLER_STATE_PAIRS, pairs):
+    for name, pair in zip(CONTROLLER_STATE_PAIRS, pairs):
         assert list(getattr(m, name)) == list(pair), name
 
 
 def test_controller_state_age_defaults_to_nan():
-    raw = cdr.encode_controller_state(1, '', 'pid', [(0.0, 0.0)] * len(cdr.CONTROLLER_STATE_PAIRS),
+    raw = cdr.encode_controller_state(1, '', 'pid', [(0.0, 0.0)] * len(CONTROLLER_STATE_PAIRS),
                                       False)
     assert math.isnan(deserialize_message(raw, ControllerState).measurement_age)
 
@@ -95,7 +96,7 @@ def test_clock():
 def test_message_fields_match_the_codec():
     """A field added to ControllerState must be added to the codec too."""
     fields = list(ControllerState.get_fields_and_field_types())
-    assert fields == ['header', 'law', *cdr.CONTROLLER_STATE_PAIRS, 'saturated', 'measurement_age']
+    assert fields == ['header', 'law', *CONTROLLER_STATE_PAIRS, 'saturated', 'measurement_age']
 
 
 @pytest.mark.parametrize('bad', [b'', b'\x00\x01\x00\x00', b'\x01\x00\x00\x00' + b'\x00' * 40,
