@@ -58,25 +58,25 @@ SYNTH_VERSION = 'v1'   # bump when the synthetic bag changes (cache key)
 BLOCK = 6000           # steps generated per NumPy block (a multiple of CHUNK)
 CHUNK = 200            # steps per MCAP chunk (heli_record flush_period 1 s at 200 Hz)
 
-JS = 'sensor_msgs/msg/JointState'
-MV = 'heli_interfaces/msg/MotorVoltages'
-CS = 'heli_interfaces/msg/ControllerState'
-FS = 'heli_interfaces/msg/FaultState'
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+MOTOR_VOLTAGES = 'heli_interfaces/msg/MotorVoltages'
+CONTROLLER_STATE = 'heli_interfaces/msg/ControllerState'
+FAULT_STATE = 'heli_interfaces/msg/FaultState'
 IMU = 'sensor_msgs/msg/Imu'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 
 # (topic, type, received one step after its stamp, durability)
 TOPICS = [
     ('/clock', CLOCK, False, 'volatile'),
-    ('/heli/controller_state', CS, True, 'volatile'),
-    ('/heli/fault_state', FS, False, 'transient_local'),
-    ('/heli/ground_truth', JS, False, 'volatile'),
+    ('/heli/controller_state', CONTROLLER_STATE, True, 'volatile'),
+    ('/heli/fault_state', FAULT_STATE, False, 'transient_local'),
+    ('/heli/ground_truth', JOINT_STATE, False, 'volatile'),
     ('/heli/imu', IMU, True, 'volatile'),
     ('/heli/imu_raw', IMU, False, 'volatile'),
-    ('/heli/joint_states', JS, False, 'volatile'),
-    ('/heli/measured_joint_states', JS, True, 'volatile'),
-    ('/heli/motor_voltages', MV, True, 'volatile'),
-    ('/heli/voltage_cmd', MV, True, 'volatile'),
+    ('/heli/joint_states', JOINT_STATE, False, 'volatile'),
+    ('/heli/measured_joint_states', JOINT_STATE, True, 'volatile'),
+    ('/heli/motor_voltages', MOTOR_VOLTAGES, True, 'volatile'),
+    ('/heli/voltage_cmd', MOTOR_VOLTAGES, True, 'volatile'),
 ]
 # write order within one step (a lockstep step: clock, sim outputs, then the answers to k - 1)
 ORDER_NOW = ['/clock', '/heli/ground_truth', '/heli/joint_states', '/heli/imu_raw']
@@ -158,55 +158,58 @@ class _Template:
 
 def _builders():
     """Message builders per template kind: build(store, sec, nsec, values) -> message."""
-    def hdr(T, sec, nsec, frame=''):
-        return T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=sec,
-                                                                             nanosec=nsec),
-                                        frame_id=frame)
+    def hdr(types, sec, nsec, frame=''):
+        stamp = types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec)
+        return types['std_msgs/msg/Header'](stamp=stamp, frame_id=frame)
 
     def b_clock(store, sec, nsec, v, row=None):
-        T = store.types
-        return T[CLOCK](clock=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec))
+        types = store.types
+        return types[CLOCK](clock=types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec))
     b_clock.field_names = []
 
     def b_truth(store, sec, nsec, v, row=None):
-        T = store.types
-        return T[JS](header=hdr(T, sec, nsec), name=['pitch', 'yaw'],
-                     position=np.array([v['p0'], v['p1']]), velocity=np.array([v['v0'], v['v1']]),
-                     effort=np.array([0.0, 0.0]))
+        types = store.types
+        return types[JOINT_STATE](
+            header=hdr(types, sec, nsec), name=['pitch', 'yaw'],
+            position=np.array([v['p0'], v['p1']]), velocity=np.array([v['v0'], v['v1']]),
+            effort=np.array([0.0, 0.0]))
     b_truth.field_names = ['p0', 'p1', 'v0', 'v1']
 
     def b_enc(store, sec, nsec, v, row=None):
-        T = store.types
-        return T[JS](header=hdr(T, sec, nsec), name=['pitch', 'yaw'],
-                     position=np.array([v['p0'], v['p1']]), velocity=np.zeros(0),
-                     effort=np.zeros(0))
+        types = store.types
+        return types[JOINT_STATE](header=hdr(types, sec, nsec), name=['pitch', 'yaw'],
+                                  position=np.array([v['p0'], v['p1']]), velocity=np.zeros(0),
+                                  effort=np.zeros(0))
     b_enc.field_names = ['p0', 'p1']
 
     def b_mv(store, sec, nsec, v, row=None):
-        T = store.types
-        return T[MV](header=hdr(T, sec, nsec), pitch=v['pitch'], yaw=v['yaw'])
+        types = store.types
+        return types[MOTOR_VOLTAGES](header=hdr(types, sec, nsec), pitch=v['pitch'],
+                                     yaw=v['yaw'])
     b_mv.field_names = ['pitch', 'yaw']
 
     cs_arrays = ['reference', 'reference_rate', 'reference_accel', 'measured', 'rate_estimate',
                  'error', 'error_rate', 'sliding', 'command_raw', 'command', 'setpoint']
 
     def b_cs(store, sec, nsec, v, row=None):
-        T = store.types
+        types = store.types
         arr = {k: np.array([v[f'{k}0'], v[f'{k}1']]) for k in cs_arrays}
         sat = bool(np.any(arr['command_raw'] != arr['command'])) if row is not None else False
-        return T[CS](header=hdr(T, sec, nsec), law='super_twisting', saturated=sat, **arr)
+        return types[CONTROLLER_STATE](header=hdr(types, sec, nsec), law='super_twisting',
+                                       saturated=sat, **arr)
     b_cs.field_names = [f'{k}{j}' for k in cs_arrays for j in (0, 1)]
 
     def b_imu(store, sec, nsec, v, row=None):
-        T = store.types
-        v3 = T['geometry_msgs/msg/Vector3']
-        return T[IMU](header=hdr(T, sec, nsec, 'heli_body_frd'),
-                      orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
-                      orientation_covariance=np.array([-1.0] + [0.0] * 8),
-                      angular_velocity=v3(x=v['wx'], y=v['wy'], z=v['wz']),
-                      angular_velocity_covariance=np.diag([4e-6] * 3).ravel(),
-                      linear_acceleration=v3(x=v['ax'], y=v['ay'], z=v['az']),
-                      linear_acceleration_covariance=np.diag([0.0025] * 3).ravel())
+        types = store.types
+        v3 = types['geometry_msgs/msg/Vector3']
+        return types[IMU](header=hdr(types, sec, nsec, 'heli_body_frd'),
+                          orientation=types['geometry_msgs/msg/Quaternion'](
+                              x=0.0, y=0.0, z=0.0, w=1.0),
+                          orientation_covariance=np.array([-1.0] + [0.0] * 8),
+                          angular_velocity=v3(x=v['wx'], y=v['wy'], z=v['wz']),
+                          angular_velocity_covariance=np.diag([4e-6] * 3).ravel(),
+                          linear_acceleration=v3(x=v['ax'], y=v['ay'], z=v['az']),
+                          linear_acceleration_covariance=np.diag([0.0025] * 3).ravel())
     b_imu.field_names = ['wx', 'wy', 'wz', 'ax', 'ay', 'az']
     return {'clock': b_clock, 'truth': b_truth, 'enc': b_enc, 'mv': b_mv, 'cs': b_cs,
             'imu': b_imu}
@@ -248,24 +251,25 @@ def synthesise(path: Path, minutes: float, check: bool = True) -> dict:
     from heli_record.bag import BagSink
     from heli_record.types import heli_typestore
     store = heli_typestore()
-    B = _builders()
-    tpl = {kind: _Template(store, mt, B[kind]) for kind, mt in
-           (('clock', CLOCK), ('truth', JS), ('enc', JS), ('mv', MV), ('cs', CS), ('imu', IMU))}
-    cs_sat_at = _saturated_offset(store, B['cs'])
+    builders = _builders()
+    tpl = {kind: _Template(store, mt, builders[kind]) for kind, mt in
+           (('clock', CLOCK), ('truth', JOINT_STATE), ('enc', JOINT_STATE),
+            ('mv', MOTOR_VOLTAGES), ('cs', CONTROLLER_STATE), ('imu', IMU))}
+    cs_sat_at = _saturated_offset(store, builders['cs'])
     n = int(round(minutes * 60 * RATE))
     tf = n / RATE / 2
     sink = BagSink(path, 'mcap', typestore=store)
     for topic, msgtype, _, dur in TOPICS:
         sink.add_topic(topic, msgtype, [_qos(dur)])
-    T = store.types
+    types = store.types
 
     def fault_msg(sec, active):
-        fd = T['heli_interfaces/msg/FaultDescription'](
+        fd = types['heli_interfaces/msg/FaultDescription'](
             target='sensor', model='additive', magnitude=np.array([0.2, 0.2]), start=tf,
             duration=0.0, seed=0)
-        return T[FS](header=T['std_msgs/msg/Header'](
-            stamp=T['builtin_interfaces/msg/Time'](sec=int(sec), nanosec=0), frame_id=''),
-            faults=[] if active is None else [T['heli_interfaces/msg/Fault'](
+        return types[FAULT_STATE](header=types['std_msgs/msg/Header'](
+            stamp=types['builtin_interfaces/msg/Time'](sec=int(sec), nanosec=0), frame_id=''),
+            faults=[] if active is None else [types['heli_interfaces/msg/Fault'](
                 id=1, description=fd, active=active)])
     fs = {0: [fault_msg(0, None), fault_msg(0, False)],
           int(round(tf * RATE)): [fault_msg(tf, True)]}
@@ -318,7 +322,7 @@ def synthesise(path: Path, minutes: float, check: bool = True) -> dict:
                 tp.check(r, stamps, v, [0, k.size - 1])
                 if topic == '/heli/controller_state':
                     i = int(np.flatnonzero(sat)[0]) if sat.any() else 0
-                    _check_cs(store, B['cs'], r, stamps, v, sat, i)
+                    _check_cs(store, builders['cs'], r, stamps, v, sat, i)
             data[topic], length[topic] = memoryview(r.tobytes()), r.shape[1]
         for i, kk in enumerate(k):
             ts = int(kk) * DT_NS
@@ -326,7 +330,7 @@ def synthesise(path: Path, minutes: float, check: bool = True) -> dict:
                 L = length[topic]
                 sink.write(topic, ts, data[topic][i * L:(i + 1) * L])
             for msg in fs.get(int(kk), ()):
-                sink.write('/heli/fault_state', ts, _pad4(store.serialize_cdr(msg, FS)))
+                sink.write('/heli/fault_state', ts, _pad4(store.serialize_cdr(msg, FAULT_STATE)))
             if prev:
                 for topic in ORDER_PREV:
                     L = prev_len[topic]
@@ -345,8 +349,8 @@ def _saturated_offset(store, build) -> int:
     """Byte offset of ControllerState.saturated (the last byte of the row)."""
     v = dict.fromkeys(build.field_names, 0.0)
     v['command_raw0'] = 1.0
-    a = bytes(store.serialize_cdr(build(store, 0, 0, v), CS))
-    b = bytes(store.serialize_cdr(build(store, 0, 0, v, row=0), CS))
+    a = bytes(store.serialize_cdr(build(store, 0, 0, v), CONTROLLER_STATE))
+    b = bytes(store.serialize_cdr(build(store, 0, 0, v, row=0), CONTROLLER_STATE))
     diff = [i for i in range(len(a)) if a[i] != b[i]]
     if len(diff) != 1:
         raise RuntimeError('ControllerState.saturated offset not found')
@@ -356,7 +360,8 @@ def _saturated_offset(store, build) -> int:
 def _check_cs(store, build, rows, stamps, v, sat, i) -> None:
     sec, nsec = divmod(int(stamps[i]), 1_000_000_000)
     msg = build(store, sec, nsec, {k: float(x[i]) for k, x in v.items()}, row=i)
-    if _pad4(store.serialize_cdr(msg, CS)) != rows[i].tobytes() or msg.saturated != bool(sat[i]):
+    if (_pad4(store.serialize_cdr(msg, CONTROLLER_STATE)) != rows[i].tobytes()
+            or msg.saturated != bool(sat[i])):
         raise RuntimeError(f'controller_state row {i} differs from serialize_cdr')
 
 

@@ -7,6 +7,9 @@ JointState, MotorVoltages, ControllerState and rosgraph_msgs/Clock, in the littl
 XCDR1 layout rmw_fastrtps uses (4-byte encapsulation header, then primitives aligned to their
 size from the start of the body). ``test/workspace/test_cdr.py`` checks every codec against
 ``rclpy.serialization`` both ways. No rclpy import here.
+
+The ``*_layout`` functions give the byte offsets of one message's fields, for readers that
+decode many messages of one layout at once as NumPy columns (the bag reader, heli_score).
 """
 from __future__ import annotations
 
@@ -19,7 +22,8 @@ from heli_common.graph import CONTROLLER_STATE_PAIRS
 
 __all__ = ['JointStateData', 'MotorVoltagesData', 'decode_joint_state', 'encode_joint_state',
            'decode_motor_voltages', 'encode_motor_voltages', 'encode_controller_state',
-           'encode_clock']
+           'encode_clock', 'Layout', 'joint_state_layout', 'motor_voltages_layout',
+           'controller_state_layout']
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
 _U32 = struct.Struct('<I')
@@ -83,6 +87,16 @@ class _Reader:
 
     def u32(self) -> int:
         return self._take(_U32, 4)[0]
+
+    def align(self, align: int) -> int:
+        """Skip the padding before a primitive of size ``align``; the body offset after it."""
+        self.o += _pad(self.o, align)
+        return self.o
+
+    def skip(self, nbytes: int) -> None:
+        if self.o + nbytes > len(self.b):
+            raise MalformedMessage('truncated message')
+        self.o += nbytes
 
     def string(self) -> str:
         n = self.u32()
@@ -177,3 +191,85 @@ def encode_clock(stamp_ns: int) -> bytes:
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     return _ENCAPSULATION + _STAMP.pack(sec, nsec)
 
+
+
+class Layout(NamedTuple):
+    """Where one serialized message keeps its fields (offsets into the body, after the
+    4-byte encapsulation header).
+
+    ``fields``: name -> (offset, count) of float64 values; ``keys``: (offset, nbytes) ranges
+    that another message must share byte for byte to have the same layout (string and
+    sequence lengths, joint names); ``names``: JointState joint names; ``law``:
+    ControllerState law.
+    """
+
+    fields: dict[str, tuple[int, int]]
+    keys: tuple[tuple[int, int], ...]
+    names: tuple[str, ...] = ()
+    law: str = ''
+
+
+def _layout_header(r: _Reader, keys: list) -> None:
+    r._take(_STAMP, 4)
+    keys.append((r.align(4), 4))   # frame_id length (its text may differ)
+    r.string()
+
+
+def joint_state_layout(data: bytes) -> Layout:
+    """:class:`Layout` of a serialized sensor_msgs/JointState.
+
+    Raises:
+        MalformedMessage: not CDR little-endian or truncated.
+    """
+    r, keys = _Reader(data), []
+    _layout_header(r, keys)
+    keys.append((r.align(4), 4))
+    count = r.u32()
+    names = []
+    for _ in range(count):
+        at = r.align(4)
+        n = _U32.unpack_from(r.b, at)[0] if at + 4 <= len(r.b) else 0
+        keys.append((at, 4 + n))
+        names.append(r.string())
+    fields = {}
+    for name in ('position', 'velocity', 'effort'):
+        keys.append((r.align(4), 4))
+        c = r.u32()
+        if c:
+            r.align(8)
+        fields[name] = (r.o, c)
+        r.skip(8 * c)
+    return Layout(fields, tuple(keys), tuple(names))
+
+
+def motor_voltages_layout(data: bytes) -> Layout:
+    """:class:`Layout` of a serialized heli_interfaces/MotorVoltages.
+
+    Raises:
+        MalformedMessage: not CDR little-endian or truncated.
+    """
+    r, keys = _Reader(data), []
+    _layout_header(r, keys)
+    o = r.align(8)
+    return Layout({'pitch': (o, 1), 'yaw': (o + 8, 1)}, tuple(keys))
+
+
+def controller_state_layout(data: bytes) -> Layout:
+    """:class:`Layout` of a serialized heli_interfaces/ControllerState.
+
+    Raises:
+        MalformedMessage: not CDR little-endian, truncated, or shorter than this definition
+            (e.g. a bag written with an older ControllerState without ``setpoint``).
+    """
+    r, keys = _Reader(data), []
+    _layout_header(r, keys)
+    keys.append((r.align(4), 4))   # law length
+    law = r.string()
+    o = r.align(8)
+    fields = {}
+    for name in CONTROLLER_STATE_PAIRS:
+        fields[name] = (o, 2)
+        o += 16
+    if len(r.b) < o + 1:   # not even the ``saturated`` byte after the pairs
+        raise MalformedMessage('controller_state layout differs from heli_interfaces')
+    return Layout(fields, tuple(keys), law=law)

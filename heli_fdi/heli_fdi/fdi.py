@@ -96,7 +96,8 @@ _SENSOR_ESTIMATES = {'bias': 'bias', 'additive': 'sensor_additive',
 #: also metrics.json's) and the ``heli_interfaces/FdiState`` fields that carry them.
 ESTIMATE_FIELDS = {'none': {}, 'sensor': _SENSOR_ESTIMATES, 'imu': _SENSOR_ESTIMATES,
                    'actuator': {'loss': 'loss'}, 'component': {'damping_delta': 'damping_delta'}}
-_S, _R, _M = slice(0, 2), slice(2, 4), slice(4, 6)
+#: the residual channels of :data:`CHANNELS` by kind, each ``[pitch, yaw]``
+_ANGLE, _RATE, _MODEL = slice(0, 2), slice(2, 4), slice(4, 6)
 
 
 def normal_quantile(p: float) -> float:
@@ -478,7 +479,7 @@ class FdiCore:
         if np.any(new):
             self.t_detect = np.where(new, t, self.t_detect)
             self.detected = self.detected | new
-            self.bias = np.where(new[..., None], mean[..., _S], self.bias)
+            self.bias = np.where(new[..., None], mean[..., _ANGLE], self.bias)
             self.A = np.where(new[..., None, None, None], 0.0, self.A)
             self.g = np.where(new[..., None, None], 0.0, self.g)
             self.rr = np.where(new, 0.0, self.rr)
@@ -491,7 +492,7 @@ class FdiCore:
         # a sensor fault reaching another axis later (a slow drift) adds that axis
         late = self.isolated & ~decide & ((self.location == 1) | (self.location == 2))
         if np.any(late):
-            more = over[..., _S] | over[..., _R]
+            more = over[..., _ANGLE] | over[..., _RATE]
             self.axes = np.where(late[..., None], self.axes | more, self.axes)
 
         # regressors through the observer's lag (every sample, so they are ready at detection)
@@ -536,12 +537,12 @@ class FdiCore:
         return np.stack([am, aa, c], axis=-3)
 
     def _isolate(self, decide) -> None:
-        sens = self.fired[..., _S] | self.fired[..., _R]          # (..., 2)
-        mdl = np.any(self.fired[..., _M], axis=-1)
+        sens = self.fired[..., _ANGLE] | self.fired[..., _RATE]          # (..., 2)
+        mdl = np.any(self.fired[..., _MODEL], axis=-1)
         any_s = np.any(sens, axis=-1)
         loc = np.where(any_s & ~mdl, 1, np.where(any_s & mdl, 2, np.where(mdl, 3, 0)))
         self.location = np.where(decide, loc, self.location)
-        axes = np.where((loc == 3)[..., None], self.fired[..., _M], sens)
+        axes = np.where((loc == 3)[..., None], self.fired[..., _MODEL], sens)
         self.axes = np.where(decide[..., None], axes, self.axes)
         self.isolated = self.isolated | decide
 

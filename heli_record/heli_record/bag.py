@@ -36,10 +36,12 @@ from rosbags.rosbag2.storage_mcap import (DECOMPRESSORS, Channel, McapWriter, Pe
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from ruamel.yaml import YAML
 
+from heli_record import mcap
+from heli_record.mcap import Op
+
 __all__ = ['STORAGES', 'BagSink', 'BagRepairError', 'reindex']
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-_MAGIC = b'\x89MCAP0\r\n'
 _MAX_TS = 2**63 - 1
 
 
@@ -123,56 +125,17 @@ class _Chunk:
     index_end: int = 0
 
 
-def _u64(b, o):
-    return struct.unpack_from('<Q', b, o)[0]
-
-
-def _u32(b, o):
-    return struct.unpack_from('<I', b, o)[0]
-
-
-def _u16(b, o):
-    return struct.unpack_from('<H', b, o)[0]
-
-
-def _string(b, o):
-    n = _u32(b, o)
-    return bytes(b[o + 4:o + 4 + n]), o + 4 + n
-
-
-def _parse_schema(body) -> Schema:
-    sid = _u16(body, 0)
-    name, o = _string(body, 2)
-    enc, o = _string(body, o)
-    data, _ = _string(body, o)
-    return Schema(sid, name.decode(), enc.decode(), data.decode())
-
-
-def _parse_channel(body, schemas: dict[int, Schema]) -> Channel:
-    cid = _u16(body, 0)
-    sid = _u16(body, 2)
-    topic, o = _string(body, 4)
-    enc, o = _string(body, o)
-    meta, _ = _string(body, o)
-    schema = schemas.get(sid)
-    return Channel(cid, schema.name if schema else '', topic.decode(), enc.decode(), meta)
-
-
 def _scan_inner(data: bytes, chunk: _Chunk, schemas: dict, channels: dict) -> None:
-    pos, n = 0, len(data)
-    while pos + 9 <= n:
-        op = data[pos]
-        ln = _u64(data, pos + 1)
-        body = memoryview(data)[pos + 9:pos + 9 + ln]
-        if op == 0x03:
-            s = _parse_schema(body)
+    for op, body, pos in mcap.records(data):
+        if op == Op.SCHEMA:
+            s = mcap.parse_schema(body)
             schemas[s.id] = s
-        elif op == 0x04:
-            c = _parse_channel(body, schemas)
+        elif op == Op.CHANNEL:
+            c = mcap.parse_channel(body, schemas)
             channels[c.id] = c
-        elif op == 0x05:
-            chunk.msgs[_u16(body, 0)].append((_u64(body, 6), pos))
-        pos += 9 + ln
+        elif op == Op.MESSAGE:
+            cid, log_time = mcap.message_head(body)
+            chunk.msgs[cid].append((log_time, pos))
 
 
 def _qos_text(meta: bytes) -> str:
@@ -235,63 +198,61 @@ def _dump_yaml(doc) -> str:
 
 
 def _mcap_complete(f, size: int) -> bool:
-    if size < 8 + 37:
+    if size < len(mcap.MAGIC) + mcap.FOOTER_TAIL:
         return False
-    f.seek(size - 37)
-    tail = f.read(37)
-    return tail[-8:] == _MAGIC and tail[0] == 0x02
+    f.seek(size - mcap.FOOTER_TAIL)
+    tail = f.read(mcap.FOOTER_TAIL)
+    return tail[-len(mcap.MAGIC):] == mcap.MAGIC and tail[0] == Op.FOOTER
 
 
 def _reindex_mcap(path: Path) -> dict:
     with path.open('r+b') as f:
         size = f.seek(0, 2)
         f.seek(0)
-        head = f.read(8)
-        if head != _MAGIC:
+        head = f.read(len(mcap.MAGIC))
+        if head != mcap.MAGIC:
             msg = f'{path}: not an MCAP file (bad magic)'
             raise BagRepairError(msg)
         complete = _mcap_complete(f, size)
-        f.seek(8)
-        hdr = f.read(9)
-        if len(hdr) < 9 or hdr[0] != 0x01:
+        f.seek(len(mcap.MAGIC))
+        hdr = f.read(mcap.RECORD_HEAD)
+        if len(hdr) < mcap.RECORD_HEAD or hdr[0] != Op.HEADER:
             msg = f'{path}: MCAP header record missing'
             raise BagRepairError(msg)
-        pos = 8 + 9 + _u64(hdr, 1)
+        pos = len(mcap.MAGIC) + mcap.RECORD_HEAD + mcap.record_head(hdr)[1]
         good = pos
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
         chunks: list[_Chunk] = []
-        while pos + 9 <= size:
+        while pos + mcap.RECORD_HEAD <= size:
             f.seek(pos)
-            rh = f.read(9)
-            op, ln = rh[0], _u64(rh, 1)
-            end = pos + 9 + ln
-            if end > size or op in (0x0C, 0x0F, 0x02, 0x0E, 0x08, 0x0B, 0x0D):
+            op, ln = mcap.record_head(f.read(mcap.RECORD_HEAD))
+            end = pos + mcap.RECORD_HEAD + ln
+            if end > size or op in Op.SUMMARY:
                 break  # cut record, or the summary section a dying close() began
             body = f.read(ln)
-            if op == 0x06:
-                t0, t1, unc, crc = struct.unpack_from('<QQQI', body, 0)
-                comp, o = _string(body, 28)
-                csize = _u64(body, o)
-                o += 8
+            if op == Op.CHUNK:
+                head = mcap.chunk_head(body)
+                o, csize, unc = head.records_at, head.compressed_size, head.uncompressed_size
                 try:
-                    data = DECOMPRESSORS[comp.decode()](bytes(body[o:o + csize]), unc)
+                    data = DECOMPRESSORS[head.compression](bytes(body[o:o + csize]), unc)
                 except Exception:  # noqa: BLE001 - a damaged chunk ends the usable part
                     break
-                if len(data) != unc or (crc and crc32(data) != crc):
+                if len(data) != unc or (head.crc and crc32(data) != head.crc):
                     break
-                ch = _Chunk(pos, end, t0, t1, unc, comp.decode(), csize)
+                ch = _Chunk(pos, end, head.start_time, head.end_time, unc, head.compression,
+                            csize)
                 _scan_inner(data, ch, schemas, channels)
                 chunks.append(ch)
-            elif op == 0x07:
+            elif op == Op.MESSAGE_INDEX:
                 if chunks:
-                    chunks[-1].index[_u16(body, 0)] = pos
+                    chunks[-1].index[mcap.message_index_channel(body)] = pos
                     chunks[-1].index_end = end
-            elif op == 0x03:
-                s = _parse_schema(body)
+            elif op == Op.SCHEMA:
+                s = mcap.parse_schema(body)
                 schemas[s.id] = s
-            elif op == 0x04:
-                c = _parse_channel(body, schemas)
+            elif op == Op.CHANNEL:
+                c = mcap.parse_channel(body, schemas)
                 channels[c.id] = c
             pos = end
             good = end
@@ -324,7 +285,7 @@ def _reindex_mcap(path: Path) -> dict:
                     for ts, off in lst:
                         write_uint64(rec, ts)
                         write_uint64(rec, off)
-                    write_record(f, 0x07, rec)
+                    write_record(f, Op.MESSAGE_INDEX, rec)
                 last.index_end = f.tell()
             w = McapWriter.__new__(McapWriter)
             w.path, w.bio = path, f

@@ -38,7 +38,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
     if args.case and len(args.bags) > 1:
         parser.error('--case needs exactly one BAG')
-    from heli_score.bagio import BagError, read_run
+    from heli_score.bagio import read_run
+    from heli_score.run import BagError
     from heli_score.report import csv_table, markdown_table
     from heli_score.score import load_config, score_run
     try:

@@ -15,7 +15,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from heli_score.bagio import RunData  # noqa: E402
+from heli_score.run import RunData  # noqa: E402
 from heli_score.score import fault_start_ns  # noqa: E402
 
 __all__ = ['plot_run']

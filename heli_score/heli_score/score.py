@@ -42,7 +42,8 @@ from heli_common.jsonsafe import json_safe
 from heli_fdi import metrics as fm
 from heli_fdi.fdi import ESTIMATE_FIELDS
 from heli_score import metrics
-from heli_score.bagio import BagError, RunData, read_run
+from heli_score.bagio import read_run
+from heli_score.run import BagError, RunData
 
 __all__ = ['CONVENTIONS', 'score_bag', 'score_run', 'load_config', 'fault_start_ns', 'fdi_section']
 
@@ -156,7 +157,7 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     del steps   # n-sized temporaries are dropped as soon as used (a one-hour bag: 6 MB each)
     tf = fault_start_ns(run)
 
-    def tk(stamps):
+    def seconds_and_index(stamps):
         t = (stamps - t0) / 1e9
         k = np.rint(t / dt) if dt > 0 else np.arange(t.size, dtype=float)
         return t, k
@@ -183,7 +184,7 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
         for label, stamps, r, y in (('truth', t_ns, ref_truth, y_truth),
                                     ('measured', m_ns, ref_meas, y_meas)):
             e = r[:, j] - y[:, j] if len(stamps) else np.zeros(0)
-            t, k = tk(stamps)
+            t, k = seconds_and_index(stamps)
             entry[label] = metrics.error_integrals(t, e)
             entry[f'{label}_samples'] = metrics.error_sums(k, e)
             if tf is not None:
@@ -200,7 +201,7 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
         e0 = ref_truth[0, j] - y_truth[0, j]
         scale = float(np.abs(ref_truth[:end, j]).max()) if end else 0.0
         end = _monotone_end(ref_truth[:end, j], np.sign(e0) if abs(e0) > 0.01 * scale else 0.0)
-        t_step, _ = tk(t_ns[:end])
+        t_step, _ = seconds_and_index(t_ns[:end])
         target = ref_truth[end - 1, j] if end else float('nan')
         entry['step'] = metrics.step_info(t_step, y_truth[:end, j], target,
                                           settling_threshold=float(cfg['settling_threshold']),
@@ -260,11 +261,11 @@ def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndar
     Times are stamps in s (the clock of the faults' ``start``); delays relative to ``tf``.
     """
     msgs = run.fdi
-    stamps = [_ns(m.header.stamp) for m in msgs]
+    stamps = [_stamp_ns(m.header.stamp) for m in msgs]
     last = msgs[-1]
     h = float(last.threshold)
     t_fault = tf / 1e9 if tf is not None else None
-    t_det = _ns(last.detect_time) * 1e-9 if last.detected else None  # the core's t: stamp·1e-9
+    t_det = _stamp_ns(last.detect_time) * 1e-9 if last.detected else None  # the core's t: stamp·1e-9
     iso = next((s for s, m in zip(stamps, msgs) if m.isolated), None)
     isolated = {'location': last.location, 'model': last.model,
                 'axes': [a for a, on in zip(('pitch', 'yaw'), last.axes) if on]}
@@ -301,7 +302,7 @@ def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndar
     return out
 
 
-def _ns(stamp) -> int:
+def _stamp_ns(stamp) -> int:
     """builtin_interfaces/Time -> integer ns."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 

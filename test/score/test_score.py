@@ -15,7 +15,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from bagmaker import CS, FS, JS, MV, STORE, controller_state, fault_state, joint_state, voltages, write_bag  # noqa: E402
 
 from heli_score import metrics  # noqa: E402
-from heli_score.bagio import BagError, decode_stamped  # noqa: E402
+from heli_score.accumulate import decode_stamped  # noqa: E402
+from heli_score.run import BagError  # noqa: E402
 from heli_score.score import score_bag  # noqa: E402
 
 BASE = 100_000_000_000          # runs need not start at t = 0: 100 s
