@@ -1,7 +1,7 @@
 """Serialized (CDR) form of the loop's messages, for raw publishers and subscriptions.
 
-Building a rosidl Python message and converting it to C costs tens of microseconds per hop
-(``benchmarks/results.md``); the lockstep loop moves seven messages per control step. The nodes
+Building a rosidl Python message and converting it to C costs more per hop than the rest of a
+node's work (``benchmarks/results.md``); the lockstep loop moves seven messages per control step. The nodes
 publish and take the loop topics as bytes instead, encoded and decoded here with ``struct``:
 JointState, MotorVoltages, ControllerState and rosgraph_msgs/Clock, in the little-endian
 XCDR1 layout rmw_fastrtps uses (4-byte encapsulation header, then primitives aligned to their

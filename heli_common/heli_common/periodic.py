@@ -1,11 +1,11 @@
 """A periodic callback on absolute monotonic deadlines, in a thread of its own. No rclpy.
 
 rclpy's timers (both executors) start each period from the moment the last callback ran, so
-their phase drifts against the wall clock (about 8 µs per 5 ms period measured here with the
-EventsExecutor), and they fire only when the executor gets round to them. A plant that steps
-"as many periods as the wall clock says" then sees a double step every few hundred ticks that
-was no real lateness. This thread sleeps until ``t0 + k·period`` for k = 1, 2, ...: no drift, and
-under SCHED_FIFO a wake-up within about 0.1 ms (benchmarks/results.md section 2). A wake-up
+their phase drifts against the wall clock, and they fire only when the executor gets round to
+them. A plant that steps "as many periods as the wall clock says" then sees a double step every
+few hundred ticks that was no real lateness. This thread sleeps until ``t0 + k·period`` for
+k = 1, 2, ...: no drift, and under SCHED_FIFO a prompt wake-up (drift and wake-up latency as
+measured: ``benchmarks/results.md``, section 2 and "Figures moved out of docstrings"). A wake-up
 later than a whole period skips the deadlines already past (the callback sees the lateness
 itself); it never fires a burst.
 """

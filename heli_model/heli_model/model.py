@@ -218,7 +218,7 @@ def generalized_forces(p: HeliParams, x):
 def _scalar_case(p: HeliParams, x, u, w) -> bool:
     """True for one state (shape (4,)) with float parameters: the pure-Python fast path.
 
-    NumPy's per-call overhead on 0-d arrays dominates a single 2-DOF state (about 10x), so
+    NumPy's per-call overhead on 0-d arrays dominates a single 2-DOF state, so
     :func:`dynamics` and :func:`rk4_step` evaluate the same eqs 9–14 helpers on Python floats.
     """
     return p.terms.scalar and np.shape(x) == (4,) and np.shape(u) == (2,) \

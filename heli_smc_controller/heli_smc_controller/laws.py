@@ -98,8 +98,8 @@ def _zeros(shape: tuple[int, ...]) -> np.ndarray:
 
     Batched states are kept axis-major (Fortran order: all pitch values, then all yaw values),
     the layout of :mod:`heli_robustness.batch`'s measurements: a per-axis gain of shape (2,)
-    then broadcasts along contiguous runs of B values instead of B runs of 2 (about 3x cheaper
-    per operation at B = 1000). Results do not depend on the layout.
+    then broadcasts along contiguous runs of B values instead of B runs of 2 (cheaper per
+    operation for large B). Results do not depend on the layout.
     """
     return np.zeros(tuple(shape) + (2,), order='F')
 
