@@ -11,11 +11,10 @@ from pathlib import Path
 import pytest
 
 from heli_play.source import BagReadError, BagSource, wall_offset
+from heli_common.graph import JOINT_STATE, MOTOR_VOLTAGES
 from heli_record.bag import BagSink
 from heli_record.types import heli_typestore
 
-MV = 'heli_interfaces/msg/MotorVoltages'
-JS = 'sensor_msgs/msg/JointState'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 T0 = 1_700_000_000_000_000_000   # bag timestamps: wall-clock-like ns
 PERIOD = 10_000_000              # 100 Hz
@@ -27,14 +26,14 @@ def _bytes(msgtype: str, i: int) -> bytes:
     store = heli_typestore()
     types = store.types
     stamp = types['builtin_interfaces/msg/Time'](sec=i, nanosec=0)
-    if msgtype == MV:
-        msg = types[MV](header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=''),
+    if msgtype == MOTOR_VOLTAGES:
+        msg = types[MOTOR_VOLTAGES](header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=''),
                         pitch=float(i), yaw=-1.5)
     elif msgtype == CLOCK:
         msg = types[CLOCK](clock=stamp)
     else:
         import numpy as np
-        msg = types[JS](header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=''),
+        msg = types[JOINT_STATE](header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=''),
                         name=['pitch', 'yaw'], position=np.array([0.01 * i, 0.0]),
                         velocity=np.zeros(2), effort=np.zeros(2))
     return bytes(store.serialize_cdr(msg, msgtype))
@@ -43,15 +42,15 @@ def _bytes(msgtype: str, i: int) -> bytes:
 def make_bag(path: Path, storage: str) -> Path:
     """1 s at 100 Hz of /heli/voltage_cmd and /clock; /heli/ground_truth every 5th period."""
     sink = BagSink(path, storage, heli_typestore())
-    for topic, msgtype in (('/heli/voltage_cmd', MV), ('/clock', CLOCK),
-                           ('/heli/ground_truth', JS)):
+    for topic, msgtype in (('/heli/voltage_cmd', MOTOR_VOLTAGES), ('/clock', CLOCK),
+                           ('/heli/ground_truth', JOINT_STATE)):
         sink.add_topic(topic, msgtype)
     for i in range(N):
         ts = T0 + i * PERIOD
         sink.write('/clock', ts, _bytes(CLOCK, i))
-        sink.write('/heli/voltage_cmd', ts + 1000, _bytes(MV, i))
+        sink.write('/heli/voltage_cmd', ts + 1000, _bytes(MOTOR_VOLTAGES, i))
         if i % 5 == 0:
-            sink.write('/heli/ground_truth', ts + 2000, _bytes(JS, i))
+            sink.write('/heli/ground_truth', ts + 2000, _bytes(JOINT_STATE, i))
     sink.close()
     return path
 
@@ -65,12 +64,12 @@ def test_source_lists_topics_and_yields_the_stored_bytes_in_time_order(bag):
     src = BagSource(bag)
     try:
         assert [(t.topic, t.msgtype, t.count) for t in src.tracks] == [
-            ('/clock', CLOCK, N), ('/heli/ground_truth', JS, N // 5), ('/heli/voltage_cmd', MV, N)]
+            ('/clock', CLOCK, N), ('/heli/ground_truth', JOINT_STATE, N // 5), ('/heli/voltage_cmd', MOTOR_VOLTAGES, N)]
         got = list(src.messages())
         assert [ts for _, ts, _ in got] == sorted(ts for _, ts, _ in got)
         assert src.start_ns == T0 and src.duration_ns == (N - 1) * PERIOD + 1000
         mv = [raw for topic, _, raw in got if topic == '/heli/voltage_cmd']
-        assert mv == [_bytes(MV, i) for i in range(N)]
+        assert mv == [_bytes(MOTOR_VOLTAGES, i) for i in range(N)]
     finally:
         src.close()
     only = BagSource(bag, ['/heli/voltage_cmd'])

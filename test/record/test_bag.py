@@ -9,17 +9,17 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
+from heli_common.graph import MOTOR_VOLTAGES
 from heli_record.bag import BagRepairError, BagSink, reindex
 from heli_record.types import heli_typestore
 
-MV = 'heli_interfaces/msg/MotorVoltages'
 
 
 def _mv(store, i: int) -> bytes:
     t = store.types
-    msg = t[MV](header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](sec=i, nanosec=0),
+    msg = t[MOTOR_VOLTAGES](header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](sec=i, nanosec=0),
                                                  frame_id=''), pitch=float(i), yaw=-1.0)
-    return store.serialize_cdr(msg, MV)
+    return store.serialize_cdr(msg, MOTOR_VOLTAGES)
 
 
 def _read(path: Path) -> list[float]:
@@ -31,14 +31,14 @@ def _read(path: Path) -> list[float]:
 def test_roundtrip_embeds_definitions(tmp_path, storage):
     store = heli_typestore()
     sink = BagSink(tmp_path / 'bag', storage, store)
-    sink.add_topic('/heli/voltage_cmd', MV)
+    sink.add_topic('/heli/voltage_cmd', MOTOR_VOLTAGES)
     for i in range(50):
         sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
     assert sink.close() == {'/heli/voltage_cmd': 50}
     assert _read(tmp_path / 'bag') == [float(i) for i in range(50)]
     with AnyReader([tmp_path / 'bag']) as r:
         conn = r.connections[0]
-        assert conn.digest == store.hash_rihs01(MV)
+        assert conn.digest == store.hash_rihs01(MOTOR_VOLTAGES)
         assert 'float64 pitch' in conn.msgdef.data
 
 
@@ -62,7 +62,7 @@ os._exit(9)   # dies like kill -9: no close, no metadata.yaml
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_crash_then_reindex_recovers_flushed_prefix(tmp_path, storage):
     bag = tmp_path / 'bag'
-    code = _CRASH.format(here=str(Path(__file__).parent), path=str(bag), storage=storage, mv=MV)
+    code = _CRASH.format(here=str(Path(__file__).parent), path=str(bag), storage=storage, mv=MOTOR_VOLTAGES)
     subprocess.run([sys.executable, '-c', code], check=False, timeout=60)
     assert not (bag / 'metadata.yaml').exists()
     counts = reindex(bag)
@@ -78,7 +78,7 @@ def test_reindex_truncated_anywhere(tmp_path):
     store = heli_typestore()
     src = tmp_path / 'src'
     sink = BagSink(src, 'mcap', store)
-    sink.add_topic('/heli/voltage_cmd', MV)
+    sink.add_topic('/heli/voltage_cmd', MOTOR_VOLTAGES)
     for i in range(400):
         sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
         if i % 50 == 49:

@@ -6,16 +6,15 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from heli_common import graph
 from heli_record.types import heli_typestore
 
 STORE = heli_typestore()
-T = STORE.types
-JS, MV, CS, FS = ('sensor_msgs/msg/JointState', 'heli_interfaces/msg/MotorVoltages',
-                  'heli_interfaces/msg/ControllerState', 'heli_interfaces/msg/FaultState')
+TYPES = STORE.types
 
 
 def header(ns: int, frame: str = ''):
-    return T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](
+    return TYPES['std_msgs/msg/Header'](stamp=TYPES['builtin_interfaces/msg/Time'](
         sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000)), frame_id=frame)
 
 
@@ -24,12 +23,12 @@ def joint_state(ns, pos, vel=None, frame='', names=('pitch', 'yaw')):
     if list(names) == ['yaw', 'pitch']:
         pos = pos[::-1]
     vel = [0.0, 0.0] if vel is None else [float(v) for v in vel]
-    return T[JS](header=header(ns, frame), name=list(names), position=np.array(pos),
+    return TYPES[graph.JOINT_STATE](header=header(ns, frame), name=list(names), position=np.array(pos),
                  velocity=np.array(vel), effort=np.array([0.0, 0.0]))
 
 
 def voltages(ns, u, frame=''):
-    return T[MV](header=header(ns, frame), pitch=float(u[0]), yaw=float(u[1]))
+    return TYPES[graph.MOTOR_VOLTAGES](header=header(ns, frame), pitch=float(u[0]), yaw=float(u[1]))
 
 
 def controller_state(ns, ref, sliding=(0.0, 0.0), cmd=(0.0, 0.0), raw=None, law='reaching_law',
@@ -37,7 +36,7 @@ def controller_state(ns, ref, sliding=(0.0, 0.0), cmd=(0.0, 0.0), raw=None, law=
     z = np.zeros(2)
     raw = cmd if raw is None else raw
     setpoint = ref if setpoint is None else setpoint
-    return T[CS](header=header(ns), law=law, reference=np.array(ref, float), reference_rate=z,
+    return TYPES[graph.CONTROLLER_STATE](header=header(ns), law=law, reference=np.array(ref, float), reference_rate=z,
                  reference_accel=z, measured=z, rate_estimate=z, error=z, error_rate=z,
                  sliding=np.array(sliding, float), command_raw=np.array(raw, float),
                  command=np.array(cmd, float), setpoint=np.array(setpoint, float),
@@ -46,11 +45,11 @@ def controller_state(ns, ref, sliding=(0.0, 0.0), cmd=(0.0, 0.0), raw=None, law=
 
 def fault_state(ns, faults):
     """faults: list of (id, target, model, magnitude, start, duration, active)."""
-    fl = [T['heli_interfaces/msg/Fault'](id=i, active=a, description=T[
+    fl = [TYPES['heli_interfaces/msg/Fault'](id=i, active=a, description=TYPES[
         'heli_interfaces/msg/FaultDescription'](target=tg, model=m, magnitude=np.array(mag, float),
                                                 start=float(s), duration=float(d), seed=0))
           for i, tg, m, mag, s, d, a in faults]
-    return T[FS](header=header(ns), faults=fl)
+    return TYPES[graph.FAULT_STATE](header=header(ns), faults=fl)
 
 
 def write_bag(path: Path, messages, storage: str = 'mcap') -> Path:

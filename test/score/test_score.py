@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from bagmaker import CS, FS, JS, MV, STORE, controller_state, fault_state, joint_state, voltages, write_bag  # noqa: E402
+from bagmaker import STORE, controller_state, fault_state, joint_state, voltages, write_bag  # noqa: E402
 
+from heli_common import graph  # noqa: E402
 from heli_score import metrics  # noqa: E402
 from heli_score.accumulate import decode_stamped  # noqa: E402
 from heli_score.run import BagError  # noqa: E402
@@ -27,22 +28,22 @@ N = 11                          # t = 0 .. 1 s
 def _run_messages(fault=True):
     msgs = []
     if fault:   # listed at t0 (start in the future: 0.5 s after t0 -> post-fault k = 5..10)
-        msgs.append(('/heli/fault_state', FS, BASE, fault_state(BASE, [
+        msgs.append(('/heli/fault_state', graph.FAULT_STATE, BASE, fault_state(BASE, [
             (3, 'sensor', 'additive', [0.2, 0.0], (BASE + 5 * DT) / 1e9, 0.0, False)])))
     for k in range(N):
         ns = BASE + k * DT
         frame = 'x' * (k % 3)          # different lengths -> several fast-path groups
         names = ('yaw', 'pitch') if k == 4 else ('pitch', 'yaw')
         truth = (1.0 - 0.5, 2.0 + 0.2)                     # e = [0.5, -0.2]
-        msgs.append(('/heli/ground_truth', JS, ns, joint_state(ns, truth, frame=frame, names=names)))
-        msgs.append(('/heli/measured_joint_states', JS, ns,
+        msgs.append(('/heli/ground_truth', graph.JOINT_STATE, ns, joint_state(ns, truth, frame=frame, names=names)))
+        msgs.append(('/heli/measured_joint_states', graph.JOINT_STATE, ns,
                      joint_state(ns, (truth[0] + 0.1, truth[1]), frame=frame)))   # e_m = [0.4, -0.2]
         sat = k in (2, 3, 7)
         u = (1.0 if k % 2 else -1.0, 0.5)
-        msgs.append(('/heli/controller_state', CS, ns, controller_state(
+        msgs.append(('/heli/controller_state', graph.CONTROLLER_STATE, ns, controller_state(
             ns, (1.0, 2.0), sliding=(0.1 * k, 0.0), cmd=u, raw=(u[0] * (3 if sat else 1), 0.5))))
-        msgs.append(('/heli/voltage_cmd', MV, ns, voltages(ns, u, frame)))
-        msgs.append(('/heli/motor_voltages', MV, ns, voltages(ns, (0.7 * u[0], u[1]))))
+        msgs.append(('/heli/voltage_cmd', graph.MOTOR_VOLTAGES, ns, voltages(ns, u, frame)))
+        msgs.append(('/heli/motor_voltages', graph.MOTOR_VOLTAGES, ns, voltages(ns, (0.7 * u[0], u[1]))))
     return msgs
 
 
@@ -124,9 +125,9 @@ def test_fast_path_matches_typestore():
         pos = rng.normal(size=2)
         msg = joint_state(ns, pos, rng.normal(size=2), frame='f' * int(rng.integers(0, 4)),
                           names=('yaw', 'pitch') if k % 7 == 0 else ('pitch', 'yaw'))
-        raws.append(bytes(STORE.serialize_cdr(msg, JS)))
+        raws.append(bytes(STORE.serialize_cdr(msg, graph.JOINT_STATE)))
         want.append((ns, pos))
-    s = decode_stamped(JS, raws, STORE)
+    s = decode_stamped(graph.JOINT_STATE, raws, STORE)
     want.sort(key=lambda w: w[0])
     np.testing.assert_array_equal(s.t, [w[0] for w in want])
     np.testing.assert_array_equal(s.fields['position'], [w[1] for w in want])
@@ -226,8 +227,8 @@ def test_step_metrics_smoothed_step_and_square_wave(tmp_path):
         t = ns / 1e9
         ref = (1 - math.exp(-t / 0.2), 2.0 if t < 5.0 else -2.0)   # pitch smoothed step, yaw square
         y = (1 - math.exp(-t / 0.5), 2.0 * (1 - math.exp(-t / 0.5)) if t < 5.0 else -1.0)
-        msgs.append(('/heli/ground_truth', JS, ns, joint_state(ns, y)))
-        msgs.append(('/heli/controller_state', CS, ns, controller_state(ns, ref)))
+        msgs.append(('/heli/ground_truth', graph.JOINT_STATE, ns, joint_state(ns, y)))
+        msgs.append(('/heli/controller_state', graph.CONTROLLER_STATE, ns, controller_state(ns, ref)))
     res = score_bag(write_bag(tmp_path / 'b', msgs))
     p, y = res['axes']['pitch']['step'], res['axes']['yaw']['step']
     yf = 1 - math.exp(-10.0 / 0.5)
