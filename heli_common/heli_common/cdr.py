@@ -28,7 +28,7 @@ __all__ = ['JointStateData', 'MotorVoltagesData', 'decode_joint_state', 'encode_
 _ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
-_F2 = struct.Struct('<2d')
+_F64_PAIR = struct.Struct('<2d')
 _PAIRS = struct.Struct('<22d?7xd')   # the pairs, saturated, padding, measurement_age
 
 
@@ -162,14 +162,14 @@ def decode_motor_voltages(data: bytes) -> MotorVoltagesData:
     """
     r = _Reader(data)
     stamp_ns, frame_id = r.header()
-    pitch, yaw = r._take(_F2, 8)
+    pitch, yaw = r._take(_F64_PAIR, 8)
     return MotorVoltagesData(stamp_ns, frame_id, pitch, yaw)
 
 
 def encode_motor_voltages(stamp_ns: int, pitch: float, yaw: float, frame_id: str = '') -> bytes:
     """Serialized heli_interfaces/MotorVoltages."""
     head = _header(stamp_ns, frame_id)
-    return _ENCAPSULATION + head + b'\x00' * _pad(len(head), 8) + _F2.pack(pitch, yaw)
+    return _ENCAPSULATION + head + b'\x00' * _pad(len(head), 8) + _F64_PAIR.pack(pitch, yaw)
 
 
 def encode_controller_state(stamp_ns: int, frame_id: str, law: str,

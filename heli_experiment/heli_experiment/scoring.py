@@ -13,7 +13,7 @@ def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dic
     """Read ``case_dir/bag`` once, write ``case_dir/metrics.json`` and the figures; return the dict.
 
     Raises:
-        heli_score.bagio.BagError (a ValueError): the bag is unreadable or lacks topics.
+        heli_score.run.BagError (a ValueError): the bag is unreadable or lacks topics.
     """
     from heli_score.bagio import read_run
     from heli_score.score import score_run

@@ -22,13 +22,14 @@ import sys
 import time
 from typing import Sequence
 
+from heli_common import graph
 from heli_common.shutdown import requested
 
 EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_UNREACHABLE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
-INJECT_SERVICE = '/heli/fault_injector/inject'
-CLEAR_SERVICE = '/heli/fault_injector/clear'
-STATE_TOPIC = '/heli/fault_state'
+INJECT_SERVICE = graph.INJECT_SERVICE
+CLEAR_SERVICE = graph.CLEAR_SERVICE
+STATE_TOPIC = graph.FAULT_STATE_TOPIC.name
 
 __all__ = ['main', 'build_parser', 'EXIT_OK', 'EXIT_REFUSED', 'EXIT_USAGE', 'EXIT_UNREACHABLE',
            'EXIT_INTERRUPTED']
@@ -169,11 +170,10 @@ def _clear(c: _Client, args) -> int:
 
 def _list(c: _Client, args) -> int:
     from heli_interfaces.msg import FaultState
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+    from heli_common.qos import LATCHED
     box: list = []
-    c.node.create_subscription(FaultState, STATE_TOPIC, box.append, qos)
+    c.node.create_subscription(FaultState, STATE_TOPIC, box.append, LATCHED)
     if not c.spin_until(lambda: bool(box), args.timeout):
         return _unreachable(f'topic {STATE_TOPIC}', args.timeout)
     state = box[-1]

@@ -9,7 +9,7 @@ integers little-endian, strings a u32 length and the bytes. What is parsed here:
   their data lies in a chunk (:func:`message_data`, vectorised with NumPy);
 * schema and channel records, as rosbags' ``Schema`` and ``Channel``.
 
-:func:`heli_record.bag.reindex` walks a damaged file with these; ``heli_score`` gathers the
+:func:`heli_record.reindex.reindex` walks a damaged file with these; ``heli_score`` gathers the
 messages of an indexed file by the offsets of its message indexes.
 """
 from __future__ import annotations
@@ -23,7 +23,7 @@ from rosbags.rosbag2.storage_mcap import Channel, Schema
 __all__ = ['MAGIC', 'RECORD_HEAD', 'MESSAGE_HEAD', 'FOOTER_TAIL', 'Op', 'McapError',
            'ChunkHead', 'u16', 'u32', 'u64', 'string', 'record_head', 'records', 'chunk_head',
            'message_head', 'message_index_channel', 'message_index_offsets', 'message_data',
-           'parse_schema', 'parse_channel']
+           'parse_schema', 'parse_channel', 'map_value']
 
 MAGIC = b'\x89MCAP0\r\n'
 #: bytes before a record's body: opcode u8, body length u64
@@ -168,6 +168,18 @@ def message_data(src: np.ndarray, offs: np.ndarray, records_at, size) -> tuple[n
 def _u64_at(src: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """Little-endian uint64 at each byte offset ``pos`` of ``src``."""
     return np.ndarray((src.size - 7,), dtype='<u8', buffer=src, strides=(1,))[pos]
+
+
+def map_value(entries: bytes, key: str) -> str:
+    """The value of ``key`` in the entries of a map<string, string> ('' if absent)."""
+    at = 0
+    while at < len(entries):
+        k, at = string(entries, at)
+        v, at = string(entries, at)
+        k, v = k.decode(), v.decode()
+        if k == key:
+            return v
+    return ''
 
 
 def parse_schema(body) -> Schema:

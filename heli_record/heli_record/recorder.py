@@ -32,7 +32,8 @@ from heli_common import graph
 from heli_common.node_main import (HeliNode, declare_described, default_discovery_range, init,
                                    make_executor, spin)
 from heli_common.params import ParamSpec, package_defaults
-from heli_record.bag import BagRepairError, BagSink, reindex
+from heli_record.bag import BagSink
+from heli_record.reindex import BagRepairError, reindex
 from heli_record.types import heli_typestore
 
 __all__ = ['Recorder', 'SPECS', 'main', 'qos_to_rosbags']

@@ -31,7 +31,10 @@ class Series:
 
 @dataclass
 class RunData:
-    """The arrays of one bag. ``series``: role -> Series (roles of :data:`heli_score.bagio.TOPICS`)."""
+    """The arrays of one bag.
+
+    ``series``: role -> Series (the roles of :data:`heli_score.bagio.TOPICS`).
+    """
 
     path: Path
     series: dict[str, Series] = field(default_factory=dict)

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_common import graph
 from heli_common.params import load_params_file, package_config_path
 from heli_common.jsonsafe import json_safe
 from heli_fdi import metrics as fm
@@ -139,7 +140,8 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     cfg = load_config() if config is None else config
     truth = run.series.get('truth')
     ctrl = run.series.get('controller')
-    missing = [t for t, s in (('/heli/ground_truth', truth), ('/heli/controller_state', ctrl))
+    missing = [t.name for t, s in ((graph.GROUND_TRUTH, truth),
+                                   (graph.CONTROLLER_STATE_TOPIC, ctrl))
                if s is None or not len(s)]
     if missing:
         msg = f'bag has no messages on {" and ".join(missing)}'
