@@ -1,12 +1,15 @@
 """Serialized (CDR) form of the loop's messages, for raw publishers and subscriptions.
 
-Building a rosidl Python message and converting it to C costs tens of microseconds per hop
-(``benchmarks/results.md``); the lockstep loop moves seven messages per control step. The nodes
+Building a rosidl Python message and converting it to C costs more per hop than the rest of a
+node's work (``benchmarks/results.md``); the lockstep loop moves seven messages per control step. The nodes
 publish and take the loop topics as bytes instead, encoded and decoded here with ``struct``:
 JointState, MotorVoltages, ControllerState, sensor_msgs/Imu and rosgraph_msgs/Clock, in the little-endian
 XCDR1 layout rmw_fastrtps uses (4-byte encapsulation header, then primitives aligned to their
 size from the start of the body). ``test/workspace/test_cdr.py`` checks every codec against
 ``rclpy.serialization`` both ways. No rclpy import here.
+
+The ``*_layout`` functions give the byte offsets of one message's fields, for readers that
+decode many messages of one layout at once as NumPy columns (the bag reader, heli_score).
 """
 from __future__ import annotations
 
@@ -14,20 +17,18 @@ import math
 import struct
 from typing import NamedTuple, Sequence
 
-from heli_common.conversions import MalformedMessage
+from heli_common.errors import MalformedMessage
+from heli_common.graph import CONTROLLER_STATE_PAIRS
 
 __all__ = ['JointStateData', 'MotorVoltagesData', 'decode_joint_state', 'encode_joint_state',
            'decode_motor_voltages', 'encode_motor_voltages', 'encode_controller_state',
-           'encode_clock', 'CONTROLLER_STATE_PAIRS', 'ImuData', 'decode_imu', 'encode_imu']
+           'encode_clock', 'Layout', 'joint_state_layout', 'motor_voltages_layout',
+           'controller_state_layout', 'ImuData', 'decode_imu', 'encode_imu']
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
-_F2 = struct.Struct('<2d')
-#: ControllerState's float64[2] fields, in message order (heli_interfaces/msg/ControllerState.msg)
-CONTROLLER_STATE_PAIRS = ('reference', 'reference_rate', 'reference_accel', 'measured',
-                          'rate_estimate', 'error', 'error_rate', 'sliding', 'command_raw',
-                          'command', 'setpoint')
+_F64_PAIR = struct.Struct('<2d')
 _PAIRS = struct.Struct('<22d?7xd')   # the pairs, saturated, padding, measurement_age
 
 
@@ -104,6 +105,16 @@ class _Reader:
     def u32(self) -> int:
         return self._take(_U32, 4)[0]
 
+    def align(self, align: int) -> int:
+        """Skip the padding before a primitive of size ``align``; the body offset after it."""
+        self.o += _pad(self.o, align)
+        return self.o
+
+    def skip(self, nbytes: int) -> None:
+        if self.o + nbytes > len(self.b):
+            raise MalformedMessage('truncated message')
+        self.o += nbytes
+
     def string(self) -> str:
         n = self.u32()
         end = self.o + n
@@ -168,20 +179,23 @@ def decode_motor_voltages(data: bytes) -> MotorVoltagesData:
     """
     r = _Reader(data)
     stamp_ns, frame_id = r.header()
-    pitch, yaw = r._take(_F2, 8)
+    pitch, yaw = r._take(_F64_PAIR, 8)
     return MotorVoltagesData(stamp_ns, frame_id, pitch, yaw)
 
 
 def encode_motor_voltages(stamp_ns: int, pitch: float, yaw: float, frame_id: str = '') -> bytes:
     """Serialized heli_interfaces/MotorVoltages."""
     head = _header(stamp_ns, frame_id)
-    return _ENCAPSULATION + head + b'\x00' * _pad(len(head), 8) + _F2.pack(pitch, yaw)
+    return _ENCAPSULATION + head + b'\x00' * _pad(len(head), 8) + _F64_PAIR.pack(pitch, yaw)
 
 
 def encode_controller_state(stamp_ns: int, frame_id: str, law: str,
                             pairs: Sequence[Sequence[float]], saturated: bool,
                             measurement_age: float = math.nan) -> bytes:
-    """Serialized heli_interfaces/ControllerState; ``pairs`` in :data:`CONTROLLER_STATE_PAIRS` order."""
+    """Serialized heli_interfaces/ControllerState.
+
+    ``pairs`` in :data:`heli_common.graph.CONTROLLER_STATE_PAIRS` order.
+    """
     body = _header(stamp_ns, frame_id)
     body += _string(law, len(body))
     flat = [float(v) for p in pairs for v in (p[0], p[1])]
@@ -222,3 +236,85 @@ def encode_clock(stamp_ns: int) -> bytes:
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     return _ENCAPSULATION + _STAMP.pack(sec, nsec)
 
+
+
+class Layout(NamedTuple):
+    """Where one serialized message keeps its fields (offsets into the body, after the
+    4-byte encapsulation header).
+
+    ``fields``: name -> (offset, count) of float64 values; ``keys``: (offset, nbytes) ranges
+    that another message must share byte for byte to have the same layout (string and
+    sequence lengths, joint names); ``names``: JointState joint names; ``law``:
+    ControllerState law.
+    """
+
+    fields: dict[str, tuple[int, int]]
+    keys: tuple[tuple[int, int], ...]
+    names: tuple[str, ...] = ()
+    law: str = ''
+
+
+def _layout_header(r: _Reader, keys: list) -> None:
+    r._take(_STAMP, 4)
+    keys.append((r.align(4), 4))   # frame_id length (its text may differ)
+    r.string()
+
+
+def joint_state_layout(data: bytes) -> Layout:
+    """:class:`Layout` of a serialized sensor_msgs/JointState.
+
+    Raises:
+        MalformedMessage: not CDR little-endian or truncated.
+    """
+    r, keys = _Reader(data), []
+    _layout_header(r, keys)
+    keys.append((r.align(4), 4))
+    count = r.u32()
+    names = []
+    for _ in range(count):
+        at = r.align(4)
+        n = _U32.unpack_from(r.b, at)[0] if at + 4 <= len(r.b) else 0
+        keys.append((at, 4 + n))
+        names.append(r.string())
+    fields = {}
+    for name in ('position', 'velocity', 'effort'):
+        keys.append((r.align(4), 4))
+        c = r.u32()
+        if c:
+            r.align(8)
+        fields[name] = (r.o, c)
+        r.skip(8 * c)
+    return Layout(fields, tuple(keys), tuple(names))
+
+
+def motor_voltages_layout(data: bytes) -> Layout:
+    """:class:`Layout` of a serialized heli_interfaces/MotorVoltages.
+
+    Raises:
+        MalformedMessage: not CDR little-endian or truncated.
+    """
+    r, keys = _Reader(data), []
+    _layout_header(r, keys)
+    o = r.align(8)
+    return Layout({'pitch': (o, 1), 'yaw': (o + 8, 1)}, tuple(keys))
+
+
+def controller_state_layout(data: bytes) -> Layout:
+    """:class:`Layout` of a serialized heli_interfaces/ControllerState.
+
+    Raises:
+        MalformedMessage: not CDR little-endian, truncated, or shorter than this definition
+            (e.g. a bag written with an older ControllerState without ``setpoint``).
+    """
+    r, keys = _Reader(data), []
+    _layout_header(r, keys)
+    keys.append((r.align(4), 4))   # law length
+    law = r.string()
+    o = r.align(8)
+    fields = {}
+    for name in CONTROLLER_STATE_PAIRS:
+        fields[name] = (o, 2)
+        o += 16
+    if len(r.b) < o + 1:   # not even the ``saturated`` byte after the pairs
+        raise MalformedMessage('controller_state layout differs from heli_interfaces')
+    return Layout(fields, tuple(keys), law=law)

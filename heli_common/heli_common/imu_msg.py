@@ -11,7 +11,8 @@ import numpy as np
 from sensor_msgs.msg import Imu
 
 from heli_common.cdr import encode_imu
-from heli_common.conversions import MalformedMessage, ns_to_stamp
+from heli_common.conversions import ns_to_stamp
+from heli_common.errors import MalformedMessage
 from heli_model.imu import ImuModel, ImuSample
 
 __all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message', 'sample_to_cdr']
