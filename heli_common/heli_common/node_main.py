@@ -237,6 +237,10 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None, descriptio
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
+        # the executor first: a node destroyed while the executor still holds its entities can
+        # wait on a DDS listener that waits for the GIL (a hang at exit, seen once in 256 runs)
+        executor.shutdown()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -116,6 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     nodes: dict[str, object] = {}
     finished: list[float] = []
     code = 0
+    executor = None
     try:
         executor = _executor(args.executor)
         # the recorder first: it is subscribed before the others publish anything
@@ -146,6 +147,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     stop()
                 except Exception as err:  # noqa: BLE001 - keep closing the others
                     print(f'{parser.prog}: closing {role}: {err}', file=sys.stderr)
+        if executor is not None:
+            executor.shutdown()   # before the nodes are destroyed (node_main.run_node says why)
+        for node in nodes.values():
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -261,8 +261,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     init(argv)
     node = None
     code = 0
+    executor = make_executor()
     try:
-        executor = make_executor()
         node = Recorder(output, args.storage, duration=args.duration)
         executor.add_node(node)
         spin(executor, until=lambda: node.done)
@@ -274,6 +274,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if node is not None:
             node.stop()
+        executor.shutdown()   # before the node is destroyed (node_main.run_node says why)
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import random
 import signal
+import subprocess
 import time
 import zlib
 from pathlib import Path
@@ -88,8 +89,12 @@ def _trials(name: str, argv, env, tmp: Path, expected: set[int], bag=None) -> No
         for i, sig, delay, proc, at in wave:
             try:
                 rc = proc.proc.wait(max(1.0, at + EXIT_WITHIN - time.monotonic()))
-            except Exception:  # noqa: BLE001 - did not exit: a failure, then clean up
-                proc.kill()
+            except subprocess.TimeoutExpired:  # did not exit: a failure; keep its thread stacks
+                proc.send_signal(signal.SIGABRT)   # faulthandler (the EventsExecutor enables it)
+                try:
+                    proc.proc.wait(5.0)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
                 rc = None
             proc.close_log()
             out = proc.output()
