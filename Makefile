@@ -3,10 +3,11 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 RUN := source ./env.sh &&
 
-.PHONY: help setup test test-fast paper robustness tune bench clean
+.PHONY: help setup test lint test-fast paper robustness tune bench clean
 help:
 	@echo "make setup       venv with ROS 2 Jazzy wheels + colcon build (idempotent)"
 	@echo "make test        setup, then every test (unit, integration, reliability)"
+	@echo "make lint        setup, then ruff check and ruff format --check (ruff.toml)"
 	@echo "make paper       setup, then the paper's scenarios -> runs/paper/ (bags, metrics, report, plots),"
 	@echo "                 and at the tuned gains (config/scenarios/paper_tuned.yaml) -> runs/paper_tuned/"
 	@echo "make robustness  setup, then the Monte-Carlo study -> runs/robustness/"
@@ -18,6 +19,9 @@ setup:
 
 test: setup
 	@$(RUN) python -m pytest test $(PYTEST_ARGS)
+
+lint: setup
+	@$(RUN) ruff check . && ruff format --check .
 
 paper: setup
 	@$(RUN) heli_experiment config/scenarios/paper.yaml --out runs/paper --jobs 2 $(EXPERIMENT_ARGS)

@@ -17,11 +17,10 @@ setup(
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
-    description='Sliding-mode control laws (reaching law, super-twisting), baselines, reference profiles, rate estimation.',
+    description='Sliding-mode control laws (reaching law, super-twisting), baselines, '
+    'reference profiles, rate estimation.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'heli_smc_controller = heli_smc_controller.entry:controller_node'
-        ],
+        'console_scripts': ['heli_smc_controller = heli_smc_controller.entry:controller_node'],
     },
 )

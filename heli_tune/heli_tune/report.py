@@ -9,6 +9,7 @@ References
 The paper (``shared/paper``): Remarks 1–3 (section 4.4, eqs 43–52); docs/gains.md for the
 corrected actuator bound ``ξ > l/(1 − l)·|q/J|``.
 """
+
 from __future__ import annotations
 
 import json
@@ -21,8 +22,16 @@ import yaml
 from heli_experiment.equal_effort import pair_verdict
 from heli_robustness.study import Setup, fault_coefficients, xi_equivalent
 
-__all__ = ['write_overlay', 'overlay_values', 'remark_rows', 'pareto_front', 'write_report', 'mc_shares',
-           'mc_medians', 'verdicts']
+__all__ = [
+    'write_overlay',
+    'overlay_values',
+    'remark_rows',
+    'pareto_front',
+    'write_report',
+    'mc_shares',
+    'mc_medians',
+    'verdicts',
+]
 
 #: The paper's two sliding-mode laws (section 3) and the law its name promises (SPEC 5, 7.2).
 PAPER_SMC = ('reaching_law', 'paper_super_twisting')
@@ -41,18 +50,29 @@ def overlay_values(law: str, gains: Mapping[str, Sequence[float]]) -> dict[str, 
     return tree
 
 
-def write_overlay(path: Path, law: str, gains: Mapping[str, Sequence[float]], comment: str) -> Path:
+def write_overlay(
+    path: Path, law: str, gains: Mapping[str, Sequence[float]], comment: str
+) -> Path:
     """Write the overlay of ``law`` to ``path`` (a ROS 2 params file for heli_smc_controller)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    body = yaml.safe_dump({'heli_smc_controller': {'ros__parameters': overlay_values(law, gains)}},
-                          default_flow_style=None, sort_keys=False)
+    body = yaml.safe_dump(
+        {'heli_smc_controller': {'ros__parameters': overlay_values(law, gains)}},
+        default_flow_style=None,
+        sort_keys=False,
+    )
     head = ''.join(f'# {line}\n' for line in comment.splitlines())
     path.write_text(head + body)
     return path
 
 
-def remark_rows(law: str, setup: Setup, default: Mapping[str, Any], tuned: Mapping[str, Any],
-                faults: Sequence[str], plants=None) -> list[dict[str, Any]]:
+def remark_rows(
+    law: str,
+    setup: Setup,
+    default: Mapping[str, Any],
+    tuned: Mapping[str, Any],
+    faults: Sequence[str],
+    plants=None,
+) -> list[dict[str, Any]]:
     """The Remarks 1–3 bounds at the paper's fault magnitudes beside the law's ξ (default, tuned).
 
     Required ``ξ_i = m_i · a_i`` (:func:`heli_robustness.study.fault_coefficients`, at rest on
@@ -63,8 +83,9 @@ def remark_rows(law: str, setup: Setup, default: Mapping[str, Any], tuned: Mappi
     ``m · a_i`` over those plants (each plant's own K, J, q in place of the nominal model's): a law
     must dominate the term of the plant it actually drives.
     """
-    ref = np.asarray(setup.controller['reference.offset'], dtype=float) + \
-        np.asarray(setup.controller['reference.amplitude'], dtype=float)
+    ref = np.asarray(setup.controller['reference.offset'], dtype=float) + np.asarray(
+        setup.controller['reference.amplitude'], dtype=float
+    )
     xi_d = xi_equivalent(law, default)
     xi_t = xi_equivalent(law, tuned)
     rows = []
@@ -81,12 +102,21 @@ def remark_rows(law: str, setup: Setup, default: Mapping[str, Any], tuned: Mappi
             for j, (text, req) in enumerate(needs):
                 w = None
                 if worst is not None:
-                    w = (worst if j == 0 else m / (1.0 - m) * worst / np.where(m > 0, m, 1.0)).tolist()
-                rows.append({'fault': f, 'remark': text, 'required': req.tolist(), 'required_worst': w,
-                             'default': None if xi_d is None else xi_d.tolist(),
-                             'tuned': None if xi_t is None else xi_t.tolist(),
-                             'default_met': None if xi_d is None else bool(np.all(xi_d > req)),
-                             'tuned_met': None if xi_t is None else bool(np.all(xi_t > req))})
+                    w = (
+                        worst if j == 0 else m / (1.0 - m) * worst / np.where(m > 0, m, 1.0)
+                    ).tolist()
+                rows.append(
+                    {
+                        'fault': f,
+                        'remark': text,
+                        'required': req.tolist(),
+                        'required_worst': w,
+                        'default': None if xi_d is None else xi_d.tolist(),
+                        'tuned': None if xi_t is None else xi_t.tolist(),
+                        'default_met': None if xi_d is None else bool(np.all(xi_d > req)),
+                        'tuned_met': None if xi_t is None else bool(np.all(xi_t > req)),
+                    }
+                )
     return rows
 
 
@@ -94,12 +124,19 @@ def _worst(spec, setup: Setup, ref: np.ndarray, plants, m: np.ndarray) -> np.nda
     """max over ``plants`` of ``m · a_i`` (:func:`heli_robustness.study.fault_coefficients` with
     each plant as the model), shape (2,)."""
     from dataclasses import replace
-    fields = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in plants.as_dict().items()
-              if f'model.{k}' in setup.controller}
+
+    fields = {
+        k: np.atleast_1d(np.asarray(v, dtype=float))
+        for k, v in plants.as_dict().items()
+        if f'model.{k}' in setup.controller
+    }
     n = max(v.size for v in fields.values())
     worst = np.zeros(2)
     for i in range(n):
-        values = {**setup.controller, **{f'model.{k}': float(v[i if v.size > 1 else 0]) for k, v in fields.items()}}
+        values = {
+            **setup.controller,
+            **{f'model.{k}': float(v[i if v.size > 1 else 0]) for k, v in fields.items()},
+        }
         a, _ = fault_coefficients(spec, replace(setup, controller=values), ref)
         worst = np.maximum(worst, m * a)
     return worst
@@ -129,7 +166,9 @@ def mc_medians(result: Mapping[str, Any], law: str) -> dict[str, dict[str, float
     out = {}
     for f, cell in result['cells'][law].items():
         ax = cell['axes']
-        med = {k: [ax[a][k]['median'] for a in ('pitch', 'yaw')] for k in ('ITAE', 'total_variation')}
+        med = {
+            k: [ax[a][k]['median'] for a in ('pitch', 'yaw')] for k in ('ITAE', 'total_variation')
+        }
         out[f] = {k: (None if None in v else float(sum(v))) for k, v in med.items()}
     return out
 
@@ -150,27 +189,51 @@ def verdicts(mc: Mapping[str, Any], min_within: float) -> list[dict[str, Any]]:
     laws = [l for l in PAPER_SMC if l in shares]
     out = []
     if laws:
-        judged = [l for l in ('reaching_law', 'paper_super_twisting', 'super_twisting') if l in shares]
+        judged = [
+            l for l in ('reaching_law', 'paper_super_twisting', 'super_twisting') if l in shares
+        ]
         bad = {l: {f: shares[l][f] for f in faults if shares[l][f] < min_within} for l in judged}
-        numbers = '; '.join(f'{l}: min {100 * min(shares[l][f] for f in faults):.1f} %'
-                            + (f' (below: {", ".join(f"{f} {100 * v:.1f} %" for f, v in bad[l].items())})'
-                               if bad[l] else '') for l in judged)
+        numbers = '; '.join(
+            f'{l}: min {100 * min(shares[l][f] for f in faults):.1f} %'
+            + (
+                f' (below: {", ".join(f"{f} {100 * v:.1f} %" for f, v in bad[l].items())})'
+                if bad[l]
+                else ''
+            )
+            for l in judged
+        )
         verdict = pair_verdict({l: not bad[l] for l in judged})
-        out.append({'claim': '(a) both SMC laws tolerate all six faults '
-                    f'(≥ {100 * min_within:g} % of the plants within the bound)', 'verdict': verdict,
-                    'numbers': numbers})
+        out.append(
+            {
+                'claim': '(a) both SMC laws tolerate all six faults '
+                f'(≥ {100 * min_within:g} % of the plants within the bound)',
+                'verdict': verdict,
+                'numbers': numbers,
+            }
+        )
     if 'reaching_law' in med:
-        for key, claim in (('total_variation', '(b) super-twisting chatters less than the reaching law'),
-                           ('ITAE', '(c) super-twisting tracks better than the reaching law')):
+        for key, claim in (
+            ('total_variation', '(b) super-twisting chatters less than the reaching law'),
+            ('ITAE', '(c) super-twisting tracks better than the reaching law'),
+        ):
             holds, parts = [], []
             for law in SUPER_TWISTING:
                 if law not in med:
                     continue
-                lower = [f for f in mc['faults'] if None not in (med[law][f][key], med['reaching_law'][f][key])
-                         and med[law][f][key] < med['reaching_law'][f][key]]
-                parts.append(f'{law} lower under {len(lower)}/{len(mc["faults"])} faults (' + ', '.join(
-                    f'{f} {_fmt(med[law][f][key], 3)} vs {_fmt(med["reaching_law"][f][key], 3)}'
-                    for f in mc['faults']) + ')')
+                lower = [
+                    f
+                    for f in mc['faults']
+                    if None not in (med[law][f][key], med['reaching_law'][f][key])
+                    and med[law][f][key] < med['reaching_law'][f][key]
+                ]
+                parts.append(
+                    f'{law} lower under {len(lower)}/{len(mc["faults"])} faults ('
+                    + ', '.join(
+                        f'{f} {_fmt(med[law][f][key], 3)} vs {_fmt(med["reaching_law"][f][key], 3)}'
+                        for f in mc['faults']
+                    )
+                    + ')'
+                )
                 if len(lower) == len(mc['faults']):
                     holds.append(law)
             if len(holds) == 2:
@@ -179,8 +242,14 @@ def verdicts(mc: Mapping[str, Any], min_within: float) -> list[dict[str, Any]]:
                 verdict = f'holds only if "super-twisting" is {holds[0]}'
             else:
                 verdict = 'does not hold'
-            out.append({'claim': claim + f' (median {"TV p+y, V" if key != "ITAE" else "ITAE θ+ψ, rad·s²"})',
-                        'verdict': verdict, 'numbers': '; '.join(parts)})
+            out.append(
+                {
+                    'claim': claim
+                    + f' (median {"TV p+y, V" if key != "ITAE" else "ITAE θ+ψ, rad·s²"})',
+                    'verdict': verdict,
+                    'numbers': '; '.join(parts),
+                }
+            )
     return out
 
 
@@ -194,8 +263,10 @@ def _fmt(v, digits=4) -> str:
 
 def _plots(out: Path, laws_doc: Mapping[str, Any], dpi: int) -> dict[str, Path]:
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     paths = {}
     fig, ax = plt.subplots(figsize=(7, 4))
     for law, d in laws_doc.items():
@@ -224,10 +295,16 @@ def _plots(out: Path, laws_doc: Mapping[str, Any], dpi: int) -> dict[str, Path]:
             idx = np.flatnonzero(good)
             ax.scatter(pts[idx, 0], pts[idx, 1], s=12, color='tab:blue', label='feasible')
             front = idx[pareto_front(pts[idx])]
-            ax.plot(pts[front, 0], pts[front, 1], '-o', color='tab:red', ms=4, label='Pareto front')
+            ax.plot(
+                pts[front, 0], pts[front, 1], '-o', color='tab:red', ms=4, label='Pareto front'
+            )
         s, b = d['start'], d['best']
-        ax.scatter([s['itae']], [s['tv']], marker='*', s=160, color='k', label='default (start)', zorder=5)
-        ax.scatter([b['itae']], [b['tv']], marker='D', s=60, color='tab:green', label='tuned', zorder=5)
+        ax.scatter(
+            [s['itae']], [s['tv']], marker='*', s=160, color='k', label='default (start)', zorder=5
+        )
+        ax.scatter(
+            [b['itae']], [b['tv']], marker='D', s=60, color='tab:green', label='tuned', zorder=5
+        )
         ax.set_xscale('log')
         ax.set_yscale('log')
         ax.set_xlabel('mean over faults of median ITAE θ+ψ (rad·s²)')
@@ -241,7 +318,9 @@ def _plots(out: Path, laws_doc: Mapping[str, Any], dpi: int) -> dict[str, Path]:
     return paths
 
 
-def write_report(out: Path, doc: Mapping[str, Any], *, plots: bool = True, dpi: int = 110) -> dict[str, Path]:
+def write_report(
+    out: Path, doc: Mapping[str, Any], *, plots: bool = True, dpi: int = 110
+) -> dict[str, Path]:
     """Write ``out/report.md``, ``out/tune.json`` and (``plots``) ``out/plots/*.png``.
 
     Args:
@@ -257,67 +336,110 @@ def write_report(out: Path, doc: Mapping[str, Any], *, plots: bool = True, dpi: 
         figs = _plots(out / 'plots', doc['laws'], dpi)
     paths.update(figs)
     s = doc['settings']
-    lines = ['# Equal tuning effort: tuned gains (heli_tune)', '',
-             f'Each law searched with a seeded TPE sampler (Optuna, seed {s["search.seed"]}, '
-             f'{s["budget"]} candidates, {s["search.parallel"]} per round, the default gains first) on an '
-             f'envelope of {s["envelope.runs"]} plants drawn within ±{100 * s["study.spread"]:g} % '
-             f'(seed {s["envelope.seed"]}) × {len(s["envelope.faults"])} faults '
-             f'({", ".join(s["envelope.faults"])}), {s["envelope.duration"]:g} s step runs, each also with '
-             f'the command {s["constraints.delay"]} samples late.', '',
-             f'Objective J = mean over faults of the median ITAE (θ + ψ, true angles, rad·s²) + '
-             f'{s["objective.lambda_tv"]:g} × the same of the command\'s total variation (V). Constraints: '
-             f'≥ {100 * s["constraints.min_within"]:g} % of the runs of every fault within '
-             f'{s["criterion.bound"]:g} rad from {s["criterion.window_start"]:g} s on (measured error for sensor '
-             f'faults, SPEC 7.4), undelayed and delayed; mean saturated share ≤ '
-             f'{100 * s["constraints.max_saturation"]:g} %.', '']
-    lines += ['## Envelope figures, default against tuned', '',
-              '| law | J default → tuned | ITAE | TV (V) | min within % | delayed % | saturated % | feasible |',
-              '|---|---|---|---|---|---|---|---|']
+    lines = [
+        '# Equal tuning effort: tuned gains (heli_tune)',
+        '',
+        f'Each law searched with a seeded TPE sampler (Optuna, seed {s["search.seed"]}, '
+        f'{s["budget"]} candidates, {s["search.parallel"]} per round, the default gains first) on an '
+        f'envelope of {s["envelope.runs"]} plants drawn within ±{100 * s["study.spread"]:g} % '
+        f'(seed {s["envelope.seed"]}) × {len(s["envelope.faults"])} faults '
+        f'({", ".join(s["envelope.faults"])}), {s["envelope.duration"]:g} s step runs, each also with '
+        f'the command {s["constraints.delay"]} samples late.',
+        '',
+        f'Objective J = mean over faults of the median ITAE (θ + ψ, true angles, rad·s²) + '
+        f"{s['objective.lambda_tv']:g} × the same of the command's total variation (V). Constraints: "
+        f'≥ {100 * s["constraints.min_within"]:g} % of the runs of every fault within '
+        f'{s["criterion.bound"]:g} rad from {s["criterion.window_start"]:g} s on (measured error for sensor '
+        f'faults, SPEC 7.4), undelayed and delayed; mean saturated share ≤ '
+        f'{100 * s["constraints.max_saturation"]:g} %.',
+        '',
+    ]
+    lines += [
+        '## Envelope figures, default against tuned',
+        '',
+        '| law | J default → tuned | ITAE | TV (V) | min within % | delayed % | saturated % | feasible |',
+        '|---|---|---|---|---|---|---|---|',
+    ]
     for law, d in doc['laws'].items():
         a, b = d['start'], d['best']
-        lines.append(f'| {law} | {_fmt(a["objective"])} → **{_fmt(b["objective"])}** | '
-                     f'{_fmt(a["itae"])} → {_fmt(b["itae"])} | {_fmt(a["tv"])} → {_fmt(b["tv"])} | '
-                     f'{100 * min(a["within"].values()):.0f} → {100 * min(b["within"].values()):.0f} | '
-                     f'{100 * min(a["within_delayed"].values()):.0f} → {100 * min(b["within_delayed"].values()):.0f} | '
-                     f'{100 * a["saturation"]:.2f} → {100 * b["saturation"]:.2f} | '
-                     f'{"yes" if a["feasible"] else "no"} → {"**yes**" if b["feasible"] else "**no**"} |')
+        lines.append(
+            f'| {law} | {_fmt(a["objective"])} → **{_fmt(b["objective"])}** | '
+            f'{_fmt(a["itae"])} → {_fmt(b["itae"])} | {_fmt(a["tv"])} → {_fmt(b["tv"])} | '
+            f'{100 * min(a["within"].values()):.0f} → {100 * min(b["within"].values()):.0f} | '
+            f'{100 * min(a["within_delayed"].values()):.0f} → {100 * min(b["within_delayed"].values()):.0f} | '
+            f'{100 * a["saturation"]:.2f} → {100 * b["saturation"]:.2f} | '
+            f'{"yes" if a["feasible"] else "no"} → {"**yes**" if b["feasible"] else "**no**"} |'
+        )
     lines.append('')
     for law, d in doc['laws'].items():
-        lines += [f'## {law}', '', f'Overlay: `{d["overlay"]}` (trial {d["best"]["number"]}; study in '
-                  f'`{d["storage"]}`, {d["wall_s"]:.0f} s).', '',
-                  '| parameter | default | tuned | range | scale |', '|---|---|---|---|---|']
+        lines += [
+            f'## {law}',
+            '',
+            f'Overlay: `{d["overlay"]}` (trial {d["best"]["number"]}; study in '
+            f'`{d["storage"]}`, {d["wall_s"]:.0f} s).',
+            '',
+            '| parameter | default | tuned | range | scale |',
+            '|---|---|---|---|---|',
+        ]
         for r in d['ranges']:
-            lines.append(f'| `{r["name"]}` | {_fmt(d["gains_default"][r["name"]])} | '
-                         f'**{_fmt(d["gains"][r["name"]])}** | {_fmt(list(r["low"]))} – {_fmt(list(r["high"]))} | '
-                         f'{"log" if r["log"] else "linear"} |')
-        lines += ['', 'Within the bound per fault (envelope, undelayed / delayed), tuned: ' +
-                  ', '.join(f'{f} {100 * d["best"]["within"][f]:.0f}/{100 * d["best"]["within_delayed"][f]:.0f} %'
-                            for f in d['best']['within']), '']
+            lines.append(
+                f'| `{r["name"]}` | {_fmt(d["gains_default"][r["name"]])} | '
+                f'**{_fmt(d["gains"][r["name"]])}** | {_fmt(list(r["low"]))} – {_fmt(list(r["high"]))} | '
+                f'{"log" if r["log"] else "linear"} |'
+            )
+        lines += [
+            '',
+            'Within the bound per fault (envelope, undelayed / delayed), tuned: '
+            + ', '.join(
+                f'{f} {100 * d["best"]["within"][f]:.0f}/{100 * d["best"]["within_delayed"][f]:.0f} %'
+                for f in d['best']['within']
+            ),
+            '',
+        ]
         if d['remarks']:
-            lines += ['Remarks 1–3 at the paper\'s magnitudes (ξ of the law: ξ; 1.1 ξ for '
-                      'paper_super_twisting; z_max for super_twisting; rad/s², [pitch, yaw]):', '',
-                      '| fault | condition | required ξ (nominal) | worst over the Monte-Carlo plants | default ξ | met '
-                      '| tuned ξ | met (nominal) |', '|---|---|---|---|---|---|---|---|']
+            lines += [
+                "Remarks 1–3 at the paper's magnitudes (ξ of the law: ξ; 1.1 ξ for "
+                'paper_super_twisting; z_max for super_twisting; rad/s², [pitch, yaw]):',
+                '',
+                '| fault | condition | required ξ (nominal) | worst over the Monte-Carlo plants | default ξ | met '
+                '| tuned ξ | met (nominal) |',
+                '|---|---|---|---|---|---|---|---|',
+            ]
             for row in d['remarks']:
                 remark = row['remark'].replace('|', '\\|')  # a Markdown cell: escape the pipes
-                lines.append(f'| {row["fault"]} | {remark} | {_fmt(row["required"], 3)} | '
-                             f'{_fmt(row.get("required_worst"), 3)} | {_fmt(row["default"], 3)} | {_yn(row["default_met"])} | {_fmt(row["tuned"], 3)} | '
-                             f'{_yn(row["tuned_met"])} |')
+                lines.append(
+                    f'| {row["fault"]} | {remark} | {_fmt(row["required"], 3)} | '
+                    f'{_fmt(row.get("required_worst"), 3)} | {_fmt(row["default"], 3)} | '
+                    f'{_yn(row["default_met"])} | {_fmt(row["tuned"], 3)} | '
+                    f'{_yn(row["tuned_met"])} |'
+                )
             lines.append('')
     mc = doc.get('montecarlo')
     if mc:
         faults = mc['faults']
-        lines += [f'## Monte-Carlo: share of {mc["runs"]} plants within the bound, default → tuned', '',
-                  f'Plants drawn with the Monte-Carlo study\'s seed {mc["seed"]} (not the envelope\'s), '
-                  f'±{100 * s["study.spread"]:g} %; measured error for sensor faults.', '',
-                  '| law | ' + ' | '.join(faults) + ' |', '|---' * (len(faults) + 1) + '|']
+        lines += [
+            f'## Monte-Carlo: share of {mc["runs"]} plants within the bound, default → tuned',
+            '',
+            f"Plants drawn with the Monte-Carlo study's seed {mc['seed']} (not the envelope's), "
+            f'±{100 * s["study.spread"]:g} %; measured error for sensor faults.',
+            '',
+            '| law | ' + ' | '.join(faults) + ' |',
+            '|---' * (len(faults) + 1) + '|',
+        ]
         for law in mc['default']:
-            cells = [f'{100 * mc["default"][law][f]:.1f} → **{100 * mc["tuned"][law][f]:.1f}**' for f in faults]
+            cells = [
+                f'{100 * mc["default"][law][f]:.1f} → **{100 * mc["tuned"][law][f]:.1f}**'
+                for f in faults
+            ]
             lines.append(f'| {law} | ' + ' | '.join(cells) + ' |')
         lines.append('')
         if 'medians' in mc:
-            lines += ['## The paper\'s claims at equal tuning effort (Monte-Carlo, tuned gains)', '',
-                      '| claim | verdict | numbers |', '|---|---|---|']
+            lines += [
+                "## The paper's claims at equal tuning effort (Monte-Carlo, tuned gains)",
+                '',
+                '| claim | verdict | numbers |',
+                '|---|---|---|',
+            ]
             for v in verdicts(mc, float(s['constraints.min_within'])):
                 lines.append(f'| {v["claim"]} | **{v["verdict"]}** | {v["numbers"]} |')
             lines.append('')
