@@ -17,6 +17,7 @@ or all three nodes in one process and one executor (what heli_stack does):
     python benchmarks/bare_chain.py all --steps 3000 --executor events
 ``bench_lockstep.py`` starts all three on a leased domain.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,6 +36,7 @@ from heli_common.node_main import spin
 def _executor(kind: str):
     if kind == 'events':
         from rclpy.experimental.events_executor import EventsExecutor
+
         return EventsExecutor()
     return SingleThreadedExecutor()
 
@@ -67,9 +69,17 @@ def _build(role: str, node, qos, state: dict, steps: int) -> None:
             state['last'] = time.monotonic()
             if state['k'] > steps:
                 dt = time.perf_counter() - state['t0']
-                print(json.dumps({'steps': steps, 'seconds': dt,
-                                  'steps_per_s': steps / dt,
-                                  'resends': state['resends']}), flush=True)
+                print(
+                    json.dumps(
+                        {
+                            'steps': steps,
+                            'seconds': dt,
+                            'steps_per_s': steps / dt,
+                            'resends': state['resends'],
+                        }
+                    ),
+                    flush=True,
+                )
                 state['done'] = True
                 rclpy.try_shutdown()
                 return

@@ -17,6 +17,7 @@ heli graph's shape. ``bench_realtime.py`` starts them and measures from outside 
 Usage:  python benchmarks/bare_realtime.py timer|echo|relay|ctrl [--executor single|events]
         [--period 0.005] [--depth 10] [--anchor first|half]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,6 +36,7 @@ _MAX_CATCH_UP = 50  # as heli_sim_node
 def _executor(kind: str):
     if kind == 'events':
         from rclpy.experimental.events_executor import EventsExecutor
+
         return EventsExecutor()
     return SingleThreadedExecutor()
 
@@ -45,10 +47,14 @@ def main(argv=None) -> int:
     ap.add_argument('--executor', choices=('single', 'events'), default='single')
     ap.add_argument('--period', type=float, default=0.005)
     ap.add_argument('--depth', type=int, default=10)
-    ap.add_argument('--anchor', choices=('first', 'half'), default='first',
-                    help='timer: first = t0 from the first tick, as heli_sim_node (a tick a little '
-                         'later than the first counts two samples due, the next none); half = '
-                         'half a period of tolerance (the fix proposed in benchmarks/results.md)')
+    ap.add_argument(
+        '--anchor',
+        choices=('first', 'half'),
+        default='first',
+        help='timer: first = t0 from the first tick, as heli_sim_node (a tick a little '
+        'later than the first counts two samples due, the next none); half = '
+        'half a period of tolerance (the fix proposed in benchmarks/results.md)',
+    )
     args = ap.parse_args(argv)
     rclpy.init()
     node = rclpy.create_node(f'bare_rt_{args.role}')

@@ -7,6 +7,7 @@ went in the composed run (start-up, loop, close, score + plots) from its stack l
 
 Usage: source ./env.sh && python benchmarks/bench_case.py [--repeats 3] [--case NAME]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,14 +37,24 @@ def _phases(case_dir: Path, t_start: float, t_end: float) -> dict[str, float]:
             marks['stopped'] = t
     if len(marks) < 2:
         return {}
-    return {'start-up': marks['unpaused'] - t_start, 'loop': marks['stopped'] - marks['unpaused'],
-            'close, score, report, plots': t_end - marks['stopped']}
+    return {
+        'start-up': marks['unpaused'] - t_start,
+        'loop': marks['stopped'] - marks['unpaused'],
+        'close, score, report, plots': t_end - marks['stopped'],
+    }
 
 
 def run(case: str, isolated: bool, tmp: Path) -> tuple[float, dict]:
     out = tmp / f'{"iso" if isolated else "comp"}_{time.time_ns()}'
-    cmd = ['heli_experiment', str(ROOT / 'config/scenarios/paper.yaml'), '--out', str(out),
-           '--case', case, *(['--isolated'] if isolated else [])]
+    cmd = [
+        'heli_experiment',
+        str(ROOT / 'config/scenarios/paper.yaml'),
+        '--out',
+        str(out),
+        '--case',
+        case,
+        *(['--isolated'] if isolated else []),
+    ]
     t0 = time.time()
     res = subprocess.run(cmd, capture_output=True, text=True)
     t1 = time.time()
@@ -81,8 +92,10 @@ def main() -> None:
         a, b = (statistics.median(w) for w in walls.values())
         print(f'ratio {variants[1]}/{variants[0]}: {b / a:.2f}')
     if phases:
-        print('composed run, median seconds per phase: ' + ', '.join(
-            f'{k} {statistics.median(p[k] for p in phases):.1f}' for k in phases[0]))
+        print(
+            'composed run, median seconds per phase: '
+            + ', '.join(f'{k} {statistics.median(p[k] for p in phases):.1f}' for k in phases[0])
+        )
 
 
 if __name__ == '__main__':

@@ -13,6 +13,7 @@ Variants:
 
 Usage:  source ./env.sh && python benchmarks/bench_model.py [--repeats 5] [--steps 10000]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -74,18 +75,24 @@ def main() -> None:
     p = plant_params(values)
     substeps = int(values['substeps'])
     u = scenario_voltages(p, args.steps)
-    print(f'machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, '
-          f'Python {platform.python_version()}, NumPy {np.__version__}, {platform.platform()}')
-    print(f'scenario: {args.steps} steps at 200 Hz, {substeps} RK4 substeps/step, '
-          f'median of {args.repeats} runs')
+    print(
+        f'machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, '
+        f'Python {platform.python_version()}, NumPy {np.__version__}, {platform.platform()}'
+    )
+    print(
+        f'scenario: {args.steps} steps at 200 Hz, {substeps} RK4 substeps/step, '
+        f'median of {args.repeats} runs'
+    )
     variants = {
         'plant': lambda: run_plant(p, u, substeps),
         'rk4-scalar': lambda: run_rk4(p, u, substeps),
         'rk4-numpy': lambda: run_rk4(p, u, substeps, batch=1),
         'batch-1000': lambda: run_rk4(p, u[: args.steps // 10], substeps, batch=1000),
     }
-    print(f'{"variant":<12} {"median s":>9} {"min s":>8} {"max s":>8} {"steps/s":>12} '
-          f'{"x realtime":>10}')
+    print(
+        f'{"variant":<12} {"median s":>9} {"min s":>8} {"max s":>8} {"steps/s":>12} '
+        f'{"x realtime":>10}'
+    )
     for name, fn in variants.items():
         med, lo, hi = timed(fn, args.repeats)
         steps = args.steps // 10 * 1000 if name == 'batch-1000' else args.steps

@@ -20,6 +20,7 @@ not count the forked workers of the jobs variant).
 Usage:  source ./env.sh && python benchmarks/bench_montecarlo.py [--repeats 3] [--steps 10000]
         [--law super_twisting] [--fault actuator_multiplicative] [--runs 1000] [--jobs 2]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_model.plant import Plant
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 from heli_robustness.study import load_config, load_setup, run_metrics
-from heli_model.plant import Plant
 from heli_smc_controller.core import build_core
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,8 +54,12 @@ def _timed(fn, repeats: int) -> tuple[list[float], object, list[float]]:
 def _node_path(setup, law: str, steps: int) -> tuple[float, float]:
     """CPU seconds per ControllerCore.update and per Plant.step call of one run (the nodes' path;
     CPU time: a per-call wall clock on this shared machine mostly measures the other users)."""
-    plant = Plant(setup.plant, rate_hz=setup.rate_hz, substeps=setup.substeps,
-                  counts_per_rev=[int(c) for c in setup.counts])
+    plant = Plant(
+        setup.plant,
+        rate_hz=setup.rate_hz,
+        substeps=setup.substeps,
+        counts_per_rev=[int(c) for c in setup.counts],
+    )
     core = build_core(setup.controller, law=law)
     clock = time.process_time
     t_core = t_plant = 0.0
@@ -76,33 +81,57 @@ def main() -> None:
     ap.add_argument('--runs', type=int, default=1000)
     ap.add_argument('--law', default='super_twisting')
     ap.add_argument('--fault', default='actuator_multiplicative')
-    ap.add_argument('--jobs', type=int, default=2, help='processes of the split variant (1: skip it)')
+    ap.add_argument(
+        '--jobs', type=int, default=2, help='processes of the split variant (1: skip it)'
+    )
     args = ap.parse_args()
     cfg = load_config()
     setup = load_setup(str(ROOT / 'config/scenarios/paper.yaml'))
     t_end = args.steps / setup.rate_hz
     core = build_core(setup.controller, law=args.law)
     fault = setup.faults[args.fault]
-    plants, _ = draw_plants(setup.plant, args.runs, float(cfg['study.spread']), int(cfg['study.seed']),
-                            list(cfg['study.perturbed']))
+    plants, _ = draw_plants(
+        setup.plant,
+        args.runs,
+        float(cfg['study.spread']),
+        int(cfg['study.seed']),
+        list(cfg['study.perturbed']),
+    )
     b_nom = np.stack([plants.b_p, plants.b_y], -1)
 
     def run(p, n, damp, jobs=1):
         g = FaultGroup(args.fault, slice(0, n), make_fault_set(fault, n, setup.v_max, damp))
         kw = {'jobs': jobs} if jobs > 1 else {}  # (the code before the split had no jobs)
-        return simulate_batch(p, core, t_end=t_end, rate_hz=setup.rate_hz, substeps=setup.substeps,
-                              counts_per_rev=setup.counts, groups=[g], size=n, **kw)
+        return simulate_batch(
+            p,
+            core,
+            t_end=t_end,
+            rate_hz=setup.rate_hz,
+            substeps=setup.substeps,
+            counts_per_rev=setup.counts,
+            groups=[g],
+            size=n,
+            **kw,
+        )
 
     rows = []
-    print(f'# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average '
-          f'{os.getloadavg()[0]:.1f} at start; Python {platform.python_version()}, NumPy {np.__version__}')
-    print(f'# law {args.law}, fault {args.fault}, {args.steps} steps, substeps {setup.substeps}, '
-          f'{args.repeats} repeats', flush=True)
+    print(
+        f'# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average '
+        f'{os.getloadavg()[0]:.1f} at start; Python {platform.python_version()}, NumPy {np.__version__}'
+    )
+    print(
+        f'# law {args.law}, fault {args.fault}, {args.steps} steps, substeps {setup.substeps}, '
+        f'{args.repeats} repeats',
+        flush=True,
+    )
     per_call = [_node_path(setup, args.law, args.steps) for _ in range(args.repeats)]
     upd = statistics.median(c for c, _ in per_call) * 1e6
     stp = statistics.median(p for _, p in per_call) * 1e6
-    print(f'update      ControllerCore.update {upd:.1f} us/call, Plant.step {stp:.1f} us/call '
-          f'(CPU time, median of {args.repeats} runs of {args.steps} samples)', flush=True)
+    print(
+        f'update      ControllerCore.update {upd:.1f} us/call, Plant.step {stp:.1f} us/call '
+        f'(CPU time, median of {args.repeats} runs of {args.steps} samples)',
+        flush=True,
+    )
     ts, _, cpu = _timed(lambda: run(setup.plant, 1, None), args.repeats)
     rows.append(('single', 1, ts, cpu))
     print(f'single      median {statistics.median(ts):7.2f} s', flush=True)
@@ -113,22 +142,31 @@ def main() -> None:
         ts, res2, cpu = _timed(lambda: run(plants, args.runs, b_nom, args.jobs), args.repeats)
         rows.append((f'batch-{args.runs}-jobs{args.jobs}', args.runs, ts, cpu))
         same = all(np.array_equal(getattr(res, f), getattr(res2, f)) for f in res._fields)
-        print(f'batch-{args.runs}-jobs{args.jobs}  median {statistics.median(ts):7.2f} s '
-              f'(results identical to one process: {same})', flush=True)
+        print(
+            f'batch-{args.runs}-jobs{args.jobs}  median {statistics.median(ts):7.2f} s '
+            f'(results identical to one process: {same})',
+            flush=True,
+        )
     e = res.r[:, None, :] - res.theta
     ts, _, cpu = _timed(lambda: run_metrics(res.t, e, res.u), args.repeats)
     rows.append(('metrics', args.runs, ts, cpu))
     print(f'metrics     median {statistics.median(ts):7.2f} s', flush=True)
     print(f'# load average {os.getloadavg()[0]:.1f} at the end')
-    print('\n| variant | runs | median s | min s | max s | CPU s (this process) | run-steps/s | × real time (all runs) |')
+    print(
+        '\n| variant | runs | median s | min s | max s | CPU s (this process) | run-steps/s | × real time (all runs) |'
+    )
     print('|---|---:|---:|---:|---:|---:|---:|---:|')
     for name, n, ts, cpu in rows:
         med = statistics.median(ts)
         rate = n * args.steps / med
-        print(f'| `{name}` | {n} | {med:.2f} | {min(ts):.2f} | {max(ts):.2f} | {statistics.median(cpu):.2f} | '
-              f'{rate:,.0f} | {n * t_end / med:,.0f} |'.replace(',', ' '))
-    print(f'\nControllerCore.update {upd:.1f} us per call, Plant.step {stp:.1f} us per call '
-          f'(CPU time, one run, {args.law})')
+        print(
+            f'| `{name}` | {n} | {med:.2f} | {min(ts):.2f} | {max(ts):.2f} | {statistics.median(cpu):.2f} | '
+            f'{rate:,.0f} | {n * t_end / med:,.0f} |'.replace(',', ' ')
+        )
+    print(
+        f'\nControllerCore.update {upd:.1f} us per call, Plant.step {stp:.1f} us per call '
+        f'(CPU time, one run, {args.law})'
+    )
 
 
 if __name__ == '__main__':

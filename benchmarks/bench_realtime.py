@@ -46,6 +46,7 @@ Usage:  source ./env.sh && python benchmarks/bench_realtime.py [--seconds 600]
         [--chrt PRIO] [--profile DIR]   (a variant KIND:TAG is KIND run again, e.g. after the graph)
         [--out benchmarks/out/realtime.txt] [--json FILE] [--keep DIR]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -77,8 +78,12 @@ GRAPH_TOPICS = {
     'missed': ('/heli_sim_node/missed_periods', 'UInt64'),
     'late': ('/heli_sim_node/late_answers', 'UInt64'),
 }
-BARE4_TOPICS = {'js': ('/bare/js', 'Header'), 'meas': ('/bare/meas', 'Header'),
-                'cmd': ('/bare/cmd', 'Header'), 'mv': ('/bare/volt', 'Header')}
+BARE4_TOPICS = {
+    'js': ('/bare/js', 'Header'),
+    'meas': ('/bare/meas', 'Header'),
+    'cmd': ('/bare/cmd', 'Header'),
+    'mv': ('/bare/volt', 'Header'),
+}
 BARE1_TOPICS = {'js': ('/bare/js', 'Header'), 'mv': ('/bare/volt', 'Header')}
 KEEP_RAW = ('mv', 'gt', 'missed', 'late')  # roles whose payload the analysis needs
 
@@ -92,19 +97,29 @@ def probe_main(out: str, topics: dict, seconds: float, deadline: float) -> int:
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Header, UInt64
+
     from heli_interfaces.msg import MotorVoltages
-    types = {'JointState': JointState, 'MotorVoltages': MotorVoltages, 'Header': Header,
-             'UInt64': UInt64}
+
+    types = {
+        'JointState': JointState,
+        'MotorVoltages': MotorVoltages,
+        'Header': Header,
+        'UInt64': UInt64,
+    }
     rclpy.init()
     node = rclpy.create_node('rt_probe')
     deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    latched = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
     subs = {}
     rec = {}
     for role, (name, tname) in topics.items():
-        subs[role] = node.create_subscription(types[tname], name, lambda _m: None,
-                                              latched if tname == 'UInt64' else deep, raw=True)
+        subs[role] = node.create_subscription(
+            types[tname], name, lambda _m: None, latched if tname == 'UInt64' else deep, raw=True
+        )
         rec[role] = {'topic': name, 'stamp': [], 'src': [], 'rcv': [], 'raw': []}
     pairs = []
 
@@ -138,7 +153,7 @@ def probe_main(out: str, topics: dict, seconds: float, deadline: float) -> int:
                         if got is None:
                             break
                         data, info = got
-                        if role in ('missed', 'late'):   # std_msgs/UInt64 counters
+                        if role in ('missed', 'late'):  # std_msgs/UInt64 counters
                             r['stamp'].append(struct.unpack_from('<Q', data, 4)[0])
                         else:
                             sec, nsec = struct.unpack_from('<iI', data, 4)
@@ -167,8 +182,12 @@ def _pct(a) -> dict:
     a = np.asarray(a, dtype=float)
     if a.size == 0:
         return {'n': 0, 'p50': float('nan'), 'p99': float('nan'), 'max': float('nan')}
-    return {'n': int(a.size), 'p50': float(np.percentile(a, 50)),
-            'p99': float(np.percentile(a, 99)), 'max': float(a.max())}
+    return {
+        'n': int(a.size),
+        'p50': float(np.percentile(a, 50)),
+        'p99': float(np.percentile(a, 99)),
+        'max': float(a.max()),
+    }
 
 
 def _by_stamp(r: dict) -> dict[int, int]:
@@ -183,17 +202,24 @@ def _positions(raw: list[bytes]) -> np.ndarray:
     """JointState positions [pitch, yaw], shape (n, 2)."""
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
-    return np.array([list(deserialize_message(b, JointState).position[:2]) for b in raw],
-                    dtype=float).reshape(-1, 2)
+
+    return np.array(
+        [list(deserialize_message(b, JointState).position[:2]) for b in raw], dtype=float
+    ).reshape(-1, 2)
 
 
 def _values(raw: list[bytes], tname: str) -> np.ndarray:
     from rclpy.serialization import deserialize_message
+
     if tname == 'MotorVoltages':
         from heli_interfaces.msg import MotorVoltages
-        return np.array([[m.pitch, m.yaw] for m in
-                         (deserialize_message(b, MotorVoltages) for b in raw)], dtype=float)
+
+        return np.array(
+            [[m.pitch, m.yaw] for m in (deserialize_message(b, MotorVoltages) for b in raw)],
+            dtype=float,
+        )
     from sensor_msgs.msg import JointState
+
     out = []
     for b in raw:
         m = deserialize_message(b, JointState)
@@ -218,7 +244,11 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
     w1 = w0 + int(seconds * 1e9)
     win = (src_all >= w0) & (src_all < w1)
     k, src, rcv = k_all[win], src_all[win], rcv_all[win]
-    res: dict = {'window_s': seconds, 'samples': int(k.size), 'expected': int(seconds * 1e9 // T_NS)}
+    res: dict = {
+        'window_s': seconds,
+        'samples': int(k.size),
+        'expected': int(seconds * 1e9 // T_NS),
+    }
     res['stamp_gaps'] = int(np.sum(np.diff(k) - 1))  # stamps never published (should be 0)
 
     # period jitter and bursts
@@ -237,14 +267,17 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
     after = np.concatenate([gaps[starts[1:] - 1], [T_NS]])
     res['ticks'] = int(starts.size)
     res['burst_ticks'] = int(np.sum(sizes > 1))
-    res['spurious_double_ticks'] = int(np.sum((sizes == 2) & (before < 1.5 * T_NS)
-                                              & (after > 1.5 * T_NS)))
+    res['spurious_double_ticks'] = int(
+        np.sum((sizes == 2) & (before < 1.5 * T_NS) & (after > 1.5 * T_NS))
+    )
     res['jitter_pub_ms'] = _pct(np.abs(ipi - T_NS) / 1e6)
     res['jitter_arr_ms'] = _pct(np.abs(iai - T_NS) / 1e6)
     # tick lateness against the ideal grid: realtime -> monotonic with the probe's clock pairs
     pairs = np.array(data['clock_pairs'], dtype=np.int64)
     off = pairs[:, 1] - pairs[:, 0]  # monotonic - realtime
-    mono = src + np.interp(src.astype(float), pairs[:, 0].astype(float), off.astype(float)).astype(np.int64)
+    mono = src + np.interp(src.astype(float), pairs[:, 0].astype(float), off.astype(float)).astype(
+        np.int64
+    )
     late = mono - k * T_NS
     late = late - late.min()
     res['tick_late_ms'] = _pct(late / 1e6)
@@ -255,8 +288,9 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
     mv = rec['mv']
     mv_idx = _by_stamp(mv)
     # answers stamped off the 5 ms grid within the window: the controller's watchdog (0 V)
-    res['answers_off_grid'] = int(sum(1 for s in mv_idx
-                                      if k[0] * T_NS <= s <= k[-1] * T_NS and s % T_NS))
+    res['answers_off_grid'] = int(
+        sum(1 for s in mv_idx if k[0] * T_NS <= s <= k[-1] * T_NS and s % T_NS)
+    )
     lat, lat_pub, dead = [], [], []
     missing = 0
     next_src = dict(zip((k_all * T_NS).tolist(), np.roll(src_all, -1).tolist()))
@@ -291,8 +325,11 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
         for (a, _, da), (b, _, db), name in zip(chain[:-1], chain[1:], names):
             v = [db[s] - da[s] for s in (k * T_NS).tolist() if s in da and s in db]
             hops[name] = _pct(np.array(v) / 1e6)
-        v = [mv['rcv'][i] - mv['src'][i] for s, i in mv_idx.items()
-             if w0 <= mv['src'][i] < w1 + T_NS]
+        v = [
+            mv['rcv'][i] - mv['src'][i]
+            for s, i in mv_idx.items()
+            if w0 <= mv['src'][i] < w1 + T_NS
+        ]
         hops['inj->plant reader (probe)'] = _pct(np.array(v) / 1e6)
         res['hops_ms'] = hops
 
@@ -314,8 +351,9 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
             pos = _positions([b for b, i in zip(rec['gt']['raw'], inside) if i])
             err = np.abs(pos - [1.0, 2.0]).max(axis=0)
             res['worst_error'] = err.tolist()
-            res['band_held'] = {f'{b:.0%}': bool(err[0] <= b and err[1] <= 2 * b)
-                                for b in (0.02, 0.05)}
+            res['band_held'] = {
+                f'{b:.0%}': bool(err[0] <= b and err[1] <= 2 * b) for b in (0.02, 0.05)
+            }
 
     # applied on time: ground truth t_{k+1}.effort is the command the plant held over
     # [t_k, t_{k+1}]; find which answer it was (values are float64, exact): lag 1 = on time
@@ -333,8 +371,7 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
             if j is None:
                 continue
             i_now, i_prev = mv_idx.get(kk * T_NS), mv_idx.get((kk - 1) * T_NS)
-            if (i_now is not None and i_prev is not None
-                    and np.array_equal(u[i_now], u[i_prev])):
+            if i_now is not None and i_prev is not None and np.array_equal(u[i_now], u[i_prev]):
                 ambiguous += 1  # the same voltages twice: cannot tell which one was applied
                 continue
             s = newest.get(tuple(eff[j].tolist()))
@@ -344,11 +381,15 @@ def analyse(data: dict, topics: dict, warmup: float, seconds: float) -> dict:
             lags.append((kk + 1) - s // T_NS)  # periods from the sample to the step using it
         lags = np.array(lags, dtype=int)
         n = lags.size + unknown
-        res['applied'] = {'n': int(n), 'on_time': int(np.sum(lags == 1)),
-                          'late': int(np.sum(lags > 1) + unknown),
-                          'unknown': int(unknown), 'ambiguous': int(ambiguous),
-                          'late_share': float((np.sum(lags > 1) + unknown) / n) if n else float('nan'),
-                          'lag_periods': _pct(lags)}
+        res['applied'] = {
+            'n': int(n),
+            'on_time': int(np.sum(lags == 1)),
+            'late': int(np.sum(lags > 1) + unknown),
+            'unknown': int(unknown),
+            'ambiguous': int(ambiguous),
+            'late_share': float((np.sum(lags > 1) + unknown) / n) if n else float('nan'),
+            'lag_periods': _pct(lags),
+        }
     return res
 
 
@@ -372,19 +413,49 @@ def _start_profiles(procs: list, labels: dict, seconds: float, outdir: Path) -> 
     """py-spy (raw collapsed stacks, --nonblocking) on every node process for ``seconds``."""
     spy = os.environ.get('PY_SPY', 'py-spy')
     outdir.mkdir(parents=True, exist_ok=True)
-    return [subprocess.Popen([spy, 'record', '--nonblocking', '--format', 'raw', '-r', '200',
-                              '-d', str(int(seconds)), '-p', str(p.pid),
-                              '-o', str(outdir / f'{labels[id(p)]}.txt')],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            for p in procs]
+    return [
+        subprocess.Popen(
+            [
+                spy,
+                'record',
+                '--nonblocking',
+                '--format',
+                'raw',
+                '-r',
+                '200',
+                '-d',
+                str(int(seconds)),
+                '-p',
+                str(p.pid),
+                '-o',
+                str(outdir / f'{labels[id(p)]}.txt'),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        for p in procs
+    ]
 
 
-def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path,
-              keep_data: bool = False, profile: Path | None = None, rt_prio: int = 0) -> dict:
-    topics = {'graph': GRAPH_TOPICS, 'graph-noimu': GRAPH_TOPICS, 'graph-rec': GRAPH_TOPICS,
-              'graph-rec-hog': GRAPH_TOPICS,
-              'bare-4hop': BARE4_TOPICS, 'bare-1hop': BARE1_TOPICS,
-              'bare-1hop-half': BARE1_TOPICS}[kind]
+def run_phase(
+    kind: str,
+    seconds: float,
+    warmup: float,
+    executor: str,
+    tmp: Path,
+    keep_data: bool = False,
+    profile: Path | None = None,
+    rt_prio: int = 0,
+) -> dict:
+    topics = {
+        'graph': GRAPH_TOPICS,
+        'graph-noimu': GRAPH_TOPICS,
+        'graph-rec': GRAPH_TOPICS,
+        'graph-rec-hog': GRAPH_TOPICS,
+        'bare-4hop': BARE4_TOPICS,
+        'bare-1hop': BARE1_TOPICS,
+        'bare-1hop-half': BARE1_TOPICS,
+    }[kind]
     load0 = os.getloadavg()
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp / 'ros')
@@ -395,15 +466,27 @@ def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path
 
         def start(label: str, exe: str, args: list[str]) -> NodeProcess:
             if rt_prio:  # SCHED_FIFO: chrt execs the program, so the pid is the program's
-                args, exe = ['-f', str(rt_prio), exe if os.sep in exe else find_executable(exe),
-                             *args], 'chrt'
+                args, exe = (
+                    ['-f', str(rt_prio), exe if os.sep in exe else find_executable(exe), *args],
+                    'chrt',
+                )
             p = NodeProcess(exe, args, env=env, log_path=tmp / f'{label}_{tag}.log')
             labels[id(p)] = label
             return p
 
-        probe = start('probe', sys.executable, [__file__, '--probe', str(out), '--probe-topics',
-                                                json.dumps(topics), '--probe-seconds',
-                                                str(warmup + seconds + 1.5)])
+        probe = start(
+            'probe',
+            sys.executable,
+            [
+                __file__,
+                '--probe',
+                str(out),
+                '--probe-topics',
+                json.dumps(topics),
+                '--probe-seconds',
+                str(warmup + seconds + 1.5),
+            ],
+        )
         procs: list[NodeProcess] = []
         py, bare = sys.executable, str(HERE / 'bare_realtime.py')
         # (the hog, if any, is in procs so that it is stopped; its CPU is reported apart)
@@ -414,14 +497,24 @@ def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path
                 procs.append(start('hog', py, ['-c', 'while True: pass']))
             if kind.startswith('graph'):
                 procs.append(start('fault_injector', 'heli_fault_injector', []))
-                procs.append(start('smc_controller', 'heli_smc_controller',
-                                   ['--ros-args', '-p', 'law:=super_twisting']))
+                procs.append(
+                    start(
+                        'smc_controller',
+                        'heli_smc_controller',
+                        ['--ros-args', '-p', 'law:=super_twisting'],
+                    )
+                )
                 if kind.startswith('graph-rec'):
-                    procs.append(start('heli_record', 'heli_record', ['-o', str(tmp / f'bag_{tag}')]))
+                    procs.append(
+                        start('heli_record', 'heli_record', ['-o', str(tmp / f'bag_{tag}')])
+                    )
                 time.sleep(2.0)
                 imu = ['-p', 'imu.enable:=false'] if kind == 'graph-noimu' else []
-                procs.append(start('sim_node', 'heli_sim_node',
-                                   ['--ros-args', '-p', 'mode:=realtime', *imu]))
+                procs.append(
+                    start(
+                        'sim_node', 'heli_sim_node', ['--ros-args', '-p', 'mode:=realtime', *imu]
+                    )
+                )
             else:
                 roles = ('echo',) if kind.startswith('bare-1hop') else ('relay', 'ctrl')
                 for role in roles:
@@ -430,15 +523,19 @@ def run_phase(kind: str, seconds: float, warmup: float, executor: str, tmp: Path
                 anchor = ['--anchor', 'half'] if kind.endswith('-half') else []
                 procs.append(start('timer', py, [bare, 'timer', *ex, *anchor]))
             if not probe.wait_for_output('probe: first sample', timeout=60.0):
-                raise RuntimeError(f'no sample: {probe.output()[-800:]} '
-                                   f'{procs[-1].output()[-1500:]}')
+                raise RuntimeError(
+                    f'no sample: {probe.output()[-800:]} {procs[-1].output()[-1500:]}'
+                )
             time.sleep(warmup)
             cpu0 = {labels[id(p)]: _cpu_s(p.pid) for p in [*procs, probe]}
             c0 = time.monotonic()
             busy0 = _machine_busy_s()
             loads = [os.getloadavg()[0]]
-            spies = (_start_profiles(procs, labels, min(seconds, 30.0), profile / kind)
-                     if profile else [])
+            spies = (
+                _start_profiles(procs, labels, min(seconds, 30.0), profile / kind)
+                if profile
+                else []
+            )
             cpu_probe = [_cpu_s(probe.pid)]
             while probe.alive() and time.monotonic() - c0 < seconds + 120.0:
                 cpu_probe[0] = _cpu_s(probe.pid)  # the last reading before it exits
@@ -488,14 +585,22 @@ def _fmt_pct(d: dict) -> str:
 
 def report(results: dict, executor: str, meta: dict) -> str:
     L = []
-    cpu = next((ln.split(':', 1)[1].strip() for ln in Path('/proc/cpuinfo').read_text().splitlines()
-                if ln.startswith('model name')), '?')
+    cpu = next(
+        (
+            ln.split(':', 1)[1].strip()
+            for ln in Path('/proc/cpuinfo').read_text().splitlines()
+            if ln.startswith('model name')
+        ),
+        '?',
+    )
     L.append(f'date: {meta.get("date", "?")}; cpu: {cpu}')
     L.append(f'uptime start: {meta["uptime0"]}')
     L.append(f'uptime end:   {meta["uptime1"]}')
-    L.append(f'nproc {os.cpu_count()}; executor of the nodes and bare scripts: {executor}; '
-             f'probe: polling (no executor), DDS timestamps; T = 5 ms; scheduling: '
-             f'{"SCHED_FIFO " + str(meta["chrt"]) if meta.get("chrt") else "normal (CFS)"}')
+    L.append(
+        f'nproc {os.cpu_count()}; executor of the nodes and bare scripts: {executor}; '
+        f'probe: polling (no executor), DDS timestamps; T = 5 ms; scheduling: '
+        f'{"SCHED_FIFO " + str(meta["chrt"]) if meta.get("chrt") else "normal (CFS)"}'
+    )
     kinds = list(results)
     L.append('')
     L.append('| figure (ms: p50 / p99 / max) | ' + ' | '.join(kinds) + ' |')
@@ -510,38 +615,83 @@ def report(results: dict, executor: str, meta: dict) -> str:
                 cells.append('–')
         L.append(f'| {name} | ' + ' | '.join(cells) + ' |')
 
-    row('window s, load avg start-end', lambda r: f'{r["window_s"]:g} s, {r["load"][0]:.2f}-{r["load"][1]:.2f}')
-    row('load avg over the window min / mean / max', lambda r: f'{min(r["load_samples"]):.2f} / '
-        f'{sum(r["load_samples"]) / len(r["load_samples"]):.2f} / {max(r["load_samples"]):.2f}')
-    row('CPU of others on the machine, % of one core (of 200)', lambda r: f'{r["others_cpu_pct"]:.0f}')
+    row(
+        'window s, load avg start-end',
+        lambda r: f'{r["window_s"]:g} s, {r["load"][0]:.2f}-{r["load"][1]:.2f}',
+    )
+    row(
+        'load avg over the window min / mean / max',
+        lambda r: (
+            f'{min(r["load_samples"]):.2f} / '
+            f'{sum(r["load_samples"]) / len(r["load_samples"]):.2f} / {max(r["load_samples"]):.2f}'
+        ),
+    )
+    row(
+        'CPU of others on the machine, % of one core (of 200)',
+        lambda r: f'{r["others_cpu_pct"]:.0f}',
+    )
     row('samples / expected', lambda r: f'{r["samples"]} / {r["expected"]}')
     row('missed periods (node counter)', lambda r: f'{r["sim_missed_periods"]}')
-    row('late answers (node counter: answer after the next tick)',
-        lambda r: f'{r["sim_late_answers"]} ({100 * r["sim_late_answers"] / r["samples"]:.3f} %)')
-    row('worst true |e| pitch / yaw, rad; 2 % band held', lambda r: (
-        f'{r["worst_error"][0]:.4f} / {r["worst_error"][1]:.4f}; {"yes" if r["band_held"]["2%"] else "NO"}'))
-    row('samples caught up in a burst', lambda r: f'{r["burst_samples"]} ({100 * r["burst_samples"] / r["samples"]:.3f} %)')
+    row(
+        'late answers (node counter: answer after the next tick)',
+        lambda r: f'{r["sim_late_answers"]} ({100 * r["sim_late_answers"] / r["samples"]:.3f} %)',
+    )
+    row(
+        'worst true |e| pitch / yaw, rad; 2 % band held',
+        lambda r: (
+            f'{r["worst_error"][0]:.4f} / {r["worst_error"][1]:.4f}; {"yes" if r["band_held"]["2%"] else "NO"}'
+        ),
+    )
+    row(
+        'samples caught up in a burst',
+        lambda r: f'{r["burst_samples"]} ({100 * r["burst_samples"] / r["samples"]:.3f} %)',
+    )
     row('of which double ticks of the anchor artefact', lambda r: f'{r["spurious_double_ticks"]}')
     row('period jitter |publication interval - T|', lambda r: _fmt_pct(r['jitter_pub_ms']))
     row('period jitter |arrival interval - T| (probe)', lambda r: _fmt_pct(r['jitter_arr_ms']))
     row('tick lateness vs ideal grid', lambda r: _fmt_pct(r['tick_late_ms']))
-    row('**latency** sample published -> answer at plant reader', lambda r: _fmt_pct(r['latency_ms']))
-    row('answers later than T (5 ms)', lambda r: f'{r["latency_gt_T"]} ({100 * r["latency_gt_T_share"]:.3f} %)')
-    row('answers after the next sample was published', lambda r: f'{r["after_next_sample"]} ({100 * r["after_next_sample_share"]:.3f} %)')
+    row(
+        '**latency** sample published -> answer at plant reader',
+        lambda r: _fmt_pct(r['latency_ms']),
+    )
+    row(
+        'answers later than T (5 ms)',
+        lambda r: f'{r["latency_gt_T"]} ({100 * r["latency_gt_T_share"]:.3f} %)',
+    )
+    row(
+        'answers after the next sample was published',
+        lambda r: f'{r["after_next_sample"]} ({100 * r["after_next_sample_share"]:.3f} %)',
+    )
     row('answers missing', lambda r: f'{r["answers_missing"]}')
-    row('answer published (last node) - sample published', lambda r: _fmt_pct(r['latency_answer_pub_ms']))
-    for h in ('sim->inj pub measured', 'inj->ctrl pub cmd', 'ctrl->inj pub voltages',
-              'inj->plant reader (probe)'):
+    row(
+        'answer published (last node) - sample published',
+        lambda r: _fmt_pct(r['latency_answer_pub_ms']),
+    )
+    for h in (
+        'sim->inj pub measured',
+        'inj->ctrl pub cmd',
+        'ctrl->inj pub voltages',
+        'inj->plant reader (probe)',
+    ):
         row(f'hop: {h}', lambda r, h=h: _fmt_pct(r['hops_ms'][h]))
-    row('steps not using the answer to the sample before (exact, ground truth)',
-        lambda r: f'{r["applied"]["late"]} / {r["applied"]["n"]} '
-                  f'({100 * r["applied"]["late_share"]:.3f} %; {r["applied"]["ambiguous"]} ambiguous)')
-    row('age of the command applied, periods (1 = on time)',
-        lambda r: f'{r["applied"]["lag_periods"]["p50"]:.0f} / {r["applied"]["lag_periods"]["p99"]:.0f} / '
-                  f'{r["applied"]["lag_periods"]["max"]:.0f}')
-    row('CPU % of one core per process', lambda r: ', '.join(
-        f'{n} {v:.0f}'
-        for n, v in r['cpu_pct'].items() if v == v))
+    row(
+        'steps not using the answer to the sample before (exact, ground truth)',
+        lambda r: (
+            f'{r["applied"]["late"]} / {r["applied"]["n"]} '
+            f'({100 * r["applied"]["late_share"]:.3f} %; {r["applied"]["ambiguous"]} ambiguous)'
+        ),
+    )
+    row(
+        'age of the command applied, periods (1 = on time)',
+        lambda r: (
+            f'{r["applied"]["lag_periods"]["p50"]:.0f} / {r["applied"]["lag_periods"]["p99"]:.0f} / '
+            f'{r["applied"]["lag_periods"]["max"]:.0f}'
+        ),
+    )
+    row(
+        'CPU % of one core per process',
+        lambda r: ', '.join(f'{n} {v:.0f}' for n, v in r['cpu_pct'].items() if v == v),
+    )
     L.append('')
     nodes = ('sim_node', 'fault_injector', 'smc_controller')
     bare4 = next((results[kd] for kd in results if kd.split(':')[0] == 'bare-4hop'), None)
@@ -550,26 +700,34 @@ def report(results: dict, executor: str, meta: dict) -> str:
         if bare4 is not None:
             ours = sum(g['cpu_pct'].get(n, 0.0) for n in nodes)
             theirs = sum(bare4['cpu_pct'].get(n, 0.0) for n in ('timer', 'relay', 'ctrl'))
-            L.append(f'{gk}: CPU of the three nodes {ours:.0f} % of a core, bare four-hop chain '
-                     f'{theirs:.0f} %: {ours / theirs:.2f}x (goal 1.2x); heli_record '
-                     f'{g["cpu_pct"].get("heli_record", float("nan")):.0f} % (goal < 20 %)')
+            L.append(
+                f'{gk}: CPU of the three nodes {ours:.0f} % of a core, bare four-hop chain '
+                f'{theirs:.0f} %: {ours / theirs:.2f}x (goal 1.2x); heli_record '
+                f'{g["cpu_pct"].get("heli_record", float("nan")):.0f} % (goal < 20 %)'
+            )
         for base in [kd for kd in results if kd.split(':')[0] in ('bare-1hop', 'bare-4hop')]:
             b = results[base]
-            L.append(f'ratio {gk} / {base}: latency p50 '
-                     f'{g["latency_ms"]["p50"] / b["latency_ms"]["p50"]:.2f}x, '
-                     f'p99 {g["latency_ms"]["p99"] / b["latency_ms"]["p99"]:.2f}x; '
-                     f'period jitter p99 {g["jitter_pub_ms"]["p99"] / b["jitter_pub_ms"]["p99"]:.2f}x')
+            L.append(
+                f'ratio {gk} / {base}: latency p50 '
+                f'{g["latency_ms"]["p50"] / b["latency_ms"]["p50"]:.2f}x, '
+                f'p99 {g["latency_ms"]["p99"] / b["latency_ms"]["p99"]:.2f}x; '
+                f'period jitter p99 {g["jitter_pub_ms"]["p99"] / b["jitter_pub_ms"]["p99"]:.2f}x'
+            )
         ok1 = g['latency_gt_T_share'] < 0.001
         ok2 = g['latency_ms']['p99'] < 3.0
-        L.append(f'{gk}: goal < 0.1 % of answers later than 5 ms: {"met" if ok1 else "NOT met"} '
-                 f'({100 * g["latency_gt_T_share"]:.3f} %); goal p99 latency < 3 ms: '
-                 f'{"met" if ok2 else "NOT met"} ({g["latency_ms"]["p99"]:.2f} ms)')
+        L.append(
+            f'{gk}: goal < 0.1 % of answers later than 5 ms: {"met" if ok1 else "NOT met"} '
+            f'({100 * g["latency_gt_T_share"]:.3f} %); goal p99 latency < 3 ms: '
+            f'{"met" if ok2 else "NOT met"} ({g["latency_ms"]["p99"]:.2f} ms)'
+        )
     for kd, r in results.items():
         if 'log_missed_line' in r:
             L.append(f'{kd} log: {r["log_missed_line"]}')
         if r.get('stamp_gaps') or r.get('answers_off_grid'):
-            L.append(f'{kd}: stamp gaps {r["stamp_gaps"]}, answers off the 5 ms grid '
-                     f'(controller watchdog) {r["answers_off_grid"]}')
+            L.append(
+                f'{kd}: stamp gaps {r["stamp_gaps"]}, answers off the 5 ms grid '
+                f'(controller watchdog) {r["answers_off_grid"]}'
+            )
     return '\n'.join(L)
 
 
@@ -577,26 +735,41 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=600.0, help='graph measurement window, s')
     ap.add_argument('--baseline-seconds', type=float, default=60.0, help='each bare baseline, s')
-    ap.add_argument('--warmup', type=float, default=5.0, help='s after the first sample not counted')
+    ap.add_argument(
+        '--warmup', type=float, default=5.0, help='s after the first sample not counted'
+    )
     ap.add_argument('--executor', choices=('single', 'events'), default='single')
-    ap.add_argument('--variants', default='bare-1hop,bare-1hop-half,bare-4hop,graph,'
-                    'bare-1hop:after,bare-4hop:after')
+    ap.add_argument(
+        '--variants',
+        default='bare-1hop,bare-1hop-half,bare-4hop,graph,bare-1hop:after,bare-4hop:after',
+    )
     ap.add_argument('--out', default=str(HERE / 'out' / 'realtime.txt'))
     ap.add_argument('--json', default=None)
     ap.add_argument('--keep', default=None, help='keep the logs (and probe data) in this folder')
-    ap.add_argument('--chrt', type=int, default=0, metavar='PRIO',
-                    help='run every process of a phase (nodes, bare scripts, probe) SCHED_FIFO at '
-                         'PRIO (chrt -f; the kernel keeps 5 %% for the rest); 0 = normal')
-    ap.add_argument('--profile', default=None, help='also py-spy every node for the first 30 s of '
-                    'each window into this folder (PY_SPY= its path; perturbs the figures)')
+    ap.add_argument(
+        '--chrt',
+        type=int,
+        default=0,
+        metavar='PRIO',
+        help='run every process of a phase (nodes, bare scripts, probe) SCHED_FIFO at '
+        'PRIO (chrt -f; the kernel keeps 5 %% for the rest); 0 = normal',
+    )
+    ap.add_argument(
+        '--profile',
+        default=None,
+        help='also py-spy every node for the first 30 s of '
+        'each window into this folder (PY_SPY= its path; perturbs the figures)',
+    )
     ap.add_argument('--probe', default=None, help=argparse.SUPPRESS)
     ap.add_argument('--probe-topics', default=None, help=argparse.SUPPRESS)
     ap.add_argument('--probe-seconds', type=float, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.probe:
         sys.exit(probe_main(args.probe, json.loads(args.probe_topics), args.probe_seconds, 60.0))
-    meta = {'date': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
-            'uptime0': subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}
+    meta = {
+        'date': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
+        'uptime0': subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip(),
+    }
     results = {}
     with tempfile.TemporaryDirectory(prefix='bench_realtime_') as d:
         tmp = Path(args.keep or d)
@@ -605,10 +778,16 @@ def main() -> None:
             kind = name.split(':')[0]  # 'bare-1hop:after' = a second run of bare-1hop
             secs = args.seconds if kind.startswith('graph') else args.baseline_seconds
             print(f'  {name}: {secs:g} s (+{args.warmup:g} s warm-up) ...', flush=True)
-            results[name] = run_phase(kind, secs, args.warmup, args.executor, tmp,
-                                      keep_data=bool(args.keep),
-                                      profile=Path(args.profile) if args.profile else None,
-                                      rt_prio=args.chrt)
+            results[name] = run_phase(
+                kind,
+                secs,
+                args.warmup,
+                args.executor,
+                tmp,
+                keep_data=bool(args.keep),
+                profile=Path(args.profile) if args.profile else None,
+                rt_prio=args.chrt,
+            )
     meta['chrt'] = args.chrt
     meta['uptime1'] = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
     text = report(results, args.executor, meta)
@@ -617,8 +796,9 @@ def main() -> None:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text + '\n')
     if args.json:
-        Path(args.json).write_text(json.dumps({'meta': meta, 'executor': args.executor,
-                                               'results': results}, indent=1))
+        Path(args.json).write_text(
+            json.dumps({'meta': meta, 'executor': args.executor, 'results': results}, indent=1)
+        )
 
 
 if __name__ == '__main__':

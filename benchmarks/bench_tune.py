@@ -15,6 +15,7 @@ Sections (plant, gains, faults and envelope from the config files, as heli_tune 
 Usage:  source ./env.sh && nice -n 19 python benchmarks/bench_tune.py [--runs 1000] [--workers 2]
         [--candidates 6] [--sections candidates,study,scaling] [--scale-runs 100,200,400]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,8 +27,10 @@ import numpy as np
 
 
 def _machine() -> str:
-    return (f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores, '
-            f'loadavg {" ".join(open("/proc/loadavg").read().split()[:3])}')
+    return (
+        f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores, '
+        f'loadavg {" ".join(open("/proc/loadavg").read().split()[:3])}'
+    )
 
 
 def candidates(workers: int, n: int) -> None:
@@ -35,26 +38,32 @@ def candidates(workers: int, n: int) -> None:
     from heli_robustness.study import load_setup
     from heli_tune.envelope import build_envelope
     from heli_tune.search import _score_unit, load_settings
+
     cfg = load_settings()
     env = build_envelope(load_setup(cfg['scenario']), cfg)
     runs = 2 * env.runs * len(env.faults)
     t0 = time.perf_counter()
     one = _score_unit(env, 'super_twisting', {})
     t1 = time.perf_counter() - t0
-    print(f'candidates: one candidate ({runs} runs of {env.duration:g} s) in this process: {t1:.2f} s '
-          f'({1 / t1:.3f} candidates/s, {runs * env.duration / t1:.0f} plant-seconds/s)')
+    print(
+        f'candidates: one candidate ({runs} runs of {env.duration:g} s) in this process: {t1:.2f} s '
+        f'({1 / t1:.3f} candidates/s, {runs * env.duration / t1:.0f} plant-seconds/s)'
+    )
     laws = ['reaching_law', 'super_twisting', 'boundary_layer', 'pid', 'paper_super_twisting']
     with open_engine(workers) as eng:
         t0 = time.perf_counter()
         out = eng.map(_score_unit, [(env, laws[i % len(laws)], {}) for i in range(n)])
         tw = time.perf_counter() - t0
     same = out[1]['objective'] == one['objective']
-    print(f'candidates: {n} candidates on {eng.kind} x {eng.workers}: {tw:.2f} s ({n / tw:.3f} candidates/s; '
-          f'incl. cluster start-up: no); same score as in this process: {same}')
+    print(
+        f'candidates: {n} candidates on {eng.kind} x {eng.workers}: {tw:.2f} s ({n / tw:.3f} candidates/s; '
+        f'incl. cluster start-up: no); same score as in this process: {same}'
+    )
 
 
 def _study_cfg(runs: int, laws=None, faults=None):
     from heli_robustness.study import load_config
+
     cfg = load_config()
     cfg['study.runs'] = runs
     if laws:
@@ -66,6 +75,7 @@ def _study_cfg(runs: int, laws=None, faults=None):
 
 def study(runs: int, workers: int, engines=('pool', 'dask')) -> None:
     from heli_robustness.study import load_setup, run_montecarlo, run_parallel
+
     cfg = _study_cfg(runs)
     setup = load_setup(cfg['scenario'])
     results, times = {}, {}
@@ -73,16 +83,29 @@ def study(runs: int, workers: int, engines=('pool', 'dask')) -> None:
         t0 = time.perf_counter()
         results[engine] = run_parallel(run_montecarlo, setup, cfg, workers, engine=engine)
         times[engine] = time.perf_counter() - t0
-        print(f'study: {runs} plants x {len(cfg["study.laws"])} laws x {len(cfg["study.faults"])} faults, '
-              f'{engine} x {workers}: {times[engine]:.1f} s', flush=True)
+        print(
+            f'study: {runs} plants x {len(cfg["study.laws"])} laws x {len(cfg["study.faults"])} faults, '
+            f'{engine} x {workers}: {times[engine]:.1f} s',
+            flush=True,
+        )
     a, b = results['pool'], results['dask']
-    same = all(np.array_equal(a['runs'][law][f][k], b['runs'][law][f][k])
-               for law in a['runs'] for f in a['runs'][law] for k in a['runs'][law][f]) and a['cells'] == b['cells']
-    print(f'study: dask / pool wall time = {times["dask"] / times["pool"]:.3f}; identical results: {same}')
+    same = (
+        all(
+            np.array_equal(a['runs'][law][f][k], b['runs'][law][f][k])
+            for law in a['runs']
+            for f in a['runs'][law]
+            for k in a['runs'][law][f]
+        )
+        and a['cells'] == b['cells']
+    )
+    print(
+        f'study: dask / pool wall time = {times["dask"] / times["pool"]:.3f}; identical results: {same}'
+    )
 
 
 def scaling(runs_list: list[int], workers_list: list[int]) -> None:
     from heli_robustness.study import load_setup, run_montecarlo, run_parallel
+
     for runs in runs_list:
         for w in workers_list:
             cfg = _study_cfg(runs, laws=['super_twisting', 'reaching_law'])
@@ -92,8 +115,11 @@ def scaling(runs_list: list[int], workers_list: list[int]) -> None:
             run_parallel(run_montecarlo, setup, cfg, w)
             dt = time.perf_counter() - t0
             total = runs * 2 * len(cfg['study.faults'])
-            print(f'scaling: {total} runs (2 laws x 7 faults x {runs}) on {w} worker(s): {dt:.1f} s '
-                  f'({total * 50 / dt:.0f} plant-seconds/s)', flush=True)
+            print(
+                f'scaling: {total} runs (2 laws x 7 faults x {runs}) on {w} worker(s): {dt:.1f} s '
+                f'({total * 50 / dt:.0f} plant-seconds/s)',
+                flush=True,
+            )
 
 
 def main() -> None:
@@ -103,17 +129,24 @@ def main() -> None:
     p.add_argument('--candidates', type=int, default=6)
     p.add_argument('--sections', default='candidates,study,scaling')
     p.add_argument('--scale-runs', default='100,200,400')
-    p.add_argument('--engines', default='pool,dask', help='order of the study section (e.g. dask,pool)')
+    p.add_argument(
+        '--engines', default='pool,dask', help='order of the study section (e.g. dask,pool)'
+    )
     p.add_argument('--scale-workers', default='1,2')
     a = p.parse_args()
-    print(f'# bench_tune on {_machine()}; {time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}', flush=True)
+    print(
+        f'# bench_tune on {_machine()}; {time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}',
+        flush=True,
+    )
     sections = a.sections.split(',')
     if 'candidates' in sections:
         candidates(a.workers, a.candidates)
     if 'study' in sections:
         study(a.runs, a.workers, a.engines.split(','))
     if 'scaling' in sections:
-        scaling([int(x) for x in a.scale_runs.split(',')], [int(x) for x in a.scale_workers.split(',')])
+        scaling(
+            [int(x) for x in a.scale_runs.split(',')], [int(x) for x in a.scale_workers.split(',')]
+        )
     print(f'# done; loadavg {" ".join(open("/proc/loadavg").read().split()[:3])}')
 
 

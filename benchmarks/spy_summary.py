@@ -5,6 +5,7 @@ Usage: python benchmarks/spy_summary.py PROFILE.txt [...] [--top 12]
 Prints per file the total samples and the top functions by self time and by inclusive time
 (a function counted once per stack), as shares of the samples.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,7 +32,9 @@ def summarise(path: Path, top: int) -> str:
             continue
         n = int(n)
         frames = [_frame(f) for f in stack.split(';') if f.strip()]
-        frames = [f for f in frames if not f.startswith('process ') and not f.startswith('thread ')]
+        frames = [
+            f for f in frames if not f.startswith('process ') and not f.startswith('thread ')
+        ]
         if not frames:
             continue
         total += n
@@ -39,8 +42,12 @@ def summarise(path: Path, top: int) -> str:
         for f in set(frames):
             incl[f] += n
     lines = [f'## {path.stem}: {total} samples (non-idle)']
-    lines.append('self: ' + '; '.join(f'{f} {100 * c / total:.0f}%' for f, c in self_t.most_common(top)))
-    lines.append('inclusive: ' + '; '.join(f'{f} {100 * c / total:.0f}%' for f, c in incl.most_common(top)))
+    lines.append(
+        'self: ' + '; '.join(f'{f} {100 * c / total:.0f}%' for f, c in self_t.most_common(top))
+    )
+    lines.append(
+        'inclusive: ' + '; '.join(f'{f} {100 * c / total:.0f}%' for f, c in incl.most_common(top))
+    )
     return '\n'.join(lines)
 
 

@@ -20,8 +20,6 @@ setup(
     description='Shared helpers of heli-ftc: parameter files, message conversion, process and domain handling.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            
-        ],
+        'console_scripts': [],
     },
 )

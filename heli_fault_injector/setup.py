@@ -22,7 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'heli_fault_injector = heli_fault_injector.entry:injector_node',
-            'heli_fault = heli_fault_injector.entry:fault_cli'
+            'heli_fault = heli_fault_injector.entry:fault_cli',
         ],
     },
 )

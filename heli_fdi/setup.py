@@ -18,7 +18,7 @@ setup(
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
     description='Active fault-tolerant control for the 2-DOF helicopter: simulated IMU, fault '
-                'detection, isolation, estimation and compensation.',
+    'detection, isolation, estimation and compensation.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

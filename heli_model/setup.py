@@ -15,6 +15,6 @@ setup(
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
     description='2-DOF helicopter model (paper eqs 7-15), plant integrator and IMU model; pure '
-                'NumPy, no rclpy.',
+    'NumPy, no rclpy.',
     license='Apache-2.0',
 )

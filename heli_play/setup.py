@@ -15,11 +15,9 @@ setup(
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
     description='Plays a rosbag2 bag (MCAP or sqlite3) back onto its topics with its original '
-                'timing, read with rosbags.',
+    'timing, read with rosbags.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'heli_play = heli_play.entry:play'
-        ],
+        'console_scripts': ['heli_play = heli_play.entry:play'],
     },
 )

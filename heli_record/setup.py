@@ -20,8 +20,6 @@ setup(
     description='rosbag2 recorder of every /heli topic and /clock, written with rosbags.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'heli_record = heli_record.entry:recorder'
-        ],
+        'console_scripts': ['heli_record = heli_record.entry:recorder'],
     },
 )

@@ -18,7 +18,7 @@ setup(
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
     description='Monte-Carlo robustness studies and fault-magnitude sweeps of the heli-ftc laws '
-                'on the pure closed loop (no ROS).',
+    'on the pure closed loop (no ROS).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

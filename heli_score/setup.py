@@ -20,8 +20,6 @@ setup(
     description='Offline scoring of heli-ftc bags: ISE/IAE/ITSE/ITAE, step metrics, chattering, tables and plots.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'heli_score = heli_score.cli:main'
-        ],
+        'console_scripts': ['heli_score = heli_score.cli:main'],
     },
 )

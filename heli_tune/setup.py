@@ -20,8 +20,6 @@ setup(
     description='Robust gain search for every heli-ftc law (Optuna) on the batched pure closed loop.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'heli_tune = heli_tune.cli:main'
-        ],
+        'console_scripts': ['heli_tune = heli_tune.cli:main'],
     },
 )

@@ -4,6 +4,7 @@ Every test that talks DDS gets a domain id of its own (leased with a file lock, 
 pytest sessions on one machine never meet), localhost-only discovery, UDP-only Fast DDS (so
 nothing is left in /dev/shm) and ROS logs in the test's tmp dir.
 """
+
 from __future__ import annotations
 
 import os
@@ -84,6 +85,7 @@ class Probe:
     def __init__(self, domain_id: int) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)

@@ -8,6 +8,7 @@ whether it stays in the 2 % band ([0.02, 0.04] rad). Run after `source ./env.sh`
 
     python tools/delay_margin.py [--delays 0 1 2 3 5 8 12] > table.md
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,7 +27,7 @@ def worst_error(law: str, delay: int, duration: float, since: float) -> np.ndarr
     """Worst true |e| [pitch, yaw] from ``since`` on, rad."""
     values = controller_defaults()
     values['law'] = law
-    plant, counts = sim_plant()     # heli_sim_node/config/sim.yaml, as the sim builds it
+    plant, counts = sim_plant()  # heli_sim_node/config/sim.yaml, as the sim builds it
     res = simulate(plant, build_core(values), t_end=duration, counts_per_rev=counts, delay=delay)
     return np.abs(res.x[res.t >= since][:, :2] - SETPOINT).max(axis=0)
 

@@ -11,6 +11,7 @@ size from the start of the body). ``test/workspace/test_cdr.py`` checks every co
 The ``*_layout`` functions give the byte offsets of one message's fields, for readers that
 decode many messages of one layout at once as NumPy columns (the bag reader, heli_score).
 """
+
 from __future__ import annotations
 
 import math
@@ -20,20 +21,34 @@ from typing import NamedTuple, Sequence
 from heli_common.errors import MalformedMessage
 from heli_common.graph import CONTROLLER_STATE_PAIRS
 
-__all__ = ['JointStateData', 'MotorVoltagesData', 'decode_joint_state', 'encode_joint_state',
-           'decode_motor_voltages', 'encode_motor_voltages', 'encode_controller_state',
-           'encode_clock', 'Layout', 'joint_state_layout', 'motor_voltages_layout',
-           'controller_state_layout', 'ImuData', 'decode_imu', 'encode_imu']
+__all__ = [
+    'JointStateData',
+    'MotorVoltagesData',
+    'decode_joint_state',
+    'encode_joint_state',
+    'decode_motor_voltages',
+    'encode_motor_voltages',
+    'encode_controller_state',
+    'encode_clock',
+    'Layout',
+    'joint_state_layout',
+    'motor_voltages_layout',
+    'controller_state_layout',
+    'ImuData',
+    'decode_imu',
+    'encode_imu',
+]
 
-_ENCAPSULATION = b'\x00\x01\x00\x00'   # CDR_LE, options 0
+_ENCAPSULATION = b'\x00\x01\x00\x00'  # CDR_LE, options 0
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _F64_PAIR = struct.Struct('<2d')
-_PAIRS = struct.Struct('<22d?7xd')   # the pairs, saturated, padding, measurement_age
+_PAIRS = struct.Struct('<22d?7xd')  # the pairs, saturated, padding, measurement_age
 
 
 class JointStateData(NamedTuple):
     """A decoded sensor_msgs/JointState (sequences as tuples)."""
+
     stamp_ns: int
     frame_id: str
     name: tuple[str, ...]
@@ -44,13 +59,14 @@ class JointStateData(NamedTuple):
 
 class ImuData(NamedTuple):
     """A decoded sensor_msgs/Imu (vectors and row-major 3x3 covariances as tuples)."""
+
     stamp_ns: int
     frame_id: str
-    orientation: tuple[float, ...]                     # quaternion x, y, z, w
+    orientation: tuple[float, ...]  # quaternion x, y, z, w
     orientation_covariance: tuple[float, ...]
-    angular_velocity: tuple[float, ...]                # rad/s
+    angular_velocity: tuple[float, ...]  # rad/s
     angular_velocity_covariance: tuple[float, ...]
-    linear_acceleration: tuple[float, ...]             # m/s²
+    linear_acceleration: tuple[float, ...]  # m/s²
     linear_acceleration_covariance: tuple[float, ...]
 
 
@@ -61,6 +77,7 @@ _IMU_SPLIT = (4, 9, 3, 9, 3, 9)
 
 class MotorVoltagesData(NamedTuple):
     """A decoded heli_interfaces/MotorVoltages (volts)."""
+
     stamp_ns: int
     frame_id: str
     pitch: float
@@ -121,7 +138,7 @@ class _Reader:
         if n == 0 or end > len(self.b):
             raise MalformedMessage('bad string length')
         try:
-            text = bytes(self.b[self.o:end - 1]).decode()
+            text = bytes(self.b[self.o : end - 1]).decode()
         except UnicodeDecodeError as err:
             raise MalformedMessage(f'string is not UTF-8 ({err})') from None
         self.o = end
@@ -156,9 +173,14 @@ def decode_joint_state(data: bytes) -> JointStateData:
     return JointStateData(stamp_ns, frame_id, names, r.doubles(), r.doubles(), r.doubles())
 
 
-def encode_joint_state(stamp_ns: int, name: Sequence[str], position: Sequence[float],
-                       velocity: Sequence[float] = (), effort: Sequence[float] = (),
-                       frame_id: str = '') -> bytes:
+def encode_joint_state(
+    stamp_ns: int,
+    name: Sequence[str],
+    position: Sequence[float],
+    velocity: Sequence[float] = (),
+    effort: Sequence[float] = (),
+    frame_id: str = '',
+) -> bytes:
     """Serialized sensor_msgs/JointState."""
     body = bytearray(_header(stamp_ns, frame_id))
     body += b'\x00' * _pad(len(body), 4) + _U32.pack(len(name))
@@ -189,9 +211,14 @@ def encode_motor_voltages(stamp_ns: int, pitch: float, yaw: float, frame_id: str
     return _ENCAPSULATION + head + b'\x00' * _pad(len(head), 8) + _F64_PAIR.pack(pitch, yaw)
 
 
-def encode_controller_state(stamp_ns: int, frame_id: str, law: str,
-                            pairs: Sequence[Sequence[float]], saturated: bool,
-                            measurement_age: float = math.nan) -> bytes:
+def encode_controller_state(
+    stamp_ns: int,
+    frame_id: str,
+    law: str,
+    pairs: Sequence[Sequence[float]],
+    saturated: bool,
+    measurement_age: float = math.nan,
+) -> bytes:
     """Serialized heli_interfaces/ControllerState.
 
     ``pairs`` in :data:`heli_common.graph.CONTROLLER_STATE_PAIRS` order.
@@ -199,8 +226,12 @@ def encode_controller_state(stamp_ns: int, frame_id: str, law: str,
     body = _header(stamp_ns, frame_id)
     body += _string(law, len(body))
     flat = [float(v) for p in pairs for v in (p[0], p[1])]
-    return (_ENCAPSULATION + body + b'\x00' * _pad(len(body), 8)
-            + _PAIRS.pack(*flat, bool(saturated), float(measurement_age)))
+    return (
+        _ENCAPSULATION
+        + body
+        + b'\x00' * _pad(len(body), 8)
+        + _PAIRS.pack(*flat, bool(saturated), float(measurement_age))
+    )
 
 
 def decode_imu(data: bytes) -> ImuData:
@@ -214,28 +245,42 @@ def decode_imu(data: bytes) -> ImuData:
     values = r._take(_IMU, 8)
     parts, i = [], 0
     for n in _IMU_SPLIT:
-        parts.append(values[i:i + n])
+        parts.append(values[i : i + n])
         i += n
     return ImuData(stamp_ns, frame_id, *parts)
 
 
-def encode_imu(stamp_ns: int, frame_id: str, orientation: Sequence[float],
-               orientation_covariance: Sequence[float], angular_velocity: Sequence[float],
-               angular_velocity_covariance: Sequence[float], linear_acceleration: Sequence[float],
-               linear_acceleration_covariance: Sequence[float]) -> bytes:
+def encode_imu(
+    stamp_ns: int,
+    frame_id: str,
+    orientation: Sequence[float],
+    orientation_covariance: Sequence[float],
+    angular_velocity: Sequence[float],
+    angular_velocity_covariance: Sequence[float],
+    linear_acceleration: Sequence[float],
+    linear_acceleration_covariance: Sequence[float],
+) -> bytes:
     """Serialized sensor_msgs/Imu (orientation as a quaternion x, y, z, w)."""
     head = _header(stamp_ns, frame_id)
-    return (_ENCAPSULATION + head + b'\x00' * _pad(len(head), 8)
-            + _IMU.pack(*orientation, *orientation_covariance, *angular_velocity,
-                        *angular_velocity_covariance, *linear_acceleration,
-                        *linear_acceleration_covariance))
+    return (
+        _ENCAPSULATION
+        + head
+        + b'\x00' * _pad(len(head), 8)
+        + _IMU.pack(
+            *orientation,
+            *orientation_covariance,
+            *angular_velocity,
+            *angular_velocity_covariance,
+            *linear_acceleration,
+            *linear_acceleration_covariance,
+        )
+    )
 
 
 def encode_clock(stamp_ns: int) -> bytes:
     """Serialized rosgraph_msgs/Clock."""
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     return _ENCAPSULATION + _STAMP.pack(sec, nsec)
-
 
 
 class Layout(NamedTuple):
@@ -256,7 +301,7 @@ class Layout(NamedTuple):
 
 def _layout_header(r: _Reader, keys: list) -> None:
     r._take(_STAMP, 4)
-    keys.append((r.align(4), 4))   # frame_id length (its text may differ)
+    keys.append((r.align(4), 4))  # frame_id length (its text may differ)
     r.string()
 
 
@@ -308,13 +353,13 @@ def controller_state_layout(data: bytes) -> Layout:
     """
     r, keys = _Reader(data), []
     _layout_header(r, keys)
-    keys.append((r.align(4), 4))   # law length
+    keys.append((r.align(4), 4))  # law length
     law = r.string()
     o = r.align(8)
     fields = {}
     for name in CONTROLLER_STATE_PAIRS:
         fields[name] = (o, 2)
         o += 16
-    if len(r.b) < o + 1:   # not even the ``saturated`` byte after the pairs
+    if len(r.b) < o + 1:  # not even the ``saturated`` byte after the pairs
         raise MalformedMessage('controller_state layout differs from heli_interfaces')
     return Layout(fields, tuple(keys), law=law)

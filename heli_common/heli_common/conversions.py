@@ -1,4 +1,5 @@
 """Message <-> NumPy conversion shared by the nodes (needs the message packages, not rclpy)."""
+
 from __future__ import annotations
 
 import math

@@ -1,4 +1,5 @@
 """Errors shared by the message codecs and converters (no rclpy, no message packages)."""
+
 from __future__ import annotations
 
 __all__ = ['MalformedMessage']

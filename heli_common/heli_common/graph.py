@@ -17,34 +17,84 @@ QoS of the loop:
   latest).
 * :data:`EVENTS`: reliable keep-last 10, for the topics outside the hot loop (reference, FDI).
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ['JOINT_NAMES', 'CONTROLLER_STATE_PAIRS', 'QosSpec', 'FRESHEST', 'DATA', 'LATCHED',
-           'EVENTS', 'Topic', 'JOINT_STATE', 'MOTOR_VOLTAGES', 'CONTROLLER_STATE', 'FAULT_STATE',
-           'FDI_STATE', 'IMU', 'WRENCH_STAMPED', 'CLOCK', 'UINT64', 'TIME_REFERENCE',
-           'JOINT_STATES', 'GROUND_TRUTH', 'MEASURED_JOINT_STATES', 'VOLTAGE_CMD',
-           'MOTOR_VOLTAGES_TOPIC', 'CONTROLLER_STATE_TOPIC', 'FAULT_STATE_TOPIC', 'DISTURBANCE',
-           'CLOCK_TOPIC', 'REFERENCE', 'IMU_RAW', 'IMU_TOPIC', 'FDI_STATE_TOPIC', 'TOPICS',
-           'SIM_MISSED_PERIODS', 'SIM_LATE_ANSWERS', 'SIM_LOCKSTEP_TIMEOUTS', 'SIM_TIME_REFERENCE',
-           'CONTROLLER_SKIPPED', 'SIM_NODE', 'INJECTOR_NODE', 'CONTROLLER_NODE', 'FDI_NODE',
-           'RECORD_NODE', 'PLAY_NODE', 'INJECT_SERVICE', 'CLEAR_SERVICE', 'private_name']
+__all__ = [
+    'JOINT_NAMES',
+    'CONTROLLER_STATE_PAIRS',
+    'QosSpec',
+    'FRESHEST',
+    'DATA',
+    'LATCHED',
+    'EVENTS',
+    'Topic',
+    'JOINT_STATE',
+    'MOTOR_VOLTAGES',
+    'CONTROLLER_STATE',
+    'FAULT_STATE',
+    'FDI_STATE',
+    'IMU',
+    'WRENCH_STAMPED',
+    'CLOCK',
+    'UINT64',
+    'TIME_REFERENCE',
+    'JOINT_STATES',
+    'GROUND_TRUTH',
+    'MEASURED_JOINT_STATES',
+    'VOLTAGE_CMD',
+    'MOTOR_VOLTAGES_TOPIC',
+    'CONTROLLER_STATE_TOPIC',
+    'FAULT_STATE_TOPIC',
+    'DISTURBANCE',
+    'CLOCK_TOPIC',
+    'REFERENCE',
+    'IMU_RAW',
+    'IMU_TOPIC',
+    'FDI_STATE_TOPIC',
+    'TOPICS',
+    'SIM_MISSED_PERIODS',
+    'SIM_LATE_ANSWERS',
+    'SIM_LOCKSTEP_TIMEOUTS',
+    'SIM_TIME_REFERENCE',
+    'CONTROLLER_SKIPPED',
+    'SIM_NODE',
+    'INJECTOR_NODE',
+    'CONTROLLER_NODE',
+    'FDI_NODE',
+    'RECORD_NODE',
+    'PLAY_NODE',
+    'INJECT_SERVICE',
+    'CLEAR_SERVICE',
+    'private_name',
+]
 
 #: joint names of every JointState of the graph, in the order of the ``[pitch, yaw]`` arrays
 JOINT_NAMES = ('pitch', 'yaw')
 #: ControllerState's float64[2] fields, in message order (heli_interfaces/msg/ControllerState.msg)
-CONTROLLER_STATE_PAIRS = ('reference', 'reference_rate', 'reference_accel', 'measured',
-                          'rate_estimate', 'error', 'error_rate', 'sliding', 'command_raw',
-                          'command', 'setpoint')
+CONTROLLER_STATE_PAIRS = (
+    'reference',
+    'reference_rate',
+    'reference_accel',
+    'measured',
+    'rate_estimate',
+    'error',
+    'error_rate',
+    'sliding',
+    'command_raw',
+    'command',
+    'setpoint',
+)
 
 
 class QosSpec(NamedTuple):
     """A keep-last QoS profile as plain data (rmw's policy names)."""
 
     depth: int
-    reliability: str = 'reliable'      # 'reliable' | 'best_effort'
-    durability: str = 'volatile'       # 'volatile' | 'transient_local'
+    reliability: str = 'reliable'  # 'reliable' | 'best_effort'
+    durability: str = 'volatile'  # 'volatile' | 'transient_local'
 
 
 FRESHEST = QosSpec(1)
@@ -97,10 +147,24 @@ IMU_TOPIC = Topic('/heli/imu', IMU, DATA)
 FDI_STATE_TOPIC = Topic('/heli/fdi_state', FDI_STATE, EVENTS)
 
 #: every topic above, by name
-TOPICS = {t.name: t for t in (
-    JOINT_STATES, GROUND_TRUTH, MEASURED_JOINT_STATES, VOLTAGE_CMD, MOTOR_VOLTAGES_TOPIC,
-    CONTROLLER_STATE_TOPIC, FAULT_STATE_TOPIC, DISTURBANCE, CLOCK_TOPIC, REFERENCE, IMU_RAW,
-    IMU_TOPIC, FDI_STATE_TOPIC)}
+TOPICS = {
+    t.name: t
+    for t in (
+        JOINT_STATES,
+        GROUND_TRUTH,
+        MEASURED_JOINT_STATES,
+        VOLTAGE_CMD,
+        MOTOR_VOLTAGES_TOPIC,
+        CONTROLLER_STATE_TOPIC,
+        FAULT_STATE_TOPIC,
+        DISTURBANCE,
+        CLOCK_TOPIC,
+        REFERENCE,
+        IMU_RAW,
+        IMU_TOPIC,
+        FDI_STATE_TOPIC,
+    )
+}
 
 # node-private topics (``~/name``: under the node's own name, /heli_sim_node/... by default)
 SIM_MISSED_PERIODS = Topic('~/missed_periods', UINT64, LATCHED)

@@ -5,6 +5,7 @@ The sim node fills one ``sensor_msgs/Imu`` per sample with :func:`sample_to_mess
 controller) reads it back with :func:`imu_arrays`. No orientation estimate is given (``orientation_covariance[0] =
 -1``, the sensor_msgs convention): the IMU has no heading reference (see :mod:`heli_model.imu`).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,8 +22,9 @@ __all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message', 'sampl
 IMU_FRAME = 'heli_body_frd'
 
 
-def imu_message(stamp_ns: int, sample: ImuSample, model: ImuModel | None = None,
-                frame_id: str = IMU_FRAME) -> Imu:
+def imu_message(
+    stamp_ns: int, sample: ImuSample, model: ImuModel | None = None, frame_id: str = IMU_FRAME
+) -> Imu:
     """A sensor_msgs/Imu stamped ``stamp_ns`` holding ``sample`` (gyro rad/s, accel m/s²).
 
     Args:
@@ -38,10 +40,11 @@ def imu_message(stamp_ns: int, sample: ImuSample, model: ImuModel | None = None,
     g, a = (np.asarray(v, dtype=float).reshape(3) for v in sample)
     msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (float(v) for v in g)
     msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
-        float(v) for v in a)
+        float(v) for v in a
+    )
     if model is not None:
-        gv = model.params.gyro_noise ** 2
-        av = model.params.accel_noise ** 2
+        gv = model.params.gyro_noise**2
+        av = model.params.accel_noise**2
         for i in range(3):
             msg.angular_velocity_covariance[4 * i] = float(gv[i])
             msg.linear_acceleration_covariance[4 * i] = float(av[i])
@@ -66,8 +69,15 @@ def sample_to_cdr(model: ImuModel, stamp_ns: int, x, acc=None, frame_id: str = I
     building a rosidl message each sample (the sim's hot path)."""
     g, a = (np.asarray(v, dtype=float).reshape(3) for v in model.measure(x, acc))
     p = model.params
-    return encode_imu(stamp_ns, frame_id, *_NO_ORIENTATION, g.tolist(),
-                      _diagonal(p.gyro_noise ** 2), a.tolist(), _diagonal(p.accel_noise ** 2))
+    return encode_imu(
+        stamp_ns,
+        frame_id,
+        *_NO_ORIENTATION,
+        g.tolist(),
+        _diagonal(p.gyro_noise**2),
+        a.tolist(),
+        _diagonal(p.accel_noise**2),
+    )
 
 
 def imu_arrays(msg: Imu) -> ImuSample:

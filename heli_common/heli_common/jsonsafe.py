@@ -1,4 +1,5 @@
 """JSON-ready copies of nested results (NumPy scalars and arrays, non-finite floats). No rclpy."""
+
 from __future__ import annotations
 
 import math

@@ -8,6 +8,7 @@ ranges and choices of the node's own names (others are left alone, as rclpy asks
 (:func:`default_discovery_range`). Ctrl-C and SIGTERM end the spin loop through
 :mod:`heli_common.shutdown` (:func:`init` keeps rclpy's own handlers out), at any moment: exit 0.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,22 +17,34 @@ import sys
 from typing import Any, Callable, Iterable, Sequence
 
 import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
-from rclpy._rclpy_pybind11 import RCLError
 
 from heli_common.params import ParamSpec, check_value, specs_by_name
 from heli_common.shutdown import STOP
 from heli_common.shutdown import install as install_stop_handlers
 
-__all__ = ['HeliNode', 'declare_described', 'realtime_scheduling', 'run_node', 'make_executor',
-           'init', 'spin', 'default_discovery_range']
+__all__ = [
+    'HeliNode',
+    'declare_described',
+    'realtime_scheduling',
+    'run_node',
+    'make_executor',
+    'init',
+    'spin',
+    'default_discovery_range',
+]
 
 
 def _descriptor(spec: ParamSpec, default: Any) -> ParameterDescriptor:
@@ -51,9 +64,12 @@ def _descriptor(spec: ParamSpec, default: Any) -> ParameterDescriptor:
     return desc
 
 
-def declare_described(node: Node, specs: Iterable[ParamSpec], defaults: dict[str, Any],
-                      extra_check: Callable[[dict[str, Any]], str | None] | None = None
-                      ) -> dict[str, Any]:
+def declare_described(
+    node: Node,
+    specs: Iterable[ParamSpec],
+    defaults: dict[str, Any],
+    extra_check: Callable[[dict[str, Any]], str | None] | None = None,
+) -> dict[str, Any]:
     """Declare ``specs`` on ``node`` with values from ``defaults``; return the values in force.
 
     Args:
@@ -74,7 +90,11 @@ def declare_described(node: Node, specs: Iterable[ParamSpec], defaults: dict[str
         raise KeyError(msg)
     for name, spec in by_name.items():
         default = defaults[name]
-        if isinstance(default, list) and default and all(isinstance(v, (int, float)) for v in default):
+        if (
+            isinstance(default, list)
+            and default
+            and all(isinstance(v, (int, float)) for v in default)
+        ):
             default = [float(v) for v in default]
         node.declare_parameter(name, default, _descriptor(spec, default))
     values = {name: node.get_parameter(name).value for name in by_name}
@@ -138,7 +158,8 @@ def realtime_scheduling(node: Node, priority: int) -> bool:
     except (OSError, ValueError) as err:
         node.get_logger().warning(
             f'normal scheduling: SCHED_FIFO {priority} refused ({err}); grant it with an rtprio '
-            'limit in /etc/security/limits.conf or CAP_SYS_NICE, or set realtime.priority 0')
+            'limit in /etc/security/limits.conf or CAP_SYS_NICE, or set realtime.priority 0'
+        )
         return False
     node.get_logger().info(f'SCHED_FIFO priority {priority} on every thread')
     return True
@@ -156,6 +177,7 @@ def make_executor(context=None):
     if os.environ.get('HELI_EXECUTOR', 'events') == 'single':
         return SingleThreadedExecutor(context=context)
     from rclpy.experimental.events_executor import EventsExecutor
+
     return EventsExecutor(context=context)
 
 
@@ -165,8 +187,12 @@ def init(args: Sequence[str] | None = None, context=None, domain_id: int | None 
     the executable itself, after its loop has left and its files are closed."""
     install_stop_handlers()
     kwargs = {} if domain_id is None else {'domain_id': domain_id}
-    rclpy.init(args=None if args is None else list(args), context=context,
-               signal_handler_options=SignalHandlerOptions.NO, **kwargs)
+    rclpy.init(
+        args=None if args is None else list(args),
+        context=context,
+        signal_handler_options=SignalHandlerOptions.NO,
+        **kwargs,
+    )
 
 
 def spin(executor, period: float = 0.1, until: Callable[[], bool] | None = None) -> None:
@@ -179,6 +205,7 @@ def spin(executor, period: float = 0.1, until: Callable[[], bool] | None = None)
     in a callback (the sim at ``stop_time``) ends the loop like the check would.
     """
     from rclpy.executors import Executor
+
     ok = executor.context.ok
     every = 1 if isinstance(executor, Executor) else 64
     n = 0
@@ -206,17 +233,32 @@ def default_discovery_range(environ=None) -> str:
     return env['ROS_AUTOMATIC_DISCOVERY_RANGE']
 
 
-def run_node(factory: Callable[[], Node], argv: Sequence[str] | None, description: str,
-             specs: Iterable[ParamSpec] = (), epilog: str = '') -> int:
+def run_node(
+    factory: Callable[[], Node],
+    argv: Sequence[str] | None,
+    description: str,
+    specs: Iterable[ParamSpec] = (),
+    epilog: str = '',
+) -> int:
     """``main()`` body of a node: ``--help``, init, spin, clean shutdown; returns the exit code."""
     argv = list(sys.argv if argv is None else argv)
     user_args = rclpy.utilities.remove_ros_args(argv)[1:]
     lines = [f'  {s.name}: {s.description}' for s in specs]
     parser = argparse.ArgumentParser(
-        prog=os.path.basename(argv[0]) if argv else None, description=description,
-        epilog=(('parameters (set with --ros-args -p NAME:=VALUE or --params-file FILE):\n'
-                 + '\n'.join(lines) + '\n\n') if lines else '') + epilog,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        prog=os.path.basename(argv[0]) if argv else None,
+        description=description,
+        epilog=(
+            (
+                'parameters (set with --ros-args -p NAME:=VALUE or --params-file FILE):\n'
+                + '\n'.join(lines)
+                + '\n\n'
+            )
+            if lines
+            else ''
+        )
+        + epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.parse_args(user_args)
     default_discovery_range()
     init(argv)

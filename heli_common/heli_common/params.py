@@ -4,6 +4,7 @@ Every node takes its default values from a params file installed to ``share/<pkg
 (the same file users copy and edit), never from constants in code. The code holds only what a
 parameter *is*: its description, unit and valid range (:class:`ParamSpec`).
 """
+
 from __future__ import annotations
 
 import math
@@ -14,8 +15,15 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-__all__ = ['ParamSpec', 'ParamsFileError', 'flatten', 'load_params_file', 'package_config_path',
-           'package_defaults', 'check_value']
+__all__ = [
+    'ParamSpec',
+    'ParamsFileError',
+    'flatten',
+    'load_params_file',
+    'package_config_path',
+    'package_defaults',
+    'check_value',
+]
 
 
 class ParamsFileError(ValueError):
@@ -95,7 +103,8 @@ def package_config_path(package: str, filename: str) -> Path:
     checkout (tests, ``python -m``) falls back to ``<package>/config`` next to the module.
     """
     try:
-        from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
         try:
             candidate = Path(get_package_share_directory(package)) / 'config' / filename
             if candidate.is_file():
@@ -105,6 +114,7 @@ def package_config_path(package: str, filename: str) -> Path:
     except ImportError:  # pure-core use without ROS
         pass
     import importlib.util
+
     spec = importlib.util.find_spec(package)
     if spec is not None and spec.origin is not None:
         candidate = Path(spec.origin).resolve().parent.parent / 'config' / filename

@@ -9,6 +9,7 @@ measured: ``benchmarks/results.md``, section 2 and "Figures moved out of docstri
 later than a whole period skips the deadlines already past (the callback sees the lateness
 itself); it never fires a burst.
 """
+
 from __future__ import annotations
 
 import threading
@@ -27,7 +28,9 @@ class PeriodicThread(threading.Thread):
         name: thread name.
     """
 
-    def __init__(self, period: float, callback: Callable[[], None], name: str = 'periodic') -> None:
+    def __init__(
+        self, period: float, callback: Callable[[], None], name: str = 'periodic'
+    ) -> None:
         if not period > 0:
             msg = f'period must be > 0 s, got {period}'
             raise ValueError(msg)

@@ -2,6 +2,7 @@
 
 Used by ``heli_experiment`` to bring up the node graph and by the process tests.
 """
+
 from __future__ import annotations
 
 import os
@@ -45,18 +46,29 @@ class NodeProcess:
             any other program would never see the signals.
     """
 
-    def __init__(self, exe: str, args: Sequence[str] = (), env: dict[str, str] | None = None,
-                 log_path: str | os.PathLike | None = None,
-                 hold_signals: bool | None = None) -> None:
+    def __init__(
+        self,
+        exe: str,
+        args: Sequence[str] = (),
+        env: dict[str, str] | None = None,
+        log_path: str | os.PathLike | None = None,
+        hold_signals: bool | None = None,
+    ) -> None:
         self.name = Path(exe).name
         if hold_signals is None:
             hold_signals = self.name.startswith('heli_')
         self.cmd = [exe if os.sep in exe else find_executable(exe), *args]
         self.log_path = Path(log_path) if log_path else None
         self._log = open(self.log_path, 'ab') if self.log_path else subprocess.DEVNULL
-        self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
-                                     preexec_fn=block_in_child if hold_signals else None)
+        self.proc = subprocess.Popen(
+            self.cmd,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            preexec_fn=block_in_child if hold_signals else None,
+        )
 
     @property
     def pid(self) -> int:

@@ -4,6 +4,7 @@
 :data:`FRESHEST`, :data:`DATA`, :data:`LATCHED` and :data:`EVENTS` are those of the graph's
 named specs (what each is for: :mod:`heli_common.graph`).
 """
+
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -12,17 +13,24 @@ from heli_common import graph
 
 __all__ = ['profile', 'FRESHEST', 'DATA', 'LATCHED', 'EVENTS']
 
-_RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
-                'best_effort': ReliabilityPolicy.BEST_EFFORT}
-_DURABILITY = {'volatile': DurabilityPolicy.VOLATILE,
-               'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
+_RELIABILITY = {
+    'reliable': ReliabilityPolicy.RELIABLE,
+    'best_effort': ReliabilityPolicy.BEST_EFFORT,
+}
+_DURABILITY = {
+    'volatile': DurabilityPolicy.VOLATILE,
+    'transient_local': DurabilityPolicy.TRANSIENT_LOCAL,
+}
 
 
 def profile(spec: graph.QosSpec) -> QoSProfile:
     """The keep-last rclpy profile of ``spec``."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
-                      reliability=_RELIABILITY[spec.reliability],
-                      durability=_DURABILITY[spec.durability])
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+        reliability=_RELIABILITY[spec.reliability],
+        durability=_DURABILITY[spec.durability],
+    )
 
 
 FRESHEST = profile(graph.FRESHEST)

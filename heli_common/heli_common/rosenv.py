@@ -3,6 +3,7 @@
 Domain ids are leased with an exclusive ``flock`` on a file per id, so concurrent test sessions
 and ``heli_experiment --jobs N`` never share a domain. No rclpy import here.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -24,7 +25,7 @@ class DomainLease:
 
     def release(self) -> None:
         if self._fd >= 0:
-            _touch(self._fd)   # the end of use is what makes an id recently used
+            _touch(self._fd)  # the end of use is what makes an id recently used
             os.close(self._fd)
             self._fd = -1
 
@@ -75,8 +76,9 @@ def lease_domain(lo: int = 30, hi: int = 100) -> DomainLease:
     raise RuntimeError(msg)
 
 
-def ros_environment(domain_id: int, log_dir: str | os.PathLike | None = None,
-                    base: dict[str, str] | None = None) -> dict[str, str]:
+def ros_environment(
+    domain_id: int, log_dir: str | os.PathLike | None = None, base: dict[str, str] | None = None
+) -> dict[str, str]:
     """Environment for processes of one run: its domain, localhost discovery, logs, no SHM.
 
     Fast DDS is restricted to UDP on loopback (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``) unless the

@@ -15,6 +15,7 @@ the signal waits, pending, until the handler is there. Console scripts go throug
 A second SIGINT (Ctrl-C pressed again) raises KeyboardInterrupt: the way out of a start-up that
 hangs. Further SIGTERMs only repeat the request. No rclpy import here.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -22,8 +23,15 @@ import signal
 import threading
 from typing import Callable
 
-__all__ = ['STOP_SIGNALS', 'StopRequest', 'STOP', 'install', 'requested', 'entry_point',
-           'block_in_child']
+__all__ = [
+    'STOP_SIGNALS',
+    'StopRequest',
+    'STOP',
+    'install',
+    'requested',
+    'entry_point',
+    'block_in_child',
+]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 

@@ -5,6 +5,7 @@ record a bag, inject the faults through the injector's service, stop, score; the
 ``DIR/report.md`` and ``DIR/plots/*.png``. Ctrl-C stops every process it started, keeps the
 finished cases and says which case was cut short.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,7 +40,9 @@ class _Progress:
         now = time.monotonic()
         with self.lock:
             if self.tty:
-                print(f'\r\033[K  [{self.done}/{self.total} done] {name}: {text}', end='', flush=True)
+                print(
+                    f'\r\033[K  [{self.done}/{self.total} done] {name}: {text}', end='', flush=True
+                )
             elif now - self._last.get(name, 0.0) >= 10.0:
                 self._last[name] = now
                 print(f'  {name}: {text}', flush=True)
@@ -48,36 +51,62 @@ class _Progress:
 def _run_one(case, out: Path, progress: _Progress, stop: threading.Event, args) -> dict:
     from heli_experiment.runner import CaseFailed, run_case
     from heli_experiment.scoring import score_case
+
     t0 = time.monotonic()
     try:
-        run_case(case, out, progress=lambda m: progress.status(case.name, m), stop_event=stop,
-                 storage=args.storage, isolated=args.isolated)
-        metrics = score_case(case, out / case.name, plots_dir=None if args.no_plots else out / 'plots')
-        return {'name': case.name, 'status': 'ok', 'wall_time': time.monotonic() - t0,
-                'metrics': metrics}
+        run_case(
+            case,
+            out,
+            progress=lambda m: progress.status(case.name, m),
+            stop_event=stop,
+            storage=args.storage,
+            isolated=args.isolated,
+        )
+        metrics = score_case(
+            case, out / case.name, plots_dir=None if args.no_plots else out / 'plots'
+        )
+        return {
+            'name': case.name,
+            'status': 'ok',
+            'wall_time': time.monotonic() - t0,
+            'metrics': metrics,
+        }
     except KeyboardInterrupt:
         (out / case.name / 'INTERRUPTED').write_text('cut short by Ctrl-C/SIGTERM\n')
         return {'name': case.name, 'status': 'interrupted', 'wall_time': time.monotonic() - t0}
     except (CaseFailed, OSError, ValueError, RuntimeError) as err:
         (out / case.name / 'FAILED').write_text(f'{err}\n')
-        return {'name': case.name, 'status': 'failed', 'wall_time': time.monotonic() - t0,
-                'message': str(err)}
+        return {
+            'name': case.name,
+            'status': 'failed',
+            'wall_time': time.monotonic() - t0,
+            'message': str(err),
+        }
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog='heli_experiment', description=__doc__.split('\n\n')[0],
-        epilog='example: heli_experiment config/scenarios/paper.yaml --out runs/paper --jobs 2')
+        prog='heli_experiment',
+        description=__doc__.split('\n\n')[0],
+        epilog='example: heli_experiment config/scenarios/paper.yaml --out runs/paper --jobs 2',
+    )
     parser.add_argument('scenario', help='scenario YAML (see config/scenarios/)')
     parser.add_argument('--out', required=True, help='output folder (created)')
     parser.add_argument('--case', nargs='+', metavar='NAME', help='run only these cases')
-    parser.add_argument('--jobs', type=int, default=1, help='cases run in parallel (each on its own domain id)')
+    parser.add_argument(
+        '--jobs', type=int, default=1, help='cases run in parallel (each on its own domain id)'
+    )
     parser.add_argument('--storage', choices=['mcap', 'sqlite3'], default='mcap')
-    parser.add_argument('--resume', action='store_true', help='skip cases that already have metrics.json')
+    parser.add_argument(
+        '--resume', action='store_true', help='skip cases that already have metrics.json'
+    )
     parser.add_argument('--no-plots', action='store_true', help='no per-case figures')
-    parser.add_argument('--isolated', action='store_true',
-                        help='one process per node in lockstep cases too (default: the nodes of a '
-                             'lockstep case share one heli_stack process; same results, faster)')
+    parser.add_argument(
+        '--isolated',
+        action='store_true',
+        help='one process per node in lockstep cases too (default: the nodes of a '
+        'lockstep case share one heli_stack process; same results, faster)',
+    )
     parser.add_argument('--list', action='store_true', help='list the cases and exit')
     args = parser.parse_args(argv)
     if args.jobs < 1:
@@ -91,20 +120,26 @@ def main(argv=None) -> int:
         names = {c.name for c in cases}
         unknown = [n for n in args.case if n not in names]
         if unknown:
-            print(f'heli_experiment: unknown case(s) {", ".join(unknown)}; '
-                  f'--list shows the {len(cases)} cases', file=sys.stderr)
+            print(
+                f'heli_experiment: unknown case(s) {", ".join(unknown)}; '
+                f'--list shows the {len(cases)} cases',
+                file=sys.stderr,
+            )
             return 2
         cases = [c for c in cases if c.name in args.case]
     if args.list:
         for c in cases:
-            print(f'{c.name:50s} law={c.law} fault={c.fault} mode={c.mode} duration={c.duration:g}s')
+            print(
+                f'{c.name:50s} law={c.law} fault={c.fault} mode={c.mode} duration={c.duration:g}s'
+            )
         return 0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     todo = [c for c in cases if not (args.resume and (out / c.name / 'metrics.json').is_file())]
     progress = _Progress(len(todo))
-    progress.event(f'heli_experiment: {len(todo)} case(s) of {args.scenario} -> {out}/ '
-                   f'(jobs={args.jobs})')
+    progress.event(
+        f'heli_experiment: {len(todo)} case(s) of {args.scenario} -> {out}/ (jobs={args.jobs})'
+    )
     stop = threading.Event()
     install_stop_handlers().add_callback(stop.set)  # Ctrl-C and SIGTERM alike
     results: list[dict] = []
@@ -123,8 +158,10 @@ def main(argv=None) -> int:
                     line = f'[{progress.done}/{len(todo)}] {r["name"]}: {r["status"]} in {r["wall_time"]:.1f} s'
                     if r['status'] == 'ok':
                         ise = r['metrics']['axes']
-                        line += (f'  ISE truth pitch {ise["pitch"]["truth"]["ISE"]:.4g}'
-                                 f' yaw {ise["yaw"]["truth"]["ISE"]:.4g}')
+                        line += (
+                            f'  ISE truth pitch {ise["pitch"]["truth"]["ISE"]:.4g}'
+                            f' yaw {ise["yaw"]["truth"]["ISE"]:.4g}'
+                        )
                     elif r.get('message'):
                         line += '  ' + r['message'].splitlines()[0]
                     progress.event(line)
@@ -143,17 +180,23 @@ def main(argv=None) -> int:
             if fut.done() and not fut.cancelled() and fut.result() not in results:
                 results.append(fut.result())
         cut = [r['name'] for r in results if r['status'] == 'interrupted']
-        print(f'heli_experiment: cut short: {", ".join(cut) or "none"}; finished cases kept in {out}/',
-              file=sys.stderr)
+        print(
+            f'heli_experiment: cut short: {", ".join(cut) or "none"}; finished cases kept in {out}/',
+            file=sys.stderr,
+        )
     finally:
         pool.shutdown(wait=True)
     from heli_experiment.report import write_report
+
     report = write_report(out, doc, cases, results, args.scenario)
     ok = sum(r['status'] == 'ok' for r in results)
-    progress.event(f'heli_experiment: {ok}/{len(todo)} case(s) ok in {time.monotonic() - t0:.0f} s; '
-                   f'report: {report}')
-    (out / 'summary.json').write_text(json.dumps(
-        [{k: v for k, v in r.items() if k != 'metrics'} for r in results], indent=2))
+    progress.event(
+        f'heli_experiment: {ok}/{len(todo)} case(s) ok in {time.monotonic() - t0:.0f} s; '
+        f'report: {report}'
+    )
+    (out / 'summary.json').write_text(
+        json.dumps([{k: v for k, v in r.items() if k != 'metrics'} for r in results], indent=2)
+    )
     if stop.is_set():
         return 130
     return 0 if ok == len(todo) else 1

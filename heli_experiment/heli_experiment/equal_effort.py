@@ -14,6 +14,7 @@ metrics.json (SPEC 8): Table 2's cells won at the tuned gains and a verdict per 
 (b) and (c) are judged for the paper's eq 30 (``paper_super_twisting``) and Levant's
 (``super_twisting``); "holds only if" names the one it holds for. Pure Python.
 """
+
 from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
@@ -50,14 +51,20 @@ def _lower_everywhere(by: Mapping[tuple[str, str], Any], faults: Sequence[str], 
     the numbers)."""
     judged, parts = {}, []
     for law in SUPER_TWISTING:
-        pairs = [(f, _sum(by.get((f, law)), get), _sum(by.get((f, 'reaching_law')), get)) for f in faults]
+        pairs = [
+            (f, _sum(by.get((f, law)), get), _sum(by.get((f, 'reaching_law')), get))
+            for f in faults
+        ]
         pairs = [(f, a, b) for f, a, b in pairs if a is not None and b is not None]
         if not pairs:
             continue
         lower = [f for f, a, b in pairs if a < b]
-        parts.append(f'{law} lower under {len(lower)}/{len(pairs)} faults (' +
-                     ', '.join(f'{f} {a:.4g} vs {b:.4g}' for f, a, b in pairs) + ')'
-                     + ('' if len(pairs) == len(faults) else f' [{len(faults) - len(pairs)} cases missing]'))
+        parts.append(
+            f'{law} lower under {len(lower)}/{len(pairs)} faults ('
+            + ', '.join(f'{f} {a:.4g} vs {b:.4g}' for f, a, b in pairs)
+            + ')'
+            + ('' if len(pairs) == len(faults) else f' [{len(faults) - len(pairs)} cases missing]')
+        )
         judged[law] = len(lower) == len(faults) if len(pairs) == len(faults) else None
     return judged, parts
 
@@ -76,8 +83,11 @@ def pair_verdict(ok: Mapping[str, bool | None]) -> str:
     if pst:
         return 'holds'
     if st:
-        return ('holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
-                if pst is False else 'holds with Levant\'s super_twisting (eq 30 not judged)')
+        return (
+            'holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30'
+            if pst is False
+            else "holds with Levant's super_twisting (eq 30 not judged)"
+        )
     return 'does not hold'
 
 
@@ -93,8 +103,9 @@ def _verdict(judged: Mapping[str, bool | None]) -> str:
     return 'does not hold'
 
 
-def equal_effort_rows(cases, metrics: Mapping[str, Mapping[str, Any]], wins: Mapping[str, int],
-                      bound: float = 0.1) -> list[str]:
+def equal_effort_rows(
+    cases, metrics: Mapping[str, Mapping[str, Any]], wins: Mapping[str, int], bound: float = 0.1
+) -> list[str]:
     """Markdown of the section (empty when no case is tagged ``gains: tuned``).
 
     Args:
@@ -102,32 +113,64 @@ def equal_effort_rows(cases, metrics: Mapping[str, Mapping[str, Any]], wins: Map
         wins: law -> Table 2 cells won (the report's count over these cases);
         bound: rad, the tracking bound of (a) (heli_robustness's ``criterion.bound``).
     """
-    planned = [c for c in cases if c.tags.get('gains') == 'tuned' and not c.name.startswith('moving__')]
+    planned = [
+        c for c in cases if c.tags.get('gains') == 'tuned' and not c.name.startswith('moving__')
+    ]
     tuned = [c for c in planned if c.name in metrics]
     if not tuned:
         return []
     by = {(c.fault, c.law): metrics[c.name] for c in tuned}
-    faults = list(dict.fromkeys(c.fault for c in planned))  # every fault of the scenario, run or not
+    faults = list(
+        dict.fromkeys(c.fault for c in planned)
+    )  # every fault of the scenario, run or not
     fault6 = [f for f in faults if f != 'none']
-    ok = {(c.fault, c.law): tolerated(c, metrics[c.name], bound) for c in tuned if c.fault != 'none'}
+    ok = {
+        (c.fault, c.law): tolerated(c, metrics[c.name], bound) for c in tuned if c.fault != 'none'
+    }
     rows = []
     laws = [l for l in (*PAPER_SMC, 'super_twisting') if any(k[1] == l for k in ok)]
     failed = {l: [f for f in fault6 if ok.get((f, l)) is False] for l in laws}
     complete = {l: all(ok.get((f, l)) is not None for f in fault6) for l in laws}
-    nums = '; '.join(f'{l}: ' + (f'fails {", ".join(failed[l])}' if failed[l] else
-                                 ('all tolerated' if complete[l] else 'none failed so far'))
-                     + ('' if complete[l] else ' [cases missing]') for l in laws)
-    verdict = pair_verdict({l: (False if failed[l] else (True if complete[l] else None)) for l in laws})
-    rows.append(f'| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault < {bound:g} rad) '
-                f'| **{verdict}** | {nums} |')
-    for claim, get in (('(b) super-twisting chatters less (TV V_p + V_y, V)',
-                        lambda m, a: m['control'][a]['total_variation']),
-                       ('(c) super-twisting tracks better (ISE θ + ψ, true angles, rad²·s)',
-                        lambda m, a: m['axes'][a]['truth']['ISE'])):
+    nums = '; '.join(
+        f'{l}: '
+        + (
+            f'fails {", ".join(failed[l])}'
+            if failed[l]
+            else ('all tolerated' if complete[l] else 'none failed so far')
+        )
+        + ('' if complete[l] else ' [cases missing]')
+        for l in laws
+    )
+    verdict = pair_verdict(
+        {l: (False if failed[l] else (True if complete[l] else None)) for l in laws}
+    )
+    rows.append(
+        f'| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault < {bound:g} rad) '
+        f'| **{verdict}** | {nums} |'
+    )
+    for claim, get in (
+        (
+            '(b) super-twisting chatters less (TV V_p + V_y, V)',
+            lambda m, a: m['control'][a]['total_variation'],
+        ),
+        (
+            '(c) super-twisting tracks better (ISE θ + ψ, true angles, rad²·s)',
+            lambda m, a: m['axes'][a]['truth']['ISE'],
+        ),
+    ):
         judged, parts = _lower_everywhere(by, faults, get)
         rows.append(f'| {claim} | **{_verdict(judged)}** | {"; ".join(parts)} |')
-    return ['## Equal tuning effort', '',
-            'Every law at its `heli_tune` gains (`config/gains/<law>.yaml`: one seeded search per law over '
-            'the same envelope of perturbed plants and faults, `runs/tune/report.md`). Table 2 cells won at '
-            'these gains: ' + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1]))
-            + '.', '', '| claim of the paper | verdict | numbers |', '|---|---|---|', *rows, '']
+    return [
+        '## Equal tuning effort',
+        '',
+        'Every law at its `heli_tune` gains (`config/gains/<law>.yaml`: one seeded search per law over '
+        'the same envelope of perturbed plants and faults, `runs/tune/report.md`). Table 2 cells won at '
+        'these gains: '
+        + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1]))
+        + '.',
+        '',
+        '| claim of the paper | verdict | numbers |',
+        '|---|---|---|',
+        *rows,
+        '',
+    ]

@@ -2,6 +2,7 @@
 
 Works on the metrics dicts of SPEC 8 (``metrics.json`` of each case); pure Python + matplotlib.
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -18,13 +19,20 @@ __all__ = ['write_report', 'table2_rows', 'PAPER_TABLE2']
 
 METRICS = ('ISE', 'IAE', 'ITSE', 'ITAE')
 AXES = ('pitch', 'yaw')
-TABLE2_FAULTS = ('sensor_additive', 'actuator_additive', 'component_additive',
-                 'sensor_multiplicative', 'actuator_multiplicative', 'component_multiplicative')
+TABLE2_FAULTS = (
+    'sensor_additive',
+    'actuator_additive',
+    'component_additive',
+    'sensor_multiplicative',
+    'actuator_multiplicative',
+    'component_multiplicative',
+)
 
 
 def _find_table2() -> Path | None:
     """The paper's printed Table 2 (``heli_experiment/config/paper_table2.yaml``)."""
     from heli_common.params import ParamsFileError, package_config_path
+
     try:
         return package_config_path('heli_experiment', 'paper_table2.yaml')
     except ParamsFileError:
@@ -35,8 +43,13 @@ def _load_table2() -> dict:
     """{law: {fault: {metric: [θ, ψ]}}} as floats (YAML 1.1 reads ``2.56e3`` as a string)."""
     p = _find_table2()
     doc = yaml.safe_load(p.read_text()) if p else {}
-    return {law: {fault: {m: [float(x) for x in v] for m, v in cells.items()}
-                  for fault, cells in faults.items()} for law, faults in (doc or {}).items()}
+    return {
+        law: {
+            fault: {m: [float(x) for x in v] for m, v in cells.items()}
+            for fault, cells in faults.items()
+        }
+        for law, faults in (doc or {}).items()
+    }
 
 
 PAPER_TABLE2 = _load_table2()
@@ -61,13 +74,20 @@ def _metric(m: dict | None, axis: str, kind: str, name: str):
 def table2_rows(by_case: dict[tuple[str, str], dict], laws: list[str]) -> list[str]:
     """Markdown rows: per (fault, metric, axis), the paper's value and ours, winner marked."""
     paper_laws = [l for l in ('reaching_law', 'paper_super_twisting') if l in PAPER_TABLE2]
-    head = (['fault', 'metric', 'axis'] + [f'paper {l}' for l in paper_laws] + [f'ours {l}' for l in laws]
-            + ['our winner', 'paper winner'])
+    head = (
+        ['fault', 'metric', 'axis']
+        + [f'paper {l}' for l in paper_laws]
+        + [f'ours {l}' for l in laws]
+        + ['our winner', 'paper winner']
+    )
     rows = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
     for fault in TABLE2_FAULTS:
         for name in METRICS:
             for i, axis in enumerate(AXES):
-                pv = [PAPER_TABLE2.get(l, {}).get(fault, {}).get(name, [None, None])[i] for l in paper_laws]
+                pv = [
+                    PAPER_TABLE2.get(l, {}).get(fault, {}).get(name, [None, None])[i]
+                    for l in paper_laws
+                ]
                 ov = [_metric(by_case.get((fault, l)), axis, 'truth_samples', name) for l in laws]
                 finite = [(v, l) for v, l in zip(ov, laws) if v is not None and math.isfinite(v)]
                 ours = min(finite)[1] if finite else '–'
@@ -84,7 +104,10 @@ def _wins(by_case, laws) -> dict[str, int]:
     for fault in TABLE2_FAULTS:
         for name in METRICS:
             for axis in AXES:
-                vals = [(_metric(by_case.get((fault, l)), axis, 'truth_samples', name), l) for l in laws]
+                vals = [
+                    (_metric(by_case.get((fault, l)), axis, 'truth_samples', name), l)
+                    for l in laws
+                ]
                 vals = [(v, l) for v, l in vals if v is not None and math.isfinite(v)]
                 if vals:
                     wins[min(vals)[1]] += 1
@@ -94,6 +117,7 @@ def _wins(by_case, laws) -> dict[str, int]:
 def _summary_plot(out: Path, by_case, laws, faults) -> str | None:
     try:
         import matplotlib
+
         matplotlib.use('Agg')
         import matplotlib.pyplot as plt
         import numpy as np
@@ -149,8 +173,9 @@ EXPLANATIONS = """\
 
 def _ftc(case, m: dict | None) -> str:
     """``passive`` or ``active``: the controller's fdi.mode (monitor/disabled = the passive law)."""
-    mode = (m or {}).get('fdi', {}).get('mode') or \
-        case.params.get('heli_smc_controller', {}).get('fdi.mode', 'disabled')
+    mode = (m or {}).get('fdi', {}).get('mode') or case.params.get('heli_smc_controller', {}).get(
+        'fdi.mode', 'disabled'
+    )
     return 'active' if mode == 'active' else 'passive'
 
 
@@ -170,7 +195,8 @@ def active_rows(cases, metrics: dict[str, dict]) -> list[str]:
         if m is None:
             continue
         ref = c.tags.get('reference') or c.params.get('heli_smc_controller', {}).get(
-            'reference.profile', 'step')
+            'reference.profile', 'step'
+        )
         pairs.setdefault((ref, c.fault, c.law), {})[_ftc(c, m)] = m
     rows = []
     for (ref, fault, law), sides in pairs.items():
@@ -181,28 +207,54 @@ def active_rows(cases, metrics: dict[str, dict]) -> list[str]:
 
         def trk(m, axis, key):
             return m.get('fdi', {}).get('tracking_after_fault', {}).get(axis, {}).get(key)
+
         iso = f.get('isolated', {})
-        where = (f'{iso.get("location")} {"+".join(iso.get("axes", []))}'.strip()
-                 if f.get('detected') else 'none')
+        where = (
+            f'{iso.get("location")} {"+".join(iso.get("axes", []))}'.strip()
+            if f.get('detected')
+            else 'none'
+        )
         fa = sum(int(m.get('fdi', {}).get('false_alarms') or 0) for m in sides.values())
-        rows.append('| ' + ' | '.join([
-            ref, fault, law, _fmt(f.get('detection_delay')), _fmt(f.get('isolation_delay')), where,
-            {True: 'yes', False: 'no', None: '–'}[f.get('isolation_correct')], str(fa),
-            _fmt(trk(p, 'pitch', 'steady_abs')), _fmt(trk(a, 'pitch', 'steady_abs')),
-            _fmt(trk(p, 'yaw', 'steady_abs')), _fmt(trk(a, 'yaw', 'steady_abs')),
-            _fmt(trk(p, 'pitch', 'recovery_time')), _fmt(trk(a, 'pitch', 'recovery_time'))]) + ' |')
+        rows.append(
+            '| '
+            + ' | '.join(
+                [
+                    ref,
+                    fault,
+                    law,
+                    _fmt(f.get('detection_delay')),
+                    _fmt(f.get('isolation_delay')),
+                    where,
+                    {True: 'yes', False: 'no', None: '–'}[f.get('isolation_correct')],
+                    str(fa),
+                    _fmt(trk(p, 'pitch', 'steady_abs')),
+                    _fmt(trk(a, 'pitch', 'steady_abs')),
+                    _fmt(trk(p, 'yaw', 'steady_abs')),
+                    _fmt(trk(a, 'yaw', 'steady_abs')),
+                    _fmt(trk(p, 'pitch', 'recovery_time')),
+                    _fmt(trk(a, 'pitch', 'recovery_time')),
+                ]
+            )
+            + ' |'
+        )
     if not rows:
         return []
-    return ['## Passive vs active fault-tolerant control (heli_fdi)', '',
-            'Passive: the law alone (controller `fdi.mode` monitor: the detector runs and is '
-            'recorded, nothing is compensated). Active: `fdi.mode active`, the isolated fault is '
-            'compensated (docs/fdi.md). Delays in s after the fault; steady = mean |e| of the true '
-            'angle from 3 s after the fault on, rad; recovery = s after the fault from which '
-            '|e| <= 0.02 rad holds (– never).', '',
-            '| reference | fault | law | detection s | isolation s | isolated as | correct | '
-            'false alarms | steady θ passive | steady θ active | steady ψ passive | '
-            'steady ψ active | recovery θ passive | recovery θ active |',
-            '|' + '---|' * 14, *rows, '']
+    return [
+        '## Passive vs active fault-tolerant control (heli_fdi)',
+        '',
+        'Passive: the law alone (controller `fdi.mode` monitor: the detector runs and is '
+        'recorded, nothing is compensated). Active: `fdi.mode active`, the isolated fault is '
+        'compensated (docs/fdi.md). Delays in s after the fault; steady = mean |e| of the true '
+        'angle from 3 s after the fault on, rad; recovery = s after the fault from which '
+        '|e| <= 0.02 rad holds (– never).',
+        '',
+        '| reference | fault | law | detection s | isolation s | isolated as | correct | '
+        'false alarms | steady θ passive | steady θ active | steady ψ passive | '
+        'steady ψ active | recovery θ passive | recovery θ active |',
+        '|' + '---|' * 14,
+        *rows,
+        '',
+    ]
 
 
 def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path: str) -> Path:
@@ -218,32 +270,51 @@ def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path
                 pass
     by_case = {}
     for c in cases:
-        if (c.name in metrics and not c.name.startswith('moving__')
-                and _ftc(c, metrics[c.name]) != 'active'):  # Table 2 is the passive laws'
+        if (
+            c.name in metrics
+            and not c.name.startswith('moving__')
+            and _ftc(c, metrics[c.name]) != 'active'
+        ):  # Table 2 is the passive laws'
             by_case[(c.fault, c.law)] = metrics[c.name]
     laws = list(dict.fromkeys(c.law for c in cases))
     faults = list(dict.fromkeys(c.fault for c in cases))
     status = {r['name']: r for r in results}
-    lines = [f'# heli-ftc experiment report: {doc.get("name", Path(scenario_path).stem)}', '',
-             f'Scenario `{scenario_path}`, {len(cases)} cases, {len(metrics)} scored. '
-             f'Written {_dt.datetime.now().isoformat(timespec="seconds")} on {platform.node()} '
-             f'({platform.machine()}, Python {platform.python_version()}).', '']
+    lines = [
+        f'# heli-ftc experiment report: {doc.get("name", Path(scenario_path).stem)}',
+        '',
+        f'Scenario `{scenario_path}`, {len(cases)} cases, {len(metrics)} scored. '
+        f'Written {_dt.datetime.now().isoformat(timespec="seconds")} on {platform.node()} '
+        f'({platform.machine()}, Python {platform.python_version()}).',
+        '',
+    ]
     if doc.get('description'):
         lines += [doc['description'], '']
     if any(f in TABLE2_FAULTS for f in faults):
-        lines += ['## Table 2: ours beside the paper\'s (sample-sum form, true angles)', '',
-                  'Values are Σe², Σ|e|, Σk·e², Σk·|e| over the 10 000 samples (k = sample index) on the',
-                  'true angle, as the paper\'s magnitudes imply; **bold** is our best law in the row.', '']
+        lines += [
+            "## Table 2: ours beside the paper's (sample-sum form, true angles)",
+            '',
+            'Values are Σe², Σ|e|, Σk·e², Σk·|e| over the 10 000 samples (k = sample index) on the',
+            "true angle, as the paper's magnitudes imply; **bold** is our best law in the row.",
+            '',
+        ]
         lines += table2_rows(by_case, laws)
         wins = _wins(by_case, laws)
-        lines += ['', 'Cells won (lowest value, 48 cells: 6 faults × 4 metrics × 2 axes): '
-                  + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1])) + '.', '']
+        lines += [
+            '',
+            'Cells won (lowest value, 48 cells: 6 faults × 4 metrics × 2 axes): '
+            + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1]))
+            + '.',
+            '',
+        ]
         lines += equal_effort_rows(cases, metrics, wins)
     lines += active_rows(cases, metrics)
-    lines += ['## Every case', '',
-              '| case | status | ISE θ truth | ISE ψ truth | ISE θ meas. | ISE ψ meas. | '
-              'ISE θ post-fault | TV V_p | TV V_y | sat. share | settling θ s | settling ψ s |',
-              '|' + '---|' * 12]
+    lines += [
+        '## Every case',
+        '',
+        '| case | status | ISE θ truth | ISE ψ truth | ISE θ meas. | ISE ψ meas. | '
+        'ISE θ post-fault | TV V_p | TV V_y | sat. share | settling θ s | settling ψ s |',
+        '|' + '---|' * 12,
+    ]
     for c in cases:
         m = metrics.get(c.name)
         st = status.get(c.name, {}).get('status', 'ok' if m else 'not run')
@@ -252,26 +323,52 @@ def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path
             continue
         ctl = m.get('control', {})
         pf = _metric(m, 'pitch', 'truth_post_fault', 'ISE')
-        sat = max(ctl.get('pitch', {}).get('saturated_fraction', 0.0) or 0.0,
-                  ctl.get('yaw', {}).get('saturated_fraction', 0.0) or 0.0)
-        lines.append('| ' + ' | '.join([
-            c.name, st, _fmt(_metric(m, 'pitch', 'truth', 'ISE')), _fmt(_metric(m, 'yaw', 'truth', 'ISE')),
-            _fmt(_metric(m, 'pitch', 'measured', 'ISE')), _fmt(_metric(m, 'yaw', 'measured', 'ISE')),
-            _fmt(pf), _fmt(ctl.get('pitch', {}).get('total_variation')),
-            _fmt(ctl.get('yaw', {}).get('total_variation')), _fmt(sat),
-            _fmt(m['axes']['pitch'].get('step', {}).get('settling_time')),
-            _fmt(m['axes']['yaw'].get('step', {}).get('settling_time'))]) + ' |')
-    lines += ['', 'ISE in rad²·s (integral form); TV = total variation Σ|u_k − u_{k−1}| of the voltage, V; '
-              'settling = 2 % band on the true angle before the fault.', '']
+        sat = max(
+            ctl.get('pitch', {}).get('saturated_fraction', 0.0) or 0.0,
+            ctl.get('yaw', {}).get('saturated_fraction', 0.0) or 0.0,
+        )
+        lines.append(
+            '| '
+            + ' | '.join(
+                [
+                    c.name,
+                    st,
+                    _fmt(_metric(m, 'pitch', 'truth', 'ISE')),
+                    _fmt(_metric(m, 'yaw', 'truth', 'ISE')),
+                    _fmt(_metric(m, 'pitch', 'measured', 'ISE')),
+                    _fmt(_metric(m, 'yaw', 'measured', 'ISE')),
+                    _fmt(pf),
+                    _fmt(ctl.get('pitch', {}).get('total_variation')),
+                    _fmt(ctl.get('yaw', {}).get('total_variation')),
+                    _fmt(sat),
+                    _fmt(m['axes']['pitch'].get('step', {}).get('settling_time')),
+                    _fmt(m['axes']['yaw'].get('step', {}).get('settling_time')),
+                ]
+            )
+            + ' |'
+        )
+    lines += [
+        '',
+        'ISE in rad²·s (integral form); TV = total variation Σ|u_k − u_{k−1}| of the voltage, V; '
+        'settling = 2 % band on the true angle before the fault.',
+        '',
+    ]
     bad = [r for r in results if r['status'] != 'ok']
     if bad:
         lines += ['## Cases that did not finish', '']
-        lines += [f'- `{r["name"]}`: {r["status"]}' + (f': {r.get("message", "").splitlines()[0]}'
-                                                     if r.get('message') else '') for r in bad]
+        lines += [
+            f'- `{r["name"]}`: {r["status"]}'
+            + (f': {r.get("message", "").splitlines()[0]}' if r.get('message') else '')
+            for r in bad
+        ]
         lines.append('')
     lines.append(EXPLANATIONS)
-    summary = _summary_plot(out, {k: v for k, v in by_case.items()}, laws, faults) if by_case else None
-    figs = sorted(p.name for p in (out / 'plots').glob('*.png')) if (out / 'plots').is_dir() else []
+    summary = (
+        _summary_plot(out, {k: v for k, v in by_case.items()}, laws, faults) if by_case else None
+    )
+    figs = (
+        sorted(p.name for p in (out / 'plots').glob('*.png')) if (out / 'plots').is_dir() else []
+    )
     if figs:
         lines += ['## Figures', '']
         if summary:

@@ -5,6 +5,7 @@ Each case runs on a ROS domain id of its own (leased, see :mod:`heli_common.rose
 for the graph to be connected (publishers and subscribers matched, services up, the recorder
 subscribed to every topic) before it unpauses the sim.
 """
+
 from __future__ import annotations
 
 import json
@@ -19,29 +20,49 @@ from typing import Callable
 from heli_common import graph
 from heli_common.procs import NodeProcess
 from heli_common.rosenv import lease_domain, ros_environment
-
 from heli_experiment.scenario import Case
 
-__all__ = ['CaseResult', 'CaseFailed', 'run_case', 'node_params', 'write_params_file',
-           'RECORDED_TOPICS']
+__all__ = [
+    'CaseResult',
+    'CaseFailed',
+    'run_case',
+    'node_params',
+    'write_params_file',
+    'RECORDED_TOPICS',
+]
 
 #: Topics the recorder must be subscribed to before the sim is unpaused.
-RECORDED_TOPICS = tuple(t.name for t in (
-    graph.JOINT_STATES, graph.GROUND_TRUTH, graph.MEASURED_JOINT_STATES, graph.VOLTAGE_CMD,
-    graph.MOTOR_VOLTAGES_TOPIC, graph.CONTROLLER_STATE_TOPIC, graph.FAULT_STATE_TOPIC))
+RECORDED_TOPICS = tuple(
+    t.name
+    for t in (
+        graph.JOINT_STATES,
+        graph.GROUND_TRUTH,
+        graph.MEASURED_JOINT_STATES,
+        graph.VOLTAGE_CMD,
+        graph.MOTOR_VOLTAGES_TOPIC,
+        graph.CONTROLLER_STATE_TOPIC,
+        graph.FAULT_STATE_TOPIC,
+    )
+)
 #: (topic, node that must subscribe to it) for a closed loop.
-LOOP = ((graph.JOINT_STATES.name, graph.INJECTOR_NODE),
-        (graph.MEASURED_JOINT_STATES.name, graph.CONTROLLER_NODE),
-        (graph.VOLTAGE_CMD.name, graph.INJECTOR_NODE),
-        (graph.MOTOR_VOLTAGES_TOPIC.name, graph.SIM_NODE))
+LOOP = (
+    (graph.JOINT_STATES.name, graph.INJECTOR_NODE),
+    (graph.MEASURED_JOINT_STATES.name, graph.CONTROLLER_NODE),
+    (graph.VOLTAGE_CMD.name, graph.INJECTOR_NODE),
+    (graph.MOTOR_VOLTAGES_TOPIC.name, graph.SIM_NODE),
+)
 
 
 #: extra (topic, subscriber) pairs when the controller runs the FDI (fdi.mode monitor | active)
-FDI_LOOP = ((graph.IMU_RAW.name, graph.INJECTOR_NODE),
-            (graph.IMU_TOPIC.name, graph.CONTROLLER_NODE))
+FDI_LOOP = (
+    (graph.IMU_RAW.name, graph.INJECTOR_NODE),
+    (graph.IMU_TOPIC.name, graph.CONTROLLER_NODE),
+)
 #: extra (topic, subscriber) pairs when a standalone heli_fdi_node runs
-FDI_NODE_LOOP = ((graph.IMU_TOPIC.name, graph.FDI_NODE),
-                 (graph.MEASURED_JOINT_STATES.name, graph.FDI_NODE))
+FDI_NODE_LOOP = (
+    (graph.IMU_TOPIC.name, graph.FDI_NODE),
+    (graph.MEASURED_JOINT_STATES.name, graph.FDI_NODE),
+)
 
 
 def fdi_mode(case: Case) -> str:
@@ -57,7 +78,7 @@ class CaseFailed(RuntimeError):
 @dataclass
 class CaseResult:
     name: str
-    status: str                      # ok | failed | interrupted
+    status: str  # ok | failed | interrupted
     wall_time: float = 0.0
     message: str = ''
     metrics: dict | None = None
@@ -71,12 +92,21 @@ def node_params(case: Case) -> dict[str, dict]:
     sim_time = {'use_sim_time': lockstep}
     out = {
         # the IMU costs two topics per sample: only where an FDI reads it
-        graph.SIM_NODE: {'mode': case.mode, 'stop_time': float(case.duration),
-                         'exit_at_stop': True, 'paused': True, 'lockstep.min_subscribers': 2,
-                         'imu.enable': needs_imu, **case.params.get(graph.SIM_NODE, {})},
+        graph.SIM_NODE: {
+            'mode': case.mode,
+            'stop_time': float(case.duration),
+            'exit_at_stop': True,
+            'paused': True,
+            'lockstep.min_subscribers': 2,
+            'imu.enable': needs_imu,
+            **case.params.get(graph.SIM_NODE, {}),
+        },
         graph.INJECTOR_NODE: {**sim_time, **case.params.get(graph.INJECTOR_NODE, {})},
-        graph.CONTROLLER_NODE: {**sim_time, 'law': case.law,
-                                **case.params.get(graph.CONTROLLER_NODE, {})},
+        graph.CONTROLLER_NODE: {
+            **sim_time,
+            'law': case.law,
+            **case.params.get(graph.CONTROLLER_NODE, {}),
+        },
         graph.RECORD_NODE: dict(sim_time),
     }
     if graph.FDI_NODE in case.params:
@@ -87,6 +117,7 @@ def node_params(case: Case) -> dict[str, dict]:
 def write_params_file(path: Path, params: dict[str, dict]) -> None:
     """A ROS 2 params file with one section per node name."""
     import yaml
+
     doc = {node: {'ros__parameters': dict(values)} for node, values in params.items()}
     Path(path).write_text(yaml.safe_dump(doc, sort_keys=False))
 
@@ -112,6 +143,7 @@ class _Control:
         from rclpy.executors import SingleThreadedExecutor
 
         from heli_common.node_main import init
+
         self.rclpy = rclpy
         self.context = rclpy.Context()
         init(context=self.context, domain_id=domain_id)
@@ -123,14 +155,18 @@ class _Control:
         from sensor_msgs.msg import JointState
 
         from heli_common.qos import FRESHEST
+
         # progress only: keep-last 1, read a few times a second (see drain), never the bottleneck
-        self.node.create_subscription(JointState, graph.GROUND_TRUTH.name, self._on_truth,
-                                      FRESHEST)
+        self.node.create_subscription(
+            JointState, graph.GROUND_TRUTH.name, self._on_truth, FRESHEST
+        )
 
     def _on_truth(self, msg) -> None:
         self.last_stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
-    def spin_until(self, pred: Callable[[], bool], timeout: float, alive: Callable[[], None]) -> bool:
+    def spin_until(
+        self, pred: Callable[[], bool], timeout: float, alive: Callable[[], None]
+    ) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if pred():
@@ -145,8 +181,10 @@ class _Control:
             self.executor.spin_once(timeout_sec=0.0)
 
     def subscribed(self, topic: str, node_prefix: str) -> bool:
-        return any(i.node_name.startswith(node_prefix)
-                   for i in self.node.get_subscriptions_info_by_topic(topic))
+        return any(
+            i.node_name.startswith(node_prefix)
+            for i in self.node.get_subscriptions_info_by_topic(topic)
+        )
 
     def call(self, client, request, timeout: float, alive):
         fut = client.call_async(request)
@@ -160,9 +198,15 @@ class _Control:
         self.rclpy.try_shutdown(context=self.context)
 
 
-def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None = None,
-             stop_event: threading.Event | None = None, storage: str = 'mcap',
-             setup_timeout: float = 60.0, isolated: bool = False) -> CaseResult:
+def run_case(
+    case: Case,
+    out_dir: Path,
+    progress: Callable[[str], None] | None = None,
+    stop_event: threading.Event | None = None,
+    storage: str = 'mcap',
+    setup_timeout: float = 60.0,
+    isolated: bool = False,
+) -> CaseResult:
     """Run ``case`` and write ``out_dir/<case>/{bag/, logs/, case.yaml}``; scoring is separate.
 
     A lockstep case runs its nodes in one ``heli_stack`` process (``params.yaml`` beside the bag
@@ -181,6 +225,7 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
     bag = case_dir / 'bag'
     if bag.exists():
         import shutil
+
         shutil.rmtree(bag)
     t0 = time.monotonic()
     lease = lease_domain()
@@ -193,10 +238,13 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         if stop_event.is_set():
             raise KeyboardInterrupt
         for name, p in procs.items():
-            if not p.alive() and not (name in ('heli_sim_node', 'heli_stack')
-                                      and p.proc.returncode == 0):
-                raise CaseFailed(f'{name} exited with {p.proc.returncode} during the case; '
-                                 f'see {p.log_path}:\n' + p.output()[-2000:])
+            if not p.alive() and not (
+                name in ('heli_sim_node', 'heli_stack') and p.proc.returncode == 0
+            ):
+                raise CaseFailed(
+                    f'{name} exited with {p.proc.returncode} during the case; '
+                    f'see {p.log_path}:\n' + p.output()[-2000:]
+                )
 
     def start(exe: str, args: list[str]) -> None:
         procs[exe] = NodeProcess(exe, args, env=env, log_path=logs / f'{exe}.log')
@@ -205,7 +253,7 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         # paused until the graph is up; then sample 0 waits for the injector and the recorder
         # (joint_states) and the recorder and this runner (ground_truth)
         loop, recorded = list(LOOP), list(RECORDED_TOPICS)
-        fdi_node = graph.FDI_NODE in case.params   # the standalone FDI node (heli_fdi), on request
+        fdi_node = graph.FDI_NODE in case.params  # the standalone FDI node (heli_fdi), on request
         if fdi_mode(case) != 'disabled':
             loop += FDI_LOOP
             recorded.append(graph.FDI_STATE_TOPIC.name)
@@ -218,40 +266,75 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
             params_file = case_dir / 'params.yaml'
             write_params_file(params_file, params)
             roles = ['sim', 'injector', 'controller', 'record'] + (['fdi'] if fdi_node else [])
-            start('heli_stack', ['--nodes', ','.join(roles), '--record-output', str(bag),
-                                 '--storage', storage, '--ros-args', '--params-file',
-                                 str(params_file)])
+            start(
+                'heli_stack',
+                [
+                    '--nodes',
+                    ','.join(roles),
+                    '--record-output',
+                    str(bag),
+                    '--storage',
+                    storage,
+                    '--ros-args',
+                    '--params-file',
+                    str(params_file),
+                ],
+            )
             sim_proc = rec_proc = 'heli_stack'
         else:
             for exe in ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller'):
                 start(exe, ['--ros-args', *_param_args(params[exe])])
-            start('heli_record', ['-o', str(bag), '--storage', storage, '--ros-args',
-                                  *_param_args(params['heli_record'])])
+            start(
+                'heli_record',
+                [
+                    '-o',
+                    str(bag),
+                    '--storage',
+                    storage,
+                    '--ros-args',
+                    *_param_args(params['heli_record']),
+                ],
+            )
             if fdi_node:
                 start('heli_fdi_node', ['--ros-args', *_param_args(params['heli_fdi_node'])])
             sim_proc, rec_proc = 'heli_sim_node', 'heli_record'
 
-        from heli_interfaces.srv import InjectFault
-        from heli_interfaces.msg import FaultDescription
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter
+
+        from heli_interfaces.msg import FaultDescription
+        from heli_interfaces.srv import InjectFault
+
         control = _Control(lease.domain_id)
         inject = control.node.create_client(InjectFault, graph.INJECT_SERVICE)
         set_sim = control.node.create_client(SetParameters, f'/{graph.SIM_NODE}/set_parameters')
         progress('waiting for the node graph')
-        ready = lambda: (inject.service_is_ready() and set_sim.service_is_ready()
-                         and all(control.subscribed(t, n) for t, n in loop)
-                         and all(control.subscribed(t, graph.RECORD_NODE) for t in recorded))
+        ready = lambda: (
+            inject.service_is_ready()
+            and set_sim.service_is_ready()
+            and all(control.subscribed(t, n) for t, n in loop)
+            and all(control.subscribed(t, graph.RECORD_NODE) for t in recorded)
+        )
         if not control.spin_until(ready, setup_timeout, alive):
             missing = [f'{n} on {t}' for t, n in loop if not control.subscribed(t, n)]
-            missing += [f'{graph.RECORD_NODE} on {t}' for t in recorded
-                        if not control.subscribed(t, graph.RECORD_NODE)]
-            raise CaseFailed(f'graph not connected after {setup_timeout} s; missing: '
-                             + (', '.join(missing) or 'services'))
+            missing += [
+                f'{graph.RECORD_NODE} on {t}'
+                for t in recorded
+                if not control.subscribed(t, graph.RECORD_NODE)
+            ]
+            raise CaseFailed(
+                f'graph not connected after {setup_timeout} s; missing: '
+                + (', '.join(missing) or 'services')
+            )
         for f in case.faults:
-            desc = FaultDescription(target=f['target'], model=f['model'],
-                                    magnitude=list(f['magnitude']), start=f['start'],
-                                    duration=f['duration'], seed=f['seed'])
+            desc = FaultDescription(
+                target=f['target'],
+                model=f['model'],
+                magnitude=list(f['magnitude']),
+                start=f['start'],
+                duration=f['duration'],
+                seed=f['seed'],
+            )
             # a component fault is checked against the sim's nominal damping, which the injector
             # reads from the sim's parameter service shortly after start: until then it answers
             # 'not known yet' (seen on a loaded machine); that answer is retried for a while
@@ -263,7 +346,9 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
                 if 'not known yet' not in resp.message or time.monotonic() > deadline:
                     raise CaseFailed(f'fault {f} refused: {resp.message}')
                 control.spin_until(lambda: False, 0.2, alive)
-        req = SetParameters.Request(parameters=[Parameter('paused', value=False).to_parameter_msg()])
+        req = SetParameters.Request(
+            parameters=[Parameter('paused', value=False).to_parameter_msg()]
+        )
         # the sim's parameter services start only once it is complete (heli_common.node_main
         # .HeliNode), so its answer is final
         res = control.call(set_sim, req, 20.0, alive)
@@ -289,21 +374,29 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
             if control.last_stamp != progress_stamp:
                 progress_stamp, progress_wall = control.last_stamp, now
             elif now - progress_wall > stalled_after:
-                raise CaseFailed(f'plant time stuck at {progress_stamp:.3f} s for {stalled_after:.0f} s '
-                                 f'of wall time (stop_time {case.duration} s); see {logs}/')
+                raise CaseFailed(
+                    f'plant time stuck at {progress_stamp:.3f} s for {stalled_after:.0f} s '
+                    f'of wall time (stop_time {case.duration} s); see {logs}/'
+                )
             if now - last >= 1.0:
                 last = now
                 rate = control.last_stamp / max(now - t_run, 1e-9)
-                progress(f't = {control.last_stamp:5.1f}/{case.duration:.0f} s ({rate:4.1f}x real time)')
+                progress(
+                    f't = {control.last_stamp:5.1f}/{case.duration:.0f} s ({rate:4.1f}x real time)'
+                )
         if procs[sim_proc].proc.returncode != 0:
-            raise CaseFailed(f'{sim_proc} exited with {procs[sim_proc].proc.returncode}; '
-                             f'see {logs}/{sim_proc}.log')
+            raise CaseFailed(
+                f'{sim_proc} exited with {procs[sim_proc].proc.returncode}; '
+                f'see {logs}/{sim_proc}.log'
+            )
         if not composed:  # the stack closed its bag itself before exiting
             # let the last answers reach the recorder, then stop it first so it closes the bag
             control.spin_until(lambda: False, 0.3, lambda: None)
             rc = procs.pop(rec_proc).stop(timeout=30.0)
             if rc != 0:
-                raise CaseFailed(f'heli_record exited with {rc} on SIGINT; see {logs}/heli_record.log')
+                raise CaseFailed(
+                    f'heli_record exited with {rc} on SIGINT; see {logs}/heli_record.log'
+                )
         return CaseResult(case.name, 'ok', time.monotonic() - t0, paths={'bag': str(bag)})
     finally:
         for p in procs.values():
@@ -311,7 +404,18 @@ def run_case(case: Case, out_dir: Path, progress: Callable[[str], None] | None =
         if control is not None:
             control.close()
         lease.release()
-        (case_dir / 'case.json').write_text(json.dumps({
-            'name': case.name, 'law': case.law, 'fault': case.fault, 'faults': case.faults,
-            'mode': case.mode, 'duration': case.duration, 'params': case.params,
-            'tags': case.tags}, indent=2))
+        (case_dir / 'case.json').write_text(
+            json.dumps(
+                {
+                    'name': case.name,
+                    'law': case.law,
+                    'fault': case.fault,
+                    'faults': case.faults,
+                    'mode': case.mode,
+                    'duration': case.duration,
+                    'params': case.params,
+                    'tags': case.tags,
+                },
+                indent=2,
+            )
+        )

@@ -20,6 +20,7 @@ A scenario YAML has four parts; ``cases`` and ``matrix`` may both be given::
 
 A case's name defaults to ``<fault>__<law>`` (plus the other matrix values).
 """
+
 from __future__ import annotations
 
 import copy
@@ -91,9 +92,14 @@ def _check_fault(where: str, f: Any) -> dict[str, Any]:
     mag = f['magnitude']
     if not isinstance(mag, list) or len(mag) != 2:
         raise ScenarioError(f'{where}: magnitude must be [pitch, yaw], got {mag!r}')
-    out = {'target': str(f['target']), 'model': str(f['model']),
-           'magnitude': [float(m) for m in mag], 'start': float(f.get('start', 0.0)),
-           'duration': float(f.get('duration', 0.0)), 'seed': int(f.get('seed', 0))}
+    out = {
+        'target': str(f['target']),
+        'model': str(f['model']),
+        'magnitude': [float(m) for m in mag],
+        'start': float(f.get('start', 0.0)),
+        'duration': float(f.get('duration', 0.0)),
+        'seed': int(f.get('seed', 0)),
+    }
     if not all(math.isfinite(v) for v in [*out['magnitude'], out['start'], out['duration']]):
         raise ScenarioError(f'{where}: fault values must be finite')
     return out
@@ -105,8 +111,9 @@ def _make_case(where: str, spec: dict, faults: dict[str, list]) -> Case:
             raise ScenarioError(f'{where}: case needs {key!r}')
     fault = str(spec['fault'])
     if fault not in faults:
-        raise ScenarioError(f'{where}: fault {fault!r} is not defined under faults: '
-                            f'({", ".join(sorted(faults))})')
+        raise ScenarioError(
+            f'{where}: fault {fault!r} is not defined under faults: ({", ".join(sorted(faults))})'
+        )
     mode = spec.get('mode', 'lockstep')
     if mode not in MODES:
         raise ScenarioError(f'{where}: mode must be one of {MODES}, got {mode!r}')
@@ -119,11 +126,16 @@ def _make_case(where: str, spec: dict, faults: dict[str, list]) -> Case:
     name = str(spec['name'])
     if not _NAME.match(name):
         raise ScenarioError(f'{where}: case name {name!r} may hold only letters, digits, _ . -')
-    return Case(name=name, law=str(spec['law']), fault=fault,
-                faults=[_check_fault(f'{where} fault {fault}', f) for f in faults[fault]],
-                mode=mode, duration=duration,
-                params={k: dict(v or {}) for k, v in params.items()},
-                tags=dict(spec.get('tags', {})))
+    return Case(
+        name=name,
+        law=str(spec['law']),
+        fault=fault,
+        faults=[_check_fault(f'{where} fault {fault}', f) for f in faults[fault]],
+        mode=mode,
+        duration=duration,
+        params={k: dict(v or {}) for k, v in params.items()},
+        tags=dict(spec.get('tags', {})),
+    )
 
 
 def expand(doc: dict, source: str = 'scenario') -> list[Case]:
@@ -160,9 +172,14 @@ def expand(doc: dict, source: str = 'scenario') -> list[Case]:
                 else:
                     tags[k] = v
                     spec[k] = v
-            spec.setdefault('name', '__'.join(str(tags[k]) for k in
-                                              (['fault', 'law'] + [k for k in keys if k not in ('fault', 'law')])
-                                              if k in tags))
+            spec.setdefault(
+                'name',
+                '__'.join(
+                    str(tags[k])
+                    for k in (['fault', 'law'] + [k for k in keys if k not in ('fault', 'law')])
+                    if k in tags
+                ),
+            )
             spec['tags'] = tags
             cases.append(_make_case(f'{source} matrix {tags}', spec, faults))
     for i, item in enumerate(doc.get('cases') or []):

@@ -1,4 +1,5 @@
 """Score a finished case: ``metrics.json`` and its figures, from the case's bag (heli_score)."""
+
 from __future__ import annotations
 
 import json
@@ -17,6 +18,7 @@ def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dic
     """
     from heli_score.bagio import read_run
     from heli_score.score import score_run
+
     run = read_run(case_dir / 'bag')
     metrics = score_run(run, case.name)
     metrics['scenario_fault'] = case.fault
@@ -26,5 +28,6 @@ def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dic
     (case_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=False))
     if plots_dir is not None:
         from heli_score.plots import plot_run
+
         plot_run(run, plots_dir, case.name)
     return metrics

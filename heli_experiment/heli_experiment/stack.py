@@ -13,6 +13,7 @@ When the sim reaches ``stop_time`` with ``exit_at_stop``, the stack spins a litt
 last sample's answers reach the recorder, closes the bag and exits 0. Ctrl-C or SIGTERM close
 the bag too.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,19 +40,31 @@ DRAIN_S = 0.3
 
 def _parser(prog: str | None) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog=prog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description='Run several heli-ftc nodes in one process with one executor (what '
-                    'heli_experiment does for lockstep cases). Parameters come from '
-                    '--ros-args --params-file FILE with one section per node name.',
+        'heli_experiment does for lockstep cases). Parameters come from '
+        '--ros-args --params-file FILE with one section per node name.',
         epilog='roles: ' + ', '.join(f'{r} ({v[2]})' for r, v in ROLES.items()) + '\n'
-               'example: heli_stack --nodes sim,injector,controller --ros-args --params-file p.yaml')
-    p.add_argument('--nodes', default='sim,injector,controller',
-                   help='comma-separated roles to host (default: sim,injector,controller)')
-    p.add_argument('--record-output', metavar='DIR',
-                   help='bag folder for the record role (must not exist); required with record')
+        'example: heli_stack --nodes sim,injector,controller --ros-args --params-file p.yaml',
+    )
+    p.add_argument(
+        '--nodes',
+        default='sim,injector,controller',
+        help='comma-separated roles to host (default: sim,injector,controller)',
+    )
+    p.add_argument(
+        '--record-output',
+        metavar='DIR',
+        help='bag folder for the record role (must not exist); required with record',
+    )
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    p.add_argument('--executor', choices=('events', 'single'), default='events',
-                   help="rclpy executor (default: events, rclpy's EventsExecutor)")
+    p.add_argument(
+        '--executor',
+        choices=('events', 'single'),
+        default='events',
+        help="rclpy executor (default: events, rclpy's EventsExecutor)",
+    )
     return p
 
 
@@ -68,8 +81,10 @@ def _roles(text: str, parser: argparse.ArgumentParser) -> list[str]:
 def _executor(kind: str):
     if kind == 'events':
         from rclpy.experimental.events_executor import EventsExecutor
+
         return EventsExecutor()
     from rclpy.executors import SingleThreadedExecutor
+
     return SingleThreadedExecutor()
 
 
@@ -82,8 +97,11 @@ def share_time_source(nodes: list) -> int:
     Uses rclpy's ``Node._time_source`` (rclpy 7, Jazzy); without it nothing changes. Returns how
     many subscriptions were dropped.
     """
-    sim_time = [n for n in nodes if n.get_parameter('use_sim_time').value
-                and getattr(n, '_time_source', None) is not None]
+    sim_time = [
+        n
+        for n in nodes
+        if n.get_parameter('use_sim_time').value and getattr(n, '_time_source', None) is not None
+    ]
     if len(sim_time) < 2:
         return 0
     shared = sim_time[0]._time_source
@@ -103,6 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from heli_common.node_main import default_discovery_range, init, spin
+
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     roles = _roles(args.nodes, parser)
@@ -123,7 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for role in sorted(roles, key=lambda r: r != 'record'):
             module, cls_name, _ = ROLES[role]
             cls = getattr(importlib.import_module(module), cls_name)
-            node = (cls(args.record_output, args.storage) if role == 'record' else cls())
+            node = cls(args.record_output, args.storage) if role == 'record' else cls()
             nodes[role] = node
             executor.add_node(node)
         if 'sim' in nodes:
@@ -141,14 +160,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the recorder first, so the bag is closed whatever the others do at shutdown
         for role in sorted(nodes, key=lambda r: r != 'record'):
             node = nodes[role]
-            stop = getattr(node, 'stop', None) if role == 'record' else getattr(node, 'close', None)
+            stop = (
+                getattr(node, 'stop', None) if role == 'record' else getattr(node, 'close', None)
+            )
             if stop is not None:
                 try:
                     stop()
                 except Exception as err:  # noqa: BLE001 - keep closing the others
                     print(f'{parser.prog}: closing {role}: {err}', file=sys.stderr)
         if executor is not None:
-            executor.shutdown()   # before the nodes are destroyed (node_main.run_node says why)
+            executor.shutdown()  # before the nodes are destroyed (node_main.run_node says why)
         for node in nodes.values():
             node.destroy_node()
         rclpy.try_shutdown()

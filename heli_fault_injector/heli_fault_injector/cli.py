@@ -12,6 +12,7 @@ Exit codes: 0 done, 1 refused by the injector (the reason is printed), 2 bad com
 (Ctrl-C or SIGTERM before the answer came).
 Standard ``--ros-args`` (remaps, ``-p use_sim_time:=true``) may follow the command.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,42 +32,77 @@ INJECT_SERVICE = graph.INJECT_SERVICE
 CLEAR_SERVICE = graph.CLEAR_SERVICE
 STATE_TOPIC = graph.FAULT_STATE_TOPIC.name
 
-__all__ = ['main', 'build_parser', 'EXIT_OK', 'EXIT_REFUSED', 'EXIT_USAGE', 'EXIT_UNREACHABLE',
-           'EXIT_INTERRUPTED']
+__all__ = [
+    'main',
+    'build_parser',
+    'EXIT_OK',
+    'EXIT_REFUSED',
+    'EXIT_USAGE',
+    'EXIT_UNREACHABLE',
+    'EXIT_INTERRUPTED',
+]
 
 
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     from heli_fault_injector.faults import MAGNITUDE_DOC, MODELS, TARGETS
-    models = '\n'.join(f'  {t:9s} {m:15s} {MAGNITUDE_DOC[(t, m)]}' for t in TARGETS for m in MODELS[t])
+
+    models = '\n'.join(
+        f'  {t:9s} {m:15s} {MAGNITUDE_DOC[(t, m)]}' for t in TARGETS for m in MODELS[t]
+    )
     parser = argparse.ArgumentParser(
-        prog=prog, description='Inject, clear and list faults of heli_fault_injector '
+        prog=prog,
+        description='Inject, clear and list faults of heli_fault_injector '
         '(services /heli/fault_injector/inject and /clear, topic /heli/fault_state).',
         epilog=f'fault models (magnitude per axis [pitch, yaw]):\n{models}\n\n'
         'exit codes: 0 done, 1 refused (reason printed), 2 bad command line, 3 not reachable.\n'
         'ROS arguments may follow: ... --ros-args -r __ns:=/x',
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--timeout', type=float, default=5.0,
-                        help='seconds to wait for the injector (default 5)')
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        '--timeout', type=float, default=5.0, help='seconds to wait for the injector (default 5)'
+    )
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     inj = sub.add_parser('inject', help='inject one fault', description='Inject one fault.')
     inj.add_argument('--target', required=True, help='sensor | actuator | component | imu')
-    inj.add_argument('--model', required=True,
-                     help='additive | multiplicative | drift | noise | frozen | dropout | stuck')
-    inj.add_argument('--magnitude', required=True, nargs='+', type=_number, metavar='X',
-                     help='per axis: PITCH YAW (meaning per model: heli_fault --help)')
-    inj.add_argument('--start', type=_number, default=0.0,
-                     help="s on the injector's clock (sim time in lockstep); past = now (default 0)")
+    inj.add_argument(
+        '--model',
+        required=True,
+        help='additive | multiplicative | drift | noise | frozen | dropout | stuck',
+    )
+    inj.add_argument(
+        '--magnitude',
+        required=True,
+        nargs='+',
+        type=_number,
+        metavar='X',
+        help='per axis: PITCH YAW (meaning per model: heli_fault --help)',
+    )
+    inj.add_argument(
+        '--start',
+        type=_number,
+        default=0.0,
+        help="s on the injector's clock (sim time in lockstep); past = now (default 0)",
+    )
     inj.add_argument('--duration', type=_number, default=0.0, help='s; 0 = permanent (default 0)')
     inj.add_argument('--seed', type=int, default=0, help='seed of the noise and dropout models')
-    clr = sub.add_parser('clear', help='clear faults by id (none: all)',
-                         description='Clear faults by id; without ids, all of them.')
+    clr = sub.add_parser(
+        'clear',
+        help='clear faults by id (none: all)',
+        description='Clear faults by id; without ids, all of them.',
+    )
     clr.add_argument('ids', nargs='*', type=int, metavar='ID')
-    lst = sub.add_parser('list', help='print the faults the injector holds',
-                         description='Print the latest /heli/fault_state.')
+    lst = sub.add_parser(
+        'list',
+        help='print the faults the injector holds',
+        description='Print the latest /heli/fault_state.',
+    )
     lst.add_argument('--json', action='store_true', help='print JSON instead of a table')
-    dmp = sub.add_parser('set-damping', help="set the sim's damping.pitch and damping.yaw",
-                         description="Set heli_sim_node's damping parameters directly "
-                         "(N*m*s/rad). An active component fault overrides them when it changes.")
+    dmp = sub.add_parser(
+        'set-damping',
+        help="set the sim's damping.pitch and damping.yaw",
+        description="Set heli_sim_node's damping parameters directly "
+        '(N*m*s/rad). An active component fault overrides them when it changes.',
+    )
     dmp.add_argument('pitch', type=_number, help='B_p, N*m*s/rad')
     dmp.add_argument('yaw', type=_number, help='B_y, N*m*s/rad')
     dmp.add_argument('--sim-node', default='/heli_sim_node', help='default /heli_sim_node')
@@ -93,6 +129,7 @@ class _Client:
         from rclpy.executors import SingleThreadedExecutor
 
         from heli_common.node_main import default_discovery_range, init
+
         self.rclpy = rclpy
         self.context = rclpy.Context()
         default_discovery_range()
@@ -126,23 +163,36 @@ class _Client:
 
 
 def _unreachable(what: str, timeout: float) -> int:
-    _say(f'heli_fault: {what} not available after {timeout:g} s: is heli_fault_injector running on '
-         f'this ROS_DOMAIN_ID ({os.environ.get("ROS_DOMAIN_ID", "0")})?', err=True)
+    _say(
+        f'heli_fault: {what} not available after {timeout:g} s: is heli_fault_injector running on '
+        f'this ROS_DOMAIN_ID ({os.environ.get("ROS_DOMAIN_ID", "0")})?',
+        err=True,
+    )
     return EXIT_UNREACHABLE
 
 
 def _inject(c: _Client, args) -> int:
     from heli_interfaces.msg import FaultDescription
     from heli_interfaces.srv import InjectFault
+
     cli = c.node.create_client(InjectFault, INJECT_SERVICE)
     if not c.wait_service(cli, args.timeout):
         return _unreachable(f'service {INJECT_SERVICE}', args.timeout)
     if not 0 <= args.seed < 2**32:
-        _say(f'heli_fault: refused: seed must satisfy 0 <= seed < 2**32, got {args.seed}', err=True)
+        _say(
+            f'heli_fault: refused: seed must satisfy 0 <= seed < 2**32, got {args.seed}', err=True
+        )
         return EXIT_REFUSED
-    req = InjectFault.Request(fault=FaultDescription(
-        target=args.target, model=args.model, magnitude=[float(v) for v in args.magnitude],
-        start=float(args.start), duration=float(args.duration), seed=int(args.seed)))
+    req = InjectFault.Request(
+        fault=FaultDescription(
+            target=args.target,
+            model=args.model,
+            magnitude=[float(v) for v in args.magnitude],
+            start=float(args.start),
+            duration=float(args.duration),
+            seed=int(args.seed),
+        )
+    )
     res = c.call(cli, req, args.timeout)
     if res is None:
         return _unreachable(f'an answer from {INJECT_SERVICE}', args.timeout)
@@ -155,6 +205,7 @@ def _inject(c: _Client, args) -> int:
 
 def _clear(c: _Client, args) -> int:
     from heli_interfaces.srv import ClearFaults
+
     cli = c.node.create_client(ClearFaults, CLEAR_SERVICE)
     if not c.wait_service(cli, args.timeout):
         return _unreachable(f'service {CLEAR_SERVICE}', args.timeout)
@@ -169,37 +220,57 @@ def _clear(c: _Client, args) -> int:
 
 
 def _list(c: _Client, args) -> int:
+    from heli_common.qos import LATCHED
     from heli_interfaces.msg import FaultState
 
-    from heli_common.qos import LATCHED
     box: list = []
     c.node.create_subscription(FaultState, STATE_TOPIC, box.append, LATCHED)
     if not c.spin_until(lambda: bool(box), args.timeout):
         return _unreachable(f'topic {STATE_TOPIC}', args.timeout)
     state = box[-1]
-    rows = [{'id': f.id, 'active': f.active, 'target': f.description.target,
-             'model': f.description.model, 'magnitude': list(f.description.magnitude),
-             'start': f.description.start, 'duration': f.description.duration,
-             'seed': f.description.seed} for f in state.faults]
+    rows = [
+        {
+            'id': f.id,
+            'active': f.active,
+            'target': f.description.target,
+            'model': f.description.model,
+            'magnitude': list(f.description.magnitude),
+            'start': f.description.start,
+            'duration': f.description.duration,
+            'seed': f.description.seed,
+        }
+        for f in state.faults
+    ]
     if args.json:
-        _say(json.dumps({'stamp': state.header.stamp.sec + state.header.stamp.nanosec * 1e-9,
-                         'faults': rows}))
+        _say(
+            json.dumps(
+                {
+                    'stamp': state.header.stamp.sec + state.header.stamp.nanosec * 1e-9,
+                    'faults': rows,
+                }
+            )
+        )
         return EXIT_OK
     if not rows:
         _say('no faults')
         return EXIT_OK
-    _say(f'{"id":>4}  {"state":8}  {"target":9}  {"model":14}  {"magnitude":>18}  {"start":>10}  duration')
+    _say(
+        f'{"id":>4}  {"state":8}  {"target":9}  {"model":14}  {"magnitude":>18}  {"start":>10}  duration'
+    )
     for r in rows:
         mag = '[' + ', '.join(f'{v:g}' for v in r['magnitude']) + ']'
         span = 'permanent' if r['duration'] == 0 else f'{r["duration"]:g} s'
-        _say(f'{r["id"]:>4}  {"active" if r["active"] else "pending":8}  {r["target"]:9}  '
-             f'{r["model"]:14}  {mag:>18}  {r["start"]:>8g} s  {span}')
+        _say(
+            f'{r["id"]:>4}  {"active" if r["active"] else "pending":8}  {r["target"]:9}  '
+            f'{r["model"]:14}  {mag:>18}  {r["start"]:>8g} s  {span}'
+        )
     return EXIT_OK
 
 
 def _set_damping(c: _Client, args) -> int:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
+
     values = [args.pitch, args.yaw]
     if not all(math.isfinite(v) and v >= 0 for v in values):
         _say(f'heli_fault: refused: damping must be finite and >= 0, got {values}', err=True)
@@ -207,12 +278,20 @@ def _set_damping(c: _Client, args) -> int:
     service = '/' + args.sim_node.strip('/') + '/set_parameters'
     cli = c.node.create_client(SetParameters, service)
     if not c.wait_service(cli, args.timeout):
-        _say(f'heli_fault: service {service} not available after {args.timeout:g} s: is '
-             'heli_sim_node running?', err=True)
+        _say(
+            f'heli_fault: service {service} not available after {args.timeout:g} s: is '
+            'heli_sim_node running?',
+            err=True,
+        )
         return EXIT_UNREACHABLE
-    req = SetParameters.Request(parameters=[
-        Parameter(name=n, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v))
-        for n, v in zip(('damping.pitch', 'damping.yaw'), values)])
+    req = SetParameters.Request(
+        parameters=[
+            Parameter(
+                name=n, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
+            )
+            for n, v in zip(('damping.pitch', 'damping.yaw'), values)
+        ]
+    )
     res = c.call(cli, req, args.timeout)
     if res is None:
         return _unreachable(f'an answer from {service}', args.timeout)
@@ -220,7 +299,9 @@ def _set_damping(c: _Client, args) -> int:
     if bad or len(res.results) != 2:
         _say(f'heli_fault: refused: {"; ".join(bad) or "no result"}', err=True)
         return EXIT_REFUSED
-    _say(f'damping.pitch = {values[0]:g}, damping.yaw = {values[1]:g} N*m*s/rad on {args.sim_node}')
+    _say(
+        f'damping.pitch = {values[0]:g}, damping.yaw = {values[1]:g} N*m*s/rad on {args.sim_node}'
+    )
     return EXIT_OK
 
 
@@ -240,8 +321,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
     try:
-        handler = {'inject': _inject, 'clear': _clear, 'list': _list,
-                   'set-damping': _set_damping}[args.command]
+        handler = {'inject': _inject, 'clear': _clear, 'list': _list, 'set-damping': _set_damping}[
+            args.command
+        ]
         return handler(client, args)
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED

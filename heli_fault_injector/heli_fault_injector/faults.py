@@ -55,6 +55,7 @@ The paper: "Pitch and yaw motion control of 2 DoF helicopter subjected to faults
 sliding-mode control" (``shared/paper``), eq 17 (sensor bias), eq 18 (loss of actuator
 effectiveness), eqs 49-50 (damping change).
 """
+
 from __future__ import annotations
 
 import math
@@ -64,9 +65,20 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ['TARGETS', 'MODELS', 'FaultError', 'FaultSpec', 'Fault', 'SensorFault', 'ActuatorFault',
-           'ComponentFault', 'FaultSet', 'make_fault', 'parse_schedule_entry',
-           'check_component_range']
+__all__ = [
+    'TARGETS',
+    'MODELS',
+    'FaultError',
+    'FaultSpec',
+    'Fault',
+    'SensorFault',
+    'ActuatorFault',
+    'ComponentFault',
+    'FaultSet',
+    'make_fault',
+    'parse_schedule_entry',
+    'check_component_range',
+]
 
 TARGETS = ('sensor', 'actuator', 'component', 'imu')
 
@@ -98,9 +110,14 @@ MAGNITUDE_DOC: dict[tuple[str, str], str] = {
     ('imu', 'frozen'): 'mask, 0 or 1 (1 = gyro axis frozen)',
 }
 
-_UNIT_RANGE = {('sensor', 'additive'), ('sensor', 'multiplicative'), ('sensor', 'dropout'),
-               ('actuator', 'additive'), ('actuator', 'multiplicative'),
-               ('component', 'multiplicative')}
+_UNIT_RANGE = {
+    ('sensor', 'additive'),
+    ('sensor', 'multiplicative'),
+    ('sensor', 'dropout'),
+    ('actuator', 'additive'),
+    ('actuator', 'multiplicative'),
+    ('component', 'multiplicative'),
+}
 _MASK = {('sensor', 'frozen'), ('actuator', 'stuck'), ('imu', 'frozen')}
 
 
@@ -136,8 +153,15 @@ class FaultSpec:
     seed: int = 0
 
     @classmethod
-    def create(cls, target: str, model: str, magnitude: Sequence[float], start: float = 0.0,
-               duration: float = 0.0, seed: int = 0) -> 'FaultSpec':
+    def create(
+        cls,
+        target: str,
+        model: str,
+        magnitude: Sequence[float],
+        start: float = 0.0,
+        duration: float = 0.0,
+        seed: int = 0,
+    ) -> 'FaultSpec':
         """Validate and build a spec.
 
         Raises:
@@ -153,8 +177,11 @@ class FaultSpec:
             raise FaultError(msg)
         if model not in MODELS[target]:
             known = {m for ms in MODELS.values() for m in ms}
-            what = (f'model {model!r} does not apply to target {target}' if model in known
-                    else f'unknown model {model!r}')
+            what = (
+                f'model {model!r} does not apply to target {target}'
+                if model in known
+                else f'unknown model {model!r}'
+            )
             msg = f'{what} (expected one of: {", ".join(MODELS[target])})'
             raise FaultError(msg)
         try:
@@ -170,11 +197,15 @@ class FaultSpec:
             raise FaultError(msg)
         key = (target, model)
         if key in _UNIT_RANGE and not all(0.0 <= v <= 1.0 for v in mag):
-            msg = (f'{target} {model} magnitude ({MAGNITUDE_DOC[key]}) must lie in [0, 1], '
-                   f'got {_fmt(mag)}')
+            msg = (
+                f'{target} {model} magnitude ({MAGNITUDE_DOC[key]}) must lie in [0, 1], '
+                f'got {_fmt(mag)}'
+            )
             raise FaultError(msg)
         if key in _MASK and not all(v in (0.0, 1.0) for v in mag):
-            msg = f'{target} {model} magnitude is a mask: each value must be 0 or 1, got {_fmt(mag)}'
+            msg = (
+                f'{target} {model} magnitude is a mask: each value must be 0 or 1, got {_fmt(mag)}'
+            )
             raise FaultError(msg)
         if key == ('sensor', 'noise') and not all(v >= 0.0 for v in mag):
             msg = f'sensor noise standard deviation must be >= 0 rad, got {_fmt(mag)}'
@@ -230,8 +261,14 @@ class FaultSpec:
         return f'{self.target} {self.model} {_fmt(self.magnitude)} from {self.start:g} s, {span}{seed}'
 
     def as_dict(self) -> dict[str, Any]:
-        return {'target': self.target, 'model': self.model, 'magnitude': list(self.magnitude),
-                'start': self.start, 'duration': self.duration, 'seed': self.seed}
+        return {
+            'target': self.target,
+            'model': self.model,
+            'magnitude': list(self.magnitude),
+            'start': self.start,
+            'duration': self.duration,
+            'seed': self.seed,
+        }
 
 
 def check_component_range(spec: FaultSpec, nominal_damping: Sequence[float]) -> None:
@@ -248,8 +285,10 @@ def check_component_range(spec: FaultSpec, nominal_damping: Sequence[float]) -> 
         return
     b_nom = [float(v) for v in nominal_damping]
     if any(phi < -b for phi, b in zip(spec.magnitude, b_nom)):
-        msg = (f'component additive Phi must be >= -B_nom = {_fmt(-b for b in b_nom)} N*m*s/rad '
-               f'so the damping stays >= 0, got {_fmt(spec.magnitude)}')
+        msg = (
+            f'component additive Phi must be >= -B_nom = {_fmt(-b for b in b_nom)} N*m*s/rad '
+            f'so the damping stays >= 0, got {_fmt(spec.magnitude)}'
+        )
         raise FaultError(msg)
 
 
@@ -346,8 +385,12 @@ class ComponentFault(Fault):
         raise AssertionError(self.spec.model)
 
 
-_CLASSES = {'sensor': SensorFault, 'actuator': ActuatorFault, 'component': ComponentFault,
-            'imu': SensorFault}
+_CLASSES = {
+    'sensor': SensorFault,
+    'actuator': ActuatorFault,
+    'component': ComponentFault,
+    'imu': SensorFault,
+}
 
 
 def make_fault(fault_id: int, spec: FaultSpec) -> Fault:
@@ -366,16 +409,25 @@ class FaultSet:
 
     def __init__(self, v_max: Sequence[float]) -> None:
         self.v_max = np.asarray(v_max, dtype=float)
-        if self.v_max.shape != (2,) or not np.all(np.isfinite(self.v_max)) or np.any(self.v_max <= 0):
+        if (
+            self.v_max.shape != (2,)
+            or not np.all(np.isfinite(self.v_max))
+            or np.any(self.v_max <= 0)
+        ):
             msg = f'v_max must be 2 positive finite voltages, got {list(np.atleast_1d(v_max))}'
             raise FaultError(msg)
         self._faults: dict[int, Fault] = {}
         self._next_id = 1
 
     # -- book-keeping ------------------------------------------------------------------------
-    def add(self, spec: FaultSpec, now: float | None = None,
-            nominal_damping: Sequence[float] | None = None, *,
-            require_nominal: bool = True) -> Fault:
+    def add(
+        self,
+        spec: FaultSpec,
+        now: float | None = None,
+        nominal_damping: Sequence[float] | None = None,
+        *,
+        require_nominal: bool = True,
+    ) -> Fault:
         """Hold a new fault and return it (ids count up from 1).
 
         Args:
@@ -394,8 +446,10 @@ class FaultSet:
             if nominal_damping is not None:
                 check_component_range(spec, nominal_damping)
             elif require_nominal:
-                msg = ('nominal damping not known yet (the sim\'s parameter service has not been '
-                       'reached), cannot check a component additive fault')
+                msg = (
+                    "nominal damping not known yet (the sim's parameter service has not been "
+                    'reached), cannot check a component additive fault'
+                )
                 raise FaultError(msg)
         if now is not None and spec.start < now:
             spec = replace(spec, start=float(now))
@@ -435,8 +489,11 @@ class FaultSet:
 
     def active(self, t: float, target: str | None = None) -> list[Fault]:
         """Faults active at ``t`` (of ``target`` if given), in composition order."""
-        out = [f for f in self._faults.values()
-               if f.active_at(t) and (target is None or f.spec.target == target)]
+        out = [
+            f
+            for f in self._faults.values()
+            if f.active_at(t) and (target is None or f.spec.target == target)
+        ]
         return sorted(out, key=lambda f: f.order_key)
 
     def active_ids(self, t: float) -> frozenset[int]:
@@ -524,6 +581,7 @@ def parse_schedule_entry(entry: str | Mapping[str, Any]) -> FaultSpec:
     text = str(entry).strip()
     if text.startswith('{'):
         import yaml
+
         try:
             doc = yaml.safe_load(text)
         except yaml.YAMLError as err:
@@ -535,8 +593,10 @@ def parse_schedule_entry(entry: str | Mapping[str, Any]) -> FaultSpec:
         return _spec_from_mapping(doc)
     words = shlex.split(text)
     if not 5 <= len(words) <= 7:
-        msg = (f'schedule entry {text!r}: expected "TARGET MODEL PITCH YAW START [DURATION [SEED]]", '
-               f'got {len(words)} words')
+        msg = (
+            f'schedule entry {text!r}: expected "TARGET MODEL PITCH YAW START [DURATION [SEED]]", '
+            f'got {len(words)} words'
+        )
         raise FaultError(msg)
     try:
         nums = [float(w) for w in words[2:]]
@@ -561,5 +621,11 @@ def _spec_from_mapping(doc: Mapping[str, Any]) -> FaultSpec:
     if not isinstance(mag, (list, tuple)):
         msg = f'magnitude must be a list [pitch, yaw], got {mag!r}'
         raise FaultError(msg)
-    return FaultSpec.create(doc['target'], doc['model'], mag, doc.get('start', 0.0),
-                            doc.get('duration', 0.0), doc.get('seed', 0))
+    return FaultSpec.create(
+        doc['target'],
+        doc['model'],
+        mag,
+        doc.get('start', 0.0),
+        doc.get('duration', 0.0),
+        doc.get('seed', 0),
+    )

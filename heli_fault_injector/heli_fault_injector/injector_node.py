@@ -33,6 +33,7 @@ becoming active, a fault ending (ended faults are dropped from the list).
 Faults may be scheduled at start with the ``schedule`` parameter (``config/schedule_example.yaml``).
 The fault models and their composition order are in :mod:`heli_fault_injector.faults`.
 """
+
 from __future__ import annotations
 
 import math
@@ -50,16 +51,27 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
 from heli_common import graph
-from heli_common.cdr import (MotorVoltagesData, decode_imu, decode_joint_state,
-                             decode_motor_voltages, encode_imu, encode_joint_state,
-                             encode_motor_voltages)
+from heli_common.cdr import (
+    MotorVoltagesData,
+    decode_imu,
+    decode_joint_state,
+    decode_motor_voltages,
+    encode_imu,
+    encode_joint_state,
+    encode_motor_voltages,
+)
 from heli_common.conversions import finite, joint_state_arrays
 from heli_common.errors import MalformedMessage
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.qos import DATA, FRESHEST, LATCHED
-from heli_fault_injector.faults import (FaultError, FaultSet, FaultSpec, check_component_range,
-                                        parse_schedule_entry)
+from heli_fault_injector.faults import (
+    FaultError,
+    FaultSet,
+    FaultSpec,
+    check_component_range,
+    parse_schedule_entry,
+)
 from heli_interfaces.msg import Fault as FaultMsg
 from heli_interfaces.msg import FaultDescription, FaultState, MotorVoltages
 from heli_interfaces.srv import ClearFaults, InjectFault
@@ -69,33 +81,80 @@ __all__ = ['FaultInjectorNode', 'main', 'SPECS']
 NODE_NAME = graph.INJECTOR_NODE
 
 SPECS = [
-    ParamSpec('v_max.pitch', 'V_p, pitch voltage limit scaling the actuator additive fault '
-              '(u_f = u - l*V_max), V; match heli_sim_node model.v_max_p', min=1e-6, read_only=True),
-    ParamSpec('v_max.yaw', 'V_y, yaw voltage limit scaling the actuator additive fault, V; match '
-              'heli_sim_node model.v_max_y', min=1e-6, read_only=True),
-    ParamSpec('sim_node', 'node whose damping parameters component faults set (its '
-              'get_parameters/set_parameters services)', read_only=True),
-    ParamSpec('damping_parameter.pitch', "name of the sim's pitch damping parameter B_p "
-              '(N*m*s/rad)', read_only=True),
-    ParamSpec('damping_parameter.yaw', "name of the sim's yaw damping parameter B_y (N*m*s/rad)",
-              read_only=True),
-    ParamSpec('sim_poll_period', "how often the sim's parameter service is looked for until the "
-              'nominal damping is read, s', min=0.01, max=60.0, read_only=True),
-    ParamSpec('hold_timeout', 'longest wall time a voltage command is held while the sim '
-              'acknowledges a damping change, s', min=0.0, max=60.0, read_only=True),
-    ParamSpec('dropout_hold_last_command', 'on a measurement dropped by a dropout fault, republish '
-              'the last motor voltages with its stamp (zero-order hold; keeps lockstep stepping)',
-              read_only=True),
-    ParamSpec('input_timeout', 'wall seconds without /heli/joint_states (sim) or /heli/voltage_cmd '
-              '(controller), after the first one, before a warning that the input went silent; '
-              '0 = never', min=0.0, max=3600.0, read_only=True),
-    ParamSpec('realtime.priority', 'without use_sim_time: SCHED_FIFO priority of every thread '
-              'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
-              'scheduling with a warning', min=0, max=99, read_only=True),
+    ParamSpec(
+        'v_max.pitch',
+        'V_p, pitch voltage limit scaling the actuator additive fault '
+        '(u_f = u - l*V_max), V; match heli_sim_node model.v_max_p',
+        min=1e-6,
+        read_only=True,
+    ),
+    ParamSpec(
+        'v_max.yaw',
+        'V_y, yaw voltage limit scaling the actuator additive fault, V; match '
+        'heli_sim_node model.v_max_y',
+        min=1e-6,
+        read_only=True,
+    ),
+    ParamSpec(
+        'sim_node',
+        'node whose damping parameters component faults set (its '
+        'get_parameters/set_parameters services)',
+        read_only=True,
+    ),
+    ParamSpec(
+        'damping_parameter.pitch',
+        "name of the sim's pitch damping parameter B_p (N*m*s/rad)",
+        read_only=True,
+    ),
+    ParamSpec(
+        'damping_parameter.yaw',
+        "name of the sim's yaw damping parameter B_y (N*m*s/rad)",
+        read_only=True,
+    ),
+    ParamSpec(
+        'sim_poll_period',
+        "how often the sim's parameter service is looked for until the nominal damping is read, s",
+        min=0.01,
+        max=60.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'hold_timeout',
+        'longest wall time a voltage command is held while the sim '
+        'acknowledges a damping change, s',
+        min=0.0,
+        max=60.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'dropout_hold_last_command',
+        'on a measurement dropped by a dropout fault, republish '
+        'the last motor voltages with its stamp (zero-order hold; keeps lockstep stepping)',
+        read_only=True,
+    ),
+    ParamSpec(
+        'input_timeout',
+        'wall seconds without /heli/joint_states (sim) or /heli/voltage_cmd '
+        '(controller), after the first one, before a warning that the input went silent; '
+        '0 = never',
+        min=0.0,
+        max=3600.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'realtime.priority',
+        'without use_sim_time: SCHED_FIFO priority of every thread '
+        'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
+        'scheduling with a warning',
+        min=0,
+        max=99,
+        read_only=True,
+    ),
 ]
-SCHEDULE_DOC = ('faults scheduled at start, list of strings "TARGET MODEL PITCH YAW START '
-                '[DURATION [SEED]]" or YAML mappings (see config/schedule_example.yaml)')
-
+SCHEDULE_DOC = (
+    'faults scheduled at start, list of strings "TARGET MODEL PITCH YAW START '
+    '[DURATION [SEED]]" or YAML mappings (see config/schedule_example.yaml)'
+)
 
 
 #: Inputs watched for silence, and who publishes them.
@@ -104,9 +163,14 @@ _INPUTS = {graph.JOINT_STATES.name: 'heli_sim_node', graph.VOLTAGE_CMD.name: 'th
 
 def description_msg(spec: FaultSpec) -> FaultDescription:
     """A FaultSpec as a heli_interfaces/msg/FaultDescription."""
-    return FaultDescription(target=spec.target, model=spec.model,
-                            magnitude=[float(v) for v in spec.magnitude], start=float(spec.start),
-                            duration=float(spec.duration), seed=int(spec.seed))
+    return FaultDescription(
+        target=spec.target,
+        model=spec.model,
+        magnitude=[float(v) for v in spec.magnitude],
+        start=float(spec.start),
+        duration=float(spec.duration),
+        seed=int(spec.seed),
+    )
 
 
 def _param_float(value: ParameterValue) -> float | None:
@@ -126,8 +190,10 @@ class FaultInjectorNode(HeliNode):
         values = declare_described(self, SPECS, defaults)
         self._v_max = np.array([values['v_max.pitch'], values['v_max.yaw']], dtype=float)
         self._sim_node = '/' + str(values['sim_node']).strip('/')
-        self._damping_names = [str(values['damping_parameter.pitch']),
-                               str(values['damping_parameter.yaw'])]
+        self._damping_names = [
+            str(values['damping_parameter.pitch']),
+            str(values['damping_parameter.yaw']),
+        ]
         self._hold_timeout = float(values['hold_timeout'])
         self._dropout_hold = bool(values['dropout_hold_last_command'])
 
@@ -141,37 +207,41 @@ class FaultInjectorNode(HeliNode):
             self.get_logger().info(f'scheduled fault {fault.id}: {spec.describe()}')
 
         # relay state
-        self._t_latest: float | None = None   # latest relayed stamp, s
+        self._t_latest: float | None = None  # latest relayed stamp, s
         self._last_active: frozenset[int] = frozenset()
         self._last_motor: MotorVoltagesData | None = None
         # component-fault state (damping on the sim)
-        self._nominal: np.ndarray | None = None   # B_nom read from the sim
-        self._applied: np.ndarray | None = None   # what we last set on the sim (None: untouched)
-        self._failed: np.ndarray | None = None    # a target the sim refused (not retried)
-        self._pending = None                      # rclpy Future of a get/set in flight
+        self._nominal: np.ndarray | None = None  # B_nom read from the sim
+        self._applied: np.ndarray | None = None  # what we last set on the sim (None: untouched)
+        self._failed: np.ndarray | None = None  # a target the sim refused (not retried)
+        self._pending = None  # rclpy Future of a get/set in flight
         self._pending_since = 0.0
         self._pending_target: np.ndarray | None = None
         self._resync = False
-        self._hold_from: float | None = None      # hold voltage stamps >= this while pending
+        self._hold_from: float | None = None  # hold voltage stamps >= this while pending
         self._held: list[MotorVoltagesData] = []
         # input watchdog (wall clock: sim time stands still when the sim is gone)
         self._input_timeout = float(values['input_timeout'])
         self._last_input: dict[str, float | None] = {t: None for t in _INPUTS}
         self._silent: set[str] = set()
-        self._warned: dict[str, float] = {}   # topic -> when its silence was last warned about
+        self._warned: dict[str, float] = {}  # topic -> when its silence was last warned about
 
-        self._measured_pub = self.create_publisher(JointState, graph.MEASURED_JOINT_STATES.name,
-                                                   DATA)
-        self._motor_pub = self.create_publisher(MotorVoltages, graph.MOTOR_VOLTAGES_TOPIC.name,
-                                                DATA)
+        self._measured_pub = self.create_publisher(
+            JointState, graph.MEASURED_JOINT_STATES.name, DATA
+        )
+        self._motor_pub = self.create_publisher(
+            MotorVoltages, graph.MOTOR_VOLTAGES_TOPIC.name, DATA
+        )
         self._state_pub = self.create_publisher(FaultState, graph.FAULT_STATE_TOPIC.name, LATCHED)
         # the loop's topics are taken and published serialized (heli_common.cdr): no rosidl
         # message is built per control step; keep-last 1: the newest input is relayed, no
         # queue of overtaken ones (SPEC 2)
-        self.create_subscription(JointState, graph.JOINT_STATES.name, self._on_joint_states,
-                                 FRESHEST, raw=True)
-        self.create_subscription(MotorVoltages, graph.VOLTAGE_CMD.name, self._on_voltage_cmd,
-                                 FRESHEST, raw=True)
+        self.create_subscription(
+            JointState, graph.JOINT_STATES.name, self._on_joint_states, FRESHEST, raw=True
+        )
+        self.create_subscription(
+            MotorVoltages, graph.VOLTAGE_CMD.name, self._on_voltage_cmd, FRESHEST, raw=True
+        )
         self._imu_pub = self.create_publisher(Imu, graph.IMU_TOPIC.name, DATA)
         # realtime: relay the IMU only while someone reads /heli/imu (the sim then stops
         # publishing it too); lockstep: always, so every sample's draw is relayed
@@ -179,21 +249,24 @@ class FaultInjectorNode(HeliNode):
         if self.get_parameter('use_sim_time').value:
             self._watch_imu_readers()
         else:
-            self.create_timer(0.5, self._watch_imu_readers,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(
+                0.5, self._watch_imu_readers, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
         self.create_service(InjectFault, graph.INJECT_SERVICE, self._on_inject)
         self.create_service(ClearFaults, graph.CLEAR_SERVICE, self._on_clear)
         self._get_cli = self.create_client(GetParameters, f'{self._sim_node}/get_parameters')
         self._set_cli = self.create_client(SetParameters, f'{self._sim_node}/set_parameters')
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._poll_timer = self.create_timer(float(values['sim_poll_period']), self._poll_sim,
-                                             clock=steady)
+        self._poll_timer = self.create_timer(
+            float(values['sim_poll_period']), self._poll_sim, clock=steady
+        )
         self.create_timer(0.05, self._check_hold_timeout, clock=steady)
         self.create_timer(0.1, self._check_inputs, clock=steady)
         self._publish_state()
         self.get_logger().info(
             f'relaying /heli/joint_states -> /heli/measured_joint_states and /heli/voltage_cmd -> '
-            f'/heli/motor_voltages; {len(self._faults)} fault(s) scheduled; damping via {self._sim_node}')
+            f'/heli/motor_voltages; {len(self._faults)} fault(s) scheduled; damping via {self._sim_node}'
+        )
         if not self.get_parameter('use_sim_time').value:
             realtime_scheduling(self, int(values['realtime.priority']))
         self.ready()  # parameter services last: a node that answers is complete
@@ -257,7 +330,8 @@ class FaultInjectorNode(HeliNode):
             self._warned[topic] = now
             self.get_logger().warning(
                 f'no {topic} for {now - last:.1f} s (input_timeout {self._input_timeout:g} s): is '
-                f'{_INPUTS[topic]} running? Relaying resumes when it is back')
+                f'{_INPUTS[topic]} running? Relaying resumes when it is back'
+            )
 
     def _on_joint_states(self, data: bytes) -> None:
         self._heard(graph.JOINT_STATES.name)
@@ -265,7 +339,9 @@ class FaultInjectorNode(HeliNode):
             msg = decode_joint_state(data)
             pos, vel = joint_state_arrays(msg, need_velocity=len(msg.velocity) > 0)
         except MalformedMessage as err:
-            self.get_logger().warning(f'dropped /heli/joint_states: {err}', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'dropped /heli/joint_states: {err}', throttle_duration_sec=1.0
+            )
             return
         t = msg.stamp_ns / 1e9
         self._t_latest = t
@@ -280,15 +356,25 @@ class FaultInjectorNode(HeliNode):
         effort = ()
         if len(msg.effort) == len(msg.name):
             effort = tuple(float(msg.effort[msg.name.index(j)]) for j in graph.JOINT_NAMES)
-        self._measured_pub.publish(encode_joint_state(
-            msg.stamp_ns, graph.JOINT_NAMES, (float(y[0]), float(y[1])), velocity, effort, msg.frame_id))
+        self._measured_pub.publish(
+            encode_joint_state(
+                msg.stamp_ns,
+                graph.JOINT_NAMES,
+                (float(y[0]), float(y[1])),
+                velocity,
+                effort,
+                msg.frame_id,
+            )
+        )
 
     def _watch_imu_readers(self) -> None:
-        wanted = (self.get_parameter('use_sim_time').value
-                  or self._imu_pub.get_subscription_count() > 0)
+        wanted = (
+            self.get_parameter('use_sim_time').value or self._imu_pub.get_subscription_count() > 0
+        )
         if wanted and self._imu_sub is None:
-            self._imu_sub = self.create_subscription(Imu, graph.IMU_RAW.name, self._on_imu, DATA,
-                                                     raw=True)
+            self._imu_sub = self.create_subscription(
+                Imu, graph.IMU_RAW.name, self._on_imu, DATA, raw=True
+            )
         elif not wanted and self._imu_sub is not None:
             self.destroy_subscription(self._imu_sub)
             self._imu_sub = None
@@ -301,16 +387,22 @@ class FaultInjectorNode(HeliNode):
             self.get_logger().warning(f'dropped /heli/imu_raw: {err}', throttle_duration_sec=1.0)
             return
         if not finite(*msg.angular_velocity):
-            self.get_logger().warning('dropped /heli/imu_raw: non-finite gyro rates',
-                                      throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                'dropped /heli/imu_raw: non-finite gyro rates', throttle_duration_sec=1.0
+            )
             return
         if self._faults.has_target('imu'):
             g = self._faults.measure_imu(msg.stamp_ns / 1e9, list(msg.angular_velocity))
-            data = encode_imu(msg.stamp_ns, msg.frame_id, msg.orientation,
-                              msg.orientation_covariance,
-                              (msg.angular_velocity[0], float(g[1]), float(g[2])),
-                              msg.angular_velocity_covariance, msg.linear_acceleration,
-                              msg.linear_acceleration_covariance)
+            data = encode_imu(
+                msg.stamp_ns,
+                msg.frame_id,
+                msg.orientation,
+                msg.orientation_covariance,
+                (msg.angular_velocity[0], float(g[1]), float(g[2])),
+                msg.angular_velocity_covariance,
+                msg.linear_acceleration,
+                msg.linear_acceleration_covariance,
+            )
         self._imu_pub.publish(data)
 
     def _on_voltage_cmd(self, data: bytes) -> None:
@@ -318,11 +410,15 @@ class FaultInjectorNode(HeliNode):
         try:
             msg = decode_motor_voltages(data)
         except MalformedMessage as err:
-            self.get_logger().warning(f'dropped /heli/voltage_cmd: {err}', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'dropped /heli/voltage_cmd: {err}', throttle_duration_sec=1.0
+            )
             return
         if not finite(msg.pitch, msg.yaw):
-            self.get_logger().warning(f'dropped /heli/voltage_cmd: non-finite voltages '
-                                      f'[{msg.pitch}, {msg.yaw}]', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'dropped /heli/voltage_cmd: non-finite voltages [{msg.pitch}, {msg.yaw}]',
+                throttle_duration_sec=1.0,
+            )
             return
         t = msg.stamp_ns / 1e9
         self._t_latest = t
@@ -332,14 +428,17 @@ class FaultInjectorNode(HeliNode):
 
     def _emit_voltage(self, msg: MotorVoltagesData, t: float) -> None:
         """Publish, unless a damping change the sim must see first is in flight (then hold)."""
-        if self._held or (self._pending is not None and self._hold_from is not None
-                          and t >= self._hold_from):
+        if self._held or (
+            self._pending is not None and self._hold_from is not None and t >= self._hold_from
+        ):
             self._held.append(msg)
             return
         self._publish_motor(msg)
 
     def _publish_motor(self, msg: MotorVoltagesData) -> None:
-        self._motor_pub.publish(encode_motor_voltages(msg.stamp_ns, msg.pitch, msg.yaw, msg.frame_id))
+        self._motor_pub.publish(
+            encode_motor_voltages(msg.stamp_ns, msg.pitch, msg.yaw, msg.frame_id)
+        )
         self._last_motor = msg
 
     def _flush_held(self) -> None:
@@ -352,8 +451,9 @@ class FaultInjectorNode(HeliNode):
         d = request.fault
         now = self._now()
         try:
-            spec = FaultSpec.create(d.target, d.model, list(d.magnitude), d.start, d.duration,
-                                    d.seed)
+            spec = FaultSpec.create(
+                d.target, d.model, list(d.magnitude), d.start, d.duration, d.seed
+            )
             fault = self._faults.add(spec, now=now, nominal_damping=self._nominal)
         except FaultError as err:
             response.success, response.message, response.id = False, str(err), 0
@@ -363,7 +463,7 @@ class FaultInjectorNode(HeliNode):
         if fault.spec.start != spec.start:
             note = f' (requested start {spec.start:g} s is past: starts now)'
         if spec.target == 'component' and self._nominal is None:
-            note += (f'; {self._sim_node} not reached yet: the damping is set when it is')
+            note += f'; {self._sim_node} not reached yet: the damping is set when it is'
         response.success, response.id = True, fault.id
         response.message = f'fault {fault.id}: {fault.spec.describe()}{note}'
         self.get_logger().info(f'injected {response.message}')
@@ -379,8 +479,11 @@ class FaultInjectorNode(HeliNode):
         unknown = sorted(set(ids) - set(cleared))
         response.cleared = cleared
         response.success = not unknown
-        response.message = (f'cleared {len(cleared)} fault(s): {cleared}' if not unknown else
-                            f'no fault with id {unknown}; cleared {cleared}')
+        response.message = (
+            f'cleared {len(cleared)} fault(s): {cleared}'
+            if not unknown
+            else f'no fault with id {unknown}; cleared {cleared}'
+        )
         self.get_logger().info(response.message)
         self._publish_state()
         if (self._applied is not None or self._pending is not None) and self._now() is not None:
@@ -426,11 +529,15 @@ class FaultInjectorNode(HeliNode):
         if len(values) != 2 or any(v is None or not np.isfinite(v) for v in values):
             self.get_logger().error(
                 f'{self._sim_node} has no numeric parameters {self._damping_names} '
-                f'(got {values}); component faults cannot be applied', throttle_duration_sec=5.0)
+                f'(got {values}); component faults cannot be applied',
+                throttle_duration_sec=5.0,
+            )
         else:
             self._nominal = np.array(values, dtype=float)
-            self.get_logger().info(f'nominal damping from {self._sim_node}: '
-                                   f'B = [{values[0]:g}, {values[1]:g}] N*m*s/rad')
+            self.get_logger().info(
+                f'nominal damping from {self._sim_node}: '
+                f'B = [{values[0]:g}, {values[1]:g}] N*m*s/rad'
+            )
             self._check_deferred()
         self._after_pending()
 
@@ -464,7 +571,8 @@ class FaultInjectorNode(HeliNode):
             else:
                 self.get_logger().warning(
                     f'component fault pending but {self._sim_node}/get_parameters is not reachable',
-                    throttle_duration_sec=2.0)
+                    throttle_duration_sec=2.0,
+                )
             return
         desired = self._faults.damping(t, self._nominal)
         current = self._nominal if self._applied is None else self._applied
@@ -474,13 +582,21 @@ class FaultInjectorNode(HeliNode):
         if self._failed is not None and np.array_equal(desired, self._failed):
             return
         if not self._set_cli.service_is_ready():
-            self.get_logger().warning(f'cannot set damping: {self._sim_node}/set_parameters is not '
-                                      'reachable', throttle_duration_sec=2.0)
+            self.get_logger().warning(
+                f'cannot set damping: {self._sim_node}/set_parameters is not reachable',
+                throttle_duration_sec=2.0,
+            )
             return
         request = SetParameters.Request()
         for name, value in zip(self._damping_names, desired):
-            request.parameters.append(ParameterMsg(name=name, value=ParameterValue(
-                type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))))
+            request.parameters.append(
+                ParameterMsg(
+                    name=name,
+                    value=ParameterValue(
+                        type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
+                    ),
+                )
+            )
         fut = self._set_cli.call_async(request)
         self._start_pending(fut, desired)
         self._hold_from = t if self._hold_from is None else min(self._hold_from, t)
@@ -495,12 +611,15 @@ class FaultInjectorNode(HeliNode):
         reasons = [] if result is None else [r.reason for r in result.results if not r.successful]
         if result is None or reasons or len(result.results) != 2:
             self._failed = target
-            self.get_logger().error(f'{self._sim_node} refused damping {target.tolist()}: {reasons}')
+            self.get_logger().error(
+                f'{self._sim_node} refused damping {target.tolist()}: {reasons}'
+            )
         else:
             self._applied = None if np.array_equal(target, self._nominal) else target
             self._failed = None
-            self.get_logger().info(f'damping on {self._sim_node}: B = [{target[0]:g}, '
-                                   f'{target[1]:g}] N*m*s/rad')
+            self.get_logger().info(
+                f'damping on {self._sim_node}: B = [{target[0]:g}, {target[1]:g}] N*m*s/rad'
+            )
         self._after_pending()
 
     def _after_pending(self) -> None:
@@ -519,7 +638,9 @@ class FaultInjectorNode(HeliNode):
         if time.monotonic() - self._pending_since > self._hold_timeout:
             self.get_logger().error(
                 f'{self._sim_node} did not answer a parameter request within {self._hold_timeout:g} s;'
-                f' relaying {len(self._held)} held command(s)', throttle_duration_sec=2.0)
+                f' relaying {len(self._held)} held command(s)',
+                throttle_duration_sec=2.0,
+            )
             for cli in (self._get_cli, self._set_cli):
                 try:
                     cli.remove_pending_request(self._pending)
@@ -536,8 +657,14 @@ class FaultInjectorNode(HeliNode):
         try:
             request = SetParameters.Request()
             for name, value in zip(self._damping_names, self._nominal):
-                request.parameters.append(ParameterMsg(name=name, value=ParameterValue(
-                    type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))))
+                request.parameters.append(
+                    ParameterMsg(
+                        name=name,
+                        value=ParameterValue(
+                            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
+                        ),
+                    )
+                )
             fut = self._set_cli.call_async(request)
             rclpy.spin_until_future_complete(self, fut, timeout_sec=1.0)
         except Exception:  # noqa: BLE001 - shutting down; nothing more to do
@@ -545,14 +672,17 @@ class FaultInjectorNode(HeliNode):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_node(FaultInjectorNode, argv,
-                    'Fault-injecting relay between heli_sim_node and the controller: sensor faults on '
-                    '/heli/joint_states -> /heli/measured_joint_states, actuator faults on '
-                    '/heli/voltage_cmd -> /heli/motor_voltages, component faults on the sim\'s damping '
-                    'parameters. Services /heli/fault_injector/inject and /heli/fault_injector/clear; '
-                    'state on /heli/fault_state.',
-                    [*SPECS, ParamSpec('schedule', SCHEDULE_DOC)],
-                    epilog='client without the ros2 CLI: heli_fault --help')
+    return run_node(
+        FaultInjectorNode,
+        argv,
+        'Fault-injecting relay between heli_sim_node and the controller: sensor faults on '
+        '/heli/joint_states -> /heli/measured_joint_states, actuator faults on '
+        "/heli/voltage_cmd -> /heli/motor_voltages, component faults on the sim's damping "
+        'parameters. Services /heli/fault_injector/inject and /heli/fault_injector/clear; '
+        'state on /heli/fault_state.',
+        [*SPECS, ParamSpec('schedule', SCHEDULE_DOC)],
+        epilog='client without the ros2 CLI: heli_fault --help',
+    )
 
 
 if __name__ == '__main__':

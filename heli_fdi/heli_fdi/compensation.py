@@ -21,6 +21,7 @@ References
 ----------
 The paper (``shared/paper``): eqs 17, 18, 49–50.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -28,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from heli_model.model import HeliParams
 from heli_fdi.fdi import FdiOutput
+from heli_model.model import HeliParams
 
 __all__ = ['compensate_measurement', 'compensate_command', 'compensated_damping', 'Compensator']
 
@@ -94,8 +95,9 @@ class Compensator:
         try:
             loc, model, on = str(state.location), str(state.model), bool(state.compensating)
             mask = np.asarray(state.axes, dtype=bool)
-            bias, loss, delta = (np.asarray(v, dtype=float)
-                                 for v in (state.bias, state.loss, state.damping_delta))
+            bias, loss, delta = (
+                np.asarray(v, dtype=float) for v in (state.bias, state.loss, state.damping_delta)
+            )
         except (AttributeError, TypeError, ValueError) as err:
             msg = f'not an FDI state: {err}'
             raise ValueError(msg) from err
@@ -104,7 +106,12 @@ class Compensator:
             raise ValueError(msg)
         zero = np.zeros(2)
         old = (self.bias.copy(), self.loss.copy(), self.loss_model, self.damping_delta.copy())
-        self.bias, self.loss, self.loss_model, self.damping_delta = zero, zero.copy(), '', zero.copy()
+        self.bias, self.loss, self.loss_model, self.damping_delta = (
+            zero,
+            zero.copy(),
+            '',
+            zero.copy(),
+        )
         if on and loc == 'sensor':
             self.bias = np.where(mask, bias, 0.0)
         elif on and loc == 'actuator':

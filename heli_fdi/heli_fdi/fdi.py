@@ -69,6 +69,7 @@ The paper (``shared/paper``): eqs 7–14 (model), 17 (sensor fault), 18 (actuato
 force/motion control", ICRA 2005 (momentum observer); M. Basseville, I. Nikiforov, "Detection of
 Abrupt Changes", Prentice Hall 1993, §2 (windowed tests and their false-alarm rates).
 """
+
 from __future__ import annotations
 
 import math
@@ -77,11 +78,19 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
 from heli_model.imu import euler_rates_from_gyro, pitch_from_accel
+from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
 
-__all__ = ['CHANNELS', 'LOCATIONS', 'ESTIMATE_FIELDS', 'FdiConfig', 'FdiCore', 'FdiOutput', 'threshold',
-           'normal_quantile']
+__all__ = [
+    'CHANNELS',
+    'LOCATIONS',
+    'ESTIMATE_FIELDS',
+    'FdiConfig',
+    'FdiCore',
+    'FdiOutput',
+    'threshold',
+    'normal_quantile',
+]
 
 CHANNELS = ('angle_pitch', 'angle_yaw', 'rate_pitch', 'rate_yaw', 'model_pitch', 'model_yaw')
 AXES = ('pitch', 'yaw')
@@ -90,12 +99,21 @@ LOCATIONS = ('none', 'sensor', 'imu', 'actuator', 'component')
 #: Model names per location (index -> name) of :attr:`FdiOutput.model`.
 SENSOR_MODELS = ('additive', 'multiplicative', 'drift')
 PLANT_MODELS = ('multiplicative', 'additive', 'multiplicative')  # am, aa, component (phi)
-_SENSOR_ESTIMATES = {'bias': 'bias', 'additive': 'sensor_additive',
-                     'multiplicative': 'sensor_multiplicative', 'drift_rate': 'sensor_drift_rate'}
+_SENSOR_ESTIMATES = {
+    'bias': 'bias',
+    'additive': 'sensor_additive',
+    'multiplicative': 'sensor_multiplicative',
+    'drift_rate': 'sensor_drift_rate',
+}
 #: Per isolated location, the estimates of :meth:`FdiOutput.element` (``fault.estimate`` keys,
 #: also metrics.json's) and the ``heli_interfaces/FdiState`` fields that carry them.
-ESTIMATE_FIELDS = {'none': {}, 'sensor': _SENSOR_ESTIMATES, 'imu': _SENSOR_ESTIMATES,
-                   'actuator': {'loss': 'loss'}, 'component': {'damping_delta': 'damping_delta'}}
+ESTIMATE_FIELDS = {
+    'none': {},
+    'sensor': _SENSOR_ESTIMATES,
+    'imu': _SENSOR_ESTIMATES,
+    'actuator': {'loss': 'loss'},
+    'component': {'damping_delta': 'damping_delta'},
+}
 #: the residual channels of :data:`CHANNELS` by kind, each ``[pitch, yaw]``
 _ANGLE, _RATE, _MODEL = slice(0, 2), slice(2, 4), slice(4, 6)
 
@@ -115,7 +133,9 @@ def normal_quantile(p: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def threshold(false_alarms_per_hour: float, rate_hz: float, n_channels: int = len(CHANNELS)) -> float:
+def threshold(
+    false_alarms_per_hour: float, rate_hz: float, n_channels: int = len(CHANNELS)
+) -> float:
     """Alarm threshold ``h`` on ``|m_c|/σ_c`` for a false-alarm budget (union bound).
 
     One two-sided test per channel per sample: ``rate_hz · 3600 · n_channels`` tests an hour, each
@@ -178,10 +198,25 @@ class FdiConfig:
     min_damping: float
     max_loss: float
 
-    KEYS = ('rate_hz', 'complementary_tau', 'yaw_reference_tau', 'rate_filter_tau',
-            'observer_gain', 'window', 'false_alarms_per_hour', 'sigma_margin', 'arm_time',
-            'isolation_window', 'estimate_tau', 'estimate_min_time', 'bias_tau', 'tie_tolerance',
-            'min_loss', 'min_damping', 'max_loss')
+    KEYS = (
+        'rate_hz',
+        'complementary_tau',
+        'yaw_reference_tau',
+        'rate_filter_tau',
+        'observer_gain',
+        'window',
+        'false_alarms_per_hour',
+        'sigma_margin',
+        'arm_time',
+        'isolation_window',
+        'estimate_tau',
+        'estimate_min_time',
+        'bias_tau',
+        'tie_tolerance',
+        'min_loss',
+        'min_damping',
+        'max_loss',
+    )
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], prefix: str = 'fdi.') -> 'FdiConfig':
@@ -278,8 +313,10 @@ class FdiOutput:
 
     def element(self, index=()) -> dict[str, Any]:
         """One batch element as a JSON-ready dict (the node's ``/heli/fdi_state``)."""
+
         def pick(a):
             return np.asarray(a)[index]
+
         loc = LOCATIONS[int(pick(self.location))]
         mdl_i = int(pick(self.model))
         if loc in ('sensor', 'imu'):
@@ -295,8 +332,12 @@ class FdiOutput:
         est: dict[str, Any] = {}
         if loc in ('sensor', 'imu'):
             fit = pick(self.sensor_fit)
-            est = {'bias': pick(self.bias).tolist(), 'additive': fit[0].tolist(),
-                   'multiplicative': fit[1].tolist(), 'drift_rate': fit[2].tolist()}
+            est = {
+                'bias': pick(self.bias).tolist(),
+                'additive': fit[0].tolist(),
+                'multiplicative': fit[1].tolist(),
+                'drift_rate': fit[2].tolist(),
+            }
         elif loc == 'actuator':
             est = {'loss': pick(self.loss).tolist()}
         elif loc == 'component':
@@ -307,13 +348,20 @@ class FdiOutput:
             'detected': bool(pick(self.detected)),
             't_detect': td if math.isfinite(td) else None,
             'isolated': bool(pick(self.isolated)),
-            'fault': {'location': loc, 'model': mdl, 'axes': axes, 'estimate': est,
-                      'compensating': bool(pick(self.applicable))},
+            'fault': {
+                'location': loc,
+                'model': mdl,
+                'axes': axes,
+                'estimate': est,
+                'compensating': bool(pick(self.applicable)),
+            },
             'residuals': dict(zip(CHANNELS, (float(v) for v in pick(self.residual)))),
             'statistics': dict(zip(CHANNELS, (float(v) for v in pick(self.statistic)))),
             'threshold': self.threshold,
-            'imu': {'pitch': float(pick(self.theta_imu)),
-                    'rates': [float(v) for v in pick(self.rates_imu)]},
+            'imu': {
+                'pitch': float(pick(self.theta_imu)),
+                'rates': [float(v) for v in pick(self.rates_imu)],
+            },
         }
 
 
@@ -330,7 +378,9 @@ class FdiCore:
         shape: batch shape (``()`` for one loop).
     """
 
-    def __init__(self, config: FdiConfig, nominal: HeliParams, shape: tuple[int, ...] = ()) -> None:
+    def __init__(
+        self, config: FdiConfig, nominal: HeliParams, shape: tuple[int, ...] = ()
+    ) -> None:
         self.config = config
         self.nominal = nominal
         self.shape = tuple(shape)
@@ -386,10 +436,12 @@ class FdiCore:
     def _momentum_and_force(self, theta, rates):
         """``p = [J_θ θ̇, J_ψ ψ̇]`` and the state part of ``ṗ`` (without ``K u``), N·m·s, N·m."""
         p = self.nominal
-        x = np.stack(np.broadcast_arrays(theta, 0.0 * theta, rates[..., 0], rates[..., 1]), axis=-1)
+        x = np.stack(
+            np.broadcast_arrays(theta, 0.0 * theta, rates[..., 0], rates[..., 1]), axis=-1
+        )
         j_th, j_ps = inertia(p, theta)
         q_th, q_ps = generalized_forces(p, x)
-        ml2 = p.m_heli * p.l_cm ** 2
+        ml2 = p.m_heli * p.l_cm**2
         jdot = -2.0 * ml2 * np.sin(theta) * np.cos(theta) * rates[..., 0] * rates[..., 1]
         mom = np.stack([j_th * rates[..., 0], j_ps * rates[..., 1]], axis=-1)
         force = np.stack([-q_th, -q_ps + jdot], axis=-1)
@@ -444,7 +496,9 @@ class FdiCore:
         raw = np.stack([y[..., 0] - self.theta, y[..., 1] - self.psi_dr], axis=-1)
         a_ref = min(1.0, dt / cfg.yaw_reference_tau)
         follow = ~self.detected
-        ref_yaw = np.where(follow, _lowpass(self.ref[..., 1], raw[..., 1], a_ref), self.ref[..., 1])
+        ref_yaw = np.where(
+            follow, _lowpass(self.ref[..., 1], raw[..., 1], a_ref), self.ref[..., 1]
+        )
         self.ref = np.stack([np.zeros_like(ref_yaw), ref_yaw], axis=-1)
         r_angle = raw - self.ref
 
@@ -528,7 +582,7 @@ class FdiCore:
         """Per hypothesis the matrix Φ with ``r = Φ θ``: (..., 3, 2, 2)."""
         sh = np.broadcast_shapes(np.shape(u)[:-1], self.shape)
         k = self.K
-        am = -k * np.broadcast_to(u, sh + (2,))[..., None, :]        # −K diag(u)
+        am = -k * np.broadcast_to(u, sh + (2,))[..., None, :]  # −K diag(u)
         aa = np.broadcast_to(-k * self.v_max[None, :], sh + (2, 2))  # −K diag(V_max)
         r = np.broadcast_to(rates, sh + (2,))
         c = np.zeros(sh + (2, 2))
@@ -537,7 +591,7 @@ class FdiCore:
         return np.stack([am, aa, c], axis=-3)
 
     def _isolate(self, decide) -> None:
-        sens = self.fired[..., _ANGLE] | self.fired[..., _RATE]          # (..., 2)
+        sens = self.fired[..., _ANGLE] | self.fired[..., _RATE]  # (..., 2)
         mdl = np.any(self.fired[..., _MODEL], axis=-1)
         any_s = np.any(sens, axis=-1)
         loc = np.where(any_s & ~mdl, 1, np.where(any_s & mdl, 2, np.where(mdl, 3, 0)))
@@ -564,8 +618,11 @@ class FdiCore:
         ridge = 1e-9 + 1e-6 * np.trace(self.A, axis1=-2, axis2=-1)[..., None, None] * np.eye(2)
         th = np.linalg.solve(self.A + ridge, self.g[..., None])[..., 0]
         self.theta_hat = th
-        rss = (self.rr[..., None] - 2.0 * np.sum(th * self.g, axis=-1)
-               + np.einsum('...hi,...hij,...hj->...h', th, self.A, th))
+        rss = (
+            self.rr[..., None]
+            - 2.0 * np.sum(th * self.g, axis=-1)
+            + np.einsum('...hi,...hij,...hj->...h', th, self.A, th)
+        )
         rss = np.maximum(rss, 0.0)
         # physically impossible estimates rule a hypothesis out: a loss outside [0, 1]
         # (beyond a noise allowance) or a damping that would turn negative
@@ -597,11 +654,12 @@ class FdiCore:
         a_b = min(1.0, dt / cfg.bias_tau)
         resid = raw - self.ref
         self.bias = np.where(det[..., None], _lowpass(self.bias, resid, a_b), self.bias)
-        xhat = y - resid                                              # IMU angle estimate
+        xhat = y - resid  # IMU angle estimate
         tau = np.broadcast_to(t - self.t_detect, self.shape)[..., None] * np.ones(2)
         w = np.ones_like(resid)
-        terms = np.stack([w, resid, resid ** 2, xhat, xhat ** 2, xhat * resid,
-                          tau, tau ** 2, tau * resid], axis=-1)
+        terms = np.stack(
+            [w, resid, resid**2, xhat, xhat**2, xhat * resid, tau, tau**2, tau * resid], axis=-1
+        )
         self.sfit = np.where(det[..., None, None], lam * self.sfit + terms, self.sfit)
         s = self.sfit
         n, sr, srr, sx, sxx, sxr, st, stt, str_ = (s[..., i] for i in range(9))
@@ -622,22 +680,34 @@ class FdiCore:
         rm = np.sum(np.where(ax, rss_mul, 0.0), axis=-1)
         rd = np.sum(np.where(ax, rss_drift, 0.0), axis=-1)
         tol_s = cfg.tie_tolerance * np.maximum(ra, 1e-18) + 1e-12
-        choice = np.where(rd < np.minimum(ra, rm) - 4.0 * tol_s, 2,
-                          np.where(rm < ra - tol_s, 1, 0))
+        choice = np.where(
+            rd < np.minimum(ra, rm) - 4.0 * tol_s, 2, np.where(rm < ra - tol_s, 1, 0)
+        )
         self.model = np.where(sens, choice, self.model)
 
     def _output(self, t, residual, stat, alarm) -> FdiOutput:
         cfg = self.config
         applicable = self.isolated & (
             (self.location == 1)
-            | ((self.location >= 3) & (t - self.t_detect >= cfg.estimate_min_time)))
+            | ((self.location >= 3) & (t - self.t_detect >= cfg.estimate_min_time))
+        )
         return FdiOutput(
-            t=t, residual=residual, statistic=stat, threshold=self.h, alarm=alarm,
-            detected=self.detected.copy(), t_detect=self.t_detect.copy(),
-            isolated=self.isolated.copy(), location=self.location.copy(),
-            model=self.model.copy(), axes=self.axes.copy(),
-            bias=np.where(self.axes, self.bias, 0.0), sensor_fit=self.sensor_fit.copy(),
+            t=t,
+            residual=residual,
+            statistic=stat,
+            threshold=self.h,
+            alarm=alarm,
+            detected=self.detected.copy(),
+            t_detect=self.t_detect.copy(),
+            isolated=self.isolated.copy(),
+            location=self.location.copy(),
+            model=self.model.copy(),
+            axes=self.axes.copy(),
+            bias=np.where(self.axes, self.bias, 0.0),
+            sensor_fit=self.sensor_fit.copy(),
             loss=np.where(self.axes, self.loss, 0.0),
             damping_delta=np.where(self.axes, self.damping_delta, 0.0),
-            theta_imu=self.theta.copy(), rates_imu=self.rates_prev.copy(),
-            applicable=applicable)
+            theta_imu=self.theta.copy(),
+            rates_imu=self.rates_prev.copy(),
+            applicable=applicable,
+        )

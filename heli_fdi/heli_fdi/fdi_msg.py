@@ -4,6 +4,7 @@ What the controller (``fdi.mode`` monitor/active) and ``heli_fdi_node`` publish 
 ``/heli/fdi_state`` once per processed sample. Names (location, model, channels) are those of
 :meth:`FdiOutput.element`, so the message and the pure loop's documents say the same thing.
 """
+
 from __future__ import annotations
 
 from heli_common.conversions import ns_to_stamp
@@ -13,8 +14,9 @@ from heli_interfaces.msg import FdiState
 __all__ = ['fdi_state_message']
 
 
-def fdi_state_message(out: FdiOutput, stamp_ns: int, *, mode: str = '',
-                      compensating: bool | None = None) -> FdiState:
+def fdi_state_message(
+    out: FdiOutput, stamp_ns: int, *, mode: str = '', compensating: bool | None = None
+) -> FdiState:
     """The ``FdiState`` of one unbatched FDI sample.
 
     Args:
@@ -42,7 +44,7 @@ def fdi_state_message(out: FdiOutput, stamp_ns: int, *, mode: str = '',
     msg.axes = [a in fault['axes'] for a in ('pitch', 'yaw')]
     msg.compensating = fault['compensating'] if compensating is None else bool(compensating)
     for key, name in ESTIMATE_FIELDS[fault['location']].items():
-        setattr(msg, name, est[key])    # the others stay zero
+        setattr(msg, name, est[key])  # the others stay zero
     msg.channels = list(CHANNELS)
     msg.residuals = [doc['residuals'][c] for c in CHANNELS]
     msg.statistics = [doc['statistics'][c] for c in CHANNELS]

@@ -19,6 +19,7 @@ stamps, never the wall clock, so lockstep runs are deterministic.
 Publishes ``/heli/fdi_state`` (heli_interfaces/msg/FdiState, :mod:`heli_fdi.fdi_msg`, stamped
 with the measurement's stamp) once per processed sample.
 """
+
 from __future__ import annotations
 
 import sys
@@ -30,14 +31,14 @@ from sensor_msgs.msg import Imu, JointState
 from heli_common import graph
 from heli_common.conversions import joint_state_arrays, stamp_to_ns
 from heli_common.errors import MalformedMessage
+from heli_common.imu_msg import imu_arrays
 from heli_common.node_main import HeliNode, declare_described, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.qos import EVENTS
-from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
-from heli_model.model import PARAM_DOC, HeliParams
 from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
 from heli_fdi.fdi_msg import fdi_state_message
-from heli_common.imu_msg import imu_arrays
+from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
+from heli_model.model import PARAM_DOC, HeliParams
 
 __all__ = ['FdiNode', 'SPECS', 'main']
 
@@ -65,18 +66,33 @@ _FDI_DOC = {
 
 SPECS = [
     *(ParamSpec(f'fdi.{k}', d, min=0.0, read_only=True) for k, d in _FDI_DOC.items()),
-    *(ParamSpec(f'fdi.sigma.{c}', f'fault-free std of the window mean of {c} '
-                '(rad, rad/s or N·m)', min=0.0, read_only=True) for c in CHANNELS),
+    *(
+        ParamSpec(
+            f'fdi.sigma.{c}',
+            f'fault-free std of the window mean of {c} (rad, rad/s or N·m)',
+            min=0.0,
+            read_only=True,
+        )
+        for c in CHANNELS
+    ),
     ParamSpec('topics.measured', 'measured joint states topic', read_only=True),
     ParamSpec('topics.imu', 'IMU topic (sensor_msgs/Imu)', read_only=True),
     ParamSpec('topics.command', 'controller command topic (MotorVoltages)', read_only=True),
     ParamSpec('topics.controller_state', 'controller state topic', read_only=True),
     ParamSpec('topics.state', 'FDI state output topic (heli_interfaces/FdiState)', read_only=True),
-    ParamSpec('sync.max_pending', 'samples kept while waiting for the matching IMU/command',
-              min=1, max=100000, read_only=True),
-    *(ParamSpec(f'model.{k}', f'nominal {d}', min=0.0, read_only=True)
-      for k, d in PARAM_DOC.items()),
+    ParamSpec(
+        'sync.max_pending',
+        'samples kept while waiting for the matching IMU/command',
+        min=1,
+        max=100000,
+        read_only=True,
+    ),
+    *(
+        ParamSpec(f'model.{k}', f'nominal {d}', min=0.0, read_only=True)
+        for k, d in PARAM_DOC.items()
+    ),
 ]
+
 
 class FdiNode(HeliNode):
     """The FDI node; see the module docstring and docs/fdi.md."""
@@ -101,12 +117,14 @@ class FdiNode(HeliNode):
         self.create_subscription(JointState, v['topics.measured'], self._on_measured, EVENTS)
         self.create_subscription(Imu, v['topics.imu'], self._on_imu, EVENTS)
         self.create_subscription(MotorVoltages, v['topics.command'], self._on_command, EVENTS)
-        self.create_subscription(ControllerState, v['topics.controller_state'],
-                                 self._on_controller_state, EVENTS)
+        self.create_subscription(
+            ControllerState, v['topics.controller_state'], self._on_controller_state, EVENTS
+        )
         self.get_logger().info(
             f'FDI on {v["topics.measured"]} + {v["topics.imu"]} + {v["topics.command"]} -> '
             f'{v["topics.state"]}; threshold h = {self.core.h:.3f} '
-            f'({v["fdi.false_alarms_per_hour"]:g} false alarms/h bound)')
+            f'({v["fdi.false_alarms_per_hour"]:g} false alarms/h bound)'
+        )
         self.ready()  # parameter services last: a node that answers is complete
 
     # -- inputs -------------------------------------------------------------------------------
@@ -173,8 +191,10 @@ class FdiNode(HeliNode):
                         return  # wait for the command answering the previous sample
                     u = self._last_u
                     self.held_commands += 1
-                    self.get_logger().warning('no command for the previous sample; holding the '
-                                              'last one', throttle_duration_sec=1.0)
+                    self.get_logger().warning(
+                        'no command for the previous sample; holding the last one',
+                        throttle_duration_sec=1.0,
+                    )
             self._step(s, self._y.pop(s), self._imu.pop(s), u)
 
     def _step(self, stamp: int, y: np.ndarray, imu, u) -> None:
@@ -203,16 +223,25 @@ class FdiNode(HeliNode):
                 del buf[min(buf)]
 
     def close(self) -> None:
-        print(f'heli_fdi_node: {self.processed} samples processed, {self.held_commands} held '
-              f'commands, {self.dropped_messages} dropped messages', file=sys.stderr, flush=True)
+        print(
+            f'heli_fdi_node: {self.processed} samples processed, {self.held_commands} held '
+            f'commands, {self.dropped_messages} dropped messages',
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``heli_fdi_node``."""
-    return run_node(FdiNode, argv, description='Fault detection and isolation for the 2-DOF '
-                    'helicopter: residuals from the nominal model and the IMU, windowed test, '
-                    'isolation and estimation; publishes /heli/fdi_state (FdiState).', specs=SPECS,
-                    epilog='see docs/fdi.md')
+    return run_node(
+        FdiNode,
+        argv,
+        description='Fault detection and isolation for the 2-DOF '
+        'helicopter: residuals from the nominal model and the IMU, windowed test, '
+        'isolation and estimation; publishes /heli/fdi_state (FdiState).',
+        specs=SPECS,
+        epilog='see docs/fdi.md',
+    )
 
 
 if __name__ == '__main__':

@@ -3,6 +3,7 @@
 Like :func:`control.step_info`: floats, NaN when undefined, thresholds as keywords, time on the
 first axis of the series (``t`` shape (n,), errors shape (n, 2) [pitch, yaw]).
 """
+
 from __future__ import annotations
 
 import math
@@ -10,8 +11,15 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ['detection_delay', 'true_fault', 'isolation_correct', 'false_alarms_per_hour',
-           'count_alarms', 'tracking_after_fault', 'recovery_time']
+__all__ = [
+    'detection_delay',
+    'true_fault',
+    'isolation_correct',
+    'false_alarms_per_hour',
+    'count_alarms',
+    'tracking_after_fault',
+    'recovery_time',
+]
 
 AXES = ('pitch', 'yaw')
 
@@ -39,8 +47,9 @@ def true_fault(faults: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
 
 def isolation_correct(isolated: Mapping[str, Any], truth: Mapping[str, Any]) -> bool:
     """True if the isolated location and the set of axes equal the truth (model not judged)."""
-    return (str(isolated.get('location')) == str(truth.get('location'))
-            and set(isolated.get('axes', [])) == set(truth.get('axes', [])))
+    return str(isolated.get('location')) == str(truth.get('location')) and set(
+        isolated.get('axes', [])
+    ) == set(truth.get('axes', []))
 
 
 def count_alarms(alarm: np.ndarray, *, latched: bool = True) -> np.ndarray:
@@ -81,8 +90,15 @@ def recovery_time(t: np.ndarray, err: np.ndarray, t_fault: float, *, tol: float 
     return float(t[last + 1] - t_fault)
 
 
-def tracking_after_fault(t: np.ndarray, r: np.ndarray, x_true: np.ndarray, t_fault: float, *,
-                         settle: float = 3.0, tol: float = 0.02) -> dict[str, dict[str, float]]:
+def tracking_after_fault(
+    t: np.ndarray,
+    r: np.ndarray,
+    x_true: np.ndarray,
+    t_fault: float,
+    *,
+    settle: float = 3.0,
+    tol: float = 0.02,
+) -> dict[str, dict[str, float]]:
     """True tracking error after the fault, per axis.
 
     Args:
@@ -106,7 +122,7 @@ def tracking_after_fault(t: np.ndarray, r: np.ndarray, x_true: np.ndarray, t_fau
         es = e[steady, i]
         out[axis] = {
             'IAE': float(np.sum(np.abs(ea)) * dt) if ea.size else math.nan,
-            'ISE': float(np.sum(ea ** 2) * dt) if ea.size else math.nan,
+            'ISE': float(np.sum(ea**2) * dt) if ea.size else math.nan,
             'max_abs': float(np.max(np.abs(ea))) if ea.size else math.nan,
             'steady_abs': float(np.mean(np.abs(es))) if es.size else math.nan,
             'recovery_time': recovery_time(t, e[:, i], t_fault, tol=tol),

@@ -36,6 +36,7 @@ References
 The paper (``shared/paper``): eqs 3 (potential), 7–10 (motion). Euler kinematics: e.g.
 B. L. Stevens, F. L. Lewis, "Aircraft Control and Simulation", 2nd ed., Wiley 2003, §1.3.
 """
+
 from __future__ import annotations
 
 import math
@@ -44,8 +45,16 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
-__all__ = ['ImuSample', 'ImuParams', 'ImuModel', 'body_rates', 'body_angular_acceleration',
-           'specific_force', 'pitch_from_accel', 'euler_rates_from_gyro']
+__all__ = [
+    'ImuSample',
+    'ImuParams',
+    'ImuModel',
+    'body_rates',
+    'body_angular_acceleration',
+    'specific_force',
+    'pitch_from_accel',
+    'euler_rates_from_gyro',
+]
 
 
 class ImuSample(NamedTuple):
@@ -98,8 +107,7 @@ def specific_force(x, g: float, lever_arm=None, acc=None) -> np.ndarray:
         return f
     rho = np.asarray(lever_arm, dtype=float)
     w = body_rates(x)
-    wdot = (body_angular_acceleration(x, acc) if acc is not None
-            else np.zeros_like(w))
+    wdot = body_angular_acceleration(x, acc) if acc is not None else np.zeros_like(w)
     return f + np.cross(wdot, rho) + np.cross(w, np.cross(w, rho))
 
 
@@ -161,6 +169,7 @@ class ImuParams:
         Raises:
             KeyError: a parameter is missing. ValueError: a value is invalid.
         """
+
         def get(name):
             key = prefix + name
             if key not in values:
@@ -176,12 +185,16 @@ class ImuParams:
         if not 0 <= seed < 2**32:
             msg = f'{prefix}seed must satisfy 0 <= seed < 2**32, got {seed}'
             raise ValueError(msg)
-        return cls(gyro_noise=_vec3(get('gyro_noise'), 'gyro_noise', nonneg=True),
-                   accel_noise=_vec3(get('accel_noise'), 'accel_noise', nonneg=True),
-                   gyro_bias=_vec3(get('gyro_bias'), 'gyro_bias'),
-                   accel_bias=_vec3(get('accel_bias'), 'accel_bias'),
-                   lever_arm=_vec3(get('lever_arm'), 'lever_arm'),
-                   centripetal=bool(get('centripetal')), g=g, seed=seed)
+        return cls(
+            gyro_noise=_vec3(get('gyro_noise'), 'gyro_noise', nonneg=True),
+            accel_noise=_vec3(get('accel_noise'), 'accel_noise', nonneg=True),
+            gyro_bias=_vec3(get('gyro_bias'), 'gyro_bias'),
+            accel_bias=_vec3(get('accel_bias'), 'accel_bias'),
+            lever_arm=_vec3(get('lever_arm'), 'lever_arm'),
+            centripetal=bool(get('centripetal')),
+            g=g,
+            seed=seed,
+        )
 
 
 class ImuModel:

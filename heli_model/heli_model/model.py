@@ -18,18 +18,34 @@ References
 The paper: "Pitch and yaw motion control of 2 DoF helicopter subjected to faults using
 sliding-mode control" (``shared/paper``), eqs 2–3 (energy), 7–14 (motion), 15 (state space).
 """
+
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 from functools import cached_property
-import math
 from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ['HeliParams', 'ModelTerms', 'DAMPING_ALIASES', 'inertia', 'generalized_forces',
-           'input_matrix', 'dynamics', 'rk4_step', 'BatchRK4', 'inverse_dynamics', 'inverse_dynamics_at',
-           'equilibrium_voltages', 'energy', 'linearize', 'saturate', 'quantize']
+__all__ = [
+    'HeliParams',
+    'ModelTerms',
+    'DAMPING_ALIASES',
+    'inertia',
+    'generalized_forces',
+    'input_matrix',
+    'dynamics',
+    'rk4_step',
+    'BatchRK4',
+    'inverse_dynamics',
+    'inverse_dynamics_at',
+    'equilibrium_voltages',
+    'energy',
+    'linearize',
+    'saturate',
+    'quantize',
+]
 
 #: Parameter names as in the params file, with their paper symbol and unit.
 PARAM_DOC = {
@@ -75,8 +91,9 @@ class HeliParams:
     v_max_y: Any
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], prefix: str = '',
-                     aliases: Mapping[str, str] | None = None) -> 'HeliParams':
+    def from_mapping(
+        cls, values: Mapping[str, Any], prefix: str = '', aliases: Mapping[str, str] | None = None
+    ) -> 'HeliParams':
         """Build from a (flattened) parameter mapping, e.g. ``{'model.k_pp': 0.204, ...}``.
 
         The damping coefficients may also come under the sim's live parameter names: when
@@ -149,25 +166,45 @@ class ModelTerms:
     :attr:`HeliParams.terms` (cached per parameter set).
     """
 
-    __slots__ = ('ml2', 'mgl', 'two_ml2', 'j_th', 'j_eq_y', 'b_p', 'b_y', 'k_pp', 'k_py', 'k_yp',
-                 'k_yy', 'neg_k_yp', 'k_inv', 'scalar', 'v_hi', 'v_lo')
+    __slots__ = (
+        'ml2',
+        'mgl',
+        'two_ml2',
+        'j_th',
+        'j_eq_y',
+        'b_p',
+        'b_y',
+        'k_pp',
+        'k_py',
+        'k_yp',
+        'k_yy',
+        'neg_k_yp',
+        'k_inv',
+        'scalar',
+        'v_hi',
+        'v_lo',
+    )
 
     def __init__(self, p: 'HeliParams') -> None:
-        self.ml2 = p.m_heli * p.l_cm**2            # m l² (eqs 11–14)
-        self.mgl = p.m_heli * p.g * p.l_cm         # m g l (gravity, eq 13)
-        self.two_ml2 = 2.0 * self.ml2              # Coriolis, eq 14
-        self.j_th = p.j_eq_p + self.ml2            # J_θ (eq 11), independent of θ
+        self.ml2 = p.m_heli * p.l_cm**2  # m l² (eqs 11–14)
+        self.mgl = p.m_heli * p.g * p.l_cm  # m g l (gravity, eq 13)
+        self.two_ml2 = 2.0 * self.ml2  # Coriolis, eq 14
+        self.j_th = p.j_eq_p + self.ml2  # J_θ (eq 11), independent of θ
         self.j_eq_y = p.j_eq_y
         self.b_p, self.b_y = p.b_p, p.b_y
         self.k_pp, self.k_py, self.k_yp, self.k_yy = p.k_pp, p.k_py, p.k_yp, p.k_yy
         self.neg_k_yp = -p.k_yp
-        self.k_inv = 1.0 / (p.k_pp * p.k_yy - p.k_py * p.k_yp)   # K_1 (eq 29)
+        self.k_inv = 1.0 / (p.k_pp * p.k_yy - p.k_py * p.k_yp)  # K_1 (eq 29)
         #: every parameter a Python number: one state can run on floats (see _scalar_case)
         self.scalar = all(isinstance(getattr(p, f.name), (int, float)) for f in fields(p))
-        lim = np.stack(np.broadcast_arrays(np.asarray(p.v_max_p, dtype=float),
-                                           np.asarray(p.v_max_y, dtype=float)), axis=-1)
+        lim = np.stack(
+            np.broadcast_arrays(
+                np.asarray(p.v_max_p, dtype=float), np.asarray(p.v_max_y, dtype=float)
+            ),
+            axis=-1,
+        )
         lim = np.asfortranarray(lim)  # batched: axis-major like the batched commands
-        self.v_hi, self.v_lo = lim, -lim           # saturation bounds, shape (..., 2)
+        self.v_hi, self.v_lo = lim, -lim  # saturation bounds, shape (..., 2)
 
 
 def _inertia_sc(k: ModelTerms, c):
@@ -221,8 +258,12 @@ def _scalar_case(p: HeliParams, x, u, w) -> bool:
     NumPy's per-call overhead on 0-d arrays dominates a single 2-DOF state, so
     :func:`dynamics` and :func:`rk4_step` evaluate the same eqs 9–14 helpers on Python floats.
     """
-    return p.terms.scalar and np.shape(x) == (4,) and np.shape(u) == (2,) \
+    return (
+        p.terms.scalar
+        and np.shape(x) == (4,)
+        and np.shape(u) == (2,)
         and (w is None or np.shape(w) == (2,))
+    )
 
 
 def _scalar_torques(k: ModelTerms, u, w):
@@ -313,11 +354,14 @@ def rk4_step(p: HeliParams, x, u, dt: float, w=None, substeps: int = 1):
     k = p.terms
     if _scalar_case(p, x, u, w):
         th, ps, thd, psd = (float(v) for v in x)
-        return np.array(_rk4(k, th, ps, thd, psd, *_scalar_torques(k, u, w), h, substeps,
-                             math.sin, math.cos))
+        return np.array(
+            _rk4(k, th, ps, thd, psd, *_scalar_torques(k, u, w), h, substeps, math.sin, math.cos)
+        )
     x = np.asarray(x, dtype=float)
     t_th, t_ps = _torques(k, u, w)
-    out = _rk4(k, x[..., 0], x[..., 1], x[..., 2], x[..., 3], t_th, t_ps, h, substeps, np.sin, np.cos)
+    out = _rk4(
+        k, x[..., 0], x[..., 1], x[..., 2], x[..., 3], t_th, t_ps, h, substeps, np.sin, np.cos
+    )
     return np.stack(np.broadcast_arrays(*out), axis=-1)
 
 
@@ -361,11 +405,17 @@ class BatchRK4:
             b1[2:4] = X[2:4]  # stage 1 is X itself; its slope needs the velocities beside θ̈, ψ̈
             b1[4], b1[5] = _accel(k, sin(X[0], out=sn), cos(X[0], out=cs), X[2], X[3], t_th, t_ps)
             add(X, mul(h2, k1, out=tmp), out=b2[0:4])
-            b2[4], b2[5] = _accel(k, sin(b2[0], out=sn), cos(b2[0], out=cs), b2[2], b2[3], t_th, t_ps)
+            b2[4], b2[5] = _accel(
+                k, sin(b2[0], out=sn), cos(b2[0], out=cs), b2[2], b2[3], t_th, t_ps
+            )
             add(X, mul(h2, k2, out=tmp), out=b3[0:4])
-            b3[4], b3[5] = _accel(k, sin(b3[0], out=sn), cos(b3[0], out=cs), b3[2], b3[3], t_th, t_ps)
+            b3[4], b3[5] = _accel(
+                k, sin(b3[0], out=sn), cos(b3[0], out=cs), b3[2], b3[3], t_th, t_ps
+            )
             add(X, mul(h, k3, out=tmp), out=b4[0:4])
-            b4[4], b4[5] = _accel(k, sin(b4[0], out=sn), cos(b4[0], out=cs), b4[2], b4[3], t_th, t_ps)
+            b4[4], b4[5] = _accel(
+                k, sin(b4[0], out=sn), cos(b4[0], out=cs), b4[2], b4[3], t_th, t_ps
+            )
             # X += h/6 (k1 + 2 k2 + 2 k3 + k4), summed left to right as rk4_step does
             add(k1, mul(2.0, k2, out=tmp), out=acc)
             acc += mul(2.0, k3, out=tmp)
@@ -397,8 +447,10 @@ def _inverse(k: ModelTerms, s, c, thd, psd, a_th, a_ps):
     q_th, q_ps = _forces_sc(k, s, c, thd, psd)
     r_th = j_th * a_th + q_th
     r_ps = j_ps * a_ps + q_ps
-    return (k.k_inv * (k.k_yy * r_th - k.k_py * r_ps),
-            k.k_inv * (k.neg_k_yp * r_th + k.k_pp * r_ps))
+    return (
+        k.k_inv * (k.k_yy * r_th - k.k_py * r_ps),
+        k.k_inv * (k.neg_k_yp * r_th + k.k_pp * r_ps),
+    )
 
 
 def _pair_out(a, b, like_shape):
@@ -428,14 +480,24 @@ def inverse_dynamics_at(p: HeliParams, y, y_dot, acc):
     k = p.terms
     if k.scalar and np.shape(y) == (2,) and np.shape(y_dot) == (2,) and np.shape(acc) == (2,):
         th = float(y[0])  # one state: Python floats (see _scalar_case)
-        return np.array(_inverse(k, math.sin(th), math.cos(th), float(y_dot[0]), float(y_dot[1]),
-                                 float(acc[0]), float(acc[1])))
+        return np.array(
+            _inverse(
+                k,
+                math.sin(th),
+                math.cos(th),
+                float(y_dot[0]),
+                float(y_dot[1]),
+                float(acc[0]),
+                float(acc[1]),
+            )
+        )
     y = np.asarray(y, dtype=float)
     y_dot = np.asarray(y_dot, dtype=float)
     acc = np.asarray(acc, dtype=float)
     th = y[..., 0]
-    v_p, v_y = _inverse(k, np.sin(th), np.cos(th), y_dot[..., 0], y_dot[..., 1], acc[..., 0],
-                        acc[..., 1])
+    v_p, v_y = _inverse(
+        k, np.sin(th), np.cos(th), y_dot[..., 0], y_dot[..., 1], acc[..., 0], acc[..., 1]
+    )
     return _pair_out(v_p, v_y, np.shape(y))
 
 
@@ -456,8 +518,11 @@ def energy(p: HeliParams, x):
     x = np.asarray(x, dtype=float)
     th, thd, psd = x[..., 0], x[..., 2], x[..., 3]
     ml2 = p.m_heli * p.l_cm**2
-    t = 0.5 * p.j_eq_p * thd**2 + 0.5 * p.j_eq_y * psd**2 \
+    t = (
+        0.5 * p.j_eq_p * thd**2
+        + 0.5 * p.j_eq_y * psd**2
         + 0.5 * ml2 * (thd**2 + psd**2 * np.cos(th) ** 2)
+    )
     v = p.m_heli * p.g * np.sin(th) * p.l_cm
     return t + v
 
@@ -481,8 +546,11 @@ def linearize(p: HeliParams, x0, u0, eps: float = 1e-6):
 
 def saturate(p: HeliParams, u):
     """Clip voltages to ``±[V_p, V_y]`` (SPEC §3: ±24 V pitch, ±15 V yaw)."""
-    if np.shape(u) == (2,) and isinstance(p.v_max_p, (int, float)) \
-            and isinstance(p.v_max_y, (int, float)):  # one command: skip NumPy's overhead
+    if (
+        np.shape(u) == (2,)
+        and isinstance(p.v_max_p, (int, float))
+        and isinstance(p.v_max_y, (int, float))
+    ):  # one command: skip NumPy's overhead
         up, uy = float(u[0]), float(u[1])
         return np.array([min(max(up, -p.v_max_p), p.v_max_p), min(max(uy, -p.v_max_y), p.v_max_y)])
     k = p.terms
@@ -492,4 +560,6 @@ def saturate(p: HeliParams, u):
 def quantize(angles, counts_per_rev):
     """Encoder reading: angles rounded to ``2π/counts`` (rad); counts shape broadcast to (..., 2)."""
     res = 2.0 * np.pi / np.asarray(counts_per_rev, dtype=float)
-    return np.rint(np.asarray(angles, dtype=float) / res) * res  # rint = round to nearest even, as np.round
+    return (
+        np.rint(np.asarray(angles, dtype=float) / res) * res
+    )  # rint = round to nearest even, as np.round

@@ -12,6 +12,7 @@ References
 ----------
 The paper (``shared/paper``): eqs 7–8 (motion), 9–14 (notation), 15 (state space), 16 (output).
 """
+
 from __future__ import annotations
 
 import math
@@ -99,10 +100,16 @@ class Plant:
         ValueError: non-finite initial state, substeps < 1, counts < 1.
     """
 
-    def __init__(self, params: HeliParams, *, rate_hz: float, substeps: int = 1,
-                 x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
-                 counts_per_rev: Sequence[int] = (4096, 8192),
-                 end_stops: EndStops | None = None) -> None:
+    def __init__(
+        self,
+        params: HeliParams,
+        *,
+        rate_hz: float,
+        substeps: int = 1,
+        x0: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+        counts_per_rev: Sequence[int] = (4096, 8192),
+        end_stops: EndStops | None = None,
+    ) -> None:
         self.params = params
         self.period_ns = period_ns(rate_hz)
         self.dt = self.period_ns * 1e-9

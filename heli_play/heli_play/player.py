@@ -19,6 +19,7 @@ the player waits (at most 5 s) until reliable subscribers acknowledged everythin
 Exit codes: 0 at the end, and on Ctrl-C or SIGTERM; 1 for a bag that is missing, unreadable or
 corrupt (a one-line message); 2 for bad arguments.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -42,10 +43,10 @@ from heli_play.source import BagReadError, BagSource, Track, wall_offset
 
 __all__ = ['Player', 'main', 'message_class', 'playback_qos']
 
-_MIN_DEPTH = 100          # keep-last depth of volatile publishers (bursts at --rate > 1)
-_NAP = 0.05               # s, longest sleep between checks for Ctrl-C/SIGTERM
-_SETTLE = 0.5             # s after the publishers matched before --wait-for-subscribers starts
-_PROGRESS_PERIOD = 1.0    # s between progress lines
+_MIN_DEPTH = 100  # keep-last depth of volatile publishers (bursts at --rate > 1)
+_NAP = 0.05  # s, longest sleep between checks for Ctrl-C/SIGTERM
+_SETTLE = 0.5  # s after the publishers matched before --wait-for-subscribers starts
+_PROGRESS_PERIOD = 1.0  # s between progress lines
 
 
 def message_class(msgtype: str):
@@ -67,14 +68,15 @@ def playback_qos(track: Track) -> QoSProfile:
     # rosbags' Qos enums carry rmw's values, as rclpy's policies do
     reliable = all(q.reliability.value == ReliabilityPolicy.RELIABLE.value for q in track.qos)
     latched = bool(track.qos) and all(
-        q.durability.value == DurabilityPolicy.TRANSIENT_LOCAL.value for q in track.qos)
+        q.durability.value == DurabilityPolicy.TRANSIENT_LOCAL.value for q in track.qos
+    )
     depth = max((int(q.depth) for q in track.qos), default=0)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST,
-                      depth=max(1, depth) if latched else max(_MIN_DEPTH, depth),
-                      reliability=(ReliabilityPolicy.RELIABLE if reliable
-                                   else ReliabilityPolicy.BEST_EFFORT),
-                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                  else DurabilityPolicy.VOLATILE))
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(1, depth) if latched else max(_MIN_DEPTH, depth),
+        reliability=(ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE),
+    )
 
 
 class _Stopped(Exception):
@@ -94,14 +96,16 @@ class Player(Node):
         ImportError: a track's type is not installed (the message names it).
     """
 
-    def __init__(self, source: BagSource, rate: float = 1.0, clock: bool = False,
-                 **kwargs) -> None:
+    def __init__(
+        self, source: BagSource, rate: float = 1.0, clock: bool = False, **kwargs
+    ) -> None:
         super().__init__(graph.PLAY_NODE, **kwargs)
         self.source = source
         self.rate = float(rate)
-        self.pubs = {t.topic: self.create_publisher(message_class(t.msgtype), t.topic,
-                                                    playback_qos(t))
-                     for t in source.tracks}
+        self.pubs = {
+            t.topic: self.create_publisher(message_class(t.msgtype), t.topic, playback_qos(t))
+            for t in source.tracks
+        }
         self.clock_pub = None
         if clock:
             self._clock_msg = Clock()
@@ -137,8 +141,10 @@ class Player(Node):
         ``timeout`` s in all), so that ending the process loses nothing in flight."""
         end = time.monotonic() + timeout
         pubs = [*self.pubs.values(), *([self.clock_pub] if self.clock_pub else [])]
-        return all(p.wait_for_all_acked(Duration(nanoseconds=max(0, int(
-            (end - time.monotonic()) * 1e9)))) for p in pubs)
+        return all(
+            p.wait_for_all_acked(Duration(nanoseconds=max(0, int((end - time.monotonic()) * 1e9))))
+            for p in pubs
+        )
 
     def play_once(self, progress) -> None:
         """One pass over the bag at the original relative timing (divided by the rate)."""
@@ -173,10 +179,16 @@ class _Progress:
             return
         self.next = now + _PROGRESS_PERIOD
         p = self.player
-        line = (f'{self.prog}: {elapsed_ns * 1e-9:7.2f} / {self.total:.2f} s of bag time, '
-                f'{p.played} messages, pass {p.passes + 1}')
-        print(('\r' + line) if self.tty else line, end='' if self.tty else '\n',
-              file=sys.stderr, flush=True)
+        line = (
+            f'{self.prog}: {elapsed_ns * 1e-9:7.2f} / {self.total:.2f} s of bag time, '
+            f'{p.played} messages, pass {p.passes + 1}'
+        )
+        print(
+            ('\r' + line) if self.tty else line,
+            end='' if self.tty else '\n',
+            file=sys.stderr,
+            flush=True,
+        )
 
     def done(self) -> None:
         if self.tty:
@@ -195,21 +207,34 @@ def _parser(prog: str | None) -> argparse.ArgumentParser:
         return value
 
     p = argparse.ArgumentParser(
-        prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog=prog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description='Play a rosbag2 bag (MCAP or sqlite3) back onto its topics with its '
-                    'original relative timing; the recorded bytes are published as they are. '
-                    'Ctrl-C or SIGTERM stops.',
-        epilog='exit codes: 0 done or stopped, 1 missing/unreadable/corrupt bag, 2 bad arguments')
+        'original relative timing; the recorded bytes are published as they are. '
+        'Ctrl-C or SIGTERM stops.',
+        epilog='exit codes: 0 done or stopped, 1 missing/unreadable/corrupt bag, 2 bad arguments',
+    )
     p.add_argument('bag', metavar='BAG', help='bag folder (the one holding metadata.yaml)')
-    p.add_argument('--rate', type=positive, default=1.0, metavar='R',
-                   help='speed factor (2 = twice as fast; default 1)')
+    p.add_argument(
+        '--rate',
+        type=positive,
+        default=1.0,
+        metavar='R',
+        help='speed factor (2 = twice as fast; default 1)',
+    )
     p.add_argument('--topics', nargs='+', metavar='T', help='play only these topics')
-    p.add_argument('--clock', action='store_true',
-                   help='publish /clock from the bag timestamps (the bag\'s own /clock is then '
-                        'not played)')
+    p.add_argument(
+        '--clock',
+        action='store_true',
+        help="publish /clock from the bag timestamps (the bag's own /clock is then not played)",
+    )
     p.add_argument('--loop', action='store_true', help='start over at the end, until stopped')
-    p.add_argument('--wait-for-subscribers', type=positive, metavar='S',
-                   help='start only once every played topic has a subscriber (at most S s)')
+    p.add_argument(
+        '--wait-for-subscribers',
+        type=positive,
+        metavar='S',
+        help='start only once every played topic has a subscriber (at most S s)',
+    )
     return p
 
 
@@ -233,7 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         source.close()
         return 1
     default_discovery_range()
-    init(argv)    # Ctrl-C/SIGTERM: a stop request the playback loop reads (heli_common.shutdown)
+    init(argv)  # Ctrl-C/SIGTERM: a stop request the playback loop reads (heli_common.shutdown)
     node = None
     code = 0
     progress = None
@@ -242,15 +267,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         progress = _Progress(node, prog)
         if args.wait_for_subscribers is not None:
             if not node.wait_for_subscribers(args.wait_for_subscribers):
-                print(f'{prog}: not every topic has a subscriber after '
-                      f'{args.wait_for_subscribers:g} s; playing anyway', file=sys.stderr)
+                print(
+                    f'{prog}: not every topic has a subscriber after '
+                    f'{args.wait_for_subscribers:g} s; playing anyway',
+                    file=sys.stderr,
+                )
         while True:
             node.play_once(progress)
             if not args.loop:
                 break
         progress(source.duration_ns, force=True)
         node.flush()
-    except (KeyboardInterrupt, _Stopped):   # KeyboardInterrupt: Ctrl-C twice
+    except (KeyboardInterrupt, _Stopped):  # KeyboardInterrupt: Ctrl-C twice
         pass
     except ImportError as err:
         print(f'{prog}: cannot publish: {err}', file=sys.stderr)
@@ -262,9 +290,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if progress is not None:
             progress.done()
         if node is not None:
-            print(f'{prog}: played {node.played} messages of {len(source.tracks)} topics'
-                  f'{f" in {node.passes} passes" if node.passes > 1 else ""}',
-                  file=sys.stderr, flush=True)
+            print(
+                f'{prog}: played {node.played} messages of {len(source.tracks)} topics'
+                f'{f" in {node.passes} passes" if node.passes > 1 else ""}',
+                file=sys.stderr,
+                flush=True,
+            )
             node.destroy_node()
         source.close()
         rclpy.try_shutdown()

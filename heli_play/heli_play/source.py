@@ -5,6 +5,7 @@ A bag folder (MCAP or sqlite3, any rosbag2 version rosbags reads) is opened with
 the QoS profiles its publishers offered, message count) and yields the stored CDR bytes of the
 selected topics in bag-timestamp order, as rosbags merges them across chunks and files.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -55,8 +56,9 @@ class BagSource:
         ValueError: a topic of ``topics`` is not in the bag (the message lists those that are).
     """
 
-    def __init__(self, path: str | Path, topics: Sequence[str] | None = None,
-                 exclude: Sequence[str] = ()) -> None:
+    def __init__(
+        self, path: str | Path, topics: Sequence[str] | None = None, exclude: Sequence[str] = ()
+    ) -> None:
         self.path = Path(path)
         if not self.path.exists():
             msg = f'{self.path}: no such bag folder'
@@ -84,8 +86,12 @@ class BagSource:
                 self.close()
                 msg = f'{c.topic} has two types in the bag ({old.msgtype}, {c.msgtype})'
                 raise BagReadError(msg)
-            tracks[c.topic] = Track(c.topic, c.msgtype, (old.qos if old else ()) + qos,
-                                    (old.count if old else 0) + int(c.msgcount))
+            tracks[c.topic] = Track(
+                c.topic,
+                c.msgtype,
+                (old.qos if old else ()) + qos,
+                (old.count if old else 0) + int(c.msgcount),
+            )
         self.tracks = [tracks[t] for t in sorted(tracks)]
 
     @property

@@ -11,6 +11,7 @@ writer would lose everything). A bag whose writer died anyway is repaired by
 The MCAP writer internals used (``McapWriter.close_chunk``, ``.chunk``, ``.bio``) are those of
 rosbags 0.11 (pinned in requirements.txt).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -54,8 +55,9 @@ class BagSink:
 
     def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> object:
         """Add the connection of ``topic`` (type ``pkg/msg/Name``) with its offered QoS profiles."""
-        conn = self.writer.add_connection(topic, msgtype, typestore=self.typestore,
-                                          offered_qos_profiles=list(qos))
+        conn = self.writer.add_connection(
+            topic, msgtype, typestore=self.typestore, offered_qos_profiles=list(qos)
+        )
         self.connections[topic] = conn
         self.counts[topic] = 0
         return conn

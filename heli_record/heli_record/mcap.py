@@ -12,6 +12,7 @@ integers little-endian, strings a u32 length and the bytes. What is parsed here:
 :func:`heli_record.reindex.reindex` walks a damaged file with these; ``heli_score`` gathers the
 messages of an indexed file by the offsets of its message indexes.
 """
+
 from __future__ import annotations
 
 import struct
@@ -20,10 +21,29 @@ from typing import Iterator, NamedTuple
 import numpy as np
 from rosbags.rosbag2.storage_mcap import Channel, Schema
 
-__all__ = ['MAGIC', 'RECORD_HEAD', 'MESSAGE_HEAD', 'FOOTER_TAIL', 'Op', 'McapError',
-           'ChunkHead', 'u16', 'u32', 'u64', 'string', 'record_head', 'records', 'chunk_head',
-           'message_head', 'message_index_channel', 'message_index_offsets', 'message_data',
-           'parse_schema', 'parse_channel', 'map_value']
+__all__ = [
+    'MAGIC',
+    'RECORD_HEAD',
+    'MESSAGE_HEAD',
+    'FOOTER_TAIL',
+    'Op',
+    'McapError',
+    'ChunkHead',
+    'u16',
+    'u32',
+    'u64',
+    'string',
+    'record_head',
+    'records',
+    'chunk_head',
+    'message_head',
+    'message_index_channel',
+    'message_index_offsets',
+    'message_data',
+    'parse_schema',
+    'parse_channel',
+    'map_value',
+]
 
 MAGIC = b'\x89MCAP0\r\n'
 #: bytes before a record's body: opcode u8, body length u64
@@ -54,8 +74,9 @@ class Op:
     SUMMARY_OFFSET = 0x0E
     DATA_END = 0x0F
     #: records that begin or belong to the summary section (after the last chunk)
-    SUMMARY = frozenset({FOOTER, CHUNK_INDEX, STATISTICS, METADATA, METADATA_INDEX,
-                         SUMMARY_OFFSET, DATA_END})
+    SUMMARY = frozenset(
+        {FOOTER, CHUNK_INDEX, STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END}
+    )
 
 
 class McapError(ValueError):
@@ -77,7 +98,7 @@ def u64(buf, at: int) -> int:
 def string(buf, at: int) -> tuple[bytes, int]:
     """The length-prefixed string at ``at`` and the offset after it."""
     n = u32(buf, at)
-    return bytes(buf[at + 4:at + 4 + n]), at + 4 + n
+    return bytes(buf[at + 4 : at + 4 + n]), at + 4 + n
 
 
 def record_head(buf, at: int = 0) -> tuple[int, int]:
@@ -91,7 +112,7 @@ def records(data) -> Iterator[tuple[int, memoryview, int]]:
     view = memoryview(data)
     while pos + RECORD_HEAD <= n:
         op, length = record_head(data, pos)
-        yield op, view[pos + RECORD_HEAD:pos + RECORD_HEAD + length], pos
+        yield op, view[pos + RECORD_HEAD : pos + RECORD_HEAD + length], pos
         pos += RECORD_HEAD + length
 
 
@@ -101,10 +122,10 @@ class ChunkHead(NamedTuple):
     start_time: int
     end_time: int
     uncompressed_size: int
-    crc: int                # CRC-32 of the uncompressed records, 0 if not computed
-    compression: str        # '' (none), 'zstd' or 'lz4'
+    crc: int  # CRC-32 of the uncompressed records, 0 if not computed
+    compression: str  # '' (none), 'zstd' or 'lz4'
     compressed_size: int
-    records_at: int         # offset (in the buffer given) of the first record
+    records_at: int  # offset (in the buffer given) of the first record
 
 
 def chunk_head(buf, at: int = 0) -> ChunkHead:
@@ -142,8 +163,9 @@ def message_index_offsets(buf, at: int, begin: int, end: int, base: int = 0) -> 
     return np.frombuffer(buf, dtype='<u8', count=n_bytes // 8, offset=at + _INDEX_HEAD)[1::2]
 
 
-def message_data(src: np.ndarray, offs: np.ndarray, records_at, size) -> tuple[np.ndarray,
-                                                                                np.ndarray]:
+def message_data(
+    src: np.ndarray, offs: np.ndarray, records_at, size
+) -> tuple[np.ndarray, np.ndarray]:
     """``(start, length)`` in ``src`` of the data of message records.
 
     ``offs``: their offsets (message index, uint64) in chunks whose records begin at

@@ -14,6 +14,7 @@ The publishers' profiles are stored as the connection's ``offered_qos_profiles``
 Crash safety: every ``flush_period`` seconds the bag is flushed (:meth:`BagSink.flush`); after a
 ``kill -9``, ``heli_record --reindex DIR`` restores a readable bag with everything flushed.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,11 +27,24 @@ from typing import Sequence
 
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 
 from heli_common import graph
-from heli_common.node_main import (HeliNode, declare_described, default_discovery_range, init,
-                                   make_executor, spin)
+from heli_common.node_main import (
+    HeliNode,
+    declare_described,
+    default_discovery_range,
+    init,
+    make_executor,
+    spin,
+)
 from heli_common.params import ParamSpec, package_defaults
 from heli_record.bag import BagSink
 from heli_record.reindex import BagRepairError, reindex
@@ -41,12 +55,23 @@ __all__ = ['Recorder', 'SPECS', 'main', 'qos_to_rosbags']
 SPECS = (
     ParamSpec('include_prefixes', 'record every topic whose name starts with one of these'),
     ParamSpec('include_topics', 'record these topics by exact name as well'),
-    ParamSpec('discovery_period', 's between polls of the ROS graph for new topics',
-              min=0.01, max=60.0, read_only=True),
-    ParamSpec('flush_period', 's between bag flushes (what a kill -9 can lose)',
-              min=0.05, max=3600.0, read_only=True),
-    ParamSpec('qos_depth', 'keep-last depth of every subscription', min=1, max=100000,
-              read_only=True),
+    ParamSpec(
+        'discovery_period',
+        's between polls of the ROS graph for new topics',
+        min=0.01,
+        max=60.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'flush_period',
+        's between bag flushes (what a kill -9 can lose)',
+        min=0.05,
+        max=3600.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'qos_depth', 'keep-last depth of every subscription', min=1, max=100000, read_only=True
+    ),
 )
 
 _INFINITE = (2147483647, 4294967295)
@@ -61,20 +86,22 @@ def _qos_time(duration) -> object:
 
 def qos_to_rosbags(profile) -> object:
     """An rclpy ``QoSProfile`` as a rosbags ``Qos`` (the enum values of both are rmw's)."""
-    return Qos(history=QosHistory(int(profile.history)), depth=int(profile.depth),
-               reliability=QosReliability(int(profile.reliability)),
-               durability=QosDurability(int(profile.durability)),
-               deadline=_qos_time(profile.deadline), lifespan=_qos_time(profile.lifespan),
-               liveliness=QosLiveliness(int(profile.liveliness)),
-               liveliness_lease_duration=_qos_time(profile.liveliness_lease_duration),
-               avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+    return Qos(
+        history=QosHistory(int(profile.history)),
+        depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=_qos_time(profile.deadline),
+        lifespan=_qos_time(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=_qos_time(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
 
 
 def _message_class(msgtype: str):
     pkg, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-
-
 
 
 class Recorder(HeliNode):
@@ -88,11 +115,18 @@ class Recorder(HeliNode):
         **kwargs: passed to ``rclpy.node.Node`` (``context``, ``parameter_overrides``, ...).
     """
 
-    def __init__(self, output: str | os.PathLike, storage: str = 'mcap',
-                 duration: float | None = None, autostart: bool = True, **kwargs) -> None:
+    def __init__(
+        self,
+        output: str | os.PathLike,
+        storage: str = 'mcap',
+        duration: float | None = None,
+        autostart: bool = True,
+        **kwargs,
+    ) -> None:
         super().__init__(graph.RECORD_NODE, **kwargs)
-        values = declare_described(self, SPECS, package_defaults('heli_record', 'recorder.yaml',
-                                                                  graph.RECORD_NODE))
+        values = declare_described(
+            self, SPECS, package_defaults('heli_record', 'recorder.yaml', graph.RECORD_NODE)
+        )
         self.prefixes = tuple(values['include_prefixes'])
         self.exact = tuple(values['include_topics'])
         self.discovery_period = float(values['discovery_period'])
@@ -110,7 +144,7 @@ class Recorder(HeliNode):
         self._timers: list = []
         self._t_start = 0.0
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._clock_handle = self.get_clock().handle   # ROS time: sim time with use_sim_time
+        self._clock_handle = self.get_clock().handle  # ROS time: sim time with use_sim_time
         if autostart:
             self.start()
         self.ready()  # parameter services last: a node that answers is complete
@@ -122,8 +156,10 @@ class Recorder(HeliNode):
             return
         self.sink = BagSink(self.output, self.storage, self.typestore)
         self._t_start = time.monotonic()
-        self._timers = [self.create_timer(self.discovery_period, self.discover, clock=self._steady),
-                        self.create_timer(self.flush_period, self.flush, clock=self._steady)]
+        self._timers = [
+            self.create_timer(self.discovery_period, self.discover, clock=self._steady),
+            self.create_timer(self.flush_period, self.flush, clock=self._steady),
+        ]
         self.get_logger().info(f'recording to {self.output} ({self.storage})')
         self.discover()
 
@@ -135,8 +171,9 @@ class Recorder(HeliNode):
         self.counts = sink.close()
         for item in [*self._subs.values(), *self._timers]:
             try:
-                (self.destroy_subscription if item in self._subs.values()
-                 else self.destroy_timer)(item)
+                (self.destroy_subscription if item in self._subs.values() else self.destroy_timer)(
+                    item
+                )
             except Exception:  # noqa: BLE001 - the context may be shut down already
                 pass
         self._subs.clear()
@@ -146,7 +183,7 @@ class Recorder(HeliNode):
         line = f'closed {self.output}: {total} messages ({per_topic or "no topics"})'
         if self.context.ok():
             self.get_logger().info(line)
-        else:   # after Ctrl-C/SIGTERM the context is gone: rosout would complain
+        else:  # after Ctrl-C/SIGTERM the context is gone: rosout would complain
             print(f'[INFO] [heli_record]: {line}', file=sys.stderr, flush=True)
         return self.counts
 
@@ -176,7 +213,7 @@ class Recorder(HeliNode):
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
             if not pubs:
-                continue   # wait for a publisher: its QoS decides ours
+                continue  # wait for a publisher: its QoS decides ours
             try:
                 cls = _message_class(msgtype)
             except (ImportError, AttributeError, ValueError) as err:
@@ -185,14 +222,20 @@ class Recorder(HeliNode):
             profiles = [p.qos_profile for p in pubs]
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
             latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
-                             reliability=(ReliabilityPolicy.RELIABLE if reliable
-                                          else ReliabilityPolicy.BEST_EFFORT),
-                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                                         else DurabilityPolicy.VOLATILE))
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=self.depth,
+                reliability=(
+                    ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
+                ),
+                durability=(
+                    DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+                ),
+            )
             self.sink.add_topic(topic, msgtype, [qos_to_rosbags(p) for p in profiles])
             self._subs[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True
+            )
 
     def _skip(self, topic: str, why: str) -> None:
         self._skipped.add(topic)
@@ -216,23 +259,40 @@ def _default_output() -> str:
 
 def _parser(prog: str | None) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog=prog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         description='Record every /heli/* topic and /clock into a rosbag2 folder (MCAP by default). '
-                    'Ctrl-C or SIGTERM closes the bag cleanly.',
+        'Ctrl-C or SIGTERM closes the bag cleanly.',
         epilog='parameters (--ros-args -p NAME:=VALUE, or --params-file FILE):\n'
-               + '\n'.join(f'  {s.name}: {s.description}' for s in SPECS)
-               + '\n  use_sim_time: stamp bag entries with /clock time (lockstep runs)\n\n'
-               'after a kill -9: heli_record --reindex DIR repairs the bag '
-               '(everything up to the last flush, about 1 s, is kept)')
-    p.add_argument('-o', '--output', metavar='DIR', help='bag folder to create (must not exist); '
-                   'default rosbag2_YYYY_MM_DD-HH_MM_SS')
-    p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',
-                   help='storage plugin (default: mcap, as Jazzy)')
-    p.add_argument('--duration', type=float, metavar='S',
-                   help='stop after S seconds of wall time (default: until Ctrl-C/SIGTERM)')
-    p.add_argument('--reindex', metavar='DIR',
-                   help='repair the bag DIR whose recorder died (kill -9) and rewrite its '
-                        'metadata.yaml, then exit')
+        + '\n'.join(f'  {s.name}: {s.description}' for s in SPECS)
+        + '\n  use_sim_time: stamp bag entries with /clock time (lockstep runs)\n\n'
+        'after a kill -9: heli_record --reindex DIR repairs the bag '
+        '(everything up to the last flush, about 1 s, is kept)',
+    )
+    p.add_argument(
+        '-o',
+        '--output',
+        metavar='DIR',
+        help='bag folder to create (must not exist); default rosbag2_YYYY_MM_DD-HH_MM_SS',
+    )
+    p.add_argument(
+        '--storage',
+        choices=('mcap', 'sqlite3'),
+        default='mcap',
+        help='storage plugin (default: mcap, as Jazzy)',
+    )
+    p.add_argument(
+        '--duration',
+        type=float,
+        metavar='S',
+        help='stop after S seconds of wall time (default: until Ctrl-C/SIGTERM)',
+    )
+    p.add_argument(
+        '--reindex',
+        metavar='DIR',
+        help='repair the bag DIR whose recorder died (kill -9) and rewrite its '
+        'metadata.yaml, then exit',
+    )
     return p
 
 
@@ -240,6 +300,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
     import rclpy
     from rclpy.executors import ExternalShutdownException
+
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     if args.reindex:
@@ -248,14 +309,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (BagRepairError, OSError) as err:
             print(f'{parser.prog}: {err}', file=sys.stderr)
             return 1
-        print(f'{args.reindex}: {sum(counts.values())} messages recovered '
-              f'({", ".join(f"{t}: {n}" for t, n in sorted(counts.items()))})')
+        print(
+            f'{args.reindex}: {sum(counts.values())} messages recovered '
+            f'({", ".join(f"{t}: {n}" for t, n in sorted(counts.items()))})'
+        )
         return 0
     if args.duration is not None and not args.duration > 0:
         parser.error('--duration must be > 0')
     output = args.output or _default_output()
     if os.path.exists(output):
-        print(f'{parser.prog}: {output} exists already; choose a new folder with -o', file=sys.stderr)
+        print(
+            f'{parser.prog}: {output} exists already; choose a new folder with -o', file=sys.stderr
+        )
         return 2
     default_discovery_range()
     init(argv)
@@ -274,7 +339,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if node is not None:
             node.stop()
-        executor.shutdown()   # before the node is destroyed (node_main.run_node says why)
+        executor.shutdown()  # before the node is destroyed (node_main.run_node says why)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -11,6 +11,7 @@ by default up to the last second) is recovered.
 The MCAP writer internals used (``McapWriter.close``, ``PendingChunk``) are those of rosbags
 0.11 (pinned in requirements.txt).
 """
+
 from __future__ import annotations
 
 import sqlite3
@@ -21,8 +22,17 @@ from io import BytesIO
 from pathlib import Path
 
 from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
-from rosbags.rosbag2.storage_mcap import (DECOMPRESSORS, Channel, McapWriter, PendingChunk, Schema,
-                                          write_record, write_uint16, write_uint32, write_uint64)
+from rosbags.rosbag2.storage_mcap import (
+    DECOMPRESSORS,
+    Channel,
+    McapWriter,
+    PendingChunk,
+    Schema,
+    write_record,
+    write_uint16,
+    write_uint32,
+    write_uint64,
+)
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from ruamel.yaml import YAML
 
@@ -40,15 +50,15 @@ class BagRepairError(RuntimeError):
 
 @dataclass
 class _Chunk:
-    start: int                    # file offset of the chunk record
-    end: int                      # file offset just after it
+    start: int  # file offset of the chunk record
+    end: int  # file offset just after it
     t0: int
     t1: int
     unc_size: int
     compression: str
     comp_size: int
     msgs: dict[int, list[tuple[int, int]]] = field(default_factory=lambda: defaultdict(list))
-    index: dict[int, int] = field(default_factory=dict)   # channel -> message index record offset
+    index: dict[int, int] = field(default_factory=dict)  # channel -> message index record offset
     index_end: int = 0
 
 
@@ -89,30 +99,47 @@ def _type_hashes(defs: dict[str, tuple[str, str]]) -> dict[str, str]:
     return out
 
 
-def _metadata(storage_id: str, file_name: str, topics: list[dict], counts: dict[str, int],
-              t0: int, t1: int) -> dict:
+def _metadata(
+    storage_id: str, file_name: str, topics: list[dict], counts: dict[str, int], t0: int, t1: int
+) -> dict:
     total = sum(counts.values())
     start = t0 if total else 0
     duration = max(0, t1 - t0) if total else 0
-    return {'rosbag2_bagfile_information': {
-        'version': 9,
-        'storage_identifier': storage_id,
-        'relative_file_paths': [file_name],
-        'duration': {'nanoseconds': duration},
-        'starting_time': {'nanoseconds_since_epoch': start},
-        'message_count': total,
-        'topics_with_message_count': [
-            {'topic_metadata': {'name': t['name'], 'type': t['type'], 'serialization_format': 'cdr',
-                                'offered_qos_profiles': dump_qos_v9(t['qos']),
-                                'type_description_hash': t['hash']},
-             'message_count': counts.get(t['name'], 0)} for t in topics],
-        'compression_format': '',
-        'compression_mode': '',
-        'files': [{'path': file_name, 'starting_time': {'nanoseconds_since_epoch': start},
-                   'duration': {'nanoseconds': duration}, 'message_count': total}],
-        'custom_data': {'recovered_by': 'heli_record --reindex'},
-        'ros_distro': 'rosbags',
-    }}
+    return {
+        'rosbag2_bagfile_information': {
+            'version': 9,
+            'storage_identifier': storage_id,
+            'relative_file_paths': [file_name],
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': total,
+            'topics_with_message_count': [
+                {
+                    'topic_metadata': {
+                        'name': t['name'],
+                        'type': t['type'],
+                        'serialization_format': 'cdr',
+                        'offered_qos_profiles': dump_qos_v9(t['qos']),
+                        'type_description_hash': t['hash'],
+                    },
+                    'message_count': counts.get(t['name'], 0),
+                }
+                for t in topics
+            ],
+            'compression_format': '',
+            'compression_mode': '',
+            'files': [
+                {
+                    'path': file_name,
+                    'starting_time': {'nanoseconds_since_epoch': start},
+                    'duration': {'nanoseconds': duration},
+                    'message_count': total,
+                }
+            ],
+            'custom_data': {'recovered_by': 'heli_record --reindex'},
+            'ros_distro': 'rosbags',
+        }
+    }
 
 
 def _dump_yaml(doc) -> str:
@@ -128,7 +155,7 @@ def _mcap_complete(f, size: int) -> bool:
         return False
     f.seek(size - mcap.FOOTER_TAIL)
     tail = f.read(mcap.FOOTER_TAIL)
-    return tail[-len(mcap.MAGIC):] == mcap.MAGIC and tail[0] == Op.FOOTER
+    return tail[-len(mcap.MAGIC) :] == mcap.MAGIC and tail[0] == Op.FOOTER
 
 
 def _reindex_mcap(path: Path) -> dict:
@@ -161,13 +188,12 @@ def _reindex_mcap(path: Path) -> dict:
                 head = mcap.chunk_head(body)
                 o, csize, unc = head.records_at, head.compressed_size, head.uncompressed_size
                 try:
-                    data = DECOMPRESSORS[head.compression](bytes(body[o:o + csize]), unc)
+                    data = DECOMPRESSORS[head.compression](bytes(body[o : o + csize]), unc)
                 except Exception:  # noqa: BLE001 - a damaged chunk ends the usable part
                     break
                 if len(data) != unc or (head.crc and crc32(data) != head.crc):
                     break
-                ch = _Chunk(pos, end, head.start_time, head.end_time, unc, head.compression,
-                            csize)
+                ch = _Chunk(pos, end, head.start_time, head.end_time, unc, head.compression, csize)
                 _scan_inner(data, ch, schemas, channels)
                 chunks.append(ch)
             elif op == Op.MESSAGE_INDEX:
@@ -180,7 +206,7 @@ def _reindex_mcap(path: Path) -> dict:
             good = end
         tail_from = None if complete else good
         if tail_from is not None and chunks and set(chunks[-1].index) != set(chunks[-1].msgs):
-            tail_from = chunks[-1].end   # the last chunk's message index was cut: rebuild it
+            tail_from = chunks[-1].end  # the last chunk's message index was cut: rebuild it
             chunks[-1].index.clear()
         counts_by_cid: dict[int, int] = defaultdict(int)
         for ch in chunks:
@@ -190,8 +216,15 @@ def _reindex_mcap(path: Path) -> dict:
         t_hi = max((ch.t1 for ch in chunks if ch.msgs), default=0)
         defs = {s.name: (s.encoding, s.data) for s in schemas.values()}
         hashes = _type_hashes(defs)
-        topics = [{'name': c.topic, 'type': c.schema, 'qos': parse_qos(mcap.map_value(c.metadata, 'offered_qos_profiles') or '[]'),
-                   'hash': hashes.get(c.schema, '')} for c in sorted(channels.values())]
+        topics = [
+            {
+                'name': c.topic,
+                'type': c.schema,
+                'qos': parse_qos(mcap.map_value(c.metadata, 'offered_qos_profiles') or '[]'),
+                'hash': hashes.get(c.schema, ''),
+            }
+            for c in sorted(channels.values())
+        ]
         counts = {c.topic: counts_by_cid.get(c.id, 0) for c in channels.values()}
         meta = _metadata('mcap', path.name, topics, counts, t_lo, t_hi)
         if tail_from is not None:
@@ -216,10 +249,12 @@ def _reindex_mcap(path: Path) -> dict:
             w.chunks = [_chunk_index(ch) for ch in chunks]
             w.chunk = PendingChunk(_MAX_TS, 0, BytesIO(), defaultdict(list))
             w.compression, w.compressor = '', (lambda x: x)
-            w.message_start_time, w.message_end_time = (t_lo, t_hi) if counts_by_cid else (_MAX_TS, 0)
+            w.message_start_time, w.message_end_time = (
+                (t_lo, t_hi) if counts_by_cid else (_MAX_TS, 0)
+            )
             w.channel_stats = {cid: counts_by_cid.get(cid, 0) for cid in sorted(channels)}
             text = _dump_yaml(meta['rosbag2_bagfile_information']).strip()
-            McapWriter.close(w, 9, text)   # writes summary + footer and closes f
+            McapWriter.close(w, 9, text)  # writes summary + footer and closes f
         repaired = tail_from is not None
     return {'meta': meta, 'counts': counts, 'repaired': repaired}
 
@@ -246,24 +281,32 @@ def _chunk_index(ch: _Chunk) -> BytesIO:
 
 def _reindex_sqlite(path: Path) -> dict:
     try:
-        conn = sqlite3.connect(f'file:{path}', uri=True)   # rolls back an uncommitted transaction
-        rows = conn.execute('SELECT id, name, type, offered_qos_profiles, type_description_hash '
-                            'FROM topics ORDER BY id').fetchall()
-        stats = conn.execute('SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) '
-                             'FROM messages GROUP BY topic_id').fetchall()
+        conn = sqlite3.connect(f'file:{path}', uri=True)  # rolls back an uncommitted transaction
+        rows = conn.execute(
+            'SELECT id, name, type, offered_qos_profiles, type_description_hash '
+            'FROM topics ORDER BY id'
+        ).fetchall()
+        stats = conn.execute(
+            'SELECT topic_id, COUNT(*), MIN(timestamp), MAX(timestamp) '
+            'FROM messages GROUP BY topic_id'
+        ).fetchall()
         has_meta = conn.execute('SELECT COUNT(*) FROM metadata').fetchone()[0]
     except sqlite3.DatabaseError as err:
         msg = f'{path}: not a readable rosbag2 sqlite3 file: {err}'
         raise BagRepairError(msg) from err
     by_id = {r[0]: r for r in stats}
-    topics = [{'name': r[1], 'type': r[2], 'qos': parse_qos(r[3] or '[]'), 'hash': r[4]} for r in rows]
+    topics = [
+        {'name': r[1], 'type': r[2], 'qos': parse_qos(r[3] or '[]'), 'hash': r[4]} for r in rows
+    ]
     counts = {r[1]: (by_id[r[0]][1] if r[0] in by_id else 0) for r in rows}
     t_lo = min((s[2] for s in stats), default=0)
     t_hi = max((s[3] for s in stats), default=0)
     meta = _metadata('sqlite3', path.name, topics, counts, t_lo, t_hi)
     if not has_meta:
-        conn.execute('INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
-                     (9, _dump_yaml(meta['rosbag2_bagfile_information']).strip()))
+        conn.execute(
+            'INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
+            (9, _dump_yaml(meta['rosbag2_bagfile_information']).strip()),
+        )
         conn.commit()
     conn.close()
     return {'meta': meta, 'counts': counts, 'repaired': not has_meta}
@@ -286,7 +329,11 @@ def reindex(path: str | Path) -> dict[str, int]:
         msg = f'{path}: expected one .mcap or .db3 file, found {len(files)}'
         raise BagRepairError(msg)
     storage_file = files[0]
-    result = _reindex_mcap(storage_file) if storage_file.suffix == '.mcap' else _reindex_sqlite(storage_file)
+    result = (
+        _reindex_mcap(storage_file)
+        if storage_file.suffix == '.mcap'
+        else _reindex_sqlite(storage_file)
+    )
     tmp = path / 'metadata.yaml.tmp'
     tmp.write_text(_dump_yaml(result['meta']))
     tmp.replace(path / 'metadata.yaml')

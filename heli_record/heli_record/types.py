@@ -5,6 +5,7 @@ installed in ``share/heli_interfaces/msg/*.msg`` (or, in a source checkout, from
 ``heli_interfaces/msg/``), so the writer embeds each definition and its RIHS01 type hash and
 any rosbags reader (or ``ros2 bag``) decodes the bag without our packages.
 """
+
 from __future__ import annotations
 
 import os
@@ -37,16 +38,19 @@ def interfaces_msg_dir() -> Path:
         candidate = parent / INTERFACES_PACKAGE / 'msg'
         if candidate.is_dir() and any(candidate.glob('*.msg')):
             return candidate
-    msg = (f'{INTERFACES_PACKAGE}/msg/*.msg not found on AMENT_PREFIX_PATH or in the source tree '
-           '(run `make setup` and `source ./env.sh`)')
+    msg = (
+        f'{INTERFACES_PACKAGE}/msg/*.msg not found on AMENT_PREFIX_PATH or in the source tree '
+        '(run `make setup` and `source ./env.sh`)'
+    )
     raise FileNotFoundError(msg)
 
 
 def interface_definitions(msg_dir: str | os.PathLike | None = None) -> dict[str, str]:
     """``{'heli_interfaces/msg/Name': msg text}`` for every ``.msg`` file of heli_interfaces."""
     folder = Path(msg_dir) if msg_dir is not None else interfaces_msg_dir()
-    return {f'{INTERFACES_PACKAGE}/msg/{p.stem}': p.read_text()
-            for p in sorted(folder.glob('*.msg'))}
+    return {
+        f'{INTERFACES_PACKAGE}/msg/{p.stem}': p.read_text() for p in sorted(folder.glob('*.msg'))
+    }
 
 
 @lru_cache(maxsize=4)

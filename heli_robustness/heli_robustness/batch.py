@@ -28,6 +28,7 @@ References
 The paper (``shared/paper``): eqs 7–15 (plant), 17 (sensor bias), 18 (actuator loss),
 20–32 (control), 49–50 (damping change).
 """
+
 from __future__ import annotations
 
 import math
@@ -39,15 +40,32 @@ import numpy as np
 from heli_fault_injector.faults import FaultError, FaultSet, FaultSpec, check_component_range
 from heli_model.model import BatchRK4, HeliParams, quantize, saturate
 
-__all__ = ['BatchError', 'FaultGroup', 'BatchResult', 'make_fault_set', 'simulate_batch',
-           'broadcast_params', 'samples', 'BATCHABLE', 'MIN_ROWS_PER_JOB']
+__all__ = [
+    'BatchError',
+    'FaultGroup',
+    'BatchResult',
+    'make_fault_set',
+    'simulate_batch',
+    'broadcast_params',
+    'samples',
+    'BATCHABLE',
+    'MIN_ROWS_PER_JOB',
+]
 
 #: Fault models that act on a batch exactly as on one run (stateless, or holding one value per
 #: run). Noise and dropout draw one random number per message for the whole batch, so they
 #: cannot be batched faithfully and are refused.
-BATCHABLE = {('sensor', 'additive'), ('sensor', 'multiplicative'), ('sensor', 'drift'),
-             ('sensor', 'frozen'), ('actuator', 'additive'), ('actuator', 'multiplicative'),
-             ('actuator', 'stuck'), ('component', 'additive'), ('component', 'multiplicative')}
+BATCHABLE = {
+    ('sensor', 'additive'),
+    ('sensor', 'multiplicative'),
+    ('sensor', 'drift'),
+    ('sensor', 'frozen'),
+    ('actuator', 'additive'),
+    ('actuator', 'multiplicative'),
+    ('actuator', 'stuck'),
+    ('component', 'additive'),
+    ('component', 'multiplicative'),
+}
 
 
 class BatchError(ValueError):
@@ -102,17 +120,31 @@ class BatchResult(NamedTuple):
 
 def broadcast_params(p: HeliParams, size: int) -> HeliParams:
     """``p`` with every field as a float array of shape ``(size,)``."""
-    return HeliParams(**{k: np.broadcast_to(np.asarray(v, dtype=float), (size,)).copy()
-                         for k, v in p.as_dict().items()})
+    return HeliParams(
+        **{
+            k: np.broadcast_to(np.asarray(v, dtype=float), (size,)).copy()
+            for k, v in p.as_dict().items()
+        }
+    )
 
 
 def _damping(p: HeliParams, size: int) -> np.ndarray:
-    return np.stack([np.broadcast_to(np.asarray(p.b_p, dtype=float), (size,)),
-                     np.broadcast_to(np.asarray(p.b_y, dtype=float), (size,))], axis=-1)
+    return np.stack(
+        [
+            np.broadcast_to(np.asarray(p.b_p, dtype=float), (size,)),
+            np.broadcast_to(np.asarray(p.b_y, dtype=float), (size,)),
+        ],
+        axis=-1,
+    )
 
 
-def make_fault_set(faults: Sequence[Mapping[str, Any]], size: int, v_max: Sequence[float],
-                   nominal_damping=None, magnitudes=None) -> FaultSet:
+def make_fault_set(
+    faults: Sequence[Mapping[str, Any]],
+    size: int,
+    v_max: Sequence[float],
+    nominal_damping=None,
+    magnitudes=None,
+) -> FaultSet:
     """A :class:`FaultSet` for ``size`` runs, every fault validated as the injector validates it.
 
     Args:
@@ -133,22 +165,37 @@ def make_fault_set(faults: Sequence[Mapping[str, Any]], size: int, v_max: Sequen
     mags = None if magnitudes is None else np.asarray(magnitudes, dtype=float).reshape(size, 2)
     for f in faults:
         try:
-            spec = FaultSpec.create(f['target'], f['model'], f['magnitude'], f.get('start', 0.0),
-                                    f.get('duration', 0.0), f.get('seed', 0))
+            spec = FaultSpec.create(
+                f['target'],
+                f['model'],
+                f['magnitude'],
+                f.get('start', 0.0),
+                f.get('duration', 0.0),
+                f.get('seed', 0),
+            )
         except (FaultError, KeyError) as err:
             raise BatchError(f'fault {dict(f)}: {err}') from err
         if (spec.target, spec.model) not in BATCHABLE:
-            msg = (f'{spec.target} {spec.model} faults draw per message and cannot be batched; '
-                   f'batchable models: {", ".join(" ".join(m) for m in sorted(BATCHABLE))}')
+            msg = (
+                f'{spec.target} {spec.model} faults draw per message and cannot be batched; '
+                f'batchable models: {", ".join(" ".join(m) for m in sorted(BATCHABLE))}'
+            )
             raise BatchError(msg)
         if mags is not None:
-            for row in np.unique(mags, axis=0):  # every distinct magnitude as the injector checks it
+            for row in np.unique(
+                mags, axis=0
+            ):  # every distinct magnitude as the injector checks it
                 try:
-                    FaultSpec.create(spec.target, spec.model, row.tolist(), spec.start, spec.duration,
-                                     spec.seed)
+                    FaultSpec.create(
+                        spec.target, spec.model, row.tolist(), spec.start, spec.duration, spec.seed
+                    )
                 except FaultError as err:
-                    raise BatchError(f'fault {dict(f)} with magnitude {row.tolist()}: {err}') from err
-            spec = replace(spec, magnitude=mags)  # per-run magnitudes: Fault._mag has shape (size, 2)
+                    raise BatchError(
+                        f'fault {dict(f)} with magnitude {row.tolist()}: {err}'
+                    ) from err
+            spec = replace(
+                spec, magnitude=mags
+            )  # per-run magnitudes: Fault._mag has shape (size, 2)
         if (spec.target, spec.model) == ('component', 'additive') and nominal_damping is not None:
             phi = np.broadcast_to(np.asarray(spec.magnitude, dtype=float), (size, 2))
             b_nom = np.broadcast_to(np.asarray(nominal_damping, dtype=float), (size, 2))
@@ -164,9 +211,20 @@ def make_fault_set(faults: Sequence[Mapping[str, Any]], size: int, v_max: Sequen
     return fs
 
 
-def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, substeps: int,
-                   counts_per_rev: Sequence[float] | None, groups: Sequence[FaultGroup] = (),
-                   size: int | None = None, x0=None, jobs: int = 1, delay=0) -> BatchResult:
+def simulate_batch(
+    plant: HeliParams,
+    core,
+    *,
+    t_end: float,
+    rate_hz: float,
+    substeps: int,
+    counts_per_rev: Sequence[float] | None,
+    groups: Sequence[FaultGroup] = (),
+    size: int | None = None,
+    x0=None,
+    jobs: int = 1,
+    delay=0,
+) -> BatchResult:
     """Run ``B`` closed loops for ``t_end`` seconds from rest at the origin (or ``x0``).
 
     Args:
@@ -204,7 +262,9 @@ def simulate_batch(plant: HeliParams, core, *, t_end: float, rate_hz: float, sub
     taken = np.zeros(b, dtype=bool)
     for g in groups:
         if g.rows.start < 0 or g.rows.stop > b or np.any(taken[g.rows]):
-            raise BatchError(f'fault group {g.name!r} rows {g.rows} overlap or exceed the batch of {b}')
+            raise BatchError(
+                f'fault group {g.name!r} rows {g.rows} overlap or exceed the batch of {b}'
+            )
         taken[g.rows] = True
     delays = _delays(delay, b)
     period_ns = int(round(1e9 / rate_hz))
@@ -257,8 +317,18 @@ class _Delay:
 MIN_ROWS_PER_JOB = 64
 
 
-def _loop(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_per_rev,
-          groups: Sequence[FaultGroup], x0: np.ndarray, series, delays=None) -> BatchResult:
+def _loop(
+    p0: HeliParams,
+    core,
+    period_ns: int,
+    n: int,
+    substeps: int,
+    counts_per_rev,
+    groups: Sequence[FaultGroup],
+    x0: np.ndarray,
+    series,
+    delays=None,
+) -> BatchResult:
     """The closed loop of :func:`simulate_batch` (validated inputs), into ``series``.
 
     Args:
@@ -352,18 +422,34 @@ def _part_groups(groups: Sequence[FaultGroup], lo: int, hi: int) -> list[FaultGr
     for g in groups:
         a, z = max(g.rows.start, lo), min(g.rows.stop, hi)
         if a < z:
-            out.append(FaultGroup(g.name, slice(a - lo, z - lo),
-                                  _slice_faults(g.faults, a - g.rows.start, z - g.rows.start)))
+            out.append(
+                FaultGroup(
+                    g.name,
+                    slice(a - lo, z - lo),
+                    _slice_faults(g.faults, a - g.rows.start, z - g.rows.start),
+                )
+            )
     return out
 
 
-def _split(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_per_rev,
-           groups: Sequence[FaultGroup], x0: np.ndarray, parts: int, delays=None) -> BatchResult:
+def _split(
+    p0: HeliParams,
+    core,
+    period_ns: int,
+    n: int,
+    substeps: int,
+    counts_per_rev,
+    groups: Sequence[FaultGroup],
+    x0: np.ndarray,
+    parts: int,
+    delays=None,
+) -> BatchResult:
     """:func:`_loop` over ``parts`` contiguous row ranges in forked processes, the series in
     one anonymous shared mapping (memory order (3, n, 2, B): the layout of a serial run)."""
     import mmap
     import multiprocessing
     import traceback
+
     b = x0.shape[0]
     bounds = np.linspace(0, b, parts + 1).round().astype(int)
     shm = mmap.mmap(-1, 3 * n * 2 * b * 8)  # MAP_SHARED | MAP_ANONYMOUS: the children write here
@@ -376,9 +462,18 @@ def _split(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_p
         def work(lo=int(lo), hi=int(hi), send=send):
             try:
                 series = tuple(mem[i, :, :, lo:hi].transpose(0, 2, 1) for i in range(3))
-                res = _loop(_rows(p0, lo, hi), core, period_ns, n, substeps, counts_per_rev,
-                            _part_groups(groups, lo, hi), x0[lo:hi], series,
-                            None if delays is None or not np.any(delays[lo:hi]) else delays[lo:hi])
+                res = _loop(
+                    _rows(p0, lo, hi),
+                    core,
+                    period_ns,
+                    n,
+                    substeps,
+                    counts_per_rev,
+                    _part_groups(groups, lo, hi),
+                    x0[lo:hi],
+                    series,
+                    None if delays is None or not np.any(delays[lo:hi]) else delays[lo:hi],
+                )
                 send.send(('ok', res.r, res.r_tracked, res.saturated, res.diverged, res.x_end))
             except BaseException:  # noqa: BLE001 - reported to the parent, which raises
                 send.send(('error', traceback.format_exc()))
@@ -413,4 +508,3 @@ def _split(p0: HeliParams, core, period_ns: int, n: int, substeps: int, counts_p
 def samples(t_end: float, rate_hz: float) -> int:
     """Samples of a run: ``round(t_end · rate_hz)`` at the integer-ns period of the sim."""
     return int(round(t_end / (int(round(1e9 / rate_hz)) * 1e-9)))
-

@@ -5,6 +5,7 @@ nominal (one batched NumPy closed loop per batch of runs), then the largest magn
 fault each law tolerates on the nominal plant. Writes DIR/report.md, DIR/report.json,
 DIR/runs.npz and DIR/plots/*.png. Defaults: heli_robustness/config/robustness.yaml.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,40 +17,79 @@ __all__ = ['main']
 
 def _parser(cfg: dict) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog='heli_montecarlo', description=__doc__.split('\n\n')[0],
+        prog='heli_montecarlo',
+        description=__doc__.split('\n\n')[0],
         epilog='example: heli_montecarlo --out runs/robustness --runs 200 --laws super_twisting '
-               'reaching_law --faults none actuator_additive')
+        'reaching_law --faults none actuator_additive',
+    )
     p.add_argument('--out', default=cfg['out'], help=f'output folder (default {cfg["out"]})')
-    p.add_argument('--config', help='a params file (heli_montecarlo: ros__parameters: ...) overriding the defaults')
+    p.add_argument(
+        '--config',
+        help='a params file (heli_montecarlo: ros__parameters: ...) overriding the defaults',
+    )
     p.add_argument('--scenario', help=f'scenario file with the faults (default {cfg["scenario"]})')
-    p.add_argument('--runs', type=int, help=f'perturbed plants per law and fault (default {cfg["study.runs"]})')
-    p.add_argument('--spread', type=float, help=f'relative half-width p of the draw (default {cfg["study.spread"]})')
+    p.add_argument(
+        '--runs',
+        type=int,
+        help=f'perturbed plants per law and fault (default {cfg["study.runs"]})',
+    )
+    p.add_argument(
+        '--spread',
+        type=float,
+        help=f'relative half-width p of the draw (default {cfg["study.spread"]})',
+    )
     p.add_argument('--seed', type=int, help=f'seed of the draw (default {cfg["study.seed"]})')
     p.add_argument('--laws', nargs='+', help='laws (default: ' + ' '.join(cfg['study.laws']) + ')')
-    p.add_argument('--faults', nargs='+', help='fault names of the scenario (default: '
-                   + ' '.join(cfg['study.faults']) + ')')
-    p.add_argument('--duration', type=float, help=f'plant time per run, s (default {cfg["study.duration"]})')
-    p.add_argument('--bound', type=float, help=f'tracking bound, rad (default {cfg["criterion.bound"]})')
-    p.add_argument('--window-start', type=float,
-                   help=f'start of the check window, s (default {cfg["criterion.window_start"]})')
-    p.add_argument('--sweep-points', type=int, help=f'grid points per sweep round (default {cfg["sweep.points"]})')
+    p.add_argument(
+        '--faults',
+        nargs='+',
+        help='fault names of the scenario (default: ' + ' '.join(cfg['study.faults']) + ')',
+    )
+    p.add_argument(
+        '--duration', type=float, help=f'plant time per run, s (default {cfg["study.duration"]})'
+    )
+    p.add_argument(
+        '--bound', type=float, help=f'tracking bound, rad (default {cfg["criterion.bound"]})'
+    )
+    p.add_argument(
+        '--window-start',
+        type=float,
+        help=f'start of the check window, s (default {cfg["criterion.window_start"]})',
+    )
+    p.add_argument(
+        '--sweep-points',
+        type=int,
+        help=f'grid points per sweep round (default {cfg["sweep.points"]})',
+    )
     p.add_argument('--no-sweep', action='store_true', help='skip the fault-magnitude sweeps')
     p.add_argument('--no-montecarlo', action='store_true', help='only the sweeps')
     p.add_argument('--no-plots', action='store_true', help='no PNG figures')
-    p.add_argument('--jobs', type=int, help=f'worker processes (default {cfg["study.jobs"]}), each running one '
-                   'Monte-Carlo batch or one law\'s sweeps at a time, on a local Dask cluster; results are '
-                   'identical for any value (1: everything in this process)')
-    p.add_argument('--scheduler', metavar='ADDRESS',
-                   help='an existing Dask scheduler (tcp://HOST:8786) whose workers run the batches '
-                   'instead of a local cluster (see the README: dask scheduler / dask worker)')
-    p.add_argument('--engine', choices=('dask', 'pool'), default='dask',
-                   help='dask (default): dask.distributed; pool: the forked process pool of before '
-                   '(benchmarks); same results')
+    p.add_argument(
+        '--jobs',
+        type=int,
+        help=f'worker processes (default {cfg["study.jobs"]}), each running one '
+        "Monte-Carlo batch or one law's sweeps at a time, on a local Dask cluster; results are "
+        'identical for any value (1: everything in this process)',
+    )
+    p.add_argument(
+        '--scheduler',
+        metavar='ADDRESS',
+        help='an existing Dask scheduler (tcp://HOST:8786) whose workers run the batches '
+        'instead of a local cluster (see the README: dask scheduler / dask worker)',
+    )
+    p.add_argument(
+        '--engine',
+        choices=('dask', 'pool'),
+        default='dask',
+        help='dask (default): dask.distributed; pool: the forked process pool of before '
+        '(benchmarks); same results',
+    )
     return p
 
 
 def main(argv=None) -> int:
     from heli_robustness.study import load_config
+
     try:
         cfg = load_config()
     except (OSError, ValueError) as err:
@@ -59,18 +99,26 @@ def main(argv=None) -> int:
     try:
         if args.config:
             cfg = load_config(args.config)
-        for key, val in (('study.runs', args.runs), ('study.spread', args.spread),
-                         ('study.seed', args.seed), ('study.laws', args.laws),
-                         ('study.faults', args.faults), ('study.duration', args.duration),
-                         ('criterion.bound', args.bound), ('criterion.window_start', args.window_start),
-                         ('sweep.points', args.sweep_points), ('scenario', args.scenario),
-                         ('study.jobs', args.jobs)):
+        for key, val in (
+            ('study.runs', args.runs),
+            ('study.spread', args.spread),
+            ('study.seed', args.seed),
+            ('study.laws', args.laws),
+            ('study.faults', args.faults),
+            ('study.duration', args.duration),
+            ('criterion.bound', args.bound),
+            ('criterion.window_start', args.window_start),
+            ('sweep.points', args.sweep_points),
+            ('scenario', args.scenario),
+            ('study.jobs', args.jobs),
+        ):
             if val is not None:
                 cfg[key] = val
         _check(cfg)
         from heli_robustness.report import write_outputs
         from heli_robustness.study import load_setup, run_montecarlo, run_parallel, run_sweeps
         from heli_smc_controller.laws import LAWS
+
         bad = [l for l in cfg['study.laws'] if l not in LAWS]
         if bad:
             raise ValueError(f'unknown laws {bad} (one of {", ".join(LAWS)})')
@@ -83,6 +131,7 @@ def main(argv=None) -> int:
         print(msg, flush=True)
 
     from heli_robustness.engine import EngineError
+
     where = {'scheduler': args.scheduler, 'engine': args.engine}
     if args.scheduler and args.engine != 'dask':
         print('heli_montecarlo: --scheduler needs --engine dask', file=sys.stderr)
@@ -92,14 +141,19 @@ def main(argv=None) -> int:
     try:
         if not args.no_montecarlo:
             n, laws, faults = cfg['study.runs'], cfg['study.laws'], cfg['study.faults']
-            progress(f'Monte-Carlo: {n} plants × {len(laws)} laws × {len(faults)} faults, '
-                     f'{cfg["study.duration"]:g} s each, ±{100 * cfg["study.spread"]:g} %, seed {cfg["study.seed"]}')
+            progress(
+                f'Monte-Carlo: {n} plants × {len(laws)} laws × {len(faults)} faults, '
+                f'{cfg["study.duration"]:g} s each, ±{100 * cfg["study.spread"]:g} %, seed {cfg["study.seed"]}'
+            )
             mc = run_parallel(run_montecarlo, setup, cfg, int(cfg['study.jobs']), **where)
         if not args.no_sweep and cfg['sweep.enable']:
             progress('Sweeps: largest tolerated fault magnitude per law on the nominal plant')
             sw = run_parallel(run_sweeps, setup, cfg, int(cfg['study.jobs']), **where)
     except KeyboardInterrupt:
-        print('heli_montecarlo: interrupted; nothing written for the unfinished part', file=sys.stderr)
+        print(
+            'heli_montecarlo: interrupted; nothing written for the unfinished part',
+            file=sys.stderr,
+        )
         if mc is None and sw is None:
             return 130
     except (ValueError, EngineError) as err:
@@ -108,10 +162,18 @@ def main(argv=None) -> int:
     if mc is None and sw is None:
         print('heli_montecarlo: nothing to do (--no-montecarlo and no sweep)', file=sys.stderr)
         return 2
-    paths = write_outputs(args.out, mc=mc, sw=sw, setup=setup, cfg=cfg,
-                          wall_s=time.perf_counter() - t0,
-                          plots=not args.no_plots and bool(cfg['plots.enable']))
-    progress(f'done in {time.perf_counter() - t0:.1f} s: ' + ', '.join(str(p) for p in paths.values()))
+    paths = write_outputs(
+        args.out,
+        mc=mc,
+        sw=sw,
+        setup=setup,
+        cfg=cfg,
+        wall_s=time.perf_counter() - t0,
+        plots=not args.no_plots and bool(cfg['plots.enable']),
+    )
+    progress(
+        f'done in {time.perf_counter() - t0:.1f} s: ' + ', '.join(str(p) for p in paths.values())
+    )
     return 0
 
 
@@ -130,8 +192,10 @@ def _check(cfg: dict) -> None:
     if int(cfg['sweep.points']) < 2:
         raise ValueError(f'--sweep-points must be >= 2, got {cfg["sweep.points"]}')
     if float(cfg['criterion.window_start']) >= float(cfg['study.duration']):
-        raise ValueError(f'the check window starts at {cfg["criterion.window_start"]} s, after the run '
-                         f'ends ({cfg["study.duration"]} s): give --window-start below --duration')
+        raise ValueError(
+            f'the check window starts at {cfg["criterion.window_start"]} s, after the run '
+            f'ends ({cfg["study.duration"]} s): give --window-start below --duration'
+        )
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -18,6 +18,7 @@ Engines:
 
 No module here imports rclpy.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -48,9 +49,14 @@ class Engine:
         self.pool = pool
         self.address = address
 
-    def map(self, fn: Callable[..., Any], args: Sequence[tuple], *,
-            order: Sequence[int] | None = None,
-            done: Callable[[int, Any], None] | None = None) -> list[Any]:
+    def map(
+        self,
+        fn: Callable[..., Any],
+        args: Sequence[tuple],
+        *,
+        order: Sequence[int] | None = None,
+        done: Callable[[int, Any], None] | None = None,
+    ) -> list[Any]:
         """``[fn(*a) for a in args]``, run by the engine.
 
         Args:
@@ -72,6 +78,7 @@ class Engine:
             return out
         if self.kind == 'pool':
             from concurrent.futures import as_completed
+
             futs = {self.pool.submit(fn, *args[i]): i for i in order}
             for fut in as_completed(futs):
                 i = futs[fut]
@@ -80,8 +87,11 @@ class Engine:
                     done(i, out[i])
             return out
         from distributed import as_completed as dask_completed
-        futs = [self.client.submit(fn, *args[i], pure=False, priority=n - j)
-                for j, i in enumerate(order)]
+
+        futs = [
+            self.client.submit(fn, *args[i], pure=False, priority=n - j)
+            for j, i in enumerate(order)
+        ]
         index = {f.key: i for f, i in zip(futs, order)}
         try:
             for fut in dask_completed(futs):
@@ -96,7 +106,9 @@ class Engine:
 
 
 @contextlib.contextmanager
-def open_engine(workers: int, *, scheduler: str | None = None, engine: str = 'dask') -> Iterator[Engine]:
+def open_engine(
+    workers: int, *, scheduler: str | None = None, engine: str = 'dask'
+) -> Iterator[Engine]:
     """Start (and at the end stop) the engine for ``workers`` processes.
 
     Args:
@@ -120,8 +132,10 @@ def open_engine(workers: int, *, scheduler: str | None = None, engine: str = 'da
     if engine == 'pool':
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
-        with ProcessPoolExecutor(max_workers=int(workers),
-                                 mp_context=multiprocessing.get_context('fork')) as pool:
+
+        with ProcessPoolExecutor(
+            max_workers=int(workers), mp_context=multiprocessing.get_context('fork')
+        ) as pool:
             yield Engine('pool', int(workers), pool=pool)
         return
     try:
@@ -137,9 +151,14 @@ def open_engine(workers: int, *, scheduler: str | None = None, engine: str = 'da
         else:
             # one thread per worker process: the loop is NumPy-bound and holds the GIL between
             # calls; no memory limit (a 4000-run batch holds ~2 GB); no dashboard port
-            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                                   memory_limit=0, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
+            cluster = LocalCluster(
+                n_workers=int(workers),
+                threads_per_worker=1,
+                processes=True,
+                memory_limit=0,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
             client = Client(cluster)
     except (OSError, TimeoutError, ValueError) as err:
         if cluster is not None:

@@ -9,6 +9,7 @@ error after the fault. Fault-free batches with sensor noise give the false alarm
 
 No rclpy; everything is deterministic (seeded IMU noise, fixed-step RK4).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,9 +24,15 @@ from typing import Any
 import numpy as np
 import yaml
 
-from heli_fdi.fdi import CHANNELS, LOCATIONS
-from heli_fdi.metrics import (count_alarms, detection_delay, false_alarms_per_hour,
-                              isolation_correct, tracking_after_fault, true_fault)
+from heli_fdi.fdi import CHANNELS
+from heli_fdi.metrics import (
+    count_alarms,
+    detection_delay,
+    false_alarms_per_hour,
+    isolation_correct,
+    tracking_after_fault,
+    true_fault,
+)
 from heli_robustness.fdi_loop import build_fdi, build_imu, fdi_defaults, run_loop
 from heli_smc_controller.core import controller_defaults
 
@@ -62,9 +69,15 @@ def _isolation(out) -> dict[str, Any]:
     return out.element()['fault']
 
 
-def evaluate_fault(name: str, faults: list[dict[str, Any]], reference: str, *,
-                   after: float = 10.0, settle: float = 3.0,
-                   fault_time: float | None = None) -> dict[str, Any]:
+def evaluate_fault(
+    name: str,
+    faults: list[dict[str, Any]],
+    reference: str,
+    *,
+    after: float = 10.0,
+    settle: float = 3.0,
+    fault_time: float | None = None,
+) -> dict[str, Any]:
     """Passive and active runs of one fault; the metrics as a dict.
 
     ``fault_time`` (s) moves every fault's start there (shorter runs); None keeps the file's.
@@ -74,11 +87,17 @@ def evaluate_fault(name: str, faults: list[dict[str, Any]], reference: str, *,
     t_fault = min(float(f.get('start', 0.0)) for f in faults)
     t_end = t_fault + after
     truth = true_fault(faults)
-    row: dict[str, Any] = {'fault': name, 'reference': reference, 'faults': faults,
-                           'truth': truth, 'truth_time': t_fault}
+    row: dict[str, Any] = {
+        'fault': name,
+        'reference': reference,
+        'faults': faults,
+        'truth': truth,
+        'truth_time': t_fault,
+    }
     for mode, comp in (('passive', False), ('active', True)):
-        res = run_loop(t_end, faults=faults, compensate=comp,
-                       controller_values=_controller(reference))
+        res = run_loop(
+            t_end, faults=faults, compensate=comp, controller_values=_controller(reference)
+        )
         iso = _isolation(res.final)
         track = tracking_after_fault(res.t, res.r, res.x[:, :2], t_fault, settle=settle)
         d = detection_delay(float(res.t_detect), t_fault)
@@ -86,25 +105,37 @@ def evaluate_fault(name: str, faults: list[dict[str, Any]], reference: str, *,
         iso_t = math.nan
         if res.isolated.any():
             iso_t = float(res.t[np.argmax(res.isolated)]) - t_fault
-        row[mode] = {'detection_delay': d, 'isolation_delay': iso_t, 'isolated': iso,
-                     'isolation_correct': isolation_correct(iso, truth), 'tracking': track}
+        row[mode] = {
+            'detection_delay': d,
+            'isolation_delay': iso_t,
+            'isolated': iso,
+            'isolation_correct': isolation_correct(iso, truth),
+            'tracking': track,
+        }
     return row
 
 
-def false_alarm_runs(reference: str, *, batch: int, duration: float, seed0: int = 1
-                     ) -> dict[str, Any]:
+def false_alarm_runs(
+    reference: str, *, batch: int, duration: float, seed0: int = 1
+) -> dict[str, Any]:
     """``batch`` fault-free loops of ``duration`` s with seeded IMU noise; alarms counted."""
     fdi = build_fdi(shape=(batch,))
     imu = build_imu(seed=seed0)
     x0 = np.zeros((batch, 4))
-    res = run_loop(duration, controller_values=_controller(reference), fdi=fdi, imu=imu, x0=x0,
-                   record_every=1)
+    res = run_loop(
+        duration, controller_values=_controller(reference), fdi=fdi, imu=imu, x0=x0, record_every=1
+    )
     n = int(np.sum(count_alarms(res.alarm)))
     stat = res.statistic
-    return {'reference': reference, 'loops': batch, 'duration_s': duration * batch,
-            'alarms': n, 'false_alarms_per_hour': false_alarms_per_hour(n, duration * batch),
-            'max_statistic': dict(zip(CHANNELS, np.max(stat, axis=(0, 1)).tolist())),
-            'threshold': float(fdi.h)}
+    return {
+        'reference': reference,
+        'loops': batch,
+        'duration_s': duration * batch,
+        'alarms': n,
+        'false_alarms_per_hour': false_alarms_per_hour(n, duration * batch),
+        'max_statistic': dict(zip(CHANNELS, np.max(stat, axis=(0, 1)).tolist())),
+        'threshold': float(fdi.h),
+    }
 
 
 def calibrate(*, batch: int, duration: float, seed0: int = 1000) -> dict[str, float]:
@@ -121,8 +152,13 @@ def calibrate(*, batch: int, duration: float, seed0: int = 1000) -> dict[str, fl
     for k, ref in enumerate(REFERENCES):
         fdi = build_fdi(shape=(batch,))
         h = fdi.h
-        res = run_loop(duration, controller_values=_controller(ref), fdi=fdi,
-                       imu=build_imu(seed=seed0 + k), x0=np.zeros((batch, 4)))
+        res = run_loop(
+            duration,
+            controller_values=_controller(ref),
+            fdi=fdi,
+            imu=build_imu(seed=seed0 + k),
+            x0=np.zeros((batch, 4)),
+        )
         keep = res.t >= arm
         means.append((res.statistic[keep] * cfg_sigma * margin).reshape(-1, len(CHANNELS)))
     m = np.concatenate(means, axis=0)
@@ -142,8 +178,9 @@ def _estimate_text(iso: dict[str, Any]) -> str:
     est = iso['estimate']
     loc = iso['location']
     if loc in ('sensor', 'imu'):
-        key = {'additive': 'additive', 'multiplicative': 'multiplicative',
-               'drift': 'drift_rate'}[iso['model']]
+        key = {'additive': 'additive', 'multiplicative': 'multiplicative', 'drift': 'drift_rate'}[
+            iso['model']
+        ]
         return f'{key} = [{", ".join(f"{v:.3f}" for v in est[key])}]'
     if loc == 'actuator':
         return f'l = [{", ".join(f"{v:.3f}" for v in est["loss"])}]'
@@ -152,22 +189,31 @@ def _estimate_text(iso: dict[str, Any]) -> str:
     return '—'
 
 
-def markdown(rows: list[dict[str, Any]], fa: list[dict[str, Any]], h: float,
-             seconds: float) -> str:
-    lines = ['# heli_fdi: detection, isolation and compensation on the pure core', '',
-             f'Closed loop of heli_robustness.fdi_loop (plant eqs 7-15, RK4, encoders, seeded IMU noise), '
-             f'law super_twisting, faults at {rows[0]["truth_time"]:g} s, '
-             f'threshold h = {h:.2f} (union bound, fdi.false_alarms_per_hour). '
-             f'Generated by heli_fdi_eval in {seconds:.0f} s.', '',
-             '## Detection, isolation, estimation, true tracking error after the fault', '',
-             '| fault | ref | delay (s) | isolated as | right | estimate | steady \\|e_θ\\| passive | '
-             'active | steady \\|e_ψ\\| passive | active | recovery θ active (s) |',
-             '|---|---|---|---|---|---|---|---|---|---|---|']
+def markdown(
+    rows: list[dict[str, Any]], fa: list[dict[str, Any]], h: float, seconds: float
+) -> str:
+    lines = [
+        '# heli_fdi: detection, isolation and compensation on the pure core',
+        '',
+        f'Closed loop of heli_robustness.fdi_loop (plant eqs 7-15, RK4, encoders, seeded IMU noise), '
+        f'law super_twisting, faults at {rows[0]["truth_time"]:g} s, '
+        f'threshold h = {h:.2f} (union bound, fdi.false_alarms_per_hour). '
+        f'Generated by heli_fdi_eval in {seconds:.0f} s.',
+        '',
+        '## Detection, isolation, estimation, true tracking error after the fault',
+        '',
+        '| fault | ref | delay (s) | isolated as | right | estimate | steady \\|e_θ\\| passive | '
+        'active | steady \\|e_ψ\\| passive | active | recovery θ active (s) |',
+        '|---|---|---|---|---|---|---|---|---|---|---|',
+    ]
     for r in rows:
         a, p = r['active'], r['passive']
         iso = a['isolated']
-        where = (f'{iso["location"]} {iso["model"]} {"+".join(iso["axes"]) or "-"}'
-                 if iso['location'] != 'none' else 'not detected')
+        where = (
+            f'{iso["location"]} {iso["model"]} {"+".join(iso["axes"]) or "-"}'
+            if iso['location'] != 'none'
+            else 'not detected'
+        )
         lines.append(
             f'| {r["fault"]} | {r["reference"]} | {_fmt(a["detection_delay"])} | {where} | '
             f'{"yes" if a["isolation_correct"] else "no"} | {_estimate_text(iso)} | '
@@ -175,19 +221,27 @@ def markdown(rows: list[dict[str, Any]], fa: list[dict[str, Any]], h: float,
             f'{_fmt(a["tracking"]["pitch"]["steady_abs"], 4)} | '
             f'{_fmt(p["tracking"]["yaw"]["steady_abs"], 4)} | '
             f'{_fmt(a["tracking"]["yaw"]["steady_abs"], 4)} | '
-            f'{_fmt(a["tracking"]["pitch"]["recovery_time"], 2)} |')
-    lines += ['', 'steady |e| = mean true |r − θ| from 3 s after the fault to the end (rad); '
-              'recovery = time after the fault from which |e_θ| ≤ 0.02 rad holds; '
-              '"right" = location and axes as injected (the model is not judged: at a constant '
-              'set-point additive and multiplicative faults are the same signal).', '',
-              '## False alarms on fault-free runs with sensor noise', '',
-              '| reference | loops × duration | alarms | false alarms / h | largest statistic / h |',
-              '|---|---|---|---|---|']
+            f'{_fmt(a["tracking"]["pitch"]["recovery_time"], 2)} |'
+        )
+    lines += [
+        '',
+        'steady |e| = mean true |r − θ| from 3 s after the fault to the end (rad); '
+        'recovery = time after the fault from which |e_θ| ≤ 0.02 rad holds; '
+        '"right" = location and axes as injected (the model is not judged: at a constant '
+        'set-point additive and multiplicative faults are the same signal).',
+        '',
+        '## False alarms on fault-free runs with sensor noise',
+        '',
+        '| reference | loops × duration | alarms | false alarms / h | largest statistic / h |',
+        '|---|---|---|---|---|',
+    ]
     for f in fa:
         worst = max(f['max_statistic'].values())
-        lines.append(f'| {f["reference"]} | {f["loops"]} × {f["duration_s"] / f["loops"]:.0f} s | '
-                     f'{f["alarms"]} | {f["false_alarms_per_hour"]:.3g} | '
-                     f'{worst / f["threshold"]:.2f} |')
+        lines.append(
+            f'| {f["reference"]} | {f["loops"]} × {f["duration_s"] / f["loops"]:.0f} s | '
+            f'{f["alarms"]} | {f["false_alarms_per_hour"]:.3g} | '
+            f'{worst / f["threshold"]:.2f} |'
+        )
     return '\n'.join(lines) + '\n'
 
 
@@ -195,20 +249,34 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog='heli_fdi_eval',
         description='Evaluate fault detection, isolation and compensation (heli_fdi) on the pure '
-                    'core: the paper\'s faults plus drift, passive vs active; writes '
-                    'fdi_eval.md and fdi_eval.json.')
+        "core: the paper's faults plus drift, passive vs active; writes "
+        'fdi_eval.md and fdi_eval.json.',
+    )
     parser.add_argument('--out', default='runs/fdi', help='output folder (default runs/fdi)')
-    parser.add_argument('--scenario', type=Path, default=None,
-                        help='scenario file with the faults (default config/scenarios/active.yaml)')
+    parser.add_argument(
+        '--scenario',
+        type=Path,
+        default=None,
+        help='scenario file with the faults (default config/scenarios/active.yaml)',
+    )
     parser.add_argument('--fault', nargs='*', default=None, help='only these fault names')
-    parser.add_argument('--reference', nargs='*', default=list(REFERENCES), choices=list(REFERENCES))
+    parser.add_argument(
+        '--reference', nargs='*', default=list(REFERENCES), choices=list(REFERENCES)
+    )
     parser.add_argument('--after', type=float, default=10.0, help='s simulated after the fault')
-    parser.add_argument('--fault-time', type=float, default=None,
-                        help='move every fault start to this time, s (default: the file\'s, 25 s)')
+    parser.add_argument(
+        '--fault-time',
+        type=float,
+        default=None,
+        help="move every fault start to this time, s (default: the file's, 25 s)",
+    )
     parser.add_argument('--fa-loops', type=int, default=10, help='fault-free loops per reference')
     parser.add_argument('--fa-duration', type=float, default=60.0, help='s per fault-free loop')
-    parser.add_argument('--calibrate', action='store_true',
-                        help='print suggested fdi.sigma.* from fault-free runs and exit')
+    parser.add_argument(
+        '--calibrate',
+        action='store_true',
+        help='print suggested fdi.sigma.* from fault-free runs and exit',
+    )
     args = parser.parse_args(argv)
     if args.calibrate:
         sig = calibrate(batch=args.fa_loops, duration=args.fa_duration)
@@ -229,27 +297,37 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for ref in args.reference:
         for name in names:
-            row = evaluate_fault(name, faults[name], ref, after=args.after,
-                                 fault_time=args.fault_time)
+            row = evaluate_fault(
+                name, faults[name], ref, after=args.after, fault_time=args.fault_time
+            )
             rows.append(row)
             a = row['active']
-            print(f'{name:26s} {ref:7s} delay {_fmt(a["detection_delay"])} s  '
-                  f'{a["isolated"]["location"]:9s} {"+".join(a["isolated"]["axes"]):9s} '
-                  f'right={a["isolation_correct"]}', flush=True)
+            print(
+                f'{name:26s} {ref:7s} delay {_fmt(a["detection_delay"])} s  '
+                f'{a["isolated"]["location"]:9s} {"+".join(a["isolated"]["axes"]):9s} '
+                f'right={a["isolation_correct"]}',
+                flush=True,
+            )
     fa = []
     if args.fa_loops > 0:
         for ref in args.reference:
             fa.append(false_alarm_runs(ref, batch=args.fa_loops, duration=args.fa_duration))
-            print(f'fault-free {ref}: {fa[-1]["alarms"]} alarms in '
-                  f'{fa[-1]["duration_s"]:.0f} s', flush=True)
+            print(
+                f'fault-free {ref}: {fa[-1]["alarms"]} alarms in {fa[-1]["duration_s"]:.0f} s',
+                flush=True,
+            )
     h = float(build_fdi().h)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     seconds = time.monotonic() - t0
     (out / 'fdi_eval.md').write_text(markdown(rows, fa, h, seconds))
-    (out / 'fdi_eval.json').write_text(json.dumps(
-        {'threshold': h, 'cases': rows, 'false_alarms': fa, 'seconds': seconds},
-        indent=1, default=float))
+    (out / 'fdi_eval.json').write_text(
+        json.dumps(
+            {'threshold': h, 'cases': rows, 'false_alarms': fa, 'seconds': seconds},
+            indent=1,
+            default=float,
+        )
+    )
     print(f'wrote {out / "fdi_eval.md"} and {out / "fdi_eval.json"}')
     return 0
 

@@ -13,6 +13,7 @@ actuator faults, the damping of component faults, the plant's saturation, RK4 to
 Batches: ``x0`` of shape (B, 4) runs B loops (fault-free batches for the false-alarm runs;
 fault models act on shape (2,) so faulted runs are single).
 """
+
 from __future__ import annotations
 
 from typing import Any, Iterable, Mapping, NamedTuple
@@ -88,12 +89,22 @@ class LoopResult(NamedTuple):
     final: Any
 
 
-def run_loop(t_end: float, *, faults: Iterable[Mapping[str, Any] | FaultSpec] = (),
-             compensate: bool = False, law: str | None = None,
-             controller_values: Mapping[str, Any] | None = None,
-             plant: HeliParams | None = None, fdi: FdiCore | None = None,
-             imu: ImuModel | None = None, x0=None, dt: float = 0.005, substeps: int = 2,
-             counts_per_rev=(4096, 8192), record_every: int = 1) -> LoopResult:
+def run_loop(
+    t_end: float,
+    *,
+    faults: Iterable[Mapping[str, Any] | FaultSpec] = (),
+    compensate: bool = False,
+    law: str | None = None,
+    controller_values: Mapping[str, Any] | None = None,
+    plant: HeliParams | None = None,
+    fdi: FdiCore | None = None,
+    imu: ImuModel | None = None,
+    x0=None,
+    dt: float = 0.005,
+    substeps: int = 2,
+    counts_per_rev=(4096, 8192),
+    record_every: int = 1,
+) -> LoopResult:
     """Run the closed loop with FDI for ``t_end`` seconds.
 
     Args:
@@ -172,8 +183,18 @@ def run_loop(t_end: float, *, faults: Iterable[Mapping[str, Any] | FaultSpec] = 
             rec['y'].append(y)
             rec['u'].append(u_applied)
             rec['r'].append(np.array(c.r[(0,) * (c.r.ndim - 1)]))
-            for name in ('alarm', 'detected', 'isolated', 'location', 'model', 'axes', 'bias',
-                         'loss', 'damping_delta', 'statistic'):
+            for name in (
+                'alarm',
+                'detected',
+                'isolated',
+                'location',
+                'model',
+                'axes',
+                'bias',
+                'loss',
+                'damping_delta',
+                'statistic',
+            ):
                 rec[name].append(getattr(out, name))
         x = rk4_step(p, x, u_applied, dt, substeps=substeps)
     arrays = {k: np.array(v) for k, v in rec.items()}

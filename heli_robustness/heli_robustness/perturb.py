@@ -5,6 +5,7 @@ Each perturbed field ``q`` of :class:`heli_model.model.HeliParams` becomes an ar
 from ``numpy.random.default_rng(seed)`` in the order of ``names`` (so a seed fixes the plants,
 whatever the laws and faults: every law and fault of a study meets the same plants).
 """
+
 from __future__ import annotations
 
 from dataclasses import fields
@@ -20,8 +21,9 @@ __all__ = ['draw_plants', 'FIELDS']
 FIELDS = tuple(f.name for f in fields(HeliParams))
 
 
-def draw_plants(nominal: HeliParams, n: int, spread: float, seed: int,
-                names: Sequence[str]) -> tuple[HeliParams, np.ndarray]:
+def draw_plants(
+    nominal: HeliParams, n: int, spread: float, seed: int, names: Sequence[str]
+) -> tuple[HeliParams, np.ndarray]:
     """``n`` plants with ``names`` drawn uniformly in ``nominal · [1 − spread, 1 + spread]``.
 
     Args:

@@ -3,6 +3,7 @@
 Tables in the style of heli_score / heli_experiment (Markdown, 4 significant digits, ``–`` for
 undefined, best cell in **bold**); figures with matplotlib's Agg backend.
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -41,12 +42,15 @@ def _pct(v: float | None) -> str:
 def _jsonable(obj: Any) -> Any:
     return json_safe(obj, inf_as_text=True)
 
+
 def _sensor(fault: str, setup_faults: dict) -> bool:
     lst = setup_faults.get(fault) or []
     return bool(lst) and lst[0]['target'] == 'sensor'
 
 
-def most_robust(cells: dict, fault: str, laws: list[str], sensor: bool) -> tuple[str, float, float]:
+def most_robust(
+    cells: dict, fault: str, laws: list[str], sensor: bool
+) -> tuple[str, float, float]:
     """The law with the largest within-bound share for ``fault`` (measured error for sensor
     faults, truth otherwise); ties broken by the smaller median ISE summed over both axes.
 
@@ -67,19 +71,29 @@ def most_robust(cells: dict, fault: str, laws: list[str], sensor: bool) -> tuple
 def _mc_tables(mc: dict, setup_faults: dict) -> list[str]:
     s = mc['settings']
     laws, faults, cells = s['laws'], s['faults'], mc['cells']
-    win = (f'[{s["window_start"]:g} s, {"end" if s["window_end"] <= 0 else str(s["window_end"]) + " s"}]')
-    lines = ['## Which law is most robust to which fault', '',
-             f'Share of the {s["runs"]} perturbed plants (±{100 * s["spread"]:g} % on '
-             f'{", ".join(s["perturbed"])}) whose error stays below {s["bound"]:g} rad on both axes '
-             f'over {win}. For sensor faults the measured error decides (no law can reject a sensor '
-             'bias: the true error *is* the bias, SPEC 7.4; the truth share is shown beside it). '
-             'Ties: smaller median ISE (θ + ψ).', '',
-             '| fault | most robust law | share within | median ISE θ+ψ, rad²·s |', '|---|---|---|---|']
+    win = f'[{s["window_start"]:g} s, {"end" if s["window_end"] <= 0 else str(s["window_end"]) + " s"}]'
+    lines = [
+        '## Which law is most robust to which fault',
+        '',
+        f'Share of the {s["runs"]} perturbed plants (±{100 * s["spread"]:g} % on '
+        f'{", ".join(s["perturbed"])}) whose error stays below {s["bound"]:g} rad on both axes '
+        f'over {win}. For sensor faults the measured error decides (no law can reject a sensor '
+        'bias: the true error *is* the bias, SPEC 7.4; the truth share is shown beside it). '
+        'Ties: smaller median ISE (θ + ψ).',
+        '',
+        '| fault | most robust law | share within | median ISE θ+ψ, rad²·s |',
+        '|---|---|---|---|',
+    ]
     for f in faults:
         law, share, ise = most_robust(cells, f, laws, _sensor(f, setup_faults))
         lines.append(f'| {f} | `{law}` | {_pct(share)} | {fmt(ise)} |')
-    lines += ['', '### Share of runs within the bound (truth; measured in brackets)', '',
-              '| fault | ' + ' | '.join(f'`{l}`' for l in laws) + ' |', '|---|' + '---|' * len(laws)]
+    lines += [
+        '',
+        '### Share of runs within the bound (truth; measured in brackets)',
+        '',
+        '| fault | ' + ' | '.join(f'`{l}`' for l in laws) + ' |',
+        '|---|' + '---|' * len(laws),
+    ]
     for f in faults:
         sensor = _sensor(f, setup_faults)
         key = 'within_measured' if sensor else 'within_truth'
@@ -92,10 +106,15 @@ def _mc_tables(mc: dict, setup_faults: dict) -> list[str]:
                 text += f', {_pct(c["diverged"])} diverged'
             row.append(f'**{text}**' if c[key] == top else text)
         lines.append(f'| {f} | ' + ' | '.join(row) + ' |')
-    lines += ['', '### Metric distributions on the true angles (median / p95 over the runs)', '',
-              'ISE, IAE, ITSE, ITAE as integrals in seconds over the whole run (heli_score.metrics); '
-              'TV = total variation Σ|u_k − u_{k−1}| of the commanded voltage (chattering), V; '
-              'sat. = share of samples with the raw command beyond its limit.', '']
+    lines += [
+        '',
+        '### Metric distributions on the true angles (median / p95 over the runs)',
+        '',
+        'ISE, IAE, ITSE, ITAE as integrals in seconds over the whole run (heli_score.metrics); '
+        'TV = total variation Σ|u_k − u_{k−1}| of the commanded voltage (chattering), V; '
+        'sat. = share of samples with the raw command beyond its limit.',
+        '',
+    ]
     head = ['fault', 'law']
     for m in ('ISE', 'IAE', 'ITSE', 'ITAE'):
         head += [f'{m} θ', f'{m} ψ']
@@ -116,17 +135,25 @@ def _mc_tables(mc: dict, setup_faults: dict) -> list[str]:
 def _sweep_table(sw: dict) -> list[str]:
     s = sw['settings']
     laws, faults = s['laws'], s['faults']
-    lines = ['## Fault-magnitude sweeps: the largest magnitude each law tolerates', '',
-             f'Nominal plant, {s["duration"]:g} s runs, fault magnitude [m, m] switched on at the '
-             f'scenario\'s start time, {s["points"]} grid points from 0 to the range'
-             + (', then a refinement grid between the last pass and the first failure' if s['refine'] else '')
-             + f'. **Tolerates m** = not diverged and |e| < {s["bound"]:g} rad on both axes over '
-             f'[{s["window_start"]:g} s, end], for every grid magnitude ≤ m; e on the truth, '
-             'except sensor faults (measured error, SPEC 7.4). “≥ x”: tolerated over the whole range '
-             'x. In brackets: the bound the paper\'s Remarks 1–3 predict for the gains in use '
-             '(`predicted_tolerance`; ∞ = the Remark puts no bound, – = the law has no ξ).', '',
-             '| fault | remark | ' + ' | '.join(f'`{l}`' for l in laws) + ' |',
-             '|---|---|' + '---|' * len(laws)]
+    lines = [
+        '## Fault-magnitude sweeps: the largest magnitude each law tolerates',
+        '',
+        f'Nominal plant, {s["duration"]:g} s runs, fault magnitude [m, m] switched on at the '
+        f"scenario's start time, {s['points']} grid points from 0 to the range"
+        + (
+            ', then a refinement grid between the last pass and the first failure'
+            if s['refine']
+            else ''
+        )
+        + f'. **Tolerates m** = not diverged and |e| < {s["bound"]:g} rad on both axes over '
+        f'[{s["window_start"]:g} s, end], for every grid magnitude ≤ m; e on the truth, '
+        'except sensor faults (measured error, SPEC 7.4). “≥ x”: tolerated over the whole range '
+        "x. In brackets: the bound the paper's Remarks 1–3 predict for the gains in use "
+        '(`predicted_tolerance`; ∞ = the Remark puts no bound, – = the law has no ξ).',
+        '',
+        '| fault | remark | ' + ' | '.join(f'`{l}`' for l in laws) + ' |',
+        '|---|---|' + '---|' * len(laws),
+    ]
     for f in faults:
         cells, remark = [], ''
         tols = [sw['laws'][l][f]['tolerated'] for l in laws]
@@ -135,7 +162,9 @@ def _sweep_table(sw: dict) -> list[str]:
             r = sw['laws'][l][f]
             remark = remark or r['predicted']['remark']
             tol = r['tolerated']
-            text = '–' if tol is None else (f'≥ {fmt(tol)}' if r['first_fail'] is None else fmt(tol))
+            text = (
+                '–' if tol is None else (f'≥ {fmt(tol)}' if r['first_fail'] is None else fmt(tol))
+            )
             if not r['monotone']:
                 text += ' (non-monotone)'
             text += f' ({fmt(r["predicted"]["bound"])})'
@@ -147,6 +176,7 @@ def _sweep_table(sw: dict) -> list[str]:
 def _plots(out: Path, mc: dict | None, sw: dict | None, dpi: int) -> list[str]:
     try:
         import matplotlib
+
         matplotlib.use('Agg')
         import matplotlib.pyplot as plt
     except ImportError:  # pragma: no cover - matplotlib is in requirements
@@ -156,18 +186,27 @@ def _plots(out: Path, mc: dict | None, sw: dict | None, dpi: int) -> list[str]:
     written = []
     if mc and mc.get('runs'):
         laws, faults = mc['settings']['laws'], mc['settings']['faults']
-        for metric, label, log in (('ISE', 'ISE on the true angle, rad²·s', True),
-                                   ('total_variation', 'total variation of the command, V', True)):
-            fig, axs = plt.subplots(2, 1, figsize=(max(8, 1.6 * len(faults) * max(1, len(laws)) / 3), 7.5),
-                                    sharex=True)
+        for metric, label, log in (
+            ('ISE', 'ISE on the true angle, rad²·s', True),
+            ('total_variation', 'total variation of the command, V', True),
+        ):
+            fig, axs = plt.subplots(
+                2, 1, figsize=(max(8, 1.6 * len(faults) * max(1, len(laws)) / 3), 7.5), sharex=True
+            )
             width = 0.8 / max(len(laws), 1)
             for j, (ax, axis) in enumerate(zip(axs, AXES)):
                 for li, law in enumerate(laws):
                     data = [np.asarray(mc['runs'][law][f][metric])[:, j] for f in faults]
                     data = [d[np.isfinite(d)] for d in data]
                     pos = np.arange(len(faults)) + (li - len(laws) / 2 + 0.5) * width
-                    bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
-                                    showfliers=True, flierprops={'markersize': 2, 'alpha': 0.4})
+                    bp = ax.boxplot(
+                        data,
+                        positions=pos,
+                        widths=width * 0.9,
+                        patch_artist=True,
+                        showfliers=True,
+                        flierprops={'markersize': 2, 'alpha': 0.4},
+                    )
                     color = f'C{li}'
                     for box in bp['boxes']:
                         box.set_facecolor(color)
@@ -178,8 +217,12 @@ def _plots(out: Path, mc: dict | None, sw: dict | None, dpi: int) -> list[str]:
                 ax.set_ylabel(f'{axis}: {label}', fontsize=8)
                 ax.grid(True, axis='y', alpha=0.3)
             axs[0].legend(fontsize=7, ncol=min(5, len(laws)), loc='best')
-            axs[-1].set_xticks(np.arange(len(faults)), [f.replace('_', '\n') for f in faults], fontsize=7)
-            fig.suptitle(f'{metric} over {mc["settings"]["runs"]} plants (±{100 * mc["settings"]["spread"]:g} %)')
+            axs[-1].set_xticks(
+                np.arange(len(faults)), [f.replace('_', '\n') for f in faults], fontsize=7
+            )
+            fig.suptitle(
+                f'{metric} over {mc["settings"]["runs"]} plants (±{100 * mc["settings"]["spread"]:g} %)'
+            )
             fig.tight_layout()
             path = plots / f'box_{metric.lower()}.png'
             fig.savefig(path, dpi=dpi)
@@ -219,8 +262,16 @@ def _plots(out: Path, mc: dict | None, sw: dict | None, dpi: int) -> list[str]:
     return written
 
 
-def write_outputs(out: str | Path, *, mc: dict | None, sw: dict | None, setup, cfg: dict,
-                  wall_s: float, plots: bool = True) -> dict[str, Path]:
+def write_outputs(
+    out: str | Path,
+    *,
+    mc: dict | None,
+    sw: dict | None,
+    setup,
+    cfg: dict,
+    wall_s: float,
+    plots: bool = True,
+) -> dict[str, Path]:
     """Write the study's files into ``out``; returns their paths by kind."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -235,33 +286,57 @@ def write_outputs(out: str | Path, *, mc: dict | None, sw: dict | None, setup, c
         paths['runs'] = out / 'runs.npz'
         np.savez_compressed(paths['runs'], **arrays)
     laws = (mc or sw)['settings']['laws']
-    gains = {k: v for k, v in setup.controller.items()
-             if k.split('.')[0] in set(laws) | {'surface', 'differentiator', 'reference'}}
-    doc = {'written': _dt.datetime.now().isoformat(timespec='seconds'),
-           'machine': {'node': platform.node(), 'machine': platform.machine(),
-                       'processor': platform.processor(), 'python': platform.python_version(),
-                       'numpy': np.__version__},
-           'wall_s': wall_s, 'scenario': setup.scenario,
-           'plant': {'nominal': setup.plant.as_dict(), 'rate_hz': setup.rate_hz,
-                     'substeps': setup.substeps, 'encoder_counts': list(setup.counts)},
-           'controller': gains, 'faults': {f: setup.faults[f] for f in (mc or sw)['settings']['faults']},
-           'montecarlo': None if mc is None else {k: v for k, v in mc.items() if k not in ('runs', 'factors')},
-           'sweeps': sw}
+    gains = {
+        k: v
+        for k, v in setup.controller.items()
+        if k.split('.')[0] in set(laws) | {'surface', 'differentiator', 'reference'}
+    }
+    doc = {
+        'written': _dt.datetime.now().isoformat(timespec='seconds'),
+        'machine': {
+            'node': platform.node(),
+            'machine': platform.machine(),
+            'processor': platform.processor(),
+            'python': platform.python_version(),
+            'numpy': np.__version__,
+        },
+        'wall_s': wall_s,
+        'scenario': setup.scenario,
+        'plant': {
+            'nominal': setup.plant.as_dict(),
+            'rate_hz': setup.rate_hz,
+            'substeps': setup.substeps,
+            'encoder_counts': list(setup.counts),
+        },
+        'controller': gains,
+        'faults': {f: setup.faults[f] for f in (mc or sw)['settings']['faults']},
+        'montecarlo': None
+        if mc is None
+        else {k: v for k, v in mc.items() if k not in ('runs', 'factors')},
+        'sweeps': sw,
+    }
     paths['json'] = out / 'report.json'
     paths['json'].write_text(json.dumps(_jsonable(doc), indent=1))
     figs = _plots(out, mc, sw, int(cfg.get('plots.dpi', 110))) if plots else []
-    lines = ['# heli-ftc robustness report (heli_montecarlo)', '',
-             f'Written {doc["written"]} on {platform.node()} ({platform.machine()}, Python '
-             f'{platform.python_version()}, NumPy {np.__version__}); wall time {wall_s:.1f} s. '
-             f'Scenario `{setup.scenario}`; plant from heli_sim_node/config/sim.yaml '
-             f'({setup.rate_hz:g} Hz, {setup.substeps} RK4 substeps, encoders {setup.counts[0]:g}/'
-             f'{setup.counts[1]:g} counts/rev); gains from heli_smc_controller/config/controller.yaml.', '']
+    lines = [
+        '# heli-ftc robustness report (heli_montecarlo)',
+        '',
+        f'Written {doc["written"]} on {platform.node()} ({platform.machine()}, Python '
+        f'{platform.python_version()}, NumPy {np.__version__}); wall time {wall_s:.1f} s. '
+        f'Scenario `{setup.scenario}`; plant from heli_sim_node/config/sim.yaml '
+        f'({setup.rate_hz:g} Hz, {setup.substeps} RK4 substeps, encoders {setup.counts[0]:g}/'
+        f'{setup.counts[1]:g} counts/rev); gains from heli_smc_controller/config/controller.yaml.',
+        '',
+    ]
     if mc is not None:
         s = mc['settings']
-        lines += [f'Monte-Carlo: {s["runs"]} plants × {len(s["laws"])} laws × {len(s["faults"])} faults, '
-                  f'{s["duration"]:g} s each from rest at the origin, seed {s["seed"]}; closed loops '
-                  f'batched {mc["timing"][0]["runs"] if mc["timing"] else 0} runs at a time; '
-                  f'{mc["wall_s"]:.1f} s.', '']
+        lines += [
+            f'Monte-Carlo: {s["runs"]} plants × {len(s["laws"])} laws × {len(s["faults"])} faults, '
+            f'{s["duration"]:g} s each from rest at the origin, seed {s["seed"]}; closed loops '
+            f'batched {mc["timing"][0]["runs"] if mc["timing"] else 0} runs at a time; '
+            f'{mc["wall_s"]:.1f} s.',
+            '',
+        ]
         lines += _mc_tables(mc, setup.faults)
         lines.append('')
     if sw is not None:
@@ -269,9 +344,12 @@ def write_outputs(out: str | Path, *, mc: dict | None, sw: dict | None, setup, c
         lines += ['', f'Sweeps: {sw["wall_s"]:.1f} s.', '']
     if figs:
         lines += ['## Figures', ''] + [f'![{Path(p).stem}]({p})' for p in figs] + ['']
-    lines += ['Files: `report.json` (everything above, machine-readable), `runs.npz` (per-run arrays, '
-              'keys `<law>/<fault>/<metric>`, shape (runs, 2) [pitch, yaw]; `factors`: the drawn '
-              'parameter factors, shape (runs, perturbed)).', '']
+    lines += [
+        'Files: `report.json` (everything above, machine-readable), `runs.npz` (per-run arrays, '
+        'keys `<law>/<fault>/<metric>`, shape (runs, 2) [pitch, yaw]; `factors`: the drawn '
+        'parameter factors, shape (runs, perturbed)).',
+        '',
+    ]
     paths['md'] = out / 'report.md'
     paths['md'].write_text('\n'.join(lines))
     paths.update({Path(p).stem: out / p for p in figs})

@@ -24,6 +24,7 @@ References
 ----------
 The paper (``shared/paper``): Remarks 1–3 (section 4.4), eqs 11–14 (J, q), 17, 18, 49–50.
 """
+
 from __future__ import annotations
 
 import os
@@ -35,18 +36,34 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from heli_common.params import package_defaults
-from heli_score import metrics
 from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
 from heli_model.plant import plant_params
-from heli_sim_node.defaults import sim_defaults
-from heli_smc_controller.core import build_core, controller_defaults
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
+from heli_score import metrics
+from heli_sim_node.defaults import sim_defaults
+from heli_smc_controller.core import build_core, controller_defaults
 
-__all__ = ['Setup', 'load_config', 'load_setup', 'run_montecarlo', 'run_sweeps', 'run_parallel',
-           'fault_packs', 'sweep_thresholds',
-           'threshold_from_grid', 'predicted_tolerance', 'fault_coefficients', 'xi_equivalent',
-           'criterion', 'crit_kw', 'score_group', 'tile_params', 'METRICS', 'AXES']
+__all__ = [
+    'Setup',
+    'load_config',
+    'load_setup',
+    'run_montecarlo',
+    'run_sweeps',
+    'run_parallel',
+    'fault_packs',
+    'sweep_thresholds',
+    'threshold_from_grid',
+    'predicted_tolerance',
+    'fault_coefficients',
+    'xi_equivalent',
+    'criterion',
+    'crit_kw',
+    'score_group',
+    'tile_params',
+    'METRICS',
+    'AXES',
+]
 
 METRICS = ('ISE', 'IAE', 'ITSE', 'ITAE')
 AXES = ('pitch', 'yaw')
@@ -60,6 +77,7 @@ def load_config(path: str | os.PathLike | None = None) -> dict[str, Any]:
     if path is None:
         return package_defaults('heli_robustness', 'robustness.yaml', NODE_NAME)
     from heli_common.params import load_params_file
+
     cfg = package_defaults('heli_robustness', 'robustness.yaml', NODE_NAME)
     cfg.update(load_params_file(path, NODE_NAME))
     return cfg
@@ -77,8 +95,11 @@ def find_scenario(name: str) -> Path:
     root = os.environ.get('HELI_FTC_ROOT')
     if root and not p.is_absolute() and (Path(root) / p).is_file():
         return Path(root) / p
-    raise FileNotFoundError(f'scenario {name!r} not found (looked in the current folder'
-                            + (f' and {root}' if root else '; HELI_FTC_ROOT unset') + ')')
+    raise FileNotFoundError(
+        f'scenario {name!r} not found (looked in the current folder'
+        + (f' and {root}' if root else '; HELI_FTC_ROOT unset')
+        + ')'
+    )
 
 
 @dataclass
@@ -109,6 +130,7 @@ class Setup:
 def load_setup(scenario: str | os.PathLike) -> Setup:
     """Read the sim, controller and scenario files (see module doc)."""
     from heli_experiment.scenario import load_scenario
+
     sim = sim_defaults()
     path = find_scenario(str(scenario))
     _, cases = load_scenario(path)
@@ -116,15 +138,27 @@ def load_setup(scenario: str | os.PathLike) -> Setup:
     for c in cases:
         faults.setdefault(c.fault, c.faults)
     faults.setdefault('none', [])
-    return Setup(plant=plant_params(sim), controller=controller_defaults(),
-                 rate_hz=float(sim['rate_hz']), substeps=int(sim['substeps']),
-                 counts=(float(sim['encoder.counts_pitch']), float(sim['encoder.counts_yaw'])),
-                 faults=faults, scenario=str(path))
+    return Setup(
+        plant=plant_params(sim),
+        controller=controller_defaults(),
+        rate_hz=float(sim['rate_hz']),
+        substeps=int(sim['substeps']),
+        counts=(float(sim['encoder.counts_pitch']), float(sim['encoder.counts_yaw'])),
+        faults=faults,
+        scenario=str(path),
+    )
 
 
 # -- criterion and per-run metrics ---------------------------------------------------------------
-def criterion(t: np.ndarray, e: np.ndarray, *, bound: float, window_start: float,
-              window_end: float, divergence: float) -> dict[str, np.ndarray]:
+def criterion(
+    t: np.ndarray,
+    e: np.ndarray,
+    *,
+    bound: float,
+    window_start: float,
+    window_end: float,
+    divergence: float,
+) -> dict[str, np.ndarray]:
     """Within-bound and divergence flags of runs.
 
     Args:
@@ -143,7 +177,7 @@ def criterion(t: np.ndarray, e: np.ndarray, *, bound: float, window_start: float
     if not idx.size:
         mx = np.full(e.shape[1:], np.nan)
     elif idx[-1] - idx[0] + 1 == idx.size:  # the window is a range of samples: no copy
-        mx = np.max(ae[idx[0]:idx[-1] + 1], axis=0)
+        mx = np.max(ae[idx[0] : idx[-1] + 1], axis=0)
     else:
         mx = np.max(ae[w], axis=0)
     # one pass: the largest |e| of a run is NaN if any sample is NaN, inf if any is inf
@@ -196,9 +230,16 @@ def score_group(res, rows: slice, crit: Mapping[str, float]):
     for lo in range(rows.start, rows.stop, SCORE_CHUNK):
         cut = slice(lo, min(lo + SCORE_CHUNK, rows.stop))
         e = res.r[:, None, :] - res.theta[:, cut]
-        parts.append((criterion(res.t, e, **crit), criterion(res.t, res.r[:, None, :] - res.y[:, cut], **crit),
-                      run_metrics(res.t, e, res.u[:, cut])))
-    return tuple({k: np.concatenate([p[i][k] for p in parts]) for k in parts[0][i]} for i in range(3))
+        parts.append(
+            (
+                criterion(res.t, e, **crit),
+                criterion(res.t, res.r[:, None, :] - res.y[:, cut], **crit),
+                run_metrics(res.t, e, res.u[:, cut]),
+            )
+        )
+    return tuple(
+        {k: np.concatenate([p[i][k] for p in parts]) for k in parts[0][i]} for i in range(3)
+    )
 
 
 def _summary(a: np.ndarray) -> dict[str, float]:
@@ -206,14 +247,20 @@ def _summary(a: np.ndarray) -> dict[str, float]:
     a = a[np.isfinite(a)]
     if not a.size:
         return {'median': None, 'p95': None, 'mean': None}
-    return {'median': float(np.median(a)), 'p95': float(np.percentile(a, 95)),
-            'mean': float(np.mean(a))}
+    return {
+        'median': float(np.median(a)),
+        'p95': float(np.percentile(a, 95)),
+        'mean': float(np.mean(a)),
+    }
 
 
 def crit_kw(cfg: Mapping[str, Any]) -> dict[str, float]:
-    return {'bound': float(cfg['criterion.bound']), 'window_start': float(cfg['criterion.window_start']),
-            'window_end': float(cfg['criterion.window_end']),
-            'divergence': float(cfg['criterion.divergence'])}
+    return {
+        'bound': float(cfg['criterion.bound']),
+        'window_start': float(cfg['criterion.window_start']),
+        'window_end': float(cfg['criterion.window_end']),
+        'divergence': float(cfg['criterion.divergence']),
+    }
 
 
 def fault_packs(cfg: Mapping[str, Any]) -> list[list[str]]:
@@ -221,16 +268,23 @@ def fault_packs(cfg: Mapping[str, Any]) -> list[list[str]]:
     (``study.runs`` per fault; at least one fault per batch), in their order."""
     faults = list(cfg['study.faults'])
     per_batch = max(1, int(cfg['study.max_batch_runs']) // int(cfg['study.runs']))
-    return [faults[i:i + per_batch] for i in range(0, len(faults), per_batch)]
+    return [faults[i : i + per_batch] for i in range(0, len(faults), per_batch)]
 
 
 def tile_params(p: HeliParams, reps: int) -> HeliParams:
-    return HeliParams(**{k: (np.tile(v, reps) if np.ndim(v) else v) for k, v in p.as_dict().items()})
+    return HeliParams(
+        **{k: (np.tile(v, reps) if np.ndim(v) else v) for k, v in p.as_dict().items()}
+    )
 
 
 # -- Monte-Carlo ---------------------------------------------------------------------------------
-def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | None = None,
-                   keep_runs: bool = True) -> dict[str, Any]:
+def run_montecarlo(
+    setup: Setup,
+    cfg: Mapping[str, Any],
+    *,
+    progress: Progress | None = None,
+    keep_runs: bool = True,
+) -> dict[str, Any]:
     """N perturbed plants × each law × each fault (``study.*`` and ``criterion.*`` of ``cfg``).
 
     The faults of one law are packed into batches of at most ``study.max_batch_runs`` runs; every
@@ -247,10 +301,17 @@ def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress |
     faults = list(cfg['study.faults'])
     unknown = [f for f in faults if f not in setup.faults]
     if unknown:
-        raise ValueError(f'faults {unknown} are not defined in {setup.scenario} '
-                         f'(defined: {", ".join(sorted(setup.faults))})')
-    plants, factors = draw_plants(setup.plant, n, float(cfg['study.spread']), int(cfg['study.seed']),
-                                  list(cfg['study.perturbed']))
+        raise ValueError(
+            f'faults {unknown} are not defined in {setup.scenario} '
+            f'(defined: {", ".join(sorted(setup.faults))})'
+        )
+    plants, factors = draw_plants(
+        setup.plant,
+        n,
+        float(cfg['study.spread']),
+        int(cfg['study.seed']),
+        list(cfg['study.perturbed']),
+    )
     packs = fault_packs(cfg)
     duration = float(cfg['study.duration'])
     crit = crit_kw(cfg)
@@ -265,53 +326,97 @@ def run_montecarlo(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress |
         core = build_core(setup.controller, law=law)
         cells[law], runs[law] = {}, {}
         for pack in packs:
-            groups = [FaultGroup(f, slice(i * n, (i + 1) * n),
-                                 make_fault_set(setup.faults[f], n, setup.v_max, nominal_damping=b_nom))
-                      for i, f in enumerate(pack)]
+            groups = [
+                FaultGroup(
+                    f,
+                    slice(i * n, (i + 1) * n),
+                    make_fault_set(setup.faults[f], n, setup.v_max, nominal_damping=b_nom),
+                )
+                for i, f in enumerate(pack)
+            ]
             t0 = time.perf_counter()
-            res = simulate_batch(tile_params(plants, len(pack)), core, t_end=duration,
-                                 rate_hz=setup.rate_hz, substeps=setup.substeps,
-                                 counts_per_rev=setup.counts, groups=groups, size=n * len(pack))
+            res = simulate_batch(
+                tile_params(plants, len(pack)),
+                core,
+                t_end=duration,
+                rate_hz=setup.rate_hz,
+                substeps=setup.substeps,
+                counts_per_rev=setup.counts,
+                groups=groups,
+                size=n * len(pack),
+            )
             t_sim = time.perf_counter() - t0
             for g in groups:
                 c, cm, m = score_group(res, g.rows, crit)
                 diverged = c['diverged'] | res.diverged[g.rows]
                 sat = res.saturated[g.rows] / res.t.size
-                cell = {'runs': n, 'within_truth': float(np.mean(c['within'] & ~diverged)),
-                        'within_measured': float(np.mean(cm['within'] & ~diverged)),
-                        'diverged': float(np.mean(diverged)),
-                        'saturated_runs': float(np.mean(np.any(sat > 0, axis=-1))),
-                        'axes': {}}
+                cell = {
+                    'runs': n,
+                    'within_truth': float(np.mean(c['within'] & ~diverged)),
+                    'within_measured': float(np.mean(cm['within'] & ~diverged)),
+                    'diverged': float(np.mean(diverged)),
+                    'saturated_runs': float(np.mean(np.any(sat > 0, axis=-1))),
+                    'axes': {},
+                }
                 for j, ax in enumerate(AXES):
-                    cell['axes'][ax] = {k: _summary(m[k][:, j]) for k in METRICS + ('total_variation',)}
+                    cell['axes'][ax] = {
+                        k: _summary(m[k][:, j]) for k in METRICS + ('total_variation',)
+                    }
                     cell['axes'][ax]['saturated_fraction'] = _summary(sat[:, j])
                     cell['axes'][ax]['max_error_window'] = _summary(c['max_window'][:, j])
                 cells[law][g.name] = cell
                 if keep_runs:
-                    runs[law][g.name] = {**{k: m[k] for k in METRICS + ('total_variation',)},
-                                         'saturated_fraction': sat, 'within_truth': c['within'] & ~diverged,
-                                         'within_measured': cm['within'] & ~diverged,
-                                         'diverged': diverged, 'max_error_window': c['max_window']}
-            timing.append({'law': law, 'faults': pack, 'runs': n * len(pack), 'samples': int(res.t.size),
-                           'simulate_s': t_sim, 'total_s': time.perf_counter() - t0})
+                    runs[law][g.name] = {
+                        **{k: m[k] for k in METRICS + ('total_variation',)},
+                        'saturated_fraction': sat,
+                        'within_truth': c['within'] & ~diverged,
+                        'within_measured': cm['within'] & ~diverged,
+                        'diverged': diverged,
+                        'max_error_window': c['max_window'],
+                    }
+            timing.append(
+                {
+                    'law': law,
+                    'faults': pack,
+                    'runs': n * len(pack),
+                    'samples': int(res.t.size),
+                    'simulate_s': t_sim,
+                    'total_s': time.perf_counter() - t0,
+                }
+            )
             done += 1
             del res
-            progress(f'[montecarlo {done}/{total}] {law} × {", ".join(pack)}: {n * len(pack)} runs '
-                     f'in {timing[-1]["total_s"]:.1f} s (closed loop {t_sim:.1f} s); '
-                     f'{time.perf_counter() - t_all:.0f} s so far')
-    return {'settings': {'runs': n, 'spread': float(cfg['study.spread']), 'seed': int(cfg['study.seed']),
-                         'duration': duration, 'perturbed': list(cfg['study.perturbed']),
-                         'laws': laws, 'faults': faults, **crit},
-            'cells': cells, 'runs': runs if keep_runs else {}, 'factors': factors,
-            'timing': timing, 'wall_s': time.perf_counter() - t_all}
+            progress(
+                f'[montecarlo {done}/{total}] {law} × {", ".join(pack)}: {n * len(pack)} runs '
+                f'in {timing[-1]["total_s"]:.1f} s (closed loop {t_sim:.1f} s); '
+                f'{time.perf_counter() - t_all:.0f} s so far'
+            )
+    return {
+        'settings': {
+            'runs': n,
+            'spread': float(cfg['study.spread']),
+            'seed': int(cfg['study.seed']),
+            'duration': duration,
+            'perturbed': list(cfg['study.perturbed']),
+            'laws': laws,
+            'faults': faults,
+            **crit,
+        },
+        'cells': cells,
+        'runs': runs if keep_runs else {},
+        'factors': factors,
+        'timing': timing,
+        'wall_s': time.perf_counter() - t_all,
+    }
 
 
 def _print(msg: str) -> None:
     print(msg, flush=True)
 
 
-def _unit(fn, setup: Setup, cfg: Mapping[str, Any], law: str, faults: list[str] | None,
-          label: str) -> tuple[dict[str, Any], list[str]]:
+def _unit(
+    fn, setup: Setup, cfg: Mapping[str, Any], law: str, faults: list[str] | None, label: str
+) -> tuple[dict[str, Any], list[str]]:
     """One work unit of :func:`run_parallel` (runs wherever the engine puts it): the result and
     its progress lines, each prefixed by ``label`` (printed by the caller's process, so a remote
     worker's progress shows where the study was started)."""
@@ -322,8 +427,15 @@ def _unit(fn, setup: Setup, cfg: Mapping[str, Any], law: str, faults: list[str] 
     return fn(setup, sub, progress=lambda m: lines.append(f'[{label}] {m}')), lines
 
 
-def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int, *, scheduler: str | None = None,
-                 engine: str = 'dask') -> dict[str, Any]:
+def run_parallel(
+    fn,
+    setup: Setup,
+    cfg: Mapping[str, Any],
+    jobs: int,
+    *,
+    scheduler: str | None = None,
+    engine: str = 'dask',
+) -> dict[str, Any]:
     """Run :func:`run_montecarlo` or :func:`run_sweeps` as work units on an engine; merged result.
 
     Work units: for the Monte-Carlo one batch (a law and one pack of its faults,
@@ -342,6 +454,7 @@ def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int, *, schedul
             :mod:`heli_robustness.engine`.
     """
     from heli_robustness.engine import open_engine
+
     laws = list(cfg['study.laws'])
     t0 = time.perf_counter()
     if fn is run_montecarlo:
@@ -360,9 +473,18 @@ def run_parallel(fn, setup: Setup, cfg: Mapping[str, Any], jobs: int, *, schedul
             _print(line)
 
     with open_engine(min(jobs, n), scheduler=scheduler, engine=engine) as eng:
-        parts = [p for p, _ in eng.map(_unit, [(fn, setup, cfg, law, pack, f'{kind} {i + 1}/{n}')
-                                               for i, (law, pack) in enumerate(units)],
-                                       order=order, done=done)]
+        parts = [
+            p
+            for p, _ in eng.map(
+                _unit,
+                [
+                    (fn, setup, cfg, law, pack, f'{kind} {i + 1}/{n}')
+                    for i, (law, pack) in enumerate(units)
+                ],
+                order=order,
+                done=done,
+            )
+        ]
     merged = dict(parts[0])
     merged['settings'] = {**parts[0]['settings'], 'laws': laws}
     if fn is run_montecarlo:
@@ -394,12 +516,19 @@ def threshold_from_grid(grid: np.ndarray, ok: np.ndarray) -> dict[str, Any]:
     if fails.size == 0:
         return {'tolerated': float(grid[-1]), 'first_fail': None, 'monotone': True}
     i = int(fails[0])
-    return {'tolerated': float(grid[i - 1]) if i > 0 else None, 'first_fail': float(grid[i]),
-            'monotone': not bool(np.any(ok[i:]))}
+    return {
+        'tolerated': float(grid[i - 1]) if i > 0 else None,
+        'first_fail': float(grid[i]),
+        'monotone': not bool(np.any(ok[i:])),
+    }
 
 
-def sweep_thresholds(evaluate: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]],
-                     ranges: Mapping[str, float], points: int, refine: bool = True) -> dict[str, Any]:
+def sweep_thresholds(
+    evaluate: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]],
+    ranges: Mapping[str, float],
+    points: int,
+    refine: bool = True,
+) -> dict[str, Any]:
     """Grid search (then one refinement grid) for the largest tolerated magnitude of each fault.
 
     Args:
@@ -418,12 +547,22 @@ def sweep_thresholds(evaluate: Callable[[dict[str, np.ndarray]], dict[str, np.nd
     oks = evaluate(grids)
     out = {}
     for f in grids:
-        out[f] = {**threshold_from_grid(grids[f], oks[f]), 'grid': grids[f], 'ok': np.asarray(oks[f])}
+        out[f] = {
+            **threshold_from_grid(grids[f], oks[f]),
+            'grid': grids[f],
+            'ok': np.asarray(oks[f]),
+        }
     if refine:
-        brackets = {f: r for f, r in out.items() if r['first_fail'] is not None and r['tolerated'] is not None}
+        brackets = {
+            f: r
+            for f, r in out.items()
+            if r['first_fail'] is not None and r['tolerated'] is not None
+        }
         if brackets:
-            g2 = {f: np.linspace(r['tolerated'], r['first_fail'], int(points) + 2)[1:-1]
-                  for f, r in brackets.items()}
+            g2 = {
+                f: np.linspace(r['tolerated'], r['first_fail'], int(points) + 2)[1:-1]
+                for f, r in brackets.items()
+            }
             ok2 = evaluate(g2)
             for f, r in brackets.items():
                 grid = np.concatenate([r['grid'], g2[f]])
@@ -450,8 +589,9 @@ def xi_equivalent(law: str, values: Mapping[str, Any]) -> np.ndarray | None:
     return None
 
 
-def fault_coefficients(fault: Mapping[str, Any], setup: Setup,
-                       operating_point: Sequence[float]) -> tuple[np.ndarray | None, str]:
+def fault_coefficients(
+    fault: Mapping[str, Any], setup: Setup, operating_point: Sequence[float]
+) -> tuple[np.ndarray | None, str]:
     """``a_i`` of the fault's term ``δ_i = m · a_i`` in the sliding dynamics (Remarks 1–3), per axis.
 
     At the operating point ``x* = [r_θ, r_ψ, 0, 0]`` on the nominal model (controller.yaml
@@ -486,8 +626,9 @@ def fault_coefficients(fault: Mapping[str, Any], setup: Setup,
     return None, f'no Remark for {key[0]} {key[1]}'
 
 
-def predicted_tolerance(law: str, fault: Sequence[Mapping[str, Any]], setup: Setup,
-                        operating_point: Sequence[float]) -> dict[str, Any]:
+def predicted_tolerance(
+    law: str, fault: Sequence[Mapping[str, Any]], setup: Setup, operating_point: Sequence[float]
+) -> dict[str, Any]:
     """Largest magnitude ``m`` (``[m, m]``) the paper's Remarks 1–3 allow for the gains in use.
 
     Each Remark reads ``ξ_i > |δ_i|``, ``δ_i`` the fault's term in the sliding dynamics at the
@@ -515,11 +656,16 @@ def predicted_tolerance(law: str, fault: Sequence[Mapping[str, Any]], setup: Set
         return {'bound': None, 'remark': remark + ' (no ξ: n/a)', 'per_axis': None}
     with np.errstate(divide='ignore'):
         per_axis = np.where(a > 0, xi / np.where(a > 0, a, 1.0), np.inf)
-    return {'bound': float(np.min(per_axis)), 'remark': remark,
-            'per_axis': [float(v) for v in per_axis]}
+    return {
+        'bound': float(np.min(per_axis)),
+        'remark': remark,
+        'per_axis': [float(v) for v in per_axis],
+    }
 
 
-def run_sweeps(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | None = None) -> dict[str, Any]:
+def run_sweeps(
+    setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | None = None
+) -> dict[str, Any]:
     """Largest tolerated magnitude of each fault for each law on the nominal plant.
 
     Every law runs the grids of all faults in one batch per round (``sweep.points`` magnitudes
@@ -535,15 +681,20 @@ def run_sweeps(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | Non
     ranges = {f: float(cfg[f'sweep.max.{f}']) for f in faults if f'sweep.max.{f}' in cfg}
     missing = [f for f in faults if f not in ranges]
     if missing:
-        raise ValueError(f'no sweep.max for faults {missing} (add sweep.max.<fault> to the config)')
+        raise ValueError(
+            f'no sweep.max for faults {missing} (add sweep.max.<fault> to the config)'
+        )
     for f in faults:
         if len(setup.faults[f]) != 1:
-            raise ValueError(f'fault {f!r} is a list of {len(setup.faults[f])} faults; a sweep needs one')
+            raise ValueError(
+                f'fault {f!r} is a list of {len(setup.faults[f])} faults; a sweep needs one'
+            )
     crit = crit_kw(cfg)
     duration = float(cfg['study.duration'])
     points = int(cfg['sweep.points'])
-    ref = np.asarray(setup.controller['reference.offset'], dtype=float) + \
-        np.asarray(setup.controller['reference.amplitude'], dtype=float)
+    ref = np.asarray(setup.controller['reference.offset'], dtype=float) + np.asarray(
+        setup.controller['reference.amplitude'], dtype=float
+    )
     out: dict[str, Any] = {}
     t_all = time.perf_counter()
     for li, law in enumerate(laws):
@@ -554,15 +705,31 @@ def run_sweeps(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | Non
             groups, start = [], 0
             for f, g in grids.items():
                 m = np.repeat(np.asarray(g, dtype=float)[:, None], 2, axis=1)
-                groups.append(FaultGroup(f, slice(start, start + len(g)),
-                                         make_fault_set(setup.faults[f], len(g), setup.v_max,
-                                                        nominal_damping=[setup.plant.b_p, setup.plant.b_y],
-                                                        magnitudes=m)))
+                groups.append(
+                    FaultGroup(
+                        f,
+                        slice(start, start + len(g)),
+                        make_fault_set(
+                            setup.faults[f],
+                            len(g),
+                            setup.v_max,
+                            nominal_damping=[setup.plant.b_p, setup.plant.b_y],
+                            magnitudes=m,
+                        ),
+                    )
+                )
                 start += len(g)
             t0 = time.perf_counter()
-            res = simulate_batch(setup.plant, core, t_end=duration, rate_hz=setup.rate_hz,
-                                 substeps=setup.substeps, counts_per_rev=setup.counts, groups=groups,
-                                 size=start)
+            res = simulate_batch(
+                setup.plant,
+                core,
+                t_end=duration,
+                rate_hz=setup.rate_hz,
+                substeps=setup.substeps,
+                counts_per_rev=setup.counts,
+                groups=groups,
+                size=start,
+            )
             oks = {}
             for g in groups:
                 sensor = setup.faults[g.name][0]['target'] == 'sensor'
@@ -571,8 +738,10 @@ def run_sweeps(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | Non
                 c = criterion(res.t, e, **crit)
                 oks[g.name] = c['within'] & ~res.diverged[g.rows]
                 errors[g.name].append((np.asarray(grids[g.name]), c['max_window'], c['diverged']))
-            progress(f'[sweep {li + 1}/{len(laws)}] {law}: {start} magnitudes in '
-                     f'{time.perf_counter() - t0:.1f} s')
+            progress(
+                f'[sweep {li + 1}/{len(laws)}] {law}: {start} magnitudes in '
+                f'{time.perf_counter() - t0:.1f} s'
+            )
             return oks
 
         found = sweep_thresholds(evaluate, ranges, points, bool(cfg['sweep.refine']))
@@ -582,15 +751,30 @@ def run_sweeps(setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | Non
             mx = np.concatenate([m for _, m, _ in errors[f]])
             dv = np.concatenate([d for _, _, d in errors[f]])
             order = np.argsort(grid, kind='stable')
-            out[law][f] = {'tolerated': r['tolerated'], 'first_fail': r['first_fail'],
-                           'monotone': r['monotone'], 'grid': grid[order].tolist(),
-                           'ok': np.asarray(r['ok'], dtype=bool).tolist(),
-                           'max_error': mx[order].tolist(), 'diverged': dv[order].tolist(),
-                           'criterion_error': 'measured' if setup.faults[f][0]['target'] == 'sensor'
-                           else 'truth',
-                           'range': ranges[f],
-                           'predicted': predicted_tolerance(law, setup.faults[f], setup, ref)}
-    return {'settings': {**crit, 'points': points, 'refine': bool(cfg['sweep.refine']),
-                         'duration': duration, 'ranges': ranges, 'laws': laws, 'faults': faults},
-            'laws': out, 'wall_s': time.perf_counter() - t_all}
-
+            out[law][f] = {
+                'tolerated': r['tolerated'],
+                'first_fail': r['first_fail'],
+                'monotone': r['monotone'],
+                'grid': grid[order].tolist(),
+                'ok': np.asarray(r['ok'], dtype=bool).tolist(),
+                'max_error': mx[order].tolist(),
+                'diverged': dv[order].tolist(),
+                'criterion_error': 'measured'
+                if setup.faults[f][0]['target'] == 'sensor'
+                else 'truth',
+                'range': ranges[f],
+                'predicted': predicted_tolerance(law, setup.faults[f], setup, ref),
+            }
+    return {
+        'settings': {
+            **crit,
+            'points': points,
+            'refine': bool(cfg['sweep.refine']),
+            'duration': duration,
+            'ranges': ranges,
+            'laws': laws,
+            'faults': faults,
+        },
+        'laws': out,
+        'wall_s': time.perf_counter() - t_all,
+    }

@@ -1,4 +1,5 @@
 """The messages of one topic, decoded in batches into arrays allocated once (pure: NumPy only)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,8 +12,8 @@ __all__ = ['BATCH', 'RAW_TYPES', 'TopicColumns', 'decode_stamped']
 
 #: message types kept as raw bytes and decoded one by one (variable length, few or text)
 RAW_TYPES = (graph.FAULT_STATE, graph.FDI_STATE)
-BATCH = 100_000         # rows of one topic decoded at a time
-_DIRECT = 2048           # rows of one length decoded as they come, without waiting for a batch
+BATCH = 100_000  # rows of one topic decoded at a time
+_DIRECT = 2048  # rows of one length decoded as they come, without waiting for a batch
 
 
 class TopicColumns:
@@ -32,9 +33,9 @@ class TopicColumns:
         self.msgtype, self.store = msgtype, store
         self.raw = msgtype in RAW_TYPES
         self.capacity = max(0, int(capacity))
-        self.rows: dict[int, list] = {}   # length -> [(arrival index or indices, bytes or rows)]
+        self.rows: dict[int, list] = {}  # length -> [(arrival index or indices, bytes or rows)]
         self.pending = 0
-        self.n = 0                        # messages so far (the next arrival index)
+        self.n = 0  # messages so far (the next arrival index)
         self.t: np.ndarray | None = None
         self.kept: np.ndarray | None = None
         self.fields: dict[str, np.ndarray] = {}
@@ -55,7 +56,7 @@ class TopicColumns:
 
     def add_rows(self, buf: np.ndarray, idx: np.ndarray) -> None:
         """Rows ``buf`` (n, length) of the messages with arrival indices ``idx`` (increasing)."""
-        if buf.shape[0] >= _DIRECT and not self.raw:   # enough rows: decoded at once, not copied
+        if buf.shape[0] >= _DIRECT and not self.raw:  # enough rows: decoded at once, not copied
             self._decode(idx, buf)
             return
         self.rows.setdefault(buf.shape[1], []).append((idx, buf))
@@ -72,9 +73,14 @@ class TopicColumns:
             parts = [(i, x) for i, x in items if isinstance(x, np.ndarray)]
             raws = [(i, x) for i, x in items if not isinstance(x, np.ndarray)]
             if raws:
-                parts.append((np.array([i for i, _ in raws], dtype=np.int64),
-                              np.frombuffer(b''.join(x for _, x in raws), dtype=np.uint8)
-                              .reshape(len(raws), length)))
+                parts.append(
+                    (
+                        np.array([i for i, _ in raws], dtype=np.int64),
+                        np.frombuffer(b''.join(x for _, x in raws), dtype=np.uint8).reshape(
+                            len(raws), length
+                        ),
+                    )
+                )
             if len(parts) == 1:
                 idx, buf = parts[0]
             else:
@@ -90,21 +96,24 @@ class TopicColumns:
             self._put(idx[done] if not done.all() else idx, t, f, law)
         if not done.all():
             left = np.flatnonzero(~done)
-            kept, t, f, law, law_row = decode_each(self.msgtype, [buf[i].tobytes() for i in left],
-                                                   self.store)
+            kept, t, f, law, law_row = decode_each(
+                self.msgtype, [buf[i].tobytes() for i in left], self.store
+            )
             if kept.size:
                 at = idx[left]
                 self._put(at[kept], t, f, law, int(at[law_row]) if law_row is not None else None)
 
-    def _put(self, idx: np.ndarray, t: np.ndarray, fields: dict, law: str,
-             law_at: int | None = None) -> None:
+    def _put(
+        self, idx: np.ndarray, t: np.ndarray, fields: dict, law: str, law_at: int | None = None
+    ) -> None:
         need = int(idx.max()) + 1
         if self.t is None:
             cap = max(self.capacity, self.n, need)
             self.t = np.empty(cap, dtype=np.int64)
             self.kept = np.zeros(cap, dtype=bool)
-            self.fields = {k: np.empty((cap,) + v.shape[1:], dtype=np.float64)
-                           for k, v in fields.items()}
+            self.fields = {
+                k: np.empty((cap,) + v.shape[1:], dtype=np.float64) for k, v in fields.items()
+            }
         elif need > self.t.shape[0]:
             self._grow(max(need, self.n, self.t.shape[0] * 3 // 2))
         lo = int(idx[0])
@@ -134,6 +143,7 @@ class TopicColumns:
             b = np.zeros((cap,) + a.shape[1:], a.dtype)
             b[:old] = a
             return b
+
         self.t = grown(self.t)
         self.kept = grown(self.kept)
         self.fields = {k: grown(v) for k, v in self.fields.items()}
@@ -151,7 +161,7 @@ class TopicColumns:
             sel = slice(0, n)
         else:
             sel = None
-        if sel is not None:   # one array at a time, so that only one copy is alive beyond them
+        if sel is not None:  # one array at a time, so that only one copy is alive beyond them
             t = t[sel].copy() if isinstance(sel, slice) else t[sel]
             for k in list(fields):
                 fields[k] = fields[k][sel].copy() if isinstance(sel, slice) else fields[k][sel]

@@ -9,6 +9,7 @@ with types from the bag's embedded definitions (:mod:`heli_score.typestore`). In
 directly; anything else through rosbags' generic reader. FaultState and FdiState messages
 become documents (:mod:`heli_score.documents`).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -59,22 +60,28 @@ def read_run(path: str | Path) -> RunData:
     except Exception as err:  # noqa: BLE001 - rosbags raises several kinds; all mean "unreadable"
         raise BagError(_why(err)) from err
     try:
-        mine = [c for c in reader.connections
-                if c.topic in TOPICS and c.msgtype == TOPICS[c.topic][1]]
+        mine = [
+            c for c in reader.connections if c.topic in TOPICS and c.msgtype == TOPICS[c.topic][1]
+        ]
         wanted = {c.topic for c in mine}
         store = bag_typestore(mine, sorted({c.msgtype for c in mine}))
         # arrays are sized from the recorded counts, at most one message per 31 bytes of storage
         limit = sum(f.stat().st_size for f in path.iterdir() if f.is_file()) // 31 + 1
-        hint = {t: min(limit, sum(c.msgcount for c in reader.connections if c.topic == t))
-                for t in wanted}
+        hint = {
+            t: min(limit, sum(c.msgcount for c in reader.connections if c.topic == t))
+            for t in wanted
+        }
         accs = {t: TopicColumns(TOPICS[t][1], store, hint[t]) for t in wanted}
         faults: list = []
         storages = getattr(reader.storage, 'storages', None)
         generic = storages is None or reader.storage.metadata.compression_mode == 'message'
         if not generic:
             for st in storages:
-                conns = [c for c in st.connections
-                         if c.topic in wanted and c.msgtype == TOPICS[c.topic][1]]
+                conns = [
+                    c
+                    for c in st.connections
+                    if c.topic in wanted and c.msgtype == TOPICS[c.topic][1]
+                ]
                 if isinstance(st, McapReader) and st.chunks:
                     read_mcap(st, conns, accs, run.counts)
                 elif isinstance(st, Sqlite3Reader):

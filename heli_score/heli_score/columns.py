@@ -6,6 +6,7 @@ JointState, MotorVoltages and ControllerState messages of one byte length are st
 lengths, array counts, joint names) and the float64 fields are read as column views. Rows that
 differ (and big-endian CDR) are decoded one at a time through a rosbags typestore.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,9 +16,11 @@ from heli_common.errors import MalformedMessage
 
 __all__ = ['gather_rows', 'decode_rows', 'decode_each', 'joint_order']
 
-_LAYOUTS = {graph.JOINT_STATE: cdr.joint_state_layout,
-            graph.MOTOR_VOLTAGES: cdr.motor_voltages_layout,
-            graph.CONTROLLER_STATE: cdr.controller_state_layout}
+_LAYOUTS = {
+    graph.JOINT_STATE: cdr.joint_state_layout,
+    graph.MOTOR_VOLTAGES: cdr.motor_voltages_layout,
+    graph.CONTROLLER_STATE: cdr.controller_state_layout,
+}
 
 
 def joint_order(names) -> list[int] | None:
@@ -32,8 +35,9 @@ def gather_rows(src: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
     """``(n, length)`` uint8 copy of ``src[s:s + length]`` for each s of ``starts`` (one gather)."""
     if not starts.size:
         return np.zeros((0, length), dtype=np.uint8)
-    items = np.ndarray((src.size - length + 1,), dtype=np.dtype((np.void, length)), buffer=src,
-                       strides=(1,))
+    items = np.ndarray(
+        (src.size - length + 1,), dtype=np.dtype((np.void, length)), buffer=src, strides=(1,)
+    )
     return items[starts].view(np.uint8).reshape(-1, length)
 
 
@@ -42,7 +46,7 @@ def _same_bytes(buf: np.ndarray, at: int, nbytes: int) -> np.ndarray:
     ok = np.ones(buf.shape[0], dtype=bool)
     while nbytes:
         width = 8 if nbytes >= 8 else 4 if nbytes >= 4 else 2 if nbytes >= 2 else 1
-        col = buf[:, at:at + width].view(f'<u{width}')[:, 0]
+        col = buf[:, at : at + width].view(f'<u{width}')[:, 0]
         ok &= col == col[0]
         at += width
         nbytes -= width
@@ -61,7 +65,7 @@ def decode_rows(msgtype: str, buf: np.ndarray):
     if not buf.shape[0]:
         return done, None, {}, ''
     row0 = buf[0].tobytes()
-    if row0[1] != 1:   # not little-endian CDR
+    if row0[1] != 1:  # not little-endian CDR
         return done, None, {}, ''
     try:
         layout = _LAYOUTS[msgtype](row0)
@@ -73,8 +77,8 @@ def decode_rows(msgtype: str, buf: np.ndarray):
     if not done.all():
         buf = buf[done]
 
-    def f64(off: int, count: int) -> np.ndarray:   # (n, count) view, rows ``length`` bytes apart
-        return buf[:, 4 + off:4 + off + 8 * count].view('<f8')
+    def f64(off: int, count: int) -> np.ndarray:  # (n, count) view, rows ``length`` bytes apart
+        return buf[:, 4 + off : 4 + off + 8 * count].view('<f8')
 
     sec = buf[:, 4:8].view('<i4')[:, 0].astype(np.int64)
     nsec = buf[:, 8:12].view('<u4')[:, 0].astype(np.int64)
@@ -115,8 +119,11 @@ def decode_each(msgtype: str, raws: list[bytes], store):
             order = joint_order(m.name)
             if order is None:
                 continue
-            vals = {k: [getattr(m, k)[i] for i in order] for k in ('position', 'velocity', 'effort')
-                    if len(getattr(m, k)) == len(m.name)}
+            vals = {
+                k: [getattr(m, k)[i] for i in order]
+                for k in ('position', 'velocity', 'effort')
+                if len(getattr(m, k)) == len(m.name)
+            }
         else:
             if not law and m.law:
                 law, law_row = m.law, i
@@ -125,6 +132,9 @@ def decode_each(msgtype: str, raws: list[bytes], store):
         ts.append(int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec))
         rows.append(vals)
     names = set.intersection(*(set(v) for v in rows)) if rows else set()
-    fields = {k: np.asarray([v[k] for v in rows], dtype=float) for k in sorted(names)
-              if all(len(v[k]) == 2 for v in rows)}
+    fields = {
+        k: np.asarray([v[k] for v in rows], dtype=float)
+        for k in sorted(names)
+        if all(len(v[k]) == 2 for v in rows)
+    }
     return np.array(kept, dtype=np.int64), np.array(ts, dtype=np.int64), fields, law, law_row

@@ -1,4 +1,5 @@
 """The few, variable-length messages of a bag as documents: faults and FDI states."""
+
 from __future__ import annotations
 
 from heli_common import graph
@@ -19,11 +20,20 @@ def fault_rows(raws: list[bytes], store) -> list[dict]:
         stamp = _stamp_ns(m)
         for f in m.faults:
             d = f.description
-            entry = seen.setdefault(int(f.id), {
-                'id': int(f.id), 'target': d.target, 'model': d.model,
-                'magnitude': [float(x) for x in d.magnitude], 'start': float(d.start),
-                'duration': float(d.duration), 'seed': int(d.seed), 'listed_ns': stamp,
-                'active_ns': None})
+            entry = seen.setdefault(
+                int(f.id),
+                {
+                    'id': int(f.id),
+                    'target': d.target,
+                    'model': d.model,
+                    'magnitude': [float(x) for x in d.magnitude],
+                    'start': float(d.start),
+                    'duration': float(d.duration),
+                    'seed': int(d.seed),
+                    'listed_ns': stamp,
+                    'active_ns': None,
+                },
+            )
             if f.active and entry['active_ns'] is None:
                 entry['active_ns'] = stamp
     return list(seen.values())

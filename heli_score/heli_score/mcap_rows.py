@@ -5,6 +5,7 @@ topic are gathered from it by their message-index offsets with one NumPy gather 
 length (record layout: :mod:`heli_record.mcap`). Memory: the topics' arrays plus one block
 (``benchmarks/results.md``).
 """
+
 from __future__ import annotations
 
 from zlib import crc32
@@ -18,7 +19,7 @@ from heli_score.run import BagError
 
 __all__ = ['read_mcap']
 
-_BLOCK = 16 << 20        # bytes of consecutive uncompressed MCAP chunks read at once
+_BLOCK = 16 << 20  # bytes of consecutive uncompressed MCAP chunks read at once
 
 
 def _chunk_end(ch) -> int:
@@ -40,8 +41,11 @@ def read_mcap(storage, conns, accs: dict, counts: dict) -> None:
         heli_record.mcap.McapError: a message index or record runs past its chunk.
     """
     topic_of = {c.id: c.topic for c in conns}
-    chunks = [ch for ch in sorted(storage.chunks, key=lambda c: c.chunk_start_offset)
-              if any(cid in topic_of for cid in ch.message_index_offsets)]
+    chunks = [
+        ch
+        for ch in sorted(storage.chunks, key=lambda c: c.chunk_start_offset)
+        if any(cid in topic_of for cid in ch.message_index_offsets)
+    ]
     bio = storage.bio
     buf = bytearray()
     i = 0
@@ -49,8 +53,11 @@ def read_mcap(storage, conns, accs: dict, counts: dict) -> None:
         j = i + 1
         begin = chunks[i].chunk_start_offset
         if not chunks[i].compression:
-            while (j < len(chunks) and not chunks[j].compression
-                   and _chunk_end(chunks[j]) - begin <= _BLOCK):
+            while (
+                j < len(chunks)
+                and not chunks[j].compression
+                and _chunk_end(chunks[j]) - begin <= _BLOCK
+            ):
                 j += 1
         size = _chunk_end(chunks[j - 1]) - begin
         if len(buf) < size:
@@ -63,28 +70,32 @@ def read_mcap(storage, conns, accs: dict, counts: dict) -> None:
         i = j
 
 
-def _read_block(block: memoryview, base: int, chunks, topic_of: dict, accs: dict,
-                counts: dict) -> None:
+def _read_block(
+    block: memoryview, base: int, chunks, topic_of: dict, accs: dict, counts: dict
+) -> None:
     """The wanted messages of ``chunks``, read as ``block`` (file bytes from offset ``base``).
 
     Nothing handed on refers to ``block`` (the caller reuses it).
     """
     src = np.frombuffer(block, dtype=np.uint8)
-    found: dict[str, tuple] = {}   # topic -> index offsets, records start and size, counts
+    found: dict[str, tuple] = {}  # topic -> index offsets, records start and size, counts
     for ch in chunks:
         at = ch.chunk_start_offset - base
         head = mcap.chunk_head(block, at + mcap.RECORD_HEAD)
         rec = head.records_at
         size = ch.uncompressed_size
-        if ch.compression:   # alone in its block
-            data = decompress(bytes(block[rec:rec + ch.compressed_size]), ch.compression, size,
-                              head.crc)
+        if ch.compression:  # alone in its block
+            data = decompress(
+                bytes(block[rec : rec + ch.compressed_size]), ch.compression, size, head.crc
+            )
             src, rec = np.frombuffer(data, dtype=np.uint8), 0
         elif ch.compressed_size != size:
-            raise BagError(f'Chunk size mismatch: expected {size} bytes, got {ch.compressed_size}.')
+            raise BagError(
+                f'Chunk size mismatch: expected {size} bytes, got {ch.compressed_size}.'
+            )
         elif rec + size > at + ch.chunk_length:
             raise BagError('MCAP chunk records exceed the chunk')
-        elif head.crc and crc32(block[rec:rec + size]) != head.crc:
+        elif head.crc and crc32(block[rec : rec + size]) != head.crc:
             raise BagError('Chunk checksum mismatch.')
         idx_lo = at + ch.chunk_length
         idx_hi = idx_lo + ch.message_index_length
@@ -95,7 +106,7 @@ def _read_block(block: memoryview, base: int, chunks, topic_of: dict, accs: dict
             offs = mcap.message_index_offsets(block, off - base, idx_lo, idx_hi, base)
             if not offs.size:
                 continue
-            if accs[topic].raw:   # few messages: one chunk at a time, as they come
+            if accs[topic].raw:  # few messages: one chunk at a time, as they come
                 _raw_records(src, offs, rec, size, accs[topic], counts, topic)
                 continue
             got = found.setdefault(topic, ([], [], [], []))
@@ -122,11 +133,12 @@ def _read_block(block: memoryview, base: int, chunks, topic_of: dict, accs: dict
             acc.add_rows(gather_rows(src, start[sel], int(length)), idx[sel])
 
 
-def _raw_records(src: np.ndarray, offs: np.ndarray, rec: int, size: int, acc, counts: dict,
-                 topic: str) -> None:
+def _raw_records(
+    src: np.ndarray, offs: np.ndarray, rec: int, size: int, acc, counts: dict, topic: str
+) -> None:
     """The records of one chunk of a FaultState/FdiState topic, as bytes, by length."""
     start, dlen = mcap.message_data(src, offs, rec, size)
     counts[topic] = counts.get(topic, 0) + int(start.size)
     for length in np.unique(dlen):
         for s0 in start[dlen == length]:
-            acc.add_raw(src[s0:s0 + length].tobytes())
+            acc.add_raw(src[s0 : s0 + length].tobytes())

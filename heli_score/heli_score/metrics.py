@@ -22,14 +22,21 @@ References:
     Paper: "Fault-tolerant sliding-mode control of a 2-DOF helicopter" (shared/paper), eqs 20-21.
     python-control, ``control/timeresp.py``: ``step_info``.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-__all__ = ['error_integrals', 'error_sums', 'step_info', 'total_variation', 'hf_share',
-           'chattering']
+__all__ = [
+    'error_integrals',
+    'error_sums',
+    'step_info',
+    'total_variation',
+    'hf_share',
+    'chattering',
+]
 
 _NAN = float('nan')
 
@@ -57,8 +64,12 @@ def error_integrals(t, e) -> dict[str, float]:
         msg = f'require t and e of equal 1-D shape, got {t.shape} and {e.shape}'
         raise ValueError(msg)
     e2, ea = e * e, np.abs(e)
-    return {'ISE': _trapz(e2, t), 'IAE': _trapz(ea, t), 'ITSE': _trapz(t * e2, t),
-            'ITAE': _trapz(t * ea, t)}
+    return {
+        'ISE': _trapz(e2, t),
+        'IAE': _trapz(ea, t),
+        'ITSE': _trapz(t * e2, t),
+        'ITAE': _trapz(t * ea, t),
+    }
 
 
 def error_sums(k, e) -> dict[str, float]:
@@ -76,13 +87,24 @@ def error_sums(k, e) -> dict[str, float]:
     if not e.size:
         return dict.fromkeys(('ISE', 'IAE', 'ITSE', 'ITAE'), _NAN)
     e2, ea = e * e, np.abs(e)
-    return {'ISE': float(e2.sum()), 'IAE': float(ea.sum()), 'ITSE': float((k * e2).sum()),
-            'ITAE': float((k * ea).sum())}
+    return {
+        'ISE': float(e2.sum()),
+        'IAE': float(ea.sum()),
+        'ITSE': float((k * e2).sum()),
+        'ITAE': float((k * ea).sum()),
+    }
 
 
-def step_info(t, y, reference: float = _NAN, *, y_initial: float | None = None,
-              y_final: float | None = None, settling_threshold: float = 0.02,
-              rise_limits: tuple[float, float] = (0.1, 0.9)) -> dict[str, float]:
+def step_info(
+    t,
+    y,
+    reference: float = _NAN,
+    *,
+    y_initial: float | None = None,
+    y_final: float | None = None,
+    settling_threshold: float = 0.02,
+    rise_limits: tuple[float, float] = (0.1, 0.9),
+) -> dict[str, float]:
     """Rise time, settling time, overshoot and steady-state error of a step response.
 
     Args:
@@ -167,5 +189,8 @@ def chattering(u, dt: float, saturated=None, cutoff: float = 10.0) -> dict[str, 
     if saturated is not None:
         s = np.asarray(saturated, dtype=bool)
         frac = float(s.mean()) if s.size else _NAN
-    return {'total_variation': total_variation(u), 'hf_share': hf_share(u, dt, cutoff),
-            'saturated_fraction': frac}
+    return {
+        'total_variation': total_variation(u),
+        'hf_share': hf_share(u, dt, cutoff),
+        'saturated_fraction': frac,
+    }

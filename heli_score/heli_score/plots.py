@@ -5,6 +5,7 @@ the reference, per axis, fault start marked), ``<name>_voltages.png`` (commanded
 voltages) and ``<name>_sliding.png`` (sliding variables s = c·e + ė, eq 21). Time in s from the
 first reference sample; long series are decimated to ``max_points``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -33,8 +34,11 @@ def plot_run(run: RunData, out_dir: str | Path, name: str, max_points: int = 200
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     ctrl = run.series.get('controller')
-    t0 = ctrl.t[0] if ctrl is not None and len(ctrl) else (
-        min(s.t[0] for s in run.series.values() if len(s)) if run.series else 0)
+    t0 = (
+        ctrl.t[0]
+        if ctrl is not None and len(ctrl)
+        else (min(s.t[0] for s in run.series.values() if len(s)) if run.series else 0)
+    )
     tf = fault_start_ns(run)
     paths = []
 
@@ -63,14 +67,27 @@ def plot_run(run: RunData, out_dir: str | Path, name: str, max_points: int = 200
         if s is not None and len(s) and fname in s.fields:
             ax.plot(*_dec(sec(s), s.fields[fname][:, j], max_points), label=label, **kw)
 
-    figure('angles', lambda ax, j: (
-        series_line(ax, 'controller', 'setpoint', j, 'setpoint', color='0.5', lw=1, ls=':'),
-        series_line(ax, 'controller', 'reference', j, 'reference', color='k', lw=1),
-        series_line(ax, 'truth', 'position', j, 'true', lw=1.2),
-        series_line(ax, 'measured', 'position', j, 'measured', lw=1, ls='--')), '[rad]')
-    figure('voltages', lambda ax, j: (
-        series_line(ax, 'voltage_cmd', 'voltage', j, 'commanded', lw=0.8),
-        series_line(ax, 'motor_voltages', 'voltage', j, 'applied', lw=0.8, ls='--')), '[V]')
-    figure('sliding', lambda ax, j: series_line(ax, 'controller', 'sliding', j, 's = c·e + ė',
-                                                lw=0.8), '[rad/s]')
+    figure(
+        'angles',
+        lambda ax, j: (
+            series_line(ax, 'controller', 'setpoint', j, 'setpoint', color='0.5', lw=1, ls=':'),
+            series_line(ax, 'controller', 'reference', j, 'reference', color='k', lw=1),
+            series_line(ax, 'truth', 'position', j, 'true', lw=1.2),
+            series_line(ax, 'measured', 'position', j, 'measured', lw=1, ls='--'),
+        ),
+        '[rad]',
+    )
+    figure(
+        'voltages',
+        lambda ax, j: (
+            series_line(ax, 'voltage_cmd', 'voltage', j, 'commanded', lw=0.8),
+            series_line(ax, 'motor_voltages', 'voltage', j, 'applied', lw=0.8, ls='--'),
+        ),
+        '[V]',
+    )
+    figure(
+        'sliding',
+        lambda ax, j: series_line(ax, 'controller', 'sliding', j, 's = c·e + ė', lw=0.8),
+        '[rad/s]',
+    )
     return paths

@@ -1,4 +1,5 @@
 """Tables of many metrics dicts (SPEC 8 form): Markdown and CSV, one row per case and axis."""
+
 from __future__ import annotations
 
 import csv
@@ -15,17 +16,23 @@ _CTRL = ('total_variation', 'hf_share', 'saturated_fraction')
 def COLUMNS(convention: str = 'seconds') -> list[str]:  # noqa: N802 - a column list "constant"
     """Column names of the tables for ``convention`` ('seconds' or 'samples')."""
     suffix = '' if convention == 'seconds' else '_samples'
-    return (['case', 'law', 'fault', 'axis']
-            + [f'truth{suffix}.{k}' for k in _ERR] + [f'measured{suffix}.{k}' for k in _ERR]
-            + [f'truth{suffix}_post_fault.{k}' for k in ('ISE', 'IAE')]
-            + [f'step.{k}' for k in _STEP] + [f'control.{k}' for k in _CTRL])
+    return (
+        ['case', 'law', 'fault', 'axis']
+        + [f'truth{suffix}.{k}' for k in _ERR]
+        + [f'measured{suffix}.{k}' for k in _ERR]
+        + [f'truth{suffix}_post_fault.{k}' for k in ('ISE', 'IAE')]
+        + [f'step.{k}' for k in _STEP]
+        + [f'control.{k}' for k in _CTRL]
+    )
 
 
 def _fault_label(fault: dict) -> str:
     if not fault:
         return 'none'
     mag = ','.join(f'{m:g}' for m in fault.get('magnitude', []))
-    return f"{fault.get('target', '?')}/{fault.get('model', '?')}[{mag}]@{fault.get('start', 0):g}s"
+    return (
+        f'{fault.get("target", "?")}/{fault.get("model", "?")}[{mag}]@{fault.get("start", 0):g}s'
+    )
 
 
 def rows(results: Iterable[dict], convention: str = 'seconds') -> list[dict]:
@@ -33,8 +40,12 @@ def rows(results: Iterable[dict], convention: str = 'seconds') -> list[dict]:
     out = []
     for res in results:
         for axis, entry in res['axes'].items():
-            row = {'case': res.get('case', ''), 'law': res.get('law', ''),
-                   'fault': _fault_label(res.get('fault') or {}), 'axis': axis}
+            row = {
+                'case': res.get('case', ''),
+                'law': res.get('law', ''),
+                'fault': _fault_label(res.get('fault') or {}),
+                'axis': axis,
+            }
             for col in COLUMNS(convention)[4:]:
                 group, key = col.rsplit('.', 1)
                 src = res['control'][axis] if group == 'control' else entry.get(group) or {}

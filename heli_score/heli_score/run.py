@@ -3,6 +3,7 @@
 Arrays are ``[pitch, yaw]`` on the last axis; stamps are integer nanoseconds (header stamps),
 sorted (messages with equal stamps stay in bag order).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -40,4 +41,4 @@ class RunData:
     series: dict[str, Series] = field(default_factory=dict)
     faults: list[dict] = field(default_factory=list)
     counts: dict[str, int] = field(default_factory=dict)
-    fdi: list = field(default_factory=list)   # /heli/fdi_state FdiState messages, by stamp
+    fdi: list = field(default_factory=list)  # /heli/fdi_state FdiState messages, by stamp

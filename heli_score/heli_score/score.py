@@ -30,6 +30,7 @@ estimates, and the true tracking error after the fault (heli_fdi.metrics).
 
 Undefined metrics are ``None`` (JSON null).
 """
+
 from __future__ import annotations
 
 import math
@@ -38,8 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from heli_common import graph
-from heli_common.params import load_params_file, package_config_path
 from heli_common.jsonsafe import json_safe
+from heli_common.params import load_params_file, package_config_path
 from heli_fdi import metrics as fm
 from heli_fdi.fdi import ESTIMATE_FIELDS
 from heli_score import metrics
@@ -60,6 +61,7 @@ def load_config(overrides: dict | None = None) -> dict:
 
 
 _clean = json_safe
+
 
 def _increasing(t: np.ndarray) -> bool:
     return t.size < 2 or bool(np.all(t[1:] > t[:-1]))
@@ -127,8 +129,9 @@ def _first_fault(run: RunData) -> dict:
     return out
 
 
-def score_run(run: RunData, case: str | None = None, convention: str = 'seconds',
-              config: dict | None = None) -> dict:
+def score_run(
+    run: RunData, case: str | None = None, convention: str = 'seconds', config: dict | None = None
+) -> dict:
     """Metrics dictionary of a bag already read (see module doc and SPEC 8).
 
     Raises:
@@ -140,9 +143,11 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     cfg = load_config() if config is None else config
     truth = run.series.get('truth')
     ctrl = run.series.get('controller')
-    missing = [t.name for t, s in ((graph.GROUND_TRUTH, truth),
-                                   (graph.CONTROLLER_STATE_TOPIC, ctrl))
-               if s is None or not len(s)]
+    missing = [
+        t.name
+        for t, s in ((graph.GROUND_TRUTH, truth), (graph.CONTROLLER_STATE_TOPIC, ctrl))
+        if s is None or not len(s)
+    ]
     if missing:
         msg = f'bag has no messages on {" and ".join(missing)}'
         raise BagError(msg)
@@ -156,7 +161,7 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     steps = np.diff(truth.t)
     steps = steps[steps > 0]
     dt = float(np.median(steps)) / 1e9 if steps.size else float('nan')
-    del steps   # n-sized temporaries are dropped as soon as used (a one-hour bag: 6 MB each)
+    del steps  # n-sized temporaries are dropped as soon as used (a one-hour bag: 6 MB each)
     tf = fault_start_ns(run)
 
     def seconds_and_index(stamps):
@@ -183,8 +188,10 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     axes = {}
     for j, ax in enumerate(AXES):
         entry: dict = {}
-        for label, stamps, r, y in (('truth', t_ns, ref_truth, y_truth),
-                                    ('measured', m_ns, ref_meas, y_meas)):
+        for label, stamps, r, y in (
+            ('truth', t_ns, ref_truth, y_truth),
+            ('measured', m_ns, ref_meas, y_meas),
+        ):
             e = r[:, j] - y[:, j] if len(stamps) else np.zeros(0)
             t, k = seconds_and_index(stamps)
             entry[label] = metrics.error_integrals(t, e)
@@ -205,9 +212,13 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
         end = _monotone_end(ref_truth[:end, j], np.sign(e0) if abs(e0) > 0.01 * scale else 0.0)
         t_step, _ = seconds_and_index(t_ns[:end])
         target = ref_truth[end - 1, j] if end else float('nan')
-        entry['step'] = metrics.step_info(t_step, y_truth[:end, j], target,
-                                          settling_threshold=float(cfg['settling_threshold']),
-                                          rise_limits=tuple(cfg['rise_limits']))
+        entry['step'] = metrics.step_info(
+            t_step,
+            y_truth[:end, j],
+            target,
+            settling_threshold=float(cfg['settling_threshold']),
+            rise_limits=tuple(cfg['rise_limits']),
+        )
         axes[ax] = entry
         del t_step
     del m_ns, y_meas, ref_meas, stamps, r, y
@@ -219,7 +230,7 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
         ic2 = _pair(volt.t, ctrl.t, minf)[1] if 'command_raw' in ctrl.fields else None
         for j, ax in enumerate(AXES):
             limit = float(cfg['v_max_p' if ax == 'pitch' else 'v_max_y'])
-            if ic2 is not None:   # one axis at a time: the same values, half the temporaries
+            if ic2 is not None:  # one axis at a time: the same values, half the temporaries
                 raw, cmd = ctrl.fields['command_raw'][ic2, j], ctrl.fields['command'][ic2, j]
                 s = np.abs(raw - cmd) > 1e-9 * np.maximum(1.0, np.abs(raw))
                 del raw, cmd
@@ -234,23 +245,32 @@ def score_run(run: RunData, case: str | None = None, convention: str = 'seconds'
     extra = {}
     if run.fdi:
         extra['fdi'] = fdi_section(run, t_ns, ref_truth, y_truth, tf)
-    return _clean({
-        'case': case if case is not None else run.path.name,
-        'law': ctrl.law,
-        'fault': _first_fault(run),
-        'axes': axes,
-        'control': control,
-        'samples': int(t_ns.size),
-        'dt': dt,
-        'convention': convention,
-        'bag': str(run.path),
-        'topics': dict(sorted(run.counts.items())),
-        **extra,
-    })
+    return _clean(
+        {
+            'case': case if case is not None else run.path.name,
+            'law': ctrl.law,
+            'fault': _first_fault(run),
+            'axes': axes,
+            'control': control,
+            'samples': int(t_ns.size),
+            'dt': dt,
+            'convention': convention,
+            'bag': str(run.path),
+            'topics': dict(sorted(run.counts.items())),
+            **extra,
+        }
+    )
 
 
-def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndarray,
-                tf: int | None, settle: float = 3.0, tol: float = 0.02) -> dict:
+def fdi_section(
+    run: RunData,
+    t_ns: np.ndarray,
+    ref: np.ndarray,
+    y_true: np.ndarray,
+    tf: int | None,
+    settle: float = 3.0,
+    tol: float = 0.02,
+) -> dict:
     """The ``fdi`` metrics of a bag with ``/heli/fdi_state`` (heli_interfaces/FdiState messages).
 
     Args:
@@ -267,13 +287,23 @@ def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndar
     last = msgs[-1]
     h = float(last.threshold)
     t_fault = tf / 1e9 if tf is not None else None
-    t_det = _stamp_ns(last.detect_time) * 1e-9 if last.detected else None  # the core's t: stamp·1e-9
+    t_det = (
+        _stamp_ns(last.detect_time) * 1e-9 if last.detected else None
+    )  # the core's t: stamp·1e-9
     iso = next((s for s, m in zip(stamps, msgs) if m.isolated), None)
-    isolated = {'location': last.location, 'model': last.model,
-                'axes': [a for a, on in zip(('pitch', 'yaw'), last.axes) if on]}
+    isolated = {
+        'location': last.location,
+        'model': last.model,
+        'axes': [a for a, on in zip(('pitch', 'yaw'), last.axes) if on],
+    }
     before = [(s, m) for s, m in zip(stamps, msgs) if tf is None or s < tf]
-    stat_max = max((max((float(v) for v in m.statistics if math.isfinite(v)), default=0.0)
-                    for _, m in before), default=math.nan)
+    stat_max = max(
+        (
+            max((float(v) for v in m.statistics if math.isfinite(v)), default=0.0)
+            for _, m in before
+        ),
+        default=math.nan,
+    )
     duration_ff = (before[-1][0] - before[0][0]) / 1e9 if len(before) > 1 else 0.0
     alarm_ff = int(t_det is not None and (t_fault is None or t_det < t_fault))
     out = {
@@ -282,16 +312,23 @@ def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndar
         'threshold': h,
         'detected': bool(last.detected),
         't_detect': t_det,
-        'detection_delay': (fm.detection_delay(t_det, t_fault) if t_fault is not None
-                            and t_det is not None else None),
+        'detection_delay': (
+            fm.detection_delay(t_det, t_fault)
+            if t_fault is not None and t_det is not None
+            else None
+        ),
         'isolated': isolated,
         't_isolate': iso / 1e9 if iso is not None else None,
-        'isolation_delay': (iso / 1e9 - t_fault if iso is not None and t_fault is not None
-                            else None),
-        'isolation_correct': (fm.isolation_correct(isolated, fm.true_fault(run.faults))
-                              if run.faults else None),
-        'estimate': {key: [float(v) for v in getattr(last, name)]
-                     for key, name in ESTIMATE_FIELDS.get(last.location, {}).items()},
+        'isolation_delay': (
+            iso / 1e9 - t_fault if iso is not None and t_fault is not None else None
+        ),
+        'isolation_correct': (
+            fm.isolation_correct(isolated, fm.true_fault(run.faults)) if run.faults else None
+        ),
+        'estimate': {
+            key: [float(v) for v in getattr(last, name)]
+            for key, name in ESTIMATE_FIELDS.get(last.location, {}).items()
+        },
         'compensating': any(bool(m.compensating) for m in msgs),
         'false_alarms': alarm_ff,
         'fault_free_duration': duration_ff,
@@ -300,7 +337,8 @@ def fdi_section(run: RunData, t_ns: np.ndarray, ref: np.ndarray, y_true: np.ndar
     }
     if t_fault is not None and len(t_ns) > 1:
         out['tracking_after_fault'] = fm.tracking_after_fault(
-            t_ns / 1e9, ref, y_true, t_fault, settle=settle, tol=tol)
+            t_ns / 1e9, ref, y_true, t_fault, settle=settle, tol=tol
+        )
     return out
 
 
@@ -309,8 +347,12 @@ def _stamp_ns(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def score_bag(path: str | Path, case: str | None = None, convention: str = 'seconds',
-              config: dict | None = None) -> dict:
+def score_bag(
+    path: str | Path,
+    case: str | None = None,
+    convention: str = 'seconds',
+    config: dict | None = None,
+) -> dict:
     """Score the bag folder ``path`` (MCAP or sqlite3): the SPEC 8 ``metrics.json`` dict.
 
     Args:

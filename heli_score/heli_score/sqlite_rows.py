@@ -1,4 +1,5 @@
 """Read the wanted messages of a rosbag2 sqlite3 file, a batch of rows at a time."""
+
 from __future__ import annotations
 
 import itertools
@@ -36,5 +37,7 @@ def read_sqlite(storage, conns, accs: dict, counts: dict) -> None:
                 else:
                     pick = np.flatnonzero(lens == length)
                     sel, rows = idx[pick], [batch[i] for i in pick]
-                acc.add_rows(np.frombuffer(b''.join(rows), dtype=np.uint8)
-                             .reshape(len(rows), int(length)), sel)
+                acc.add_rows(
+                    np.frombuffer(b''.join(rows), dtype=np.uint8).reshape(len(rows), int(length)),
+                    sel,
+                )

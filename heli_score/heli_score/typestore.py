@@ -1,4 +1,5 @@
 """The typestore a bag is decoded with: the bag's own definitions first, ours as the fallback."""
+
 from __future__ import annotations
 
 from rosbags.interfaces import MessageDefinitionFormat, Nodetype

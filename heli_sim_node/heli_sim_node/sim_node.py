@@ -28,6 +28,7 @@ References
 ----------
 The paper (``shared/paper``), eqs 7–15; SPEC §2 (graph), §3 (model).
 """
+
 from __future__ import annotations
 
 import math
@@ -38,10 +39,10 @@ from typing import Any, Callable
 
 import numpy as np
 import rclpy
-from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, TimeReference
@@ -51,13 +52,13 @@ from heli_common import graph
 from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_state
 from heli_common.conversions import ns_to_stamp, stamp_to_ns
 from heli_common.errors import MalformedMessage
+from heli_common.imu_msg import sample_to_cdr
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.periodic import PeriodicThread
 from heli_common.qos import DATA, FRESHEST, LATCHED
 from heli_interfaces.msg import MotorVoltages
 from heli_model.imu import ImuModel, ImuParams
-from heli_common.imu_msg import sample_to_cdr
 from heli_model.model import PARAM_DOC, dynamics
 from heli_model.plant import EndStops, Plant, plant_params
 
@@ -66,63 +67,127 @@ __all__ = ['SimNode', 'SPECS', 'main']
 NODE_NAME = graph.SIM_NODE
 
 _MODEL_SPECS = [
-    ParamSpec(f'model.{name}', f'{doc}; live, must be > 0 (and <= 1e6, a sanity bound)',
-              min=0.0, max=1e6)
-    for name, doc in PARAM_DOC.items() if name not in ('b_p', 'b_y')
+    ParamSpec(
+        f'model.{name}', f'{doc}; live, must be > 0 (and <= 1e6, a sanity bound)', min=0.0, max=1e6
+    )
+    for name, doc in PARAM_DOC.items()
+    if name not in ('b_p', 'b_y')
 ]
 
 #: Every parameter of the node (defaults in config/sim.yaml).
 SPECS = [
-    ParamSpec('mode', 'timing: realtime (wall-clock timer, zero-order hold) or lockstep '
-              '(publish /clock, step when the command answering the latest sample arrives)',
-              choices=('realtime', 'lockstep'), read_only=True),
-    ParamSpec('rate_hz', 'sample and control rate, Hz (period T_s = 1/rate_hz)',
-              min=1.0, max=10000.0, read_only=True),
-    ParamSpec('substeps', 'RK4 steps per sample period (integration step T_s/substeps)',
-              min=1, max=1000),
-    ParamSpec('encoder.counts_pitch', 'pitch encoder resolution, counts/rev', min=1, max=2**31 - 1),
+    ParamSpec(
+        'mode',
+        'timing: realtime (wall-clock timer, zero-order hold) or lockstep '
+        '(publish /clock, step when the command answering the latest sample arrives)',
+        choices=('realtime', 'lockstep'),
+        read_only=True,
+    ),
+    ParamSpec(
+        'rate_hz',
+        'sample and control rate, Hz (period T_s = 1/rate_hz)',
+        min=1.0,
+        max=10000.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'substeps', 'RK4 steps per sample period (integration step T_s/substeps)', min=1, max=1000
+    ),
+    ParamSpec(
+        'encoder.counts_pitch', 'pitch encoder resolution, counts/rev', min=1, max=2**31 - 1
+    ),
     ParamSpec('encoder.counts_yaw', 'yaw encoder resolution, counts/rev', min=1, max=2**31 - 1),
     ParamSpec('end_stops.enable', 'pitch end stops on (θ clipped, inelastic) or off'),
-    ParamSpec('end_stops.pitch_min', 'lower pitch stop, rad (real rig rests at -0.7069)',
-              min=-math.pi, max=math.pi),
+    ParamSpec(
+        'end_stops.pitch_min',
+        'lower pitch stop, rad (real rig rests at -0.7069)',
+        min=-math.pi,
+        max=math.pi,
+    ),
     ParamSpec('end_stops.pitch_max', 'upper pitch stop, rad', min=-math.pi, max=math.pi),
     ParamSpec('initial_state', '[θ, ψ, θ̇, ψ̇] at t = 0, rad and rad/s', read_only=True),
-    ParamSpec('damping.pitch', 'B_p, viscous damping about the pitch axis (eq 13), N·m·s/rad; live',
-              min=0.0),
-    ParamSpec('damping.yaw', 'B_y, viscous damping about the yaw axis (eq 14), N·m·s/rad; live',
-              min=0.0),
-    ParamSpec('command_timeout', 'seconds without motor voltages before safe_voltages apply '
-              '(realtime: wall time; lockstep: consecutive lockstep timeouts x lockstep.timeout); '
-              '0 = never', min=0.0),
-    ParamSpec('safe_voltages', '[V_m,p, V_m,y] applied on command timeout, V (default motors off); '
-              'within the limits model.v_max_p, model.v_max_y'),
-    ParamSpec('disturbance.max_torque', 'largest |torque| per axis accepted on /heli/disturbance, '
-              'N·m; larger ones are dropped like NaN (0 = no limit)', min=0.0),
-    ParamSpec('lockstep.timeout', 'wall seconds to wait for the command answering the latest '
-              'sample before stepping with the held command', min=0.001, max=3600.0),
-    ParamSpec('lockstep.min_subscribers', 'lockstep: publish the first sample only once '
-              '/heli/joint_states and /heli/ground_truth each have this many subscribers '
-              '(heli_experiment: the recorder must not miss sample 0)', min=0, max=1000),
+    ParamSpec(
+        'damping.pitch',
+        'B_p, viscous damping about the pitch axis (eq 13), N·m·s/rad; live',
+        min=0.0,
+    ),
+    ParamSpec(
+        'damping.yaw', 'B_y, viscous damping about the yaw axis (eq 14), N·m·s/rad; live', min=0.0
+    ),
+    ParamSpec(
+        'command_timeout',
+        'seconds without motor voltages before safe_voltages apply '
+        '(realtime: wall time; lockstep: consecutive lockstep timeouts x lockstep.timeout); '
+        '0 = never',
+        min=0.0,
+    ),
+    ParamSpec(
+        'safe_voltages',
+        '[V_m,p, V_m,y] applied on command timeout, V (default motors off); '
+        'within the limits model.v_max_p, model.v_max_y',
+    ),
+    ParamSpec(
+        'disturbance.max_torque',
+        'largest |torque| per axis accepted on /heli/disturbance, '
+        'N·m; larger ones are dropped like NaN (0 = no limit)',
+        min=0.0,
+    ),
+    ParamSpec(
+        'lockstep.timeout',
+        'wall seconds to wait for the command answering the latest '
+        'sample before stepping with the held command',
+        min=0.001,
+        max=3600.0,
+    ),
+    ParamSpec(
+        'lockstep.min_subscribers',
+        'lockstep: publish the first sample only once '
+        '/heli/joint_states and /heli/ground_truth each have this many subscribers '
+        '(heli_experiment: the recorder must not miss sample 0)',
+        min=0,
+        max=1000,
+    ),
     ParamSpec('stop_time', 'plant time at which stepping stops, s; 0 = never', min=0.0),
     ParamSpec('exit_at_stop', 'exit with code 0 when stop_time is reached'),
-    ParamSpec('paused', 'hold the plant (no stepping; lockstep publishes nothing) until set to '
-              'false; heli_experiment starts the sim paused and unpauses it once the graph is up'),
-    ParamSpec('imu.enable', 'publish the body IMU on /heli/imu_raw each sample (sensor_msgs/Imu)',
-              read_only=True),
-    ParamSpec('imu.gyro_noise', 'gyro white-noise std per sample [x, y, z], rad/s, >= 0',
-              read_only=True),
-    ParamSpec('imu.accel_noise', 'accelerometer white-noise std per sample [x, y, z], m/s², >= 0',
-              read_only=True),
+    ParamSpec(
+        'paused',
+        'hold the plant (no stepping; lockstep publishes nothing) until set to '
+        'false; heli_experiment starts the sim paused and unpauses it once the graph is up',
+    ),
+    ParamSpec(
+        'imu.enable',
+        'publish the body IMU on /heli/imu_raw each sample (sensor_msgs/Imu)',
+        read_only=True,
+    ),
+    ParamSpec(
+        'imu.gyro_noise', 'gyro white-noise std per sample [x, y, z], rad/s, >= 0', read_only=True
+    ),
+    ParamSpec(
+        'imu.accel_noise',
+        'accelerometer white-noise std per sample [x, y, z], m/s², >= 0',
+        read_only=True,
+    ),
     ParamSpec('imu.gyro_bias', 'gyro constant bias [x, y, z], rad/s', read_only=True),
     ParamSpec('imu.accel_bias', 'accelerometer constant bias [x, y, z], m/s²', read_only=True),
-    ParamSpec('imu.lever_arm', 'IMU position from the pivot, body FRD [x, y, z], m', read_only=True),
-    ParamSpec('imu.centripetal', 'add the tangential and centripetal terms of the lever arm',
-              read_only=True),
+    ParamSpec(
+        'imu.lever_arm', 'IMU position from the pivot, body FRD [x, y, z], m', read_only=True
+    ),
+    ParamSpec(
+        'imu.centripetal',
+        'add the tangential and centripetal terms of the lever arm',
+        read_only=True,
+    ),
     ParamSpec('imu.g', 'gravity the accelerometer reads, m/s²', min=1e-6, read_only=True),
     ParamSpec('imu.seed', 'IMU noise generator seed', min=0, max=2**32 - 1, read_only=True),
-    ParamSpec('realtime.priority', 'realtime mode: SCHED_FIFO priority of every thread of the '
-              'process (1-99; 0 = normal scheduling); refused privileges leave normal scheduling '
-              'with a warning', min=0, max=99, read_only=True),
+    ParamSpec(
+        'realtime.priority',
+        'realtime mode: SCHED_FIFO priority of every thread of the '
+        'process (1-99; 0 = normal scheduling); refused privileges leave normal scheduling '
+        'with a warning',
+        min=0,
+        max=99,
+        read_only=True,
+    ),
     *_MODEL_SPECS,
 ]
 
@@ -131,8 +196,11 @@ _MAX_CATCH_UP = 50
 
 
 def _finite_list(value: Any, n: int) -> bool:
-    return (isinstance(value, (list, tuple)) and len(value) == n
-            and all(isinstance(v, (int, float)) and math.isfinite(v) for v in value))
+    return (
+        isinstance(value, (list, tuple))
+        and len(value) == n
+        and all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)
+    )
 
 
 #: a lockstep timeout that fires later than this after it was due means the process was stalled
@@ -173,9 +241,14 @@ class SimNode(HeliNode):
         self.add_post_set_parameters_callback(self._after_set)
         v = self._values
         self._lockstep = v['mode'] == 'lockstep'
-        self.plant = Plant(plant_params(v), rate_hz=v['rate_hz'], substeps=v['substeps'],
-                           x0=v['initial_state'], counts_per_rev=self._counts(v),
-                           end_stops=self._end_stops(v))
+        self.plant = Plant(
+            plant_params(v),
+            rate_hz=v['rate_hz'],
+            substeps=v['substeps'],
+            x0=v['initial_state'],
+            counts_per_rev=self._counts(v),
+            end_stops=self._end_stops(v),
+        )
         self._stop_ns = self._stop_time_ns(v)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -191,24 +264,25 @@ class SimNode(HeliNode):
         # counters a test or a runner can read without parameters
         self.missed_periods = 0
         self.late_answers = 0
-        self._cmd_stamp_ns = -1        # stamp of the newest command received
-        self._second = _Second()       # realtime: what the last second held, for the warnings
+        self._cmd_stamp_ns = -1  # stamp of the newest command received
+        self._second = _Second()  # realtime: what the last second held, for the warnings
         self.lockstep_timeouts = 0
         self.dropped_messages = 0
         self._loop_closed = False
         self._stopped = False
         self._paused = bool(v['paused'])
-        self._lock = threading.Lock()   # plant and command state: executor vs realtime tick
+        self._lock = threading.Lock()  # plant and command state: executor vs realtime tick
 
         # deep writers: a catch-up sends up to 50 samples in one burst, and a reliable keep-last
         # writer drops what a slower reader (the recorder) has not acknowledged yet
         self._pub_js = self.create_publisher(JointState, graph.JOINT_STATES.name, DATA)
         self._pub_gt = self.create_publisher(JointState, graph.GROUND_TRUTH.name, DATA)
         self._imu = ImuModel(ImuParams.from_mapping(v)) if v['imu.enable'] else None
-        self._imu_msg: bytes | None = None   # the serialized sample (re-published as it is)
+        self._imu_msg: bytes | None = None  # the serialized sample (re-published as it is)
         self._imu_ns = -1
-        self._pub_imu = (self.create_publisher(Imu, graph.IMU_RAW.name, DATA)
-                         if self._imu is not None else None)
+        self._pub_imu = (
+            self.create_publisher(Imu, graph.IMU_RAW.name, DATA) if self._imu is not None else None
+        )
         # realtime: the IMU only while someone reads it (looked at twice a second); lockstep
         # always, or the noise draws would depend on when discovery matched a reader
         self._imu_wanted = self._imu is not None
@@ -217,15 +291,21 @@ class SimNode(HeliNode):
             self.create_timer(0.5, self._watch_imu_readers, clock=self._steady)
         self._pub_missed = self.create_publisher(UInt64, graph.SIM_MISSED_PERIODS.name, LATCHED)
         self._pub_late = self.create_publisher(UInt64, graph.SIM_LATE_ANSWERS.name, LATCHED)
-        self._pub_timeouts = self.create_publisher(UInt64, graph.SIM_LOCKSTEP_TIMEOUTS.name,
-                                                   LATCHED)
-        self._pub_time_ref = self.create_publisher(TimeReference, graph.SIM_TIME_REFERENCE.name,
-                                                   LATCHED)
-        self._pub_clock = (self.create_publisher(ClockMsg, graph.CLOCK_TOPIC.name, DATA)
-                           if self._lockstep else None)
+        self._pub_timeouts = self.create_publisher(
+            UInt64, graph.SIM_LOCKSTEP_TIMEOUTS.name, LATCHED
+        )
+        self._pub_time_ref = self.create_publisher(
+            TimeReference, graph.SIM_TIME_REFERENCE.name, LATCHED
+        )
+        self._pub_clock = (
+            self.create_publisher(ClockMsg, graph.CLOCK_TOPIC.name, DATA)
+            if self._lockstep
+            else None
+        )
         # keep-last 1: the newest command is the one applied (SPEC 2, freshest sample wins)
-        self.create_subscription(MotorVoltages, graph.MOTOR_VOLTAGES_TOPIC.name,
-                                 self._on_voltages, FRESHEST, raw=True)
+        self.create_subscription(
+            MotorVoltages, graph.MOTOR_VOLTAGES_TOPIC.name, self._on_voltages, FRESHEST, raw=True
+        )
         self.create_subscription(WrenchStamped, graph.DISTURBANCE.name, self._on_disturbance, DATA)
         self._publish_counter(self._pub_missed, 0)
         self._publish_counter(self._pub_late, 0)
@@ -235,9 +315,10 @@ class SimNode(HeliNode):
         if not self._paused:
             self._open_loop()
         if self._lockstep:
-            self._armed_at = time.monotonic()   # when the lockstep timeout was last (re)started
-            self._timer = self.create_timer(v['lockstep.timeout'], self._on_lockstep_timeout,
-                                            clock=self._steady)
+            self._armed_at = time.monotonic()  # when the lockstep timeout was last (re)started
+            self._timer = self.create_timer(
+                v['lockstep.timeout'], self._on_lockstep_timeout, clock=self._steady
+            )
         else:
             self._t0_ns: int | None = None  # anchored at the first tick
             self._timer = PeriodicThread(self.plant.dt, self._tick_in_thread, name='heli_sim_tick')
@@ -245,7 +326,8 @@ class SimNode(HeliNode):
         self.get_logger().info(
             f'{v["mode"]} at {v["rate_hz"]:g} Hz, {self.plant.substeps} RK4 substeps, '
             f'x0 = {self.plant.x.tolist()}, B = [{v["damping.pitch"]}, {v["damping.yaw"]}], '
-            f'stop_time = {v["stop_time"]:g} s')
+            f'stop_time = {v["stop_time"]:g} s'
+        )
         if not self._lockstep:
             realtime_scheduling(self, int(v['realtime.priority']))
         if not self._lockstep:
@@ -271,24 +353,32 @@ class SimNode(HeliNode):
         """Cross-parameter validation of a proposed change; a reason to refuse, or None."""
         cand = {**self._values, **own}
         if not _finite_list(cand['initial_state'], 4):
-            return f'initial_state must be 4 finite numbers [θ, ψ, θ̇, ψ̇], got {cand["initial_state"]}'
+            return (
+                f'initial_state must be 4 finite numbers [θ, ψ, θ̇, ψ̇], got {cand["initial_state"]}'
+            )
         if not _finite_list(cand['safe_voltages'], 2):
             return f'safe_voltages must be 2 finite numbers [V_m,p, V_m,y], got {cand["safe_voltages"]}'
         v_lim = (cand['model.v_max_p'], cand['model.v_max_y'])
         if any(abs(v) > lim for v, lim in zip(cand['safe_voltages'], v_lim)):
-            return (f'safe_voltages {list(cand["safe_voltages"])} V exceed the limits '
-                    f'[{v_lim[0]:g}, {v_lim[1]:g}] V (model.v_max_p, model.v_max_y)')
+            return (
+                f'safe_voltages {list(cand["safe_voltages"])} V exceed the limits '
+                f'[{v_lim[0]:g}, {v_lim[1]:g}] V (model.v_max_p, model.v_max_y)'
+            )
         # RK4 on the damping mode x' = -(B/J) x is stable for h*B/J < 2.78: keep a margin
         h = 1.0 / (float(cand['rate_hz']) * int(cand['substeps']))
         for axis, j_name in (('pitch', 'model.j_eq_p'), ('yaw', 'model.j_eq_y')):
             stiff = h * float(cand[f'damping.{axis}']) / float(cand[j_name])
             if stiff > 2.5:
-                return (f'damping.{axis} = {cand[f"damping.{axis}"]:g} N·m·s/rad with {j_name} = '
-                        f'{cand[j_name]:g} kg·m² and an RK4 step of {h:g} s is beyond the '
-                        f'integrator\'s stability (h·B/J = {stiff:.3g} > 2.5); raise substeps')
+                return (
+                    f'damping.{axis} = {cand[f"damping.{axis}"]:g} N·m·s/rad with {j_name} = '
+                    f'{cand[j_name]:g} kg·m² and an RK4 step of {h:g} s is beyond the '
+                    f"integrator's stability (h·B/J = {stiff:.3g} > 2.5); raise substeps"
+                )
         if cand['end_stops.pitch_min'] >= cand['end_stops.pitch_max']:
-            return (f'end_stops.pitch_min = {cand["end_stops.pitch_min"]} must be below '
-                    f'end_stops.pitch_max = {cand["end_stops.pitch_max"]}')
+            return (
+                f'end_stops.pitch_min = {cand["end_stops.pitch_min"]} must be below '
+                f'end_stops.pitch_max = {cand["end_stops.pitch_max"]}'
+            )
         try:
             plant_params(cand)
         except (KeyError, ValueError) as err:
@@ -323,7 +413,9 @@ class SimNode(HeliNode):
                     self._reset_lockstep_timer()
                 else:
                     self._t0_ns = None  # re-anchor plant time to the wall clock at the next tick
-        self.get_logger().info('parameters set: ' + ', '.join(f'{k} = {val}' for k, val in own.items()))
+        self.get_logger().info(
+            'parameters set: ' + ', '.join(f'{k} = {val}' for k, val in own.items())
+        )
 
     # -- inputs -------------------------------------------------------------------------------
     def _on_voltages(self, data: bytes) -> None:
@@ -332,14 +424,17 @@ class SimNode(HeliNode):
             msg = decode_motor_voltages(data)
         except MalformedMessage as err:
             self.dropped_messages += 1
-            self.get_logger().warning(f'dropped malformed motor voltages: {err}',
-                                      throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'dropped malformed motor voltages: {err}', throttle_duration_sec=1.0
+            )
             return
         u = np.array([msg.pitch, msg.yaw], dtype=float)
         if not np.all(np.isfinite(u)):
             self.dropped_messages += 1
-            self.get_logger().warning(f'dropped non-finite motor voltages {u.tolist()}; '
-                                      'keeping the last valid command', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'dropped non-finite motor voltages {u.tolist()}; keeping the last valid command',
+                throttle_duration_sec=1.0,
+            )
             return
         if self._stopped:
             return
@@ -349,8 +444,10 @@ class SimNode(HeliNode):
                 return
             stamp = msg.stamp_ns
             if stamp != self.plant.time_ns:
-                self.get_logger().debug(f'ignored motor voltages stamped {stamp} ns, waiting for '
-                                        f'{self.plant.time_ns} ns')
+                self.get_logger().debug(
+                    f'ignored motor voltages stamped {stamp} ns, waiting for '
+                    f'{self.plant.time_ns} ns'
+                )
                 return
             self._accept_command(u)
             self._loop_closed = True
@@ -374,15 +471,20 @@ class SimNode(HeliNode):
         w = np.array([msg.wrench.torque.y, msg.wrench.torque.z], dtype=float)
         if not np.all(np.isfinite(w)):
             self.dropped_messages += 1
-            self.get_logger().warning(f'dropped non-finite disturbance torque {w.tolist()}; '
-                                      'keeping the last valid one', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'dropped non-finite disturbance torque {w.tolist()}; keeping the last valid one',
+                throttle_duration_sec=1.0,
+            )
             return
         w_max = float(self._values['disturbance.max_torque'])
         if w_max > 0.0 and np.any(np.abs(w) > w_max):
             self.dropped_messages += 1
-            self.get_logger().warning(f'dropped disturbance torque {w.tolist()} N·m beyond '
-                                      f'disturbance.max_torque = {w_max:g} N·m; keeping the last '
-                                      'valid one', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'dropped disturbance torque {w.tolist()} N·m beyond '
+                f'disturbance.max_torque = {w_max:g} N·m; keeping the last '
+                'valid one',
+                throttle_duration_sec=1.0,
+            )
             return
         if self._lockstep:
             # deterministic: applied from the first step that starts at or after its stamp
@@ -397,8 +499,10 @@ class SimNode(HeliNode):
             return
         self._safe_active = True
         self._cmd = np.asarray(self._values['safe_voltages'], dtype=float)
-        self.get_logger().warning(f'no command for {no_command_s:.3g} s (command_timeout '
-                                  f'{timeout:g} s): applying safe voltages {self._cmd.tolist()} V')
+        self.get_logger().warning(
+            f'no command for {no_command_s:.3g} s (command_timeout '
+            f'{timeout:g} s): applying safe voltages {self._cmd.tolist()} V'
+        )
 
     # -- stepping -----------------------------------------------------------------------------
     def _disturbance_now(self) -> np.ndarray:
@@ -421,7 +525,9 @@ class SimNode(HeliNode):
                 if not self.context.ok():
                     self._timer.cancel()
                     return
-                self.get_logger().error(f'realtime tick failed: {err!r}', throttle_duration_sec=1.0)
+                self.get_logger().error(
+                    f'realtime tick failed: {err!r}', throttle_duration_sec=1.0
+                )
 
     def _on_tick(self) -> None:
         """Realtime: step as many periods as the wall clock says, count the extra ones."""
@@ -465,13 +571,15 @@ class SimNode(HeliNode):
             self.get_logger().warning(
                 f'late for {sec.missed} period(s) in the last second, stepped in catch-ups '
                 f'({sec.missed / (sec.ticks + sec.missed):.1%} of the periods; '
-                f'{self.missed_periods} so far)')
+                f'{self.missed_periods} so far)'
+            )
         if sec.late:
             self._publish_counter(self._pub_late, self.late_answers)
             self.get_logger().warning(
                 f'{sec.late} of {sec.ticks} answer(s) in the last second came after the next tick '
                 f'({sec.late / max(sec.ticks, 1):.1%}; the plant used the previous command; '
-                f'{self.late_answers} so far)')
+                f'{self.late_answers} so far)'
+            )
 
     def _publish_time_reference(self, t0_mono_ns: int) -> None:
         """Plant time <-> wall time on the system clock. Sample ``j`` is due at the tick with
@@ -479,8 +587,10 @@ class SimNode(HeliNode):
         ``t0 + (j + 1/2) T``."""
         wall_t0 = time.time_ns() - (time.monotonic_ns() - t0_mono_ns)
         period = self.plant.period_ns
-        msg = TimeReference(source='heli_sim_node realtime: wall time at which the sample of '
-                                   'plant time time_ref was due')
+        msg = TimeReference(
+            source='heli_sim_node realtime: wall time at which the sample of '
+            'plant time time_ref was due'
+        )
         ns_to_stamp(wall_t0 + self.plant.k * period + period // 2, msg.header.stamp)
         ns_to_stamp(self.plant.time_ns, msg.time_ref)
         self._pub_time_ref.publish(msg)
@@ -503,17 +613,21 @@ class SimNode(HeliNode):
             # lost answer fires the timer on time a period from now; stepping now would not be
             # deterministic.
             self._reset_lockstep_timer()
-            self.get_logger().info(f'lockstep: timeout fired {elapsed - timeout:.2f} s late '
-                                   '(process stalled); waiting another period',
-                                   throttle_duration_sec=5.0)
+            self.get_logger().info(
+                f'lockstep: timeout fired {elapsed - timeout:.2f} s late '
+                '(process stalled); waiting another period',
+                throttle_duration_sec=5.0,
+            )
             return
         self._armed_at = now
         if not self._loop_closed:
             if self._wait_timer is not None:
                 return  # still waiting for subscribers
             self._publish_sample()  # discovery may have lost sample 0: send it again
-            self.get_logger().info('lockstep: waiting for the first command, re-published sample 0',
-                                   throttle_duration_sec=5.0)
+            self.get_logger().info(
+                'lockstep: waiting for the first command, re-published sample 0',
+                throttle_duration_sec=5.0,
+            )
             return
         self.lockstep_timeouts += 1
         self._consecutive_timeouts += 1
@@ -521,14 +635,19 @@ class SimNode(HeliNode):
         self.get_logger().warning(
             f'lockstep: no command stamped t = {self.plant.time:.3f} s within '
             f'{self._values["lockstep.timeout"]:g} s; stepping with the held command '
-            f'({self.lockstep_timeouts} timeouts)', throttle_duration_sec=1.0)
+            f'({self.lockstep_timeouts} timeouts)',
+            throttle_duration_sec=1.0,
+        )
         self._safe_check(self._consecutive_timeouts * float(self._values['lockstep.timeout']))
         self._step_once()
 
     def _open_loop(self) -> None:
         """Publish the current sample; lockstep waits for ``lockstep.min_subscribers`` first."""
         need = int(self._values['lockstep.min_subscribers']) if self._lockstep else 0
-        if min(self._pub_js.get_subscription_count(), self._pub_gt.get_subscription_count()) >= need:
+        if (
+            min(self._pub_js.get_subscription_count(), self._pub_gt.get_subscription_count())
+            >= need
+        ):
             if self._wait_timer is not None:
                 self.destroy_timer(self._wait_timer)
                 self._wait_timer = None
@@ -539,8 +658,9 @@ class SimNode(HeliNode):
     def _stop(self) -> None:
         self._stopped = True
         self._timer.cancel()
-        self.get_logger().info(f'stop time reached (t = {self.plant.time:.3f} s, '
-                               f'{self.plant.k} steps)')
+        self.get_logger().info(
+            f'stop time reached (t = {self.plant.time:.3f} s, {self.plant.k} steps)'
+        )
         if self._values['exit_at_stop']:
             self.on_exit()
 
@@ -558,18 +678,28 @@ class SimNode(HeliNode):
         if self._imu_wanted:  # before the encoders: a consumer pairing by stamp has it first
             if self._imu_msg is None or self._imu_ns != t_ns:  # a re-published sample: same draw
                 x = self.plant.x
-                acc = (dynamics(self.plant.params, x, self.plant.applied)[2:]
-                       if self._imu.needs_acceleration else None)
+                acc = (
+                    dynamics(self.plant.params, x, self.plant.applied)[2:]
+                    if self._imu.needs_acceleration
+                    else None
+                )
                 self._imu_msg, self._imu_ns = sample_to_cdr(self._imu, t_ns, x, acc), t_ns
             self._pub_imu.publish(self._imu_msg)
         # serialized directly (heli_common.cdr): the loop's hot path builds no rosidl messages
         reading = self.plant.reading()
-        self._pub_js.publish(encode_joint_state(t_ns, graph.JOINT_NAMES,
-                                                (float(reading[0]), float(reading[1]))))
+        self._pub_js.publish(
+            encode_joint_state(t_ns, graph.JOINT_NAMES, (float(reading[0]), float(reading[1])))
+        )
         x, u = self.plant.x, self.plant.applied
-        self._pub_gt.publish(encode_joint_state(t_ns, graph.JOINT_NAMES, (float(x[0]), float(x[1])),
-                                                (float(x[2]), float(x[3])),
-                                                (float(u[0]), float(u[1]))))
+        self._pub_gt.publish(
+            encode_joint_state(
+                t_ns,
+                graph.JOINT_NAMES,
+                (float(x[0]), float(x[1])),
+                (float(x[2]), float(x[3])),
+                (float(u[0]), float(u[1])),
+            )
+        )
 
     def _watch_imu_readers(self) -> None:
         self._imu_wanted = self._pub_imu.get_subscription_count() > 0
@@ -582,19 +712,26 @@ class SimNode(HeliNode):
         """Called by run_node at shutdown: stop the realtime tick, then the counters, once."""
         if not self._lockstep:
             self._timer.cancel()
-        line = (f'heli_sim_node: shutdown at t = {self.plant.time:.3f} s after {self.plant.k} steps; '
-                f'missed periods: {self.missed_periods}; late answers: {self.late_answers}; '
-                f'lockstep timeouts: '
-                f'{self.lockstep_timeouts}; dropped messages: {self.dropped_messages}')
+        line = (
+            f'heli_sim_node: shutdown at t = {self.plant.time:.3f} s after {self.plant.k} steps; '
+            f'missed periods: {self.missed_periods}; late answers: {self.late_answers}; '
+            f'lockstep timeouts: '
+            f'{self.lockstep_timeouts}; dropped messages: {self.dropped_messages}'
+        )
         print(line, file=sys.stderr, flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``heli_sim_node``."""
-    return run_node(SimNode, argv, description='Simulated 2-DOF helicopter plant (paper eqs 7-15): '
-                    'publishes /heli/joint_states and /heli/ground_truth, applies '
-                    '/heli/motor_voltages and /heli/disturbance.', specs=SPECS,
-                    epilog='modes: realtime (default) or lockstep; see heli_sim_node/README.md')
+    return run_node(
+        SimNode,
+        argv,
+        description='Simulated 2-DOF helicopter plant (paper eqs 7-15): '
+        'publishes /heli/joint_states and /heli/ground_truth, applies '
+        '/heli/motor_voltages and /heli/disturbance.',
+        specs=SPECS,
+        epilog='modes: realtime (default) or lockstep; see heli_sim_node/README.md',
+    )
 
 
 if __name__ == '__main__':

@@ -18,6 +18,7 @@ Example::
     res = simulate(plant, build_core(controller_defaults()), t_end=5.0, counts_per_rev=(4096, 8192))
     res.x[-1]      # final state
 """
+
 from __future__ import annotations
 
 from typing import Callable, NamedTuple
@@ -56,11 +57,21 @@ class SimResult(NamedTuple):
     s: np.ndarray
 
 
-def simulate(plant: HeliParams, controller: ControllerCore, t_end: float, dt: float = 0.005,
-             substeps: int = 4, *, x0=None, counts_per_rev=None,
-             sensor_fault: Callable | None = None, actuator_fault: Callable | None = None,
-             plant_fault: Callable | None = None, disturbance: Callable | None = None,
-             delay: int = 0) -> SimResult:
+def simulate(
+    plant: HeliParams,
+    controller: ControllerCore,
+    t_end: float,
+    dt: float = 0.005,
+    substeps: int = 4,
+    *,
+    x0=None,
+    counts_per_rev=None,
+    sensor_fault: Callable | None = None,
+    actuator_fault: Callable | None = None,
+    plant_fault: Callable | None = None,
+    disturbance: Callable | None = None,
+    delay: int = 0,
+) -> SimResult:
     """Run the closed loop from ``x0`` (default: rest at the origin) for ``t_end`` seconds.
 
     Args:
@@ -110,5 +121,14 @@ def simulate(plant: HeliParams, controller: ControllerCore, t_end: float, dt: fl
         yds.append(out.y_dot)
         ss.append(out.s)
         x = rk4_step(p, x, u, dt, w=w, substeps=substeps)
-    return SimResult(ts, np.array(xs), np.array(ys), np.array(us), np.array(ucs), np.array(urs),
-                     np.array(rs), np.array(yds), np.array(ss))
+    return SimResult(
+        ts,
+        np.array(xs),
+        np.array(ys),
+        np.array(us),
+        np.array(ucs),
+        np.array(urs),
+        np.array(rs),
+        np.array(yds),
+        np.array(ss),
+    )

@@ -37,6 +37,7 @@ Live parameter changes: gains, model, reference and differentiator settings appl
 changing ``law`` resets the law's states; a gain change of the running law keeps its integral
 state; a differentiator change re-initialises at the next measurement.
 """
+
 from __future__ import annotations
 
 import math
@@ -44,15 +45,18 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
-from rclpy.parameter import Parameter
 from rclpy.clock import Clock, ClockType
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import UInt64
 
 from heli_common import graph
-from heli_common.cdr import (JointStateData, decode_joint_state, encode_controller_state,
-                             encode_motor_voltages)
+from heli_common.cdr import (
+    JointStateData,
+    decode_joint_state,
+    encode_controller_state,
+    encode_motor_voltages,
+)
 from heli_common.conversions import joint_state_arrays, ns_to_stamp, stamp_to_ns
 from heli_common.errors import MalformedMessage
 from heli_common.imu_msg import imu_arrays
@@ -61,14 +65,21 @@ from heli_common.params import ParamSpec
 from heli_common.qos import DATA, EVENTS, FRESHEST, LATCHED
 from heli_fdi.fdi_msg import fdi_state_message
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
-from heli_smc_controller.core import (NODE_NAME, BadMeasurement, build_differentiator, build_law,
-                                      build_nominal, build_reference, controller_defaults)
-from heli_smc_controller.core import ControllerCore
+from heli_model.model import PARAM_DOC
+from heli_smc_controller.core import (
+    NODE_NAME,
+    BadMeasurement,
+    ControllerCore,
+    build_differentiator,
+    build_law,
+    build_nominal,
+    build_reference,
+    controller_defaults,
+)
 from heli_smc_controller.differentiator import DIFFERENTIATORS
 from heli_smc_controller.fdi_mode import FDI_MODES, FdiMode
 from heli_smc_controller.laws import LAWS
 from heli_smc_controller.reference import PROFILES, ExternalReference
-from heli_model.model import PARAM_DOC
 
 __all__ = ['ControllerNode', 'SPECS', 'main']
 
@@ -77,8 +88,13 @@ _PAIR = ' [pitch, yaw]'
 SPECS: list[ParamSpec] = [
     ParamSpec('law', 'control law', choices=LAWS),
     ParamSpec('control.period', 'nominal measurement period, s', min=1e-4, max=1.0),
-    ParamSpec('stale.periods', 'periods without a valid measurement before motors off and a '
-              'controller reset (checked ten times per stale interval)', min=1, max=100000),
+    ParamSpec(
+        'stale.periods',
+        'periods without a valid measurement before motors off and a '
+        'controller reset (checked ten times per stale interval)',
+        min=1,
+        max=100000,
+    ),
     ParamSpec('surface.c', 'sliding-surface slope c of s = c e + de/dt (eq 21), 1/s, > 0' + _PAIR),
     ParamSpec('reaching_law.xi', 'reaching-law gain xi (eq 26), rad/s^2, >= 0' + _PAIR),
     ParamSpec('paper_super_twisting.xi', "paper's super-twisting gain xi (eq 30), >= 0" + _PAIR),
@@ -94,8 +110,13 @@ SPECS: list[ParamSpec] = [
     ParamSpec('pid.gravity_ff', 'PID: add the voltages holding the measured pitch at rest'),
     ParamSpec('differentiator.type', 'rate estimator', choices=DIFFERENTIATORS),
     ParamSpec('differentiator.order', 'Levant differentiator order (1 or 2)', min=1, max=2),
-    ParamSpec('differentiator.lipschitz', 'Levant differentiator L (bound of the highest derivative), > 0' + _PAIR),
-    ParamSpec('differentiator.substeps', 'Levant differentiator Euler steps per sample', min=1, max=100),
+    ParamSpec(
+        'differentiator.lipschitz',
+        'Levant differentiator L (bound of the highest derivative), > 0' + _PAIR,
+    ),
+    ParamSpec(
+        'differentiator.substeps', 'Levant differentiator Euler steps per sample', min=1, max=100
+    ),
     ParamSpec('differentiator.cutoff', 'filtered_difference low-pass cut-off, rad/s, > 0' + _PAIR),
     ParamSpec('reference.profile', 'reference profile (topic: /heli/reference)', choices=PROFILES),
     ParamSpec('reference.initial', 'reference before start_time, rad' + _PAIR),
@@ -104,21 +125,45 @@ SPECS: list[ParamSpec] = [
     ParamSpec('reference.start_time', 'profile start, s (measurement stamp time)'),
     ParamSpec('reference.period', 'square and sine period, s', min=1e-3),
     ParamSpec('reference.slope', 'ramp rate, rad/s' + _PAIR),
-    ParamSpec('reference.prefilter_omega', 'prefilter omega^2/(s+omega)^2 on jumps, rad/s (0 = plain step)' + _PAIR),
-    ParamSpec('fdi.mode', 'fault-tolerant mode: disabled (passive laws only), monitor (heli_fdi detection '
-              'published on /heli/fdi_state), active (monitor + compensation of the isolated fault)',
-              choices=FDI_MODES, read_only=True),
-    ParamSpec('fdi.imu_wait', 'monitor/active: longest wall time a measurement waits for the IMU '
-              'sample of its stamp before it is controlled without an FDI update (no wait before '
-              'the first IMU message; a later IMU or measurement ends the wait at once), s',
-              min=0.0, max=10.0, read_only=True),
-    ParamSpec('realtime.priority', 'without use_sim_time: SCHED_FIFO priority of every thread '
-              'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
-              'scheduling with a warning', min=0, max=99, read_only=True),
+    ParamSpec(
+        'reference.prefilter_omega',
+        'prefilter omega^2/(s+omega)^2 on jumps, rad/s (0 = plain step)' + _PAIR,
+    ),
+    ParamSpec(
+        'fdi.mode',
+        'fault-tolerant mode: disabled (passive laws only), monitor (heli_fdi detection '
+        'published on /heli/fdi_state), active (monitor + compensation of the isolated fault)',
+        choices=FDI_MODES,
+        read_only=True,
+    ),
+    ParamSpec(
+        'fdi.imu_wait',
+        'monitor/active: longest wall time a measurement waits for the IMU '
+        'sample of its stamp before it is controlled without an FDI update (no wait before '
+        'the first IMU message; a later IMU or measurement ends the wait at once), s',
+        min=0.0,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'realtime.priority',
+        'without use_sim_time: SCHED_FIFO priority of every thread '
+        'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
+        'scheduling with a warning',
+        min=0,
+        max=99,
+        read_only=True,
+    ),
 ] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
 
-_LAW_PREFIXES = ('surface.', 'reaching_law.', 'paper_super_twisting.', 'super_twisting.',
-                 'boundary_layer.', 'pid.')
+_LAW_PREFIXES = (
+    'surface.',
+    'reaching_law.',
+    'paper_super_twisting.',
+    'super_twisting.',
+    'boundary_layer.',
+    'pid.',
+)
 
 
 class ControllerNode(HeliNode):
@@ -126,13 +171,18 @@ class ControllerNode(HeliNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self.values: dict[str, Any] = declare_described(self, SPECS, controller_defaults(),
-                                                        extra_check=self._check)
+        self.values: dict[str, Any] = declare_described(
+            self, SPECS, controller_defaults(), extra_check=self._check
+        )
         try:
             nominal = build_nominal(self.values)
-            self.core = ControllerCore(nominal, build_law(self.values['law'], self.values, nominal),
-                                       build_differentiator(self.values),
-                                       build_reference(self.values), self._gap())
+            self.core = ControllerCore(
+                nominal,
+                build_law(self.values['law'], self.values, nominal),
+                build_differentiator(self.values),
+                build_reference(self.values),
+                self._gap(),
+            )
         except (KeyError, ValueError) as err:
             msg = f'invalid parameters: {err}'
             raise ValueError(msg) from err
@@ -140,20 +190,25 @@ class ControllerNode(HeliNode):
         if self.values['fdi.mode'] != 'disabled':
             self.fdi = FdiMode(str(self.values['fdi.mode']), self.core.nominal)
         self.cmd_pub = self.create_publisher(MotorVoltages, graph.VOLTAGE_CMD.name, DATA)
-        self.state_pub = self.create_publisher(ControllerState, graph.CONTROLLER_STATE_TOPIC.name,
-                                               DATA)
+        self.state_pub = self.create_publisher(
+            ControllerState, graph.CONTROLLER_STATE_TOPIC.name, DATA
+        )
         # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step;
         # keep-last 1: only the newest measurement is answered (SPEC 2, freshest sample wins)
-        self.create_subscription(JointState, graph.MEASURED_JOINT_STATES.name,
-                                 self._on_measurement, FRESHEST, raw=True)
+        self.create_subscription(
+            JointState, graph.MEASURED_JOINT_STATES.name, self._on_measurement, FRESHEST, raw=True
+        )
         self.create_subscription(JointState, graph.REFERENCE.name, self._on_reference, EVENTS)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
-        self._time_ref: tuple[int, int] | None = None   # (wall ns, plant ns) of one due sample
-        self.create_subscription(TimeReference,
-                                 graph.private_name(graph.SIM_NODE, graph.SIM_TIME_REFERENCE),
-                                 self._on_time_reference, LATCHED)
-        self.last_valid_ns: int | None = None   # node-clock time of the last valid measurement
-        self.last_stamp_ns = 0                  # its header stamp (the sim's plant time)
+        self._time_ref: tuple[int, int] | None = None  # (wall ns, plant ns) of one due sample
+        self.create_subscription(
+            TimeReference,
+            graph.private_name(graph.SIM_NODE, graph.SIM_TIME_REFERENCE),
+            self._on_time_reference,
+            LATCHED,
+        )
+        self.last_valid_ns: int | None = None  # node-clock time of the last valid measurement
+        self.last_stamp_ns = 0  # its header stamp (the sim's plant time)
         self.stale = False
         #: measurement stamps never answered: overtaken by a newer one, or lost on the way
         self.skipped = 0
@@ -166,11 +221,14 @@ class ControllerNode(HeliNode):
             self._imu_seen = False  # no IMU yet (none published?): measurements do not wait
             self.fdi_pub = self.create_publisher(FdiState, graph.FDI_STATE_TOPIC.name, EVENTS)
             self.create_subscription(Imu, graph.IMU_TOPIC.name, self._on_imu, EVENTS)
-            self.create_timer(0.005, self._on_imu_wait, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(
+                0.005, self._on_imu_wait, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
         self.add_post_set_parameters_callback(self._apply)
         self.get_logger().info(
             f'law {self.core.law_name}, reference {self.values["reference.profile"]}, '
-            f'differentiator {self.values["differentiator.type"]}, fdi.mode {self.values["fdi.mode"]}')
+            f'differentiator {self.values["differentiator.type"]}, fdi.mode {self.values["fdi.mode"]}'
+        )
         if not self._sim_time:
             realtime_scheduling(self, int(self.values['realtime.priority']))
         self.ready()  # parameter services last: a node that answers is complete
@@ -210,10 +268,14 @@ class ControllerNode(HeliNode):
             if self.fdi is not None:
                 self.fdi.set_nominal(core.nominal)
         if 'law' in names:
-            core.replace_law(build_law(self.values['law'], self.values, core.nominal), keep_state=False)
+            core.replace_law(
+                build_law(self.values['law'], self.values, core.nominal), keep_state=False
+            )
             self.get_logger().info(f'law -> {core.law_name} (law states reset)')
         elif any(n.startswith(_LAW_PREFIXES) or n.startswith('model.') for n in names):
-            core.replace_law(build_law(self.values['law'], self.values, core.nominal), keep_state=True)
+            core.replace_law(
+                build_law(self.values['law'], self.values, core.nominal), keep_state=True
+            )
         if any(n.startswith('differentiator.') for n in names):
             core.replace_differentiator(build_differentiator(self.values))
         if any(n.startswith('reference.') for n in names):
@@ -249,7 +311,9 @@ class ControllerNode(HeliNode):
             self.core.reset()
             self.get_logger().warning(
                 f'measurement dropped: {out.y.tolist()} rad gives a non-finite command; '
-                'controller re-initialised', throttle_duration_sec=1.0)
+                'controller re-initialised',
+                throttle_duration_sec=1.0,
+            )
             return
         self.last_valid_ns = self.get_clock().now().nanoseconds
         period_ns = float(self.values['control.period']) * 1e9
@@ -263,12 +327,30 @@ class ControllerNode(HeliNode):
             self.get_logger().debug(f'controller (re)initialised at t = {out.t:.3f} s')
         u0, u1 = float(u[0]), float(u[1])
         self.cmd_pub.publish(encode_motor_voltages(msg.stamp_ns, u0, u1, msg.frame_id))
-        pairs = (out.r, out.r_dot, out.r_ddot, out.y, out.y_dot, out.e, out.e_dot, out.s, u_raw,
-                 (u0, u1), out.r_set)   # heli_common.graph.CONTROLLER_STATE_PAIRS order
+        pairs = (
+            out.r,
+            out.r_dot,
+            out.r_ddot,
+            out.y,
+            out.y_dot,
+            out.e,
+            out.e_dot,
+            out.s,
+            u_raw,
+            (u0, u1),
+            out.r_set,
+        )  # heli_common.graph.CONTROLLER_STATE_PAIRS order
         saturated = u0 != float(u_raw[0]) or u1 != float(u_raw[1])
-        self.state_pub.publish(encode_controller_state(msg.stamp_ns, msg.frame_id,
-                                                       self.core.law_name, pairs, saturated,
-                                                       self._age(msg.stamp_ns)))
+        self.state_pub.publish(
+            encode_controller_state(
+                msg.stamp_ns,
+                msg.frame_id,
+                self.core.law_name,
+                pairs,
+                saturated,
+                self._age(msg.stamp_ns),
+            )
+        )
 
     def _on_time_reference(self, msg: TimeReference) -> None:
         self._time_ref = (stamp_to_ns(msg.header.stamp), stamp_to_ns(msg.time_ref))
@@ -319,14 +401,21 @@ class ControllerNode(HeliNode):
                 break
             del self._pending[stamp]
             if imu is None:
-                self.get_logger().warning(f'no IMU sample stamped {stamp} ns: controlled without '
-                                          'an FDI update' + ('' if self._imu_seen else
-                                                             ' (nothing on /heli/imu yet)'),
-                                          throttle_duration_sec=1.0)
+                self.get_logger().warning(
+                    f'no IMU sample stamped {stamp} ns: controlled without '
+                    'an FDI update' + ('' if self._imu_seen else ' (nothing on /heli/imu yet)'),
+                    throttle_duration_sec=1.0,
+                )
             self._fdi_control(stamp, msg, y, imu)
-        for s in [s for s in self._imu if self._pending and s < min(self._pending)
-                  or not self._pending and self.fdi.t_last is not None
-                  and s <= round(self.fdi.t_last * 1e9)]:
+        for s in [
+            s
+            for s in self._imu
+            if self._pending
+            and s < min(self._pending)
+            or not self._pending
+            and self.fdi.t_last is not None
+            and s <= round(self.fdi.t_last * 1e9)
+        ]:
             del self._imu[s]
         while len(self._imu) > 200:
             del self._imu[min(self._imu)]
@@ -354,8 +443,9 @@ class ControllerNode(HeliNode):
         fdi.sent(u)
         self._publish(msg, out, u_raw, u)
         if fdi.out is not None:
-            self.fdi_pub.publish(fdi_state_message(fdi.out, stamp, mode=fdi.mode,
-                                                   compensating=fdi.compensating))
+            self.fdi_pub.publish(
+                fdi_state_message(fdi.out, stamp, mode=fdi.mode, compensating=fdi.compensating)
+            )
 
     def _on_reference(self, msg: JointState) -> None:
         ref = self.core.reference
@@ -375,8 +465,12 @@ class ControllerNode(HeliNode):
 
     def close(self) -> None:
         """Called by run_node at shutdown: the counter, once."""
-        print(f'heli_smc_controller: shutdown; measurements never answered (overtaken or lost): '
-              f'{self.skipped}', file=sys.stderr, flush=True)
+        print(
+            f'heli_smc_controller: shutdown; measurements never answered (overtaken or lost): '
+            f'{self.skipped}',
+            file=sys.stderr,
+            flush=True,
+        )
 
     # -- watchdog -----------------------------------------------------------------------------
     def _on_watchdog(self) -> None:
@@ -394,7 +488,9 @@ class ControllerNode(HeliNode):
             self.core.reset()
         self.get_logger().warning(
             f'no valid measurement for {silent:.3f} s (> {int(self.values["stale.periods"])} periods): '
-            'motors off (0 V), controller reset', throttle_duration_sec=1.0)
+            'motors off (0 V), controller reset',
+            throttle_duration_sec=1.0,
+        )
         cmd = MotorVoltages()
         # stamped on the sim's time base (last stamp + silence), not the node clock: in realtime
         # the node clock is the wall clock, and a stamp of ~1.7e9 s would end every fault
@@ -407,11 +503,15 @@ class ControllerNode(HeliNode):
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``heli_smc_controller``."""
-    return run_node(ControllerNode, argv,
-                    'Sliding-mode controller of the 2-DOF helicopter (heli-ftc): measured angles in, '
-                    'motor voltages out, one command per measurement, stamped like it.', SPECS,
-                    epilog='topics: /heli/measured_joint_states, /heli/reference -> /heli/voltage_cmd, '
-                           '/heli/controller_state\ndefaults: share/heli_smc_controller/config/controller.yaml')
+    return run_node(
+        ControllerNode,
+        argv,
+        'Sliding-mode controller of the 2-DOF helicopter (heli-ftc): measured angles in, '
+        'motor voltages out, one command per measurement, stamped like it.',
+        SPECS,
+        epilog='topics: /heli/measured_joint_states, /heli/reference -> /heli/voltage_cmd, '
+        '/heli/controller_state\ndefaults: share/heli_smc_controller/config/controller.yaml',
+    )
 
 
 if __name__ == '__main__':

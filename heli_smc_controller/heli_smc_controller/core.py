@@ -14,6 +14,7 @@ Per sample (``update(t, y)``):
 3. ``ẏ`` from the differentiator, ``(r, ṙ, r̈)`` from the reference at ``t``,
    ``e = r − y``, ``ė = ṙ − ẏ`` (eq 20), law -> raw voltages, saturation to ``±v_max``.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,12 +25,27 @@ import numpy as np
 from heli_common import graph
 from heli_model.model import HeliParams, saturate
 from heli_smc_controller.differentiator import DIFFERENTIATORS, make_differentiator
-from heli_smc_controller.laws import (LAWS, PID, BoundaryLayer, PaperSuperTwisting, ReachingLaw,
-                                      SuperTwisting)
+from heli_smc_controller.laws import (
+    LAWS,
+    PID,
+    BoundaryLayer,
+    PaperSuperTwisting,
+    ReachingLaw,
+    SuperTwisting,
+)
 from heli_smc_controller.reference import ExternalReference, Reference
 
-__all__ = ['BadMeasurement', 'ControlOutput', 'ControllerCore', 'build_nominal', 'build_law',
-           'build_differentiator', 'build_reference', 'build_core', 'controller_defaults']
+__all__ = [
+    'BadMeasurement',
+    'ControlOutput',
+    'ControllerCore',
+    'build_nominal',
+    'build_law',
+    'build_differentiator',
+    'build_reference',
+    'build_core',
+    'controller_defaults',
+]
 
 NODE_NAME = graph.CONTROLLER_NODE
 
@@ -61,8 +77,13 @@ def _broadcast_pairs(pairs, shape: tuple[int, ...]) -> list[np.ndarray]:
     """``[np.broadcast_to(a, shape) for a in pairs]`` for (2,) arrays, as read-only views of one
     stacked copy (one view built instead of one per array)."""
     rows = np.array(pairs, dtype=float)
-    v = np.ndarray((len(pairs),) + shape, float, rows, 0,
-                   (rows.strides[0],) + (0,) * (len(shape) - 1) + (rows.strides[1],))
+    v = np.ndarray(
+        (len(pairs),) + shape,
+        float,
+        rows,
+        0,
+        (rows.strides[0],) + (0,) * (len(shape) - 1) + (rows.strides[1],),
+    )
     v.flags.writeable = False
     return list(v)
 
@@ -71,24 +92,25 @@ class ControlOutput(NamedTuple):
     """What one update computed; arrays of shape (..., 2) [pitch, yaw]."""
 
     t: float
-    r: np.ndarray          # reference, rad
-    r_dot: np.ndarray      # rad/s
-    r_ddot: np.ndarray     # rad/s²
-    y: np.ndarray          # measured angles, rad
-    y_dot: np.ndarray      # estimated rates, rad/s
-    e: np.ndarray          # r − y, rad (eq 20)
-    e_dot: np.ndarray      # rad/s
-    s: np.ndarray          # sliding variable (eq 21), rad/s (0 for PID)
-    u_raw: np.ndarray      # V, before saturation
-    u: np.ndarray          # V, saturated
+    r: np.ndarray  # reference, rad
+    r_dot: np.ndarray  # rad/s
+    r_ddot: np.ndarray  # rad/s²
+    y: np.ndarray  # measured angles, rad
+    y_dot: np.ndarray  # estimated rates, rad/s
+    e: np.ndarray  # r − y, rad (eq 20)
+    e_dot: np.ndarray  # rad/s
+    s: np.ndarray  # sliding variable (eq 21), rad/s (0 for PID)
+    u_raw: np.ndarray  # V, before saturation
+    u: np.ndarray  # V, saturated
     saturated: np.ndarray  # bool per axis
-    reinitialised: bool    # differentiator and law were re-initialised at this sample
+    reinitialised: bool  # differentiator and law were re-initialised at this sample
     r_set: np.ndarray | None = None  # setpoint: the reference before the prefilter, rad
 
 
 def controller_defaults() -> dict[str, Any]:
     """The defaults of ``config/controller.yaml`` (flattened names)."""
     from heli_common.params import package_defaults
+
     return package_defaults('heli_smc_controller', 'controller.yaml', NODE_NAME)
 
 
@@ -113,13 +135,26 @@ def build_law(name: str, values: Mapping[str, Any], nominal: HeliParams):
     if name == 'paper_super_twisting':
         return PaperSuperTwisting(nominal, c, values['paper_super_twisting.xi'])
     if name == 'super_twisting':
-        return SuperTwisting(nominal, c, values['super_twisting.k1'], values['super_twisting.k2'],
-                             values['super_twisting.z_max'], _v_max(nominal))
+        return SuperTwisting(
+            nominal,
+            c,
+            values['super_twisting.k1'],
+            values['super_twisting.k2'],
+            values['super_twisting.z_max'],
+            _v_max(nominal),
+        )
     if name == 'boundary_layer':
         return BoundaryLayer(nominal, c, values['boundary_layer.xi'], values['boundary_layer.phi'])
     if name == 'pid':
-        return PID(nominal, values['pid.kp'], values['pid.ki'], values['pid.kd'],
-                   values['pid.i_max'], _v_max(nominal), bool(values['pid.gravity_ff']))
+        return PID(
+            nominal,
+            values['pid.kp'],
+            values['pid.ki'],
+            values['pid.kd'],
+            values['pid.i_max'],
+            _v_max(nominal),
+            bool(values['pid.gravity_ff']),
+        )
     msg = f'unknown law {name!r} (one of {", ".join(LAWS)})'
     raise ValueError(msg)
 
@@ -130,10 +165,13 @@ def build_differentiator(values: Mapping[str, Any]):
     if kind not in DIFFERENTIATORS:
         msg = f'differentiator.type must be one of {", ".join(DIFFERENTIATORS)}, got {kind!r}'
         raise ValueError(msg)
-    return make_differentiator(kind, lipschitz=values['differentiator.lipschitz'],
-                               order=values['differentiator.order'],
-                               substeps=values['differentiator.substeps'],
-                               cutoff=values['differentiator.cutoff'])
+    return make_differentiator(
+        kind,
+        lipschitz=values['differentiator.lipschitz'],
+        order=values['differentiator.order'],
+        substeps=values['differentiator.substeps'],
+        cutoff=values['differentiator.cutoff'],
+    )
 
 
 def build_reference(values: Mapping[str, Any]) -> Reference | ExternalReference:
@@ -234,15 +272,30 @@ class ControllerCore:
             refs = _broadcast_pairs(refs, shape)  # a batch: the (2,) reference as (..., 2) views
         else:
             refs = [_broadcast(np.asarray(a), shape) for a in refs]
-        out = ControlOutput(t=t, r=refs[0], r_dot=refs[1], r_ddot=refs[2], y=y, y_dot=y_dot, e=e,
-                            e_dot=e_dot, s=_broadcast(np.asarray(self.law.s), shape), u_raw=u_raw,
-                            u=u, saturated=u != u_raw, reinitialised=reinit, r_set=refs[3])
+        out = ControlOutput(
+            t=t,
+            r=refs[0],
+            r_dot=refs[1],
+            r_ddot=refs[2],
+            y=y,
+            y_dot=y_dot,
+            e=e,
+            e_dot=e_dot,
+            s=_broadcast(np.asarray(self.law.s), shape),
+            u_raw=u_raw,
+            u=u,
+            saturated=u != u_raw,
+            reinitialised=reinit,
+            r_set=refs[3],
+        )
         self.last_t = t
         self.last = out
         return out
 
 
-def build_core(values: Mapping[str, Any], law: str | None = None, reference=None) -> ControllerCore:
+def build_core(
+    values: Mapping[str, Any], law: str | None = None, reference=None
+) -> ControllerCore:
     """A :class:`ControllerCore` from flattened parameters (the node's, or :func:`controller_defaults`).
 
     Args:
@@ -254,5 +307,10 @@ def build_core(values: Mapping[str, Any], law: str | None = None, reference=None
     nominal = build_nominal(values)
     name = str(values['law'] if law is None else law)
     gap = float(values['control.period']) * float(values['stale.periods'])
-    return ControllerCore(nominal, build_law(name, values, nominal), build_differentiator(values),
-                          build_reference(values) if reference is None else reference, gap)
+    return ControllerCore(
+        nominal,
+        build_law(name, values, nominal),
+        build_differentiator(values),
+        build_reference(values) if reference is None else reference,
+        gap,
+    )

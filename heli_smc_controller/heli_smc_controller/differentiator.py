@@ -15,6 +15,7 @@ References
 A. Levant, "Higher-order sliding modes, differentiation and output-feedback control",
 Int. J. Control 76(9–10), 2003 (the differentiator and its coefficients λ).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -167,8 +168,9 @@ def make_differentiator(kind: str, **kw: Any):
         ValueError: unknown kind or bad settings.
     """
     if kind == 'levant':
-        return LevantDifferentiator(kw['lipschitz'], order=int(kw.get('order', 2)),
-                                    substeps=int(kw.get('substeps', 1)))
+        return LevantDifferentiator(
+            kw['lipschitz'], order=int(kw.get('order', 2)), substeps=int(kw.get('substeps', 1))
+        )
     if kind == 'filtered_difference':
         return FilteredDifference(kw['cutoff'])
     msg = f'unknown differentiator {kind!r} (one of {", ".join(DIFFERENTIATORS)})'

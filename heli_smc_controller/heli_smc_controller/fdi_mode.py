@@ -19,6 +19,7 @@ keeps lockstep runs deterministic: the estimate used at ``t_k`` is always the on
 The FDI tuning is heli_fdi's ``config/fdi.yaml`` (one definition) with the controller's own
 nominal model (``model.*``).
 """
+
 from __future__ import annotations
 
 from typing import Any, Mapping
@@ -53,8 +54,9 @@ class FdiMode:
         ValueError: bad mode or tuning.
     """
 
-    def __init__(self, mode: str, nominal: HeliParams,
-                 tuning: Mapping[str, Any] | None = None) -> None:
+    def __init__(
+        self, mode: str, nominal: HeliParams, tuning: Mapping[str, Any] | None = None
+    ) -> None:
         if mode not in ('monitor', 'active'):
             msg = f'fdi mode must be monitor or active here, got {mode!r}'
             raise ValueError(msg)
@@ -64,10 +66,10 @@ class FdiMode:
         values = dict(fdi_tuning() if tuning is None else tuning)
         self.core = FdiCore(FdiConfig.from_mapping(values), nominal)
         self.set_nominal(nominal)
-        self.out = None            # FdiOutput of the latest processed sample
+        self.out = None  # FdiOutput of the latest processed sample
         self.t_last: float | None = None
         self.u_prev: np.ndarray | None = None
-        self.skipped = 0           # samples without an IMU reading (FDI held)
+        self.skipped = 0  # samples without an IMU reading (FDI held)
 
     def set_nominal(self, nominal: HeliParams) -> None:
         """The controller's nominal model changed (parameters): new damping base and limits."""

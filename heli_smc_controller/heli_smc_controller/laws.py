@@ -58,6 +58,7 @@ A. Levant, "Sliding order and sliding accuracy in sliding mode control", Int. J.
 1993 (the super-twisting algorithm); J. A. Moreno and M. Osorio, "Strict Lyapunov functions for
 the super-twisting algorithm", IEEE TAC 57(4), 2012 (gain conditions).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -66,8 +67,18 @@ import numpy as np
 
 from heli_model.model import HeliParams, equilibrium_voltages, inverse_dynamics_at
 
-__all__ = ['LAWS', 'SlidingSurface', 'SlidingModeLaw', 'ReachingLaw', 'PaperSuperTwisting',
-           'SuperTwisting', 'BoundaryLayer', 'PID', 'sat', 'state_estimate']
+__all__ = [
+    'LAWS',
+    'SlidingSurface',
+    'SlidingModeLaw',
+    'ReachingLaw',
+    'PaperSuperTwisting',
+    'SuperTwisting',
+    'BoundaryLayer',
+    'PID',
+    'sat',
+    'state_estimate',
+]
 
 #: Law names accepted by the node's ``law`` parameter (SPEC §5).
 LAWS = ('reaching_law', 'paper_super_twisting', 'super_twisting', 'boundary_layer', 'pid')
@@ -176,7 +187,9 @@ class SlidingModeLaw:
 
     def acceleration(self, e_dot, r_ddot, v) -> np.ndarray:
         """Requested accelerations ``a = c ė + r̈ + v`` (the brackets of eqs 27–28), rad/s²."""
-        return self.surface.c * np.asarray(e_dot, dtype=float) + np.asarray(r_ddot, dtype=float) + v
+        return (
+            self.surface.c * np.asarray(e_dot, dtype=float) + np.asarray(r_ddot, dtype=float) + v
+        )
 
     def equivalent(self, y, y_dot, acc) -> np.ndarray:
         """Voltages ``K⁻¹ (J ⊙ acc + q)`` at ``x̂ = [y, ẏ]`` (eqs 27–29), V."""
@@ -339,7 +352,9 @@ class PID:
 
     name = 'pid'
 
-    def __init__(self, nominal: HeliParams, kp, ki, kd, i_max, v_max, gravity_ff: bool = True) -> None:
+    def __init__(
+        self, nominal: HeliParams, kp, ki, kd, i_max, v_max, gravity_ff: bool = True
+    ) -> None:
         self.nominal = nominal
         self.kp = _pair(kp, 'kp', nonneg=True)
         self.ki = _pair(ki, 'ki', nonneg=True)
@@ -349,7 +364,9 @@ class PID:
         self.gravity_ff = bool(gravity_ff)
         # formed once: the lower bounds and the bound of the stored integral, |∫e| <= i_max/k_i
         self._neg_i_max, self._neg_v_max = -self.i_max, -self.v_max
-        self._int_max = np.where(self.ki > 0, self.i_max / np.where(self.ki > 0, self.ki, 1.0), 0.0)
+        self._int_max = np.where(
+            self.ki > 0, self.i_max / np.where(self.ki > 0, self.ki, 1.0), 0.0
+        )
         self._neg_int_max = -self._int_max
         self.reset()
 

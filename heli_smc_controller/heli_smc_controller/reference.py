@@ -21,6 +21,7 @@ A unit step filtered at ``ω`` is ``h(τ) = 1 − (1 + ωτ) e^{−ωτ}``, ``�
 A plain step has ``ṙ = r̈ = 0`` everywhere (the impulse at the jump is not represented), as in
 the paper's simulations.
 """
+
 from __future__ import annotations
 
 import math
@@ -96,6 +97,7 @@ class Reference:
         Raises:
             KeyError: a parameter is missing. ValueError: a value is invalid.
         """
+
         def get(name):
             key = prefix + name
             if key not in values:
@@ -119,10 +121,16 @@ class Reference:
         if np.any(omega < 0):
             msg = f'reference.prefilter_omega must be >= 0, got {omega.tolist()}'
             raise ValueError(msg)
-        return cls(profile=profile, initial=_pair(get('initial'), 'initial'),
-                   offset=_pair(get('offset'), 'offset'),
-                   amplitude=_pair(get('amplitude'), 'amplitude'), start_time=start,
-                   period=period, slope=_pair(get('slope'), 'slope'), prefilter_omega=omega)
+        return cls(
+            profile=profile,
+            initial=_pair(get('initial'), 'initial'),
+            offset=_pair(get('offset'), 'offset'),
+            amplitude=_pair(get('amplitude'), 'amplitude'),
+            start_time=start,
+            period=period,
+            slope=_pair(get('slope'), 'slope'),
+            prefilter_omega=omega,
+        )
 
     # -- derived once (the fields are frozen) ----------------------------------------------
     @cached_property
@@ -133,8 +141,13 @@ class Reference:
         pos = w > 0
         kind = 'all' if np.all(pos) else ('none' if not np.any(pos) else 'mixed')
         safe = np.where(pos, w, 1.0)
-        return (kind, safe, (safe**2).tolist(), pos.tolist(),
-                float(np.min(w[pos])) if np.any(pos) else None)
+        return (
+            kind,
+            safe,
+            (safe**2).tolist(),
+            pos.tolist(),
+            float(np.min(w[pos])) if np.any(pos) else None,
+        )
 
     @cached_property
     def _step_edge(self) -> np.ndarray:
@@ -190,8 +203,10 @@ class Reference:
             return self._level(n), []
         keep = int(math.ceil(_HORIZON / w_min / half)) + 1
         j0 = max(0, n - keep + 1)
-        edges = [(self.start_time + j * half, self._level(j) - self._level(j - 1))
-                 for j in range(j0, n + 1)]
+        edges = [
+            (self.start_time + j * half, self._level(j) - self._level(j - 1))
+            for j in range(j0, n + 1)
+        ]
         return self._level(j0 - 1), edges
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

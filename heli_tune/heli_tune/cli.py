@@ -5,6 +5,7 @@ objective under its constraints (heli_tune/config/tune.yaml), evaluated on the b
 closed loop through a Dask cluster. Writes config/gains/<law>.yaml (params-file overlays for
 heli_smc_controller), DIR/report.md, DIR/tune.json and DIR/plots/*.png.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,31 +25,78 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser(cfg: dict) -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description=__doc__.split('\n\n')[0],
-                epilog='example: heli_tune --laws reaching_law --budget 20 --out runs/tune-quick')
-    p.add_argument('--laws', nargs='+', help='laws to tune (default: ' + ' '.join(cfg['laws']) + ')')
-    p.add_argument('--budget', type=int, help=f'candidates per law, the start included (default {cfg["search.budget"]})')
-    p.add_argument('--seed', type=int, help=f'seed of the TPE sampler (default {cfg["search.seed"]})')
+    p = _Parser(
+        prog=PROG,
+        description=__doc__.split('\n\n')[0],
+        epilog='example: heli_tune --laws reaching_law --budget 20 --out runs/tune-quick',
+    )
+    p.add_argument(
+        '--laws', nargs='+', help='laws to tune (default: ' + ' '.join(cfg['laws']) + ')'
+    )
+    p.add_argument(
+        '--budget',
+        type=int,
+        help=f'candidates per law, the start included (default {cfg["search.budget"]})',
+    )
+    p.add_argument(
+        '--seed', type=int, help=f'seed of the TPE sampler (default {cfg["search.seed"]})'
+    )
     p.add_argument('--out', help=f'report, plots and study storage (default {cfg["out"]})')
-    p.add_argument('--gains-dir', help=f'where the overlays <law>.yaml go (default {cfg["gains_dir"]})')
-    p.add_argument('--tuned-scenario', help=f'where the scenario at the tuned gains goes (default '
-                   f'{cfg["tuned_scenario"]}; "" = none)')
-    p.add_argument('--storage', help='Optuna storage: an SQLAlchemy URL (sqlite:///tune.db, postgresql://...); '
-                   'default: a journal file OUT/<law>/study.journal')
-    p.add_argument('--workers', type=int, help=f'local Dask worker processes (default {cfg["search.workers"]}; '
-                   '1: this process); results are the same for any value')
-    p.add_argument('--scheduler', metavar='ADDRESS', help='an existing Dask scheduler (tcp://HOST:8786)')
-    p.add_argument('--runs', type=int, help=f'plants per fault in the envelope (default {cfg["envelope.runs"]})')
-    p.add_argument('--duration', type=float, help=f'seconds per run (default {cfg["envelope.duration"]})')
-    p.add_argument('--faults', nargs='+', help='envelope faults (default: ' + ' '.join(cfg['envelope.faults']) + ')')
+    p.add_argument(
+        '--gains-dir', help=f'where the overlays <law>.yaml go (default {cfg["gains_dir"]})'
+    )
+    p.add_argument(
+        '--tuned-scenario',
+        help=f'where the scenario at the tuned gains goes (default '
+        f'{cfg["tuned_scenario"]}; "" = none)',
+    )
+    p.add_argument(
+        '--storage',
+        help='Optuna storage: an SQLAlchemy URL (sqlite:///tune.db, postgresql://...); '
+        'default: a journal file OUT/<law>/study.journal',
+    )
+    p.add_argument(
+        '--workers',
+        type=int,
+        help=f'local Dask worker processes (default {cfg["search.workers"]}; '
+        '1: this process); results are the same for any value',
+    )
+    p.add_argument(
+        '--scheduler', metavar='ADDRESS', help='an existing Dask scheduler (tcp://HOST:8786)'
+    )
+    p.add_argument(
+        '--runs',
+        type=int,
+        help=f'plants per fault in the envelope (default {cfg["envelope.runs"]})',
+    )
+    p.add_argument(
+        '--duration', type=float, help=f'seconds per run (default {cfg["envelope.duration"]})'
+    )
+    p.add_argument(
+        '--faults',
+        nargs='+',
+        help='envelope faults (default: ' + ' '.join(cfg['envelope.faults']) + ')',
+    )
     p.add_argument('--scenario', help=f'scenario file with the faults (default {cfg["scenario"]})')
-    p.add_argument('--lambda-tv', type=float, help=f'weight λ of the total variation, rad·s²/V '
-                   f'(default {cfg["objective.lambda_tv"]})')
-    p.add_argument('--start', help='params file for heli_smc_controller whose gains are the first candidate '
-                   '(default: controller.yaml)')
-    p.add_argument('--mc-runs', type=int, help=f'plants of the default-vs-tuned Monte-Carlo shares '
-                   f'(default {cfg["montecarlo.runs"]}; 0: skip)')
-    p.add_argument('--config', help='a params file (heli_tune: ros__parameters: ...) over tune.yaml')
+    p.add_argument(
+        '--lambda-tv',
+        type=float,
+        help=f'weight λ of the total variation, rad·s²/V (default {cfg["objective.lambda_tv"]})',
+    )
+    p.add_argument(
+        '--start',
+        help='params file for heli_smc_controller whose gains are the first candidate '
+        '(default: controller.yaml)',
+    )
+    p.add_argument(
+        '--mc-runs',
+        type=int,
+        help=f'plants of the default-vs-tuned Monte-Carlo shares '
+        f'(default {cfg["montecarlo.runs"]}; 0: skip)',
+    )
+    p.add_argument(
+        '--config', help='a params file (heli_tune: ros__parameters: ...) over tune.yaml'
+    )
     p.add_argument('--ranges', help='a ranges file instead of heli_tune/config/ranges.yaml')
     p.add_argument('--no-plots', action='store_true', help='no PNG figures')
     return p
@@ -56,21 +104,36 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
 
 def _settings(argv):
     from heli_tune.search import load_settings
+
     cfg = load_settings()
     args = _parser(cfg).parse_args(argv)
     if args.config:
         cfg = load_settings(args.config)
-    for key, val in (('laws', args.laws), ('search.budget', args.budget), ('search.seed', args.seed),
-                     ('out', args.out), ('gains_dir', args.gains_dir), ('search.storage', args.storage),
-                     ('tuned_scenario', args.tuned_scenario),
-                     ('search.workers', args.workers), ('envelope.runs', args.runs),
-                     ('envelope.duration', args.duration), ('envelope.faults', args.faults),
-                     ('scenario', args.scenario), ('objective.lambda_tv', args.lambda_tv),
-                     ('montecarlo.runs', args.mc_runs)):
+    for key, val in (
+        ('laws', args.laws),
+        ('search.budget', args.budget),
+        ('search.seed', args.seed),
+        ('out', args.out),
+        ('gains_dir', args.gains_dir),
+        ('search.storage', args.storage),
+        ('tuned_scenario', args.tuned_scenario),
+        ('search.workers', args.workers),
+        ('envelope.runs', args.runs),
+        ('envelope.duration', args.duration),
+        ('envelope.faults', args.faults),
+        ('scenario', args.scenario),
+        ('objective.lambda_tv', args.lambda_tv),
+        ('montecarlo.runs', args.mc_runs),
+    ):
         if val is not None:
             cfg[key] = val
-    for key, low in (('search.budget', 1), ('search.workers', 1), ('envelope.runs', 1), ('montecarlo.runs', 0),
-                     ('search.parallel', 1)):
+    for key, low in (
+        ('search.budget', 1),
+        ('search.workers', 1),
+        ('envelope.runs', 1),
+        ('montecarlo.runs', 0),
+        ('search.parallel', 1),
+    ):
         if int(cfg[key]) < low:
             raise ValueError(f'{key} must be >= {low}, got {cfg[key]}')
     if not float(cfg['objective.lambda_tv']) >= 0:
@@ -85,6 +148,7 @@ def main(argv=None) -> int:
         from heli_smc_controller.laws import LAWS
         from heli_tune.envelope import build_envelope
         from heli_tune.search import law_ranges, load_ranges, start_gains
+
         bad = [law for law in cfg['laws'] if law not in LAWS]
         if bad:
             raise ValueError(f'unknown laws {bad} (one of {", ".join(LAWS)})')
@@ -100,26 +164,38 @@ def main(argv=None) -> int:
         return 2
     from heli_robustness.engine import EngineError, open_engine
     from heli_tune.run import finish, tune_all
+
     out = Path(cfg['out'])
     t0 = time.perf_counter()
-    print(f'{PROG}: {len(plan)} laws × {cfg["search.budget"]} candidates; envelope {env.runs} plants × '
-          f'{len(env.faults)} faults × 2 delays = {2 * env.runs * len(env.faults)} runs of {env.duration:g} s '
-          'per candidate', flush=True)
+    print(
+        f'{PROG}: {len(plan)} laws × {cfg["search.budget"]} candidates; envelope {env.runs} plants × '
+        f'{len(env.faults)} faults × 2 delays = {2 * env.runs * len(env.faults)} runs of {env.duration:g} s '
+        'per candidate',
+        flush=True,
+    )
     try:
         with open_engine(int(cfg['search.workers']), scheduler=args.scheduler) as eng:
-            print(f'{PROG}: engine {eng.kind} with {eng.workers} worker(s)'
-                  + (f' at {eng.address}' if eng.address else ''), flush=True)
+            print(
+                f'{PROG}: engine {eng.kind} with {eng.workers} worker(s)'
+                + (f' at {eng.address}' if eng.address else ''),
+                flush=True,
+            )
             results = tune_all(plan, env, cfg, eng, out=out)
             paths = finish(results, plan, env, cfg, eng, out=out, plots=not args.no_plots)
     except KeyboardInterrupt:
         where = cfg['search.storage'] or f'{out}/<law>/study.journal'
-        print(f'{PROG}: interrupted; finished candidates are kept in {where}; run again to resume',
-              file=sys.stderr)
+        print(
+            f'{PROG}: interrupted; finished candidates are kept in {where}; run again to resume',
+            file=sys.stderr,
+        )
         return 130
     except (EngineError, ValueError) as err:
         print(f'{PROG}: {err}', file=sys.stderr)
         return 2
-    print(f'{PROG}: done in {time.perf_counter() - t0:.0f} s: ' + ', '.join(str(p) for p in paths), flush=True)
+    print(
+        f'{PROG}: done in {time.perf_counter() - t0:.0f} s: ' + ', '.join(str(p) for p in paths),
+        flush=True,
+    )
     return 0
 
 

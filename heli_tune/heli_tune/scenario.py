@@ -5,6 +5,7 @@ gains of its law's overlay (``config/gains/<law>.yaml``) as ``heli_smc_controlle
 laws without an overlay keep controller.yaml's gains. Tags, names, faults and modes stay, so
 ``heli_experiment config/scenarios/paper_tuned.yaml`` makes the same Table 2 at equal tuning effort.
 """
+
 from __future__ import annotations
 
 import os
@@ -28,30 +29,56 @@ def overlay_gains(gains_dir: str | os.PathLike) -> dict[str, dict[str, Any]]:
     return out
 
 
-def tuned_scenario(source: str | os.PathLike, gains: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+def tuned_scenario(
+    source: str | os.PathLike, gains: Mapping[str, Mapping[str, Any]]
+) -> dict[str, Any]:
     """The scenario document: ``source``'s cases with their law's ``gains``."""
     from heli_experiment.scenario import load_scenario
+
     doc = yaml.safe_load(Path(source).read_text())
     _, cases = load_scenario(source)
     specs = []
     for c in cases:
         params = {k: dict(v) for k, v in c.params.items()}
         params.setdefault('heli_smc_controller', {}).update(
-            {k: list(v) if isinstance(v, (list, tuple)) else v for k, v in gains.get(c.law, {}).items()})
-        specs.append({'name': c.name, 'law': c.law, 'fault': c.fault, 'mode': c.mode, 'duration': c.duration,
-                      'params': params, 'tags': {**c.tags, 'gains': 'tuned' if c.law in gains else 'default'}})
-    return {'name': f'{doc.get("name", "scenario")}_tuned',
-            'description': f'{doc.get("description", "")} Every law at its heli_tune gains (config/gains/).'.strip(),
-            'faults': doc['faults'], 'cases': specs}
+            {
+                k: list(v) if isinstance(v, (list, tuple)) else v
+                for k, v in gains.get(c.law, {}).items()
+            }
+        )
+        specs.append(
+            {
+                'name': c.name,
+                'law': c.law,
+                'fault': c.fault,
+                'mode': c.mode,
+                'duration': c.duration,
+                'params': params,
+                'tags': {**c.tags, 'gains': 'tuned' if c.law in gains else 'default'},
+            }
+        )
+    return {
+        'name': f'{doc.get("name", "scenario")}_tuned',
+        'description': f'{doc.get("description", "")} Every law at its heli_tune gains (config/gains/).'.strip(),
+        'faults': doc['faults'],
+        'cases': specs,
+    }
 
 
-def write_tuned_scenario(source: str | os.PathLike, gains_dir: str | os.PathLike,
-                         dest: str | os.PathLike) -> Path:
+def write_tuned_scenario(
+    source: str | os.PathLike, gains_dir: str | os.PathLike, dest: str | os.PathLike
+) -> Path:
     """Write :func:`tuned_scenario` of the overlays in ``gains_dir`` to ``dest``."""
     doc = tuned_scenario(source, overlay_gains(gains_dir))
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    head = ('# Written by heli_tune (make tune): the cases of ' f'{source}' ' with every law at its tuned gains\n'
-            '# (config/gains/<law>.yaml). Run: heli_experiment config/scenarios/paper_tuned.yaml --out runs/paper_tuned\n')
-    dest.write_text(head + yaml.safe_dump(doc, default_flow_style=None, sort_keys=False, width=110))
+    head = (
+        '# Written by heli_tune (make tune): the cases of '
+        f'{source}'
+        ' with every law at its tuned gains\n'
+        '# (config/gains/<law>.yaml). Run: heli_experiment config/scenarios/paper_tuned.yaml --out runs/paper_tuned\n'
+    )
+    dest.write_text(
+        head + yaml.safe_dump(doc, default_flow_style=None, sort_keys=False, width=110)
+    )
     return dest

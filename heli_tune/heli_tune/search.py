@@ -13,6 +13,7 @@ Storage: a journal file per law by default, or any SQLAlchemy URL (``sqlite:///t
 ``postgresql://...``), which several machines can share; a study is named after the law, the
 seed and a digest of the settings and ranges, so a rerun with the same settings resumes it.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -27,8 +28,19 @@ from typing import Any, Callable, Mapping
 from heli_common.params import load_params_file, package_config_path, package_defaults
 from heli_tune.envelope import CONSTRAINTS, Envelope, evaluate
 
-__all__ = ['NODE_NAME', 'Range', 'load_settings', 'load_ranges', 'law_ranges', 'start_gains',
-           'open_study', 'tune_law', 'best_trial', 'trial_gains', 'TuneError']
+__all__ = [
+    'NODE_NAME',
+    'Range',
+    'load_settings',
+    'load_ranges',
+    'law_ranges',
+    'start_gains',
+    'open_study',
+    'tune_law',
+    'best_trial',
+    'trial_gains',
+    'TuneError',
+]
 
 NODE_NAME = 'heli_tune'
 
@@ -57,8 +69,11 @@ def load_settings(path: str | os.PathLike | None = None) -> dict[str, Any]:
     """tune.yaml (or ``path`` over it) with robustness.yaml's ``criterion.*``, ``study.spread`` and
     ``study.perturbed`` (one definition of the tracking criterion for both tools)."""
     rob = package_defaults('heli_robustness', 'robustness.yaml', 'heli_montecarlo')
-    cfg = {k: v for k, v in rob.items()
-           if k.startswith('criterion.') or k in ('study.spread', 'study.perturbed')}
+    cfg = {
+        k: v
+        for k, v in rob.items()
+        if k.startswith('criterion.') or k in ('study.spread', 'study.perturbed')
+    }
     cfg.update(package_defaults('heli_tune', 'tune.yaml', NODE_NAME))
     if path is not None:
         cfg.update(load_params_file(path, NODE_NAME))
@@ -78,7 +93,7 @@ def load_ranges(path: str | os.PathLike | None = None) -> dict[str, list[Range]]
     for key, value in flat.items():
         if not key.startswith('ranges.'):
             continue
-        law, rest = key[len('ranges.'):].split('.', 1)
+        law, rest = key[len('ranges.') :].split('.', 1)
         name, attr = rest.rsplit('.', 1)
         found.setdefault(law, {}).setdefault(name, {})[attr] = value
     out: dict[str, list[Range]] = {}
@@ -89,18 +104,24 @@ def load_ranges(path: str | os.PathLike | None = None) -> dict[str, list[Range]]
                 low = tuple(float(v) for v in spec['low'])
                 high = tuple(float(v) for v in spec['high'])
             except (KeyError, TypeError) as err:
-                raise TuneError(f'{path}: range {law}/{name} needs low and high [pitch, yaw]') from err
+                raise TuneError(
+                    f'{path}: range {law}/{name} needs low and high [pitch, yaw]'
+                ) from err
             log = bool(spec.get('log', False))
             if len(low) != 2 or len(high) != 2:
                 raise TuneError(f'{path}: range {law}/{name}: low and high must be [pitch, yaw]')
             if any(a > b for a, b in zip(low, high)) or (log and min(low) <= 0):
-                raise TuneError(f'{path}: range {law}/{name}: need low <= high (and low > 0 on a log '
-                                f'scale), got low {list(low)} high {list(high)}')
+                raise TuneError(
+                    f'{path}: range {law}/{name}: need low <= high (and low > 0 on a log '
+                    f'scale), got low {list(low)} high {list(high)}'
+                )
             out[law].append(Range(name, low, high, log))
     return out
 
 
-def law_ranges(ranges: Mapping[str, list[Range]], law: str, controller: Mapping[str, Any]) -> list[Range]:
+def law_ranges(
+    ranges: Mapping[str, list[Range]], law: str, controller: Mapping[str, Any]
+) -> list[Range]:
     """The ranges of ``law``, checked against the controller's parameter names.
 
     Raises:
@@ -114,8 +135,9 @@ def law_ranges(ranges: Mapping[str, list[Range]], law: str, controller: Mapping[
     return ranges[law]
 
 
-def start_gains(rngs: list[Range], controller: Mapping[str, Any],
-                overlay: str | os.PathLike | None = None) -> dict[str, list[float]]:
+def start_gains(
+    rngs: list[Range], controller: Mapping[str, Any], overlay: str | os.PathLike | None = None
+) -> dict[str, list[float]]:
     """The first candidate: the ranged parameters of controller.yaml, or of ``overlay`` (a params
     file for heli_smc_controller, e.g. a deliberately bad start or an earlier result)."""
     values = dict(controller)
@@ -125,15 +147,30 @@ def start_gains(rngs: list[Range], controller: Mapping[str, Any],
 
 
 def _digest(law: str, cfg: Mapping[str, Any], rngs: list[Range], start: Mapping[str, Any]) -> str:
-    keys = sorted(k for k in cfg if k.split('.')[0] in ('envelope', 'objective', 'constraints', 'criterion')
-                  or k in ('study.spread', 'study.perturbed', 'search.parallel', 'search.startup', 'scenario'))
-    doc = {'law': law, 'cfg': {k: cfg[k] for k in keys}, 'ranges': [r.__dict__ for r in rngs],
-           'start': start}
+    keys = sorted(
+        k
+        for k in cfg
+        if k.split('.')[0] in ('envelope', 'objective', 'constraints', 'criterion')
+        or k
+        in ('study.spread', 'study.perturbed', 'search.parallel', 'search.startup', 'scenario')
+    )
+    doc = {
+        'law': law,
+        'cfg': {k: cfg[k] for k in keys},
+        'ranges': [r.__dict__ for r in rngs],
+        'start': start,
+    }
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:10]
 
 
-def open_study(law: str, cfg: Mapping[str, Any], rngs: list[Range], start: Mapping[str, Any],
-               out: Path, storage: str = ''):
+def open_study(
+    law: str,
+    cfg: Mapping[str, Any],
+    rngs: list[Range],
+    start: Mapping[str, Any],
+    out: Path,
+    storage: str = '',
+):
     """Create or load the Optuna study of ``law`` (seeded TPE with the envelope's constraints).
 
     Args:
@@ -145,6 +182,7 @@ def open_study(law: str, cfg: Mapping[str, Any], rngs: list[Range], start: Mappi
     import warnings
 
     import optuna
+
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings('ignore', category=optuna.exceptions.ExperimentalWarning)
     if storage:
@@ -152,21 +190,30 @@ def open_study(law: str, cfg: Mapping[str, Any], rngs: list[Range], start: Mappi
         store: Any = optuna.storages.RDBStorage(storage)
     else:
         from optuna.storages.journal import JournalFileBackend
+
         path = out / law / 'study.journal'
         path.parent.mkdir(parents=True, exist_ok=True)
         where = str(path)
         store = optuna.storages.JournalStorage(JournalFileBackend(str(path)))
-    sampler = optuna.samplers.TPESampler(seed=int(cfg['search.seed']), n_startup_trials=int(cfg['search.startup']),
-                                         multivariate=True)
+    sampler = optuna.samplers.TPESampler(
+        seed=int(cfg['search.seed']),
+        n_startup_trials=int(cfg['search.startup']),
+        multivariate=True,
+    )
     name = f'heli_tune-{law}-seed{int(cfg["search.seed"])}-{_digest(law, cfg, rngs, start)}'
-    study = optuna.create_study(study_name=name, storage=store, sampler=sampler, direction='minimize',
-                                load_if_exists=True)
+    study = optuna.create_study(
+        study_name=name, storage=store, sampler=sampler, direction='minimize', load_if_exists=True
+    )
     return study, where
 
 
 def _suggest(trial, rngs: list[Range]) -> dict[str, list[float]]:
-    return {r.name: [trial.suggest_float(f'{r.name}[{i}]', r.low[i], r.high[i], log=r.log) for i in range(2)]
-            for r in rngs}
+    return {
+        r.name: [
+            trial.suggest_float(f'{r.name}[{i}]', r.low[i], r.high[i], log=r.log) for i in range(2)
+        ]
+        for r in rngs
+    }
 
 
 def trial_gains(trial, rngs: list[Range]) -> dict[str, list[float]]:
@@ -183,6 +230,7 @@ def _attrs(score: Mapping[str, Any]) -> dict[str, Any]:
         if isinstance(v, float) and not math.isfinite(v):
             return 1e12
         return v
+
     return clean(dict(score))
 
 
@@ -195,18 +243,34 @@ def best_trial(study):
     """The feasible complete trial with the lowest objective; if none is feasible, the one with
     the smallest total constraint violation. None without complete trials."""
     import optuna
-    done = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
+
+    done = [
+        t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE
+    ]
     if not done:
         return None
     feasible = [t for t in done if t.user_attrs.get('feasible')]
     if feasible:
         return min(feasible, key=lambda t: (t.value, t.number))
-    return min(done, key=lambda t: (sum(max(0.0, c) for c in t.user_attrs['constraints']), t.value, t.number))
+    return min(
+        done,
+        key=lambda t: (sum(max(0.0, c) for c in t.user_attrs['constraints']), t.value, t.number),
+    )
 
 
-def tune_law(law: str, env: Envelope, cfg: Mapping[str, Any], rngs: list[Range], start: dict[str, list[float]],
-             engine, *, out: Path, storage: str = '', budget: int | None = None,
-             progress: Callable[[str], None] = print) -> dict[str, Any]:
+def tune_law(
+    law: str,
+    env: Envelope,
+    cfg: Mapping[str, Any],
+    rngs: list[Range],
+    start: dict[str, list[float]],
+    engine,
+    *,
+    out: Path,
+    storage: str = '',
+    budget: int | None = None,
+    progress: Callable[[str], None] = print,
+) -> dict[str, Any]:
     """Run (or resume) the study of ``law`` until it holds ``budget`` complete candidates.
 
     Args:
@@ -221,6 +285,7 @@ def tune_law(law: str, env: Envelope, cfg: Mapping[str, Any], rngs: list[Range],
             keeps every finished one; a rerun resumes).
     """
     import optuna
+
     budget = int(cfg['search.budget'] if budget is None else budget)
     per_round = max(1, int(cfg['search.parallel']))
     study, where = open_study(law, cfg, rngs, start, out, storage)
@@ -252,9 +317,18 @@ def tune_law(law: str, env: Envelope, cfg: Mapping[str, Any], rngs: list[Range],
         wall = time.perf_counter() - t0
         rate = evaluated / wall if wall > 0 else float('nan')
         left = (budget - n_done) / rate if rate > 0 else float('nan')
-        progress(f'[tune {law} {n_done}/{budget}] best J {best.value:.4g} '
-                 f'({"feasible" if best.user_attrs.get("feasible") else "infeasible"}, trial {best.number}); '
-                 f'{rate:.2f} candidates/s, ~{left:.0f} s left')
+        progress(
+            f'[tune {law} {n_done}/{budget}] best J {best.value:.4g} '
+            f'({"feasible" if best.user_attrs.get("feasible") else "infeasible"}, trial {best.number}); '
+            f'{rate:.2f} candidates/s, ~{left:.0f} s left'
+        )
     start_trial = next((t for t in study.get_trials(deepcopy=False) if t.number == 0), None)
-    return {'study': study, 'storage': where, 'best': best_trial(study), 'start_trial': start_trial,
-            'wall_s': time.perf_counter() - t0, 'evaluated': evaluated, 'eval_s': eval_s}
+    return {
+        'study': study,
+        'storage': where,
+        'best': best_trial(study),
+        'start_trial': start_trial,
+        'wall_s': time.perf_counter() - t0,
+        'evaluated': evaluated,
+        'eval_s': eval_s,
+    }

@@ -1,24 +1,25 @@
 """Closed loop on the pure plant (heli_model.model.rk4_step, sim.yaml defaults, encoder
 quantisation, 200 Hz, zero-order hold): settling, chattering, anti-windup, bad measurements."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from heli_model.model import HeliParams
-from heli_smc_controller.closed_loop import simulate
 from heli_sim_node.defaults import sim_plant
+from heli_smc_controller.closed_loop import simulate
 from heli_smc_controller.core import BadMeasurement, build_core, controller_defaults
 from heli_smc_controller.laws import SuperTwisting
 
-PLANT, COUNTS = sim_plant()      # heli_sim_node/config/sim.yaml, as the sim builds it
-TARGET = np.array([1.0, 2.0])    # the paper's setpoint, rad
+PLANT, COUNTS = sim_plant()  # heli_sim_node/config/sim.yaml, as the sim builds it
+TARGET = np.array([1.0, 2.0])  # the paper's setpoint, rad
 SMC_LAWS = ['reaching_law', 'paper_super_twisting', 'super_twisting', 'boundary_layer']
 
 
 @pytest.fixture(scope='module')
 def plant() -> HeliParams:
-    assert COUNTS == (4096, 8192)    # SPEC section 3 encoders
+    assert COUNTS == (4096, 8192)  # SPEC section 3 encoders
     return PLANT
 
 
@@ -26,8 +27,10 @@ def plant() -> HeliParams:
 def runs(plant):
     """One 6 s step response per law with the default gains (shared by the tests below)."""
     values = controller_defaults()
-    return {law: simulate(plant, build_core(values, law=law), 6.0, counts_per_rev=COUNTS)
-            for law in SMC_LAWS}
+    return {
+        law: simulate(plant, build_core(values, law=law), 6.0, counts_per_rev=COUNTS)
+        for law in SMC_LAWS
+    }
 
 
 def settling_time(t, y, target, band=0.02):
@@ -50,7 +53,7 @@ def test_every_sliding_mode_law_settles_within_4s(runs, law):
 
 
 def test_super_twisting_chatters_10x_less_than_reaching_law(runs):
-    hold = runs['super_twisting'].t >= 4.0   # holding the setpoint: what is left is chattering
+    hold = runs['super_twisting'].t >= 4.0  # holding the setpoint: what is left is chattering
     tv = {law: np.abs(np.diff(runs[law].u_cmd[hold], axis=0)).sum(axis=0) for law in runs}
     ratio = tv['reaching_law'] / tv['super_twisting']
     assert np.all(ratio >= 10.0), f'total variation ratio reaching/super-twisting {ratio}, TV {tv}'
@@ -103,12 +106,12 @@ def test_gap_and_time_going_back_reinitialise(plant):
     core.update(0.0, [0.0, 0.0])
     out = core.update(0.005, [0.01, 0.0])
     assert not out.reinitialised and out.y_dot[0] > 0.1
-    again = core.update(0.005, [0.5, 0.5])      # same stamp: the same answer
+    again = core.update(0.005, [0.5, 0.5])  # same stamp: the same answer
     assert again is out
-    later = core.update(10.0, [0.5, 0.5])       # a gap: no difference across it
+    later = core.update(10.0, [0.5, 0.5])  # a gap: no difference across it
     assert later.reinitialised
     np.testing.assert_array_equal(later.y_dot, [0.0, 0.0])
-    back = core.update(1.0, [0.5, 0.5])         # time jumped back (restarted sim)
+    back = core.update(1.0, [0.5, 0.5])  # time jumped back (restarted sim)
     assert back.reinitialised
 
 
@@ -116,8 +119,12 @@ def test_monte_carlo_batch(plant):
     """The core runs many loops at once: plant parameters batched, x0 of shape (n, 4)."""
     n = 16
     rng = np.random.default_rng(3)
-    batch = plant.replace(b_p=plant.b_p * rng.uniform(0.5, 1.5, n), b_y=plant.b_y * rng.uniform(0.5, 1.5, n))
-    res = simulate(batch, build_core(controller_defaults()), 4.0, x0=np.zeros((n, 4)), counts_per_rev=COUNTS)
+    batch = plant.replace(
+        b_p=plant.b_p * rng.uniform(0.5, 1.5, n), b_y=plant.b_y * rng.uniform(0.5, 1.5, n)
+    )
+    res = simulate(
+        batch, build_core(controller_defaults()), 4.0, x0=np.zeros((n, 4)), counts_per_rev=COUNTS
+    )
     assert res.x.shape == (800, n, 4) and res.u.shape == (800, n, 2)
     assert np.all(np.abs(res.x[-1, :, :2] - TARGET) < 0.05)
 
@@ -125,7 +132,7 @@ def test_monte_carlo_batch(plant):
 def test_transport_delay_applies_each_command_d_periods_later(plant):
     values = controller_defaults()
     res = simulate(plant, build_core(values), 0.5, counts_per_rev=COUNTS, delay=3)
-    np.testing.assert_array_equal(res.u[:3], 0.0)           # nothing has arrived yet
+    np.testing.assert_array_equal(res.u[:3], 0.0)  # nothing has arrived yet
     np.testing.assert_array_equal(res.u[3:], res.u_cmd[:-3])  # within the limits already
     with pytest.raises(ValueError, match='whole number'):
         simulate(plant, build_core(values), 0.1, delay=1.5)

@@ -1,5 +1,6 @@
 """heli_smc_controller across processes: one stamped answer per measurement, NaN dropped, stale
 measurements -> motors off, live law switch, --help."""
+
 from __future__ import annotations
 
 import math
@@ -11,28 +12,36 @@ from heli_common.conversions import joint_state, stamp_to_ns
 
 pytestmark = pytest.mark.ros
 
-T0_NS = 100_000_000_000     # measurement stamps start at t = 100 s
+T0_NS = 100_000_000_000  # measurement stamps start at t = 100 s
 DT_NS = 5_000_000
 
 
 def test_help_works():
-    out = subprocess.run(['heli_smc_controller', '--help'], capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        ['heli_smc_controller', '--help'], capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0
     assert 'surface.c' in out.stdout and 'reference.profile' in out.stdout
 
 
 def test_answers_each_measurement_with_its_stamp(graph, probe):
-    from heli_interfaces.msg import ControllerState, MotorVoltages
-    from rclpy.parameter import Parameter
     from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
+
+    from heli_interfaces.msg import ControllerState, MotorVoltages
 
     node = graph.start('heli_smc_controller', params={'stale.periods': 100})
     cmds = probe.collect(MotorVoltages, '/heli/voltage_cmd')
     states = probe.collect(ControllerState, '/heli/controller_state')
     pub = probe.node.create_publisher(JointState, '/heli/measured_joint_states', 10)
-    assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and
-                            probe.node.count_publishers('/heli/voltage_cmd') > 0, 30), node.output()
+    assert probe.spin_until(
+        lambda: (
+            pub.get_subscription_count() > 0
+            and probe.node.count_publishers('/heli/voltage_cmd') > 0
+        ),
+        30,
+    ), node.output()
 
     sent = []
 
@@ -48,8 +57,10 @@ def test_answers_each_measurement_with_its_stamp(graph, probe):
         pos = [math.nan, 0.0] if k == 10 else [0.001 * k, 0.002 * k]
         ns = send(k, pos)
         if k == 10:
-            probe.spin_for(0.2)                      # the NaN: no answer may come
-            assert all(stamp_to_ns(c.header.stamp) != ns for c in cmds), 'a NaN measurement was answered'
+            probe.spin_for(0.2)  # the NaN: no answer may come
+            assert all(stamp_to_ns(c.header.stamp) != ns for c in cmds), (
+                'a NaN measurement was answered'
+            )
             continue
         assert probe.spin_until(lambda: len(cmds) > n_before, 10), node.output()
         assert stamp_to_ns(cmds[-1].header.stamp) == ns
@@ -77,8 +88,9 @@ def test_answers_each_measurement_with_its_stamp(graph, probe):
     assert not any(stamp_to_ns(c.header.stamp) in (200 * 10**9, T0_NS + 30 * DT_NS) for c in cmds)
 
     # 3. stale: no measurement for stale.periods periods -> 0 V on both motors, repeatedly
-    assert probe.spin_until(lambda: sum(stamp_to_ns(c.header.stamp) not in sent for c in cmds[n_before:]) >= 2,
-                            10), node.output()
+    assert probe.spin_until(
+        lambda: sum(stamp_to_ns(c.header.stamp) not in sent for c in cmds[n_before:]) >= 2, 10
+    ), node.output()
     safe = [c for c in cmds[n_before:] if stamp_to_ns(c.header.stamp) not in sent]
     assert safe and all(c.pitch == 0.0 and c.yaw == 0.0 for c in safe)
     assert node.wait_for_output('motors off', 10)

@@ -1,4 +1,5 @@
 """The laws against the paper's closed-form expressions (eqs 27-28, 31-32) on random states."""
+
 from __future__ import annotations
 
 import subprocess
@@ -9,8 +10,14 @@ import pytest
 
 from heli_model.model import HeliParams, dynamics
 from heli_smc_controller.core import build_nominal, controller_defaults
-from heli_smc_controller.laws import (PID, BoundaryLayer, PaperSuperTwisting, ReachingLaw,
-                                      SlidingSurface, SuperTwisting)
+from heli_smc_controller.laws import (
+    PID,
+    BoundaryLayer,
+    PaperSuperTwisting,
+    ReachingLaw,
+    SlidingSurface,
+    SuperTwisting,
+)
 
 RNG = np.random.default_rng(20240601)
 N = 500
@@ -34,14 +41,19 @@ def paper_voltages(p: HeliParams, y, y_dot, bracket_th, bracket_ps):
     """Eqs 27-28 (and 31-32) written out term by term as printed, with K_1 of eq 29."""
     th, thd, psd = y[:, 0], y_dot[:, 0], y_dot[:, 1]
     ml2 = p.m_heli * p.l_cm**2
-    j_th = p.j_eq_p + ml2                                   # eq 11
-    j_ps = p.j_eq_y + ml2 * np.cos(th) ** 2                 # eq 12
-    q_th = p.b_p * thd + p.m_heli * p.g * p.l_cm * np.cos(th) \
-        + ml2 * np.sin(th) * np.cos(th) * psd**2            # eq 13
+    j_th = p.j_eq_p + ml2  # eq 11
+    j_ps = p.j_eq_y + ml2 * np.cos(th) ** 2  # eq 12
+    q_th = (
+        p.b_p * thd + p.m_heli * p.g * p.l_cm * np.cos(th) + ml2 * np.sin(th) * np.cos(th) * psd**2
+    )  # eq 13
     q_ps = p.b_y * psd - 2 * ml2 * np.sin(th) * np.cos(th) * thd * psd  # eq 14
-    k1 = 1.0 / (p.k_pp * p.k_yy - p.k_py * p.k_yp)         # eq 29
-    v_p = k1 * (p.k_yy * j_th * bracket_th + p.k_yy * q_th - p.k_py * j_ps * bracket_ps - p.k_py * q_ps)
-    v_y = -k1 * (p.k_yp * j_th * bracket_th + p.k_yp * q_th - p.k_pp * j_ps * bracket_ps - p.k_pp * q_ps)
+    k1 = 1.0 / (p.k_pp * p.k_yy - p.k_py * p.k_yp)  # eq 29
+    v_p = k1 * (
+        p.k_yy * j_th * bracket_th + p.k_yy * q_th - p.k_py * j_ps * bracket_ps - p.k_py * q_ps
+    )
+    v_y = -k1 * (
+        p.k_yp * j_th * bracket_th + p.k_yp * q_th - p.k_pp * j_ps * bracket_ps - p.k_pp * q_ps
+    )
     return np.stack([v_p, v_y], axis=-1)
 
 
@@ -50,10 +62,15 @@ def test_reaching_law_is_eqs_27_28(nominal):
     e, e_dot, r_ddot, y, y_dot = random_states()
     law = ReachingLaw(nominal, c, xi)
     u = law.step(0.005, e, e_dot, r_ddot, y, y_dot)
-    s = c * e + e_dot                                       # eq 21
-    br = c * e_dot + r_ddot + xi * np.sign(s)               # brackets of eqs 27-28
-    np.testing.assert_allclose(u, paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]),
-                               rtol=1e-12, atol=1e-9, err_msg='reaching law != eqs 27-28')
+    s = c * e + e_dot  # eq 21
+    br = c * e_dot + r_ddot + xi * np.sign(s)  # brackets of eqs 27-28
+    np.testing.assert_allclose(
+        u,
+        paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]),
+        rtol=1e-12,
+        atol=1e-9,
+        err_msg='reaching law != eqs 27-28',
+    )
     np.testing.assert_allclose(law.s, s, rtol=1e-14)
 
 
@@ -63,8 +80,13 @@ def test_paper_super_twisting_is_eqs_31_32(nominal):
     u = PaperSuperTwisting(nominal, c, xi).step(0.005, e, e_dot, r_ddot, y, y_dot)
     s = c * e + e_dot
     br = c * e_dot + r_ddot + 1.1 * xi * np.sign(s) + np.sqrt(xi) * np.sqrt(np.abs(s)) * np.sign(s)
-    np.testing.assert_allclose(u, paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]),
-                               rtol=1e-12, atol=1e-9, err_msg='paper super-twisting != eqs 31-32')
+    np.testing.assert_allclose(
+        u,
+        paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]),
+        rtol=1e-12,
+        atol=1e-9,
+        err_msg='paper super-twisting != eqs 31-32',
+    )
 
 
 def test_super_twisting_is_levant_with_integral_state(nominal):
@@ -78,8 +100,10 @@ def test_super_twisting_is_levant_with_integral_state(nominal):
     u = law.step(dt, e, e_dot, r_ddot, y, y_dot)
     s = c * e + e_dot
     br = c * e_dot + r_ddot + k1 * np.sqrt(np.abs(s)) * np.sign(s) - z0
-    np.testing.assert_allclose(u, paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]), rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(law.z, z0 - k2 * np.sign(s) * dt, rtol=1e-14)   # z_dot = -k2 sgn(s)
+    np.testing.assert_allclose(
+        u, paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]), rtol=1e-12, atol=1e-9
+    )
+    np.testing.assert_allclose(law.z, z0 - k2 * np.sign(s) * dt, rtol=1e-14)  # z_dot = -k2 sgn(s)
 
 
 def test_boundary_layer_and_surface(nominal):
@@ -88,7 +112,9 @@ def test_boundary_layer_and_surface(nominal):
     u = BoundaryLayer(nominal, c, xi, phi).step(0.005, e, e_dot, r_ddot, y, y_dot)
     s = SlidingSurface(c)(e, e_dot)
     br = c * e_dot + r_ddot + xi * np.clip(s / phi, -1, 1)
-    np.testing.assert_allclose(u, paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(
+        u, paper_voltages(nominal, y, y_dot, br[:, 0], br[:, 1]), rtol=1e-12, atol=1e-9
+    )
     np.testing.assert_allclose(SlidingSurface.error([1.0, 2.0], [0.25, 0.5]), [0.75, 1.5])
 
 
@@ -99,30 +125,39 @@ def test_sign_convention_gives_s_dot_minus_switching(nominal):
     u = ReachingLaw(nominal, c, xi).step(0.005, e, e_dot, r_ddot, y, y_dot)
     y_ddot = dynamics(nominal, np.concatenate([y, y_dot], axis=-1), u)[:, 2:]
     s = c * e + e_dot
-    s_dot = c * e_dot + r_ddot - y_ddot                     # eq 23
+    s_dot = c * e_dot + r_ddot - y_ddot  # eq 23
     np.testing.assert_allclose(s_dot, -xi * np.sign(s), atol=1e-9)
 
 
 def test_pid_per_axis_with_gravity_feed_forward(nominal):
     from heli_model.model import equilibrium_voltages
+
     kp, ki, kd = np.array([30.0, 10.0]), np.array([10.0, 3.0]), np.array([10.0, 6.0])
     pid = PID(nominal, kp, ki, kd, i_max=[100, 100], v_max=[1e9, 1e9], gravity_ff=True)
     e, e_dot, r_ddot, y, y_dot = random_states()
     pid.reset((N,))
     u1 = pid.step(0.005, e, e_dot, r_ddot, y, y_dot)
-    np.testing.assert_allclose(u1, kp * e + kd * e_dot + equilibrium_voltages(nominal, y[:, 0]), rtol=1e-12)
+    np.testing.assert_allclose(
+        u1, kp * e + kd * e_dot + equilibrium_voltages(nominal, y[:, 0]), rtol=1e-12
+    )
     u2 = pid.step(0.005, e, e_dot, r_ddot, y, y_dot)
     np.testing.assert_allclose(u2 - u1, ki * e * 0.005, rtol=1e-9, atol=1e-12)
 
 
 def test_pid_integral_is_bounded_and_frozen_in_saturation(nominal):
-    pid = PID(nominal, [1, 1], [10, 10], [0, 0], i_max=[2.0, 2.0], v_max=[24, 15], gravity_ff=False)
+    pid = PID(
+        nominal, [1, 1], [10, 10], [0, 0], i_max=[2.0, 2.0], v_max=[24, 15], gravity_ff=False
+    )
     for _ in range(2000):
-        u = pid.step(0.005, np.array([0.5, 0.5]), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+        u = pid.step(
+            0.005, np.array([0.5, 0.5]), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)
+        )
     assert np.all(np.abs(u - 0.5) <= 2.0 + 1e-12)
     pid.reset()
     for _ in range(100):
-        pid.step(0.005, np.array([100.0, 100.0]), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+        pid.step(
+            0.005, np.array([100.0, 100.0]), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)
+        )
     assert np.all(pid.integral == 0.0), 'integral grew while the output was saturated'
 
 
@@ -135,7 +170,9 @@ def test_vectorised_batch_equals_loop(nominal):
     for i in range(8):
         one = SuperTwisting(nominal, c, k1, k2, [40, 25], [24, 15])
         for k in range(3):
-            np.testing.assert_allclose(one.step(0.005, e[i], e_dot[i], r_ddot[i], y[i], y_dot[i]), ub[k][i], rtol=1e-13)
+            np.testing.assert_allclose(
+                one.step(0.005, e[i], e_dot[i], r_ddot[i], y[i], y_dot[i]), ub[k][i], rtol=1e-13
+            )
 
 
 def test_bad_gains_are_refused(nominal):
@@ -149,8 +186,10 @@ def test_bad_gains_are_refused(nominal):
 
 @pytest.mark.parametrize('module', ['laws', 'differentiator', 'reference', 'core', 'closed_loop'])
 def test_core_modules_do_not_import_rclpy(module):
-    code = (f'import sys, heli_smc_controller.{module}; '
-            "assert 'rclpy' not in sys.modules, 'rclpy imported'")
+    code = (
+        f'import sys, heli_smc_controller.{module}; '
+        "assert 'rclpy' not in sys.modules, 'rclpy imported'"
+    )
     subprocess.run([sys.executable, '-c', code], check=True)
 
 
@@ -183,4 +222,6 @@ def test_anti_windup_freezes_exactly_as_written_out(nominal):
     grow = e * 0.005
     frozen = ((u > v_max) & (grow > 0)) | ((u < -v_max) & (grow < 0))
     lim = pid.i_max / pid.ki
-    np.testing.assert_array_equal(pid.integral, np.clip(i0 + np.where(frozen, 0.0, grow), -lim, lim))
+    np.testing.assert_array_equal(
+        pid.integral, np.clip(i0 + np.where(frozen, 0.0, grow), -lim, lim)
+    )

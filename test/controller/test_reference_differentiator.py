@@ -1,12 +1,16 @@
 """Reference profiles (consistent derivatives) and the rate estimators."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from heli_smc_controller.core import build_reference, controller_defaults
-from heli_smc_controller.differentiator import (FilteredDifference, LevantDifferentiator,
-                                                make_differentiator)
+from heli_smc_controller.differentiator import (
+    FilteredDifference,
+    LevantDifferentiator,
+    make_differentiator,
+)
 from heli_smc_controller.reference import ExternalReference, Reference, filtered_step
 
 
@@ -34,13 +38,23 @@ def test_plain_step_when_prefilter_is_zero():
     np.testing.assert_array_equal(r(-1e-9)[0], [0.0, 0.0])
 
 
-@pytest.mark.parametrize('over', [
-    dict(profile='step'),
-    dict(profile='square', offset=[1.0, 2.0], amplitude=[0.3, 0.5], period=4.0),
-    dict(profile='sine', offset=[1.0, 2.0], amplitude=[0.3, 0.5], period=4.0),
-    dict(profile='ramp', offset=[0.2, 0.0], slope=[0.1, -0.2]),
-    dict(profile='square', offset=[1.0, 2.0], amplitude=[0.3, 0.5], period=4.0, prefilter_omega=[3.0, 0.0]),
-], ids=['step', 'square', 'sine', 'ramp', 'square-mixed'])
+@pytest.mark.parametrize(
+    'over',
+    [
+        dict(profile='step'),
+        dict(profile='square', offset=[1.0, 2.0], amplitude=[0.3, 0.5], period=4.0),
+        dict(profile='sine', offset=[1.0, 2.0], amplitude=[0.3, 0.5], period=4.0),
+        dict(profile='ramp', offset=[0.2, 0.0], slope=[0.1, -0.2]),
+        dict(
+            profile='square',
+            offset=[1.0, 2.0],
+            amplitude=[0.3, 0.5],
+            period=4.0,
+            prefilter_omega=[3.0, 0.0],
+        ),
+    ],
+    ids=['step', 'square', 'sine', 'ramp', 'square-mixed'],
+)
 def test_derivatives_are_consistent(over):
     r = ref(**over)
     t = np.linspace(0.01, 11.0, 4000)
@@ -60,7 +74,13 @@ def test_prefilter_closed_form_and_square_levels():
     np.testing.assert_allclose(h, [0.0, 1 - 3 * np.exp(-2)])
     np.testing.assert_allclose(hd, [0.0, 4 * np.exp(-2)])
     np.testing.assert_allclose(hdd, [4.0, -4 * np.exp(-2)])
-    sq = ref(profile='square', offset=[1.0, 2.0], amplitude=[0.3, 0.5], period=4.0, prefilter_omega=[0.0, 0.0])
+    sq = ref(
+        profile='square',
+        offset=[1.0, 2.0],
+        amplitude=[0.3, 0.5],
+        period=4.0,
+        prefilter_omega=[0.0, 0.0],
+    )
     np.testing.assert_allclose(sq(1.0)[0], [1.3, 2.5])
     np.testing.assert_allclose(sq(3.0)[0], [0.7, 1.5])
     np.testing.assert_allclose(sq(401.0)[0], [1.3, 2.5])
@@ -95,9 +115,15 @@ def test_external_reference():
         ext.set([np.inf, 1.0])
 
 
-@pytest.mark.parametrize('d', [LevantDifferentiator([30.0, 30.0], order=2),
-                               LevantDifferentiator([30.0, 30.0], order=1),
-                               FilteredDifference([40.0, 40.0])], ids=['levant2', 'levant1', 'filtered'])
+@pytest.mark.parametrize(
+    'd',
+    [
+        LevantDifferentiator([30.0, 30.0], order=2),
+        LevantDifferentiator([30.0, 30.0], order=1),
+        FilteredDifference([40.0, 40.0]),
+    ],
+    ids=['levant2', 'levant1', 'filtered'],
+)
 def test_differentiators_track_a_quantised_sine(d):
     dt = 0.005
     t = np.arange(0, 6, dt)
@@ -109,7 +135,7 @@ def test_differentiators_track_a_quantised_sine(d):
     late = t > 2
     err = np.sqrt(np.mean((est[late] - true[late]) ** 2, axis=0))
     assert np.all(err < 0.15), err
-    np.testing.assert_array_equal(est[0], [0.0, 0.0])   # initialised at the first sample
+    np.testing.assert_array_equal(est[0], [0.0, 0.0])  # initialised at the first sample
     d.reset()
     np.testing.assert_array_equal(d.update(dt, yq[100]), [0.0, 0.0])
 

@@ -3,6 +3,7 @@
 Checks the SPEC 8 layout (bag, metrics.json, report.md, plots), that the bag decodes with plain
 rosbags, and that metrics.json's truth ISE agrees with an independent scoring of that bag.
 """
+
 import json
 import subprocess
 from pathlib import Path
@@ -16,9 +17,14 @@ ROOT = Path(__file__).resolve().parents[2]
 def _independent_truth_ise(bag: Path):
     """ISE = ∫(r − θ_true)² dt (trapezoidal, SPEC 6) per axis, from the bag alone, by header stamp."""
     from rosbags.highlevel import AnyReader
+
     truth, ref = {}, {}
     with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic in ('/heli/ground_truth', '/heli/controller_state')]
+        conns = [
+            c
+            for c in reader.connections
+            if c.topic in ('/heli/ground_truth', '/heli/controller_state')
+        ]
         for conn, _t, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
             ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -38,8 +44,12 @@ def _independent_truth_ise(bag: Path):
 @pytest.mark.ros
 def test_smoke_scenario_end_to_end(tmp_path):
     out = tmp_path / 'runs'
-    run = subprocess.run(['heli_experiment', str(ROOT / 'config/scenarios/smoke.yaml'), '--out', str(out)],
-                         capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        ['heli_experiment', str(ROOT / 'config/scenarios/smoke.yaml'), '--out', str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     case = out / 'sensor_additive__super_twisting'
     assert (case / 'bag' / 'metadata.yaml').is_file()
@@ -48,15 +58,28 @@ def test_smoke_scenario_end_to_end(tmp_path):
     for axis in ('pitch', 'yaw'):
         for kind in ('truth', 'measured', 'truth_samples', 'measured_samples'):
             assert set(metrics['axes'][axis][kind]) >= {'ISE', 'IAE', 'ITSE', 'ITAE'}
-        assert set(metrics['axes'][axis]['step']) >= {'rise_time', 'settling_time', 'overshoot',
-                                                       'steady_state_error'}
-        assert set(metrics['control'][axis]) >= {'total_variation', 'hf_share', 'saturated_fraction'}
+        assert set(metrics['axes'][axis]['step']) >= {
+            'rise_time',
+            'settling_time',
+            'overshoot',
+            'steady_state_error',
+        }
+        assert set(metrics['control'][axis]) >= {
+            'total_variation',
+            'hf_share',
+            'saturated_fraction',
+        }
     ise, n, dt = _independent_truth_ise(case / 'bag')
     assert dt == pytest.approx(0.005, rel=1e-6)
     assert metrics['samples'] == pytest.approx(n, abs=5)
-    np.testing.assert_allclose([metrics['axes']['pitch']['truth']['ISE'], metrics['axes']['yaw']['truth']['ISE']],
-                               ise, rtol=1e-9)
-    assert (out / 'report.md').is_file() and 'sensor_additive__super_twisting' in (out / 'report.md').read_text()
+    np.testing.assert_allclose(
+        [metrics['axes']['pitch']['truth']['ISE'], metrics['axes']['yaw']['truth']['ISE']],
+        ise,
+        rtol=1e-9,
+    )
+    assert (out / 'report.md').is_file() and 'sensor_additive__super_twisting' in (
+        out / 'report.md'
+    ).read_text()
     assert list((out / 'plots').glob('*.png'))
     # the run reached its end: 4 s at 200 Hz
     assert n >= 0.95 * 4.0 / 0.005

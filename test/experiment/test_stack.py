@@ -6,6 +6,7 @@
 * ``heli_stack`` refuses bad arguments with exit 2 and one line.
 * SIGINT to a running stack closes its bag (metadata.yaml written, messages readable).
 """
+
 from __future__ import annotations
 
 import json
@@ -21,15 +22,26 @@ CASE = 'sensor_additive__super_twisting'
 
 
 def _run(out: Path, *extra: str) -> Path:
-    res = subprocess.run(['heli_experiment', str(ROOT / 'config/scenarios/smoke.yaml'), '--out',
-                          str(out), '--no-plots', *extra], capture_output=True, text=True,
-                         timeout=300)
+    res = subprocess.run(
+        [
+            'heli_experiment',
+            str(ROOT / 'config/scenarios/smoke.yaml'),
+            '--out',
+            str(out),
+            '--no-plots',
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return out / CASE
 
 
 def _by_stamp(bag: Path, topic: str) -> dict[int, bytes]:
     from rosbags.highlevel import AnyReader
+
     out = {}
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
@@ -50,8 +62,13 @@ def test_composed_and_isolated_runs_are_identical(tmp_path):
     for key in ('bag', 'topics'):
         m1.pop(key), m2.pop(key)
     assert m1 == m2
-    for topic in ('/heli/ground_truth', '/heli/voltage_cmd', '/heli/motor_voltages',
-                  '/heli/controller_state', '/heli/measured_joint_states'):
+    for topic in (
+        '/heli/ground_truth',
+        '/heli/voltage_cmd',
+        '/heli/motor_voltages',
+        '/heli/controller_state',
+        '/heli/measured_joint_states',
+    ):
         a, b = _by_stamp(composed / 'bag', topic), _by_stamp(isolated / 'bag', topic)
         assert len(a) >= 0.95 * 4.0 / 0.005, topic
         # CDR padding bytes are not specified: compare what the messages say
@@ -62,32 +79,44 @@ def test_composed_and_isolated_runs_are_identical(tmp_path):
 def _payload(topic: str, raw: bytes):
     from heli_common import cdr
     from heli_common.graph import CONTROLLER_STATE_PAIRS
+
     if topic in ('/heli/ground_truth', '/heli/measured_joint_states'):
         return cdr.decode_joint_state(raw)
     if topic == '/heli/controller_state':
         from rclpy.serialization import deserialize_message
+
         from heli_interfaces.msg import ControllerState
+
         m = deserialize_message(raw, ControllerState)
         return [list(getattr(m, f)) for f in CONTROLLER_STATE_PAIRS] + [m.law, m.saturated]
     return cdr.decode_motor_voltages(raw)
 
 
-@pytest.mark.parametrize('args, says', [
-    (['--nodes', 'sim,bogus'], 'unknown role'),
-    (['--nodes', 'sim,sim'], 'named twice'),
-    (['--nodes', 'sim,record'], 'needs --record-output'),
-])
+@pytest.mark.parametrize(
+    'args, says',
+    [
+        (['--nodes', 'sim,bogus'], 'unknown role'),
+        (['--nodes', 'sim,sim'], 'named twice'),
+        (['--nodes', 'sim,record'], 'needs --record-output'),
+    ],
+)
 def test_bad_arguments(args, says, ros_env):
-    res = subprocess.run(['heli_stack', *args], capture_output=True, text=True, env=ros_env,
-                         timeout=60)
+    res = subprocess.run(
+        ['heli_stack', *args], capture_output=True, text=True, env=ros_env, timeout=60
+    )
     assert res.returncode == 2 and says in res.stderr, res.stderr
 
 
 def test_bad_parameter_exits_2_with_the_reason(ros_env, tmp_path):
     params = tmp_path / 'p.yaml'
     params.write_text('heli_smc_controller:\n  ros__parameters:\n    law: no_such_law\n')
-    res = subprocess.run(['heli_stack', '--nodes', 'controller', '--ros-args', '--params-file',
-                          str(params)], capture_output=True, text=True, env=ros_env, timeout=60)
+    res = subprocess.run(
+        ['heli_stack', '--nodes', 'controller', '--ros-args', '--params-file', str(params)],
+        capture_output=True,
+        text=True,
+        env=ros_env,
+        timeout=60,
+    )
     assert res.returncode == 2 and 'no_such_law' in res.stderr, res.stderr[-2000:]
 
 
@@ -95,6 +124,7 @@ def test_bad_parameter_exits_2_with_the_reason(ros_env, tmp_path):
 def test_sigint_closes_the_bag(ros_env, tmp_path):
     from heli_experiment.runner import node_params, write_params_file
     from heli_experiment.scenario import Case
+
     case = Case(name='c', law='super_twisting', fault='none', faults=[], duration=600.0)
     params = node_params(case)
     params['heli_sim_node']['paused'] = False
@@ -102,14 +132,26 @@ def test_sigint_closes_the_bag(ros_env, tmp_path):
     write_params_file(tmp_path / 'p.yaml', params)
     bag = tmp_path / 'bag'
     log = open(tmp_path / 'stack.log', 'wb')
-    proc = subprocess.Popen(['heli_stack', '--nodes', 'record,sim,injector,controller',
-                             '--record-output', str(bag), '--ros-args', '--params-file',
-                             str(tmp_path / 'p.yaml')], env=ros_env, stdout=log,
-                            stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [
+            'heli_stack',
+            '--nodes',
+            'record,sim,injector,controller',
+            '--record-output',
+            str(bag),
+            '--ros-args',
+            '--params-file',
+            str(tmp_path / 'p.yaml'),
+        ],
+        env=ros_env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     try:
         # recording for real: the recorder's periodic flush has put messages in the MCAP file
         def recorded() -> bool:
             return any(f.stat().st_size > 50_000 for f in bag.glob('*.mcap'))
+
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not recorded():
             time.sleep(0.1)

@@ -4,6 +4,7 @@ The paper's additive sensor fault (0.2 rad on both encoders at 25 s, SPEC 6): pa
 error equals the bias (SPEC 7.4); active, it is removed within 3 s and the fault is isolated to the
 encoders within 1 s. Ten minutes of fault-free running with sensor noise raise no alarm.
 """
+
 import math
 
 import numpy as np
@@ -11,9 +12,15 @@ import pytest
 
 from heli_fdi.compensation import Compensator, compensate_command, compensate_measurement
 from heli_fdi.fdi import CHANNELS, LOCATIONS, FdiConfig, normal_quantile, threshold
+from heli_fdi.metrics import (
+    detection_delay,
+    false_alarms_per_hour,
+    isolation_correct,
+    recovery_time,
+    tracking_after_fault,
+    true_fault,
+)
 from heli_robustness.fdi_loop import build_fdi, build_imu, fdi_defaults, run_loop
-from heli_fdi.metrics import (detection_delay, false_alarms_per_hour, isolation_correct,
-                              recovery_time, tracking_after_fault, true_fault)
 
 SENSOR_ADDITIVE = {'target': 'sensor', 'model': 'additive', 'magnitude': [0.2, 0.2], 'start': 25.0}
 
@@ -117,6 +124,7 @@ def test_config_refuses_missing_and_bad_values():
 def test_compensator_from_published_state(sensor_active):
     from heli_fdi.fdi_msg import fdi_state_message
     from heli_interfaces.msg import FdiState
+
     state = fdi_state_message(sensor_active.final, 30_000_000_000)
     comp = Compensator(enable=False)
     comp.update(state)
@@ -125,12 +133,22 @@ def test_compensator_from_published_state(sensor_active):
     comp.update(state)
     np.testing.assert_allclose(comp.measurement([1.2, 2.2]), [1.0, 2.0], atol=0.01)
     np.testing.assert_array_equal(comp.command([5.0, -2.0]), [5.0, -2.0])
-    act = FdiState(location='actuator', model='multiplicative', axes=[True, False],
-                   loss=[0.3, 0.2], compensating=True)
+    act = FdiState(
+        location='actuator',
+        model='multiplicative',
+        axes=[True, False],
+        loss=[0.3, 0.2],
+        compensating=True,
+    )
     comp.update(act)
     np.testing.assert_allclose(comp.command([7.0, -2.0]), [10.0, -2.0])
-    add = FdiState(location='actuator', model='additive', axes=[True, True],
-                   loss=[0.1, 0.2], compensating=True)
+    add = FdiState(
+        location='actuator',
+        model='additive',
+        axes=[True, True],
+        loss=[0.1, 0.2],
+        compensating=True,
+    )
     comp.update(add)
     np.testing.assert_allclose(comp.command([1.0, 1.0]), [1.0 + 2.4, 1.0 + 3.0])
     with pytest.raises(ValueError):

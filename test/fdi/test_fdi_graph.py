@@ -5,6 +5,7 @@ The paper's additive sensor fault (0.2 rad on both encoders) at 4 s: in the bag'
 it is isolated to the encoders (sensor, pitch+yaw) within 1 s; with compensation the true pitch
 error is below 0.02 rad within 3 s of the fault and stays there; without it stays about 0.2 rad.
 """
+
 from __future__ import annotations
 
 import json
@@ -36,14 +37,19 @@ def runs(tmp_path_factory):
     scen = tmp / 'active_test.yaml'
     scen.write_text(SCENARIO)
     out = tmp / 'out'
-    run = subprocess.run(['heli_experiment', str(scen), '--out', str(out), '--no-plots'],
-                         capture_output=True, text=True, timeout=240)
+    run = subprocess.run(
+        ['heli_experiment', str(scen), '--out', str(out), '--no-plots'],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     return out
 
 
 def _truth_error(bag: Path):
     from heli_score.bagio import read_run
+
     run = read_run(bag)
     truth, ctrl = run.series['truth'], run.series['controller']
     common, it, ic = np.intersect1d(truth.t, ctrl.t, return_indices=True)
@@ -65,8 +71,10 @@ def test_sensor_fault_isolated_within_1s_and_compensated_within_3s(runs):
     assert all(not m.detected for m in msgs if _ns(m.header.stamp) < T_FAULT * 1e9)
     iso = next(m for m in msgs if m.isolated)
     delay = _ns(iso.header.stamp) / 1e9 - T_FAULT
-    print(f'isolated {iso.location} {list(iso.axes)} {delay:.3f} s after the '
-          f'fault; bias estimate {list(msgs[-1].bias)}')
+    print(
+        f'isolated {iso.location} {list(iso.axes)} {delay:.3f} s after the '
+        f'fault; bias estimate {list(msgs[-1].bias)}'
+    )
     assert 0.0 <= delay <= 1.0
     assert iso.location == 'sensor'
     assert list(iso.axes) == [True, True]

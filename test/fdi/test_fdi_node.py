@@ -1,9 +1,9 @@
 """heli_fdi_node over DDS: a probe publishes measured angles, IMU readings and commands stamp by
 stamp (lockstep style) and reads /heli/fdi_state back."""
+
 import math
 import subprocess
 
-import numpy as np
 import pytest
 
 from heli_common.conversions import joint_state, ns_to_stamp, stamp_to_ns
@@ -23,6 +23,7 @@ def test_help():
 
 def _imu(ns):
     from sensor_msgs.msg import Imu
+
     msg = Imu()
     ns_to_stamp(ns, msg.header.stamp)
     msg.linear_acceleration.z = -G
@@ -31,6 +32,7 @@ def _imu(ns):
 
 def _cmd(ns, u):
     from heli_interfaces.msg import MotorVoltages
+
     msg = MotorVoltages()
     ns_to_stamp(ns, msg.header.stamp)
     msg.pitch, msg.yaw = float(u[0]), float(u[1])
@@ -39,6 +41,7 @@ def _cmd(ns, u):
 
 def test_node_publishes_state_from_topics_and_isolates_an_encoder_bias(graph, probe):
     from sensor_msgs.msg import Imu, JointState
+
     from heli_interfaces.msg import FdiState, MotorVoltages
     from heli_robustness.fdi_loop import fdi_defaults
 
@@ -48,13 +51,16 @@ def test_node_publishes_state_from_topics_and_isolates_an_encoder_bias(graph, pr
     pub_y = node.create_publisher(JointState, '/heli/measured_joint_states', 10)
     pub_imu = node.create_publisher(Imu, '/heli/imu', 10)
     pub_u = node.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
-    assert probe.spin_until(lambda: all(p.get_subscription_count() > 0
-                                        for p in (pub_y, pub_imu, pub_u))
-                            and node.count_publishers('/heli/fdi_state') > 0, timeout=30), \
-        proc.output()
+    assert probe.spin_until(
+        lambda: (
+            all(p.get_subscription_count() > 0 for p in (pub_y, pub_imu, pub_u))
+            and node.count_publishers('/heli/fdi_state') > 0
+        ),
+        timeout=30,
+    ), proc.output()
 
     nominal = HeliParams.from_mapping(fdi_defaults(), prefix='model.')
-    u_eq = equilibrium_voltages(nominal, 0.0)   # holds θ = 0 at rest: every residual is zero
+    u_eq = equilibrium_voltages(nominal, 0.0)  # holds θ = 0 at rest: every residual is zero
     n_ok, n_fault = 200, 60
     for k in range(n_ok + n_fault):
         ns = k * PERIOD_NS
@@ -69,16 +75,23 @@ def test_node_publishes_state_from_topics_and_isolates_an_encoder_bias(graph, pr
         assert probe.spin_until(lambda: len(states) > k, timeout=10), (k, proc.output())
 
     # one state per sample, stamped with the measurement's stamp
-    assert [stamp_to_ns(m.header.stamp) for m in states] == [k * PERIOD_NS
-                                                             for k in range(n_ok + n_fault)]
-    assert all(m.mode == '' for m in states)   # the standalone node, not a controller mode
+    assert [stamp_to_ns(m.header.stamp) for m in states] == [
+        k * PERIOD_NS for k in range(n_ok + n_fault)
+    ]
+    assert all(m.mode == '' for m in states)  # the standalone node, not a controller mode
     assert not any(m.detected for m in states[:n_ok])
     last = states[-1]
     assert last.detected and stamp_to_ns(last.detect_time) == n_ok * PERIOD_NS
     assert last.location == 'sensor' and list(last.axes) == [True, False]
     assert last.bias[0] == pytest.approx(0.2, abs=0.02)
-    assert list(last.channels) == ['angle_pitch', 'angle_yaw', 'rate_pitch', 'rate_yaw',
-                                   'model_pitch', 'model_yaw']
+    assert list(last.channels) == [
+        'angle_pitch',
+        'angle_yaw',
+        'rate_pitch',
+        'rate_yaw',
+        'model_pitch',
+        'model_yaw',
+    ]
     assert len(last.residuals) == len(last.statistics) == 6
     assert last.threshold == pytest.approx(5.97, abs=0.01)
     assert proc.alive()

@@ -1,5 +1,6 @@
 """The issue-10 wiring pieces: IMU faults (validation, effect), the controller's FDI mode on the
 pure core, the IMU published by the sim and relayed by the injector over DDS (same stamps)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,13 +10,16 @@ from heli_fault_injector.faults import MODELS, FaultError, FaultSet, FaultSpec
 from heli_model.imu import ImuModel, ImuParams
 
 
-@pytest.mark.parametrize('model,mag,match', [
-    ('dropout', [0.1, 0.0], 'does not apply to target imu'),
-    ('noise', [-0.1, 0.0], 'imu noise'),
-    ('multiplicative', [1.5, 0.0], r'\[-1, 1\]'),
-    ('frozen', [0.5, 0.0], 'mask'),
-    ('additive', [float('nan'), 0.0], 'finite'),
-])
+@pytest.mark.parametrize(
+    'model,mag,match',
+    [
+        ('dropout', [0.1, 0.0], 'does not apply to target imu'),
+        ('noise', [-0.1, 0.0], 'imu noise'),
+        ('multiplicative', [1.5, 0.0], r'\[-1, 1\]'),
+        ('frozen', [0.5, 0.0], 'mask'),
+        ('additive', [float('nan'), 0.0], 'finite'),
+    ],
+)
 def test_imu_faults_are_validated_as_the_others(model, mag, match):
     with pytest.raises(FaultError, match=match):
         FaultSpec.create('imu', model, mag, 1.0)
@@ -36,18 +40,23 @@ def test_imu_faults_act_on_the_gyro_pitch_and_yaw_rates_only_inside_their_window
 
 def _nominal():
     from heli_smc_controller.core import build_nominal, controller_defaults
+
     return build_nominal(controller_defaults())
 
 
 def test_controller_default_is_off_and_monitor_never_changes_the_control():
     from heli_smc_controller.core import controller_defaults
     from heli_smc_controller.fdi_mode import FdiMode
+
     assert controller_defaults()['fdi.mode'] == 'disabled'
     from heli_common.params import package_defaults
-    imu = ImuModel(ImuParams.from_mapping(package_defaults('heli_sim_node', 'sim.yaml',
-                                                           'heli_sim_node')))
+
+    imu = ImuModel(
+        ImuParams.from_mapping(package_defaults('heli_sim_node', 'sim.yaml', 'heli_sim_node'))
+    )
     mon, act = FdiMode('monitor', _nominal()), FdiMode('active', _nominal())
     from heli_model.model import equilibrium_voltages
+
     x = np.array([0.5, 0.2, 0.0, 0.0])
     u_eq = np.asarray(equilibrium_voltages(_nominal(), 0.5), dtype=float)  # holds it at rest
     for k in range(400):  # a standing encoder bias of 0.2 rad on pitch from 1 s
@@ -62,24 +71,30 @@ def test_controller_default_is_off_and_monitor_never_changes_the_control():
     np.testing.assert_allclose(act.measurement([0.7, 0.2]), [0.5, 0.2], atol=0.01)
     from heli_common.conversions import stamp_to_ns
     from heli_fdi.fdi_msg import fdi_state_message
+
     msg = fdi_state_message(act.out, 123, mode=act.mode, compensating=act.compensating)
     assert stamp_to_ns(msg.header.stamp) == 123 and msg.mode == 'active'
     assert msg.location == 'sensor' and list(msg.axes) == [True, False]
     assert msg.compensating and act.compensating
     assert not mon.compensating
-    assert not fdi_state_message(mon.out, 1, mode=mon.mode,
-                                 compensating=mon.compensating).compensating
+    assert not fdi_state_message(
+        mon.out, 1, mode=mon.mode, compensating=mon.compensating
+    ).compensating
 
 
 @pytest.mark.ros
 def test_sim_imu_is_relayed_with_the_measurement_stamps_and_faulted(graph, probe, tmp_path):
     from sensor_msgs.msg import Imu, JointState
+
     sched = tmp_path / 'schedule.yaml'
-    sched.write_text('heli_fault_injector:\n  ros__parameters:\n    schedule:\n'
-                     '      - "imu additive 0.25 0 0.1 0"\n')
+    sched.write_text(
+        'heli_fault_injector:\n  ros__parameters:\n    schedule:\n'
+        '      - "imu additive 0.25 0 0.1 0"\n'
+    )
     # realtime: the plant steps without a controller (motors off), stamps are plant time
-    graph.start('heli_sim_node', params={'initial_state': [0.3, 0.0, 0.0, 0.0],
-                                         'end_stops.enable': True})
+    graph.start(
+        'heli_sim_node', params={'initial_state': [0.3, 0.0, 0.0, 0.0], 'end_stops.enable': True}
+    )
     graph.start('heli_fault_injector', '--ros-args', '--params-file', str(sched))
     imu = probe.collect(Imu, '/heli/imu')
     raw = probe.collect(Imu, '/heli/imu_raw')

@@ -1,9 +1,16 @@
 """The IMU model against closed forms (heli_model.imu); pure, no rclpy."""
+
 import numpy as np
 import pytest
 
-from heli_model.imu import (ImuModel, ImuParams, body_rates, euler_rates_from_gyro,
-                          pitch_from_accel, specific_force)
+from heli_model.imu import (
+    ImuModel,
+    ImuParams,
+    body_rates,
+    euler_rates_from_gyro,
+    pitch_from_accel,
+    specific_force,
+)
 from heli_robustness.fdi_loop import imu_defaults
 
 G = 9.81

@@ -1,5 +1,6 @@
 """Component faults against the real heli_sim_node: its damping parameters really change, are
 restored, and in lockstep the change lands exactly on the step that starts at the fault's start."""
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -14,6 +15,7 @@ B_NOM = (0.8, 0.318)
 
 def _damping(probe, cli):
     from rcl_interfaces.srv import GetParameters
+
     fut = cli.call_async(GetParameters.Request(names=['damping.pitch', 'damping.yaw']))
     assert probe.spin_until(fut.done, timeout=10)
     return [v.double_value for v in fut.result().values]
@@ -22,28 +24,44 @@ def _damping(probe, cli):
 def _inject(probe, cli, target, model, magnitude, start=0.0, duration=0.0):
     from heli_interfaces.msg import FaultDescription
     from heli_interfaces.srv import InjectFault
-    fut = cli.call_async(InjectFault.Request(fault=FaultDescription(
-        target=target, model=model, magnitude=list(magnitude), start=start, duration=duration)))
+
+    fut = cli.call_async(
+        InjectFault.Request(
+            fault=FaultDescription(
+                target=target,
+                model=model,
+                magnitude=list(magnitude),
+                start=start,
+                duration=duration,
+            )
+        )
+    )
     assert probe.spin_until(fut.done, timeout=10)
     return fut.result()
 
 
 def test_component_fault_sets_and_restores_the_sims_damping(graph, probe):
-    from heli_interfaces.srv import ClearFaults, InjectFault
     from rcl_interfaces.srv import GetParameters
+
+    from heli_interfaces.srv import ClearFaults, InjectFault
+
     sim = graph.start('heli_sim_node')
     inj = graph.start('heli_fault_injector')
     get = probe.node.create_client(GetParameters, '/heli_sim_node/get_parameters')
     inject = probe.node.create_client(InjectFault, '/heli/fault_injector/inject')
     clear = probe.node.create_client(ClearFaults, '/heli/fault_injector/clear')
-    assert probe.spin_until(lambda: get.service_is_ready() and inject.service_is_ready()
-                            and clear.service_is_ready(), 30), sim.output() + inj.output()
+    assert probe.spin_until(
+        lambda: get.service_is_ready() and inject.service_is_ready() and clear.service_is_ready(),
+        30,
+    ), sim.output() + inj.output()
     assert inj.wait_for_output('nominal damping from /heli_sim_node', 20), inj.output()
     assert _damping(probe, get) == list(B_NOM)
 
     res = _inject(probe, inject, 'component', 'multiplicative', [0.5, 0.5])
     assert res.success, res.message
-    assert probe.spin_until(lambda: _damping(probe, get) == pytest.approx([0.4, 0.159], rel=1e-12), 10)
+    assert probe.spin_until(
+        lambda: _damping(probe, get) == pytest.approx([0.4, 0.159], rel=1e-12), 10
+    )
 
     # the bound Phi >= -B_nom is checked against the damping read from the sim
     res = _inject(probe, inject, 'component', 'additive', [-0.81, 0.0])
@@ -51,15 +69,23 @@ def test_component_fault_sets_and_restores_the_sims_damping(graph, probe):
 
     fut = clear.call_async(ClearFaults.Request())
     assert probe.spin_until(fut.done, 10) and fut.result().success
-    assert probe.spin_until(lambda: _damping(probe, get) == pytest.approx(list(B_NOM), rel=1e-12), 10)
+    assert probe.spin_until(
+        lambda: _damping(probe, get) == pytest.approx(list(B_NOM), rel=1e-12), 10
+    )
 
     # a fault with a duration (plant time) ends by itself and restores the nominal damping
     res = _inject(probe, inject, 'component', 'additive', [0.2, -0.1], duration=0.3)
     assert res.success, res.message
     seen = []
-    assert probe.spin_until(lambda: seen.append(_damping(probe, get)) or seen[-1] == pytest.approx(
-        [1.0, 0.218], rel=1e-12), 10), seen[-5:]
-    assert probe.spin_until(lambda: _damping(probe, get) == pytest.approx(list(B_NOM), rel=1e-12), 10)
+    assert probe.spin_until(
+        lambda: (
+            seen.append(_damping(probe, get)) or seen[-1] == pytest.approx([1.0, 0.218], rel=1e-12)
+        ),
+        10,
+    ), seen[-5:]
+    assert probe.spin_until(
+        lambda: _damping(probe, get) == pytest.approx(list(B_NOM), rel=1e-12), 10
+    )
     assert inj.stop() == 0
     assert sim.stop() == 0
 
@@ -67,15 +93,19 @@ def test_component_fault_sets_and_restores_the_sims_damping(graph, probe):
 def test_lockstep_damping_change_lands_on_its_step(graph, probe, tmp_path):
     """Sim in lockstep, the probe as a constant-voltage controller: the ground truth equals an
     offline Plant whose damping is halved exactly for the steps starting in [0.2, 0.4) s."""
-    from heli_interfaces.msg import MotorVoltages
-    from heli_common.params import package_defaults
-    from heli_model.plant import Plant, plant_params
     from sensor_msgs.msg import JointState
+
+    from heli_common.params import package_defaults
+    from heli_interfaces.msg import MotorVoltages
+    from heli_model.plant import Plant, plant_params
+
     u = (12.0, 4.0)
     steps = 120
     sched = tmp_path / 'sched.yaml'
-    sched.write_text('heli_fault_injector:\n  ros__parameters:\n    use_sim_time: true\n    schedule:\n'
-                     '      - "component multiplicative 0.5 0.5 0.2 0.2"\n')
+    sched.write_text(
+        'heli_fault_injector:\n  ros__parameters:\n    use_sim_time: true\n    schedule:\n'
+        '      - "component multiplicative 0.5 0.5 0.2 0.2"\n'
+    )
     truth: dict[int, list[float]] = {}
     pub = probe.node.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
 
@@ -106,8 +136,12 @@ def test_lockstep_damping_change_lands_on_its_step(graph, probe, tmp_path):
     def offline(first: int, last: int) -> np.ndarray:
         nominal = plant_params(values)
         faulty = replace(nominal, b_p=0.5 * B_NOM[0], b_y=0.5 * B_NOM[1])
-        plant = Plant(nominal, rate_hz=values['rate_hz'], substeps=values['substeps'],
-                      x0=values['initial_state'])
+        plant = Plant(
+            nominal,
+            rate_hz=values['rate_hz'],
+            substeps=values['substeps'],
+            x0=values['initial_state'],
+        )
         out = [plant.x[:2].copy()]
         for k in range(steps):
             plant.set_params(faulty if first <= k < last else nominal)

@@ -4,6 +4,7 @@ The controller tracks the biased reading, so the measured pitch converges to the
 while the true pitch settles 0.2 below it (SPEC 7.4); a NaN request is refused meanwhile.
 (Clearing and the return to 1.0 are not run here, to keep it to 12 s of sim time, ~30 s of wall.)
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -18,31 +19,80 @@ FAULT_AT, STOP = 4.0, 12.0
 
 def test_additive_sensor_fault_moves_truth_not_measurement(graph, probe, ros_env):
     from sensor_msgs.msg import JointState
+
     truth: dict[int, list[float]] = {}
     meas: dict[int, list[float]] = {}
-    probe.node.create_subscription(JointState, '/heli/ground_truth', lambda m: truth.__setitem__(
-        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, list(m.position)), 10)
-    probe.node.create_subscription(JointState, '/heli/measured_joint_states', lambda m: meas.__setitem__(
-        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, list(m.position)), 10)
+    probe.node.create_subscription(
+        JointState,
+        '/heli/ground_truth',
+        lambda m: truth.__setitem__(
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, list(m.position)
+        ),
+        10,
+    )
+    probe.node.create_subscription(
+        JointState,
+        '/heli/measured_joint_states',
+        lambda m: meas.__setitem__(
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, list(m.position)
+        ),
+        10,
+    )
     inj = graph.start('heli_fault_injector', params={'use_sim_time': True})
     ctl = graph.start('heli_smc_controller', params={'use_sim_time': True})
-    res = subprocess.run(['heli_fault', '--timeout', '20', 'inject', '--target', 'sensor', '--model',
-                          'additive', '--magnitude', '0.2', '0.2', '--start', str(FAULT_AT)],
-                         env=ros_env, capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [
+            'heli_fault',
+            '--timeout',
+            '20',
+            'inject',
+            '--target',
+            'sensor',
+            '--model',
+            'additive',
+            '--magnitude',
+            '0.2',
+            '0.2',
+            '--start',
+            str(FAULT_AT),
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
-    res = subprocess.run(['heli_fault', 'inject', '--target', 'sensor', '--model', 'additive',
-                          '--magnitude', 'nan', '0.2'], env=ros_env, capture_output=True, text=True,
-                         timeout=60)
+    res = subprocess.run(
+        [
+            'heli_fault',
+            'inject',
+            '--target',
+            'sensor',
+            '--model',
+            'additive',
+            '--magnitude',
+            'nan',
+            '0.2',
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 1 and 'finite' in res.stderr, res.stderr
     sim = graph.start('heli_sim_node', params={'mode': 'lockstep', 'stop_time': STOP})
     end = round(STOP * 1e9)
     assert probe.spin_until(lambda: end in truth and end in meas, 120), (
-        f'{len(truth)} samples\n{sim.output()[-1500:]}\n{inj.output()[-1500:]}\n{ctl.output()[-1500:]}')
+        f'{len(truth)} samples\n{sim.output()[-1500:]}\n{inj.output()[-1500:]}\n{ctl.output()[-1500:]}'
+    )
 
     def window(box, t0, t1):
         return np.array([v for k, v in box.items() if t0 * 1e9 <= k <= t1 * 1e9])
 
-    before_t, before_m = window(truth, FAULT_AT - 0.5, FAULT_AT - 0.005), window(meas, FAULT_AT - 0.5, FAULT_AT - 0.005)
+    before_t, before_m = (
+        window(truth, FAULT_AT - 0.5, FAULT_AT - 0.005),
+        window(meas, FAULT_AT - 0.5, FAULT_AT - 0.005),
+    )
     after_t, after_m = window(truth, STOP - 1.0, STOP), window(meas, STOP - 1.0, STOP)
     assert len(before_t) and len(after_t) and len(after_m)
     # before the fault: truth and measurement at the reference [1, 2]
@@ -51,6 +101,6 @@ def test_additive_sensor_fault_moves_truth_not_measurement(graph, probe, ros_env
     # after: the measurement tracks the reference, the truth sits 0.2 below it
     np.testing.assert_allclose(after_m.mean(axis=0), [1.0, 2.0], atol=0.02)
     np.testing.assert_allclose(after_t.mean(axis=0), [0.8, 1.8], atol=0.02)
-    np.testing.assert_allclose(after_m - after_t, 0.2, atol=0.005)   # bias (plus encoder quantum)
+    np.testing.assert_allclose(after_m - after_t, 0.2, atol=0.005)  # bias (plus encoder quantum)
     codes = {p.name: p.stop() for p in (sim, ctl, inj)}
     assert codes == {'heli_sim_node': 0, 'heli_smc_controller': 0, 'heli_fault_injector': 0}

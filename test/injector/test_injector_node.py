@@ -3,6 +3,7 @@
 Each exchange publishes one message and spins until its relay (same stamp) comes back, so no
 test sleeps for a fixed time.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,32 +20,44 @@ class Rig:
     """Probe-side publishers, subscriptions and service clients around one injector process."""
 
     def __init__(self, probe, proc) -> None:
-        from heli_interfaces.msg import FaultState, MotorVoltages
-        from heli_interfaces.srv import ClearFaults, InjectFault
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
+
+        from heli_interfaces.msg import FaultState, MotorVoltages
+        from heli_interfaces.srv import ClearFaults, InjectFault
+
         self.probe, self.proc = probe, proc
         node = probe.node
         self.js_pub = node.create_publisher(JointState, '/heli/joint_states', 10)
         self.cmd_pub = node.create_publisher(MotorVoltages, '/heli/voltage_cmd', 10)
         self.measured = probe.collect(JointState, '/heli/measured_joint_states')
         self.motor = probe.collect(MotorVoltages, '/heli/motor_voltages')
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
         self.states = probe.collect(FaultState, '/heli/fault_state', latched)
         self.inject_cli = node.create_client(InjectFault, INJECT)
         self.clear_cli = node.create_client(ClearFaults, CLEAR)
-        ok = probe.spin_until(lambda: (self.inject_cli.service_is_ready() and self.clear_cli.service_is_ready()
-                                       and self.js_pub.get_subscription_count() > 0
-                                       and self.cmd_pub.get_subscription_count() > 0
-                                       and node.count_publishers('/heli/measured_joint_states') > 0
-                                       and node.count_publishers('/heli/motor_voltages') > 0
-                                       and self.states), timeout=30)
+        ok = probe.spin_until(
+            lambda: (
+                self.inject_cli.service_is_ready()
+                and self.clear_cli.service_is_ready()
+                and self.js_pub.get_subscription_count() > 0
+                and self.cmd_pub.get_subscription_count() > 0
+                and node.count_publishers('/heli/measured_joint_states') > 0
+                and node.count_publishers('/heli/motor_voltages') > 0
+                and self.states
+            ),
+            timeout=30,
+        )
         assert ok, f'injector not ready:\n{proc.output()}'
 
     # one message in, its relay out (None when the injector drops it)
     def measure(self, t: float, pitch: float, yaw: float, names=('pitch', 'yaw'), timeout=5.0):
         from sensor_msgs.msg import JointState
+
         msg = JointState(name=list(names), position=[float(pitch), float(yaw)])
         ns = round(t * 1e9)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
@@ -60,6 +73,7 @@ class Rig:
 
     def command(self, t: float, pitch: float, yaw: float, timeout=5.0):
         from heli_interfaces.msg import MotorVoltages
+
         msg = MotorVoltages(pitch=float(pitch), yaw=float(yaw))
         ns = round(t * 1e9)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
@@ -74,13 +88,22 @@ class Rig:
     def inject(self, target, model, magnitude, start=0.0, duration=0.0, seed=0):
         from heli_interfaces.msg import FaultDescription
         from heli_interfaces.srv import InjectFault
-        req = InjectFault.Request(fault=FaultDescription(
-            target=target, model=model, magnitude=[float(v) for v in magnitude], start=float(start),
-            duration=float(duration), seed=seed))
+
+        req = InjectFault.Request(
+            fault=FaultDescription(
+                target=target,
+                model=model,
+                magnitude=[float(v) for v in magnitude],
+                start=float(start),
+                duration=float(duration),
+                seed=seed,
+            )
+        )
         return self._call(self.inject_cli, req)
 
     def clear(self, ids=()):
         from heli_interfaces.srv import ClearFaults
+
         return self._call(self.clear_cli, ClearFaults.Request(ids=list(ids)))
 
     def _call(self, cli, req):
@@ -89,8 +112,10 @@ class Rig:
         return fut.result()
 
     def last_state(self):
-        return [(f.id, f.description.target, f.description.model, f.active)
-                for f in self.states[-1].faults]
+        return [
+            (f.id, f.description.target, f.description.model, f.active)
+            for f in self.states[-1].faults
+        ]
 
 
 def start_injector(graph, probe, *args, params=None) -> Rig:
@@ -108,15 +133,22 @@ def test_sensor_additive_and_actuator_multiplicative_relayed_with_stamps(graph, 
     assert res.success and res.id == 1, res.message
     assert rig.measure(1.005, 0.5, -0.3) == pytest.approx([0.7, -0.1], abs=1e-12)
     # joints in another order are accepted; the relay is [pitch, yaw]
-    assert rig.measure(1.010, -0.3, 0.5, names=('yaw', 'pitch')) == pytest.approx([0.7, -0.1], abs=1e-12)
-    assert rig.command(1.010, 10.0, -5.0) == [10.0, -5.0]   # sensor fault leaves voltages alone
+    assert rig.measure(1.010, -0.3, 0.5, names=('yaw', 'pitch')) == pytest.approx(
+        [0.7, -0.1], abs=1e-12
+    )
+    assert rig.command(1.010, 10.0, -5.0) == [10.0, -5.0]  # sensor fault leaves voltages alone
 
     res = rig.inject('actuator', 'multiplicative', [0.3, 0.3])
     assert res.success and res.id == 2, res.message
     assert rig.command(1.015, 10.0, -5.0) == pytest.approx([7.0, -3.5], rel=1e-12)
     assert rig.measure(1.020, 0.5, -0.3) == pytest.approx([0.7, -0.1], abs=1e-12)
-    assert probe.spin_until(lambda: rig.last_state() == [(1, 'sensor', 'additive', True),
-                                                         (2, 'actuator', 'multiplicative', True)], 5)
+    assert probe.spin_until(
+        lambda: (
+            rig.last_state()
+            == [(1, 'sensor', 'additive', True), (2, 'actuator', 'multiplicative', True)]
+        ),
+        5,
+    )
 
     res = rig.clear([1])
     assert res.success and list(res.cleared) == [1], res.message
@@ -134,28 +166,54 @@ def test_scheduled_fault_switches_on_and_off_at_its_stamp_times(graph, probe, tm
     params.write_text(
         'heli_fault_injector:\n  ros__parameters:\n    schedule:\n'
         '      - "sensor additive 0.2 0.1 2.0 1.0"\n'
-        '      - "{target: actuator, model: additive, magnitude: [0.5, 0.0], start: 2.5}"\n')
+        '      - "{target: actuator, model: additive, magnitude: [0.5, 0.0], start: 2.5}"\n'
+    )
     rig = start_injector(graph, probe, '--ros-args', '--params-file', str(params))
-    assert rig.last_state() == [(1, 'sensor', 'additive', False), (2, 'actuator', 'additive', False)]
+    assert rig.last_state() == [
+        (1, 'sensor', 'additive', False),
+        (2, 'actuator', 'additive', False),
+    ]
     expect = {1.0: 0.0, 1.995: 0.0, 2.0: 0.2, 2.5: 0.2, 2.995: 0.2, 3.0: 0.0, 3.5: 0.0}
     for t, bias in expect.items():
-        assert rig.measure(t, 1.0, 2.0) == pytest.approx([1.0 + bias, 2.0 + bias / 2], abs=1e-12), t
-    assert rig.last_state() == [(2, 'actuator', 'additive', True)]   # the sensor fault ended, dropped
+        assert rig.measure(t, 1.0, 2.0) == pytest.approx(
+            [1.0 + bias, 2.0 + bias / 2], abs=1e-12
+        ), t
+    assert rig.last_state() == [
+        (2, 'actuator', 'additive', True)
+    ]  # the sensor fault ended, dropped
     assert rig.command(3.5, 20.0, 1.0) == pytest.approx([20.0 - 0.5 * 24.0, 1.0])
-    assert rig.command(2.495, 20.0, 1.0) == [20.0, 1.0]   # evaluated at the stamp, not "now"
+    assert rig.command(2.495, 20.0, 1.0) == [20.0, 1.0]  # evaluated at the stamp, not "now"
     assert rig.proc.stop() == 0
 
 
-@pytest.mark.parametrize('bad', [
-    dict(target='sensor', model='additive', magnitude=[math.nan, 0.2], why='finite'),
-    dict(target='sensor', model='additive', magnitude=[0.2, math.inf], why='finite'),
-    dict(target='sensor', model='teleport', magnitude=[0.2, 0.2], why="unknown model 'teleport'"),
-    dict(target='gearbox', model='additive', magnitude=[0.2, 0.2], why="unknown target 'gearbox'"),
-    dict(target='actuator', model='multiplicative', magnitude=[1.3, 0.2], why='[0, 1]'),
-    dict(target='sensor', model='additive', magnitude=[0.2, 0.2], duration=-1.0, why='duration'),
-    dict(target='sensor', model='additive', magnitude=[0.2], why='2 values'),
-    dict(target='component', model='additive', magnitude=[-0.1, 0.0], why='nominal damping not known'),
-], ids=lambda b: b['why'])
+@pytest.mark.parametrize(
+    'bad',
+    [
+        dict(target='sensor', model='additive', magnitude=[math.nan, 0.2], why='finite'),
+        dict(target='sensor', model='additive', magnitude=[0.2, math.inf], why='finite'),
+        dict(
+            target='sensor', model='teleport', magnitude=[0.2, 0.2], why="unknown model 'teleport'"
+        ),
+        dict(
+            target='gearbox',
+            model='additive',
+            magnitude=[0.2, 0.2],
+            why="unknown target 'gearbox'",
+        ),
+        dict(target='actuator', model='multiplicative', magnitude=[1.3, 0.2], why='[0, 1]'),
+        dict(
+            target='sensor', model='additive', magnitude=[0.2, 0.2], duration=-1.0, why='duration'
+        ),
+        dict(target='sensor', model='additive', magnitude=[0.2], why='2 values'),
+        dict(
+            target='component',
+            model='additive',
+            magnitude=[-0.1, 0.0],
+            why='nominal damping not known',
+        ),
+    ],
+    ids=lambda b: b['why'],
+)
 def test_bad_requests_refused_while_messages_keep_flowing(graph, probe, bad):
     rig = start_injector(graph, probe)
     why = bad.pop('why')
@@ -202,28 +260,70 @@ def test_stateful_models_over_dds(graph, probe):
     assert rig.measure(5.005, 0.4, 0.4, timeout=1.0) is None
     assert probe.spin_until(lambda: len(rig.motor) > n, 5)
     zoh = rig.motor[n]
-    assert (zoh.header.stamp.sec, zoh.header.stamp.nanosec, zoh.pitch, zoh.yaw) == (5, 5_000_000, 7.0, 6.0)
+    assert (zoh.header.stamp.sec, zoh.header.stamp.nanosec, zoh.pitch, zoh.yaw) == (
+        5,
+        5_000_000,
+        7.0,
+        6.0,
+    )
     assert rig.proc.stop() == 0
 
 
 def run_cli(env, *args, timeout=60):
-    return subprocess.run(['heli_fault', *args], env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        ['heli_fault', *args], env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def test_heli_fault_cli_exit_codes(graph, probe, ros_env):
-    res = run_cli(ros_env, '--timeout', '1', 'inject', '--target', 'sensor', '--model', 'additive',
-                  '--magnitude', '0.2', '0.2')
+    res = run_cli(
+        ros_env,
+        '--timeout',
+        '1',
+        'inject',
+        '--target',
+        'sensor',
+        '--model',
+        'additive',
+        '--magnitude',
+        '0.2',
+        '0.2',
+    )
     assert res.returncode == 3 and 'is heli_fault_injector running' in res.stderr, res.stderr
     rig = start_injector(graph, probe)
-    res = run_cli(ros_env, 'inject', '--target', 'sensor', '--model', 'additive', '--magnitude', '0.2',
-                  '0.2', '--start', '25', '--duration', '0')
+    res = run_cli(
+        ros_env,
+        'inject',
+        '--target',
+        'sensor',
+        '--model',
+        'additive',
+        '--magnitude',
+        '0.2',
+        '0.2',
+        '--start',
+        '25',
+        '--duration',
+        '0',
+    )
     assert res.returncode == 0 and 'fault 1' in res.stdout, res.stdout + res.stderr
-    res = run_cli(ros_env, 'inject', '--target', 'sensor', '--model', 'additive', '--magnitude', 'nan',
-                  '0.2')
+    res = run_cli(
+        ros_env, 'inject', '--target', 'sensor', '--model', 'additive', '--magnitude', 'nan', '0.2'
+    )
     assert res.returncode == 1 and 'refused' in res.stderr and 'finite' in res.stderr, res.stderr
-    res = run_cli(ros_env, 'inject', '--target', 'actuator', '--model', 'multiplicative',
-                  '--magnitude', '0.3', '0.3', '--duration', '-2')
+    res = run_cli(
+        ros_env,
+        'inject',
+        '--target',
+        'actuator',
+        '--model',
+        'multiplicative',
+        '--magnitude',
+        '0.3',
+        '0.3',
+        '--duration',
+        '-2',
+    )
     assert res.returncode == 1 and 'duration' in res.stderr, res.stderr
     res = run_cli(ros_env, 'list')
     assert res.returncode == 0 and 'sensor' in res.stdout and 'pending' in res.stdout, res.stdout
@@ -231,7 +331,7 @@ def test_heli_fault_cli_exit_codes(graph, probe, ros_env):
     assert res.returncode == 1 and '42' in res.stderr, res.stderr
     res = run_cli(ros_env, 'clear')
     assert res.returncode == 0 and '[1]' in res.stdout, res.stdout
-    res = run_cli(ros_env, 'inject', '--target', 'sensor')     # bad command line
+    res = run_cli(ros_env, 'inject', '--target', 'sensor')  # bad command line
     assert res.returncode == 2
     assert rig.measure(1.0, 0.1, 0.2) == [0.1, 0.2]
     assert rig.proc.stop() == 0

@@ -1,4 +1,5 @@
 """Pure tests of the plant model (eqs 7-15) and the stateful Plant: no rclpy, no DDS."""
+
 from __future__ import annotations
 
 import math
@@ -60,11 +61,15 @@ def test_plant_params_ignore_model_b_in_favour_of_live_damping():
     assert plant_params(values).b_p == 0.4
 
 
-@pytest.mark.parametrize('name,value,match', [
-    ('model.m_heli', 0.0, 'm_heli must be > 0'),
-    ('damping.pitch', -0.1, 'b_p must be >= 0'),
-    ('model.j_eq_p', float('nan'), 'j_eq_p must be finite'),
-], ids=['mass-zero', 'damping-negative', 'inertia-nan'])
+@pytest.mark.parametrize(
+    'name,value,match',
+    [
+        ('model.m_heli', 0.0, 'm_heli must be > 0'),
+        ('damping.pitch', -0.1, 'b_p must be >= 0'),
+        ('model.j_eq_p', float('nan'), 'j_eq_p must be finite'),
+    ],
+    ids=['mass-zero', 'damping-negative', 'inertia-nan'],
+)
 def test_impossible_parameters_refused(name, value, match):
     values = sim_values()
     values[name] = value
@@ -85,7 +90,9 @@ def test_voltages_holding_one_radian(params):
 
 def test_paper_table1_kyy_overlay_needs_minus_22_7_volts():
     values = sim_values('paper_table1_kyy.yaml')
-    assert set(load_params_file(CONFIG / 'paper_table1_kyy.yaml', 'heli_sim_node')) == {'model.k_yy'}
+    assert set(load_params_file(CONFIG / 'paper_table1_kyy.yaml', 'heli_sim_node')) == {
+        'model.k_yy'
+    }
     p = plant_params(values)
     assert p.k_yy == pytest.approx(0.0072)
     u = model.equilibrium_voltages(p, 1.0)
@@ -245,10 +252,15 @@ def test_single_state_fast_path_equals_batched_path(params):
     batch_d = model.dynamics(params, x, u, w)
     batch_x = model.rk4_step(params, x, u, 0.005, w=w, substeps=3)
     for i in range(50):
-        np.testing.assert_allclose(model.dynamics(params, x[i], u[i], w[i]), batch_d[i],
-                                   rtol=1e-13, atol=1e-13)
-        np.testing.assert_allclose(model.rk4_step(params, x[i], u[i], 0.005, w=w[i], substeps=3),
-                                   batch_x[i], rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(
+            model.dynamics(params, x[i], u[i], w[i]), batch_d[i], rtol=1e-13, atol=1e-13
+        )
+        np.testing.assert_allclose(
+            model.rk4_step(params, x[i], u[i], 0.005, w=w[i], substeps=3),
+            batch_x[i],
+            rtol=1e-13,
+            atol=1e-13,
+        )
     # Monte-Carlo batches of parameters still broadcast
     pb = params.replace(b_p=np.array([0.4, 0.8]))
     out = model.rk4_step(pb, np.zeros((2, 4)), np.full((2, 2), 5.0), 0.005)
@@ -258,9 +270,23 @@ def test_single_state_fast_path_equals_batched_path(params):
 
 def _perturbed(params, n, seed):
     rng = np.random.default_rng(seed)
-    return params.replace(**{k: getattr(params, k) * rng.uniform(0.8, 1.2, n)
-                             for k in ('k_pp', 'k_yy', 'k_py', 'k_yp', 'b_p', 'b_y', 'm_heli', 'l_cm',
-                                       'j_eq_p', 'j_eq_y')})
+    return params.replace(
+        **{
+            k: getattr(params, k) * rng.uniform(0.8, 1.2, n)
+            for k in (
+                'k_pp',
+                'k_yy',
+                'k_py',
+                'k_yp',
+                'b_p',
+                'b_y',
+                'm_heli',
+                'l_cm',
+                'j_eq_p',
+                'j_eq_y',
+            )
+        }
+    )
 
 
 @pytest.mark.parametrize('substeps', [1, 2, 3])
@@ -279,7 +305,9 @@ def test_batch_rk4_equals_rk4_step_bit_for_bit(params, substeps, torque):
     # and a single run's float path gives the same numbers as its row of the batch
     for i in range(0, 300, 37):
         pi = HeliParams(**{k: (float(v[i]) if np.ndim(v) else v) for k, v in p.as_dict().items()})
-        one = model.rk4_step(pi, x[i], u[i], 0.005, w=None if w is None else w[i], substeps=substeps)
+        one = model.rk4_step(
+            pi, x[i], u[i], 0.005, w=None if w is None else w[i], substeps=substeps
+        )
         np.testing.assert_allclose(one, rows[:, i], rtol=1e-15, atol=1e-15)
 
 
@@ -296,5 +324,6 @@ def test_model_terms_follow_the_parameters(params):
     x = np.array([1.0, 0.5, 0.2, -0.1])
     j_th, j_ps = model.inertia(params, x[0])
     q_th, q_ps = model.generalized_forces(params, x)
-    np.testing.assert_allclose(model.input_matrix(params) @ u, [j_th * 0.3 + q_th, j_ps * -0.2 + q_ps],
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        model.input_matrix(params) @ u, [j_th * 0.3 + q_th, j_ps * -0.2 + q_ps], rtol=1e-12
+    )

@@ -15,6 +15,7 @@ max 73 ms (the worst in the first 0.5 s, while both processes warm up), span 4.8
 4.844 s replayed. A player that ignored the timing (everything at once, or at another rate)
 fails by seconds.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -26,9 +27,17 @@ from rosbags.rosbag2 import Reader
 pytestmark = pytest.mark.ros
 
 #: what the three nodes publish in realtime, all of which must come back
-LOOP_TOPICS = ('/heli/joint_states', '/heli/ground_truth', '/heli/measured_joint_states',
-               '/heli/voltage_cmd', '/heli/motor_voltages', '/heli/controller_state',
-               '/heli/fault_state', '/heli/imu_raw', '/heli/imu')
+LOOP_TOPICS = (
+    '/heli/joint_states',
+    '/heli/ground_truth',
+    '/heli/measured_joint_states',
+    '/heli/voltage_cmd',
+    '/heli/motor_voltages',
+    '/heli/controller_state',
+    '/heli/fault_state',
+    '/heli/imu_raw',
+    '/heli/imu',
+)
 
 
 def read_bag(path: Path) -> tuple[dict[str, str], dict[str, list[tuple[int, bytes]]]]:
@@ -44,23 +53,28 @@ def read_bag(path: Path) -> tuple[dict[str, str], dict[str, list[tuple[int, byte
 
 
 def _subscribed_by_recorder(probe, topics) -> bool:
-    return all(any(i.node_name == 'heli_record'
-                   for i in probe.node.get_subscriptions_info_by_topic(t)) for t in topics)
+    return all(
+        any(i.node_name == 'heli_record' for i in probe.node.get_subscriptions_info_by_topic(t))
+        for t in topics
+    )
 
 
 def test_replay_recorded_again_has_the_same_bytes_and_timing(graph, probe, tmp_path):
     from sensor_msgs.msg import JointState
+
     bag1, bag2 = tmp_path / 'run', tmp_path / 'replay'
 
     # 1. a real run, recorded
-    nodes = [graph.start(exe) for exe in ('heli_sim_node', 'heli_fault_injector',
-                                          'heli_smc_controller')]
+    nodes = [
+        graph.start(exe) for exe in ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
+    ]
     rec1 = graph.start('heli_record', '-o', str(bag1))
     truth = probe.collect(JointState, '/heli/ground_truth')
-    assert probe.spin_until(lambda: _subscribed_by_recorder(probe, LOOP_TOPICS)
-                            or not rec1.alive(), timeout=60), rec1.output()
+    assert probe.spin_until(
+        lambda: _subscribed_by_recorder(probe, LOOP_TOPICS) or not rec1.alive(), timeout=60
+    ), rec1.output()
     n0 = len(truth)
-    assert probe.spin_until(lambda: len(truth) >= n0 + 600, timeout=60)   # 3 s at 200 Hz
+    assert probe.spin_until(lambda: len(truth) >= n0 + 600, timeout=60)  # 3 s at 200 Hz
     assert rec1.stop() == 0, rec1.output()
     assert [p.stop() for p in nodes] == [0, 0, 0], [p.output()[-2000:] for p in nodes]
     types1, run = read_bag(bag1)
@@ -87,9 +101,11 @@ def test_replay_recorded_again_has_the_same_bytes_and_timing(graph, probe, tmp_p
     dev = np.abs((t2 - t1) - np.median(t2 - t1)) * 1e-9
     span1, span2 = (t1.max() - t1.min()) * 1e-9, (t2.max() - t2.min()) * 1e-9
     p50, p95, worst = np.percentile(dev, 50), np.percentile(dev, 95), dev.max()
-    print(f'{t1.size} messages on {len(run)} topics; timing deviation p50 {p50 * 1e3:.2f} ms, '
-          f'p95 {p95 * 1e3:.2f} ms, max {worst * 1e3:.2f} ms; span {span1:.3f} s recorded, '
-          f'{span2:.3f} s replayed')
+    print(
+        f'{t1.size} messages on {len(run)} topics; timing deviation p50 {p50 * 1e3:.2f} ms, '
+        f'p95 {p95 * 1e3:.2f} ms, max {worst * 1e3:.2f} ms; span {span1:.3f} s recorded, '
+        f'{span2:.3f} s replayed'
+    )
     assert p50 < 0.005
     assert p95 < 0.050
     assert worst < 0.5

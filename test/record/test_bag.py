@@ -1,4 +1,5 @@
 """heli_record's pure core: BagSink round trips, flush + crash + reindex, purity."""
+
 from __future__ import annotations
 
 import os
@@ -15,11 +16,15 @@ from heli_record.reindex import BagRepairError, reindex
 from heli_record.types import heli_typestore
 
 
-
 def _mv(store, i: int) -> bytes:
     t = store.types
-    msg = t[MOTOR_VOLTAGES](header=t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](sec=i, nanosec=0),
-                                                 frame_id=''), pitch=float(i), yaw=-1.0)
+    msg = t[MOTOR_VOLTAGES](
+        header=t['std_msgs/msg/Header'](
+            stamp=t['builtin_interfaces/msg/Time'](sec=i, nanosec=0), frame_id=''
+        ),
+        pitch=float(i),
+        yaw=-1.0,
+    )
     return store.serialize_cdr(msg, MOTOR_VOLTAGES)
 
 
@@ -43,7 +48,7 @@ def test_roundtrip_embeds_definitions(tmp_path, storage):
         assert 'float64 pitch' in conn.msgdef.data
 
 
-_CRASH = '''
+_CRASH = """
 import os, sys
 from heli_record.bag import BagSink
 from heli_record.types import heli_typestore
@@ -57,13 +62,15 @@ for i in range(3000):
     if i in (999, 1999):
         sink.flush()
 os._exit(9)   # dies like kill -9: no close, no metadata.yaml
-'''
+"""
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_crash_then_reindex_recovers_flushed_prefix(tmp_path, storage):
     bag = tmp_path / 'bag'
-    code = _CRASH.format(here=str(Path(__file__).parent), path=str(bag), storage=storage, mv=MOTOR_VOLTAGES)
+    code = _CRASH.format(
+        here=str(Path(__file__).parent), path=str(bag), storage=storage, mv=MOTOR_VOLTAGES
+    )
     subprocess.run([sys.executable, '-c', code], check=False, timeout=60)
     assert not (bag / 'metadata.yaml').exists()
     counts = reindex(bag)
@@ -110,6 +117,8 @@ def test_reindex_errors(tmp_path):
 
 
 def test_core_is_pure():
-    code = ('import sys, heli_record.bag, heli_record.types; '
-            'assert "rclpy" not in sys.modules, "rclpy imported"')
+    code = (
+        'import sys, heli_record.bag, heli_record.types; '
+        'assert "rclpy" not in sys.modules, "rclpy imported"'
+    )
     subprocess.run([sys.executable, '-c', code], check=True, timeout=60, env=dict(os.environ))

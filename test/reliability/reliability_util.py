@@ -1,4 +1,5 @@
 """Helpers of the reliability suite: the 2 % band, waiting for a closed loop, process scans."""
+
 from __future__ import annotations
 
 import os
@@ -20,9 +21,11 @@ def in_band(msg) -> bool:
 def wait_loop_closed(probe, truth: list, timeout: float, hold: int = 100, since: int = 0) -> bool:
     """Spin until the last ``hold`` ground-truth samples (0.5 s at 200 Hz) received after index
     ``since`` are all in the band; False on timeout."""
+
     def settled() -> bool:
-        tail = truth[max(since, len(truth) - hold):]
+        tail = truth[max(since, len(truth) - hold) :]
         return len(tail) >= hold and all(in_band(m) for m in tail)
+
     return probe.spin_until(settled, timeout=timeout)
 
 
@@ -39,7 +42,7 @@ def _stat(pid: int) -> list[str] | None:
     except OSError:
         return None
     # comm may hold spaces: split after the closing parenthesis
-    return [text[:text.rindex(')') + 1]] + text[text.rindex(')') + 2:].split()
+    return [text[: text.rindex(')') + 1]] + text[text.rindex(')') + 2 :].split()
 
 
 def descendants(root: int) -> dict[int, tuple[str, str]]:
@@ -58,7 +61,12 @@ def descendants(root: int) -> dict[int, tuple[str, str]]:
         if st is None:
             continue
         try:
-            cmd = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+            cmd = (
+                Path(f'/proc/{pid}/cmdline')
+                .read_bytes()
+                .replace(b'\0', b' ')
+                .decode(errors='replace')
+            )
         except OSError:
             cmd = ''
         out[pid] = (st[20], cmd.strip())

@@ -10,6 +10,7 @@ controller still answers the plant.
 The property tests at the bottom run the same generator against the pure validators
 (thousands of hypothesis examples in well under a second).
 """
+
 from __future__ import annotations
 
 import math
@@ -20,18 +21,26 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fuzzgen import (bad_clear_ids, bad_fault, bad_joint_state, bad_sim_param, bad_torque,
-                     bad_voltages)
+from fuzzgen import (
+    bad_clear_ids,
+    bad_fault,
+    bad_joint_state,
+    bad_sim_param,
+    bad_torque,
+    bad_voltages,
+)
 
 SEED = 20240508
 N_INJECT, N_PARAM, N_CLEAR = 260, 240, 20
-N_PER_TOPIC = 100   # x 6 topics
+N_PER_TOPIC = 100  # x 6 topics
 FUZZ_FRAME = 'fuzz'
 
 
 def _joint_state(fields: dict):
     from sensor_msgs.msg import JointState
+
     from heli_common.conversions import ns_to_stamp
+
     msg = JointState()
     ns_to_stamp(fields['stamp_ns'], msg.header.stamp)
     msg.header.frame_id = FUZZ_FRAME
@@ -44,16 +53,18 @@ def _joint_state(fields: dict):
 
 def _param_msg(name: str, value):
     from rclpy.parameter import Parameter
+
     return Parameter(name, value=value).to_parameter_msg()
 
 
 @pytest.mark.ros
 def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
     from geometry_msgs.msg import WrenchStamped
-    from heli_interfaces.msg import FaultDescription, MotorVoltages
-    from heli_interfaces.srv import ClearFaults, InjectFault
     from rcl_interfaces.srv import SetParameters
     from sensor_msgs.msg import JointState
+
+    from heli_interfaces.msg import FaultDescription, MotorVoltages
+    from heli_interfaces.srv import ClearFaults, InjectFault
 
     sim = graph.start('heli_sim_node')
     inj = graph.start('heli_fault_injector')
@@ -61,26 +72,40 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
     node = probe.node
     truth = probe.collect(JointState, '/heli/ground_truth')
     cmds = probe.collect(MotorVoltages, '/heli/voltage_cmd')
-    plant_stamps: list[float] = []   # receive times of the sim's own joint_states
+    plant_stamps: list[float] = []  # receive times of the sim's own joint_states
 
     def on_js(msg) -> None:
         if msg.header.frame_id != FUZZ_FRAME:
             plant_stamps.append(time.monotonic())
+
     node.create_subscription(JointState, '/heli/joint_states', on_js, 50)
 
     inject = node.create_client(InjectFault, '/heli/fault_injector/inject')
     clear = node.create_client(ClearFaults, '/heli/fault_injector/clear')
     set_sim = node.create_client(SetParameters, '/heli_sim_node/set_parameters')
-    pubs = {t: node.create_publisher(typ, t, 10) for t, typ in (
-        ('/heli/joint_states', JointState), ('/heli/measured_joint_states', JointState),
-        ('/heli/reference', JointState), ('/heli/voltage_cmd', MotorVoltages),
-        ('/heli/motor_voltages', MotorVoltages), ('/heli/disturbance', WrenchStamped))}
-    assert probe.spin_until(lambda: inject.service_is_ready() and clear.service_is_ready()
-                            and set_sim.service_is_ready()
-                            and all(p.get_subscription_count() >= 1 for t, p in pubs.items()
-                                    if t != '/heli/reference'), timeout=30), \
-        sim.output() + inj.output() + ctl.output()
-    ours = lambda: [c for c in cmds if c.header.frame_id != FUZZ_FRAME]   # noqa: E731
+    pubs = {
+        t: node.create_publisher(typ, t, 10)
+        for t, typ in (
+            ('/heli/joint_states', JointState),
+            ('/heli/measured_joint_states', JointState),
+            ('/heli/reference', JointState),
+            ('/heli/voltage_cmd', MotorVoltages),
+            ('/heli/motor_voltages', MotorVoltages),
+            ('/heli/disturbance', WrenchStamped),
+        )
+    }
+    assert probe.spin_until(
+        lambda: (
+            inject.service_is_ready()
+            and clear.service_is_ready()
+            and set_sim.service_is_ready()
+            and all(
+                p.get_subscription_count() >= 1 for t, p in pubs.items() if t != '/heli/reference'
+            )
+        ),
+        timeout=30,
+    ), sim.output() + inj.output() + ctl.output()
+    ours = lambda: [c for c in cmds if c.header.frame_id != FUZZ_FRAME]  # noqa: E731
     assert probe.spin_until(lambda: len(ours()) > 200, timeout=30), ctl.output()[-2000:]
 
     rng = random.Random(SEED)
@@ -93,31 +118,48 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
         return fut.result()
 
     # the schedule of sends: services interleaved with topic messages
-    jobs = ([('inject', None)] * N_INJECT + [('param', None)] * N_PARAM
-            + [('clear', None)] * N_CLEAR + [(t, None) for t in pubs for _ in range(N_PER_TOPIC)])
+    jobs = (
+        [('inject', None)] * N_INJECT
+        + [('param', None)] * N_PARAM
+        + [('clear', None)] * N_CLEAR
+        + [(t, None) for t in pubs for _ in range(N_PER_TOPIC)]
+    )
     rng.shuffle(jobs)
     n_js_before = len(plant_stamps)
     t_start = time.monotonic()
     for what, _ in jobs:
         if what == 'inject':
             kind, f = bad_fault(rng)
-            desc = FaultDescription(target=f['target'], model=f['model'],
-                                    magnitude=[float(v) for v in f['magnitude']],
-                                    start=float(f['start']), duration=float(f['duration']),
-                                    seed=int(f['seed']))
+            desc = FaultDescription(
+                target=f['target'],
+                model=f['model'],
+                magnitude=[float(v) for v in f['magnitude']],
+                start=float(f['start']),
+                duration=float(f['duration']),
+                seed=int(f['seed']),
+            )
             res = call(inject, InjectFault.Request(fault=desc))
-            (accepted.append(f'inject {kind} {f}') if res.success or not res.message
-             else refused['inject'].append(res.message))
+            (
+                accepted.append(f'inject {kind} {f}')
+                if res.success or not res.message
+                else refused['inject'].append(res.message)
+            )
         elif what == 'param':
             kind, name, value = bad_sim_param(rng)
             res = call(set_sim, SetParameters.Request(parameters=[_param_msg(name, value)]))
             r = res.results[0]
-            (accepted.append(f'param {kind} {name}={value}') if r.successful or not r.reason
-             else refused['param'].append(r.reason))
+            (
+                accepted.append(f'param {kind} {name}={value}')
+                if r.successful or not r.reason
+                else refused['param'].append(r.reason)
+            )
         elif what == 'clear':
             res = call(clear, ClearFaults.Request(ids=bad_clear_ids(rng)))
-            (accepted.append('clear') if res.success or not res.message
-             else refused['clear'].append(res.message))
+            (
+                accepted.append('clear')
+                if res.success or not res.message
+                else refused['clear'].append(res.message)
+            )
         elif what in ('/heli/joint_states', '/heli/measured_joint_states', '/heli/reference'):
             _kind, fields = bad_joint_state(rng)
             pubs[what].publish(_joint_state(fields))
@@ -140,9 +182,11 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
     n_plant = len(plant_stamps) - n_js_before
     rate = n_plant / (plant_stamps[-1] - t_start)
     total = len(jobs)
-    print(f'\nfuzz: {total} bad inputs in {elapsed:.1f} s ({N_INJECT} inject, {N_PARAM} sim '
-          f'parameters, {N_CLEAR} clear, {len(pubs)}x{N_PER_TOPIC} messages); plant '
-          f'joint_states {rate:.1f} Hz during the fuzzing')
+    print(
+        f'\nfuzz: {total} bad inputs in {elapsed:.1f} s ({N_INJECT} inject, {N_PARAM} sim '
+        f'parameters, {N_CLEAR} clear, {len(pubs)}x{N_PER_TOPIC} messages); plant '
+        f'joint_states {rate:.1f} Hz during the fuzzing'
+    )
     assert total >= 1000
     assert not accepted, accepted[:10]
     assert len(refused['inject']) == N_INJECT and len(refused['param']) == N_PARAM
@@ -165,9 +209,12 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
 @given(st.integers(min_value=0, max_value=2**32 - 1))
 def test_every_generated_fault_is_refused_by_the_core(seed):
     from heli_fault_injector.faults import FaultError, FaultSpec
+
     kind, f = bad_fault(random.Random(seed))
     with pytest.raises(FaultError) as err:
-        FaultSpec.create(f['target'], f['model'], f['magnitude'], f['start'], f['duration'], f['seed'])
+        FaultSpec.create(
+            f['target'], f['model'], f['magnitude'], f['start'], f['duration'], f['seed']
+        )
     assert str(err.value), kind
 
 
@@ -176,9 +223,10 @@ def test_every_generated_fault_is_refused_by_the_core(seed):
 def test_every_generated_joint_state_is_refused_or_huge(seed):
     from heli_common.conversions import joint_state_arrays
     from heli_common.errors import MalformedMessage
+
     kind, fields = bad_joint_state(random.Random(seed))
     msg = _joint_state(fields)
-    if kind == 'huge':   # well-formed: the controller must survive it (tested over DDS above)
+    if kind == 'huge':  # well-formed: the controller must survive it (tested over DDS above)
         joint_state_arrays(msg)
         return
     with pytest.raises(MalformedMessage):
@@ -186,18 +234,24 @@ def test_every_generated_joint_state_is_refused_or_huge(seed):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.sampled_from([0.0, 1.0, -1.0, 1e300, -1e300, 1e150, 3e-300]), min_size=2,
-                max_size=2),
-       st.sampled_from(['super_twisting', 'reaching_law', 'paper_super_twisting', 'boundary_layer',
-                        'pid']))
+@given(
+    st.lists(
+        st.sampled_from([0.0, 1.0, -1.0, 1e300, -1e300, 1e150, 3e-300]), min_size=2, max_size=2
+    ),
+    st.sampled_from(
+        ['super_twisting', 'reaching_law', 'paper_super_twisting', 'boundary_layer', 'pid']
+    ),
+)
 def test_controller_core_after_absurd_reading_recovers_with_a_reset(y_bad, law):
     """What the node does with a finite absurd reading: if any output is non-finite it resets,
     and the next ordinary readings give finite commands again."""
     import numpy as np
+
     from heli_smc_controller.core import build_core, controller_defaults
+
     core = build_core(controller_defaults(), law=law)
 
-    def node_update(t, y):   # ControllerNode._on_measurement's guard
+    def node_update(t, y):  # ControllerNode._on_measurement's guard
         with np.errstate(all='ignore'):
             out = core.update(t, y)
         if not all(np.all(np.isfinite(a)) for a in (out.u_raw, out.y_dot, out.s)):

@@ -13,11 +13,13 @@ Safe policies under test (docs/reliability.md):
   the held command, then the safe voltages, at one step per timeout, and the loop closes as soon
   as a restarted controller answers.
 """
+
 from __future__ import annotations
 
 import math
 
 import pytest
+
 from reliability_util import in_band, wait_loop_closed
 
 pytestmark = pytest.mark.ros
@@ -25,6 +27,7 @@ pytestmark = pytest.mark.ros
 
 def _truth(probe):
     from sensor_msgs.msg import JointState
+
     return probe.collect(JointState, '/heli/ground_truth', 50)
 
 
@@ -40,11 +43,12 @@ def test_realtime_controller_killed_safe_voltages_then_restarted_takes_over(grap
     inj = graph.start('heli_fault_injector')
     ctl = graph.start('heli_smc_controller')
     truth = _truth(probe)
-    assert probe.spin_until(lambda: sum(map(_driven, truth[-200:])) >= 150, timeout=40), \
+    assert probe.spin_until(lambda: sum(map(_driven, truth[-200:])) >= 150, timeout=40), (
         ctl.output()[-2000:]
+    )
     wait_loop_closed(probe, truth, timeout=10)
 
-    ctl.kill()                                          # kill -9 mid-run
+    ctl.kill()  # kill -9 mid-run
     n_kill = len(truth)
     assert sim.wait_for_output('applying safe voltages', 10), sim.output()[-2000:]
     assert inj.wait_for_output('no /heli/voltage_cmd', 10), inj.output()[-2000:]
@@ -54,16 +58,22 @@ def test_realtime_controller_killed_safe_voltages_then_restarted_takes_over(grap
     assert sim.alive() and inj.alive()
     fell = truth[-1].position[0]
 
-    ctl2 = graph.start('heli_smc_controller')            # the others keep running
+    ctl2 = graph.start('heli_smc_controller')  # the others keep running
     n_restart = len(truth)
     assert sim.wait_for_output('commands are back', 20), sim.output()[-2000:]
     assert inj.wait_for_output('/heli/voltage_cmd is back', 5)
     assert probe.spin_until(lambda: sum(map(_driven, truth[-100:])) >= 80, timeout=20)
     back = wait_loop_closed(probe, truth, timeout=20, since=n_restart)
     t = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in (truth[n_restart], truth[-1])]
-    print(f'\nrealtime controller kill -9: safe voltages applied, pitch at {fell:.3f} rad at the '
-          f'restart; 2 % band ' + (f'reached and held 0.5 s within {t[1] - t[0]:.1f} s of plant time'
-                                   if back else 'not reached within 20 s (machine too loaded)'))
+    print(
+        f'\nrealtime controller kill -9: safe voltages applied, pitch at {fell:.3f} rad at the '
+        f'restart; 2 % band '
+        + (
+            f'reached and held 0.5 s within {t[1] - t[0]:.1f} s of plant time'
+            if back
+            else 'not reached within 20 s (machine too loaded)'
+        )
+    )
     assert sim.alive() and inj.alive() and ctl2.alive()
 
 
@@ -92,7 +102,7 @@ def test_lockstep_injector_then_sim_killed_and_restarted(graph, probe):
     sim.kill()
     assert inj2.wait_for_output('no /heli/joint_states', 10), inj2.output()[-2000:]
     assert inj2.alive() and ctl.alive()
-    sim2 = graph.start('heli_sim_node', params=lock)      # plant time restarts at 0
+    sim2 = graph.start('heli_sim_node', params=lock)  # plant time restarts at 0
     n = len(truth)
     assert wait_loop_closed(probe, truth, timeout=60, since=n), truth[-1].position
     assert inj2.wait_for_output('/heli/joint_states is back', 5)
@@ -101,10 +111,14 @@ def test_lockstep_injector_then_sim_killed_and_restarted(graph, probe):
 
 
 def test_lockstep_controller_killed_sim_steps_safely_then_loop_closes(graph, probe):
-    from std_msgs.msg import UInt64
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    from std_msgs.msg import UInt64
+
+    latched = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
     sim = graph.start('heli_sim_node', params={'mode': 'lockstep', 'lockstep.timeout': 0.2})
     inj = graph.start('heli_fault_injector', params={'use_sim_time': True})
     ctl = graph.start('heli_smc_controller', params={'use_sim_time': True})
@@ -117,7 +131,7 @@ def test_lockstep_controller_killed_sim_steps_safely_then_loop_closes(graph, pro
     assert probe.spin_until(lambda: timeouts and timeouts[-1].data >= 4, timeout=10)
     n_dead = len(truth)
     assert probe.spin_until(lambda: len(truth) > n_dead + 2, timeout=5)
-    assert list(truth[-1].effort) == [0.0, 0.0]    # safe voltages applied while stepping slowly
+    assert list(truth[-1].effort) == [0.0, 0.0]  # safe voltages applied while stepping slowly
 
     graph.start('heli_smc_controller', params={'use_sim_time': True})
     n = len(truth)

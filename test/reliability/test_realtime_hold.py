@@ -6,6 +6,7 @@ probe reading the ground truth. Behaviour, not timing: the true angles stay in t
 (5 % band there), and a controller killed with kill -9 and restarted takes the helicopter back
 into the band. The bag is read back to check that it recorded the run it was started for.
 """
+
 from __future__ import annotations
 
 import subprocess
@@ -13,26 +14,28 @@ import sys
 
 import numpy as np
 import pytest
-from reliability_util import wait_loop_closed
 
 from heli_common.conversions import stamp_to_ns
+from reliability_util import wait_loop_closed
 
 pytestmark = pytest.mark.ros
 
 SETPOINT = np.array([1.0, 2.0])
-RUN_S = 20.0      # s of plant time
-SETTLE_S = 5.0    # s of plant time before the band applies
+RUN_S = 20.0  # s of plant time
+SETTLE_S = 5.0  # s of plant time before the band applies
 
 
 def _start_graph(graph, tmp_path):
-    nodes = [graph.start(exe) for exe in ('heli_sim_node', 'heli_fault_injector',
-                                          'heli_smc_controller')]
+    nodes = [
+        graph.start(exe) for exe in ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
+    ]
     rec = graph.start('heli_record', '-o', str(tmp_path / 'bag'))
     return nodes, rec
 
 
 def _truth(probe):
     from sensor_msgs.msg import JointState
+
     return probe.collect(JointState, '/heli/ground_truth')
 
 
@@ -55,8 +58,10 @@ def _run_and_check(graph, probe, tmp_path, band: float) -> None:
     done = lambda: truth and stamp_to_ns(truth[-1].header.stamp) >= RUN_S * 1e9  # noqa: E731
     assert probe.spin_until(done, timeout=RUN_S + 40), nodes[0].output()[-2000:]
     worst = _worst_error(truth, SETTLE_S)
-    print(f'\nworst true |e| from {SETTLE_S:g} s to {RUN_S:g} s: pitch {worst[0]:.4f} rad, '
-          f'yaw {worst[1]:.4f} rad ({len(truth)} samples); band {band:.0%}')
+    print(
+        f'\nworst true |e| from {SETTLE_S:g} s to {RUN_S:g} s: pitch {worst[0]:.4f} rad, '
+        f'yaw {worst[1]:.4f} rad ({len(truth)} samples); band {band:.0%}'
+    )
     assert rec.stop() == 0
     codes = [p.stop() for p in reversed(nodes)]
     sim_log = nodes[0].output()
@@ -65,6 +70,7 @@ def _run_and_check(graph, probe, tmp_path, band: float) -> None:
     # the bag holds the run: ground truth from the sim at about 200 Hz
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
+
     with AnyReader([tmp_path / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
     assert counts.get('/heli/ground_truth', 0) > 150 * (RUN_S - 8), counts
@@ -85,14 +91,14 @@ def test_three_nodes_hold_the_setpoint_while_a_core_is_hogged(graph, probe, tmp_
 
 
 def _motors_off(msg) -> bool:
-    return list(msg.effort) == [0.0, 0.0]     # ground truth effort = the voltages applied
+    return list(msg.effort) == [0.0, 0.0]  # ground truth effort = the voltages applied
 
 
 def test_controller_killed_and_restarted_takes_the_setpoint_back(graph, probe, tmp_path):
     nodes, rec = _start_graph(graph, tmp_path)
     truth = _truth(probe)
     assert wait_loop_closed(probe, truth, timeout=40), nodes[0].output()[-2000:]
-    nodes[2].kill()                                      # kill -9 the controller
+    nodes[2].kill()  # kill -9 the controller
     assert nodes[0].wait_for_output('applying safe voltages', 10), nodes[0].output()[-2000:]
     assert probe.spin_until(lambda: any(map(_motors_off, truth[-50:])), 10)
     graph.start('heli_smc_controller')
@@ -105,8 +111,11 @@ def test_controller_killed_and_restarted_takes_the_setpoint_back(graph, probe, t
     assert wait_loop_closed(probe, truth, timeout=30, since=since), truth[-1].position
     t_back = stamp_to_ns(truth[-1].header.stamp) * 1e-9
     assert probe.spin_until(
-        lambda: stamp_to_ns(truth[-1].header.stamp) * 1e-9 >= t_back + 5.0, timeout=20)
+        lambda: stamp_to_ns(truth[-1].header.stamp) * 1e-9 >= t_back + 5.0, timeout=20
+    )
     worst = _worst_error(truth[since:], t_back)
-    print(f'\nafter the restart: worst true |e| over 5 s pitch {worst[0]:.4f}, yaw {worst[1]:.4f} rad')
+    print(
+        f'\nafter the restart: worst true |e| over 5 s pitch {worst[0]:.4f}, yaw {worst[1]:.4f} rad'
+    )
     assert np.all(worst <= 0.02 * SETPOINT), worst
     assert rec.stop() == 0

@@ -10,6 +10,7 @@
   path: ``heli_score`` gives one line each on stderr, exit 1, no traceback.
 * ``run_node`` defaults ROS_AUTOMATIC_DISCOVERY_RANGE to LOCALHOST when it is unset.
 """
+
 from __future__ import annotations
 
 import json
@@ -28,8 +29,12 @@ WALL_FIELDS = ('bag',)
 
 
 def _experiment(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
-    res = subprocess.run(['heli_experiment', str(scenario), '--out', str(out), '--no-plots', *extra],
-                         capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        ['heli_experiment', str(scenario), '--out', str(out), '--no-plots', *extra],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return res
 
@@ -37,6 +42,7 @@ def _experiment(scenario: Path, out: Path, *extra: str) -> subprocess.CompletedP
 def _messages(bag: Path, topic: str) -> list[tuple[int, bytes]]:
     """(header stamp ns, CDR bytes) of every message on ``topic``, in bag order."""
     from rosbags.highlevel import AnyReader
+
     out = []
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
@@ -76,7 +82,7 @@ def test_same_lockstep_case_twice_is_bit_identical(smoke_twice):
     for f in WALL_FIELDS:
         assert m1.pop(f) != m2.pop(f)
     counts = [m1.pop('topics'), m2.pop('topics')]
-    assert m1 == m2      # JSON floats round-trip exactly: equal means bit-identical
+    assert m1 == m2  # JSON floats round-trip exactly: equal means bit-identical
     assert set(counts[0]) == set(counts[1])
     copies = [{}, {}]
     for topic in counts[0]:
@@ -88,12 +94,14 @@ def test_same_lockstep_case_twice_is_bit_identical(smoke_twice):
             copies[i][topic] = n_copies
             assert counts[i][topic] - n_copies == len(msgs), (topic, i)
             seqs.append(msgs)
-        assert seqs[0] == seqs[1], topic       # byte for byte, stamp for stamp
+        assert seqs[0] == seqs[1], topic  # byte for byte, stamp for stamp
     g = _messages(runs[0] / 'bag', '/heli/ground_truth')
     assert len(g) >= 0.95 * 4.0 / 0.005
-    print(f'\nrepeatability: every recorded topic identical byte for byte ({len(g)} ground-truth '
-          f'samples); metrics.json identical but for the bag path and counts; stamp-0 re-sends '
-          f'{sum(copies[0].values())} / {sum(copies[1].values())}')
+    print(
+        f'\nrepeatability: every recorded topic identical byte for byte ({len(g)} ground-truth '
+        f'samples); metrics.json identical but for the bag path and counts; stamp-0 re-sends '
+        f'{sum(copies[0].values())} / {sum(copies[1].values())}'
+    )
 
 
 @pytest.mark.ros
@@ -121,7 +129,9 @@ def test_broken_bags_one_line_error_each(smoke_twice, tmp_path):
         assert res.returncode == 1, (b, res.stderr)
         assert len(lines) == 1 and lines[0].startswith('heli_score: '), (b, res.stderr)
         assert 'Traceback' not in res.stderr
-    ok = subprocess.run(['heli_score', str(good), '--json'], capture_output=True, text=True, timeout=120)
+    ok = subprocess.run(
+        ['heli_score', str(good), '--json'], capture_output=True, text=True, timeout=120
+    )
     assert ok.returncode == 0, ok.stderr
 
 
@@ -140,6 +150,7 @@ cases:
 @pytest.mark.ros
 def test_two_graphs_side_by_side_see_only_their_own(tmp_path):
     from rosbags.highlevel import AnyReader
+
     scen = tmp_path / 'isolation.yaml'
     scen.write_text(ISOLATION)
     out = tmp_path / 'out'
@@ -155,7 +166,7 @@ def test_two_graphs_side_by_side_see_only_their_own(tmp_path):
                 seen.add(tuple(round(float(v), 9) for v in msg.setpoint))
             pubs = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
         assert seen == {tuple(sp)}, (name, seen)
-        assert len(stamps) == len(set(stamps)) >= 0.95 * 2.0 / 0.005, name   # one graph only
+        assert len(stamps) == len(set(stamps)) >= 0.95 * 2.0 / 0.005, name  # one graph only
         assert '/heli/joint_states' in pubs
     logs = {n: (out / n / 'logs' / 'heli_stack.log').read_text() for n in setpoints}  # composed
     assert all('stop time reached' in t for t in logs.values())
@@ -164,7 +175,7 @@ def test_two_graphs_side_by_side_see_only_their_own(tmp_path):
 def test_run_node_defaults_discovery_to_localhost(tmp_path):
     """In a fresh interpreter without the variable: run_node sets LOCALHOST before rclpy.init;
     a value the user set is kept."""
-    code = r'''
+    code = r"""
 import os, sys
 import rclpy
 from heli_common import node_main
@@ -178,10 +189,14 @@ try:
 except SystemExit:
     pass
 print(seen[0])
-'''
+"""
     env = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
-    res = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60
+    )
     assert res.stdout.strip().splitlines()[-1] == 'LOCALHOST', res.stdout + res.stderr
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
-    res = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60
+    )
     assert res.stdout.strip().splitlines()[-1] == 'SUBNET', res.stdout + res.stderr

@@ -11,6 +11,7 @@ The processes start as :class:`heli_common.procs.NodeProcess` starts them (heli_
 the same): with SIGINT/SIGTERM blocked until the executable's handlers are in, so a signal sent
 while the interpreter itself is still starting waits instead of meeting Python's default.
 """
+
 from __future__ import annotations
 
 import random
@@ -26,9 +27,9 @@ from heli_common.procs import NodeProcess
 
 pytestmark = pytest.mark.ros
 
-RUNS = 32          # per executable, half SIGINT and half SIGTERM
-AT_ONCE = 4        # runs in flight together (2 cores: start-ups slow each other, on purpose)
-MAX_DELAY = 3.0    # s
+RUNS = 32  # per executable, half SIGINT and half SIGTERM
+AT_ONCE = 4  # runs in flight together (2 cores: start-ups slow each other, on purpose)
+MAX_DELAY = 3.0  # s
 EXIT_WITHIN = 30.0  # s after the signal
 
 SCENARIO = """\
@@ -44,11 +45,14 @@ cases:
 def background(tmp_path_factory):
     """A realtime sim, injector and controller on a domain of their own: the message stream."""
     from heli_common.rosenv import lease_domain, ros_environment
+
     tmp = tmp_path_factory.mktemp('signals')
     lease = lease_domain()
     env = ros_environment(lease.domain_id, tmp / 'roslog')
-    procs = [NodeProcess(exe, env=env, log_path=tmp / f'{exe}.log')
-             for exe in ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')]
+    procs = [
+        NodeProcess(exe, env=env, log_path=tmp / f'{exe}.log')
+        for exe in ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
+    ]
     assert procs[0].wait_for_output('realtime at', 30), procs[0].output()
     yield env, tmp
     for p in procs:
@@ -62,6 +66,7 @@ def _bag_opens(path: Path) -> str | None:
         return None
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
+
     try:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             sum(1 for _ in reader.messages())
@@ -73,8 +78,10 @@ def _bag_opens(path: Path) -> str | None:
 def _trials(name: str, argv, env, tmp: Path, expected: set[int], bag=None) -> None:
     """Run ``RUNS`` signalled runs of ``argv(i)``; assert exit codes, output and bags."""
     rng = random.Random(zlib.crc32(name.encode()))
-    plan = [(signal.SIGINT if i % 2 == 0 else signal.SIGTERM, rng.uniform(0.0, MAX_DELAY))
-            for i in range(RUNS)]
+    plan = [
+        (signal.SIGINT if i % 2 == 0 else signal.SIGTERM, rng.uniform(0.0, MAX_DELAY))
+        for i in range(RUNS)
+    ]
     failures, codes = [], {}
     for first in range(0, RUNS, AT_ONCE):
         wave = []
@@ -90,7 +97,7 @@ def _trials(name: str, argv, env, tmp: Path, expected: set[int], bag=None) -> No
             try:
                 rc = proc.proc.wait(max(1.0, at + EXIT_WITHIN - time.monotonic()))
             except subprocess.TimeoutExpired:  # did not exit: a failure; keep its thread stacks
-                proc.send_signal(signal.SIGABRT)   # faulthandler (the EventsExecutor enables it)
+                proc.send_signal(signal.SIGABRT)  # faulthandler (the EventsExecutor enables it)
                 try:
                     proc.proc.wait(5.0)
                 except subprocess.TimeoutExpired:
@@ -109,14 +116,19 @@ def _trials(name: str, argv, env, tmp: Path, expected: set[int], bag=None) -> No
                 if broken:
                     why.append(f'bag {bag(i)} does not open: {broken}')
             if why:
-                failures.append(f'run {i} ({signal.Signals(sig).name} after {delay:.3f} s): '
-                                + ', '.join(why) + '\n' + out[-1500:])
+                failures.append(
+                    f'run {i} ({signal.Signals(sig).name} after {delay:.3f} s): '
+                    + ', '.join(why)
+                    + '\n'
+                    + out[-1500:]
+                )
     print(f'\n{name}: {RUNS} runs, exit codes {codes}')
     assert not failures, f'{len(failures)} of {RUNS} runs failed:\n' + '\n'.join(failures[:3])
 
 
-@pytest.mark.parametrize('name', ['heli_sim_node', 'heli_fault_injector', 'heli_smc_controller',
-                                  'heli_fdi_node'])
+@pytest.mark.parametrize(
+    'name', ['heli_sim_node', 'heli_fault_injector', 'heli_smc_controller', 'heli_fdi_node']
+)
 def test_node_exits_cleanly_on_a_signal_at_any_moment(background, name):
     env, tmp = background
     _trials(name, lambda i: [], env, tmp, {0})
@@ -131,13 +143,20 @@ def test_heli_record_exits_cleanly_and_closes_its_bag(background):
 def test_heli_stack_exits_cleanly_and_closes_its_bag(background):
     env, tmp = background
     bag = lambda i: tmp / f'stack-{i}'  # noqa: E731
-    _trials('heli_stack', lambda i: ['--nodes', 'record,sim,injector,controller',
-                                     '--record-output', str(bag(i))], env, tmp, {0}, bag=bag)
+    _trials(
+        'heli_stack',
+        lambda i: ['--nodes', 'record,sim,injector,controller', '--record-output', str(bag(i))],
+        env,
+        tmp,
+        {0},
+        bag=bag,
+    )
 
 
 def test_heli_fault_exits_130_when_interrupted_waiting(tmp_path):
     # a domain with no injector: the client waits for the service (10 s) and is interrupted
     from heli_common.rosenv import lease_domain, ros_environment
+
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp_path / 'roslog')
         _trials('heli_fault', lambda i: ['--timeout', '10', 'list'], env, tmp_path, {130})
@@ -145,9 +164,15 @@ def test_heli_fault_exits_130_when_interrupted_waiting(tmp_path):
 
 def test_heli_experiment_exits_130_when_interrupted(tmp_path):
     from heli_common.rosenv import ros_environment
+
     scen = tmp_path / 'signals.yaml'
     scen.write_text(SCENARIO)
     env = ros_environment(0, tmp_path / 'roslog')  # the runner leases a domain per case
-    _trials('heli_experiment', lambda i: [str(scen), '--out', str(tmp_path / f'exp-{i}'),
-                                          '--no-plots'], env, tmp_path, {130},
-            bag=lambda i: tmp_path / f'exp-{i}' / 'only' / 'bag')
+    _trials(
+        'heli_experiment',
+        lambda i: [str(scen), '--out', str(tmp_path / f'exp-{i}'), '--no-plots'],
+        env,
+        tmp_path,
+        {130},
+        bag=lambda i: tmp_path / f'exp-{i}' / 'only' / 'bag',
+    )

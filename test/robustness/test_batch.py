@@ -1,5 +1,6 @@
 """The batched closed loop: N runs at once equal N single runs, and equal the controller's own
 closed-loop helper; the ±p % draw; the fault sets as the injector validates them. Pure (no rclpy)."""
+
 import subprocess
 import sys
 
@@ -7,12 +8,12 @@ import numpy as np
 import pytest
 
 from heli_fault_injector.faults import FaultSet
-from heli_robustness.batch import BatchError, FaultGroup, make_fault_set, simulate_batch
-from heli_robustness.perturb import FIELDS, draw_plants
 from heli_model.model import HeliParams
 from heli_model.plant import plant_params
-from heli_smc_controller.closed_loop import simulate
+from heli_robustness.batch import BatchError, FaultGroup, make_fault_set, simulate_batch
+from heli_robustness.perturb import FIELDS, draw_plants
 from heli_sim_node.defaults import sim_defaults
+from heli_smc_controller.closed_loop import simulate
 from heli_smc_controller.core import build_core, controller_defaults
 
 COUNTS = (4096, 8192)
@@ -30,13 +31,21 @@ def values():
 
 
 def _row(p: HeliParams, i: int) -> HeliParams:
-    return HeliParams(**{k: (np.asarray(v)[i:i + 1] if np.ndim(v) else v) for k, v in p.as_dict().items()})
+    return HeliParams(
+        **{k: (np.asarray(v)[i : i + 1] if np.ndim(v) else v) for k, v in p.as_dict().items()}
+    )
 
 
 FAULTS = {
-    'actuator_multiplicative': [{'target': 'actuator', 'model': 'multiplicative', 'magnitude': [0.3, 0.3], 'start': 1.0}],
-    'sensor_additive': [{'target': 'sensor', 'model': 'additive', 'magnitude': [0.2, 0.2], 'start': 1.0}],
-    'component_multiplicative': [{'target': 'component', 'model': 'multiplicative', 'magnitude': [0.5, 0.5], 'start': 1.0}],
+    'actuator_multiplicative': [
+        {'target': 'actuator', 'model': 'multiplicative', 'magnitude': [0.3, 0.3], 'start': 1.0}
+    ],
+    'sensor_additive': [
+        {'target': 'sensor', 'model': 'additive', 'magnitude': [0.2, 0.2], 'start': 1.0}
+    ],
+    'component_multiplicative': [
+        {'target': 'component', 'model': 'multiplicative', 'magnitude': [0.5, 0.5], 'start': 1.0}
+    ],
 }
 
 
@@ -49,14 +58,17 @@ def test_batch_equals_single_runs(nominal, values, law, fault):
 
     def run(p, n, damp):
         g = FaultGroup(fault, slice(0, n), make_fault_set(FAULTS[fault], n, [24.0, 15.0], damp))
-        return simulate_batch(p, core, t_end=2.0, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
-                              groups=[g])
+        return simulate_batch(
+            p, core, t_end=2.0, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS, groups=[g]
+        )
 
     batch = run(plants, 4, b_nom)
     assert batch.theta.shape == (400, 4, 2)
     for i in range(4):
-        one = run(_row(plants, i), 1, b_nom[i:i + 1])
-        np.testing.assert_array_equal(one.theta[:, 0], batch.theta[:, i], err_msg=f'run {i} angles')
+        one = run(_row(plants, i), 1, b_nom[i : i + 1])
+        np.testing.assert_array_equal(
+            one.theta[:, 0], batch.theta[:, i], err_msg=f'run {i} angles'
+        )
         np.testing.assert_array_equal(one.u[:, 0], batch.u[:, i], err_msg=f'run {i} voltages')
         np.testing.assert_array_equal(one.y[:, 0], batch.y[:, i], err_msg=f'run {i} measurement')
 
@@ -65,12 +77,30 @@ def test_groups_of_a_batch_are_independent(nominal, values):
     """Two fault groups in one batch give what each gives alone (packing faults is harmless)."""
     core = build_core(values, law='super_twisting')
     fa, fb = FAULTS['actuator_multiplicative'], FAULTS['sensor_additive']
-    both = simulate_batch(nominal, core, t_end=2.0, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
-                          groups=[FaultGroup('a', slice(0, 1), make_fault_set(fa, 1, [24, 15])),
-                                  FaultGroup('b', slice(1, 2), make_fault_set(fb, 1, [24, 15]))], size=2)
+    both = simulate_batch(
+        nominal,
+        core,
+        t_end=2.0,
+        rate_hz=200.0,
+        substeps=2,
+        counts_per_rev=COUNTS,
+        groups=[
+            FaultGroup('a', slice(0, 1), make_fault_set(fa, 1, [24, 15])),
+            FaultGroup('b', slice(1, 2), make_fault_set(fb, 1, [24, 15])),
+        ],
+        size=2,
+    )
     for j, f in enumerate((fa, fb)):
-        alone = simulate_batch(nominal, core, t_end=2.0, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
-                               groups=[FaultGroup('x', slice(0, 1), make_fault_set(f, 1, [24, 15]))], size=1)
+        alone = simulate_batch(
+            nominal,
+            core,
+            t_end=2.0,
+            rate_hz=200.0,
+            substeps=2,
+            counts_per_rev=COUNTS,
+            groups=[FaultGroup('x', slice(0, 1), make_fault_set(f, 1, [24, 15]))],
+            size=1,
+        )
         np.testing.assert_array_equal(alone.theta[:, 0], both.theta[:, j])
 
 
@@ -78,11 +108,26 @@ def test_batch_matches_the_controllers_closed_loop_helper(nominal, values):
     """Same sample order as heli_smc_controller.closed_loop.simulate (the node logic's own loop)."""
     core = build_core(values, law='super_twisting')
     f = FAULTS['actuator_multiplicative']
-    res = simulate_batch(nominal, core, t_end=3.0, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
-                         groups=[FaultGroup('a', slice(0, 1), make_fault_set(f, 1, [24, 15]))], size=1)
+    res = simulate_batch(
+        nominal,
+        core,
+        t_end=3.0,
+        rate_hz=200.0,
+        substeps=2,
+        counts_per_rev=COUNTS,
+        groups=[FaultGroup('a', slice(0, 1), make_fault_set(f, 1, [24, 15]))],
+        size=1,
+    )
     fs = make_fault_set(f, 1, [24, 15])
-    ref = simulate(nominal, core, 3.0, dt=0.005, substeps=2, counts_per_rev=COUNTS,
-                   actuator_fault=lambda t, u: fs.actuate(t, u))
+    ref = simulate(
+        nominal,
+        core,
+        3.0,
+        dt=0.005,
+        substeps=2,
+        counts_per_rev=COUNTS,
+        actuator_fault=lambda t, u: fs.actuate(t, u),
+    )
     # closed_loop uses t = k*dt, the batch the sim's integer-ns stamps: equal to rounding
     np.testing.assert_allclose(res.theta[:, 0], ref.x[:, :2], rtol=0, atol=1e-12)
     np.testing.assert_allclose(res.u[:, 0], ref.u_cmd, rtol=0, atol=1e-9)
@@ -92,24 +137,49 @@ def test_per_run_magnitudes_act_like_separate_faults(nominal, values):
     core = build_core(values, law='reaching_law')
     base = FAULTS['actuator_multiplicative']
     mags = np.array([[0.0, 0.0], [0.4, 0.4]])
-    res = simulate_batch(nominal, core, t_end=2.0, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
-                         groups=[FaultGroup('s', slice(0, 2), make_fault_set(base, 2, [24, 15], magnitudes=mags))])
+    res = simulate_batch(
+        nominal,
+        core,
+        t_end=2.0,
+        rate_hz=200.0,
+        substeps=2,
+        counts_per_rev=COUNTS,
+        groups=[FaultGroup('s', slice(0, 2), make_fault_set(base, 2, [24, 15], magnitudes=mags))],
+    )
     for i, m in enumerate(mags):
         f = [dict(base[0], magnitude=m.tolist())]
-        one = simulate_batch(nominal, core, t_end=2.0, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
-                             groups=[FaultGroup('x', slice(0, 1), make_fault_set(f, 1, [24, 15]))], size=1)
+        one = simulate_batch(
+            nominal,
+            core,
+            t_end=2.0,
+            rate_hz=200.0,
+            substeps=2,
+            counts_per_rev=COUNTS,
+            groups=[FaultGroup('x', slice(0, 1), make_fault_set(f, 1, [24, 15]))],
+            size=1,
+        )
         np.testing.assert_array_equal(one.theta[:, 0], res.theta[:, i])
 
 
 def test_fault_sets_refuse_what_the_injector_refuses():
     with pytest.raises(BatchError, match='cannot be batched'):
-        make_fault_set([{'target': 'sensor', 'model': 'noise', 'magnitude': [0.01, 0.01]}], 3, [24, 15])
+        make_fault_set(
+            [{'target': 'sensor', 'model': 'noise', 'magnitude': [0.01, 0.01]}], 3, [24, 15]
+        )
     with pytest.raises(BatchError, match=r'\[0, 1\]'):
-        make_fault_set([{'target': 'actuator', 'model': 'additive', 'magnitude': [0.3, 0.3]}], 2, [24, 15],
-                       magnitudes=[[0.2, 0.2], [1.5, 1.5]])
+        make_fault_set(
+            [{'target': 'actuator', 'model': 'additive', 'magnitude': [0.3, 0.3]}],
+            2,
+            [24, 15],
+            magnitudes=[[0.2, 0.2], [1.5, 1.5]],
+        )
     with pytest.raises(BatchError, match='-B_nom'):
-        make_fault_set([{'target': 'component', 'model': 'additive', 'magnitude': [-0.9, 0.0]}], 1, [24, 15],
-                       nominal_damping=[[0.8, 0.318]])
+        make_fault_set(
+            [{'target': 'component', 'model': 'additive', 'magnitude': [-0.9, 0.0]}],
+            1,
+            [24, 15],
+            nominal_damping=[[0.8, 0.318]],
+        )
     assert isinstance(make_fault_set([], 5, [24, 15]), FaultSet)
 
 
@@ -136,9 +206,16 @@ def test_draw_stays_within_bounds_and_is_seeded(nominal):
         draw_plants(nominal, 3, 1.0, 0, PERTURBED)
 
 
-@pytest.mark.parametrize('module', ['heli_robustness.batch', 'heli_robustness.perturb',
-                                    'heli_robustness.study', 'heli_robustness.report',
-                                    'heli_robustness.cli'])
+@pytest.mark.parametrize(
+    'module',
+    [
+        'heli_robustness.batch',
+        'heli_robustness.perturb',
+        'heli_robustness.study',
+        'heli_robustness.report',
+        'heli_robustness.cli',
+    ],
+)
 def test_core_does_not_import_rclpy(module):
     code = f"import sys, {module}; assert 'rclpy' not in sys.modules, 'rclpy imported'"
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
@@ -155,17 +232,47 @@ def test_split_over_processes_equals_one_process(nominal, values):
 
     def groups():
         mags = np.repeat(np.linspace(0.0, 0.3, 90)[:, None], 2, axis=1)
-        return [FaultGroup('s', slice(20, 110), make_fault_set(FAULTS['sensor_additive'], 90, [24, 15],
-                                                               magnitudes=mags)),
-                FaultGroup('st', slice(110, 150), make_fault_set(
-                    [{'target': 'actuator', 'model': 'stuck', 'magnitude': [1, 0], 'start': 0.5, 'duration': 0.5}],
-                    40, [24, 15])),
-                FaultGroup('c', slice(150, 200), make_fault_set(FAULTS['component_multiplicative'], 50, [24, 15],
-                                                                b_nom[150:200]))]
+        return [
+            FaultGroup(
+                's',
+                slice(20, 110),
+                make_fault_set(FAULTS['sensor_additive'], 90, [24, 15], magnitudes=mags),
+            ),
+            FaultGroup(
+                'st',
+                slice(110, 150),
+                make_fault_set(
+                    [
+                        {
+                            'target': 'actuator',
+                            'model': 'stuck',
+                            'magnitude': [1, 0],
+                            'start': 0.5,
+                            'duration': 0.5,
+                        }
+                    ],
+                    40,
+                    [24, 15],
+                ),
+            ),
+            FaultGroup(
+                'c',
+                slice(150, 200),
+                make_fault_set(FAULTS['component_multiplicative'], 50, [24, 15], b_nom[150:200]),
+            ),
+        ]
 
     def run(jobs):
-        return simulate_batch(plants, core, t_end=1.5, rate_hz=200.0, substeps=2, counts_per_rev=COUNTS,
-                              groups=groups(), jobs=jobs)
+        return simulate_batch(
+            plants,
+            core,
+            t_end=1.5,
+            rate_hz=200.0,
+            substeps=2,
+            counts_per_rev=COUNTS,
+            groups=groups(),
+            jobs=jobs,
+        )
 
     one = run(1)
     for jobs in (2, 3):

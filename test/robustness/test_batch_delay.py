@@ -1,10 +1,17 @@
 """The transport delay of the batched closed loop (``simulate_batch(delay=...)``)."""
+
 import numpy as np
 import pytest
 
-from heli_robustness.batch import BatchError, FaultGroup, broadcast_params, make_fault_set, simulate_batch
-from heli_robustness.study import load_setup
 from heli_model.model import BatchRK4, saturate
+from heli_robustness.batch import (
+    BatchError,
+    FaultGroup,
+    broadcast_params,
+    make_fault_set,
+    simulate_batch,
+)
+from heli_robustness.study import load_setup
 from heli_smc_controller.core import build_core
 
 
@@ -15,11 +22,35 @@ def setup():
 
 def _run(setup, law='reaching_law', size=3, t_end=1.0, **kw):
     core = build_core(setup.controller, law=law)
-    groups = [FaultGroup('act', slice(1, 2), make_fault_set(
-        [{'target': 'actuator', 'model': 'multiplicative', 'magnitude': [0.3, 0.3], 'start': 0.5}],
-        1, setup.v_max))]
-    return simulate_batch(setup.plant, core, t_end=t_end, rate_hz=setup.rate_hz, substeps=setup.substeps,
-                          counts_per_rev=setup.counts, groups=groups, size=size, **kw)
+    groups = [
+        FaultGroup(
+            'act',
+            slice(1, 2),
+            make_fault_set(
+                [
+                    {
+                        'target': 'actuator',
+                        'model': 'multiplicative',
+                        'magnitude': [0.3, 0.3],
+                        'start': 0.5,
+                    }
+                ],
+                1,
+                setup.v_max,
+            ),
+        )
+    ]
+    return simulate_batch(
+        setup.plant,
+        core,
+        t_end=t_end,
+        rate_hz=setup.rate_hz,
+        substeps=setup.substeps,
+        counts_per_rev=setup.counts,
+        groups=groups,
+        size=size,
+        **kw,
+    )
 
 
 def test_zero_delay_is_the_undelayed_loop_bit_for_bit(setup):
@@ -44,8 +75,16 @@ def test_delayed_plant_gets_zero_then_the_command_d_samples_late(setup):
     from the origin, eq 13), then driven by u_0: the state at t_3 is the RK4 of those inputs."""
     d = 2
     core = build_core(setup.controller, law='reaching_law')
-    res = simulate_batch(setup.plant, core, t_end=0.05, rate_hz=setup.rate_hz, substeps=setup.substeps,
-                         counts_per_rev=None, size=1, delay=d)
+    res = simulate_batch(
+        setup.plant,
+        core,
+        t_end=0.05,
+        rate_hz=setup.rate_hz,
+        substeps=setup.substeps,
+        counts_per_rev=None,
+        size=1,
+        delay=d,
+    )
     dt = 1.0 / setup.rate_hz
     p = broadcast_params(setup.plant, 1)
     x = np.zeros((4, 1))

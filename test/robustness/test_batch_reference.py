@@ -8,6 +8,7 @@ Monte-Carlo speed-up (commit 2bc6c71). A faster implementation may evaluate in a
 the comparison allows 1e-12 relative (plus 1e-12 absolute for values near 0); anything beyond is
 a change of the results. Pure (no rclpy).
 """
+
 import json
 
 import numpy as np
@@ -23,8 +24,13 @@ VARIANTS = {name: (vals, law) for name, vals, law in _variants(controller_defaul
 def _check(got: dict, want: dict, what: str) -> None:
     assert set(got) == set(want)
     for key, value in want.items():
-        np.testing.assert_allclose(np.asarray(got[key], dtype=float), np.asarray(value, dtype=float),
-                                   rtol=1e-12, atol=1e-12, err_msg=f'{what}: {key}')
+        np.testing.assert_allclose(
+            np.asarray(got[key], dtype=float),
+            np.asarray(value, dtype=float),
+            rtol=1e-12,
+            atol=1e-12,
+            err_msg=f'{what}: {key}',
+        )
 
 
 @pytest.mark.parametrize('name', sorted(REF['batch']))

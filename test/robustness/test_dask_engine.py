@@ -1,4 +1,5 @@
 """The Monte-Carlo study on a Dask LocalCluster of two workers equals the study in one process."""
+
 import subprocess
 
 import numpy as np
@@ -15,9 +16,16 @@ def setup():
 
 def _cfg():
     cfg = load_config()
-    cfg.update({'study.runs': 3, 'study.duration': 0.6, 'study.laws': ['reaching_law', 'super_twisting'],
-                'study.faults': ['none', 'actuator_additive', 'sensor_multiplicative'],
-                'criterion.window_start': 0.3, 'study.max_batch_runs': 6})
+    cfg.update(
+        {
+            'study.runs': 3,
+            'study.duration': 0.6,
+            'study.laws': ['reaching_law', 'super_twisting'],
+            'study.faults': ['none', 'actuator_additive', 'sensor_multiplicative'],
+            'criterion.window_start': 0.3,
+            'study.max_batch_runs': 6,
+        }
+    )
     return cfg
 
 
@@ -40,11 +48,16 @@ def test_local_cluster_of_two_workers_equals_one_process_bit_for_bit(setup):
 
 def test_engine_runs_units_on_two_dask_workers_in_the_given_order():
     import os
+
     with open_engine(2) as eng:
         assert eng.kind == 'dask' and eng.workers == 2 and eng.address.startswith('tcp://')
         seen = []
-        out = eng.map(_pid_and_square, [(i,) for i in range(6)], order=[5, 4, 3, 2, 1, 0],
-                      done=lambda i, r: seen.append(i))
+        out = eng.map(
+            _pid_and_square,
+            [(i,) for i in range(6)],
+            order=[5, 4, 3, 2, 1, 0],
+            done=lambda i, r: seen.append(i),
+        )
     assert [r[1] for r in out] == [i * i for i in range(6)]
     assert sorted(seen) == list(range(6))
     assert os.getpid() not in {r[0] for r in out}  # they ran in the workers, not here
@@ -52,13 +65,30 @@ def test_engine_runs_units_on_two_dask_workers_in_the_given_order():
 
 def _pid_and_square(i):
     import os
+
     return os.getpid(), i * i
 
 
 def test_cli_refuses_an_unreachable_scheduler_with_exit_2(tmp_path):
-    proc = subprocess.run(['heli_montecarlo', '--out', str(tmp_path / 'x'), '--runs', '1', '--duration', '0.2',
-                           '--window-start', '0.1', '--no-sweep', '--scheduler', 'tcp://127.0.0.1:9'],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            'heli_montecarlo',
+            '--out',
+            str(tmp_path / 'x'),
+            '--runs',
+            '1',
+            '--duration',
+            '0.2',
+            '--window-start',
+            '0.1',
+            '--no-sweep',
+            '--scheduler',
+            'tcp://127.0.0.1:9',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert 'cannot start or reach the Dask scheduler' in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr

@@ -6,6 +6,7 @@ heli_smc_controller, all from their console scripts over DDS; the probe records
 /heli/ground_truth. Agreement: the same true angles to well within one encoder count and the same
 ISE/IAE/ITSE/ITAE (heli_score.metrics) to 1 %; in practice both are bit-for-bit the same loop.
 """
+
 import json
 import math
 import subprocess
@@ -27,8 +28,16 @@ def _core_run(case, controller=None):
     setup = load_setup(SMOKE)
     core = build_core({**setup.controller, **(controller or {})}, law=case.law)
     groups = [FaultGroup(case.fault, slice(0, 1), make_fault_set(case.faults, 1, setup.v_max))]
-    res = simulate_batch(setup.plant, core, t_end=case.duration, rate_hz=setup.rate_hz,
-                         substeps=setup.substeps, counts_per_rev=setup.counts, groups=groups, size=1)
+    res = simulate_batch(
+        setup.plant,
+        core,
+        t_end=case.duration,
+        rate_hz=setup.rate_hz,
+        substeps=setup.substeps,
+        counts_per_rev=setup.counts,
+        groups=groups,
+        size=1,
+    )
     return setup, res
 
 
@@ -53,29 +62,60 @@ def lockstep_truth(graph, probe, case, controller_args=(), controller_params=Non
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
-    sched = [f"{f['target']} {f['model']} {f['magnitude'][0]} {f['magnitude'][1]} {f['start']} {f['duration']}"
-             for f in case.faults]
+
+    sched = [
+        f'{f["target"]} {f["model"]} {f["magnitude"][0]} {f["magnitude"][1]} {f["start"]} {f["duration"]}'
+        for f in case.faults
+    ]
     truth = probe.collect(JointState, '/heli/ground_truth', 1000)
-    sim = graph.start('heli_sim_node', params={'mode': 'lockstep', 'stop_time': case.duration,
-                                               'exit_at_stop': True, 'paused': True})
-    graph.start('heli_fault_injector', params={'use_sim_time': True,
-                                               'schedule': '[' + ','.join(f"'{s}'" for s in sched) + ']'})
-    graph.start('heli_smc_controller', *controller_args,
-                params={'use_sim_time': True, 'law': case.law, **(controller_params or {})})
+    sim = graph.start(
+        'heli_sim_node',
+        params={
+            'mode': 'lockstep',
+            'stop_time': case.duration,
+            'exit_at_stop': True,
+            'paused': True,
+        },
+    )
+    graph.start(
+        'heli_fault_injector',
+        params={'use_sim_time': True, 'schedule': '[' + ','.join(f"'{s}'" for s in sched) + ']'},
+    )
+    graph.start(
+        'heli_smc_controller',
+        *controller_args,
+        params={'use_sim_time': True, 'law': case.law, **(controller_params or {})},
+    )
     node = probe.node
 
     def subscribed(topic, name):
-        return any(i.node_name.startswith(name) for i in node.get_subscriptions_info_by_topic(topic))
+        return any(
+            i.node_name.startswith(name) for i in node.get_subscriptions_info_by_topic(topic)
+        )
 
-    loop = (('/heli/joint_states', 'heli_fault_injector'), ('/heli/measured_joint_states', 'heli_smc_controller'),
-            ('/heli/voltage_cmd', 'heli_fault_injector'), ('/heli/motor_voltages', 'heli_sim_node'))
+    loop = (
+        ('/heli/joint_states', 'heli_fault_injector'),
+        ('/heli/measured_joint_states', 'heli_smc_controller'),
+        ('/heli/voltage_cmd', 'heli_fault_injector'),
+        ('/heli/motor_voltages', 'heli_sim_node'),
+    )
     setp = node.create_client(SetParameters, '/heli_sim_node/set_parameters')
-    assert probe.spin_until(lambda: setp.service_is_ready() and node.count_publishers('/heli/ground_truth') > 0
-                            and all(subscribed(t, n) for t, n in loop), timeout=60), 'graph not connected'
-    fut = setp.call_async(SetParameters.Request(parameters=[Parameter('paused', value=False).to_parameter_msg()]))
+    assert probe.spin_until(
+        lambda: (
+            setp.service_is_ready()
+            and node.count_publishers('/heli/ground_truth') > 0
+            and all(subscribed(t, n) for t, n in loop)
+        ),
+        timeout=60,
+    ), 'graph not connected'
+    fut = setp.call_async(
+        SetParameters.Request(parameters=[Parameter('paused', value=False).to_parameter_msg()])
+    )
     assert probe.spin_until(fut.done, timeout=20) and fut.result().results[0].successful
     n = int(round(case.duration / 0.005))
-    assert probe.spin_until(lambda: len(truth) >= n or not sim.alive(), timeout=120), 'sim did not finish'
+    assert probe.spin_until(lambda: len(truth) >= n or not sim.alive(), timeout=120), (
+        'sim did not finish'
+    )
     probe.spin_for(0.3)
     stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in truth])
     pos = np.array([list(m.position) for m in truth])
@@ -112,8 +152,12 @@ def test_core_agrees_with_heli_experiment_metrics(tmp_path, smoke_case):
     """Against ``heli_experiment config/scenarios/smoke.yaml --out DIR`` (its metrics.json, SPEC 8)."""
     pytest.importorskip('heli_experiment.scoring', reason='heli_experiment scoring not built yet')
     out = tmp_path / 'smoke'
-    proc = subprocess.run(['heli_experiment', SMOKE, '--out', str(out), '--no-plots'],
-                          capture_output=True, text=True, timeout=280)
+    proc = subprocess.run(
+        ['heli_experiment', SMOKE, '--out', str(out), '--no-plots'],
+        capture_output=True,
+        text=True,
+        timeout=280,
+    )
     path = out / smoke_case.name / 'metrics.json'
     # the case's metrics.json is what is compared; a failure after it (the report) is not ours
     assert path.is_file(), f'exit {proc.returncode}: ' + proc.stdout[-3000:] + proc.stderr[-3000:]

@@ -1,15 +1,22 @@
 """Study logic: seeding, criterion, the sweep's threshold search, the Remarks' bounds, the CLI."""
+
 import json
 import math
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from heli_robustness.study import (criterion, load_config, load_setup, predicted_tolerance,
-                                   run_montecarlo, run_parallel, sweep_thresholds,
-                                   threshold_from_grid)
+from heli_robustness.study import (
+    criterion,
+    load_config,
+    load_setup,
+    predicted_tolerance,
+    run_montecarlo,
+    run_parallel,
+    sweep_thresholds,
+    threshold_from_grid,
+)
 
 
 @pytest.fixture(scope='module')
@@ -19,7 +26,11 @@ def setup():
 
 def test_threshold_from_grid():
     g = np.linspace(0, 1, 5)
-    assert threshold_from_grid(g, [1, 1, 1, 0, 0]) == {'tolerated': 0.5, 'first_fail': 0.75, 'monotone': True}
+    assert threshold_from_grid(g, [1, 1, 1, 0, 0]) == {
+        'tolerated': 0.5,
+        'first_fail': 0.75,
+        'monotone': True,
+    }
     assert threshold_from_grid(g, [1, 1, 1, 1, 1])['first_fail'] is None
     assert threshold_from_grid(g, [0, 1, 1, 1, 1])['tolerated'] is None
     assert threshold_from_grid(g, [1, 0, 1, 0, 0])['monotone'] is False
@@ -47,8 +58,8 @@ def test_sweep_finds_a_known_threshold_on_a_toy_case():
 def test_criterion():
     t = np.arange(0, 10, 0.5)
     e = np.zeros((t.size, 3, 2))
-    e[t >= 6, 1, 0] = 0.2            # run 1 leaves the bound inside the window
-    e[2, 2, 1] = 50.0                # run 2 diverges before the window
+    e[t >= 6, 1, 0] = 0.2  # run 1 leaves the bound inside the window
+    e[2, 2, 1] = 50.0  # run 2 diverges before the window
     c = criterion(t, e, bound=0.1, window_start=5.0, window_end=0.0, divergence=6.0)
     assert c['within'].tolist() == [True, False, False]
     assert c['diverged'].tolist() == [False, False, True]
@@ -62,41 +73,69 @@ def test_remark_bounds_for_the_gains_in_use(setup):
     j_theta = jp + m * l * l
     q_theta = m * g * l * math.cos(1.0)
     xi = float(v['reaching_law.xi'][0])
-    got = predicted_tolerance('reaching_law', setup.faults['actuator_multiplicative'], setup, [1.0, 2.0])
+    got = predicted_tolerance(
+        'reaching_law', setup.faults['actuator_multiplicative'], setup, [1.0, 2.0]
+    )
     assert got['per_axis'][1] == math.inf  # q_ψ = 0 at rest
     assert got['bound'] == pytest.approx(xi * j_theta / q_theta, rel=1e-12)
     got = predicted_tolerance('reaching_law', setup.faults['sensor_additive'], setup, [1.0, 2.0])
     assert got['per_axis'][0] == pytest.approx(xi * j_theta, rel=1e-12)  # Remark 1: b < ξ J
-    got = predicted_tolerance('super_twisting', setup.faults['component_multiplicative'], setup, [1.0, 2.0])
+    got = predicted_tolerance(
+        'super_twisting', setup.faults['component_multiplicative'], setup, [1.0, 2.0]
+    )
     assert got['bound'] == math.inf  # Remark 3: θ̇ = 0 at rest
-    assert predicted_tolerance('pid', setup.faults['actuator_additive'], setup, [1.0, 2.0])['bound'] is None
+    assert (
+        predicted_tolerance('pid', setup.faults['actuator_additive'], setup, [1.0, 2.0])['bound']
+        is None
+    )
 
 
 def test_montecarlo_is_reproducible(setup):
     cfg = load_config()
-    cfg.update({'study.runs': 3, 'study.duration': 1.0, 'study.laws': ['super_twisting'],
-                'study.faults': ['none', 'actuator_additive'], 'criterion.window_start': 0.5})
+    cfg.update(
+        {
+            'study.runs': 3,
+            'study.duration': 1.0,
+            'study.laws': ['super_twisting'],
+            'study.faults': ['none', 'actuator_additive'],
+            'criterion.window_start': 0.5,
+        }
+    )
     a = run_montecarlo(setup, cfg)
     b = run_montecarlo(setup, cfg)
     for f in ('none', 'actuator_additive'):
         for k in ('ISE', 'total_variation', 'max_error_window'):
-            np.testing.assert_array_equal(a['runs']['super_twisting'][f][k], b['runs']['super_twisting'][f][k])
+            np.testing.assert_array_equal(
+                a['runs']['super_twisting'][f][k], b['runs']['super_twisting'][f][k]
+            )
     np.testing.assert_array_equal(a['factors'], b['factors'])
     cfg['study.seed'] = int(cfg['study.seed']) + 1
     c = run_montecarlo(setup, cfg)
-    assert not np.array_equal(a['runs']['super_twisting']['none']['ISE'], c['runs']['super_twisting']['none']['ISE'])
+    assert not np.array_equal(
+        a['runs']['super_twisting']['none']['ISE'], c['runs']['super_twisting']['none']['ISE']
+    )
 
 
 @pytest.mark.parametrize('max_batch_runs', [1000, 4])
 def test_parallel_laws_equal_one_process(setup, max_batch_runs):
     """Work units of one law each, or of one batch (a law and a pack of faults) each."""
     cfg = load_config()
-    cfg.update({'study.runs': 2, 'study.duration': 0.5, 'study.laws': ['super_twisting', 'pid'],
-                'study.faults': ['none', 'actuator_multiplicative', 'sensor_additive'],
-                'criterion.window_start': 0.25, 'study.max_batch_runs': max_batch_runs})
+    cfg.update(
+        {
+            'study.runs': 2,
+            'study.duration': 0.5,
+            'study.laws': ['super_twisting', 'pid'],
+            'study.faults': ['none', 'actuator_multiplicative', 'sensor_additive'],
+            'criterion.window_start': 0.25,
+            'study.max_batch_runs': max_batch_runs,
+        }
+    )
     one = run_montecarlo(setup, cfg)
     two = run_parallel(run_montecarlo, setup, cfg, jobs=2)
-    assert list(two['cells']) == ['super_twisting', 'pid'] and two['settings']['laws'] == cfg['study.laws']
+    assert (
+        list(two['cells']) == ['super_twisting', 'pid']
+        and two['settings']['laws'] == cfg['study.laws']
+    )
     assert two['settings']['faults'] == cfg['study.faults']
     for law in cfg['study.laws']:
         assert list(two['cells'][law]) == cfg['study.faults']
@@ -108,20 +147,45 @@ def test_parallel_laws_equal_one_process(setup, max_batch_runs):
 
 def test_cli_writes_json_md_png_for_a_tiny_study(tmp_path):
     out = tmp_path / 'study'
-    cmd = ['heli_montecarlo', '--out', str(out), '--runs', '3', '--duration', '2.0', '--window-start', '1.5',
-           '--laws', 'super_twisting', 'reaching_law', '--faults', 'none', 'actuator_multiplicative',
-           'sensor_additive', '--sweep-points', '3']
+    cmd = [
+        'heli_montecarlo',
+        '--out',
+        str(out),
+        '--runs',
+        '3',
+        '--duration',
+        '2.0',
+        '--window-start',
+        '1.5',
+        '--laws',
+        'super_twisting',
+        'reaching_law',
+        '--faults',
+        'none',
+        'actuator_multiplicative',
+        'sensor_additive',
+        '--sweep-points',
+        '3',
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=280)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     # progress lines (--jobs 2 by default: one Monte-Carlo batch, or one law's sweeps, per work unit)
-    for line in ('[batch 1/2] [montecarlo', '[batch 2/2] [montecarlo', '[law 1/2] [sweep', '[law 2/2] [sweep'):
+    for line in (
+        '[batch 1/2] [montecarlo',
+        '[batch 2/2] [montecarlo',
+        '[law 1/2] [sweep',
+        '[law 2/2] [sweep',
+    ):
         assert line in proc.stdout, proc.stdout
     doc = json.loads((out / 'report.json').read_text())
     cells = doc['montecarlo']['cells']
     assert set(cells) == {'super_twisting', 'reaching_law'}
     assert set(cells['reaching_law']) == {'none', 'actuator_multiplicative', 'sensor_additive'}
     assert cells['super_twisting']['none']['runs'] == 3
-    assert set(doc['sweeps']['laws']['reaching_law']) == {'actuator_multiplicative', 'sensor_additive'}
+    assert set(doc['sweeps']['laws']['reaching_law']) == {
+        'actuator_multiplicative',
+        'sensor_additive',
+    }
     md = (out / 'report.md').read_text()
     assert 'most robust law' in md and 'largest magnitude each law tolerates' in md
     for png in ('box_ise.png', 'box_total_variation.png', 'tolerance.png'):
@@ -132,11 +196,28 @@ def test_cli_writes_json_md_png_for_a_tiny_study(tmp_path):
 
 
 def test_cli_refuses_bad_settings(tmp_path):
-    for args, msg in ((['--runs', '0'], 'runs'), (['--spread', '1.5'], 'spread'),
-                      (['--laws', 'bang_bang'], 'unknown laws'), (['--faults', 'meteor'], 'not defined')):
-        proc = subprocess.run(['heli_montecarlo', '--out', str(tmp_path / 'x'), '--duration', '1',
-                               '--window-start', '0.5', '--no-sweep', *args],
-                              capture_output=True, text=True, timeout=120)
+    for args, msg in (
+        (['--runs', '0'], 'runs'),
+        (['--spread', '1.5'], 'spread'),
+        (['--laws', 'bang_bang'], 'unknown laws'),
+        (['--faults', 'meteor'], 'not defined'),
+    ):
+        proc = subprocess.run(
+            [
+                'heli_montecarlo',
+                '--out',
+                str(tmp_path / 'x'),
+                '--duration',
+                '1',
+                '--window-start',
+                '0.5',
+                '--no-sweep',
+                *args,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
         assert msg in proc.stderr, (args, proc.stderr)
 
@@ -156,7 +237,9 @@ def test_criterion_equals_its_definition_with_nan_and_inf():
         w = (t >= ws) & (t <= end + 1e-12)
         ae = np.abs(e)
         mx = np.max(ae[w], axis=0) if w.any() else np.full((30, 2), np.nan)
-        div = ~np.all(np.isfinite(e), axis=(0, 2)) | np.any(np.nan_to_num(ae, nan=np.inf) > 6.2832, axis=(0, 2))
+        div = ~np.all(np.isfinite(e), axis=(0, 2)) | np.any(
+            np.nan_to_num(ae, nan=np.inf) > 6.2832, axis=(0, 2)
+        )
         np.testing.assert_array_equal(got['max_window'], mx)
         np.testing.assert_array_equal(got['diverged'], div)
         np.testing.assert_array_equal(got['within'], ~div & np.all(mx < 0.1, axis=-1))
@@ -166,9 +249,17 @@ def test_criterion_equals_its_definition_with_nan_and_inf():
 def test_scoring_in_chunks_equals_scoring_at_once(setup, monkeypatch):
     """run_montecarlo scores a batch SCORE_CHUNK runs at a time: the same figures as all at once."""
     from heli_robustness import study
+
     cfg = load_config()
-    cfg.update({'study.runs': 5, 'study.duration': 0.5, 'study.laws': ['reaching_law'],
-                'study.faults': ['none', 'sensor_additive'], 'criterion.window_start': 0.25})
+    cfg.update(
+        {
+            'study.runs': 5,
+            'study.duration': 0.5,
+            'study.laws': ['reaching_law'],
+            'study.faults': ['none', 'sensor_additive'],
+            'criterion.window_start': 0.25,
+        }
+    )
     whole = run_montecarlo(setup, cfg)
     monkeypatch.setattr(study, 'SCORE_CHUNK', 2)
     chunked = run_montecarlo(setup, cfg)

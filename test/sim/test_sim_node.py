@@ -3,6 +3,7 @@
 Every test starts ``heli_sim_node`` with the ``graph`` fixture (its own process, its own domain)
 and talks to it from the ``probe`` node. Lockstep tests answer each sample from the probe.
 """
+
 from __future__ import annotations
 
 import os
@@ -34,16 +35,22 @@ def stamp_ns(msg) -> int:
 
 def gt_arrays(msgs):
     """(stamps ns, positions (n,2), velocities (n,2), efforts (n,2)) of ground-truth messages."""
-    return (np.array([stamp_ns(m) for m in msgs]), np.array([list(m.position) for m in msgs]),
-            np.array([list(m.velocity) for m in msgs]), np.array([list(m.effort) for m in msgs]))
+    return (
+        np.array([stamp_ns(m) for m in msgs]),
+        np.array([list(m.position) for m in msgs]),
+        np.array([list(m.velocity) for m in msgs]),
+        np.array([list(m.effort) for m in msgs]),
+    )
 
 
 class Answerer:
     """Closes the lockstep loop from the probe: answers each joint_states sample with law(msg)."""
 
     def __init__(self, probe, law):
-        from heli_interfaces.msg import MotorVoltages
         from sensor_msgs.msg import JointState
+
+        from heli_interfaces.msg import MotorVoltages
+
         self.MotorVoltages = MotorVoltages
         self.law = law
         self.enabled = False
@@ -64,8 +71,9 @@ class Answerer:
 
     def start(self, probe, gt: list, timeout: float = 20.0) -> None:
         """Wait until both directions are matched, then answer the latest sample."""
-        assert probe.spin_until(lambda: self.samples and gt and self.pub.get_subscription_count() > 0,
-                                timeout), 'sim not discovered'
+        assert probe.spin_until(
+            lambda: self.samples and gt and self.pub.get_subscription_count() > 0, timeout
+        ), 'sim not discovered'
         self.enabled = True
         self.answer(self.samples[-1])
 
@@ -78,8 +86,10 @@ def start_sim(graph, **params):
 # -- realtime ------------------------------------------------------------------------------------
 def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, probe):
     """200 Hz joint_states, encoder-quantised angles; ground truth = eqs 7-8 for the applied voltages."""
-    from heli_interfaces.msg import MotorVoltages
     from sensor_msgs.msg import JointState
+
+    from heli_interfaces.msg import MotorVoltages
+
     u = (14.0, -3.0)
     js_times: list[float] = []
     js: list = []
@@ -106,8 +116,10 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     # (the sim catching up missed periods on a loaded machine) does not bias it as end points would
     slope = np.polyfit(times - times[0], (stamps - stamps[0]) * 1e-9, 1)[0]
     rate = 200.0 * slope
-    print(f'joint_states rate {rate:.2f} Hz over {len(window)} samples '
-          f'(end points: {(len(window) - 1) / (times[-1] - times[0]):.2f} Hz)')
+    print(
+        f'joint_states rate {rate:.2f} Hz over {len(window)} samples '
+        f'(end points: {(len(window) - 1) / (times[-1] - times[0]):.2f} Hz)'
+    )
     assert 190.0 < rate < 210.0, rate
     assert np.all(np.diff(stamps) == T_S_NS)  # plant time, no gaps
     pos = np.array([list(m.position) for m in window])
@@ -126,8 +138,10 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     for k in range(first, len(st)):
         x = model.rk4_step(p, x, ge[k], 0.005, substeps=20)
         worst = max(worst, float(np.max(np.abs(x[:2] - gp[k]))))
-    print(f'realtime ground truth vs 20-substep RK4: worst {worst:.2e} rad over '
-          f'{(len(st) - first) * 0.005:.2f} s')
+    print(
+        f'realtime ground truth vs 20-substep RK4: worst {worst:.2e} rad over '
+        f'{(len(st) - first) * 0.005:.2f} s'
+    )
     assert worst < 1e-3, worst
     assert abs(gp[-1, 0] - gp[first, 0]) > 0.1  # it did move
     # encoder reading is the quantised truth of the same sample
@@ -143,20 +157,29 @@ def test_realtime_does_not_fall_behind_and_counts_missed_periods(graph, probe):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from sensor_msgs.msg import JointState
     from std_msgs.msg import UInt64
+
     js: list = []
     recv: list[float] = []
-    probe.node.create_subscription(JointState, '/heli/joint_states',
-                                   lambda m: (js.append(m), recv.append(time.monotonic())), 10)
-    missed = probe.collect(UInt64, '/heli_sim_node/missed_periods',
-                           QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    probe.node.create_subscription(
+        JointState,
+        '/heli/joint_states',
+        lambda m: (js.append(m), recv.append(time.monotonic())),
+        10,
+    )
+    missed = probe.collect(
+        UInt64,
+        '/heli_sim_node/missed_periods',
+        QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+    )
     sim = start_sim(graph, command_timeout=0.0)
     assert probe.spin_until(lambda: len(js) > 20 and missed, 20.0), sim.output()
     before = missed[-1].data
     os.kill(sim.pid, signal.SIGSTOP)
     time.sleep(0.4)  # the stall under test, not a wait for a condition
     os.kill(sim.pid, signal.SIGCONT)
-    assert probe.spin_until(lambda: missed and missed[-1].data >= before + 60, 10.0), \
-        [m.data for m in missed]
+    assert probe.spin_until(lambda: missed and missed[-1].data >= before + 60, 10.0), [
+        m.data for m in missed
+    ]
     probe.spin_for(1.0)
     print(f'missed periods after a 0.4 s stall: {missed[-1].data - before}')
     # plant time in step with the wall clock: the offset receive time - stamp, at its minimum
@@ -173,8 +196,10 @@ def test_realtime_does_not_fall_behind_and_counts_missed_periods(graph, probe):
 
 
 def test_safe_voltages_on_command_timeout_and_back(graph, probe):
-    from heli_interfaces.msg import MotorVoltages
     from sensor_msgs.msg import JointState
+
+    from heli_interfaces.msg import MotorVoltages
+
     gt = probe.collect(JointState, '/heli/ground_truth')
     pub = probe.node.create_publisher(MotorVoltages, '/heli/motor_voltages', 10)
     cmd = MotorVoltages(pitch=10.0, yaw=2.0)
@@ -187,7 +212,9 @@ def test_safe_voltages_on_command_timeout_and_back(graph, probe):
     back = sim.output().count('commands are back')
     sending[0] = False
     assert probe.spin_until(applies([1.0, -1.0]), 3.0)
-    assert probe.spin_until(lambda: sim.output().count('applying safe voltages') == warned + 1, 5.0)
+    assert probe.spin_until(
+        lambda: sim.output().count('applying safe voltages') == warned + 1, 5.0
+    )
     assert 'no command for' in sim.output()
     sending[0] = True
     assert probe.spin_until(applies([10.0, 2.0]), 3.0)
@@ -206,16 +233,19 @@ def _lockstep_run(graph, probe_factory, seconds: float):
     from geometry_msgs.msg import WrenchStamped
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
+
     probe = probe_factory()
     gt = probe.collect(JointState, '/heli/ground_truth')
     clock = probe.collect(Clock, '/clock')
     ans = Answerer(probe, _law)
     dist = probe.node.create_publisher(WrenchStamped, '/heli/disturbance', 10)
-    sim = start_sim(graph, mode='lockstep', stop_time=seconds, exit_at_stop=True,
-                    **{'lockstep.timeout': 0.3})
+    sim = start_sim(
+        graph, mode='lockstep', stop_time=seconds, exit_at_stop=True, **{'lockstep.timeout': 0.3}
+    )
     # before the loop closes the sim re-publishes sample 0 instead of stepping
-    assert probe.spin_until(lambda: len(ans.samples) >= 2 and gt and dist.get_subscription_count(),
-                            20.0), sim.output()
+    assert probe.spin_until(
+        lambda: len(ans.samples) >= 2 and gt and dist.get_subscription_count(), 20.0
+    ), sim.output()
     assert {stamp_ns(m) for m in ans.samples} == {0}
     w = WrenchStamped()
     w.header.stamp.nanosec = 500_000_000  # applies from t = 0.5 s on, whenever it arrives
@@ -241,6 +271,7 @@ def _lockstep_run(graph, probe_factory, seconds: float):
 
 def test_lockstep_deterministic_across_processes_and_equal_to_pure_plant(graph, ros_env):
     from conftest import Probe  # noqa: PLC0415  (the fixture class, one probe per run)
+
     domain = int(ros_env['ROS_DOMAIN_ID'])
     runs = [_lockstep_run(graph, lambda: Probe(domain), 1.0)[0] for _ in range(2)]
     a, b = (gt_arrays(r) for r in runs)
@@ -264,6 +295,7 @@ def test_lockstep_deterministic_across_processes_and_equal_to_pure_plant(graph, 
 def test_lockstep_constant_voltages_follow_eqs_7_8(graph, probe):
     """Done-when check: constant voltages, manufacturer's parameters, 3 s, < 1e-3 rad."""
     from sensor_msgs.msg import JointState
+
     u = (14.0, -3.0)
     gt = probe.collect(JointState, '/heli/ground_truth')
     ans = Answerer(probe, lambda m: u)
@@ -289,6 +321,7 @@ def test_lockstep_constant_voltages_follow_eqs_7_8(graph, probe):
 
 def _set(probe, client, **values):
     from rclpy.parameter import Parameter
+
     fut = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
     assert probe.spin_until(fut.done, 10.0)
     return fut.result().results
@@ -297,6 +330,7 @@ def _set(probe, client, **values):
 def test_live_damping_change_via_parameter_service(graph, probe):
     from rclpy.parameter_client import AsyncParameterClient
     from sensor_msgs.msg import JointState
+
     u = (14.0, -3.0)
     gt = probe.collect(JointState, '/heli/ground_truth')
     ans = Answerer(probe, lambda m: u)
@@ -337,6 +371,7 @@ def test_bad_input_dropped_and_bad_parameters_refused(graph, probe):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.parameter_client import AsyncParameterClient
     from sensor_msgs.msg import JointState
+
     gt = probe.collect(JointState, '/heli/ground_truth')
     ans = Answerer(probe, lambda m: (12.0, 0.0))
     dist = probe.node.create_publisher(WrenchStamped, '/heli/disturbance', 10)
@@ -379,12 +414,16 @@ def test_bad_input_dropped_and_bad_parameters_refused(graph, probe):
     assert sim.stop() == 0
 
 
-@pytest.mark.parametrize('params,expect', [
-    ({'damping.pitch': -1.0}, 'damping.pitch'),
-    ({'model.m_heli': 0.0}, 'm_heli must be > 0'),
-    ({'safe_voltages': [1.0]}, 'safe_voltages must be 2 finite numbers'),
-    ({'mode': 'fast'}, 'mode'),
-], ids=['negative-damping', 'zero-mass', 'short-list', 'unknown-mode'])
+@pytest.mark.parametrize(
+    'params,expect',
+    [
+        ({'damping.pitch': -1.0}, 'damping.pitch'),
+        ({'model.m_heli': 0.0}, 'm_heli must be > 0'),
+        ({'safe_voltages': [1.0]}, 'safe_voltages must be 2 finite numbers'),
+        ({'mode': 'fast'}, 'mode'),
+    ],
+    ids=['negative-damping', 'zero-mass', 'short-list', 'unknown-mode'],
+)
 def test_startup_refuses_bad_parameters(graph, params, expect):
     sim = start_sim(graph, **params)
     sim.proc.wait(30)

@@ -1,4 +1,5 @@
 """The "Equal tuning effort" section heli_experiment's report writes for paper_tuned.yaml cases."""
+
 import json
 
 import yaml
@@ -7,19 +8,33 @@ from heli_experiment.report import write_report
 from heli_experiment.scenario import load_scenario
 from heli_tune.scenario import tuned_scenario
 
-GAINS = {'reaching_law': {'reaching_law.xi': [25.0, 12.0]}, 'paper_super_twisting': {'paper_super_twisting.xi': [20.0, 9.0]},
-         'super_twisting': {'super_twisting.k2': [30.0, 15.0]}}
+GAINS = {
+    'reaching_law': {'reaching_law.xi': [25.0, 12.0]},
+    'paper_super_twisting': {'paper_super_twisting.xi': [20.0, 9.0]},
+    'super_twisting': {'super_twisting.k2': [30.0, 15.0]},
+}
 
 
 def _metrics(case, iae_post, tv, ise):
-    ax = {'truth': {'ISE': ise, 'IAE': 1.0, 'ITSE': 1.0, 'ITAE': 1.0},
-          'truth_samples': {'ISE': 200 * ise, 'IAE': 1.0, 'ITSE': 1.0, 'ITAE': 1.0},
-          'truth_post_fault': {'ISE': 1.0, 'IAE': iae_post}, 'measured_post_fault': {'ISE': 1.0, 'IAE': iae_post},
-          'measured': {'ISE': ise}, 'step': {}}
-    return {'case': case.name, 'law': case.law, 'samples': 10000, 'dt': 0.005,
-            'axes': {'pitch': ax, 'yaw': ax},
-            'control': {'pitch': {'total_variation': tv, 'saturated_fraction': 0.0},
-                        'yaw': {'total_variation': tv, 'saturated_fraction': 0.0}}}
+    ax = {
+        'truth': {'ISE': ise, 'IAE': 1.0, 'ITSE': 1.0, 'ITAE': 1.0},
+        'truth_samples': {'ISE': 200 * ise, 'IAE': 1.0, 'ITSE': 1.0, 'ITAE': 1.0},
+        'truth_post_fault': {'ISE': 1.0, 'IAE': iae_post},
+        'measured_post_fault': {'ISE': 1.0, 'IAE': iae_post},
+        'measured': {'ISE': ise},
+        'step': {},
+    }
+    return {
+        'case': case.name,
+        'law': case.law,
+        'samples': 10000,
+        'dt': 0.005,
+        'axes': {'pitch': ax, 'yaw': ax},
+        'control': {
+            'pitch': {'total_variation': tv, 'saturated_fraction': 0.0},
+            'yaw': {'total_variation': tv, 'saturated_fraction': 0.0},
+        },
+    }
 
 
 def test_tuned_scenario_report_has_verdicts(tmp_path):
@@ -40,14 +55,28 @@ def test_tuned_scenario_report_has_verdicts(tmp_path):
         tv = {'super_twisting': 50.0, 'paper_super_twisting': 900.0}.get(c.law, 500.0)
         ise = {'super_twisting': 0.5}.get(c.law, 1.0)
         (out / c.name).mkdir(parents=True)
-        (out / c.name / 'metrics.json').write_text(json.dumps(_metrics(c, 12.5 if lost else 0.25, tv, ise)))
+        (out / c.name / 'metrics.json').write_text(
+            json.dumps(_metrics(c, 12.5 if lost else 0.25, tv, ise))
+        )
     md = write_report(out, doc, cases, [], str(path)).read_text()
     sec = md.split('## Equal tuning effort', 1)[1].split('\n## ', 1)[0]
     assert '| (a) both SMC laws tolerate all six faults' in sec
-    assert '**holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30**' in sec
-    assert 'paper_super_twisting: fails actuator_additive' in sec and 'reaching_law: all tolerated' in sec
-    assert '(b) super-twisting chatters less (TV V_p + V_y, V) | **holds only if "super-twisting" is super_twisting**' in sec
-    assert '(c) super-twisting tracks better' in sec and 'super_twisting lower under 7/7 faults' in sec
+    assert (
+        '**holds only if "super-twisting" is Levant\'s algorithm (super_twisting), not eq 30**'
+        in sec
+    )
+    assert (
+        'paper_super_twisting: fails actuator_additive' in sec
+        and 'reaching_law: all tolerated' in sec
+    )
+    assert (
+        '(b) super-twisting chatters less (TV V_p + V_y, V) | **holds only if "super-twisting" is super_twisting**'
+        in sec
+    )
+    assert (
+        '(c) super-twisting tracks better' in sec
+        and 'super_twisting lower under 7/7 faults' in sec
+    )
 
 
 def test_missing_cases_are_not_judged(tmp_path):
@@ -56,7 +85,11 @@ def test_missing_cases_are_not_judged(tmp_path):
     path.write_text(yaml.safe_dump(doc))
     _, cases = load_scenario(path)
     out = tmp_path / 'run'
-    ran = [c for c in cases if c.fault == 'actuator_additive' and c.law in ('reaching_law', 'super_twisting')]
+    ran = [
+        c
+        for c in cases
+        if c.fault == 'actuator_additive' and c.law in ('reaching_law', 'super_twisting')
+    ]
     for c in ran:
         (out / c.name).mkdir(parents=True)
         (out / c.name / 'metrics.json').write_text(json.dumps(_metrics(c, 0.25, 10.0, 1.0)))

@@ -1,4 +1,5 @@
 """heli_tune as a command: outputs of a quick run, one-line errors, Ctrl-C keeping the storage."""
+
 import json
 import signal
 import subprocess
@@ -8,7 +9,6 @@ import pytest
 import yaml
 
 from heli_common.params import load_params_file
-
 from tune_fixtures import SCENARIO
 
 
@@ -16,21 +16,49 @@ def _files(tmp_path):
     scen = tmp_path / 'scenario.yaml'
     scen.write_text(yaml.safe_dump(SCENARIO))
     conf = tmp_path / 'tune.yaml'
-    conf.write_text(yaml.safe_dump({'heli_tune': {'ros__parameters': {
-        'criterion': {'window_start': 4.0},
-        'constraints': {'max_saturation': 0.15},
-        'search': {'startup': 4},
-        'envelope': {'duration': 5.0, 'runs': 2,
-                     'faults': ['none', 'actuator_multiplicative', 'sensor_additive']}}}}))
+    conf.write_text(
+        yaml.safe_dump(
+            {
+                'heli_tune': {
+                    'ros__parameters': {
+                        'criterion': {'window_start': 4.0},
+                        'constraints': {'max_saturation': 0.15},
+                        'search': {'startup': 4},
+                        'envelope': {
+                            'duration': 5.0,
+                            'runs': 2,
+                            'faults': ['none', 'actuator_multiplicative', 'sensor_additive'],
+                        },
+                    }
+                }
+            }
+        )
+    )
     return ['--scenario', str(scen), '--config', str(conf)]
 
 
 def test_quick_run_writes_overlays_report_and_plots(tmp_path):
     out, gains = tmp_path / 'out', tmp_path / 'gains'
     scen = tmp_path / 'tuned.yaml'
-    cmd = ['heli_tune', *_files(tmp_path), '--laws', 'reaching_law', 'pid', '--budget', '4',
-           '--out', str(out), '--gains-dir', str(gains), '--mc-runs', '2', '--workers', '2',
-           '--tuned-scenario', str(scen)]
+    cmd = [
+        'heli_tune',
+        *_files(tmp_path),
+        '--laws',
+        'reaching_law',
+        'pid',
+        '--budget',
+        '4',
+        '--out',
+        str(out),
+        '--gains-dir',
+        str(gains),
+        '--mc-runs',
+        '2',
+        '--workers',
+        '2',
+        '--tuned-scenario',
+        str(scen),
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert '[tune reaching_law 4/4]' in proc.stdout and '[tune pid 2/4]' in proc.stdout
@@ -46,29 +74,54 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
     assert (out / 'plots' / 'convergence.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     # the scenario at the tuned gains: every case of the source, with its law's overlay
     from heli_experiment.scenario import load_scenario
+
     _, cases = load_scenario(scen)
     assert {c.fault for c in cases} == {'none', 'actuator_multiplicative', 'sensor_additive'}
     for c in cases:
         if c.law in ('reaching_law', 'pid'):
             tuned = load_params_file(gains / f'{c.law}.yaml', 'heli_smc_controller')
-            assert all(c.params['heli_smc_controller'][k] == v for k, v in tuned.items() if k != 'law')
+            assert all(
+                c.params['heli_smc_controller'][k] == v for k, v in tuned.items() if k != 'law'
+            )
     md = (out / 'report.md').read_text()
-    for text in ('## reaching_law', r'Remark 2: ξ > l\|q/J\|', r'corrected: ξ > l/(1 − l)·\|q/J\|',
-                 '## Monte-Carlo: share of 2 plants within the bound, default → tuned'):
+    for text in (
+        '## reaching_law',
+        r'Remark 2: ξ > l\|q/J\|',
+        r'corrected: ξ > l/(1 − l)·\|q/J\|',
+        '## Monte-Carlo: share of 2 plants within the bound, default → tuned',
+    ):
         assert text in md, text
 
 
-@pytest.mark.parametrize('args, msg', [
-    (['--budget', '0'], 'search.budget must be >= 1'),
-    (['--laws', 'bang_bang'], 'unknown laws'),
-    (['--faults', 'meteor'], 'not defined'),
-    (['--runs', 'x'], "invalid int value: 'x'"),
-    (['--scheduler', 'tcp://127.0.0.1:9', '--budget', '1'], 'cannot start or reach the Dask scheduler'),
-])
+@pytest.mark.parametrize(
+    'args, msg',
+    [
+        (['--budget', '0'], 'search.budget must be >= 1'),
+        (['--laws', 'bang_bang'], 'unknown laws'),
+        (['--faults', 'meteor'], 'not defined'),
+        (['--runs', 'x'], "invalid int value: 'x'"),
+        (
+            ['--scheduler', 'tcp://127.0.0.1:9', '--budget', '1'],
+            'cannot start or reach the Dask scheduler',
+        ),
+    ],
+)
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, msg):
-    proc = subprocess.run(['heli_tune', '--out', str(tmp_path / 'o'), '--gains-dir', str(tmp_path / 'g'),
-                           '--tuned-scenario', '', *args],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            'heli_tune',
+            '--out',
+            str(tmp_path / 'o'),
+            '--gains-dir',
+            str(tmp_path / 'g'),
+            '--tuned-scenario',
+            '',
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stdout + proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('heli_tune: ') and msg in lines[0], proc.stderr
@@ -76,10 +129,26 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path, args, msg):
 
 def test_ctrl_c_stops_cleanly_and_a_rerun_resumes(tmp_path):
     out = tmp_path / 'out'
-    base = ['heli_tune', *_files(tmp_path), '--laws', 'reaching_law', '--out', str(out),
-            '--gains-dir', str(tmp_path / 'g'), '--mc-runs', '0', '--no-plots', '--workers', '1',
-            '--tuned-scenario', '']
-    proc = subprocess.Popen([*base, '--budget', '500'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    base = [
+        'heli_tune',
+        *_files(tmp_path),
+        '--laws',
+        'reaching_law',
+        '--out',
+        str(out),
+        '--gains-dir',
+        str(tmp_path / 'g'),
+        '--mc-runs',
+        '0',
+        '--no-plots',
+        '--workers',
+        '1',
+        '--tuned-scenario',
+        '',
+    ]
+    proc = subprocess.Popen(
+        [*base, '--budget', '500'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
         line = ''
         end = time.monotonic() + 120

@@ -1,4 +1,5 @@
 """Report pieces: the Pareto front, the verdicts on the paper's claims, overlays, Remarks rows."""
+
 import numpy as np
 import pytest
 
@@ -16,17 +17,39 @@ def test_pareto_front_is_the_non_dominated_set():
 
 def _mc(shares, itae, tv):
     laws = list(shares)
-    return {'faults': FAULTS,
-            'tuned': {l: dict(zip(FAULTS, shares[l])) for l in laws},
-            'medians': {'tuned': {l: {f: {'ITAE': itae[l][i], 'total_variation': tv[l][i]}
-                                      for i, f in enumerate(FAULTS)} for l in laws}}}
+    return {
+        'faults': FAULTS,
+        'tuned': {l: dict(zip(FAULTS, shares[l])) for l in laws},
+        'medians': {
+            'tuned': {
+                l: {
+                    f: {'ITAE': itae[l][i], 'total_variation': tv[l][i]}
+                    for i, f in enumerate(FAULTS)
+                }
+                for l in laws
+            }
+        },
+    }
 
 
 def test_verdicts_name_the_law_a_claim_holds_for():
-    mc = _mc({'reaching_law': [1.0, 1.0, 1.0], 'paper_super_twisting': [1.0, 1.0, 0.95],
-              'super_twisting': [1.0, 1.0, 1.0]},
-             itae={'reaching_law': [5, 5, 5], 'paper_super_twisting': [6, 6, 6], 'super_twisting': [4, 4, 4]},
-             tv={'reaching_law': [9, 9, 9], 'paper_super_twisting': [8, 8, 8], 'super_twisting': [1, 1, 1]})
+    mc = _mc(
+        {
+            'reaching_law': [1.0, 1.0, 1.0],
+            'paper_super_twisting': [1.0, 1.0, 0.95],
+            'super_twisting': [1.0, 1.0, 1.0],
+        },
+        itae={
+            'reaching_law': [5, 5, 5],
+            'paper_super_twisting': [6, 6, 6],
+            'super_twisting': [4, 4, 4],
+        },
+        tv={
+            'reaching_law': [9, 9, 9],
+            'paper_super_twisting': [8, 8, 8],
+            'super_twisting': [1, 1, 1],
+        },
+    )
     a, b, c = verdicts(mc, 0.99)
     assert a['verdict'].startswith('holds only if') and 'super_twisting' in a['verdict']
     assert 'actuator_additive 95.0 %' in a['numbers']
@@ -41,11 +64,19 @@ def test_verdicts_name_the_law_a_claim_holds_for():
 
 
 def test_overlay_is_a_params_file_of_the_controller(tmp_path):
-    p = write_overlay(tmp_path / 'g' / 'boundary_layer.yaml', 'boundary_layer',
-                      {'surface.c': [4.5, 3.25], 'boundary_layer.phi': [0.1, 0.3]}, 'a comment\nsecond line')
+    p = write_overlay(
+        tmp_path / 'g' / 'boundary_layer.yaml',
+        'boundary_layer',
+        {'surface.c': [4.5, 3.25], 'boundary_layer.phi': [0.1, 0.3]},
+        'a comment\nsecond line',
+    )
     assert p.read_text().startswith('# a comment\n# second line\nheli_smc_controller:')
     values = load_params_file(p, 'heli_smc_controller')
-    assert values == {'law': 'boundary_layer', 'surface.c': [4.5, 3.25], 'boundary_layer.phi': [0.1, 0.3]}
+    assert values == {
+        'law': 'boundary_layer',
+        'surface.c': [4.5, 3.25],
+        'boundary_layer.phi': [0.1, 0.3],
+    }
 
 
 def test_remark_rows_give_the_gains_md_bounds():
@@ -54,18 +85,30 @@ def test_remark_rows_give_the_gains_md_bounds():
     setup = load_setup('config/scenarios/paper.yaml')
     tuned = {**setup.controller, 'reaching_law.xi': [20.0, 9.0]}
     from heli_robustness.perturb import draw_plants
+
     plants, _ = draw_plants(setup.plant, 50, 0.2, 1, ['k_pp', 'j_eq_p'])
-    rows = {(r['fault'], r['remark'][:9]): r for r in
-            remark_rows('reaching_law', setup, setup.controller, tuned,
-                        ['actuator_multiplicative', 'actuator_additive'], plants=plants)}
+    rows = {
+        (r['fault'], r['remark'][:9]): r
+        for r in remark_rows(
+            'reaching_law',
+            setup,
+            setup.controller,
+            tuned,
+            ['actuator_multiplicative', 'actuator_additive'],
+            plants=plants,
+        )
+    }
     mult = rows[('actuator_multiplicative', 'Remark 2:')]
     assert mult['required'][0] == pytest.approx(4.75, abs=0.01)
-    assert rows[('actuator_multiplicative', 'corrected')]['required'][0] == pytest.approx(6.78, abs=0.01)
+    assert rows[('actuator_multiplicative', 'corrected')]['required'][0] == pytest.approx(
+        6.78, abs=0.01
+    )
     add = rows[('actuator_additive', 'Remark 2 ')]
     assert add['required'][0] == pytest.approx(17.4, abs=0.1)
     assert add['default_met'] is False and add['tuned_met'] is True
     # a plant with more thrust gain and less inertia than nominal meets a larger term (K V_max / J)
     assert 17.4 < add['required_worst'][0] < 17.4 * 1.2 / 0.8
-    nominal_only = remark_rows('reaching_law', setup, setup.controller, tuned, ['actuator_additive'],
-                               plants=setup.plant)[0]
+    nominal_only = remark_rows(
+        'reaching_law', setup, setup.controller, tuned, ['actuator_additive'], plants=setup.plant
+    )[0]
     assert nominal_only['required_worst'] == pytest.approx(nominal_only['required'], rel=1e-12)

@@ -1,19 +1,28 @@
 """The gain search on a small problem: it improves a bad start under the constraints, it is
 reproducible, and two Dask workers give what one process gives."""
+
 import numpy as np
 import pytest
 
 from heli_robustness.engine import open_engine
 from heli_tune.envelope import evaluate
 from heli_tune.search import TuneError, law_ranges, load_ranges, trial_gains, tune_law
-
 from tune_fixtures import BAD_START, small_problem
 
 
 def _tune(tmp_path, engine, budget, name='s', **overrides):
     cfg, env, rngs = small_problem(tmp_path, **overrides)
-    res = tune_law('reaching_law', env, cfg, rngs, BAD_START, engine, out=tmp_path / name, budget=budget,
-                   progress=lambda _m: None)
+    res = tune_law(
+        'reaching_law',
+        env,
+        cfg,
+        rngs,
+        BAD_START,
+        engine,
+        out=tmp_path / name,
+        budget=budget,
+        progress=lambda _m: None,
+    )
     return cfg, env, rngs, res
 
 
@@ -59,8 +68,9 @@ def test_two_dask_workers_give_the_candidates_of_one_process(tmp_path):
     assert _history(one) == _history(two)
     for t1, t2 in zip(one['study'].trials, two['study'].trials):
         timing = {'seconds'}  # wall time of the evaluation, the one figure that may differ
-        assert {k: v for k, v in t1.user_attrs.items() if k not in timing} == \
-            {k: v for k, v in t2.user_attrs.items() if k not in timing}
+        assert {k: v for k, v in t1.user_attrs.items() if k not in timing} == {
+            k: v for k, v in t2.user_attrs.items() if k not in timing
+        }
         assert t1.user_attrs.keys() == t2.user_attrs.keys()
 
 
@@ -77,31 +87,53 @@ def test_sqlalchemy_storage_url(tmp_path):
     cfg, env, rngs = small_problem(tmp_path)
     url = f'sqlite:///{tmp_path / "tune.db"}'
     with open_engine(1) as eng:
-        res = tune_law('reaching_law', env, cfg, rngs, BAD_START, eng, out=tmp_path / 'x', budget=2,
-                       storage=url, progress=lambda _m: None)
+        res = tune_law(
+            'reaching_law',
+            env,
+            cfg,
+            rngs,
+            BAD_START,
+            eng,
+            out=tmp_path / 'x',
+            budget=2,
+            storage=url,
+            progress=lambda _m: None,
+        )
     assert res['storage'] == url and (tmp_path / 'tune.db').stat().st_size > 0
     import optuna
+
     names = optuna.study.get_all_study_names(url)
     assert names == [res['study'].study_name]
 
 
 def test_bad_ranges_are_refused(tmp_path):
     p = tmp_path / 'ranges.yaml'
-    p.write_text('heli_tune:\n  ros__parameters:\n    ranges:\n      pid:\n'
-                 '        pid.kp: {low: [5.0, 1.0], high: [1.0, 9.0], log: true}\n')
+    p.write_text(
+        'heli_tune:\n  ros__parameters:\n    ranges:\n      pid:\n'
+        '        pid.kp: {low: [5.0, 1.0], high: [1.0, 9.0], log: true}\n'
+    )
     with pytest.raises(TuneError, match='low <= high'):
         load_ranges(p)
-    p.write_text('heli_tune:\n  ros__parameters:\n    ranges:\n      pid:\n'
-                 '        pid.kq: {low: [1.0, 1.0], high: [2.0, 2.0]}\n')
+    p.write_text(
+        'heli_tune:\n  ros__parameters:\n    ranges:\n      pid:\n'
+        '        pid.kq: {low: [1.0, 1.0], high: [2.0, 2.0]}\n'
+    )
     with pytest.raises(TuneError, match='not heli_smc_controller parameters'):
         law_ranges(load_ranges(p), 'pid', {'pid.kp': [1.0, 1.0]})
 
 
 def test_default_gains_lie_in_the_declared_ranges():
     from heli_smc_controller.core import controller_defaults
+
     values = controller_defaults()
     ranges = load_ranges()
-    assert set(ranges) == {'reaching_law', 'paper_super_twisting', 'super_twisting', 'boundary_layer', 'pid'}
+    assert set(ranges) == {
+        'reaching_law',
+        'paper_super_twisting',
+        'super_twisting',
+        'boundary_layer',
+        'pid',
+    }
     for law, rngs in ranges.items():
         for r in law_ranges(ranges, law, values):
             v = np.asarray(values[r.name], dtype=float)
@@ -111,8 +143,11 @@ def test_default_gains_lie_in_the_declared_ranges():
 def test_tuning_and_engine_modules_do_not_import_rclpy():
     import subprocess
     import sys
-    code = ('import sys, heli_tune.envelope, heli_tune.search, heli_tune.run, heli_tune.report, '
-            'heli_tune.scenario, heli_tune.cli, heli_robustness.engine; '
-            'assert "rclpy" not in sys.modules, "rclpy imported"')
+
+    code = (
+        'import sys, heli_tune.envelope, heli_tune.search, heli_tune.run, heli_tune.report, '
+        'heli_tune.scenario, heli_tune.cli, heli_robustness.engine; '
+        'assert "rclpy" not in sys.modules, "rclpy imported"'
+    )
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr

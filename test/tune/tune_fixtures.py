@@ -1,4 +1,5 @@
 """A small tuning problem for the tests: faults at 3 s, 5 s runs, window from 4 s."""
+
 from pathlib import Path
 
 import yaml
@@ -10,12 +11,24 @@ from heli_tune.search import law_ranges, load_ranges, load_settings
 SCENARIO = {
     'name': 'tune-test',
     'defaults': {'mode': 'lockstep', 'duration': 5.0},
-    'faults': {'none': [],
-               'actuator_multiplicative': [{'target': 'actuator', 'model': 'multiplicative',
-                                            'magnitude': [0.3, 0.3], 'start': 3.0}],
-               'sensor_additive': [{'target': 'sensor', 'model': 'additive', 'magnitude': [0.05, 0.05],
-                                    'start': 3.0}]},
-    'matrix': {'fault': ['none', 'actuator_multiplicative', 'sensor_additive'], 'law': ['reaching_law']},
+    'faults': {
+        'none': [],
+        'actuator_multiplicative': [
+            {
+                'target': 'actuator',
+                'model': 'multiplicative',
+                'magnitude': [0.3, 0.3],
+                'start': 3.0,
+            }
+        ],
+        'sensor_additive': [
+            {'target': 'sensor', 'model': 'additive', 'magnitude': [0.05, 0.05], 'start': 3.0}
+        ],
+    },
+    'matrix': {
+        'fault': ['none', 'actuator_multiplicative', 'sensor_additive'],
+        'law': ['reaching_law'],
+    },
 }
 
 #: A deliberately bad start for reaching_law: the smallest switching gains and slopes of the ranges.
@@ -27,13 +40,21 @@ def small_problem(tmp: Path, **overrides):
     path = tmp / 'tune-test.yaml'
     path.write_text(yaml.safe_dump(SCENARIO))
     cfg = load_settings()
-    cfg.update({'scenario': str(path), 'envelope.runs': 3, 'envelope.duration': 5.0,
-                'envelope.faults': ['none', 'actuator_multiplicative', 'sensor_additive'],
-                'criterion.window_start': 4.0, 'search.startup': 4, 'search.parallel': 2,
-                'montecarlo.runs': 0,
-                # the 5 s runs are mostly the step's transient: a saturated share of 15 % here is
-                # about what 5 % is over the 50 s of the real envelope
-                'constraints.max_saturation': 0.15})
+    cfg.update(
+        {
+            'scenario': str(path),
+            'envelope.runs': 3,
+            'envelope.duration': 5.0,
+            'envelope.faults': ['none', 'actuator_multiplicative', 'sensor_additive'],
+            'criterion.window_start': 4.0,
+            'search.startup': 4,
+            'search.parallel': 2,
+            'montecarlo.runs': 0,
+            # the 5 s runs are mostly the step's transient: a saturated share of 15 % here is
+            # about what 5 % is over the 50 s of the real envelope
+            'constraints.max_saturation': 0.15,
+        }
+    )
     cfg.update(overrides)
     setup = load_setup(path)
     env = build_envelope(setup, cfg)

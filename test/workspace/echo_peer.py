@@ -3,6 +3,7 @@
 Messages on ``/rt/<Type>`` come back on ``/rt/<Type>/echo``; the services answer with fields
 derived from the request, so the test sees both directions of each service type.
 """
+
 import sys
 
 import rclpy

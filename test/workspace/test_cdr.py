@@ -1,11 +1,11 @@
 """heli_common.cdr against rclpy's own serialization, both ways, on random and edge-case messages."""
+
 from __future__ import annotations
 
 import math
 import random
 
 import pytest
-from heli_interfaces.msg import ControllerState, MotorVoltages
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -13,8 +13,16 @@ from sensor_msgs.msg import JointState
 from heli_common import cdr
 from heli_common.errors import MalformedMessage
 from heli_common.graph import CONTROLLER_STATE_PAIRS
+from heli_interfaces.msg import ControllerState, MotorVoltages
 
-NAMES = [(), ('pitch',), ('pitch', 'yaw'), ('yaw', 'pitch'), ('a', 'bb', 'ccc'), ('jöint', 'x' * 7)]
+NAMES = [
+    (),
+    ('pitch',),
+    ('pitch', 'yaw'),
+    ('yaw', 'pitch'),
+    ('a', 'bb', 'ccc'),
+    ('jöint', 'x' * 7),
+]
 FRAMES = ['', 'b', 'base', 'frame_1234567']
 
 
@@ -46,7 +54,8 @@ def test_joint_state_both_ways(seed):
     assert list(back.position) == pos and list(back.velocity) == vel and list(back.effort) == eff
     theirs = serialize_message(_js_msg(ns, frame, names, pos, vel, eff))
     assert cdr.decode_joint_state(theirs) == cdr.JointStateData(
-        ns, frame, names, tuple(pos), tuple(vel), tuple(eff))
+        ns, frame, names, tuple(pos), tuple(vel), tuple(eff)
+    )
 
 
 @pytest.mark.parametrize('seed', range(20))
@@ -83,14 +92,16 @@ def test_controller_state(law, frame):
 
 
 def test_controller_state_age_defaults_to_nan():
-    raw = cdr.encode_controller_state(1, '', 'pid', [(0.0, 0.0)] * len(CONTROLLER_STATE_PAIRS),
-                                      False)
+    raw = cdr.encode_controller_state(
+        1, '', 'pid', [(0.0, 0.0)] * len(CONTROLLER_STATE_PAIRS), False
+    )
     assert math.isnan(deserialize_message(raw, ControllerState).measurement_age)
 
 
 @pytest.mark.parametrize('frame', FRAMES)
 def test_imu_both_ways(frame):
     from sensor_msgs.msg import Imu
+
     rng = random.Random(len(frame))
     parts = [tuple(rng.uniform(-9, 9) for _ in range(n)) for n in (4, 9, 3, 9, 3, 9)]
     raw = cdr.encode_imu(7_000_000_123, frame, *parts)
@@ -110,10 +121,19 @@ def test_sim_imu_bytes_equal_the_typed_message():
 
     from heli_common.imu_msg import sample_to_cdr, sample_to_message
     from heli_model.imu import ImuModel, ImuParams
-    params = ImuParams.from_mapping({
-        'imu.gyro_noise': [0.002, 0.003, 0.004], 'imu.accel_noise': [0.05, 0.06, 0.07],
-        'imu.gyro_bias': [0.0, 0.01, 0.0], 'imu.accel_bias': [0.0, 0.0, 0.1],
-        'imu.lever_arm': [0.0, 0.0, 0.0], 'imu.centripetal': False, 'imu.g': 9.81, 'imu.seed': 3})
+
+    params = ImuParams.from_mapping(
+        {
+            'imu.gyro_noise': [0.002, 0.003, 0.004],
+            'imu.accel_noise': [0.05, 0.06, 0.07],
+            'imu.gyro_bias': [0.0, 0.01, 0.0],
+            'imu.accel_bias': [0.0, 0.0, 0.1],
+            'imu.lever_arm': [0.0, 0.0, 0.0],
+            'imu.centripetal': False,
+            'imu.g': 9.81,
+            'imu.seed': 3,
+        }
+    )
     x = [0.3, -1.2, 0.5, 0.1]
     raw = sample_to_cdr(ImuModel(params), 5_000_000, x)
     assert deserialize_message(raw, Imu) == sample_to_message(ImuModel(params), 5_000_000, x)
@@ -130,10 +150,17 @@ def test_message_fields_match_the_codec():
     assert fields == ['header', 'law', *CONTROLLER_STATE_PAIRS, 'saturated', 'measurement_age']
 
 
-@pytest.mark.parametrize('bad', [b'', b'\x00\x01\x00\x00', b'\x01\x00\x00\x00' + b'\x00' * 40,
-                                 cdr.encode_joint_state(1, ('pitch', 'yaw'), (1.0, 2.0))[:-3],
-                                 cdr.encode_joint_state(1, ('pitch', 'yaw'), (1.0, 2.0))[:20],
-                                 b'\x00\x01\x00\x00' + b'\x00' * 8 + b'\xff\xff\xff\x7f' + b'\x00' * 8])
+@pytest.mark.parametrize(
+    'bad',
+    [
+        b'',
+        b'\x00\x01\x00\x00',
+        b'\x01\x00\x00\x00' + b'\x00' * 40,
+        cdr.encode_joint_state(1, ('pitch', 'yaw'), (1.0, 2.0))[:-3],
+        cdr.encode_joint_state(1, ('pitch', 'yaw'), (1.0, 2.0))[:20],
+        b'\x00\x01\x00\x00' + b'\x00' * 8 + b'\xff\xff\xff\x7f' + b'\x00' * 8,
+    ],
+)
 def test_malformed_bytes_are_refused(bad):
     with pytest.raises(MalformedMessage):
         cdr.decode_joint_state(bad)

@@ -1,15 +1,28 @@
 """The pure cores import without rclpy (checked in a fresh interpreter)."""
+
 import subprocess
 import sys
 
 import pytest
 
-PURE = ['heli_model.model', 'heli_model.plant', 'heli_model.imu', 'heli_sim_node.defaults',
-        'heli_play.source', 'heli_smc_controller.laws',
-        'heli_smc_controller.reference', 'heli_smc_controller.differentiator',
-        'heli_smc_controller.core', 'heli_fault_injector.faults', 'heli_score.metrics',
-        'heli_score.score', 'heli_experiment.scenario', 'heli_common.params',
-        'heli_common.rosenv', 'heli_common.procs']
+PURE = [
+    'heli_model.model',
+    'heli_model.plant',
+    'heli_model.imu',
+    'heli_sim_node.defaults',
+    'heli_play.source',
+    'heli_smc_controller.laws',
+    'heli_smc_controller.reference',
+    'heli_smc_controller.differentiator',
+    'heli_smc_controller.core',
+    'heli_fault_injector.faults',
+    'heli_score.metrics',
+    'heli_score.score',
+    'heli_experiment.scenario',
+    'heli_common.params',
+    'heli_common.rosenv',
+    'heli_common.procs',
+]
 
 
 @pytest.mark.parametrize('module', PURE)

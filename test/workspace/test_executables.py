@@ -1,4 +1,5 @@
 """Every console script sits where `ros2 run` looks (install/<pkg>/lib/<pkg>/) and answers --help."""
+
 import os
 import subprocess
 from pathlib import Path
@@ -23,6 +24,7 @@ CASES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
 
 def _prefix(pkg):
     from ament_index_python.packages import get_package_prefix
+
     return Path(get_package_prefix(pkg))
 
 

@@ -1,4 +1,5 @@
 """heli_common.graph (the graph contract), its rclpy adapter, and the CDR layouts the bag reader uses."""
+
 from __future__ import annotations
 
 import random
@@ -7,13 +8,13 @@ import subprocess
 import sys
 
 import pytest
-from heli_interfaces.msg import ControllerState, MotorVoltages
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from heli_common import cdr, graph, qos
 from heli_common.errors import MalformedMessage
+from heli_interfaces.msg import ControllerState, MotorVoltages
 
 #: SPEC section 2, as written there
 SPEC_TOPICS = {
@@ -34,18 +35,22 @@ SPEC_TOPICS = {
 
 
 def test_pure_modules_import_no_ros():
-    code = ('import sys, heli_common.graph, heli_common.cdr, heli_common.errors, '
-            'heli_record.mcap, heli_score.columns; '
-            'bad = [m for m in ("rclpy", "sensor_msgs", "std_msgs", "heli_interfaces") '
-            'if m in sys.modules]; assert not bad, bad')
+    code = (
+        'import sys, heli_common.graph, heli_common.cdr, heli_common.errors, '
+        'heli_record.mcap, heli_score.columns; '
+        'bad = [m for m in ("rclpy", "sensor_msgs", "std_msgs", "heli_interfaces") '
+        'if m in sys.modules]; assert not bad, bad'
+    )
     subprocess.run([sys.executable, '-c', code], check=True, timeout=60)
 
 
 def test_topics_are_spec_section_2():
     assert {t.name: t.msgtype for t in graph.TOPICS.values()} == SPEC_TOPICS
-    assert graph.FAULT_STATE_TOPIC.qos == graph.LATCHED   # transient-local (SPEC 2)
-    assert graph.private_name(graph.SIM_NODE, graph.SIM_MISSED_PERIODS) == \
-        '/heli_sim_node/missed_periods'
+    assert graph.FAULT_STATE_TOPIC.qos == graph.LATCHED  # transient-local (SPEC 2)
+    assert (
+        graph.private_name(graph.SIM_NODE, graph.SIM_MISSED_PERIODS)
+        == '/heli_sim_node/missed_periods'
+    )
     with pytest.raises(ValueError, match='not a node-private topic'):
         graph.private_name(graph.SIM_NODE, graph.JOINT_STATES)
 
@@ -54,8 +59,9 @@ def test_qos_profiles():
     keep_last = dict(history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
     assert qos.FRESHEST == QoSProfile(depth=1, **keep_last)
     assert qos.DATA == QoSProfile(depth=200, **keep_last)
-    assert qos.LATCHED == QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                                     **keep_last)
+    assert qos.LATCHED == QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, **keep_last
+    )
     assert qos.EVENTS == QoSProfile(depth=10)
     best = qos.profile(graph.QosSpec(5, 'best_effort'))
     assert best.reliability == ReliabilityPolicy.BEST_EFFORT and best.depth == 5
@@ -85,8 +91,10 @@ def test_layouts_find_rclpy_fields(seed):
     mv.header.frame_id = 'x' * rng.randrange(6)
     raw = serialize_message(mv)
     lay = cdr.motor_voltages_layout(raw)
-    assert (_f64(raw, *lay.fields['pitch']), _f64(raw, *lay.fields['yaw'])) == \
-        ((mv.pitch,), (mv.yaw,))
+    assert (_f64(raw, *lay.fields['pitch']), _f64(raw, *lay.fields['yaw'])) == (
+        (mv.pitch,),
+        (mv.yaw,),
+    )
 
     cs = ControllerState(law='l' * rng.randrange(1, 20))
     for name in graph.CONTROLLER_STATE_PAIRS:
@@ -97,4 +105,4 @@ def test_layouts_find_rclpy_fields(seed):
     for name in graph.CONTROLLER_STATE_PAIRS:
         assert list(_f64(raw, *lay.fields[name])) == list(getattr(cs, name))
     with pytest.raises(MalformedMessage):
-        cdr.controller_state_layout(raw[:lay.fields['setpoint'][0] + 4 + 16])
+        cdr.controller_state_layout(raw[: lay.fields['setpoint'][0] + 4 + 16])

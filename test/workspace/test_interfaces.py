@@ -1,5 +1,5 @@
 """heli_interfaces: every type builds and imports, and survives a real two-process DDS round trip."""
-import subprocess
+
 import sys
 from pathlib import Path
 
@@ -10,9 +10,15 @@ HERE = Path(__file__).resolve().parent
 
 
 def test_every_interface_imports_with_fields():
-    from heli_interfaces.msg import (ControllerState, Fault, FaultDescription, FaultState,
-                                     MotorVoltages)
+    from heli_interfaces.msg import (
+        ControllerState,
+        Fault,
+        FaultDescription,
+        FaultState,
+        MotorVoltages,
+    )
     from heli_interfaces.srv import ClearFaults, InjectFault
+
     assert set(MotorVoltages.get_fields_and_field_types()) == {'header', 'pitch', 'yaw'}
     cs = ControllerState()
     assert cs.reference.shape == (2,) and cs.command.shape == (2,)
@@ -26,6 +32,7 @@ def test_every_interface_imports_with_fields():
 
 def test_interface_text_installed_for_bag_definitions():
     from ament_index_python.packages import get_package_share_directory
+
     share = Path(get_package_share_directory('heli_interfaces'))
     for name in ('MotorVoltages', 'ControllerState', 'FaultDescription', 'Fault', 'FaultState'):
         assert (share / 'msg' / f'{name}.msg').is_file(), name
@@ -35,15 +42,33 @@ def test_interface_text_installed_for_bag_definitions():
 
 def _samples():
     from heli_interfaces import msg
+
     mv = msg.MotorVoltages(pitch=6.77, yaw=-2.06)
     mv.header.stamp.sec, mv.header.stamp.nanosec, mv.header.frame_id = 25, 5_000_000, 'heli'
     cs = msg.ControllerState(law='super_twisting', saturated=True)
-    for i, field in enumerate(['reference', 'reference_rate', 'reference_accel', 'measured',
-                               'rate_estimate', 'error', 'error_rate', 'sliding', 'command_raw',
-                               'command']):
+    for i, field in enumerate(
+        [
+            'reference',
+            'reference_rate',
+            'reference_accel',
+            'measured',
+            'rate_estimate',
+            'error',
+            'error_rate',
+            'sliding',
+            'command_raw',
+            'command',
+        ]
+    ):
         setattr(cs, field, np.array([i + 0.25, -i - 0.5]))
-    fd = msg.FaultDescription(target='actuator', model='multiplicative', magnitude=[0.3, 0.1],
-                              start=25.0, duration=2.5, seed=7)
+    fd = msg.FaultDescription(
+        target='actuator',
+        model='multiplicative',
+        magnitude=[0.3, 0.1],
+        start=25.0,
+        duration=2.5,
+        seed=7,
+    )
     fault = msg.Fault(id=42, description=fd, active=True)
     fs = msg.FaultState(faults=[fault, msg.Fault(id=43, description=fd, active=False)])
     fs.header.stamp.sec = 30
@@ -66,6 +91,7 @@ def _equal(a, b):
 @pytest.mark.ros
 def test_two_process_round_trip_of_every_message_and_service(graph, probe):
     from heli_interfaces import srv
+
     peer = graph.start(sys.executable, str(HERE / 'echo_peer.py'))
     assert peer.wait_for_output('echo peer ready', 30), peer.output()
     samples = _samples()
@@ -74,8 +100,9 @@ def test_two_process_round_trip_of_every_message_and_service(graph, probe):
     for m in samples:
         name = type(m).__name__
         pubs[name] = probe.node.create_publisher(type(m), f'/rt/{name}', 10)
-        probe.node.create_subscription(type(m), f'/rt/{name}/echo',
-                                       lambda x, n=name: got.setdefault(n, x), 10)
+        probe.node.create_subscription(
+            type(m), f'/rt/{name}/echo', lambda x, n=name: got.setdefault(n, x), 10
+        )
     # publish until each echo came back (discovery takes 0-3 s); then compare field by field
     for m in samples:
         name = type(m).__name__

@@ -6,6 +6,7 @@ package.xml does not declare (``depend`` or ``exec_depend``), on a cycle among t
 import (a compatibility fallback) and on ``from heli_... import *`` (a re-export shim).
 The checker itself is tested on a small made-up workspace, so it is known to find each of these.
 """
+
 from __future__ import annotations
 
 import ast
@@ -28,8 +29,12 @@ def packages(root: Path) -> dict[str, Path]:
 def declared(folder: Path) -> set[str]:
     """The ``heli_*`` packages a package.xml declares for run time."""
     root = ET.parse(folder / 'package.xml').getroot()
-    return {e.text.strip() for tag in ('depend', 'exec_depend') for e in root.iter(tag)
-            if e.text and e.text.strip().startswith('heli_')}
+    return {
+        e.text.strip()
+        for tag in ('depend', 'exec_depend')
+        for e in root.iter(tag)
+        if e.text and e.text.strip().startswith('heli_')
+    }
 
 
 def _modules(node: ast.AST) -> list[str]:
@@ -57,23 +62,38 @@ def scan(name: str, folder: Path) -> tuple[dict[str, list[str]], list[str]]:
                 dep = _heli(module)
                 if dep and dep != name:
                     uses.setdefault(dep, []).append(f'{rel}:{node.lineno}')
-                if dep and isinstance(node, ast.ImportFrom) and any(a.name == '*'
-                                                                   for a in node.names):
+                if (
+                    dep
+                    and isinstance(node, ast.ImportFrom)
+                    and any(a.name == '*' for a in node.names)
+                ):
                     bad.append(f'{rel}:{node.lineno}: `from {module} import *` (a re-export shim)')
             if isinstance(node, ast.Try):
-                guarded = [m for stmt in node.body for sub in ast.walk(stmt)
-                           for m in _modules(sub) if _heli(m)]
-                caught = {n.id for h in node.handlers if h.type is not None
-                          for n in ast.walk(h.type) if isinstance(n, ast.Name)}
+                guarded = [
+                    m
+                    for stmt in node.body
+                    for sub in ast.walk(stmt)
+                    for m in _modules(sub)
+                    if _heli(m)
+                ]
+                caught = {
+                    n.id
+                    for h in node.handlers
+                    if h.type is not None
+                    for n in ast.walk(h.type)
+                    if isinstance(n, ast.Name)
+                }
                 if guarded and caught & _IMPORT_ERRORS:
-                    bad.append(f'{rel}:{node.lineno}: except ImportError around an import of '
-                               f'{guarded[0]} (a compatibility fallback)')
+                    bad.append(
+                        f'{rel}:{node.lineno}: except ImportError around an import of '
+                        f'{guarded[0]} (a compatibility fallback)'
+                    )
     return uses, bad
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     """One cycle of the directed graph as ``[a, b, ..., a]``, or None."""
-    state: dict[str, int] = {}      # 1: on the current path, 2: done
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
     path: list[str] = []
 
     def visit(n: str) -> list[str] | None:
@@ -81,7 +101,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         path.append(n)
         for m in sorted(graph.get(n, ())):
             if state.get(m) == 1:
-                return path[path.index(m):] + [m]
+                return path[path.index(m) :] + [m]
             if m not in state:
                 found = visit(m)
                 if found:
@@ -111,8 +131,10 @@ def check_workspace(root: Path) -> list[str]:
         imports[name] = set(uses)
         for dep, where in sorted(uses.items()):
             if dep not in declarations[name]:
-                problems.append(f'{name} imports {dep} ({", ".join(where)}) but its package.xml '
-                                'does not declare it')
+                problems.append(
+                    f'{name} imports {dep} ({", ".join(where)}) but its package.xml '
+                    'does not declare it'
+                )
     for what, graph in (('imports', imports), ('package.xml declarations', declarations)):
         cycle = find_cycle(graph)
         if cycle:
@@ -141,27 +163,38 @@ def _package(root: Path, name: str, deps: list[str], files: dict[str, str]) -> N
     folder = root / name
     (folder / name).mkdir(parents=True)
     depends = ''.join(f'<exec_depend>{d}</exec_depend>' for d in deps)
-    (folder / 'package.xml').write_text(f'<package format="3"><name>{name}</name>{depends}'
-                                        '</package>')
+    (folder / 'package.xml').write_text(
+        f'<package format="3"><name>{name}</name>{depends}</package>'
+    )
     for fname, text in files.items():
         (folder / name / fname).write_text(text)
 
 
 def test_the_check_finds_undeclared_imports_cycles_fallbacks_and_shims(tmp_path):
-    _package(tmp_path, 'heli_low', [], {
-        '__init__.py': '',
-        'core.py': 'def f():\n    from heli_high.api import g  # lazy and undeclared\n',
-        'shim.py': 'from heli_high.api import *\n',
-    })
-    _package(tmp_path, 'heli_high', ['heli_low'], {
-        'api.py': 'try:\n    from heli_low.core import f\nexcept ImportError:\n    f = None\n',
-    })
+    _package(
+        tmp_path,
+        'heli_low',
+        [],
+        {
+            '__init__.py': '',
+            'core.py': 'def f():\n    from heli_high.api import g  # lazy and undeclared\n',
+            'shim.py': 'from heli_high.api import *\n',
+        },
+    )
+    _package(
+        tmp_path,
+        'heli_high',
+        ['heli_low'],
+        {
+            'api.py': 'try:\n    from heli_low.core import f\nexcept ImportError:\n    f = None\n',
+        },
+    )
     problems = check_workspace(tmp_path)
     text = '\n'.join(problems)
     assert 'heli_low imports heli_high (heli_low/heli_low/core.py:2, ' in text
     assert 'cycle in the imports: heli_high -> heli_low -> heli_high' in text
     assert 'heli_high/heli_high/api.py:1: except ImportError around an import of heli_low' in text
     assert 'heli_low/heli_low/shim.py:1: `from heli_high.api import *`' in text
-    assert 'cycle in the package.xml' not in text    # the declarations alone are one way
+    assert 'cycle in the package.xml' not in text  # the declarations alone are one way
     assert len(problems) == 4, text
     assert find_cycle({'a': {'b'}, 'b': {'c'}, 'c': set()}) is None

@@ -1,4 +1,5 @@
 """heli_common.periodic.PeriodicThread: deadlines on a fixed grid (no drift), clean cancel."""
+
 from __future__ import annotations
 
 import threading
@@ -15,7 +16,7 @@ def test_deadlines_stay_on_the_grid_and_cancel_stops_the_thread():
 
     def tick() -> None:
         seen.append(thread.deadline_ns)
-        time.sleep(0.0007)          # work that would make a relative timer drift
+        time.sleep(0.0007)  # work that would make a relative timer drift
         if len(seen) >= 40:
             enough.set()
 
@@ -26,7 +27,7 @@ def test_deadlines_stay_on_the_grid_and_cancel_stops_the_thread():
     assert not thread.is_alive()
     n = len(seen)
     time.sleep(0.02)
-    assert len(seen) == n                       # nothing after cancel
+    assert len(seen) == n  # nothing after cancel
     steps = [b - a for a, b in zip(seen, seen[1:])]
     # every deadline is a grid point: t0 + k * period, k increasing (a late wake-up skips points)
     assert all(s > 0 and s % thread.period_ns == 0 for s in steps), steps
