@@ -112,5 +112,18 @@ def entry_point(target: str) -> Callable[[], int]:
 
 def block_in_child() -> None:
     """``preexec_fn`` for a child that is a heli-ftc executable: its stop signals stay pending
-    until its handlers are in (:func:`install` unblocks them)."""
+    until its handlers are in (:func:`install` unblocks them), and it gets SIGTERM (a clean
+    stop: bag closed) if the process that started it dies, even by SIGKILL (Linux
+    ``PR_SET_PDEATHSIG``): a killed heli_experiment leaves no paused heli_stack behind."""
     signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    _parent_death_signal(signal.SIGTERM)
+
+
+def _parent_death_signal(sig: int) -> None:
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: nothing to do
+        pass

@@ -30,7 +30,7 @@ pytestmark = pytest.mark.ros
 RUNS = 32  # per executable, half SIGINT and half SIGTERM
 AT_ONCE = 4  # runs in flight together (2 cores: start-ups slow each other, on purpose)
 MAX_DELAY = 3.0  # s
-EXIT_WITHIN = 30.0  # s after the signal
+EXIT_WITHIN = 60.0  # s after the signal (heli_experiment stops its graph: up to 20 s a process)
 
 SCENARIO = """\
 name: signals
