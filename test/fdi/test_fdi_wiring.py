@@ -100,12 +100,22 @@ def test_sim_imu_is_relayed_with_the_measurement_stamps_and_faulted(graph, probe
     raw = probe.collect(Imu, '/heli/imu_raw')
     js = probe.collect(JointState, '/heli/joint_states')
     gt = probe.collect(JointState, '/heli/ground_truth')
-    assert probe.spin_until(lambda: len(imu) >= 40 and len(js) >= 40, timeout=30.0)
     stamp = lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+
+    def pairs() -> list:
+        by_raw = {stamp(m) for m in raw}
+        js_stamps = {stamp(m) for m in js}
+        return [m for m in imu if stamp(m) in by_raw and stamp(m) in js_stamps]
+
+    # realtime IMU flows only while read, and each of the probe's readers is matched on its own
+    # time: wait until 30 samples were seen on all three topics, not for counts on each
+    assert probe.spin_until(lambda: len(pairs()) >= 30, timeout=30.0), (
+        len(imu),
+        len(raw),
+        len(js),
+    )
     by_raw = {stamp(m): m for m in raw}
-    js_stamps = {stamp(m) for m in js}
-    paired = [m for m in imu if stamp(m) in by_raw and stamp(m) in js_stamps]
-    assert len(paired) >= 30
+    paired = pairs()
     for m in paired:
         r = by_raw[stamp(m)]
         bias = 0.25 if stamp(m) >= 100_000_000 else 0.0
