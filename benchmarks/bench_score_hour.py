@@ -230,19 +230,9 @@ def _builders():
 
     b_mv.field_names = ['pitch', 'yaw']
 
-    cs_arrays = [
-        'reference',
-        'reference_rate',
-        'reference_accel',
-        'measured',
-        'rate_estimate',
-        'error',
-        'error_rate',
-        'sliding',
-        'command_raw',
-        'command',
-        'setpoint',
-    ]
+    from heli_common.graph import CONTROLLER_STATE_PAIRS
+
+    cs_arrays = list(CONTROLLER_STATE_PAIRS)
 
     def b_cs(store, sec, nsec, v, row=None):
         types = store.types
