@@ -104,15 +104,16 @@ def test_sim_imu_is_relayed_with_the_measurement_stamps_and_faulted(graph, probe
 
     def pairs() -> list:
         by_raw = {stamp(m) for m in raw}
-        js_stamps = {stamp(m) for m in js}
-        return [m for m in imu if stamp(m) in by_raw and stamp(m) in js_stamps]
+        common = {stamp(m) for m in js} & {stamp(m) for m in gt}
+        return [m for m in imu if stamp(m) in by_raw and stamp(m) in common]
 
-    # realtime IMU flows only while read, and each of the probe's readers is matched on its own
-    # time: wait until 30 samples were seen on all three topics, not for counts on each
+    # realtime IMU flows only while read, and each of the probe's four readers is matched on its
+    # own time: wait until 30 samples were seen on all four topics, not for counts on each
     assert probe.spin_until(lambda: len(pairs()) >= 30, timeout=30.0), (
         len(imu),
         len(raw),
         len(js),
+        len(gt),
     )
     by_raw = {stamp(m): m for m in raw}
     paired = pairs()

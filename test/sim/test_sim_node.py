@@ -146,7 +146,8 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     assert abs(gp[-1, 0] - gp[first, 0]) > 0.1  # it did move
     # encoder reading is the quantised truth of the same sample
     by_stamp = {stamp_ns(m): m for m in js}
-    k = len(st) - 1
+    # the two readers are served on their own: the last sample both have, not gt's last
+    k = max(i for i in range(len(st)) if st[i] in by_stamp)
     np.testing.assert_allclose(by_stamp[st[k]].position, model.quantize(gp[k], [4096, 8192]))
     assert sim.stop() == 0
     assert 'missed periods:' in sim.output()
