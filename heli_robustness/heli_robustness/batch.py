@@ -31,14 +31,15 @@ The paper (``shared/paper``): eqs 7–15 (plant), 17 (sensor bias), 18 (actuator
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
 from heli_fault_injector.faults import FaultError, FaultSet, FaultSpec, check_component_range
-from heli_model.model import BatchRK4, HeliParams, quantize, saturate
+from heli_model.model import HeliParams
+from heli_robustness.loop_faults import GroupFaults
+from heli_smc_controller.loop_step import LoopStep, RowsRK4
 
 __all__ = [
     'BatchError',
@@ -291,28 +292,6 @@ def _delays(delay, b: int) -> np.ndarray | None:
     return None if not np.any(d) else np.array(d)
 
 
-class _Delay:
-    """The transport delay of :func:`simulate_batch`: a ring of the last ``max(d) + 1`` commands.
-
-    Args:
-        d: shape (B,), samples per run (>= 0).
-    """
-
-    def __init__(self, d: np.ndarray) -> None:
-        self.slots = int(d.max()) + 1
-        self.ring = np.zeros((self.slots, d.size, 2))  # 0 V until a run's first command arrives
-        self.d = d
-        self.same = bool(np.all(d == d[0]))
-        self.rows = np.arange(d.size)
-
-    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
-        """Store the command of sample ``k``; return the one computed at ``k − d`` (0 before)."""
-        self.ring[k % self.slots] = u
-        if self.same:
-            return self.ring[(k - int(self.d[0])) % self.slots]
-        return self.ring[(k - self.d) % self.slots, self.rows]
-
-
 #: Fewest rows a worker process of :func:`simulate_batch` gets (below, the fork does not pay).
 MIN_ROWS_PER_JOB = 64
 
@@ -334,66 +313,41 @@ def _loop(
     Args:
         p0: parameters, every field shape (B,). x0: shape (B, 4).
         series: ``(theta, y, u)`` arrays of shape (n, B, 2) to fill (views are fine).
-        delays: None (no delay) or shape (B,) samples of transport delay (:class:`_Delay`).
+        delays: None (no delay) or shape (B,) samples of transport delay
+            (:class:`heli_smc_controller.loop_step.TransportDelay`).
     """
     b = x0.shape[0]
-    dt = period_ns * 1e-9
-    b_nom = _damping(p0, b)
     # the state as rows [θ; ψ; θ̇; ψ̇], shape (4, B): each row contiguous for the model's columns
     x = np.ascontiguousarray(x0.T)
-    plant_step = BatchRK4(b)
-    counts = None if counts_per_rev is None else np.asarray(counts_per_rev, dtype=float)
-    sensor = [g for g in groups if g.faults.has_target('sensor')]
-    actuator = [g for g in groups if g.faults.has_target('actuator')]
-    component = [g for g in groups if g.faults.has_target('component')]
+    faults = GroupFaults(
+        groups, _damping(p0, b), BatchError('a dropout fault dropped a batched measurement')
+    )
+    step = LoopStep(
+        p0,
+        core,
+        dt=period_ns * 1e-9,
+        substeps=substeps,
+        counts_per_rev=counts_per_rev,
+        faults=faults if groups else None,
+        delay=0 if delays is None else delays,
+        integrator=RowsRK4(b),
+        guard=True,
+    )
     theta, ys, us = series
     refs = np.empty((n, 2))
     sets = np.empty((n, 2))
     sat = np.zeros((2, b), dtype=np.int64).T
-    diverged = np.zeros(b, dtype=bool)
-    core.reset()
-    late = None if delays is None else _Delay(delays)
-    p, active = p0, None
     for k in range(n):
-        t = (k * period_ns) * 1e-9
-        angles = theta[k]
-        angles[...] = x[:2].T  # true angles at t_k, stored as they are read
-        # the encoder reading, (B, 2) axis-major (Fortran order) like x[:2].T: see laws._zeros
-        y = quantize(angles, counts) if counts is not None else np.array(angles, order='F')
-        for g in sensor:
-            ym = g.faults.measure(t, y[g.rows])
-            if ym is None:  # pragma: no cover - dropout is refused by make_fault_set
-                raise BatchError('a dropout fault dropped a batched measurement')
-            y[g.rows] = ym
-        if not math.isfinite(np.add.reduce(y, axis=None)):  # one sum first: NaN/inf make it so
-            bad = ~np.all(np.isfinite(y), axis=-1)
-            if np.any(bad):
-                diverged |= bad
-                y[bad] = 0.0
-        out = core.update(t, y)
-        u = out.u
-        if actuator:
-            u = np.array(u)
-            for g in actuator:
-                u[g.rows] = g.faults.actuate(t, out.u[g.rows])
-        if component:
-            key = tuple(g.faults.active_ids(t) for g in component)
-            if key != active:
-                damp = b_nom.copy()
-                for g in component:
-                    damp[g.rows] = g.faults.damping(t, b_nom[g.rows])
-                p = p0.replace(b_p=damp[:, 0], b_y=damp[:, 1])
-                active = key
-        if late is not None:
-            u = late(k, u)
-        applied = saturate(p, u)
-        ys[k] = y
+        theta[k] = x[:2].T  # true angles at t_k
+        smp = step.sample(k, (k * period_ns) * 1e-9, x)
+        out = smp.control
+        ys[k] = smp.y
         us[k] = out.u
         refs[k] = out.r[0]
-        r_set = getattr(out, 'r_set', None)  # older cores have no setpoint: the tracked reference
-        sets[k] = out.r[0] if r_set is None else r_set[0]
+        sets[k] = out.r[0] if out.r_set is None else out.r_set[0]
         sat += out.saturated
-        plant_step.step(p, x, applied, dt, substeps=substeps)
+        x = step.advance(x, smp)
+    diverged = np.zeros(b, dtype=bool) if step.diverged is None else step.diverged
     t = (np.arange(n) * period_ns) * 1e-9
     return BatchResult(t, sets, refs, theta, ys, us, sat, diverged, np.ascontiguousarray(x.T))
 

@@ -6,10 +6,12 @@ The same pieces the node graph runs, without ROS: the plant model
 (:class:`heli_fault_injector.faults.FaultSet`), the IMU (:class:`heli_model.imu.ImuModel`), the
 controller (:class:`heli_smc_controller.core.ControllerCore`), the FDI and the compensation.
 
-Per sample ``k`` (``t_k = k dt``), in the lockstep order of the graph: encoder reading, sensor
-faults (the injector), IMU reading, FDI update (with the command of sample ``k−1``), compensation of
-the measurement (active mode), controller, compensation of the command and of the nominal damping,
-actuator faults, the damping of component faults, the plant's saturation, RK4 to ``t_{k+1}``.
+Per sample ``k`` (``t_k = k dt``), the graph's lockstep order of
+:class:`heli_smc_controller.loop_step.LoopStep` with the FDI as its observer: the damping of
+component faults, encoder reading, sensor faults (the injector), IMU reading, FDI update (with the
+command of sample ``k−1``), in active mode the compensation of the measurement and of the law's
+nominal damping, controller, compensation of the command, actuator faults, the plant's
+saturation, RK4 to ``t_{k+1}``.
 Batches: ``x0`` of shape (B, 4) runs B loops (fault-free batches for the false-alarm runs;
 fault models act on shape (2,) so faulted runs are single).
 """
@@ -25,9 +27,11 @@ from heli_fault_injector.faults import FaultSet, FaultSpec
 from heli_fdi.compensation import compensate_command, compensate_measurement, compensated_damping
 from heli_fdi.fdi import FdiConfig, FdiCore
 from heli_model.imu import ImuModel, ImuParams
-from heli_model.model import HeliParams, dynamics, quantize, rk4_step, saturate
+from heli_model.model import HeliParams, dynamics, saturate
+from heli_robustness.loop_faults import RunFaults
 from heli_sim_node.defaults import sim_defaults
 from heli_smc_controller.core import build_core, controller_defaults
+from heli_smc_controller.loop_step import LoopStep
 
 __all__ = ['LoopResult', 'run_loop', 'fdi_defaults', 'imu_defaults', 'build_fdi', 'build_imu']
 
@@ -89,6 +93,62 @@ class LoopResult(NamedTuple):
     final: Any
 
 
+_FDI_SERIES = (
+    'alarm',
+    'detected',
+    'isolated',
+    'location',
+    'model',
+    'axes',
+    'bias',
+    'loss',
+    'damping_delta',
+    'statistic',
+)
+
+
+class _FdiObserver:
+    """The FDI between the injector and the controller (:class:`~heli_smc_controller.loop_step.Observer`):
+    the IMU read at the true state, the detector updated with the command of the last sample, and
+    in active mode the compensation of the measurement, the nominal damping and the command.
+
+    Args:
+        fdi, imu: the detector and the IMU (reset by the caller).
+        core: the controller (its law's nominal damping is changed in active mode).
+        v_max: ``[V_p, V_y]`` of the plant, V (the command compensation's limit).
+        compensate: active mode.
+        single: one run (the nominal damping is compensated for single runs only: the law
+            holds one model).
+    """
+
+    def __init__(self, fdi: FdiCore, imu: ImuModel, core, v_max, compensate: bool, single: bool):
+        self.fdi, self.imu, self.core, self.v_max = fdi, imu, core, v_max
+        self.compensate, self.single = compensate, single
+        self.nominal = core.nominal
+        self.b_nom = np.array([float(self.nominal.b_p), float(self.nominal.b_y)])
+        self.damping_now = self.b_nom
+        self.u_prev = None
+        self.out = None
+
+    def measurement(self, t, x, y, plant, u_applied):
+        acc = dynamics(plant, x, u_applied)[..., 2:] if self.imu.needs_acceleration else None
+        sample = self.imu.measure(x, acc)
+        self.out = self.fdi.update(t, y, sample.gyro, sample.accel, self.u_prev)
+        if not self.compensate:
+            return y
+        b_new = compensated_damping(self.out, self.b_nom)
+        if self.single and not np.array_equal(b_new, self.damping_now):
+            self.damping_now = b_new
+            self.core.law.nominal = self.nominal.replace(b_p=float(b_new[0]), b_y=float(b_new[1]))
+        return compensate_measurement(self.out, y)
+
+    def command(self, u):
+        if self.compensate:
+            u = saturate(self.nominal, compensate_command(self.out, u, self.v_max))
+        self.u_prev = u
+        return u
+
+
 def run_loop(
     t_end: float,
     *,
@@ -124,8 +184,6 @@ def run_loop(
     """
     values = dict(controller_defaults() if controller_values is None else controller_values)
     core = build_core(values, law=law)
-    nominal = core.nominal
-    b_nom = np.array([float(nominal.b_p), float(nominal.b_y)])
     if plant is None:
         plant = HeliParams.from_mapping(sim_defaults(), prefix='model.')
     x = np.zeros(4) if x0 is None else np.array(x0, dtype=float)
@@ -141,61 +199,33 @@ def run_loop(
     plant_b = np.array([float(plant.b_p), float(plant.b_y)])
     for spec in specs:
         fs.add(spec, nominal_damping=plant_b)
-    core.reset()
     fdi.reset()
     imu.reset()
+    observer = _FdiObserver(fdi, imu, core, v_max, compensate=compensate, single=shape == ())
+    step = LoopStep(
+        plant,
+        core,
+        dt=dt,
+        substeps=substeps,
+        counts_per_rev=counts_per_rev,
+        faults=RunFaults(fs, plant_b) if specs else None,
+        observer=observer,
+    )
     n = int(round(t_end / dt))
     rec: dict[str, list] = {k: [] for k in LoopResult._fields if k not in ('t_detect', 'final')}
-    u_prev = None
-    u_applied = np.zeros(shape + (2,))
-    damping_now = b_nom
-    out = None
     for k in range(n):
         t = k * dt
-        y = x[..., :2] if counts_per_rev is None else quantize(x[..., :2], counts_per_rev)
-        if specs:
-            y = fs.measure(t, y)
-            if y is None:  # dropout: the controller misses this sample; hold the command
-                y = rec['y'][-1] if rec['y'] else x[..., :2]
-        p = plant
-        if specs and fs.has_target('component'):
-            bb = fs.damping(t, plant_b)
-            p = plant.replace(b_p=float(bb[0]), b_y=float(bb[1]))
-        acc = dynamics(p, x, u_applied)[..., 2:] if imu.needs_acceleration else None
-        sample = imu.measure(x, acc)
-        out = fdi.update(t, y, sample.gyro, sample.accel, u_prev)
-        y_ctrl = compensate_measurement(out, y) if compensate else y
-        if compensate:
-            b_new = compensated_damping(out, b_nom)
-            if shape == () and not np.array_equal(b_new, damping_now):
-                damping_now = b_new
-                core.law.nominal = nominal.replace(b_p=float(b_new[0]), b_y=float(b_new[1]))
-        c = core.update(t, y_ctrl)
-        u_cmd = c.u
-        if compensate:
-            u_cmd = saturate(nominal, compensate_command(out, u_cmd, v_max))
-        u_prev = u_cmd
-        u_f = fs.actuate(t, u_cmd) if specs else u_cmd
-        u_applied = saturate(p, u_f)
+        smp = step.sample(k, t, x)
         if k % record_every == 0:
+            out = observer.out
             rec['t'].append(t)
             rec['x'].append(x)
-            rec['y'].append(y)
-            rec['u'].append(u_applied)
-            rec['r'].append(np.array(c.r[(0,) * (c.r.ndim - 1)]))
-            for name in (
-                'alarm',
-                'detected',
-                'isolated',
-                'location',
-                'model',
-                'axes',
-                'bias',
-                'loss',
-                'damping_delta',
-                'statistic',
-            ):
+            rec['y'].append(smp.y)
+            rec['u'].append(smp.u)
+            rec['r'].append(np.array(smp.control.r[(0,) * (smp.control.r.ndim - 1)]))
+            for name in _FDI_SERIES:
                 rec[name].append(getattr(out, name))
-        x = rk4_step(p, x, u_applied, dt, substeps=substeps)
+        x = step.advance(x, smp)
+    out = observer.out
     arrays = {k: np.array(v) for k, v in rec.items()}
     return LoopResult(**arrays, t_detect=out.t_detect, final=out)

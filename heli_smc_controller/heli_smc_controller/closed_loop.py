@@ -1,11 +1,12 @@
 """Closed loop on the pure plant model: the node's logic (:class:`~.core.ControllerCore`) against
 :func:`heli_model.model.rk4_step`, sampled at ``dt`` with a zero-order hold. No rclpy.
 
-Per sample ``k`` (``t_k = k·dt``): the encoder reading ``y_k = quantize(θ, ψ)`` (optional),
-the sensor-fault hook, the controller's saturated command, the actuator-fault hook, the plant's own
-saturation (what the sim applies), the plant-fault hook (parameters at ``t_k``), then ``substeps``
-RK4 steps to ``t_{k+1}``. With ``delay = d`` the command computed from sample ``k`` reaches the
-plant at ``t_{k+d}`` (a transport delay of ``d`` periods; 0 V before the first one arrives).
+Per sample ``k`` (``t_k = k·dt``), :class:`~.loop_step.LoopStep`: the plant-fault hook
+(parameters at ``t_k``), the encoder reading ``y_k = quantize(θ, ψ)`` (optional), the sensor-fault
+hook, the controller's saturated command, the actuator-fault hook, the transport delay, the
+plant's own saturation (what the sim applies), then ``substeps`` RK4 steps to ``t_{k+1}``. With
+``delay = d`` the command computed from sample ``k`` reaches the plant at ``t_{k+d}`` (0 V before
+the first one arrives).
 Batches: ``x0`` of shape (..., 4) runs many loops at once if the law and
 plant parameters broadcast against it.
 
@@ -25,8 +26,9 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from heli_model.model import HeliParams, quantize, rk4_step, saturate
+from heli_model.model import HeliParams
 from heli_smc_controller.core import ControllerCore
+from heli_smc_controller.loop_step import CallableFaults, LoopStep
 
 __all__ = ['SimResult', 'simulate']
 
@@ -93,34 +95,30 @@ def simulate(
         raise ValueError(msg)
     n = int(round(t_end / dt))
     x = np.zeros(4) if x0 is None else np.array(x0, dtype=float)
-    controller.reset()
+    step = LoopStep(
+        plant,
+        controller,
+        dt=dt,
+        substeps=substeps,
+        counts_per_rev=counts_per_rev,
+        faults=CallableFaults(sensor_fault, actuator_fault, plant_fault),
+        delay=int(delay),
+        disturbance=disturbance,
+    )
     ts = np.arange(n) * dt
     xs, ys, us, ucs, urs, rs, yds, ss = ([] for _ in range(8))
-    in_flight: list[np.ndarray] = []
     for k in range(n):
-        t = float(ts[k])
-        y = x[..., :2]
-        if counts_per_rev is not None:
-            y = quantize(y, counts_per_rev)
-        if sensor_fault is not None:
-            y = sensor_fault(t, y)
-        out = controller.update(t, y)
-        u = out.u if actuator_fault is None else actuator_fault(t, out.u)
-        if delay:
-            in_flight.append(u)
-            u = in_flight.pop(0) if len(in_flight) > delay else np.zeros_like(u)
-        p = plant if plant_fault is None else plant_fault(t, plant)
-        u = saturate(p, u)
-        w = None if disturbance is None else disturbance(t)
+        smp = step.sample(k, float(ts[k]), x)
+        out = smp.control
         xs.append(x)
-        ys.append(y)
-        us.append(u)
+        ys.append(smp.y)
+        us.append(smp.u)
         ucs.append(out.u)
         urs.append(out.u_raw)
         rs.append(np.array(out.r[(0,) * (out.r.ndim - 1)]))
         yds.append(out.y_dot)
         ss.append(out.s)
-        x = rk4_step(p, x, u, dt, w=w, substeps=substeps)
+        x = step.advance(x, smp)
     return SimResult(
         ts,
         np.array(xs),

@@ -36,6 +36,20 @@ def _row(p: HeliParams, i: int) -> HeliParams:
     )
 
 
+def _single(nominal, core, faults, t_end=2.0):
+    """One run of ``faults`` alone: a batch of size 1 at 200 Hz, 2 substeps."""
+    return simulate_batch(
+        nominal,
+        core,
+        t_end=t_end,
+        rate_hz=200.0,
+        substeps=2,
+        counts_per_rev=COUNTS,
+        groups=[FaultGroup('x', slice(0, 1), make_fault_set(faults, 1, [24, 15]))],
+        size=1,
+    )
+
+
 FAULTS = {
     'actuator_multiplicative': [
         {'target': 'actuator', 'model': 'multiplicative', 'magnitude': [0.3, 0.3], 'start': 1.0}
@@ -91,16 +105,7 @@ def test_groups_of_a_batch_are_independent(nominal, values):
         size=2,
     )
     for j, f in enumerate((fa, fb)):
-        alone = simulate_batch(
-            nominal,
-            core,
-            t_end=2.0,
-            rate_hz=200.0,
-            substeps=2,
-            counts_per_rev=COUNTS,
-            groups=[FaultGroup('x', slice(0, 1), make_fault_set(f, 1, [24, 15]))],
-            size=1,
-        )
+        alone = _single(nominal, core, f)
         np.testing.assert_array_equal(alone.theta[:, 0], both.theta[:, j])
 
 
@@ -148,16 +153,7 @@ def test_per_run_magnitudes_act_like_separate_faults(nominal, values):
     )
     for i, m in enumerate(mags):
         f = [dict(base[0], magnitude=m.tolist())]
-        one = simulate_batch(
-            nominal,
-            core,
-            t_end=2.0,
-            rate_hz=200.0,
-            substeps=2,
-            counts_per_rev=COUNTS,
-            groups=[FaultGroup('x', slice(0, 1), make_fault_set(f, 1, [24, 15]))],
-            size=1,
-        )
+        one = _single(nominal, core, f)
         np.testing.assert_array_equal(one.theta[:, 0], res.theta[:, i])
 
 
