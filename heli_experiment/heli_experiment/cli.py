@@ -48,7 +48,8 @@ class _Progress:
                 print(f'  {name}: {text}', flush=True)
 
 
-def _run_one(case, out: Path, progress: _Progress, stop: threading.Event, args) -> dict:
+def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
+    """Run and score one case into ``out/<case>``; the result line of summary.json."""
     from heli_experiment.runner import CaseFailed, run_case
     from heli_experiment.scoring import score_case
 
@@ -84,6 +85,85 @@ def _run_one(case, out: Path, progress: _Progress, stop: threading.Event, args) 
         }
 
 
+def _finished(progress: _Progress, total: int, r: dict, where: str = '') -> None:
+    """The progress line of a finished case."""
+    progress.done += 1
+    line = f'[{progress.done}/{total}] {r["name"]}: {r["status"]} in {r["wall_time"]:.1f} s'
+    if where:
+        line += f' on {where}'
+    if r['status'] == 'ok':
+        ise = r['metrics']['axes']
+        line += (
+            f'  ISE truth pitch {ise["pitch"]["truth"]["ISE"]:.4g}'
+            f' yaw {ise["yaw"]["truth"]["ISE"]:.4g}'
+        )
+    elif r.get('message'):
+        line += '  ' + r['message'].splitlines()[0]
+    progress.event(line)
+
+
+def _interrupted(out: Path, results: list[dict]) -> None:
+    cut = [r['name'] for r in results if r['status'] == 'interrupted']
+    print(
+        f'heli_experiment: cut short: {", ".join(cut) or "none"}; finished cases kept in {out}/',
+        file=sys.stderr,
+    )
+
+
+def _run_cluster(args, todo, out: Path, progress: _Progress, stop, results: list) -> int | None:
+    """The cases on a Dask cluster; an exit status if it could not be reached, else None."""
+    from heli_experiment.remote import SchedulerError, run_on_cluster
+
+    try:
+        run_on_cluster(
+            args.scheduler,
+            todo,
+            out,
+            args,
+            stop,
+            lambda r, host: (results.append(r), _finished(progress, len(todo), r, host)),
+        )
+    except SchedulerError as err:
+        print(f'heli_experiment: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        progress.event("heli_experiment: interrupted; the cluster's cases were told to stop")
+        _interrupted(out, results)
+    return None
+
+
+def _run_local(args, todo, out: Path, progress: _Progress, stop, results: list) -> None:
+    """The cases in threads of this process, ``--jobs`` at a time."""
+    pool = ThreadPoolExecutor(max_workers=args.jobs)
+    futures = {pool.submit(run_one, c, out, progress, stop, args): c for c in todo}
+    try:
+        pending = set(futures)
+        while pending:
+            try:
+                for fut in as_completed(pending, timeout=0.2):
+                    pending.discard(fut)
+                    r = fut.result()
+                    results.append(r)
+                    _finished(progress, len(todo), r)
+                if stop.is_set():
+                    raise KeyboardInterrupt
+            except TimeoutError:
+                if stop.is_set():
+                    raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        stop.set()
+        progress.event('heli_experiment: interrupted; stopping every process it started ...')
+        for fut in futures:
+            fut.cancel()
+        pool.shutdown(wait=True)
+        for fut, c in futures.items():
+            if fut.done() and not fut.cancelled() and fut.result() not in results:
+                results.append(fut.result())
+        _interrupted(out, results)
+    finally:
+        pool.shutdown(wait=True)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog='heli_experiment',
@@ -95,6 +175,12 @@ def main(argv=None) -> int:
     parser.add_argument('--case', nargs='+', metavar='NAME', help='run only these cases')
     parser.add_argument(
         '--jobs', type=int, default=1, help='cases run in parallel (each on its own domain id)'
+    )
+    parser.add_argument(
+        '--scheduler',
+        metavar='ADDRESS',
+        help='run the cases on the workers of this Dask scheduler (tcp://HOST:8786); '
+        'each worker leases its own domain ids; --jobs is then ignored',
     )
     parser.add_argument('--storage', choices=['mcap', 'sqlite3'], default='mcap')
     parser.add_argument(
@@ -138,54 +224,19 @@ def main(argv=None) -> int:
     todo = [c for c in cases if not (args.resume and (out / c.name / 'metrics.json').is_file())]
     progress = _Progress(len(todo))
     progress.event(
-        f'heli_experiment: {len(todo)} case(s) of {args.scenario} -> {out}/ (jobs={args.jobs})'
+        f'heli_experiment: {len(todo)} case(s) of {args.scenario} -> {out}/ '
+        + (f'(scheduler {args.scheduler})' if args.scheduler else f'(jobs={args.jobs})')
     )
     stop = threading.Event()
     install_stop_handlers().add_callback(stop.set)  # Ctrl-C and SIGTERM alike
     results: list[dict] = []
     t0 = time.monotonic()
-    pool = ThreadPoolExecutor(max_workers=args.jobs)
-    futures = {pool.submit(_run_one, c, out, progress, stop, args): c for c in todo}
-    try:
-        pending = set(futures)
-        while pending:
-            try:
-                for fut in as_completed(pending, timeout=0.2):
-                    pending.discard(fut)
-                    r = fut.result()
-                    results.append(r)
-                    progress.done += 1
-                    line = f'[{progress.done}/{len(todo)}] {r["name"]}: {r["status"]} in {r["wall_time"]:.1f} s'
-                    if r['status'] == 'ok':
-                        ise = r['metrics']['axes']
-                        line += (
-                            f'  ISE truth pitch {ise["pitch"]["truth"]["ISE"]:.4g}'
-                            f' yaw {ise["yaw"]["truth"]["ISE"]:.4g}'
-                        )
-                    elif r.get('message'):
-                        line += '  ' + r['message'].splitlines()[0]
-                    progress.event(line)
-                if stop.is_set():
-                    raise KeyboardInterrupt
-            except TimeoutError:
-                if stop.is_set():
-                    raise KeyboardInterrupt
-    except KeyboardInterrupt:
-        stop.set()
-        progress.event('heli_experiment: interrupted; stopping every process it started ...')
-        for fut in futures:
-            fut.cancel()
-        pool.shutdown(wait=True)
-        for fut, c in futures.items():
-            if fut.done() and not fut.cancelled() and fut.result() not in results:
-                results.append(fut.result())
-        cut = [r['name'] for r in results if r['status'] == 'interrupted']
-        print(
-            f'heli_experiment: cut short: {", ".join(cut) or "none"}; finished cases kept in {out}/',
-            file=sys.stderr,
-        )
-    finally:
-        pool.shutdown(wait=True)
+    if args.scheduler:
+        status = _run_cluster(args, todo, out, progress, stop, results)
+        if status is not None:
+            return status
+    else:
+        _run_local(args, todo, out, progress, stop, results)
     from heli_experiment.report import write_report
 
     report = write_report(out, doc, cases, results, args.scenario)
