@@ -31,6 +31,7 @@ __all__ = [
     'requested',
     'entry_point',
     'block_in_child',
+    'interrupt_on_stop',
 ]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -108,6 +109,17 @@ def entry_point(target: str) -> Callable[[], int]:
 
     main.__doc__ = f'Console script running {target} with the stop handlers installed first.'
     return main
+
+
+def interrupt_on_stop() -> None:
+    """For the batch tools that stop by KeyboardInterrupt (heli_tune, heli_montecarlo,
+    heli_fdi_eval): SIGINT and SIGTERM raise it, also in a process that started with them
+    ignored or blocked. A job started in the background by a script inherits SIGINT ignored,
+    and Python then leaves it ignored: ``kill -INT`` would not stop it. Main thread only."""
+    if threading.current_thread() is threading.main_thread():
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, signal.default_int_handler)  # raises KeyboardInterrupt
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
 def block_in_child() -> None:

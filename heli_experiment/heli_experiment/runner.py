@@ -98,6 +98,10 @@ def node_params(case: Case) -> dict[str, dict]:
             'exit_at_stop': True,
             'paused': True,
             'lockstep.min_subscribers': 2,
+            # the runner fails a case whose node died, so the sim's safety net (step on the held
+            # command when no answer came) is only for stalls here: 10 s of wall time absorbs a
+            # loaded machine's, where 1 s made an --isolated case differ from run to run
+            'lockstep.timeout': 10.0,
             'imu.enable': needs_imu,
             **case.params.get(graph.SIM_NODE, {}),
         },

@@ -246,6 +246,9 @@ def markdown(
 
 
 def main(argv: list[str] | None = None) -> int:
+    from heli_common.shutdown import interrupt_on_stop
+
+    interrupt_on_stop()  # Ctrl-C, kill -INT and SIGTERM stop it, even as a background job
     parser = argparse.ArgumentParser(
         prog='heli_fdi_eval',
         description='Evaluate fault detection, isolation and compensation (heli_fdi) on the pure '

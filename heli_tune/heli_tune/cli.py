@@ -142,6 +142,9 @@ def _settings(argv):
 
 
 def main(argv=None) -> int:
+    from heli_common.shutdown import interrupt_on_stop
+
+    interrupt_on_stop()  # Ctrl-C, kill -INT and SIGTERM stop it, even as a background job
     try:
         args, cfg = _settings(argv)
         from heli_robustness.study import load_setup

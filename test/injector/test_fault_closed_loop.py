@@ -22,21 +22,20 @@ def test_additive_sensor_fault_moves_truth_not_measurement(graph, probe, ros_env
 
     truth: dict[int, list[float]] = {}
     meas: dict[int, list[float]] = {}
+    stamp = lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec  # noqa: E731
+    # deep reader histories: a lockstep sim outruns a Python reader on a loaded machine, and a
+    # keep-last 10 reader drops what it has not taken yet
     probe.node.create_subscription(
         JointState,
         '/heli/ground_truth',
-        lambda m: truth.__setitem__(
-            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, list(m.position)
-        ),
-        10,
+        lambda m: truth.__setitem__(stamp(m), list(m.position)),
+        5000,
     )
-    probe.node.create_subscription(
+    meas_sub = probe.node.create_subscription(
         JointState,
         '/heli/measured_joint_states',
-        lambda m: meas.__setitem__(
-            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, list(m.position)
-        ),
-        10,
+        lambda m: meas.__setitem__(stamp(m), list(m.position)),
+        5000,
     )
     inj = graph.start('heli_fault_injector', params={'use_sim_time': True})
     ctl = graph.start('heli_smc_controller', params={'use_sim_time': True})
@@ -80,7 +79,13 @@ def test_additive_sensor_fault_moves_truth_not_measurement(graph, probe, ros_env
         timeout=60,
     )
     assert res.returncode == 1 and 'finite' in res.stderr, res.stderr
-    sim = graph.start('heli_sim_node', params={'mode': 'lockstep', 'stop_time': STOP})
+    # the first sample waits for the probe on ground_truth (and the injector on joint_states);
+    # the probe is matched with the injector's output before the sim starts
+    assert probe.spin_until(lambda: meas_sub.get_publisher_count() >= 1, 60), inj.output()
+    sim = graph.start(
+        'heli_sim_node',
+        params={'mode': 'lockstep', 'stop_time': STOP, 'lockstep.min_subscribers': 1},
+    )
     end = round(STOP * 1e9)
     assert probe.spin_until(lambda: end in truth and end in meas, 120), (
         f'{len(truth)} samples\n{sim.output()[-1500:]}\n{inj.output()[-1500:]}\n{ctl.output()[-1500:]}'

@@ -75,6 +75,9 @@ def lockstep_truth(graph, probe, case, controller_args=(), controller_params=Non
             'stop_time': case.duration,
             'exit_at_stop': True,
             'paused': True,
+            # the loop, not the safety net, is under test: on a loaded machine an answer can take
+            # over the default 1 s of wall time, and the sim then steps on the held command
+            'lockstep.timeout': 10.0,
         },
     )
     graph.start(
@@ -117,6 +120,7 @@ def lockstep_truth(graph, probe, case, controller_args=(), controller_params=Non
         'sim did not finish'
     )
     probe.spin_for(0.3)
+    assert sim.proc.wait(20) == 0 and 'lockstep timeouts: 0' in sim.output(), sim.output()[-2000:]
     stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in truth])
     pos = np.array([list(m.position) for m in truth])
     _, idx = np.unique(stamps, return_index=True)  # sample 0 may be re-published while waiting

@@ -146,8 +146,14 @@ def test_ctrl_c_stops_cleanly_and_a_rerun_resumes(tmp_path):
         '--tuned-scenario',
         '',
     ]
+    # started as a background job of a script starts it: SIGINT ignored (the shell does that
+    # without job control, and Python then keeps it so); heli_tune must still stop on it
     proc = subprocess.Popen(
-        [*base, '--budget', '500'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [*base, '--budget', '500'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
     )
     try:
         line = ''

@@ -7,7 +7,6 @@ derived from the request, so the test sees both directions of each service type.
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from heli_interfaces import msg, srv
@@ -43,13 +42,19 @@ class EchoPeer(Node):
 
 
 def main():
-    rclpy.init(args=sys.argv)
+    # the project's stop handling (heli_common.node_main), not rclpy.spin's: rclpy's handler shuts
+    # the context down inside the signal, and a spin that had just checked it then fails on a dead
+    # context under load (exit 1, the race of issue 14)
+    from heli_common import node_main
+
+    node_main.init(sys.argv)
     node = EchoPeer()
+    executor = node_main.make_executor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        node_main.spin(executor)
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
 
