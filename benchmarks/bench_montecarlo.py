@@ -117,7 +117,8 @@ def main() -> None:
     rows = []
     print(
         f'# {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average '
-        f'{os.getloadavg()[0]:.1f} at start; Python {platform.python_version()}, NumPy {np.__version__}'
+        f'{os.getloadavg()[0]:.1f} at start; Python {platform.python_version()}, '
+        f'NumPy {np.__version__}'
     )
     print(
         f'# law {args.law}, fault {args.fault}, {args.steps} steps, substeps {setup.substeps}, '
@@ -153,14 +154,16 @@ def main() -> None:
     print(f'metrics     median {statistics.median(ts):7.2f} s', flush=True)
     print(f'# load average {os.getloadavg()[0]:.1f} at the end')
     print(
-        '\n| variant | runs | median s | min s | max s | CPU s (this process) | run-steps/s | × real time (all runs) |'
+        '\n| variant | runs | median s | min s | max s | CPU s (this process) | run-steps/s '
+        '| × real time (all runs) |'
     )
     print('|---|---:|---:|---:|---:|---:|---:|---:|')
     for name, n, ts, cpu in rows:
         med = statistics.median(ts)
         rate = n * args.steps / med
         print(
-            f'| `{name}` | {n} | {med:.2f} | {min(ts):.2f} | {max(ts):.2f} | {statistics.median(cpu):.2f} | '
+            f'| `{name}` | {n} | {med:.2f} | {min(ts):.2f} | {max(ts):.2f} | '
+            f'{statistics.median(cpu):.2f} | '
             f'{rate:,.0f} | {n * t_end / med:,.0f} |'.replace(',', ' ')
         )
     print(

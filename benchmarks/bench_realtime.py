@@ -1,4 +1,4 @@
-"""Realtime mode at 200 Hz: missed periods, period jitter and answer latency, beside bare baselines.
+"""Realtime mode at 200 Hz: missed periods, period jitter, answer latency, beside bare baselines.
 
 Phases (one after the other, each on a leased ROS domain of its own, same run):
 
@@ -43,8 +43,9 @@ Figures over the measurement window (``--seconds`` after ``--warmup`` s of the f
 Usage:  source ./env.sh && python benchmarks/bench_realtime.py [--seconds 600]
         [--baseline-seconds 60] [--executor single|events]
         [--variants bare-1hop,bare-1hop-half,bare-4hop,graph,bare-1hop:after,bare-4hop:after]
-        [--chrt PRIO] [--profile DIR]   (a variant KIND:TAG is KIND run again, e.g. after the graph)
+        [--chrt PRIO] [--profile DIR]
         [--out benchmarks/out/realtime.txt] [--json FILE] [--keep DIR]
+        (a variant KIND:TAG is KIND run again, e.g. after the graph)
 """
 
 from __future__ import annotations
@@ -639,7 +640,8 @@ def report(results: dict, executor: str, meta: dict) -> str:
     row(
         'worst true |e| pitch / yaw, rad; 2 % band held',
         lambda r: (
-            f'{r["worst_error"][0]:.4f} / {r["worst_error"][1]:.4f}; {"yes" if r["band_held"]["2%"] else "NO"}'
+            f'{r["worst_error"][0]:.4f} / {r["worst_error"][1]:.4f}; '
+            f'{"yes" if r["band_held"]["2%"] else "NO"}'
         ),
     )
     row(
@@ -684,7 +686,8 @@ def report(results: dict, executor: str, meta: dict) -> str:
     row(
         'age of the command applied, periods (1 = on time)',
         lambda r: (
-            f'{r["applied"]["lag_periods"]["p50"]:.0f} / {r["applied"]["lag_periods"]["p99"]:.0f} / '
+            f'{r["applied"]["lag_periods"]["p50"]:.0f} / '
+            f'{r["applied"]["lag_periods"]["p99"]:.0f} / '
             f'{r["applied"]["lag_periods"]["max"]:.0f}'
         ),
     )

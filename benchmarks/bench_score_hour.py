@@ -4,8 +4,8 @@
 1. Synthesises (once, cached in ``$TMPDIR/heli-bench-score/``) a bag of ``--minutes`` minutes at
    200 Hz of every topic a heli_experiment lockstep run records (same names, types, QoS
    metadata, CDR layouts, publish/receive stamps as a real bag of ``config/scenarios/smoke.yaml``):
-   ``/clock``, ``/heli/ground_truth``, ``/heli/joint_states``, ``/heli/imu_raw`` (bag time = stamp),
-   ``/heli/measured_joint_states``, ``/heli/imu``, ``/heli/controller_state``,
+   ``/clock``, ``/heli/ground_truth``, ``/heli/joint_states``, ``/heli/imu_raw``
+   (bag time = stamp), ``/heli/measured_joint_states``, ``/heli/imu``, ``/heli/controller_state``,
    ``/heli/voltage_cmd``, ``/heli/motor_voltages`` (stamp of step k, received at k + 1), and
    ``/heli/fault_state`` (empty at 0, the fault listed at 0, active at half time: a sensor bias
    of 0.2 rad). Written with heli_record's ``BagSink`` (rosbags MCAP writer, uncompressed),
@@ -612,7 +612,8 @@ def extract_ref(ref: str, dest: Path) -> Path:
 
 
 def run_child(mode: str, bag: Path) -> dict:
-    """One fresh process: wall (interpreter start included), cpu (``os.wait4``), peak RSS (VmHWM)."""
+    """One fresh process: wall (interpreter start included), cpu (``os.wait4``), peak RSS
+    (VmHWM)."""
     load = loadavg()
     env = dict(os.environ)
     child_mode = mode
@@ -707,8 +708,10 @@ def main(argv=None) -> int:
             row[m] = run_child(m, bag)
             x = row[m]
             say(
-                f'round {r + 1} {m:12s} wall {x["wall"]:7.2f} s  call {x.get("t_call", float("nan")):7.2f} s'
-                f'  read {x.get("t_read", float("nan")):6.2f}  score {x.get("t_score", float("nan")):5.2f}'
+                f'round {r + 1} {m:12s} wall {x["wall"]:7.2f} s  '
+                f'call {x.get("t_call", float("nan")):7.2f} s'
+                f'  read {x.get("t_read", float("nan")):6.2f}  '
+                f'score {x.get("t_score", float("nan")):5.2f}'
                 f'  cpu {x["cpu"]:7.2f} s  peak {x["hwm_kb"] / 1024:7.0f} MB'
                 f'  msgs {x.get("messages", "-")}  digest {x.get("digest", "-")}  load {x["load"]}'
             )
@@ -731,8 +734,10 @@ def main(argv=None) -> int:
         xs = [row[m] for row in rounds]
         say(
             f'| {m} | {_med([x["wall"] for x in xs]):.2f} | {_med([x["cpu"] for x in xs]):.2f} | '
-            f'{_med([x.get("t_call") for x in xs]):.2f} | {_med([x.get("t_read") for x in xs]):.2f} | '
-            f'{_med([x.get("t_score") for x in xs]):.2f} | {_med([x["hwm_kb"] for x in xs]) / 1024:.0f} | '
+            f'{_med([x.get("t_call") for x in xs]):.2f} | '
+            f'{_med([x.get("t_read") for x in xs]):.2f} | '
+            f'{_med([x.get("t_score") for x in xs]):.2f} | '
+            f'{_med([x["hwm_kb"] for x in xs]) / 1024:.0f} | '
             f'{", ".join(x["load"].split()[0] for x in xs)} |'
         )
     if 'rosbags' in modes:

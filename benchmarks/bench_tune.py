@@ -46,7 +46,8 @@ def candidates(workers: int, n: int) -> None:
     one = _score_unit(env, 'super_twisting', {})
     t1 = time.perf_counter() - t0
     print(
-        f'candidates: one candidate ({runs} runs of {env.duration:g} s) in this process: {t1:.2f} s '
+        f'candidates: one candidate ({runs} runs of {env.duration:g} s) in this process: '
+        f'{t1:.2f} s '
         f'({1 / t1:.3f} candidates/s, {runs * env.duration / t1:.0f} plant-seconds/s)'
     )
     laws = ['reaching_law', 'super_twisting', 'boundary_layer', 'pid', 'paper_super_twisting']
@@ -56,7 +57,8 @@ def candidates(workers: int, n: int) -> None:
         tw = time.perf_counter() - t0
     same = out[1]['objective'] == one['objective']
     print(
-        f'candidates: {n} candidates on {eng.kind} x {eng.workers}: {tw:.2f} s ({n / tw:.3f} candidates/s; '
+        f'candidates: {n} candidates on {eng.kind} x {eng.workers}: {tw:.2f} s '
+        f'({n / tw:.3f} candidates/s; '
         f'incl. cluster start-up: no); same score as in this process: {same}'
     )
 
@@ -84,7 +86,8 @@ def study(runs: int, workers: int, engines=('pool', 'dask')) -> None:
         results[engine] = run_parallel(run_montecarlo, setup, cfg, workers, engine=engine)
         times[engine] = time.perf_counter() - t0
         print(
-            f'study: {runs} plants x {len(cfg["study.laws"])} laws x {len(cfg["study.faults"])} faults, '
+            f'study: {runs} plants x {len(cfg["study.laws"])} laws x '
+            f'{len(cfg["study.faults"])} faults, '
             f'{engine} x {workers}: {times[engine]:.1f} s',
             flush=True,
         )
@@ -99,7 +102,8 @@ def study(runs: int, workers: int, engines=('pool', 'dask')) -> None:
         and a['cells'] == b['cells']
     )
     print(
-        f'study: dask / pool wall time = {times["dask"] / times["pool"]:.3f}; identical results: {same}'
+        f'study: dask / pool wall time = {times["dask"] / times["pool"]:.3f}; '
+        f'identical results: {same}'
     )
 
 

@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
-    description='Shared helpers of heli-ftc: parameter files, message conversion, process and domain handling.',
+    description='Shared helpers of heli-ftc: parameter files, message conversion, '
+    'process and domain handling.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [],

@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
-    description='Experiment runner: starts the node graph, records, injects the scenario faults, scores, reports.',
+    description='Experiment runner: starts the node graph, records, injects the scenario faults, '
+    'scores, reports.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
-    description='Offline scoring of heli-ftc bags: ISE/IAE/ITSE/ITAE, step metrics, chattering, tables and plots.',
+    description='Offline scoring of heli-ftc bags: ISE/IAE/ITSE/ITAE, step metrics, chattering, '
+    'tables and plots.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['heli_score = heli_score.cli:main'],

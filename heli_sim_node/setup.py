@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
-    description='Nonlinear 2-DOF helicopter plant (paper eqs 7-15) with encoders, damping and disturbance input.',
+    description='Nonlinear 2-DOF helicopter plant (paper eqs 7-15) with encoders, damping '
+    'and disturbance input.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['heli_sim_node = heli_sim_node.entry:sim_node'],

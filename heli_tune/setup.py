@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
-    description='Robust gain search for every heli-ftc law (Optuna) on the batched pure closed loop.',
+    description='Robust gain search for every heli-ftc law (Optuna) '
+    'on the batched pure closed loop.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['heli_tune = heli_tune.cli:main'],

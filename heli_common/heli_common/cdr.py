@@ -1,12 +1,12 @@
 """Serialized (CDR) form of the loop's messages, for raw publishers and subscriptions.
 
 Building a rosidl Python message and converting it to C costs more per hop than the rest of a
-node's work (``benchmarks/results.md``); the lockstep loop moves seven messages per control step. The nodes
-publish and take the loop topics as bytes instead, encoded and decoded here with ``struct``:
-JointState, MotorVoltages, ControllerState, sensor_msgs/Imu and rosgraph_msgs/Clock, in the little-endian
-XCDR1 layout rmw_fastrtps uses (4-byte encapsulation header, then primitives aligned to their
-size from the start of the body). ``test/workspace/test_cdr.py`` checks every codec against
-``rclpy.serialization`` both ways. No rclpy import here.
+node's work (``benchmarks/results.md``); the lockstep loop moves seven messages per control step.
+The nodes publish and take the loop topics as bytes instead, encoded and decoded here with
+``struct``: JointState, MotorVoltages, ControllerState, sensor_msgs/Imu and rosgraph_msgs/Clock, in
+the little-endian XCDR1 layout rmw_fastrtps uses (4-byte encapsulation header, then primitives
+aligned to their size from the start of the body). ``test/workspace/test_cdr.py`` checks every
+codec against ``rclpy.serialization`` both ways. No rclpy import here.
 
 The ``*_layout`` functions give the byte offsets of one message's fields, for readers that
 decode many messages of one layout at once as NumPy columns (the bag reader, heli_score).
@@ -70,7 +70,8 @@ class ImuData(NamedTuple):
     linear_acceleration_covariance: tuple[float, ...]
 
 
-#: sensor_msgs/Imu after the header: 4 + 9 + 3 + 9 + 3 + 9 float64 (quaternion, vectors, covariances)
+#: sensor_msgs/Imu after the header: 4 + 9 + 3 + 9 + 3 + 9 float64
+#: (quaternion, vectors, covariances)
 _IMU = struct.Struct('<37d')
 _IMU_SPLIT = (4, 9, 3, 9, 3, 9)
 

@@ -2,8 +2,9 @@
 
 The sim node fills one ``sensor_msgs/Imu`` per sample with :func:`sample_to_message` (on
 ``/heli/imu_raw``; the injector relays it to ``/heli/imu`` with the IMU faults); the FDI (node or
-controller) reads it back with :func:`imu_arrays`. No orientation estimate is given (``orientation_covariance[0] =
--1``, the sensor_msgs convention): the IMU has no heading reference (see :mod:`heli_model.imu`).
+controller) reads it back with :func:`imu_arrays`. No orientation estimate is given
+(``orientation_covariance[0] = -1``, the sensor_msgs convention): the IMU has no heading reference
+(see :mod:`heli_model.imu`).
 """
 
 from __future__ import annotations
@@ -52,7 +53,8 @@ def imu_message(
 
 
 def sample_to_message(model: ImuModel, stamp_ns: int, x, acc=None) -> Imu:
-    """What the sim calls each sample: measure at state ``x`` and wrap it (see :func:`imu_message`)."""
+    """What the sim calls each sample: measure at state ``x`` and wrap it
+    (see :func:`imu_message`)."""
     return imu_message(stamp_ns, model.measure(x, acc), model)
 
 

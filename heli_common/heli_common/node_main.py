@@ -225,7 +225,8 @@ def default_discovery_range(environ=None) -> str:
     """Localhost-only DDS discovery unless the user chose otherwise; returns the range in force.
 
     ``source ./env.sh`` sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` already; this makes a node
-    started from another shell (or by ``ros2 run``) just as private. Must run before ``rclpy.init``.
+    started from another shell (or by ``ros2 run``) just as private. Must run before
+    ``rclpy.init``.
     """
     env = os.environ if environ is None else environ
     if not env.get('ROS_AUTOMATIC_DISCOVERY_RANGE'):

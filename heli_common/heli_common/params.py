@@ -120,7 +120,10 @@ def package_config_path(package: str, filename: str) -> Path:
         candidate = Path(spec.origin).resolve().parent.parent / 'config' / filename
         if candidate.is_file():
             return candidate
-    msg = f'config file {filename!r} of package {package!r} not found (is the workspace built and sourced?)'
+    msg = (
+        f'config file {filename!r} of package {package!r} not found '
+        '(is the workspace built and sourced?)'
+    )
     raise ParamsFileError(msg)
 
 

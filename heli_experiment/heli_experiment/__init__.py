@@ -1,1 +1,2 @@
-"""Experiment runner: starts the node graph, records, injects the scenario faults, scores, reports."""
+"""Experiment runner: starts the node graph, records, injects the scenario faults,
+scores, reports."""

@@ -155,7 +155,10 @@ def main(argv=None) -> int:
                     r = fut.result()
                     results.append(r)
                     progress.done += 1
-                    line = f'[{progress.done}/{len(todo)}] {r["name"]}: {r["status"]} in {r["wall_time"]:.1f} s'
+                    line = (
+                        f'[{progress.done}/{len(todo)}] {r["name"]}: {r["status"]} '
+                        f'in {r["wall_time"]:.1f} s'
+                    )
                     if r['status'] == 'ok':
                         ise = r['metrics']['axes']
                         line += (
@@ -181,7 +184,8 @@ def main(argv=None) -> int:
                 results.append(fut.result())
         cut = [r['name'] for r in results if r['status'] == 'interrupted']
         print(
-            f'heli_experiment: cut short: {", ".join(cut) or "none"}; finished cases kept in {out}/',
+            f'heli_experiment: cut short: {", ".join(cut) or "none"}; '
+            f'finished cases kept in {out}/',
             file=sys.stderr,
         )
     finally:

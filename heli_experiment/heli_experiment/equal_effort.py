@@ -26,7 +26,8 @@ SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
 
 
 def tolerated(case, m: Mapping[str, Any], bound: float) -> bool | None:
-    """Mean |e| after the fault below ``bound`` (rad) on both axes; None without post-fault data."""
+    """Mean |e| after the fault below ``bound`` (rad) on both axes;
+    None without post-fault data."""
     if not case.faults:
         return None
     kind = 'measured_post_fault' if case.faults[0]['target'] == 'sensor' else 'truth_post_fault'
@@ -145,7 +146,8 @@ def equal_effort_rows(
         {l: (False if failed[l] else (True if complete[l] else None)) for l in laws}
     )
     rows.append(
-        f'| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault < {bound:g} rad) '
+        '| (a) both SMC laws tolerate all six faults (mean \\|e\\| after the fault '
+        f'< {bound:g} rad) '
         f'| **{verdict}** | {nums} |'
     )
     for claim, get in (
@@ -163,9 +165,9 @@ def equal_effort_rows(
     return [
         '## Equal tuning effort',
         '',
-        'Every law at its `heli_tune` gains (`config/gains/<law>.yaml`: one seeded search per law over '
-        'the same envelope of perturbed plants and faults, `runs/tune/report.md`). Table 2 cells won at '
-        'these gains: '
+        'Every law at its `heli_tune` gains (`config/gains/<law>.yaml`: one seeded search per law '
+        'over the same envelope of perturbed plants and faults, `runs/tune/report.md`). Table 2 '
+        'cells won at these gains: '
         + ', '.join(f'`{l}` {n}' for l, n in sorted(wins.items(), key=lambda kv: -kv[1]))
         + '.',
         '',

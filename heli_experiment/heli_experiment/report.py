@@ -153,15 +153,20 @@ EXPLANATIONS = """\
    0.072. With 0.0072 holding θ = 1 rad needs V_y ≈ −22.7 V, beyond the ±15 V limit, so the paper's
    own setpoint cannot be held in yaw. All our runs use 0.072 (overlay:
    `heli_sim_node/config/paper_table1_kyy.yaml` reproduces the failure).
-2. **The paper's "super-twisting" (SPEC 7.2)** (eq 30) has no integral state: it is the reaching law
-   with a larger gain, still discontinuous. It is our `paper_super_twisting`, and it chatters *more*
+2. **The paper's "super-twisting" (SPEC 7.2)** (eq 30) has no integral state: \
+it is the reaching law
+   with a larger gain, still discontinuous. It is our `paper_super_twisting`, \
+and it chatters *more*
    than `reaching_law` (total variation columns below). Levant's algorithm is `super_twisting`.
-3. **Sensor fault model (SPEC 7.3).** Eqs 41–42 put the drift into the dynamics, contradicting eq 17;
-   here the sensor fault is eq 17 (the measurement is biased), as the paper's section 2.2 defines it.
+3. **Sensor fault model (SPEC 7.3).** Eqs 41–42 put the drift into the dynamics, \
+contradicting eq 17;
+   here the sensor fault is eq 17 (the measurement is biased), \
+as the paper's section 2.2 defines it.
 4. **An additive sensor bias cannot be rejected (SPEC 7.4).** Every output-feedback law tracks the
    biased reading, so after the fault the *true* error settles at the bias (0.2 rad) while the
    *measured* error goes to zero. The table above is on the true angle; the full table gives both.
-5. **Damping faults at rest (SPEC 7.5).** Damping acts on velocity, so halving it while the helicopter
+5. **Damping faults at rest (SPEC 7.5).** Damping acts on velocity, \
+so halving it while the helicopter
    holds still changes nothing: the component-fault rows of Table 2 equal the fault-free run. The
    `moving__*` cases repeat them on a square-wave reference, where the fault does act.
 6. **Magnitudes.** Table 2 fits the sample-sum form (Σe², Σ|e|, Σk·e², Σk·|e| over the sample index
@@ -172,7 +177,8 @@ EXPLANATIONS = """\
 
 
 def _ftc(case, m: dict | None) -> str:
-    """``passive`` or ``active``: the controller's fdi.mode (monitor/disabled = the passive law)."""
+    """``passive`` or ``active``: the controller's fdi.mode
+    (monitor/disabled = the passive law)."""
     mode = (m or {}).get('fdi', {}).get('mode') or case.params.get('heli_smc_controller', {}).get(
         'fdi.mode', 'disabled'
     )
@@ -183,8 +189,8 @@ def active_rows(cases, metrics: dict[str, dict]) -> list[str]:
     """Markdown of the passive vs active comparison (cases with an ``fdi`` metrics section).
 
     Cases pair up by (reference profile, fault, law); a pair's passive side is the law alone
-    (fdi.mode monitor or disabled), its active side fdi.mode active. Detection and isolation come from
-    the active case (the same detector runs in both until it compensates). Errors are the true
+    (fdi.mode monitor or disabled), its active side fdi.mode active. Detection and isolation come
+    from the active case (the same detector runs in both until it compensates). Errors are the true
     angle against the setpoint after the fault (heli_fdi.metrics.tracking_after_fault):
     ``steady`` the mean |e| from 3 s after the fault on, ``recovery`` the time after the fault
     from which |e| <= 0.02 rad holds.
@@ -293,7 +299,8 @@ def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path
         lines += [
             "## Table 2: ours beside the paper's (sample-sum form, true angles)",
             '',
-            'Values are Σe², Σ|e|, Σk·e², Σk·|e| over the 10 000 samples (k = sample index) on the',
+            'Values are Σe², Σ|e|, Σk·e², Σk·|e| over the 10 000 samples (k = sample index) '
+            'on the',
             "true angle, as the paper's magnitudes imply; **bold** is our best law in the row.",
             '',
         ]

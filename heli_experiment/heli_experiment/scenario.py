@@ -36,7 +36,8 @@ import yaml
 __all__ = ['Case', 'ScenarioError', 'load_scenario', 'expand']
 
 MODES = ('lockstep', 'realtime')
-#: nodes a case may give parameters to; heli_fdi_node (standalone FDI) runs only if its key is given
+#: nodes a case may give parameters to;
+#: heli_fdi_node (standalone FDI) runs only if its key is given
 NODES = ('heli_sim_node', 'heli_smc_controller', 'heli_fault_injector', 'heli_fdi_node')
 _NAME = re.compile(r'^[A-Za-z0-9_.-]+$')
 

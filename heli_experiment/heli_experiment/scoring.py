@@ -11,7 +11,8 @@ __all__ = ['score_case']
 
 
 def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dict:
-    """Read ``case_dir/bag`` once, write ``case_dir/metrics.json`` and the figures; return the dict.
+    """Read ``case_dir/bag`` once, write ``case_dir/metrics.json`` and the figures;
+    return the dict.
 
     Raises:
         heli_score.run.BagError (a ValueError): the bag is unreadable or lacks topics.

@@ -2,7 +2,8 @@
 
 ::
 
-    heli_fault inject --target sensor --model additive --magnitude 0.2 0.2 [--start 25] [--duration 0] [--seed N]
+    heli_fault inject --target sensor --model additive --magnitude 0.2 0.2
+                      [--start 25] [--duration 0] [--seed N]
     heli_fault clear [ID ...]          # no ids: clear every fault
     heli_fault list [--json]           # the latest /heli/fault_state
     heli_fault set-damping BP BY       # set heli_sim_node's damping.pitch / damping.yaw directly
@@ -139,7 +140,8 @@ class _Client:
         self.executor.add_node(self.node)
 
     def spin_until(self, done, timeout: float) -> bool:
-        """Spin until ``done()`` or ``timeout`` s; KeyboardInterrupt on Ctrl-C/SIGTERM (exit 130)."""
+        """Spin until ``done()`` or ``timeout`` s;
+        KeyboardInterrupt on Ctrl-C/SIGTERM (exit 130)."""
         end = time.monotonic() + timeout
         while not done():
             if requested():
@@ -255,7 +257,8 @@ def _list(c: _Client, args) -> int:
         _say('no faults')
         return EXIT_OK
     _say(
-        f'{"id":>4}  {"state":8}  {"target":9}  {"model":14}  {"magnitude":>18}  {"start":>10}  duration'
+        f'{"id":>4}  {"state":8}  {"target":9}  {"model":14}  {"magnitude":>18}  '
+        f'{"start":>10}  duration'
     )
     for r in rows:
         mag = '[' + ', '.join(f'{v:g}' for v in r['magnitude']) + ']'

@@ -8,14 +8,14 @@ target        model               effect, per axis ``i`` in ``[pitch, yaw]``
 sensor        additive            ``y_i = x_i + b_i`` (eq 17), ``b_i`` in [0, 1] rad
 sensor        multiplicative      ``y_i = (1 + b_i) x_i``, ``b_i`` in [0, 1]
 sensor        drift               ``y_i = x_i + r_i (t - t_start)``, rate ``r_i`` any finite, rad/s
-sensor        noise               ``y_i = x_i + n_i``, ``n_i ~ N(0, sigma_i^2)``, ``sigma_i >= 0`` rad,
-                                  seeded by ``seed``
+sensor        noise               ``y_i = x_i + n_i``, ``n_i ~ N(0, sigma_i^2)``,
+                                  ``sigma_i >= 0`` rad, seeded by ``seed``
 sensor        frozen              ``y_i`` held at its value at the fault's first message where
                                   ``mask_i = 1``; ``mask_i`` is 0 or 1
 sensor        dropout             each axis is lost with probability ``p_i`` in [0, 1] per message;
                                   a message that loses either axis is dropped as a whole, so
-                                  ``P(drop) = 1 - (1 - p_pitch)(1 - p_yaw)`` (use ``[p, 0]`` for ``p``);
-                                  seeded by ``seed``
+                                  ``P(drop) = 1 - (1 - p_pitch)(1 - p_yaw)``
+                                  (use ``[p, 0]`` for ``p``); seeded by ``seed``
 actuator      additive            ``u_f,i = u_i - l_i V_max,i``, ``l_i`` in [0, 1]
 actuator      multiplicative      ``u_f,i = (1 - l_i) u_i`` (eq 18), ``l_i`` in [0, 1]
 actuator      stuck               ``u_f,i`` held at its value at the fault's first command where
@@ -258,7 +258,10 @@ class FaultSpec:
         """One line, e.g. ``sensor additive [0.2, 0.2] from 25 s, permanent``."""
         span = 'permanent' if self.duration == 0.0 else f'for {self.duration:g} s'
         seed = f', seed {self.seed}' if self.model in ('noise', 'dropout') else ''
-        return f'{self.target} {self.model} {_fmt(self.magnitude)} from {self.start:g} s, {span}{seed}'
+        return (
+            f'{self.target} {self.model} {_fmt(self.magnitude)} from {self.start:g} s, '
+            f'{span}{seed}'
+        )
 
     def as_dict(self) -> dict[str, Any]:
         return {

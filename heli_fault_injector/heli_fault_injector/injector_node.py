@@ -1,4 +1,5 @@
-"""heli_fault_injector: the fault-injecting relay between plant and controller (SPEC sections 2, 4).
+"""heli_fault_injector: the fault-injecting relay between plant and controller
+(SPEC sections 2, 4).
 
 Relays, keeping every header stamp and adding no buffering (but see *component faults*):
 
@@ -30,8 +31,9 @@ Services: ``/heli/fault_injector/inject`` (heli_interfaces/srv/InjectFault) and
 transient-local, depth 1) is published at start and on every change: inject, clear, a fault
 becoming active, a fault ending (ended faults are dropped from the list).
 
-Faults may be scheduled at start with the ``schedule`` parameter (``config/schedule_example.yaml``).
-The fault models and their composition order are in :mod:`heli_fault_injector.faults`.
+Faults may be scheduled at start with the ``schedule`` parameter
+(``config/schedule_example.yaml``). The fault models and their composition order are in
+:mod:`heli_fault_injector.faults`.
 """
 
 from __future__ import annotations
@@ -265,7 +267,8 @@ class FaultInjectorNode(HeliNode):
         self._publish_state()
         self.get_logger().info(
             f'relaying /heli/joint_states -> /heli/measured_joint_states and /heli/voltage_cmd -> '
-            f'/heli/motor_voltages; {len(self._faults)} fault(s) scheduled; damping via {self._sim_node}'
+            f'/heli/motor_voltages; {len(self._faults)} fault(s) scheduled; '
+            f'damping via {self._sim_node}'
         )
         if not self.get_parameter('use_sim_time').value:
             realtime_scheduling(self, int(values['realtime.priority']))
@@ -570,7 +573,8 @@ class FaultInjectorNode(HeliNode):
                 self._resync = True
             else:
                 self.get_logger().warning(
-                    f'component fault pending but {self._sim_node}/get_parameters is not reachable',
+                    f'component fault pending but {self._sim_node}/get_parameters '
+                    'is not reachable',
                     throttle_duration_sec=2.0,
                 )
             return
@@ -637,7 +641,8 @@ class FaultInjectorNode(HeliNode):
             return
         if time.monotonic() - self._pending_since > self._hold_timeout:
             self.get_logger().error(
-                f'{self._sim_node} did not answer a parameter request within {self._hold_timeout:g} s;'
+                f'{self._sim_node} did not answer a parameter request '
+                f'within {self._hold_timeout:g} s;'
                 f' relaying {len(self._held)} held command(s)',
                 throttle_duration_sec=2.0,
             )

@@ -15,8 +15,8 @@ Residuals (six channels, ``CHANNELS``)
    (``ψ̇ = r cos θ̂ − p sin θ̂`` integrated, started at the first encoder reading), less a slow
    reference ``ref_ψ`` (a low-pass with ``yaw_reference_tau`` that absorbs the gyro drift while no
    fault is suspected, frozen from a detection on). Yaw is relative: see :mod:`heli_model.imu`.
-3. ``rate_pitch``, ``rate_yaw``: encoder rates (backward difference) minus gyro rates (mean over the
-   same interval), both through the same first-order low-pass (``rate_filter_tau``).
+3. ``rate_pitch``, ``rate_yaw``: encoder rates (backward difference) minus gyro rates (mean over
+   the same interval), both through the same first-order low-pass (``rate_filter_tau``).
 4. ``model_pitch``, ``model_yaw``: generalised-momentum observer (De Luca & Mattone 2003) on the
    nominal model, eqs 7–14, driven by the IMU only (θ̂, gyro rates) and the command: with
    ``p = [J_θ θ̇, J_ψ(θ) ψ̇]`` (eqs 11–12) the Lagrangian of eqs 1–4 gives
@@ -39,13 +39,13 @@ is Gaussian with unit (or smaller) variance under no fault. ``FA`` is ``false_al
 
 Isolation (``isolation_window`` s after the first alarm, from the channels that fired)
 ------------------------------------------------------------------------------------
-=================================  =====================  ==========================================
+=================================  =====================  =========================================
 angle/rate channels                model channels         isolated as
-=================================  =====================  ==========================================
+=================================  =====================  =========================================
 fired (axes: those that fired)     quiet                  ``sensor`` (encoder) on those axes
 fired                              fired                  ``imu`` (the redundant sensor is wrong)
 quiet                              fired                  ``actuator`` or ``component``: regression
-=================================  =====================  ==========================================
+=================================  =====================  =========================================
 
 Actuator vs component, and the model, by least squares on the model residual from the detection
 on (exponential forgetting ``estimate_tau``), regressors through the observer's own lag:
@@ -119,7 +119,8 @@ _ANGLE, _RATE, _MODEL = slice(0, 2), slice(2, 4), slice(4, 6)
 
 
 def normal_quantile(p: float) -> float:
-    """Standard normal quantile ``Φ⁻¹(p)`` for ``0 < p < 1`` (bisection on ``erfc``, |err| < 1e-12)."""
+    """Standard normal quantile ``Φ⁻¹(p)`` for ``0 < p < 1``
+    (bisection on ``erfc``, |err| < 1e-12)."""
     if not 0.0 < p < 1.0:
         msg = f'p must lie in (0, 1), got {p}'
         raise ValueError(msg)
@@ -285,7 +286,8 @@ class FdiOutput:
         model: (...) int, index into :data:`SENSOR_MODELS` (sensor, imu) or :data:`PLANT_MODELS`.
         axes: (..., 2) bool, faulty axes [pitch, yaw].
         bias: (..., 2) rad, sensor residual tracked (the compensation's b̂(t)) on isolated axes.
-        sensor_fit: (..., 3, 2) fitted sensor magnitudes [additive b, multiplicative b, drift rate].
+        sensor_fit: (..., 3, 2) fitted sensor magnitudes
+            [additive b, multiplicative b, drift rate].
         loss: (..., 2) actuator loss l̂ (multiplicative model: u_f = (1 − l̂) u; additive: l̂ V_max).
         damping_delta: (..., 2) N·m·s/rad, ΔB̂ = B − B_nom (component).
         theta_imu: (...) rad, the IMU pitch estimate.

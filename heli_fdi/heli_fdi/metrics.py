@@ -35,7 +35,8 @@ def true_fault(faults: Iterable[Mapping[str, Any]]) -> dict[str, Any]:
     """The location and axes the FDI should report for a fault list (the first fault).
 
     Sensor faults on the encoders are located at ``sensor``; a target of ``imu`` at ``imu``. An
-    axis is faulty when its magnitude is non-zero. Empty list: ``{'location': 'none', 'axes': []}``.
+    axis is faulty when its magnitude is non-zero. Empty list:
+    ``{'location': 'none', 'axes': []}``.
     """
     faults = list(faults)
     if not faults:

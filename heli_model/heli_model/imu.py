@@ -140,7 +140,8 @@ def _vec3(value: Any, name: str, nonneg: bool = False) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ImuParams:
-    """Error model and mounting of the IMU (defaults: the ``imu:`` block of heli_sim_node's ``config/sim.yaml``).
+    """Error model and mounting of the IMU
+    (defaults: the ``imu:`` block of heli_sim_node's ``config/sim.yaml``).
 
     Attributes:
         gyro_noise: white-noise std per sample, shape (3,), rad/s.

@@ -64,7 +64,8 @@ PARAM_DOC = {
     'v_max_y': 'V_y limit, yaw motor voltage bound (±), V',
 }
 
-#: Fallback keys of :meth:`HeliParams.from_mapping`: the sim's live damping parameters are B_p, B_y.
+#: Fallback keys of :meth:`HeliParams.from_mapping`:
+#: the sim's live damping parameters are B_p, B_y.
 DAMPING_ALIASES = {'b_p': 'damping.pitch', 'b_y': 'damping.yaw'}
 
 
@@ -528,7 +529,8 @@ def energy(p: HeliParams, x):
 
 
 def linearize(p: HeliParams, x0, u0, eps: float = 1e-6):
-    """Jacobians ``A = ∂f/∂x`` (4×4) and ``B = ∂f/∂u`` (4×2) at ``(x0, u0)`` by central differences."""
+    """Jacobians ``A = ∂f/∂x`` (4×4) and ``B = ∂f/∂u`` (4×2) at ``(x0, u0)``
+    by central differences."""
     x0 = np.asarray(x0, dtype=float)
     u0 = np.asarray(u0, dtype=float)
     a = np.zeros((4, 4))
@@ -558,7 +560,8 @@ def saturate(p: HeliParams, u):
 
 
 def quantize(angles, counts_per_rev):
-    """Encoder reading: angles rounded to ``2π/counts`` (rad); counts shape broadcast to (..., 2)."""
+    """Encoder reading: angles rounded to ``2π/counts`` (rad);
+    counts shape broadcast to (..., 2)."""
     res = 2.0 * np.pi / np.asarray(counts_per_rev, dtype=float)
     return (
         np.rint(np.asarray(angles, dtype=float) / res) * res

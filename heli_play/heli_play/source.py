@@ -74,7 +74,10 @@ class BagSource:
         missing = [t for t in (topics or ()) if t not in present]
         if missing:
             self.close()
-            msg = f'not in the bag: {", ".join(missing)} (it has {", ".join(present) or "no topics"})'
+            msg = (
+                f'not in the bag: {", ".join(missing)} '
+                f'(it has {", ".join(present) or "no topics"})'
+            )
             raise ValueError(msg)
         keep = set(topics) if topics else set(present)
         self.connections = [c for c in conns if c.topic in keep and c.topic not in exclude]

@@ -32,8 +32,9 @@ class BagSink:
     Args:
         path: bag folder; must not exist yet (rosbags refuses to overwrite).
         storage: ``'mcap'`` (default, as Jazzy's ``ros2 bag record``) or ``'sqlite3'``.
-        typestore: typestore knowing every type recorded (see :func:`heli_record.types.heli_typestore`);
-            the writer embeds each type's full definition and RIHS01 hash from it.
+        typestore: typestore knowing every type recorded
+            (see :func:`heli_record.types.heli_typestore`); the writer embeds each type's full
+            definition and RIHS01 hash from it.
 
     Raises:
         ValueError: unknown storage.
@@ -54,7 +55,8 @@ class BagSink:
         self.closed = False
 
     def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> object:
-        """Add the connection of ``topic`` (type ``pkg/msg/Name``) with its offered QoS profiles."""
+        """Add the connection of ``topic`` (type ``pkg/msg/Name``) with its offered
+        QoS profiles."""
         conn = self.writer.add_connection(
             topic, msgtype, typestore=self.typestore, offered_qos_profiles=list(qos)
         )

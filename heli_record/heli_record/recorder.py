@@ -196,7 +196,8 @@ class Recorder(HeliNode):
         return topic in self.exact or topic.startswith(self.prefixes)
 
     def discover(self) -> None:
-        """Subscribe to every wanted topic that has appeared (and has a publisher) since last time."""
+        """Subscribe to every wanted topic that has appeared
+        (and has a publisher) since last time."""
         if self.sink is None:
             return
         if self.duration is not None and time.monotonic() - self._t_start >= self.duration:
@@ -261,8 +262,8 @@ def _parser(prog: str | None) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=prog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description='Record every /heli/* topic and /clock into a rosbag2 folder (MCAP by default). '
-        'Ctrl-C or SIGTERM closes the bag cleanly.',
+        description='Record every /heli/* topic and /clock into a rosbag2 folder '
+        '(MCAP by default). Ctrl-C or SIGTERM closes the bag cleanly.',
         epilog='parameters (--ros-args -p NAME:=VALUE, or --params-file FILE):\n'
         + '\n'.join(f'  {s.name}: {s.description}' for s in SPECS)
         + '\n  use_sim_time: stamp bag entries with /clock time (lockstep runs)\n\n'

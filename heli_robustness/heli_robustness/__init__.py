@@ -1,4 +1,5 @@
-"""Monte-Carlo robustness studies and fault-magnitude sweeps of the heli-ftc laws (pure NumPy core).
+"""Monte-Carlo robustness studies and fault-magnitude sweeps of the heli-ftc laws
+(pure NumPy core).
 
 Modules: :mod:`.batch` (the batched closed loop), :mod:`.perturb` (the ±p % parameter draw),
 :mod:`.study` (Monte-Carlo runs, tolerance criterion, sweeps, the Remarks 1–3 bounds),

@@ -143,7 +143,8 @@ def main(argv=None) -> int:
             n, laws, faults = cfg['study.runs'], cfg['study.laws'], cfg['study.faults']
             progress(
                 f'Monte-Carlo: {n} plants × {len(laws)} laws × {len(faults)} faults, '
-                f'{cfg["study.duration"]:g} s each, ±{100 * cfg["study.spread"]:g} %, seed {cfg["study.seed"]}'
+                f'{cfg["study.duration"]:g} s each, ±{100 * cfg["study.spread"]:g} %, '
+                f'seed {cfg["study.seed"]}'
             )
             mc = run_parallel(run_montecarlo, setup, cfg, int(cfg['study.jobs']), **where)
         if not args.no_sweep and cfg['sweep.enable']:

@@ -1,4 +1,5 @@
-"""The perturbed plants of a Monte-Carlo study: parameters drawn within ±p % of nominal (pure NumPy).
+"""The perturbed plants of a Monte-Carlo study: parameters drawn within ±p % of nominal
+(pure NumPy).
 
 Each perturbed field ``q`` of :class:`heli_model.model.HeliParams` becomes an array of shape
 ``(n,)``, ``q_i = q_nom · (1 + δ_i)``, ``δ_i ~ U(−p, p)`` independent per field and run, drawn

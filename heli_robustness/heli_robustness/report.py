@@ -71,7 +71,10 @@ def most_robust(
 def _mc_tables(mc: dict, setup_faults: dict) -> list[str]:
     s = mc['settings']
     laws, faults, cells = s['laws'], s['faults'], mc['cells']
-    win = f'[{s["window_start"]:g} s, {"end" if s["window_end"] <= 0 else str(s["window_end"]) + " s"}]'
+    win = (
+        f'[{s["window_start"]:g} s, '
+        f'{"end" if s["window_end"] <= 0 else str(s["window_end"]) + " s"}]'
+    )
     lines = [
         '## Which law is most robust to which fault',
         '',
@@ -221,7 +224,8 @@ def _plots(out: Path, mc: dict | None, sw: dict | None, dpi: int) -> list[str]:
                 np.arange(len(faults)), [f.replace('_', '\n') for f in faults], fontsize=7
             )
             fig.suptitle(
-                f'{metric} over {mc["settings"]["runs"]} plants (±{100 * mc["settings"]["spread"]:g} %)'
+                f'{metric} over {mc["settings"]["runs"]} plants '
+                f'(±{100 * mc["settings"]["spread"]:g} %)'
             )
             fig.tight_layout()
             path = plots / f'box_{metric.lower()}.png'
@@ -331,7 +335,8 @@ def write_outputs(
     if mc is not None:
         s = mc['settings']
         lines += [
-            f'Monte-Carlo: {s["runs"]} plants × {len(s["laws"])} laws × {len(s["faults"])} faults, '
+            f'Monte-Carlo: {s["runs"]} plants × {len(s["laws"])} laws × '
+            f'{len(s["faults"])} faults, '
             f'{s["duration"]:g} s each from rest at the origin, seed {s["seed"]}; closed loops '
             f'batched {mc["timing"][0]["runs"] if mc["timing"] else 0} runs at a time; '
             f'{mc["wall_s"]:.1f} s.',

@@ -168,7 +168,8 @@ def criterion(
         divergence: rad.
 
     Returns:
-        ``{'within': (B,) bool, 'diverged': (B,) bool, 'max_window': (B, 2) max |e| in the window}``.
+        ``{'within': (B,) bool, 'diverged': (B,) bool,
+        'max_window': (B, 2) max |e| in the window}``.
     """
     end = t[-1] if window_end <= 0 else window_end
     w = (t >= window_start) & (t <= end + 1e-12)
@@ -532,7 +533,8 @@ def sweep_thresholds(
     """Grid search (then one refinement grid) for the largest tolerated magnitude of each fault.
 
     Args:
-        evaluate: ``{fault: grid (m,)} -> {fault: ok (m,) bool}``; all faults in one call (one batch).
+        evaluate: ``{fault: grid (m,)} -> {fault: ok (m,) bool}``; all faults in one call
+            (one batch).
         ranges: fault -> largest magnitude swept (grids run from 0).
         points: grid points per round (>= 2).
         refine: second grid strictly between the last tolerated and the first failing magnitude.
@@ -592,7 +594,8 @@ def xi_equivalent(law: str, values: Mapping[str, Any]) -> np.ndarray | None:
 def fault_coefficients(
     fault: Mapping[str, Any], setup: Setup, operating_point: Sequence[float]
 ) -> tuple[np.ndarray | None, str]:
-    """``a_i`` of the fault's term ``δ_i = m · a_i`` in the sliding dynamics (Remarks 1–3), per axis.
+    """``a_i`` of the fault's term ``δ_i = m · a_i`` in the sliding dynamics
+    (Remarks 1–3), per axis.
 
     At the operating point ``x* = [r_θ, r_ψ, 0, 0]`` on the nominal model (controller.yaml
     ``model.*``); see :func:`predicted_tolerance` for each fault's ``a_i``. A Remark reads

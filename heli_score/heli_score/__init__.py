@@ -1,1 +1,2 @@
-"""Offline scoring of heli-ftc bags: ISE/IAE/ITSE/ITAE, step metrics, chattering, tables and plots."""
+"""Offline scoring of heli-ftc bags: ISE/IAE/ITSE/ITAE, step metrics,
+chattering, tables and plots."""

@@ -65,7 +65,8 @@ class TopicColumns:
             self.drain()
 
     def messages(self) -> list[bytes]:
-        """The collected raw messages (FaultState, FdiState), by length, in bag order within one."""
+        """The collected raw messages (FaultState, FdiState),
+        by length, in bag order within one."""
         return [r for items in self.rows.values() for _, r in items]
 
     def drain(self) -> None:

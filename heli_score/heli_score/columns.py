@@ -32,7 +32,8 @@ def joint_order(names) -> list[int] | None:
 
 
 def gather_rows(src: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
-    """``(n, length)`` uint8 copy of ``src[s:s + length]`` for each s of ``starts`` (one gather)."""
+    """``(n, length)`` uint8 copy of ``src[s:s + length]`` for each s of ``starts``
+    (one gather)."""
     if not starts.size:
         return np.zeros((0, length), dtype=np.uint8)
     items = np.ndarray(

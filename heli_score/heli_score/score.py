@@ -18,10 +18,11 @@ stamp of the first ``/heli/fault_state`` listing it (a start in the past means "
 counted from the run's start, so whole = before + after.
 
 Step metrics: on the truth from t₀ until the fault, cut where the reference first moves against
-the initial error r₀ − y₀ (a square wave's first switch); the target is the reference at the window's end,
-so a step and a smoothed (pre-filtered) step are both handled. Chattering: on ``/heli/voltage_cmd`` (the
-controller's output; ``/heli/motor_voltages`` if absent); saturated where the controller's raw
-command differs from the saturated one (``controller_state``), else where |u| reaches the limit.
+the initial error r₀ − y₀ (a square wave's first switch); the target is the reference at the
+window's end, so a step and a smoothed (pre-filtered) step are both handled. Chattering: on
+``/heli/voltage_cmd`` (the controller's output; ``/heli/motor_voltages`` if absent); saturated
+where the controller's raw command differs from the saturated one (``controller_state``), else
+where |u| reaches the limit.
 
 FDI (only when the bag has ``/heli/fdi_state``, the controller's ``fdi.mode`` monitor/active): an
 ``fdi`` section (:func:`fdi_section`): detection delay, isolation and its correctness (location and

@@ -11,7 +11,8 @@ __all__ = ['bag_typestore']
 
 
 def _type_refs(fielddef) -> list[str]:
-    """Names of the message types used by the fields of a rosbags ``(consts, fields)`` definition."""
+    """Names of the message types used by the fields
+    of a rosbags ``(consts, fields)`` definition."""
     out = []
     for _, desc in fielddef[1]:
         while desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE):

@@ -2,7 +2,8 @@
 
 For the studies and tests that run the pure closed loop against the same plant as the sim node
 (heli_robustness, test/controller): the defaults of ``heli_sim_node/config/sim.yaml`` and the
-true-plant parameters and encoder resolution made from them (:func:`heli_model.plant.plant_params`).
+true-plant parameters and encoder resolution made from them
+(:func:`heli_model.plant.plant_params`).
 """
 
 from __future__ import annotations

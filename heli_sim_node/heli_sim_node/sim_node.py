@@ -1,4 +1,5 @@
-"""ROS 2 node ``heli_sim_node``: the simulated 2-DOF helicopter (thin adapter around :mod:`.plant`).
+"""ROS 2 node ``heli_sim_node``: the simulated 2-DOF helicopter
+(thin adapter around :mod:`.plant`).
 
 Publishes ``/heli/joint_states`` (encoder angles), ``/heli/ground_truth`` (true angles, rates
 and the applied voltages as effort) and, with ``imu.enable``, ``/heli/imu_raw`` (sensor_msgs/Imu,
@@ -357,7 +358,10 @@ class SimNode(HeliNode):
                 f'initial_state must be 4 finite numbers [θ, ψ, θ̇, ψ̇], got {cand["initial_state"]}'
             )
         if not _finite_list(cand['safe_voltages'], 2):
-            return f'safe_voltages must be 2 finite numbers [V_m,p, V_m,y], got {cand["safe_voltages"]}'
+            return (
+                'safe_voltages must be 2 finite numbers [V_m,p, V_m,y], '
+                f'got {cand["safe_voltages"]}'
+            )
         v_lim = (cand['model.v_max_p'], cand['model.v_max_y'])
         if any(abs(v) > lim for v, lim in zip(cand['safe_voltages'], v_lim)):
             return (

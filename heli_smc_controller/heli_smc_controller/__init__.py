@@ -1,1 +1,2 @@
-"""Sliding-mode control laws (reaching law, super-twisting), baselines, reference profiles, rate estimation."""
+"""Sliding-mode control laws (reaching law, super-twisting),
+baselines, reference profiles, rate estimation."""

@@ -227,7 +227,8 @@ class ControllerNode(HeliNode):
         self.add_post_set_parameters_callback(self._apply)
         self.get_logger().info(
             f'law {self.core.law_name}, reference {self.values["reference.profile"]}, '
-            f'differentiator {self.values["differentiator.type"]}, fdi.mode {self.values["fdi.mode"]}'
+            f'differentiator {self.values["differentiator.type"]}, '
+            f'fdi.mode {self.values["fdi.mode"]}'
         )
         if not self._sim_time:
             realtime_scheduling(self, int(self.values['realtime.priority']))
@@ -487,7 +488,8 @@ class ControllerNode(HeliNode):
             self.stale = True
             self.core.reset()
         self.get_logger().warning(
-            f'no valid measurement for {silent:.3f} s (> {int(self.values["stale.periods"])} periods): '
+            f'no valid measurement for {silent:.3f} s '
+            f'(> {int(self.values["stale.periods"])} periods): '
             'motors off (0 V), controller reset',
             throttle_duration_sec=1.0,
         )

@@ -1,4 +1,5 @@
-"""The controller without ROS: parameters -> (reference, differentiator, law), one update per sample.
+"""The controller without ROS: parameters -> (reference, differentiator, law),
+one update per sample.
 
 :class:`ControllerCore` is what the node and :mod:`.closed_loop` both run, so the pure closed-loop
 tests exercise the node's logic. Everything time-dependent uses the sample time ``t`` passed in
@@ -175,7 +176,8 @@ def build_differentiator(values: Mapping[str, Any]):
 
 
 def build_reference(values: Mapping[str, Any]) -> Reference | ExternalReference:
-    """The reference profile of the ``reference.*`` keys (``topic``: an :class:`ExternalReference`)."""
+    """The reference profile of the ``reference.*`` keys
+    (``topic``: an :class:`ExternalReference`)."""
     ref = Reference.from_mapping(values, prefix='reference.')
     if ref.profile == 'topic':
         return ExternalReference(ref.initial)
@@ -296,7 +298,8 @@ class ControllerCore:
 def build_core(
     values: Mapping[str, Any], law: str | None = None, reference=None
 ) -> ControllerCore:
-    """A :class:`ControllerCore` from flattened parameters (the node's, or :func:`controller_defaults`).
+    """A :class:`ControllerCore` from flattened parameters
+    (the node's, or :func:`controller_defaults`).
 
     Args:
         values: parameters (``law``, ``model.*``, gains, ``differentiator.*``, ``reference.*``,

@@ -5,7 +5,8 @@ API::
 
     d = make_differentiator('levant', lipschitz=[60, 60], order=2)    # or 'filtered_difference'
     d.reset()                          # forget everything; the next update re-initialises
-    y_dot = d.update(dt, y)            # y: (..., 2) rad, dt: s since the previous sample -> (..., 2) rad/s
+    y_dot = d.update(dt, y)            # y: (..., 2) rad, dt: s since the previous sample
+                                       # -> (..., 2) rad/s
 
 The first update after a reset initialises the estimator at the sample (rate 0); callers reset it
 after a gap in the measurements instead of differentiating across the gap.

@@ -11,10 +11,11 @@
   the equivalent control (eqs 49–50).
 
 Per sample ``t_k`` (the measurement's stamp), in the order of the pure closed loop of the FDI
-study (:func:`heli_robustness.fdi_loop.run_loop`): FDI update with the raw measurement, the IMU sample stamped
-``t_k`` and the command sent for ``t_{k−1}``; compensation of the measurement; the controller core;
-compensation of the command, saturated to ±V_max. Running the FDI here (not in a separate node)
-keeps lockstep runs deterministic: the estimate used at ``t_k`` is always the one from ``t_k``.
+study (:func:`heli_robustness.fdi_loop.run_loop`): FDI update with the raw measurement, the IMU
+sample stamped ``t_k`` and the command sent for ``t_{k−1}``; compensation of the measurement; the
+controller core; compensation of the command, saturated to ±V_max. Running the FDI here (not in a
+separate node) keeps lockstep runs deterministic: the estimate used at ``t_k`` is always the one
+from ``t_k``.
 
 The FDI tuning is heli_fdi's ``config/fdi.yaml`` (one definition) with the controller's own
 nominal model (``model.*``).
@@ -87,7 +88,8 @@ class FdiMode:
         self.damping = self.b_nom.copy()
 
     def observe(self, t: float, y, imu) -> None:
-        """FDI update at stamp ``t`` with the raw angles ``y`` (2,) and ``imu`` (ImuSample or None).
+        """FDI update at stamp ``t`` with the raw angles ``y`` (2,)
+        and ``imu`` (ImuSample or None).
 
         A repeated or earlier stamp, or a missing IMU sample, leaves the FDI as it was.
 

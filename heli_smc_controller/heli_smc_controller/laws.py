@@ -1,10 +1,11 @@
-"""Control laws of the 2-DOF helicopter: the paper's sliding-mode laws, Levant's super-twisting, baselines.
+"""Control laws of the 2-DOF helicopter: the paper's sliding-mode laws,
+Levant's super-twisting, baselines.
 
-Pure NumPy (no rclpy). Every law works on arrays with a trailing axis of length 2, ``[pitch, yaw]``,
-and any leading batch axes ``(...)``: a Monte-Carlo runner can step 1000 closed loops at once by
-passing arrays of shape ``(1000, 2)`` (gains may also be batched, shape broadcastable to ``(..., 2)``;
-the model parameters of the equivalent control may be batched like the plant's,
-see :mod:`heli_model.model`).
+Pure NumPy (no rclpy). Every law works on arrays with a trailing axis of length 2,
+``[pitch, yaw]``, and any leading batch axes ``(...)``: a Monte-Carlo runner can step 1000 closed
+loops at once by passing arrays of shape ``(1000, 2)`` (gains may also be batched, shape
+broadcastable to ``(..., 2)``; the model parameters of the equivalent control may be batched like
+the plant's, see :mod:`heli_model.model`).
 
 API
 ---
@@ -27,8 +28,8 @@ with, all of shape ``(..., 2)`` ``[pitch, yaw]``:
 It returns the raw (unsaturated) voltages ``[V_m,p, V_m,y]`` (V), shape ``(..., 2)``. Saturation is
 the caller's (:func:`heli_model.model.saturate`); laws with an integral state take the limits
 ``v_max`` for their anti-windup only. After a step, ``law.s`` holds the sliding variable
-``s = c e + ė`` (eq 21) it used (NaN-free), and :meth:`state` / :meth:`load_state` copy the internal
-states (to keep them across a live gain change).
+``s = c e + ė`` (eq 21) it used (NaN-free), and :meth:`state` / :meth:`load_state` copy the
+internal states (to keep them across a live gain change).
 
 Sliding-mode laws (:class:`ReachingLaw`, :class:`PaperSuperTwisting`, :class:`SuperTwisting`,
 :class:`BoundaryLayer`) share the equivalent control of eqs 27–29: they ask for the accelerations
@@ -255,15 +256,15 @@ class SuperTwisting(SlidingModeLaw):
     """Levant's super-twisting algorithm with anti-windup on its integral state.
 
     Closed loop (perfect model): ``ṡ = −k₁ √|s| sgn(s) + z``, ``ż = −k₂ sgn(s)``. The control is
-    continuous (``z`` integrates the discontinuity), so chattering is far below the first-order laws;
-    ``z`` converges to minus any slowly varying lumped perturbation δ of the s-dynamics
+    continuous (``z`` integrates the discontinuity), so chattering is far below the first-order
+    laws; ``z`` converges to minus any slowly varying lumped perturbation δ of the s-dynamics
     (model error, faults), provided ``|δ̇| ≤ L`` with, e.g., ``k₁ = 1.5 √L``, ``k₂ = 1.1 L``.
 
-    Discretisation: ``z`` is integrated by explicit Euler *after* the output, ``z_{k+1} = z_k −
-    k₂ sgn(s_k) dt``. Anti-windup: (i) ``|z| ≤ z_max`` per axis; (ii) conditional integration: while
-    the raw voltage of an axis is beyond its limit ``v_max``, ``z`` of that axis is not moved in the
-    direction that would push the voltage further out (``∂u/∂z = −K⁻¹ J`` has a dominant negative
-    diagonal, so lowering z raises that axis's voltage).
+    Discretisation: ``z`` is integrated by explicit Euler *after* the output,
+    ``z_{k+1} = z_k − k₂ sgn(s_k) dt``. Anti-windup: (i) ``|z| ≤ z_max`` per axis; (ii) conditional
+    integration: while the raw voltage of an axis is beyond its limit ``v_max``, ``z`` of that axis
+    is not moved in the direction that would push the voltage further out (``∂u/∂z = −K⁻¹ J`` has a
+    dominant negative diagonal, so lowering z raises that axis's voltage).
 
     Args:
         nominal: nominal model parameters.

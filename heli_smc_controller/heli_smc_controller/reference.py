@@ -61,7 +61,10 @@ def _pair(value: Any, name: str) -> np.ndarray:
     if arr.ndim == 0:
         arr = np.full(2, float(arr))
     if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        msg = f'reference.{name} must be 2 finite values [pitch, yaw], got {np.asarray(value).tolist()}'
+        msg = (
+            f'reference.{name} must be 2 finite values [pitch, yaw], '
+            f'got {np.asarray(value).tolist()}'
+        )
         raise ValueError(msg)
     return arr
 
@@ -244,7 +247,8 @@ class Reference:
         return np.array(r), np.array(rd), np.array(rdd)
 
     def setpoint(self, t: float) -> np.ndarray:
-        """The reference before the prefilter at time ``t`` (what the user asked for), rad, shape (2,).
+        """The reference before the prefilter at time ``t``
+        (what the user asked for), rad, shape (2,).
 
         Tracking metrics are taken against this, as the paper's e = r − y with r the setpoint.
         """
@@ -263,7 +267,8 @@ class Reference:
 
 
 class ExternalReference:
-    """The latest reference received on a topic; ``initial`` with zero rates before the first one."""
+    """The latest reference received on a topic;
+    ``initial`` with zero rates before the first one."""
 
     def __init__(self, initial) -> None:
         self.value = (_pair(initial, 'initial'), np.zeros(2), np.zeros(2))

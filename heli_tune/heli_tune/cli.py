@@ -168,9 +168,9 @@ def main(argv=None) -> int:
     out = Path(cfg['out'])
     t0 = time.perf_counter()
     print(
-        f'{PROG}: {len(plan)} laws × {cfg["search.budget"]} candidates; envelope {env.runs} plants × '
-        f'{len(env.faults)} faults × 2 delays = {2 * env.runs * len(env.faults)} runs of {env.duration:g} s '
-        'per candidate',
+        f'{PROG}: {len(plan)} laws × {cfg["search.budget"]} candidates; '
+        f'envelope {env.runs} plants × {len(env.faults)} faults × 2 delays = '
+        f'{2 * env.runs * len(env.faults)} runs of {env.duration:g} s per candidate',
         flush=True,
     )
     try:

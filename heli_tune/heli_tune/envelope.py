@@ -1,11 +1,11 @@
 """The tuning envelope and one candidate's score on it (pure NumPy, batched closed loop).
 
 A candidate is a law with gains (controller parameter name -> [pitch, yaw]). It is scored on the
-**envelope**: ``envelope.runs`` plants drawn within ±p % of nominal (:func:`heli_robustness.perturb.
-draw_plants`, a fixed seed, so every candidate meets the same plants), each under every fault of
-``envelope.faults`` (fault-free and the paper's six faults of the scenario file), on the step
-reference of controller.yaml, once with the command applied at once and once with it
-``constraints.delay`` samples late. All of these runs are one call of
+**envelope**: ``envelope.runs`` plants drawn within ±p % of nominal
+(:func:`heli_robustness.perturb.draw_plants`, a fixed seed, so every candidate meets the same
+plants), each under every fault of ``envelope.faults`` (fault-free and the paper's six faults of
+the scenario file), on the step reference of controller.yaml, once with the command applied at once
+and once with it ``constraints.delay`` samples late. All of these runs are one call of
 :func:`heli_robustness.batch.simulate_batch` (per-run delays), the loop the ROS graph runs.
 
 Score (see ``heli_tune/config/tune.yaml``):
@@ -49,7 +49,8 @@ class Envelope:
     """Everything one candidate's evaluation needs (picklable: it travels to Dask workers).
 
     Attributes:
-        setup: plant, controller defaults, rates and faults (:func:`heli_robustness.study.load_setup`).
+        setup: plant, controller defaults, rates and faults
+            (:func:`heli_robustness.study.load_setup`).
         plants: the drawn plants, perturbed fields shape (runs,).
         runs: plants per fault.
         faults: fault names of ``setup.faults``.

@@ -1,4 +1,5 @@
-"""heli_tune's outputs: params-file overlays, the Markdown report, JSON, convergence and Pareto PNGs.
+"""heli_tune's outputs: params-file overlays, the Markdown report, JSON,
+convergence and Pareto PNGs.
 
 The overlays (``config/gains/<law>.yaml``) are ROS 2 params files for ``heli_smc_controller``:
 ``heli_smc_controller --ros-args --params-file config/gains/<law>.yaml`` runs the law with its
@@ -39,7 +40,8 @@ SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
 
 
 def overlay_values(law: str, gains: Mapping[str, Sequence[float]]) -> dict[str, Any]:
-    """The nested ``ros__parameters`` of an overlay: ``law`` and the gains (dotted names nested)."""
+    """The nested ``ros__parameters`` of an overlay: ``law`` and the gains
+    (dotted names nested)."""
     tree: dict[str, Any] = {'law': law}
     for name, vals in gains.items():
         node = tree
@@ -229,7 +231,8 @@ def verdicts(mc: Mapping[str, Any], min_within: float) -> list[dict[str, Any]]:
                 parts.append(
                     f'{law} lower under {len(lower)}/{len(mc["faults"])} faults ('
                     + ', '.join(
-                        f'{f} {_fmt(med[law][f][key], 3)} vs {_fmt(med["reaching_law"][f][key], 3)}'
+                        f'{f} {_fmt(med[law][f][key], 3)} vs '
+                        f'{_fmt(med["reaching_law"][f][key], 3)}'
                         for f in mc['faults']
                     )
                     + ')'
@@ -340,24 +343,26 @@ def write_report(
         '# Equal tuning effort: tuned gains (heli_tune)',
         '',
         f'Each law searched with a seeded TPE sampler (Optuna, seed {s["search.seed"]}, '
-        f'{s["budget"]} candidates, {s["search.parallel"]} per round, the default gains first) on an '
-        f'envelope of {s["envelope.runs"]} plants drawn within ±{100 * s["study.spread"]:g} % '
-        f'(seed {s["envelope.seed"]}) × {len(s["envelope.faults"])} faults '
-        f'({", ".join(s["envelope.faults"])}), {s["envelope.duration"]:g} s step runs, each also with '
+        f'{s["budget"]} candidates, {s["search.parallel"]} per round, the default gains first) '
+        f'on an envelope of {s["envelope.runs"]} plants drawn within '
+        f'±{100 * s["study.spread"]:g} % (seed {s["envelope.seed"]}) × '
+        f'{len(s["envelope.faults"])} faults ({", ".join(s["envelope.faults"])}), '
+        f'{s["envelope.duration"]:g} s step runs, each also with '
         f'the command {s["constraints.delay"]} samples late.',
         '',
         f'Objective J = mean over faults of the median ITAE (θ + ψ, true angles, rad·s²) + '
-        f"{s['objective.lambda_tv']:g} × the same of the command's total variation (V). Constraints: "
-        f'≥ {100 * s["constraints.min_within"]:g} % of the runs of every fault within '
-        f'{s["criterion.bound"]:g} rad from {s["criterion.window_start"]:g} s on (measured error for sensor '
-        f'faults, SPEC 7.4), undelayed and delayed; mean saturated share ≤ '
-        f'{100 * s["constraints.max_saturation"]:g} %.',
+        f"{s['objective.lambda_tv']:g} × the same of the command's total variation (V). "
+        f'Constraints: ≥ {100 * s["constraints.min_within"]:g} % of the runs of every fault '
+        f'within {s["criterion.bound"]:g} rad from {s["criterion.window_start"]:g} s on '
+        f'(measured error for sensor faults, SPEC 7.4), undelayed and delayed; '
+        f'mean saturated share ≤ {100 * s["constraints.max_saturation"]:g} %.',
         '',
     ]
     lines += [
         '## Envelope figures, default against tuned',
         '',
-        '| law | J default → tuned | ITAE | TV (V) | min within % | delayed % | saturated % | feasible |',
+        '| law | J default → tuned | ITAE | TV (V) | min within % | delayed % | saturated % '
+        '| feasible |',
         '|---|---|---|---|---|---|---|---|',
     ]
     for law, d in doc['laws'].items():
@@ -366,7 +371,8 @@ def write_report(
             f'| {law} | {_fmt(a["objective"])} → **{_fmt(b["objective"])}** | '
             f'{_fmt(a["itae"])} → {_fmt(b["itae"])} | {_fmt(a["tv"])} → {_fmt(b["tv"])} | '
             f'{100 * min(a["within"].values()):.0f} → {100 * min(b["within"].values()):.0f} | '
-            f'{100 * min(a["within_delayed"].values()):.0f} → {100 * min(b["within_delayed"].values()):.0f} | '
+            f'{100 * min(a["within_delayed"].values()):.0f} → '
+            f'{100 * min(b["within_delayed"].values()):.0f} | '
             f'{100 * a["saturation"]:.2f} → {100 * b["saturation"]:.2f} | '
             f'{"yes" if a["feasible"] else "no"} → {"**yes**" if b["feasible"] else "**no**"} |'
         )
@@ -384,14 +390,16 @@ def write_report(
         for r in d['ranges']:
             lines.append(
                 f'| `{r["name"]}` | {_fmt(d["gains_default"][r["name"]])} | '
-                f'**{_fmt(d["gains"][r["name"]])}** | {_fmt(list(r["low"]))} – {_fmt(list(r["high"]))} | '
+                f'**{_fmt(d["gains"][r["name"]])}** | '
+                f'{_fmt(list(r["low"]))} – {_fmt(list(r["high"]))} | '
                 f'{"log" if r["log"] else "linear"} |'
             )
         lines += [
             '',
             'Within the bound per fault (envelope, undelayed / delayed), tuned: '
             + ', '.join(
-                f'{f} {100 * d["best"]["within"][f]:.0f}/{100 * d["best"]["within_delayed"][f]:.0f} %'
+                f'{f} {100 * d["best"]["within"][f]:.0f}/'
+                f'{100 * d["best"]["within_delayed"][f]:.0f} %'
                 for f in d['best']['within']
             ),
             '',
@@ -401,8 +409,8 @@ def write_report(
                 "Remarks 1–3 at the paper's magnitudes (ξ of the law: ξ; 1.1 ξ for "
                 'paper_super_twisting; z_max for super_twisting; rad/s², [pitch, yaw]):',
                 '',
-                '| fault | condition | required ξ (nominal) | worst over the Monte-Carlo plants | default ξ | met '
-                '| tuned ξ | met (nominal) |',
+                '| fault | condition | required ξ (nominal) | worst over the Monte-Carlo plants '
+                '| default ξ | met | tuned ξ | met (nominal) |',
                 '|---|---|---|---|---|---|---|---|',
             ]
             for row in d['remarks']:

@@ -173,7 +173,8 @@ def finish(
             (replace(setup, controller=tuned_values[law]), mc_cfg, law) for law in laws
         ]
         _print(
-            f'[tune] Monte-Carlo shares: {n_mc} plants × {len(env.faults)} faults × {len(laws)} laws, '
+            f'[tune] Monte-Carlo shares: {n_mc} plants × {len(env.faults)} faults × '
+            f'{len(laws)} laws, '
             'default and tuned gains'
         )
         parts = engine.map(mc_unit, units)

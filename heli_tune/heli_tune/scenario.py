@@ -3,7 +3,8 @@
 The cases of the source scenario (``config/scenarios/paper.yaml``), expanded, each given the
 gains of its law's overlay (``config/gains/<law>.yaml``) as ``heli_smc_controller`` parameters;
 laws without an overlay keep controller.yaml's gains. Tags, names, faults and modes stay, so
-``heli_experiment config/scenarios/paper_tuned.yaml`` makes the same Table 2 at equal tuning effort.
+``heli_experiment config/scenarios/paper_tuned.yaml`` makes the same Table 2 at equal tuning
+effort.
 """
 
 from __future__ import annotations
@@ -59,7 +60,9 @@ def tuned_scenario(
         )
     return {
         'name': f'{doc.get("name", "scenario")}_tuned',
-        'description': f'{doc.get("description", "")} Every law at its heli_tune gains (config/gains/).'.strip(),
+        'description': (
+            f'{doc.get("description", "")} Every law at its heli_tune gains (config/gains/).'
+        ).strip(),
         'faults': doc['faults'],
         'cases': specs,
     }
@@ -76,7 +79,8 @@ def write_tuned_scenario(
         '# Written by heli_tune (make tune): the cases of '
         f'{source}'
         ' with every law at its tuned gains\n'
-        '# (config/gains/<law>.yaml). Run: heli_experiment config/scenarios/paper_tuned.yaml --out runs/paper_tuned\n'
+        '# (config/gains/<law>.yaml). Run: heli_experiment config/scenarios/paper_tuned.yaml '
+        '--out runs/paper_tuned\n'
     )
     dest.write_text(
         head + yaml.safe_dump(doc, default_flow_style=None, sort_keys=False, width=110)

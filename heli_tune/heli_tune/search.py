@@ -319,7 +319,8 @@ def tune_law(
         left = (budget - n_done) / rate if rate > 0 else float('nan')
         progress(
             f'[tune {law} {n_done}/{budget}] best J {best.value:.4g} '
-            f'({"feasible" if best.user_attrs.get("feasible") else "infeasible"}, trial {best.number}); '
+            f'({"feasible" if best.user_attrs.get("feasible") else "infeasible"}, '
+            f'trial {best.number}); '
             f'{rate:.2f} candidates/s, ~{left:.0f} s left'
         )
     start_trial = next((t for t in study.get_trials(deepcopy=False) if t.number == 0), None)

@@ -15,7 +15,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _independent_truth_ise(bag: Path):
-    """ISE = ∫(r − θ_true)² dt (trapezoidal, SPEC 6) per axis, from the bag alone, by header stamp."""
+    """ISE = ∫(r − θ_true)² dt (trapezoidal, SPEC 6) per axis,
+    from the bag alone, by header stamp."""
     from rosbags.highlevel import AnyReader
 
     truth, ref = {}, {}

@@ -1,4 +1,5 @@
-"""Acceptance (issue 5): the three nodes in lockstep, an additive sensor fault of 0.2 from heli_fault.
+"""Acceptance (issue 5): the three nodes in lockstep, an additive sensor fault of 0.2
+from heli_fault.
 
 The controller tracks the biased reading, so the measured pitch converges to the reference 1.0
 while the true pitch settles 0.2 below it (SPEC 7.4); a NaN request is refused meanwhile.
@@ -83,7 +84,8 @@ def test_additive_sensor_fault_moves_truth_not_measurement(graph, probe, ros_env
     sim = graph.start('heli_sim_node', params={'mode': 'lockstep', 'stop_time': STOP})
     end = round(STOP * 1e9)
     assert probe.spin_until(lambda: end in truth and end in meas, 120), (
-        f'{len(truth)} samples\n{sim.output()[-1500:]}\n{inj.output()[-1500:]}\n{ctl.output()[-1500:]}'
+        f'{len(truth)} samples\n{sim.output()[-1500:]}\n{inj.output()[-1500:]}\n'
+        f'{ctl.output()[-1500:]}'
     )
 
     def window(box, t0, t1):

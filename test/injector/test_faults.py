@@ -366,6 +366,9 @@ def test_vmax_defaults_match_the_sim():
 
 
 def test_faults_core_does_not_import_rclpy():
-    code = "import sys, heli_fault_injector.faults; assert 'rclpy' not in sys.modules, 'rclpy imported'"
+    code = (
+        'import sys, heli_fault_injector.faults; '
+        "assert 'rclpy' not in sys.modules, 'rclpy imported'"
+    )
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr

@@ -39,7 +39,8 @@ with AnyReader([Path(sys.argv[1])]) as r:
             if c.msgtype == 'heli_interfaces/msg/FaultState':
                 f = m.faults[0]
                 out['first'][c.topic] = [f.id, f.description.target, f.description.model,
-                                         list(map(float, f.description.magnitude)), f.description.start]
+                                         list(map(float, f.description.magnitude)),
+                                         f.description.start]
             elif c.msgtype == 'heli_interfaces/msg/MotorVoltages':
                 out['first'][c.topic] = [m.header.stamp.sec, m.pitch, m.yaw]
             elif c.msgtype == 'sensor_msgs/msg/JointState':
@@ -120,7 +121,8 @@ def _publishers(probe):
 
 
 def _wait_recorder(probe, proc, pubs):
-    """Until the recorder subscribed and every publisher has matched it (else the first is lost)."""
+    """Until the recorder subscribed and every publisher has matched it
+    (else the first is lost)."""
     ok = probe.spin_until(
         lambda: (
             not proc.alive()

@@ -6,7 +6,8 @@
 * ``heli_record`` killed with kill -9 while recording the real graph: ``heli_record --reindex``
   recovers the bag up to about the last second, and ``heli_score`` scores the recovered bag.
   (Ctrl-C and SIGTERM leaving a complete bag, and kill -9 recovery of a probe's messages, are
-  test/record/test_recorder_process.py: test_record_then_read_with_plain_rosbags, test_kill9_then_reindex.)
+  test/record/test_recorder_process.py: test_record_then_read_with_plain_rosbags,
+  test_kill9_then_reindex.)
 """
 
 from __future__ import annotations

@@ -115,7 +115,8 @@ def test_controller_killed_and_restarted_takes_the_setpoint_back(graph, probe, t
     )
     worst = _worst_error(truth[since:], t_back)
     print(
-        f'\nafter the restart: worst true |e| over 5 s pitch {worst[0]:.4f}, yaw {worst[1]:.4f} rad'
+        f'\nafter the restart: worst true |e| over 5 s '
+        f'pitch {worst[0]:.4f}, yaw {worst[1]:.4f} rad'
     )
     assert np.all(worst <= 0.02 * SETPOINT), worst
     assert rec.stop() == 0

@@ -1,5 +1,6 @@
 """The batched closed loop: N runs at once equal N single runs, and equal the controller's own
-closed-loop helper; the ±p % draw; the fault sets as the injector validates them. Pure (no rclpy)."""
+closed-loop helper; the ±p % draw; the fault sets as the injector validates them.
+Pure (no rclpy)."""
 
 import subprocess
 import sys
@@ -105,7 +106,8 @@ def test_groups_of_a_batch_are_independent(nominal, values):
 
 
 def test_batch_matches_the_controllers_closed_loop_helper(nominal, values):
-    """Same sample order as heli_smc_controller.closed_loop.simulate (the node logic's own loop)."""
+    """Same sample order as heli_smc_controller.closed_loop.simulate
+    (the node logic's own loop)."""
     core = build_core(values, law='super_twisting')
     f = FAULTS['actuator_multiplicative']
     res = simulate_batch(
@@ -224,7 +226,8 @@ def test_core_does_not_import_rclpy(module):
 
 def test_split_over_processes_equals_one_process(nominal, values):
     """jobs > 1 forks workers over contiguous row ranges: every array of the result is the same,
-    with groups that cross the split, per-run magnitudes, held (stuck) values and damping faults."""
+    with groups that cross the split, per-run magnitudes, held (stuck) values
+    and damping faults."""
     n = 200
     plants, _ = draw_plants(nominal, n, 0.2, 3, PERTURBED)
     b_nom = np.stack([plants.b_p, plants.b_y], -1)

@@ -64,7 +64,8 @@ def lockstep_truth(graph, probe, case, controller_args=(), controller_params=Non
     from sensor_msgs.msg import JointState
 
     sched = [
-        f'{f["target"]} {f["model"]} {f["magnitude"][0]} {f["magnitude"][1]} {f["start"]} {f["duration"]}'
+        f'{f["target"]} {f["model"]} {f["magnitude"][0]} {f["magnitude"][1]} '
+        f'{f["start"]} {f["duration"]}'
         for f in case.faults
     ]
     truth = probe.collect(JointState, '/heli/ground_truth', 1000)
@@ -149,7 +150,8 @@ def test_core_agrees_with_the_lockstep_graph(graph, probe, smoke_case):
 
 @pytest.mark.ros
 def test_core_agrees_with_heli_experiment_metrics(tmp_path, smoke_case):
-    """Against ``heli_experiment config/scenarios/smoke.yaml --out DIR`` (its metrics.json, SPEC 8)."""
+    """Against ``heli_experiment config/scenarios/smoke.yaml --out DIR``
+    (its metrics.json, SPEC 8)."""
     pytest.importorskip('heli_experiment.scoring', reason='heli_experiment scoring not built yet')
     out = tmp_path / 'smoke'
     proc = subprocess.run(

@@ -67,7 +67,8 @@ def test_criterion():
 
 
 def test_remark_bounds_for_the_gains_in_use(setup):
-    """Remark 2 at rest on θ = 1 rad: l < ξ_θ J_θ / |q_θ| with q_θ = m g l_cm cos 1 (eqs 11, 13)."""
+    """Remark 2 at rest on θ = 1 rad: l < ξ_θ J_θ / |q_θ| with q_θ = m g l_cm cos 1
+    (eqs 11, 13)."""
     v = setup.controller
     m, l, jp, g = (float(v[f'model.{k}']) for k in ('m_heli', 'l_cm', 'j_eq_p', 'g'))
     j_theta = jp + m * l * l
@@ -169,7 +170,8 @@ def test_cli_writes_json_md_png_for_a_tiny_study(tmp_path):
     ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=280)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    # progress lines (--jobs 2 by default: one Monte-Carlo batch, or one law's sweeps, per work unit)
+    # progress lines (--jobs 2 by default: one Monte-Carlo batch,
+    # or one law's sweeps, per work unit)
     for line in (
         '[batch 1/2] [montecarlo',
         '[batch 2/2] [montecarlo',
@@ -247,7 +249,8 @@ def test_criterion_equals_its_definition_with_nan_and_inf():
 
 
 def test_scoring_in_chunks_equals_scoring_at_once(setup, monkeypatch):
-    """run_montecarlo scores a batch SCORE_CHUNK runs at a time: the same figures as all at once."""
+    """run_montecarlo scores a batch SCORE_CHUNK runs at a time:
+    the same figures as all at once."""
     from heli_robustness import study
 
     cfg = load_config()

@@ -298,7 +298,8 @@ def test_definitions_missing_falls_back_to_msg_files(tmp_path):
 
 
 def test_step_metrics_smoothed_step_and_square_wave(tmp_path):
-    """Step metrics on a smoothed step (reference moves) until the fault; square wave: first half."""
+    """Step metrics on a smoothed step (reference moves) until the fault;
+    square wave: first half."""
     msgs = []
     dt = 5_000_000
     for k in range(2001):  # 10 s at 200 Hz

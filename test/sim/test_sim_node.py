@@ -85,7 +85,8 @@ def start_sim(graph, **params):
 
 # -- realtime ------------------------------------------------------------------------------------
 def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, probe):
-    """200 Hz joint_states, encoder-quantised angles; ground truth = eqs 7-8 for the applied voltages."""
+    """200 Hz joint_states, encoder-quantised angles;
+    ground truth = eqs 7-8 for the applied voltages."""
     from sensor_msgs.msg import JointState
 
     from heli_interfaces.msg import MotorVoltages
@@ -111,9 +112,10 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     window = js[n0:]
     times = np.array(js_times[n0:])
     stamps = np.array([stamp_ns(m) for m in window])
-    # arrival rate = samples per plant second (200, no gaps: below) x plant seconds per wall second;
-    # the latter is the least-squares slope of plant time against arrival time, so a late burst
-    # (the sim catching up missed periods on a loaded machine) does not bias it as end points would
+    # arrival rate = samples per plant second (200, no gaps: below) x plant seconds per wall
+    # second; the latter is the least-squares slope of plant time against arrival time, so a late
+    # burst (the sim catching up missed periods on a loaded machine) does not bias it as end points
+    # would
     slope = np.polyfit(times - times[0], (stamps - stamps[0]) * 1e-9, 1)[0]
     rate = 200.0 * slope
     print(
@@ -127,7 +129,8 @@ def test_realtime_rate_quantised_angles_and_ground_truth_follows_eqs_7_8(graph, 
     assert [list(m.name) for m in window[:1]] == [['pitch', 'yaw']]
 
     # ground truth: from the first sample after the command took hold, integrate eqs 7-8
-    # independently (20 RK4 substeps per period, 10x finer than the sim) with the efforts the sim reports as applied
+    # independently (20 RK4 substeps per period, 10x finer than the sim) with the efforts the sim
+    # reports as applied
     st, gp, gv, ge = gt_arrays(gt)
     assert np.all(np.diff(st) == T_S_NS)
     first = max(1, int(np.argmax(np.all(ge == u, axis=1))))

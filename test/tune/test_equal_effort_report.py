@@ -70,8 +70,8 @@ def test_tuned_scenario_report_has_verdicts(tmp_path):
         and 'reaching_law: all tolerated' in sec
     )
     assert (
-        '(b) super-twisting chatters less (TV V_p + V_y, V) | **holds only if "super-twisting" is super_twisting**'
-        in sec
+        '(b) super-twisting chatters less (TV V_p + V_y, V) | '
+        '**holds only if "super-twisting" is super_twisting**' in sec
     )
     assert (
         '(c) super-twisting tracks better' in sec

@@ -80,8 +80,8 @@ def test_overlay_is_a_params_file_of_the_controller(tmp_path):
 
 
 def test_remark_rows_give_the_gains_md_bounds():
-    """docs/gains.md §4: actuator ×0.7 at θ = 1 rad needs ξ_θ > 4.75 (Remark 2) and 6.78 (corrected);
-    the additive actuator fault 0.3·V_max needs ξ_θ > 17.4."""
+    """docs/gains.md §4: actuator ×0.7 at θ = 1 rad needs ξ_θ > 4.75 (Remark 2) and 6.78
+    (corrected); the additive actuator fault 0.3·V_max needs ξ_θ > 17.4."""
     setup = load_setup('config/scenarios/paper.yaml')
     tuned = {**setup.controller, 'reaching_law.xi': [20.0, 9.0]}
     from heli_robustness.perturb import draw_plants

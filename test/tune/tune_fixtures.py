@@ -31,12 +31,14 @@ SCENARIO = {
     },
 }
 
-#: A deliberately bad start for reaching_law: the smallest switching gains and slopes of the ranges.
+#: A deliberately bad start for reaching_law:
+#: the smallest switching gains and slopes of the ranges.
 BAD_START = {'surface.c': [1.0, 1.0], 'reaching_law.xi': [2.0, 1.0]}
 
 
 def small_problem(tmp: Path, **overrides):
-    """(cfg, envelope, ranges of reaching_law) of the small problem; scenario written into ``tmp``."""
+    """(cfg, envelope, ranges of reaching_law) of the small problem;
+    scenario written into ``tmp``."""
     path = tmp / 'tune-test.yaml'
     path.write_text(yaml.safe_dump(SCENARIO))
     cfg = load_settings()

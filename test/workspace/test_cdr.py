@@ -1,4 +1,5 @@
-"""heli_common.cdr against rclpy's own serialization, both ways, on random and edge-case messages."""
+"""heli_common.cdr against rclpy's own serialization, both ways,
+on random and edge-case messages."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Every console script sits where `ros2 run` looks (install/<pkg>/lib/<pkg>/) and answers --help."""
+"""Every console script sits where `ros2 run` looks
+(install/<pkg>/lib/<pkg>/) and answers --help."""
 
 import os
 import subprocess

@@ -1,4 +1,5 @@
-"""heli_common.graph (the graph contract), its rclpy adapter, and the CDR layouts the bag reader uses."""
+"""heli_common.graph (the graph contract), its rclpy adapter,
+and the CDR layouts the bag reader uses."""
 
 from __future__ import annotations
 

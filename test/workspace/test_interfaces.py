@@ -1,4 +1,5 @@
-"""heli_interfaces: every type builds and imports, and survives a real two-process DDS round trip."""
+"""heli_interfaces: every type builds and imports,
+and survives a real two-process DDS round trip."""
 
 import sys
 from pathlib import Path
