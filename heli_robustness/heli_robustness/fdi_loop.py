@@ -49,13 +49,15 @@ def imu_defaults() -> dict[str, Any]:
 
 
 def build_fdi(values: Mapping[str, Any] | None = None, shape: tuple[int, ...] = ()) -> FdiCore:
-    """An :class:`FdiCore` from flattened ``fdi.*`` and ``model.*`` parameters (default: fdi.yaml)."""
+    """An :class:`FdiCore` from flattened ``fdi.*`` and ``model.*`` parameters (default:
+    fdi.yaml)."""
     v = fdi_defaults() if values is None else values
     return FdiCore(FdiConfig.from_mapping(v), HeliParams.from_mapping(v, prefix='model.'), shape)
 
 
 def build_imu(values: Mapping[str, Any] | None = None, **over: Any) -> ImuModel:
-    """An :class:`ImuModel` from ``imu.*`` (default: sim.yaml's), with keyword overrides (``seed=3``)."""
+    """An :class:`ImuModel` from ``imu.*`` (default: sim.yaml's), with keyword overrides
+    (``seed=3``)."""
     v = dict(imu_defaults() if values is None else values)
     for k, val in over.items():
         v['imu.' + k] = val
@@ -108,7 +110,8 @@ _FDI_SERIES = (
 
 
 class _FdiObserver:
-    """The FDI between the injector and the controller (:class:`~heli_smc_controller.loop_step.Observer`):
+    """The FDI between the injector and the controller (an
+    :class:`~heli_smc_controller.loop_step.Observer`):
     the IMU read at the true state, the detector updated with the command of the last sample, and
     in active mode the compensation of the measurement, the nominal damping and the command.
 

@@ -1,4 +1,5 @@
-"""The injector's fault models as the :class:`~heli_smc_controller.loop_step.Faults` of a pure loop.
+"""The injector's fault models as the :class:`~heli_smc_controller.loop_step.Faults` of a pure
+loop.
 
 :class:`RunFaults` is one :class:`~heli_fault_injector.faults.FaultSet` acting on one run (the FDI
 loop); :class:`GroupFaults` the fault sets of a batch's row groups (the Monte-Carlo batch).

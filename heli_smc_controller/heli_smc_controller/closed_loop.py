@@ -16,7 +16,8 @@ Example::
     from heli_smc_controller.core import build_core, controller_defaults
     from heli_model.model import HeliParams
     plant = HeliParams.from_mapping(sim_defaults(), prefix='model.')
-    res = simulate(plant, build_core(controller_defaults()), t_end=5.0, counts_per_rev=(4096, 8192))
+    core = build_core(controller_defaults())
+    res = simulate(plant, core, t_end=5.0, counts_per_rev=(4096, 8192))
     res.x[-1]      # final state
 """
 

@@ -14,7 +14,8 @@ the FDI loop (:mod:`heli_robustness.fdi_loop`) and the Monte-Carlo batch
    the nominal limits), and the observer's correction of its command;
 5. the actuator faults (the injector, eq 18), the transport delay of the command, the plant's own
    saturation (the sim);
-6. ``substeps`` RK4 steps of eqs 7–15 to ``t_{k+1}`` with the voltage held (:meth:`LoopStep.advance`).
+6. ``substeps`` RK4 steps of eqs 7–15 to ``t_{k+1}`` with the voltage held
+   (:meth:`LoopStep.advance`).
 
 The state's layout is the integrator's: :class:`RK4` for ``x`` of shape (..., 4) (a new array per
 step), :class:`RowsRK4` for the rows ``(4, B)`` of a large batch, advanced in place.

@@ -116,5 +116,6 @@ def test_batch_with_a_per_run_delay_equals_the_closed_loop_with_that_delay():
             actuator_fault=lambda t, u, fs=fs: fs.actuate(t, u),
             delay=d,
         )
-        # the batch's clock is the sim's integer-ns stamps, the closed loop's k*dt: equal to rounding
+        # the batch's clock is the sim's integer-ns stamps, the closed loop's k*dt: equal to
+        # rounding
         np.testing.assert_allclose(res.theta[:, i], ref.x[:, :2], rtol=0, atol=1e-12)

@@ -14,7 +14,8 @@ defaults:
   mode: lockstep
   duration: 3.0
 faults:
-  actuator_multiplicative: [{target: actuator, model: multiplicative, magnitude: [0.3, 0.3], start: 1.5}]
+  actuator_multiplicative:
+    [{target: actuator, model: multiplicative, magnitude: [0.3, 0.3], start: 1.5}]
 matrix:
   fault: [actuator_multiplicative]
   law: [super_twisting, reaching_law]
