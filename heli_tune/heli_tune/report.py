@@ -256,6 +256,20 @@ def verdicts(mc: Mapping[str, Any], min_within: float) -> list[dict[str, Any]]:
     return out
 
 
+def at_edge(value, low, high, log: bool, share: float = 0.05) -> list[int]:
+    """Axes (0 pitch, 1 yaw) on which ``value`` lies within ``share`` of the range's width (on
+    the search's scale) of one of its ends: the search stopped at a bound, and the best gains
+    may lie beyond it.
+
+    >>> at_edge([9.73, 3.0], [1.0, 1.0], [10.0, 8.0], log=True)
+    [0]
+    """
+    f = np.log if log else (lambda v: np.asarray(v, dtype=float))
+    v, lo, hi = f(np.asarray(value, dtype=float)), f(np.asarray(low)), f(np.asarray(high))
+    near = np.minimum(v - lo, hi - v) <= share * (hi - lo)
+    return [int(i) for i in np.flatnonzero(near)]
+
+
 def _fmt(v, digits=4) -> str:
     if v is None:
         return 'n/a'
@@ -387,6 +401,7 @@ def write_report(
             '| parameter | default | tuned | range | scale |',
             '|---|---|---|---|---|',
         ]
+        edges = []
         for r in d['ranges']:
             lines.append(
                 f'| `{r["name"]}` | {_fmt(d["gains_default"][r["name"]])} | '
@@ -394,6 +409,15 @@ def write_report(
                 f'{_fmt(list(r["low"]))} – {_fmt(list(r["high"]))} | '
                 f'{"log" if r["log"] else "linear"} |'
             )
+            for axis in at_edge(d['gains'][r['name']], r['low'], r['high'], r['log']):
+                edges.append(f'`{r["name"]}` {("pitch", "yaw")[axis]}')
+        if edges:
+            lines += [
+                '',
+                f"**At the edge of its range** (within 5 % of the width, on the search's scale): "
+                f'{", ".join(edges)}. The best gains may lie beyond: widen '
+                '`heli_tune/config/ranges.yaml` there and tune again.',
+            ]
         lines += [
             '',
             'Within the bound per fault (envelope, undelayed / delayed), tuned: '

@@ -91,6 +91,18 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         '## Monte-Carlo: share of 2 plants within the bound, default → tuned',
     ):
         assert text in md, text
+    # tuned gains within 5 % of a range's end are named (the search stopped at a bound)
+    from heli_tune.report import at_edge
+
+    tune = json.loads((out / 'tune.json').read_text())['laws']
+    edges = [
+        f'`{r["name"]}` {("pitch", "yaw")[a]}'
+        for law in ('reaching_law', 'pid')
+        for r in tune[law]['ranges']
+        for a in at_edge(tune[law]['gains'][r['name']], r['low'], r['high'], r['log'])
+    ]
+    assert ('**At the edge of its range**' in md) == bool(edges)
+    assert all(e in md for e in edges), edges
 
 
 @pytest.mark.parametrize(

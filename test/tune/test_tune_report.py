@@ -5,7 +5,7 @@ import pytest
 
 from heli_common.params import load_params_file
 from heli_robustness.study import load_setup
-from heli_tune.report import pareto_front, remark_rows, verdicts, write_overlay
+from heli_tune.report import at_edge, pareto_front, remark_rows, verdicts, write_overlay
 
 FAULTS = ['none', 'sensor_additive', 'actuator_additive']
 
@@ -112,3 +112,15 @@ def test_remark_rows_give_the_gains_md_bounds():
         'reaching_law', setup, setup.controller, tuned, ['actuator_additive'], plants=setup.plant
     )[0]
     assert nominal_only['required_worst'] == pytest.approx(nominal_only['required'], rel=1e-12)
+
+
+def test_gains_at_the_edge_of_their_range_are_named():
+    # log scale: 9.73 of [1, 10] is 1.2 % of the log-width from the top; 3 of [1, 8] is inside
+    assert at_edge([9.73, 3.0], [1.0, 1.0], [10.0, 8.0], log=True) == [0]
+    assert at_edge([1.05, 7.9], [1.0, 1.0], [10.0, 8.0], log=True) == [0, 1]  # low end too
+    # linear: 79.69 of [10, 80] is 0.4 % from the top; 26.55 of [5, 60] is not near either end
+    assert at_edge([79.69, 26.55], [10.0, 5.0], [80.0, 60.0], log=False) == [0]
+    assert at_edge([5.0, 5.0], [1.0, 1.0], [10.0, 8.0], log=True) == []
+    # the same value is at the edge on one scale and not the other: 1.4 of [1, 10]
+    assert at_edge([1.4, 5.0], [1.0, 1.0], [10.0, 10.0], log=False) == [0]
+    assert at_edge([1.4, 5.0], [1.0, 1.0], [10.0, 10.0], log=True) == []
