@@ -15,6 +15,10 @@ QoS of the loop:
   that falls behind for a moment (heli_record on a busy machine) still gets every sample.
 * :data:`LATCHED`: state and counters, reliable transient-local depth 1 (late joiners get the
   latest).
+* :data:`LOGGED`: the fault state, reliable transient-local depth 32: a late joiner gets the
+  states so far (up to 32 changes), so a recorder that subscribed after a fault was injected
+  records the same messages as one that was there from the start (the bag of a lockstep run is
+  the same run after run).
 * :data:`EVENTS`: reliable keep-last 10, for the topics outside the hot loop (reference, FDI).
 """
 
@@ -29,6 +33,7 @@ __all__ = [
     'FRESHEST',
     'DATA',
     'LATCHED',
+    'LOGGED',
     'EVENTS',
     'Topic',
     'JOINT_STATE',
@@ -100,6 +105,7 @@ class QosSpec(NamedTuple):
 FRESHEST = QosSpec(1)
 DATA = QosSpec(200)
 LATCHED = QosSpec(1, durability='transient_local')
+LOGGED = QosSpec(32, durability='transient_local')
 EVENTS = QosSpec(10)
 
 
@@ -138,7 +144,7 @@ MEASURED_JOINT_STATES = Topic('/heli/measured_joint_states', JOINT_STATE, DATA)
 VOLTAGE_CMD = Topic('/heli/voltage_cmd', MOTOR_VOLTAGES, DATA)
 MOTOR_VOLTAGES_TOPIC = Topic('/heli/motor_voltages', MOTOR_VOLTAGES, DATA)
 CONTROLLER_STATE_TOPIC = Topic('/heli/controller_state', CONTROLLER_STATE, DATA)
-FAULT_STATE_TOPIC = Topic('/heli/fault_state', FAULT_STATE, LATCHED)
+FAULT_STATE_TOPIC = Topic('/heli/fault_state', FAULT_STATE, LOGGED)
 DISTURBANCE = Topic('/heli/disturbance', WRENCH_STAMPED, DATA)
 CLOCK_TOPIC = Topic('/clock', CLOCK, DATA)
 REFERENCE = Topic('/heli/reference', JOINT_STATE, EVENTS)

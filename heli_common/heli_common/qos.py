@@ -1,8 +1,8 @@
 """rclpy QoS profiles of the graph's QoS data (:mod:`heli_common.graph`, SPEC section 2).
 
 :func:`profile` turns a :class:`~heli_common.graph.QosSpec` into a ``QoSProfile``;
-:data:`FRESHEST`, :data:`DATA`, :data:`LATCHED` and :data:`EVENTS` are those of the graph's
-named specs (what each is for: :mod:`heli_common.graph`).
+:data:`FRESHEST`, :data:`DATA`, :data:`LATCHED`, :data:`LOGGED` and :data:`EVENTS` are those of
+the graph's named specs (what each is for: :mod:`heli_common.graph`).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from heli_common import graph
 
-__all__ = ['profile', 'FRESHEST', 'DATA', 'LATCHED', 'EVENTS']
+__all__ = ['profile', 'FRESHEST', 'DATA', 'LATCHED', 'LOGGED', 'EVENTS']
 
 _RELIABILITY = {
     'reliable': ReliabilityPolicy.RELIABLE,
@@ -36,4 +36,5 @@ def profile(spec: graph.QosSpec) -> QoSProfile:
 FRESHEST = profile(graph.FRESHEST)
 DATA = profile(graph.DATA)
 LATCHED = profile(graph.LATCHED)
+LOGGED = profile(graph.LOGGED)
 EVENTS = profile(graph.EVENTS)

@@ -222,13 +222,19 @@ def _clear(c: _Client, args) -> int:
 
 
 def _list(c: _Client, args) -> int:
-    from heli_common.qos import LATCHED
+    from heli_common import graph
+    from heli_common.qos import profile
     from heli_interfaces.msg import FaultState
 
     box: list = []
-    c.node.create_subscription(FaultState, STATE_TOPIC, box.append, LATCHED)
+    c.node.create_subscription(
+        FaultState, STATE_TOPIC, box.append, profile(graph.FAULT_STATE_TOPIC.qos)
+    )
     if not c.spin_until(lambda: bool(box), args.timeout):
         return _unreachable(f'topic {STATE_TOPIC}', args.timeout)
+    # the topic keeps its history for late joiners (heli_common.graph.LOGGED), oldest first: let
+    # the rest of it arrive, the newest state is the answer
+    c.spin_until(lambda: False, 0.3)
     state = box[-1]
     rows = [
         {

@@ -66,7 +66,7 @@ from heli_common.conversions import finite, joint_state_arrays
 from heli_common.errors import MalformedMessage
 from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
 from heli_common.params import ParamSpec, package_defaults
-from heli_common.qos import DATA, FRESHEST, LATCHED
+from heli_common.qos import DATA, FRESHEST, profile
 from heli_fault_injector.faults import (
     FaultError,
     FaultSet,
@@ -234,7 +234,9 @@ class FaultInjectorNode(HeliNode):
         self._motor_pub = self.create_publisher(
             MotorVoltages, graph.MOTOR_VOLTAGES_TOPIC.name, DATA
         )
-        self._state_pub = self.create_publisher(FaultState, graph.FAULT_STATE_TOPIC.name, LATCHED)
+        self._state_pub = self.create_publisher(
+            FaultState, graph.FAULT_STATE_TOPIC.name, profile(graph.FAULT_STATE_TOPIC.qos)
+        )
         # the loop's topics are taken and published serialized (heli_common.cdr): no rosidl
         # message is built per control step; keep-last 1: the newest input is relayed, no
         # queue of overtaken ones (SPEC 2)

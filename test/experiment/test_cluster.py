@@ -53,10 +53,6 @@ def test_cases_on_a_dask_cluster_equal_the_local_run_bit_for_bit(tmp_path):
         want = json.loads((local / name / 'metrics.json').read_text())
         assert got.pop('bag') == str(on_cluster / name / 'bag')
         want.pop('bag')
-        # /heli/fault_state is latched and published on change: how many of its states the
-        # recorder sees depends on when it subscribed (as in test_stall and test_repeat_isolation)
-        for m in (got, want):
-            m['topics'].pop('/heli/fault_state')
         assert got == want, name
         assert (on_cluster / name / 'bag' / 'metadata.yaml').is_file()
         assert (on_cluster / 'plots').is_dir() and any((on_cluster / 'plots').glob(f'{name}*'))

@@ -85,6 +85,9 @@ def test_same_lockstep_case_twice_is_bit_identical(smoke_twice):
     assert m1 == m2  # JSON floats round-trip exactly: equal means bit-identical
     assert set(counts[0]) == set(counts[1])
     copies = [{}, {}]
+    # the fault log keeps its history for late joiners (heli_common.graph.LOGGED): both bags hold
+    # every state; their stamps are the injector's clock at publication, so not compared
+    assert counts[0]['/heli/fault_state'] == counts[1]['/heli/fault_state'] == 3
     for topic in counts[0]:
         if topic == '/heli/fault_state':
             continue

@@ -42,11 +42,6 @@ def _truth(bag: Path) -> list[bytes]:
 def _metrics(case: Path) -> dict:
     m = json.loads((case / 'metrics.json').read_text())
     m.pop('bag')
-    # messages per topic: /heli/fault_state is latched and published on change, so how many of
-    # its states the recorder sees depends on when it subscribed (as in test_repeat_isolation)
-    topics = m.pop('topics')
-    topics.pop('/heli/fault_state', None)
-    m['topics'] = topics
     return m
 
 

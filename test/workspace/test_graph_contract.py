@@ -47,7 +47,8 @@ def test_pure_modules_import_no_ros():
 
 def test_topics_are_spec_section_2():
     assert {t.name: t.msgtype for t in graph.TOPICS.values()} == SPEC_TOPICS
-    assert graph.FAULT_STATE_TOPIC.qos == graph.LATCHED  # transient-local (SPEC 2)
+    assert graph.FAULT_STATE_TOPIC.qos == graph.LOGGED  # transient-local (SPEC 2), with history
+    assert graph.LOGGED.durability == 'transient_local' and graph.LOGGED.depth == 32
     assert (
         graph.private_name(graph.SIM_NODE, graph.SIM_MISSED_PERIODS)
         == '/heli_sim_node/missed_periods'
@@ -62,6 +63,9 @@ def test_qos_profiles():
     assert qos.DATA == QoSProfile(depth=200, **keep_last)
     assert qos.LATCHED == QoSProfile(
         depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, **keep_last
+    )
+    assert qos.LOGGED == QoSProfile(
+        depth=32, durability=DurabilityPolicy.TRANSIENT_LOCAL, **keep_last
     )
     assert qos.EVENTS == QoSProfile(depth=10)
     best = qos.profile(graph.QosSpec(5, 'best_effort'))
