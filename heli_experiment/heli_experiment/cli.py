@@ -55,7 +55,7 @@ def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
 
     t0 = time.monotonic()
     try:
-        run_case(
+        run = run_case(
             case,
             out,
             progress=lambda m: progress.status(case.name, m),
@@ -66,12 +66,15 @@ def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
         metrics = score_case(
             case, out / case.name, plots_dir=None if args.no_plots else out / 'plots'
         )
-        return {
+        result = {
             'name': case.name,
             'status': 'ok',
             'wall_time': time.monotonic() - t0,
             'metrics': metrics,
         }
+        if run.message:
+            result['warning'] = run.message
+        return result
     except KeyboardInterrupt:
         (out / case.name / 'INTERRUPTED').write_text('cut short by Ctrl-C/SIGTERM\n')
         return {'name': case.name, 'status': 'interrupted', 'wall_time': time.monotonic() - t0}
@@ -99,6 +102,8 @@ def _finished(progress: _Progress, total: int, r: dict, where: str = '') -> None
         )
     elif r.get('message'):
         line += '  ' + r['message'].splitlines()[0]
+    if r.get('warning'):
+        line += f'  WARNING: {r["warning"]}'
     progress.event(line)
 
 

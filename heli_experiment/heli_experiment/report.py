@@ -367,6 +367,11 @@ def write_report(out: Path, doc: dict, cases, results: list[dict], scenario_path
             for r in bad
         ]
         lines.append('')
+    warned = [r for r in results if r.get('warning')]
+    if warned:
+        lines += ['## Cases to repeat', '']
+        lines += [f'- `{r["name"]}`: {r["warning"]}' for r in warned]
+        lines.append('')
     lines.append(EXPLANATIONS)
     summary = (
         _summary_plot(out, {k: v for k, v in by_case.items()}, laws, faults) if by_case else None

@@ -9,6 +9,7 @@ subscribed to every topic) before it unpauses the sim.
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import threading
@@ -83,6 +84,14 @@ class CaseResult:
     message: str = ''
     metrics: dict | None = None
     paths: dict = field(default_factory=dict)
+
+
+def lockstep_timeouts(sim_log: str) -> int:
+    """Lockstep timeouts the sim reported in its shutdown line (``heli_sim_node.close``); 0 if
+    the line is not there. A timeout steps the plant on a held command: the run then depends on
+    the machine's timing and is no longer the deterministic lockstep run."""
+    found = re.findall(r'lockstep timeouts: (\d+)', sim_log)
+    return int(found[-1]) if found else 0
 
 
 def node_params(case: Case) -> dict[str, dict]:
@@ -401,7 +410,17 @@ def run_case(
                 raise CaseFailed(
                     f'heli_record exited with {rc} on SIGINT; see {logs}/heli_record.log'
                 )
-        return CaseResult(case.name, 'ok', time.monotonic() - t0, paths={'bag': str(bag)})
+        note = ''
+        if lockstep:
+            n = lockstep_timeouts(procs[sim_proc].output())
+            if n:
+                note = (
+                    f'{n} lockstep timeout(s): the sim stepped on a held command (a node answered '
+                    f'later than lockstep.timeout); a repeat of this case may differ'
+                )
+        return CaseResult(
+            case.name, 'ok', time.monotonic() - t0, message=note, paths={'bag': str(bag)}
+        )
     finally:
         for p in procs.values():
             p.stop(timeout=10.0, sig=signal.SIGINT)

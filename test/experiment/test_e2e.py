@@ -84,3 +84,37 @@ def test_smoke_scenario_end_to_end(tmp_path):
     assert list((out / 'plots').glob('*.png'))
     # the run reached its end: 4 s at 200 Hz
     assert n >= 0.95 * 4.0 / 0.005
+
+
+def test_lockstep_timeouts_are_reported_not_hidden(tmp_path):
+    """A lockstep case whose sim stepped on a held command is flagged: progress line,
+    summary.json, report.md (the run is no longer the deterministic one)."""
+    from heli_experiment.runner import lockstep_timeouts
+
+    line = (
+        'heli_sim_node: shutdown at t = 4.000 s after 800 steps; missed periods: 0; late answers:'
+        ' 0; lockstep timeouts: 17; dropped messages: 0'
+    )
+    assert lockstep_timeouts('start\n' + line + '\n') == 17
+    assert lockstep_timeouts('no shutdown line') == 0
+    scenario = tmp_path / 'rushed.yaml'
+    # one process per node and 1 ms for an answer that takes a few: the sim times out
+    scenario.write_text(
+        'name: rushed\n'
+        'defaults:\n  mode: lockstep\n  duration: 2.0\n'
+        '  params: {heli_sim_node: {lockstep.timeout: 0.001}}\n'
+        'faults:\n  none: []\n'
+        'matrix:\n  fault: [none]\n  law: [super_twisting]\n'
+    )
+    out = tmp_path / 'runs'
+    run = subprocess.run(
+        ['heli_experiment', str(scenario), '--out', str(out), '--isolated', '--no-plots'],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert 'WARNING:' in run.stdout and 'lockstep timeout(s)' in run.stdout, run.stdout
+    summary = json.loads((out / 'summary.json').read_text())
+    assert 'lockstep timeout(s)' in summary[0]['warning']
+    assert '## Cases to repeat' in (out / 'report.md').read_text()
