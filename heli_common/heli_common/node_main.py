@@ -138,6 +138,18 @@ class HeliNode(Node):
             self._parameter_service = ParameterService(self)
 
 
+#: The ``realtime.priority`` parameter of the three nodes (read by :func:`realtime_scheduling`).
+REALTIME_PRIORITY = ParamSpec(
+    'realtime.priority',
+    'realtime only (the sim in realtime mode, the others without use_sim_time): SCHED_FIFO '
+    'priority of every thread of the process (1-99; 0 = normal scheduling); refused privileges '
+    'leave normal scheduling with a warning',
+    min=0,
+    max=99,
+    read_only=True,
+)
+
+
 def realtime_scheduling(node: Node, priority: int) -> bool:
     """Every thread of this process under SCHED_FIFO at ``priority`` (1-99; 0: leave as is).
 

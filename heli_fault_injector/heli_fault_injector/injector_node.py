@@ -64,7 +64,13 @@ from heli_common.cdr import (
 )
 from heli_common.conversions import finite, joint_state_arrays
 from heli_common.errors import MalformedMessage
-from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
+from heli_common.node_main import (
+    REALTIME_PRIORITY,
+    HeliNode,
+    declare_described,
+    realtime_scheduling,
+    run_node,
+)
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.qos import DATA, FRESHEST, profile
 from heli_fault_injector.faults import (
@@ -143,15 +149,7 @@ SPECS = [
         max=3600.0,
         read_only=True,
     ),
-    ParamSpec(
-        'realtime.priority',
-        'without use_sim_time: SCHED_FIFO priority of every thread '
-        'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
-        'scheduling with a warning',
-        min=0,
-        max=99,
-        read_only=True,
-    ),
+    REALTIME_PRIORITY,
 ]
 SCHEDULE_DOC = (
     'faults scheduled at start, list of strings "TARGET MODEL PITCH YAW START '

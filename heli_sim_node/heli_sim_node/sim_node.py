@@ -54,7 +54,13 @@ from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_st
 from heli_common.conversions import ns_to_stamp, stamp_to_ns
 from heli_common.errors import MalformedMessage
 from heli_common.imu_msg import sample_to_cdr
-from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
+from heli_common.node_main import (
+    REALTIME_PRIORITY,
+    HeliNode,
+    declare_described,
+    realtime_scheduling,
+    run_node,
+)
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.periodic import PeriodicThread
 from heli_common.qos import DATA, FRESHEST, LATCHED
@@ -180,15 +186,7 @@ SPECS = [
     ),
     ParamSpec('imu.g', 'gravity the accelerometer reads, m/s²', min=1e-6, read_only=True),
     ParamSpec('imu.seed', 'IMU noise generator seed', min=0, max=2**32 - 1, read_only=True),
-    ParamSpec(
-        'realtime.priority',
-        'realtime mode: SCHED_FIFO priority of every thread of the '
-        'process (1-99; 0 = normal scheduling); refused privileges leave normal scheduling '
-        'with a warning',
-        min=0,
-        max=99,
-        read_only=True,
-    ),
+    REALTIME_PRIORITY,
     *_MODEL_SPECS,
 ]
 

@@ -60,7 +60,13 @@ from heli_common.cdr import (
 from heli_common.conversions import joint_state_arrays, ns_to_stamp, stamp_to_ns
 from heli_common.errors import MalformedMessage
 from heli_common.imu_msg import imu_arrays
-from heli_common.node_main import HeliNode, declare_described, realtime_scheduling, run_node
+from heli_common.node_main import (
+    REALTIME_PRIORITY,
+    HeliNode,
+    declare_described,
+    realtime_scheduling,
+    run_node,
+)
 from heli_common.params import ParamSpec
 from heli_common.qos import DATA, EVENTS, FRESHEST, LATCHED
 from heli_fdi.fdi_msg import fdi_state_message
@@ -145,15 +151,7 @@ SPECS: list[ParamSpec] = [
         max=10.0,
         read_only=True,
     ),
-    ParamSpec(
-        'realtime.priority',
-        'without use_sim_time: SCHED_FIFO priority of every thread '
-        'of the process (1-99; 0 = normal scheduling); refused privileges leave normal '
-        'scheduling with a warning',
-        min=0,
-        max=99,
-        read_only=True,
-    ),
+    REALTIME_PRIORITY,
 ] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
 
 _LAW_PREFIXES = (

@@ -8,10 +8,9 @@ while the true pitch settles 0.2 below it (SPEC 7.4); a NaN request is refused m
 
 from __future__ import annotations
 
-import subprocess
-
 import numpy as np
 import pytest
+from test_injector_node import run_cli
 
 pytestmark = pytest.mark.ros
 
@@ -40,45 +39,10 @@ def test_additive_sensor_fault_moves_truth_not_measurement(graph, probe, ros_env
     )
     inj = graph.start('heli_fault_injector', params={'use_sim_time': True})
     ctl = graph.start('heli_smc_controller', params={'use_sim_time': True})
-    res = subprocess.run(
-        [
-            'heli_fault',
-            '--timeout',
-            '20',
-            'inject',
-            '--target',
-            'sensor',
-            '--model',
-            'additive',
-            '--magnitude',
-            '0.2',
-            '0.2',
-            '--start',
-            str(FAULT_AT),
-        ],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    sensor = ('inject', '--target', 'sensor', '--model', 'additive', '--magnitude')
+    res = run_cli(ros_env, '--timeout', '20', *sensor, '0.2', '0.2', '--start', str(FAULT_AT))
     assert res.returncode == 0, res.stdout + res.stderr
-    res = subprocess.run(
-        [
-            'heli_fault',
-            'inject',
-            '--target',
-            'sensor',
-            '--model',
-            'additive',
-            '--magnitude',
-            'nan',
-            '0.2',
-        ],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    res = run_cli(ros_env, *sensor, 'nan', '0.2')
     assert res.returncode == 1 and 'finite' in res.stderr, res.stderr
     # the first sample waits for the probe on ground_truth (and the injector on joint_states);
     # the probe is matched with the injector's output before the sim starts
