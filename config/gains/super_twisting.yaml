@@ -1,13 +1,13 @@
 # heli_tune: tuned gains of super_twisting (meets every constraint).
-# Objective J = 126.083 (default 127), trial 92 of study heli_tune-super_twisting-seed1-6c9378235f.
+# Objective J = 126.23 (default 127), trial 79 of study heli_tune-super_twisting-seed1-28b936efbc.
 # Load: heli_smc_controller --ros-args --params-file config/gains/super_twisting.yaml
 # Regenerate: make tune (report: runs/tune/report.md).
 heli_smc_controller:
   ros__parameters:
     law: super_twisting
     surface:
-      c: [8.769202386241657, 1.072348901583341]
+      c: [10.348588442273432, 14.20810913414257]
     super_twisting:
-      k1: [6.231817658997432, 5.961860678632638]
-      k2: [19.509962894076555, 15.906684387473]
-      z_max: [79.69363993590675, 26.550762465385628]
+      k1: [7.872980098386335, 3.648983019013245]
+      k2: [22.560663851321724, 7.4895900367796155]
+      z_max: [63.973098876605064, 49.0536784795289]

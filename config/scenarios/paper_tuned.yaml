@@ -43,8 +43,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {fault: none, law: reaching_law, gains: tuned}
 - name: none__paper_super_twisting
   law: paper_super_twisting
@@ -53,8 +53,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {fault: none, law: paper_super_twisting, gains: tuned}
 - name: none__super_twisting
   law: super_twisting
@@ -63,10 +63,10 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {fault: none, law: super_twisting, gains: tuned}
 - name: none__boundary_layer
   law: boundary_layer
@@ -75,9 +75,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.85537888646943, 6.606046658684363]
-      boundary_layer.xi: [52.35889700349826, 16.257975905624974]
-      boundary_layer.phi: [0.7750010090919498, 0.2822532695872083]
+      surface.c: [29.797324945925734, 18.741162758579645]
+      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
+      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
   tags: {fault: none, law: boundary_layer, gains: tuned}
 - name: none__pid
   law: pid
@@ -86,9 +86,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [135.55391115872305, 46.07515823963565]
-      pid.ki: [97.94707401552515, 73.50255020848772]
-      pid.kd: [2.631018221830595, 2.7757690764293366]
+      pid.kp: [116.01177817174002, 65.64287344395481]
+      pid.ki: [221.59827945113037, 91.3650484149012]
+      pid.kd: [1.069816568364542, 0.9446432923802434]
   tags: {fault: none, law: pid, gains: tuned}
 - name: sensor_additive__reaching_law
   law: reaching_law
@@ -97,8 +97,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {fault: sensor_additive, law: reaching_law, gains: tuned}
 - name: sensor_additive__paper_super_twisting
   law: paper_super_twisting
@@ -107,8 +107,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {fault: sensor_additive, law: paper_super_twisting, gains: tuned}
 - name: sensor_additive__super_twisting
   law: super_twisting
@@ -117,10 +117,10 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {fault: sensor_additive, law: super_twisting, gains: tuned}
 - name: sensor_additive__boundary_layer
   law: boundary_layer
@@ -129,9 +129,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.85537888646943, 6.606046658684363]
-      boundary_layer.xi: [52.35889700349826, 16.257975905624974]
-      boundary_layer.phi: [0.7750010090919498, 0.2822532695872083]
+      surface.c: [29.797324945925734, 18.741162758579645]
+      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
+      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
   tags: {fault: sensor_additive, law: boundary_layer, gains: tuned}
 - name: sensor_additive__pid
   law: pid
@@ -140,9 +140,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [135.55391115872305, 46.07515823963565]
-      pid.ki: [97.94707401552515, 73.50255020848772]
-      pid.kd: [2.631018221830595, 2.7757690764293366]
+      pid.kp: [116.01177817174002, 65.64287344395481]
+      pid.ki: [221.59827945113037, 91.3650484149012]
+      pid.kd: [1.069816568364542, 0.9446432923802434]
   tags: {fault: sensor_additive, law: pid, gains: tuned}
 - name: sensor_multiplicative__reaching_law
   law: reaching_law
@@ -151,8 +151,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {fault: sensor_multiplicative, law: reaching_law, gains: tuned}
 - name: sensor_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -161,8 +161,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {fault: sensor_multiplicative, law: paper_super_twisting, gains: tuned}
 - name: sensor_multiplicative__super_twisting
   law: super_twisting
@@ -171,10 +171,10 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {fault: sensor_multiplicative, law: super_twisting, gains: tuned}
 - name: sensor_multiplicative__boundary_layer
   law: boundary_layer
@@ -183,9 +183,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.85537888646943, 6.606046658684363]
-      boundary_layer.xi: [52.35889700349826, 16.257975905624974]
-      boundary_layer.phi: [0.7750010090919498, 0.2822532695872083]
+      surface.c: [29.797324945925734, 18.741162758579645]
+      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
+      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
   tags: {fault: sensor_multiplicative, law: boundary_layer, gains: tuned}
 - name: sensor_multiplicative__pid
   law: pid
@@ -194,9 +194,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [135.55391115872305, 46.07515823963565]
-      pid.ki: [97.94707401552515, 73.50255020848772]
-      pid.kd: [2.631018221830595, 2.7757690764293366]
+      pid.kp: [116.01177817174002, 65.64287344395481]
+      pid.ki: [221.59827945113037, 91.3650484149012]
+      pid.kd: [1.069816568364542, 0.9446432923802434]
   tags: {fault: sensor_multiplicative, law: pid, gains: tuned}
 - name: actuator_additive__reaching_law
   law: reaching_law
@@ -205,8 +205,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {fault: actuator_additive, law: reaching_law, gains: tuned}
 - name: actuator_additive__paper_super_twisting
   law: paper_super_twisting
@@ -215,8 +215,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {fault: actuator_additive, law: paper_super_twisting, gains: tuned}
 - name: actuator_additive__super_twisting
   law: super_twisting
@@ -225,10 +225,10 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {fault: actuator_additive, law: super_twisting, gains: tuned}
 - name: actuator_additive__boundary_layer
   law: boundary_layer
@@ -237,9 +237,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.85537888646943, 6.606046658684363]
-      boundary_layer.xi: [52.35889700349826, 16.257975905624974]
-      boundary_layer.phi: [0.7750010090919498, 0.2822532695872083]
+      surface.c: [29.797324945925734, 18.741162758579645]
+      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
+      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
   tags: {fault: actuator_additive, law: boundary_layer, gains: tuned}
 - name: actuator_additive__pid
   law: pid
@@ -248,9 +248,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [135.55391115872305, 46.07515823963565]
-      pid.ki: [97.94707401552515, 73.50255020848772]
-      pid.kd: [2.631018221830595, 2.7757690764293366]
+      pid.kp: [116.01177817174002, 65.64287344395481]
+      pid.ki: [221.59827945113037, 91.3650484149012]
+      pid.kd: [1.069816568364542, 0.9446432923802434]
   tags: {fault: actuator_additive, law: pid, gains: tuned}
 - name: actuator_multiplicative__reaching_law
   law: reaching_law
@@ -259,8 +259,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {fault: actuator_multiplicative, law: reaching_law, gains: tuned}
 - name: actuator_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -269,8 +269,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {fault: actuator_multiplicative, law: paper_super_twisting, gains: tuned}
 - name: actuator_multiplicative__super_twisting
   law: super_twisting
@@ -279,10 +279,10 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {fault: actuator_multiplicative, law: super_twisting, gains: tuned}
 - name: actuator_multiplicative__boundary_layer
   law: boundary_layer
@@ -291,9 +291,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.85537888646943, 6.606046658684363]
-      boundary_layer.xi: [52.35889700349826, 16.257975905624974]
-      boundary_layer.phi: [0.7750010090919498, 0.2822532695872083]
+      surface.c: [29.797324945925734, 18.741162758579645]
+      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
+      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
   tags: {fault: actuator_multiplicative, law: boundary_layer, gains: tuned}
 - name: actuator_multiplicative__pid
   law: pid
@@ -302,9 +302,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [135.55391115872305, 46.07515823963565]
-      pid.ki: [97.94707401552515, 73.50255020848772]
-      pid.kd: [2.631018221830595, 2.7757690764293366]
+      pid.kp: [116.01177817174002, 65.64287344395481]
+      pid.ki: [221.59827945113037, 91.3650484149012]
+      pid.kd: [1.069816568364542, 0.9446432923802434]
   tags: {fault: actuator_multiplicative, law: pid, gains: tuned}
 - name: component_additive__reaching_law
   law: reaching_law
@@ -313,8 +313,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {fault: component_additive, law: reaching_law, gains: tuned}
 - name: component_additive__paper_super_twisting
   law: paper_super_twisting
@@ -323,8 +323,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {fault: component_additive, law: paper_super_twisting, gains: tuned}
 - name: component_additive__super_twisting
   law: super_twisting
@@ -333,10 +333,10 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {fault: component_additive, law: super_twisting, gains: tuned}
 - name: component_additive__boundary_layer
   law: boundary_layer
@@ -345,9 +345,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.85537888646943, 6.606046658684363]
-      boundary_layer.xi: [52.35889700349826, 16.257975905624974]
-      boundary_layer.phi: [0.7750010090919498, 0.2822532695872083]
+      surface.c: [29.797324945925734, 18.741162758579645]
+      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
+      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
   tags: {fault: component_additive, law: boundary_layer, gains: tuned}
 - name: component_additive__pid
   law: pid
@@ -356,9 +356,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [135.55391115872305, 46.07515823963565]
-      pid.ki: [97.94707401552515, 73.50255020848772]
-      pid.kd: [2.631018221830595, 2.7757690764293366]
+      pid.kp: [116.01177817174002, 65.64287344395481]
+      pid.ki: [221.59827945113037, 91.3650484149012]
+      pid.kd: [1.069816568364542, 0.9446432923802434]
   tags: {fault: component_additive, law: pid, gains: tuned}
 - name: component_multiplicative__reaching_law
   law: reaching_law
@@ -367,8 +367,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {fault: component_multiplicative, law: reaching_law, gains: tuned}
 - name: component_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -377,8 +377,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {fault: component_multiplicative, law: paper_super_twisting, gains: tuned}
 - name: component_multiplicative__super_twisting
   law: super_twisting
@@ -387,10 +387,10 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {fault: component_multiplicative, law: super_twisting, gains: tuned}
 - name: component_multiplicative__boundary_layer
   law: boundary_layer
@@ -399,9 +399,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [9.85537888646943, 6.606046658684363]
-      boundary_layer.xi: [52.35889700349826, 16.257975905624974]
-      boundary_layer.phi: [0.7750010090919498, 0.2822532695872083]
+      surface.c: [29.797324945925734, 18.741162758579645]
+      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
+      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
   tags: {fault: component_multiplicative, law: boundary_layer, gains: tuned}
 - name: component_multiplicative__pid
   law: pid
@@ -410,9 +410,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [135.55391115872305, 46.07515823963565]
-      pid.ki: [97.94707401552515, 73.50255020848772]
-      pid.kd: [2.631018221830595, 2.7757690764293366]
+      pid.kp: [116.01177817174002, 65.64287344395481]
+      pid.ki: [221.59827945113037, 91.3650484149012]
+      pid.kd: [1.069816568364542, 0.9446432923802434]
   tags: {fault: component_multiplicative, law: pid, gains: tuned}
 - name: moving__component_additive__reaching_law
   law: reaching_law
@@ -422,8 +422,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {law: reaching_law, fault: component_additive, gains: tuned}
 - name: moving__component_additive__paper_super_twisting
   law: paper_super_twisting
@@ -433,8 +433,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {law: paper_super_twisting, fault: component_additive, gains: tuned}
 - name: moving__component_additive__super_twisting
   law: super_twisting
@@ -444,10 +444,10 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {law: super_twisting, fault: component_additive, gains: tuned}
 - name: moving__component_multiplicative__reaching_law
   law: reaching_law
@@ -457,8 +457,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [9.73365597890751, 2.8941059707075656]
-      reaching_law.xi: [25.06454617311281, 9.748584874142376]
+      surface.c: [22.950264930759204, 2.3344897821200097]
+      reaching_law.xi: [25.66765386437618, 9.324141077686408]
   tags: {law: reaching_law, fault: component_multiplicative, gains: tuned}
 - name: moving__component_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -468,8 +468,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [9.758387007952425, 3.9640018961559433]
-      paper_super_twisting.xi: [19.40614376931454, 7.434103629606542]
+      surface.c: [27.60141848841718, 2.7928943027078357]
+      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
   tags: {law: paper_super_twisting, fault: component_multiplicative, gains: tuned}
 - name: moving__component_multiplicative__super_twisting
   law: super_twisting
@@ -479,8 +479,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [8.769202386241657, 1.072348901583341]
-      super_twisting.k1: [6.231817658997432, 5.961860678632638]
-      super_twisting.k2: [19.509962894076555, 15.906684387473]
-      super_twisting.z_max: [79.69363993590675, 26.550762465385628]
+      surface.c: [10.348588442273432, 14.20810913414257]
+      super_twisting.k1: [7.872980098386335, 3.648983019013245]
+      super_twisting.k2: [22.560663851321724, 7.4895900367796155]
+      super_twisting.z_max: [63.973098876605064, 49.0536784795289]
   tags: {law: super_twisting, fault: component_multiplicative, gains: tuned}
