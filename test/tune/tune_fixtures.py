@@ -31,6 +31,14 @@ SCENARIO = {
     },
 }
 
+#: The small problem's own search ranges (not heli_tune/config/ranges.yaml: a change of the
+#: project's tuning set-up must not change what these tests search).
+RANGES = (
+    'heli_tune:\n  ros__parameters:\n    ranges:\n      reaching_law:\n'
+    '        surface.c: {low: [1.0, 1.0], high: [10.0, 8.0], log: true}\n'
+    '        reaching_law.xi: {low: [2.0, 1.0], high: [60.0, 40.0], log: true}\n'
+)
+
 #: A deliberately bad start for reaching_law:
 #: the smallest switching gains and slopes of the ranges.
 BAD_START = {'surface.c': [1.0, 1.0], 'reaching_law.xi': [2.0, 1.0]}
@@ -60,4 +68,6 @@ def small_problem(tmp: Path, **overrides):
     cfg.update(overrides)
     setup = load_setup(path)
     env = build_envelope(setup, cfg)
-    return cfg, env, law_ranges(load_ranges(), 'reaching_law', setup.controller)
+    ranges = tmp / 'ranges.yaml'
+    ranges.write_text(RANGES)
+    return cfg, env, law_ranges(load_ranges(ranges), 'reaching_law', setup.controller)
