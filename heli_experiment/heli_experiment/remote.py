@@ -15,7 +15,6 @@ do not start.
 from __future__ import annotations
 
 import io
-import json
 import tarfile
 import tempfile
 import threading
@@ -23,6 +22,8 @@ import time
 import uuid
 from pathlib import Path
 from typing import Callable
+
+from heli_experiment.scoring import write_metrics
 
 __all__ = ['SchedulerError', 'run_on_cluster', 'remote_case']
 
@@ -81,10 +82,9 @@ def _unpack(data: bytes, out: Path, result: dict) -> None:
     with tarfile.open(fileobj=io.BytesIO(data), mode='r:gz') as tar:
         tar.extractall(out, filter='data')  # no absolute paths or links out of ``out``
     metrics = result.get('metrics')
-    if metrics is not None:  # as a local run writes it (heli_experiment.scoring)
+    if metrics is not None:
         metrics['bag'] = str(out / result['name'] / 'bag')
-        path = out / result['name'] / 'metrics.json'
-        path.write_text(json.dumps(metrics, indent=2, allow_nan=False))
+        write_metrics(out / result['name'], metrics)
 
 
 def run_on_cluster(
@@ -94,14 +94,12 @@ def run_on_cluster(
     args,
     stop: threading.Event,
     finished: Callable[[dict, str], None],
-) -> list[dict]:
+) -> None:
     """Run ``cases`` on the cluster at ``address``; unpack each into ``out`` as it finishes.
 
     Args:
-        finished: called with (result, worker host) per case, in completion order.
-
-    Returns:
-        The results of the cases that finished (``interrupted`` ones included).
+        finished: called with (result, worker host) per case that ran (``interrupted`` ones
+            included), in completion order: the caller's record of the results.
 
     Raises:
         SchedulerError: the scheduler cannot be reached.
@@ -117,7 +115,6 @@ def run_on_cluster(
         raise SchedulerError(f'cannot reach the Dask scheduler at {address}: {err}') from err
     stop_name = f'heli-experiment-stop-{uuid.uuid4().hex}'
     remote_stop = Event(stop_name, client=client)
-    results: list[dict] = []
     try:
         futs = {
             client.submit(remote_case, c, args, stop_name, pure=False, priority=-i): c
@@ -147,7 +144,6 @@ def run_on_cluster(
                     continue  # not started before the stop
                 if data:
                     _unpack(data, out, result)
-                results.append(result)
                 finished(result, host)
             if stop.is_set() and deadline is None:
                 remote_stop.set()  # running cases stop their graphs; the others do not start
@@ -159,4 +155,3 @@ def run_on_cluster(
             raise KeyboardInterrupt
     finally:
         client.close()
-    return results

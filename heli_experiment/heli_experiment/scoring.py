@@ -7,7 +7,7 @@ from pathlib import Path
 
 from heli_experiment.scenario import Case
 
-__all__ = ['score_case']
+__all__ = ['score_case', 'write_metrics']
 
 
 def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dict:
@@ -26,9 +26,14 @@ def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dic
     metrics['scenario_faults'] = case.faults
     metrics['mode'] = case.mode
     metrics['params'] = case.params
-    (case_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=False))
+    write_metrics(case_dir, metrics)
     if plots_dir is not None:
         from heli_score.plots import plot_run
 
         plot_run(run, plots_dir, case.name)
     return metrics
+
+
+def write_metrics(case_dir: Path, metrics: dict) -> None:
+    """``case_dir/metrics.json`` (strict JSON: a NaN is an error, not a silent ``NaN``)."""
+    (case_dir / 'metrics.json').write_text(json.dumps(metrics, indent=2, allow_nan=False))

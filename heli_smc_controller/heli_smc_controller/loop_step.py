@@ -111,9 +111,6 @@ class TransportDelay:
         self.same = bool(np.all(d == d.flat[0]))
         self.rows = np.arange(d.size)
 
-    def reset(self) -> None:
-        self.ring[...] = 0.0
-
     def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
         """Store the command of sample ``k``; return the one computed at ``k − d`` (0 before).
 

@@ -6,7 +6,6 @@ derived from the request, so the test sees both directions of each service type.
 
 import sys
 
-import rclpy
 from rclpy.node import Node
 
 from heli_interfaces import msg, srv
@@ -41,23 +40,14 @@ class EchoPeer(Node):
         return resp
 
 
-def main():
-    # the project's stop handling (heli_common.node_main), not rclpy.spin's: rclpy's handler shuts
-    # the context down inside the signal, and a spin that had just checked it then fails on a dead
-    # context under load (exit 1, the race of issue 14)
+def main() -> int:
+    # the nodes' main body (heli_common.node_main.run_node), not rclpy.spin: rclpy's handler
+    # shuts the context down inside the signal, and a spin that had just checked it then fails
+    # on a dead context under load (exit 1, the race of issue 14)
     from heli_common import node_main
 
-    node_main.init(sys.argv)
-    node = EchoPeer()
-    executor = node_main.make_executor()
-    executor.add_node(node)
-    try:
-        node_main.spin(executor)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return node_main.run_node(EchoPeer, sys.argv, 'echo peer of the interface round-trip test')
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
