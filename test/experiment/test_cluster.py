@@ -72,7 +72,9 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
 @pytest.mark.ros
 def test_ctrl_c_tells_the_cluster_cases_to_stop_and_keeps_them(tmp_path):
     import signal
+    import tempfile
     import time
+    from pathlib import Path
 
     from distributed import Client, LocalCluster
 
@@ -95,10 +97,19 @@ def test_ctrl_c_tells_the_cluster_cases_to_stop_and_keeps_them(tmp_path):
             stderr=subprocess.PIPE,
             text=True,
         )
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not out.is_dir():
-            time.sleep(0.2)  # --out is made just before the cases are submitted
-        time.sleep(8.0)  # the first case's graph is running on the worker
+        # the worker runs the case in a temporary folder of this machine (remote.remote_case):
+        # wait until its graph was unpaused, i.e. the case is running
+        pattern = f'heli-case-*/{CASES[0]}/logs/heli_stack.log'
+
+        def running() -> bool:
+            logs = Path(tempfile.gettempdir()).glob(pattern)
+            return any('paused = False' in p.read_text(errors='replace') for p in logs)
+
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not running():
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.2)
+        assert running(), 'the first case never started on the worker'
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
         with Client(cluster) as client:  # the worker lived through it and takes work
