@@ -1,4 +1,4 @@
-"""Batched closed loop: many runs of plant + controller + faults stepped together (pure NumPy).
+"""Batched closed loop: many runs of plant + controller + faults stepped together (no rclpy).
 
 One call of :func:`simulate_batch` steps ``B`` closed loops at once, arrays ``(B, 2)`` and
 ``(B, 4)``, with the same code the ROS graph runs, in the graph's order per sample ``k``
@@ -17,6 +17,11 @@ A transport delay of ``d`` samples (``delay``, per run) sits between step 4 and 
 voltage computed from measurement ``k`` drives the plant from the step that starts at
 ``t_{k+d}``, and 0 V drives it before ``t_d`` (a delay margin check: does a law still hold with
 its command ``d`` periods late?). ``d = 0`` is the loop above, untouched.
+
+Two loops compute this: the NumPy loop below (:class:`LoopStep` on arrays of all runs, one
+NumPy call per operation) and the compiled loop of :mod:`heli_robustness.compiled` (run by
+run, the model's own functions compiled), which ``loop='auto'`` takes wherever it can; tests
+check one against the other. Each writes the series in its own memory order.
 
 The runs of a batch may differ in their plant parameters (every :class:`HeliParams` field may
 have shape ``(B,)``) and in their faults: the batch is split into contiguous :class:`FaultGroup`
@@ -38,6 +43,7 @@ import numpy as np
 
 from heli_fault_injector.faults import FaultError, FaultSet, FaultSpec, check_component_range
 from heli_model.model import HeliParams
+from heli_robustness import compiled
 from heli_robustness.loop_faults import GroupFaults
 from heli_smc_controller.loop_step import LoopStep, RowsRK4
 
@@ -225,6 +231,7 @@ def simulate_batch(
     x0=None,
     jobs: int = 1,
     delay=0,
+    loop: str = 'auto',
 ) -> BatchResult:
     """Run ``B`` closed loops for ``t_end`` seconds from rest at the origin (or ``x0``).
 
@@ -247,10 +254,14 @@ def simulate_batch(
             (B,) (one per run): the voltage computed from measurement ``k`` (after actuator
             faults) is applied from plant step ``k + d``, 0 V before. The result's ``u`` is
             still the command as computed (at ``t_k``).
+        loop: ``auto``: the compiled loop (:mod:`heli_robustness.compiled`) where it can run
+            this batch, else the NumPy loop; ``numpy``: the NumPy loop (the reference the
+            compiled one is tested against); ``compiled``: the compiled loop or a BatchError.
 
     Returns:
-        :class:`BatchResult`. The ``(n, B, 2)`` series are stored axis-major (memory order
-        ``(n, 2, B)``), the layout the loop produces them in.
+        :class:`BatchResult`. The ``(n, B, 2)`` series are stored in the layout the loop
+        produces them in: axis-major (memory order ``(n, 2, B)``) from the NumPy loop, run-major
+        (memory order ``(B, n, 2)``: each run's series contiguous) from the compiled one.
 
     Raises:
         BatchError: overlapping groups, a batch size that does not fit the parameters, a
@@ -268,15 +279,47 @@ def simulate_batch(
             )
         taken[g.rows] = True
     delays = _delays(delay, b)
+    loop = _resolve_loop(loop, core, groups, b)
     period_ns = int(round(1e9 / rate_hz))
     n = int(round(t_end / (period_ns * 1e-9)))
     p0 = broadcast_params(plant, b)
     x = np.zeros((b, 4)) if x0 is None else np.array(np.broadcast_to(x0, (b, 4)), dtype=float)
     parts = max(1, min(int(jobs), b // MIN_ROWS_PER_JOB))
     if parts == 1:
-        series = tuple(np.empty((n, 2, b)).transpose(0, 2, 1) for _ in range(3))
-        return _loop(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, series, delays)
-    return _split(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, parts, delays)
+        series = tuple(_series(np.empty(_layout(loop, n, b)), loop) for _ in range(3))
+        return _loop(
+            p0, core, period_ns, n, substeps, counts_per_rev, groups, x, series, delays, loop
+        )
+    return _split(p0, core, period_ns, n, substeps, counts_per_rev, groups, x, parts, delays, loop)
+
+
+def _resolve_loop(loop: str, core, groups, size: int) -> str:
+    """``numpy`` or ``compiled``: the loop that runs this batch (``auto``: compiled if it can)."""
+    if loop not in LOOPS:
+        raise BatchError(f'loop must be one of {", ".join(LOOPS)}, got {loop!r}')
+    if loop == 'numpy':
+        return loop
+    why = compiled.supported(core, groups, size)
+    if why is None:
+        return 'compiled'
+    if loop == 'compiled':
+        raise BatchError(f'the compiled loop cannot run this batch: {why}')
+    return 'numpy'
+
+
+def _layout(loop: str, n: int, b: int) -> tuple[int, int, int]:
+    """Memory shape of one series: the order each loop writes it in (module docstring)."""
+    return (b, n, 2) if loop == 'compiled' else (n, 2, b)
+
+
+def _series(mem: np.ndarray, loop: str) -> np.ndarray:
+    """``mem`` of :func:`_layout`'s shape (or its row slice) as the (n, B, 2) series."""
+    return mem.transpose(1, 0, 2) if loop == 'compiled' else mem.transpose(0, 2, 1)
+
+
+def _part(mem: np.ndarray, loop: str, lo: int, hi: int) -> np.ndarray:
+    """Runs ``lo:hi`` of one series in :func:`_layout`'s memory shape."""
+    return mem[lo:hi] if loop == 'compiled' else mem[:, :, lo:hi]
 
 
 def _delays(delay, b: int) -> np.ndarray | None:
@@ -291,6 +334,9 @@ def _delays(delay, b: int) -> np.ndarray | None:
         raise BatchError(f'delay must be >= 0 samples, got {int(d.min())}')
     return None if not np.any(d) else np.array(d)
 
+
+#: Values of :func:`simulate_batch`'s ``loop``.
+LOOPS = ('auto', 'numpy', 'compiled')
 
 #: Fewest rows a worker process of :func:`simulate_batch` gets (below, the fork does not pay).
 MIN_ROWS_PER_JOB = 64
@@ -307,6 +353,7 @@ def _loop(
     x0: np.ndarray,
     series,
     delays=None,
+    loop: str = 'numpy',
 ) -> BatchResult:
     """The closed loop of :func:`simulate_batch` (validated inputs), into ``series``.
 
@@ -315,8 +362,15 @@ def _loop(
         series: ``(theta, y, u)`` arrays of shape (n, B, 2) to fill (views are fine).
         delays: None (no delay) or shape (B,) samples of transport delay
             (:class:`heli_smc_controller.loop_step.TransportDelay`).
+        loop: ``numpy`` or ``compiled`` (:func:`_resolve_loop`).
     """
     b = x0.shape[0]
+    if loop == 'compiled':
+        sets, refs, sat, diverged, x_end = compiled.run(
+            p0, core, period_ns, n, substeps, counts_per_rev, groups, x0, series, delays
+        )
+        t = (np.arange(n) * period_ns) * 1e-9
+        return BatchResult(t, sets, refs, *series, sat, diverged, x_end)
     # the state as rows [θ; ψ; θ̇; ψ̇], shape (4, B): each row contiguous for the model's columns
     x = np.ascontiguousarray(x0.T)
     faults = GroupFaults(
@@ -397,17 +451,23 @@ def _split(
     x0: np.ndarray,
     parts: int,
     delays=None,
+    loop: str = 'numpy',
 ) -> BatchResult:
     """:func:`_loop` over ``parts`` contiguous row ranges in forked processes, the series in
-    one anonymous shared mapping (memory order (3, n, 2, B): the layout of a serial run)."""
+    one anonymous shared mapping (memory order (3, *layout*): the layout of a serial run)."""
     import mmap
     import multiprocessing
     import traceback
 
     b = x0.shape[0]
+    if loop == 'compiled':
+        series = tuple(np.empty((1, 1, 2)) for _ in range(3))  # compile once, before the fork
+        compiled.run(
+            _rows(p0, 0, 1), core, period_ns, 1, substeps, counts_per_rev, [], x0[:1], series
+        )
     bounds = np.linspace(0, b, parts + 1).round().astype(int)
     shm = mmap.mmap(-1, 3 * n * 2 * b * 8)  # MAP_SHARED | MAP_ANONYMOUS: the children write here
-    mem = np.frombuffer(shm, dtype=float).reshape(3, n, 2, b)
+    mem = np.frombuffer(shm, dtype=float).reshape(3, *_layout(loop, n, b))
     ctx = multiprocessing.get_context('fork')
     procs = []
     for lo, hi in zip(bounds[:-1], bounds[1:]):
@@ -415,7 +475,7 @@ def _split(
 
         def work(lo=int(lo), hi=int(hi), send=send):
             try:
-                series = tuple(mem[i, :, :, lo:hi].transpose(0, 2, 1) for i in range(3))
+                series = tuple(_series(_part(mem[i], loop, lo, hi), loop) for i in range(3))
                 res = _loop(
                     _rows(p0, lo, hi),
                     core,
@@ -427,6 +487,7 @@ def _split(
                     x0[lo:hi],
                     series,
                     None if delays is None or not np.any(delays[lo:hi]) else delays[lo:hi],
+                    loop,
                 )
                 send.send(('ok', res.r, res.r_tracked, res.saturated, res.diverged, res.x_end))
             except BaseException:  # noqa: BLE001 - reported to the parent, which raises
@@ -455,7 +516,7 @@ def _split(
     if errors:
         raise BatchError('a batch worker failed:\n' + '\n'.join(errors))
     t = (np.arange(n) * period_ns) * 1e-9
-    theta, ys, us = (mem[i].transpose(0, 2, 1) for i in range(3))
+    theta, ys, us = (_series(mem[i], loop) for i in range(3))
     return BatchResult(t, r, r_tracked, theta, ys, us, sat, diverged, x_end)
 
 

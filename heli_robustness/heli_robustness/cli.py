@@ -141,6 +141,9 @@ def main(argv=None) -> int:
         return 2
     t0 = time.perf_counter()
     mc = sw = None
+    from heli_robustness import compiled
+
+    progress(f'batch loop {compiled.describe()}')
     try:
         if not args.no_montecarlo:
             n, laws, faults = cfg['study.runs'], cfg['study.laws'], cfg['study.faults']

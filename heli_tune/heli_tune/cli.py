@@ -165,6 +165,7 @@ def main(argv=None) -> int:
     except (OSError, ValueError, KeyError) as err:
         print(f'{PROG}: {err}', file=sys.stderr)
         return 2
+    from heli_robustness import compiled
     from heli_robustness.engine import EngineError, open_engine
     from heli_tune.run import finish, tune_all
 
@@ -180,7 +181,8 @@ def main(argv=None) -> int:
         with open_engine(int(cfg['search.workers']), scheduler=args.scheduler) as eng:
             print(
                 f'{PROG}: engine {eng.kind} with {eng.workers} worker(s)'
-                + (f' at {eng.address}' if eng.address else ''),
+                + (f' at {eng.address}' if eng.address else '')
+                + f'; batch loop {compiled.describe()}',
                 flush=True,
             )
             results = tune_all(plan, env, cfg, eng, out=out)

@@ -1,0 +1,570 @@
+"""The batched closed loop of :mod:`heli_robustness.batch`, compiled (numba). No rclpy.
+
+:func:`run` steps the same loop as :func:`heli_robustness.batch._loop` (encoder, sensor faults,
+guard, controller, actuator faults, transport delay, plant saturation, RK4 of eqs 7–15) run by run
+in one compiled function, instead of one NumPy call per operation on all runs. What it computes,
+and where each part comes from:
+
+* the model (eqs 9–15: :func:`heli_model.model._accel`, ``_rk4``, ``_inverse``,
+  ``_scalar_torques``): **the model's own functions**, compiled from their code object with their
+  global names bound to the compiled versions (:func:`_model`), so there is one definition of
+  each equation; the plant step is bit for bit :class:`heli_model.model.BatchRK4`'s;
+* the laws, the differentiators, the fault models and the saturations: the scalar form of
+  :mod:`heli_smc_controller.laws`, :mod:`.differentiator` and
+  :mod:`heli_fault_injector.faults`, operation for operation in the same order, checked against
+  the NumPy loop by ``test/robustness/test_compiled.py`` (every law, both differentiators, every
+  batchable fault, delays, divergence: within 1e-9; bit for bit without the order-2
+  differentiator, whose ``|d|^(2/3)`` is NumPy's SIMD ``power`` in one loop and libm's ``pow``
+  in the other; the default study of ``heli_montecarlo`` came out bit for bit equal all the
+  same, every array of its ``runs.npz``);
+* the reference, ``dt`` and the differentiator's ``exp``: evaluated in Python by the controller's
+  own objects, once per run of samples, and passed in.
+
+:func:`supported` says whether a configuration can run here (numba installed, a law and
+differentiator of the five / two known classes, a time-only :class:`Reference`, batchable
+faults); :mod:`heli_robustness.batch` falls back to the NumPy loop otherwise.
+``HELI_BATCH_LOOP=numpy`` in the environment forces the NumPy loop everywhere (set it on remote
+Dask workers too).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import threading
+import types
+from collections import namedtuple
+
+import numpy as np
+
+from heli_model import model as _m
+from heli_smc_controller.differentiator import FilteredDifference, LevantDifferentiator
+from heli_smc_controller.laws import (
+    PID,
+    BoundaryLayer,
+    PaperSuperTwisting,
+    ReachingLaw,
+    SuperTwisting,
+)
+from heli_smc_controller.reference import Reference
+
+try:  # numba is a pinned requirement; without it the NumPy loop runs
+    import numba
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    numba = None
+
+__all__ = ['available', 'describe', 'supported', 'run', 'LOOP_ENV']
+
+#: Environment variable: ``numpy`` forces the NumPy loop, ``compiled`` (or unset) allows this one.
+LOOP_ENV = 'HELI_BATCH_LOOP'
+
+#: The :class:`heli_model.model.ModelTerms` the compiled model reads (its floats), in its order.
+TERMS = tuple(f for f in _m.ModelTerms.__slots__ if f not in ('scalar', 'v_hi', 'v_lo'))
+_BP, _BY = TERMS.index('b_p'), TERMS.index('b_y')
+assert (len(TERMS), _BP, _BY) == (13, 5, 6), TERMS  # the layout terms() below is written for
+Terms = namedtuple('Terms', TERMS)
+
+_LAW_CODE = {ReachingLaw: 0, PaperSuperTwisting: 1, SuperTwisting: 2, BoundaryLayer: 3, PID: 4}
+_SENSOR, _ACTUATOR, _COMPONENT = 0, 1, 2
+_TARGET = {'sensor': _SENSOR, 'actuator': _ACTUATOR, 'component': _COMPONENT}
+_ADD, _MUL, _DRIFT, _HOLD = 0, 1, 2, 3
+_MODEL = {
+    'additive': _ADD,
+    'multiplicative': _MUL,
+    'drift': _DRIFT,
+    'frozen': _HOLD,
+    'stuck': _HOLD,
+}
+
+
+def available() -> bool:
+    """numba is importable and the environment does not ask for the NumPy loop."""
+    return numba is not None and os.environ.get(LOOP_ENV, 'compiled') != 'numpy'
+
+
+def describe() -> str:
+    """Which batch loop this process runs, for progress lines and reports."""
+    if numba is None:
+        return 'numpy (numba is not installed)'
+    if not available():
+        return f'numpy ({LOOP_ENV}=numpy)'
+    return f'compiled (numba {numba.__version__}; the NumPy loop for what it does not know)'
+
+
+def _model():
+    """The model's equations (heli_model.model), compiled from their own code objects."""
+    ns = {'math': math, 'np': np}
+    for f in (_m._inertia_sc, _m._forces_sc, _m._accel, _m._rk4, _m._inverse, _m._scalar_torques):
+        fn = types.FunctionType(f.__code__, ns, f.__name__, f.__defaults__, f.__closure__)
+        ns[f.__name__] = numba.njit(fn, error_model='numpy')
+    return ns
+
+
+def _build_kernel():
+    ns = _model()
+    rk4, inverse, torques = ns['_rk4'], ns['_inverse'], ns['_scalar_torques']
+    njit = functools.partial(numba.njit, error_model='numpy')  # x/0 -> inf/NaN, as NumPy
+
+    @njit
+    def sin(x):
+        return math.sin(x)
+
+    @njit
+    def cos(x):
+        return math.cos(x)
+
+    @njit
+    def sign(x):  # np.sign: 0 at 0, NaN for NaN
+        if x > 0.0:
+            return 1.0
+        if x < 0.0:
+            return -1.0
+        return x * 0.0 if x != x else 0.0
+
+    @njit
+    def maximum(a, b):  # np.maximum: NaN if either is NaN
+        return a if (a >= b or a != a) else b
+
+    @njit
+    def minimum(a, b):
+        return a if (a <= b or a != a) else b
+
+    @njit
+    def terms(T, b, bp, by):
+        return Terms(
+            T[0, b], T[1, b], T[2, b], T[3, b], T[4, b], bp, by,
+            T[7, b], T[8, b], T[9, b], T[10, b], T[11, b], T[12, b],
+        )  # fmt: skip
+
+    @njit
+    def inject(target, b, tk, v, F):
+        """The faults of ``target`` active on run ``b`` at ``tk``, in composition order, on ``v``
+        (2,) in place: :meth:`SensorFault.apply` / :meth:`ActuatorFault.apply`."""
+        flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld = F
+        for f in range(flo.shape[0]):
+            if ftgt[f] != target or not (flo[f] <= b < fhi[f] and fstart[f] <= tk < fend[f]):
+                continue
+            m = fmod[f]
+            if m == _HOLD and not hasheld[f, b]:  # the input of this stage at its first message
+                held[f, b, 0], held[f, b, 1] = v[0], v[1]
+                hasheld[f, b] = True
+            for ax in range(2):
+                g = fmag[f, b, ax]
+                if m == _HOLD:
+                    if g > 0.5:
+                        v[ax] = held[f, b, ax]
+                elif target == _SENSOR:
+                    if m == _ADD:
+                        v[ax] = v[ax] + g
+                    elif m == _MUL:
+                        v[ax] = (1.0 + g) * v[ax]
+                    else:
+                        v[ax] = v[ax] + g * (tk - fstart[f])
+                elif m == _ADD:
+                    v[ax] = v[ax] - g * fvmax[f, ax]
+                else:
+                    v[ax] = (1.0 - g) * v[ax]
+
+    @njit
+    def law_step(law, G, b, ax, e, e_dot, r_ddot, S):
+        """Switching term (sliding-mode laws) of one axis; the requested acceleration."""
+        c = G[0, b, ax]
+        s = c * e + e_dot
+        if law == 0:  # reaching law, eq 26: ξ sgn(s)
+            v = G[1, b, ax] * sign(s)
+        elif law == 1:  # the paper's eqs 30–32: 1.1ξ sgn(s) + √ξ √|s| sgn(s)
+            sg = sign(s)
+            v = G[1, b, ax] * sg + G[2, b, ax] * math.sqrt(abs(s)) * sg
+        elif law == 2:  # super-twisting: k₁ √|s| sgn(s) − z
+            v = G[1, b, ax] * math.sqrt(abs(s)) * sign(s) - S[0, ax]
+        else:  # boundary layer: ξ sat(s/φ)
+            v = G[1, b, ax] * minimum(maximum(s / G[2, b, ax], -1.0), 1.0)
+        S[1, ax] = s
+        return c * e_dot + r_ddot + v
+
+    @njit
+    def kernel(
+        P, vlim, N, nlim, x0, h, substeps, res, t, dt, reinit, R,
+        law, G, ff, dkind, order, dsub, DG, alpha, beta,
+        flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld,
+        delay, slots, theta, ys, us, sat, diverged, x_end,
+    ):  # fmt: skip
+        n = t.shape[0]
+        nb = x0.shape[1]
+        nf = flo.shape[0]
+        F = (flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld)
+        kn = terms(N.reshape(13, 1), 0, N[_BP], N[_BY])
+        S = np.zeros((2, 2))  # law state per axis: [z or ∫e, s]
+        Z = np.zeros((3, 2))  # differentiator state per axis
+        yp = np.zeros(2)  # previous sample (filtered difference)
+        rate = np.zeros(2)
+        y = np.zeros(2)
+        yd = np.zeros(2)
+        upid = np.zeros(2)  # the PID's voltages
+        u = np.zeros(2)
+        ring = np.zeros((slots, 2))
+        for b in range(nb):
+            th, ps, thd, psd = x0[0, b], x0[1, b], x0[2, b], x0[3, b]
+            ring[:, :] = 0.0
+            for k in range(n):
+                tk = t[k]
+                # 1. the plant's damping for the step from t_k (component faults, eqs 49–50)
+                bp, by = P[_BP, b], P[_BY, b]
+                for f in range(nf):
+                    if (
+                        ftgt[f] == _COMPONENT
+                        and flo[f] <= b < fhi[f]
+                        and fstart[f] <= tk < fend[f]
+                    ):
+                        if fmod[f] == _ADD:
+                            bp, by = bp + fmag[f, b, 0], by + fmag[f, b, 1]
+                        else:
+                            bp, by = (1.0 - fmag[f, b, 0]) * bp, (1.0 - fmag[f, b, 1]) * by
+                bp, by = maximum(bp, 0.0), maximum(by, 0.0)  # clipped once, as FaultSet.damping
+                theta[k, b, 0] = th
+                theta[k, b, 1] = ps
+                # 2. encoder, sensor faults in composition order, guard
+                if res[0] > 0.0:
+                    y[0] = np.rint(th / res[0]) * res[0]
+                    y[1] = np.rint(ps / res[1]) * res[1]
+                else:
+                    y[0], y[1] = th, ps
+                inject(_SENSOR, b, tk, y, F)
+                if not (math.isfinite(y[0]) and math.isfinite(y[1])):
+                    diverged[b] = True
+                    y[0], y[1] = 0.0, 0.0
+                ys[k, b, 0] = y[0]
+                ys[k, b, 1] = y[1]
+                # 3. the controller: differentiator, law, equivalent control, saturation
+                d = dt[k]
+                if reinit[k]:
+                    S[:, :] = 0.0
+                    Z[:, :] = 0.0
+                    Z[0, 0], Z[0, 1] = y[0], y[1]
+                    yp[0], yp[1] = y[0], y[1]
+                    rate[:] = 0.0
+                    yd[:] = 0.0
+                elif dkind == 0:
+                    hd = d / dsub
+                    for _ in range(dsub):
+                        for ax in range(2):
+                            z0, z1, z2 = Z[0, ax], Z[1, ax], Z[2, ax]
+                            d0 = z0 - y[ax]
+                            if order == 1:
+                                v0 = DG[0, b, ax] * math.sqrt(abs(d0)) * sign(d0) + z1
+                                v1 = DG[1, b, ax] * sign(d0)
+                                Z[0, ax], Z[1, ax] = z0 + hd * v0, z1 + hd * v1
+                            else:
+                                v0 = DG[0, b, ax] * abs(d0) ** (2.0 / 3.0) * sign(d0) + z1
+                                d1 = z1 - v0
+                                v1 = DG[1, b, ax] * math.sqrt(abs(d1)) * sign(d1) + z2
+                                d2 = z2 - v1
+                                v2 = DG[2, b, ax] * sign(d2)
+                                Z[0, ax], Z[1, ax] = z0 + hd * v0, z1 + hd * v1
+                                Z[2, ax] = z2 + hd * v2
+                    yd[0], yd[1] = Z[1, 0], Z[1, 1]
+                else:
+                    for ax in range(2):
+                        rate[ax] = alpha[k, ax] * rate[ax] + beta[k, ax] * (y[ax] - yp[ax]) / d
+                        yp[ax] = y[ax]
+                    yd[0], yd[1] = rate[0], rate[1]
+                e0, e1 = R[k, 0, 0] - y[0], R[k, 0, 1] - y[1]
+                ed0, ed1 = R[k, 1, 0] - yd[0], R[k, 1, 1] - yd[1]
+                if law == 4:  # PID, with the gravity feed-forward of eqs 9–14 at rest
+                    for ax in range(2):
+                        e_ax = e0 if ax == 0 else e1
+                        ed_ax = ed0 if ax == 0 else ed1
+                        i_term = minimum(maximum(G[1, b, ax] * S[0, ax], G[4, b, ax]), G[3, b, ax])
+                        upid[ax] = G[0, b, ax] * e_ax + i_term + G[2, b, ax] * ed_ax
+                    if ff:
+                        zero = 0.0 * y[0]
+                        g0, g1 = inverse(kn, sin(y[0]), cos(y[0]), zero, zero, 0.0, 0.0)
+                        upid[0], upid[1] = upid[0] + g0, upid[1] + g1
+                    for ax in range(2):
+                        grow = (e0 if ax == 0 else e1) * d
+                        frozen = (upid[ax] > G[5, b, ax] and grow > 0) or (
+                            upid[ax] < G[6, b, ax] and grow < 0
+                        )
+                        integral = S[0, ax] + (0.0 if frozen else grow)
+                        S[0, ax] = minimum(maximum(integral, G[8, b, ax]), G[7, b, ax])
+                    u0, u1 = upid[0], upid[1]
+                else:
+                    a0 = law_step(law, G, b, 0, e0, ed0, R[k, 2, 0], S)
+                    a1 = law_step(law, G, b, 1, e1, ed1, R[k, 2, 1], S)
+                    u0, u1 = inverse(kn, sin(y[0]), cos(y[0]), yd[0], yd[1], a0, a1)
+                    if law == 2:  # z after the output, with conditional integration
+                        for ax in range(2):
+                            ua = u0 if ax == 0 else u1
+                            z_dot = G[2, b, ax] * sign(S[1, ax])
+                            if (ua > G[5, b, ax] and z_dot < 0) or (
+                                ua < G[6, b, ax] and z_dot > 0
+                            ):
+                                z_dot = 0.0
+                            S[0, ax] = minimum(
+                                maximum(S[0, ax] + z_dot * d, G[4, b, ax]), G[3, b, ax]
+                            )
+                us0 = minimum(maximum(u0, -nlim[0]), nlim[0])
+                us1 = minimum(maximum(u1, -nlim[1]), nlim[1])
+                if us0 != u0:
+                    sat[b, 0] += 1
+                if us1 != u1:
+                    sat[b, 1] += 1
+                us[k, b, 0] = us0
+                us[k, b, 1] = us1
+                # 4. actuator faults in composition order, transport delay, plant saturation
+                u[0], u[1] = us0, us1
+                inject(_ACTUATOR, b, tk, u, F)
+                if slots > 1:
+                    ring[k % slots, 0], ring[k % slots, 1] = u[0], u[1]
+                    j = (k - delay[b]) % slots
+                    u[0], u[1] = ring[j, 0], ring[j, 1]
+                up = minimum(maximum(u[0], -vlim[0, b]), vlim[0, b])
+                uy = minimum(maximum(u[1], -vlim[1, b]), vlim[1, b])
+                # 5. the plant to t_{k+1}: the model's RK4 (eqs 7–15), voltage held
+                kp = terms(P, b, bp, by)
+                t_th, t_ps = torques(kp, (up, uy), None)
+                th, ps, thd, psd = rk4(kp, th, ps, thd, psd, t_th, t_ps, h, substeps, sin, cos)
+            x_end[0, b], x_end[1, b], x_end[2, b], x_end[3, b] = th, ps, thd, psd
+
+    return kernel
+
+
+_KERNEL = None
+
+#: Arguments of the kernel that are the (n, 2, B) series: compiled for any memory layout, so that
+#: a serial run (contiguous) and the parts of a forked split (strided views) share one compile.
+_SERIES_ARGS = slice(-6, -3)
+
+
+_LOCK = threading.Lock()
+
+
+def _kernel(args):
+    """The kernel, compiled once per process for the types of ``args`` (about 4 s)."""
+    global _KERNEL
+    with _LOCK:
+        if _KERNEL is not None:
+            return _KERNEL
+        kern = _build_kernel()
+        sig = [numba.typeof(a) for a in args]
+        sig[_SERIES_ARGS] = [t.copy(layout='A') for t in sig[_SERIES_ARGS]]
+        kern.compile(tuple(sig))
+        kern.disable_compile()  # one version: a type that does not match is a bug here
+        _KERNEL = kern
+    return _KERNEL
+
+
+# -- what the kernel can run ---------------------------------------------------------------------
+def _law_gains(law, b: int) -> tuple[int, np.ndarray, bool] | None:
+    """(law code, gains (9, B, 2) in the kernel's order, gravity feed-forward) or None."""
+    code = _LAW_CODE.get(type(law))
+    if code is None:
+        return None
+    if code == 0:
+        rows = [law.surface.c, law.xi]
+    elif code == 1:
+        rows = [law.surface.c, law._a, law._b]
+    elif code == 2:
+        rows = [
+            law.surface.c,
+            law.k1,
+            law._neg_k2,
+            law.z_max,
+            law._neg_z_max,
+            law.v_max,
+            law._neg_v_max,
+        ]
+    elif code == 3:
+        rows = [law.surface.c, law.xi, law.phi]
+    else:
+        rows = [
+            law.kp,
+            law.ki,
+            law.kd,
+            law.i_max,
+            law._neg_i_max,
+            law.v_max,
+            law._neg_v_max,
+            law._int_max,
+            law._neg_int_max,
+        ]
+    g = np.zeros((9, b, 2))
+    for i, row in enumerate(rows):
+        try:
+            g[i] = np.broadcast_to(np.asarray(row, dtype=float), (b, 2))
+        except ValueError:
+            return None
+    return code, g, bool(getattr(law, 'gravity_ff', False))
+
+
+def _diff_gains(diff, b: int):
+    """(kind, order, substeps, gains (3, B, 2)) or None; kind 0 Levant, 1 filtered difference."""
+    g = np.zeros((3, b, 2))
+    if type(diff) is LevantDifferentiator:
+        for i, row in enumerate(diff._g):
+            try:
+                g[i] = np.broadcast_to(np.asarray(row, dtype=float), (b, 2))
+            except ValueError:
+                return None
+        return 0, diff.order, diff.substeps, g
+    if type(diff) is FilteredDifference and np.shape(diff.cutoff) == (2,):
+        return 1, 1, 1, g
+    return None
+
+
+def supported(core, groups, size: int | None = None) -> str | None:
+    """None if :func:`run` can step this loop (of ``size`` runs, if given), else why not."""
+    if numba is None:
+        return 'numba is not installed'
+    if not available():
+        return f'{LOOP_ENV}=numpy'
+    if type(core.law) not in _LAW_CODE:
+        return f'law {type(core.law).__name__} is not compiled'
+    if type(core.differentiator) not in (LevantDifferentiator, FilteredDifference):
+        return f'differentiator {type(core.differentiator).__name__} is not compiled'
+    if type(core.reference) is not Reference:
+        return 'the reference is not a time-only Reference'
+    if not core.nominal.terms.scalar:
+        return 'the nominal model is batched'
+    if size is not None and _law_gains(core.law, size) is None:
+        return f'the gains of {core.law.name} do not fit a batch of {size}'
+    if size is not None and _diff_gains(core.differentiator, size) is None:
+        return f'the differentiator settings do not fit a batch of {size}'
+    for g in groups:
+        for f in g.faults.faults:
+            if f.spec.target not in _TARGET or f.spec.model not in _MODEL:
+                return f'{f.spec.target} {f.spec.model} faults are not compiled'
+    return None
+
+
+_REFS: dict = {}  # (id(reference), n, period_ns) -> (reference, (n, 3, 2), (n, 2))
+
+
+def _reference(core, t: np.ndarray, period_ns: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(r, ṙ, r̈)`` per sample, shape (n, 3, 2), and the setpoint (n, 2), from the core's own
+    reference (a function of time only, a frozen dataclass: kept for the next batch of the same
+    core, as a study runs many)."""
+    n = t.shape[0]
+    key = (id(core.reference), n, int(period_ns))
+    hit = _REFS.get(key)
+    if hit is not None and hit[0] is core.reference:
+        return hit[1], hit[2]
+    out = np.empty((n, 3, 2))
+    sets = np.empty((n, 2))
+    ref = core.reference
+    for k in range(n):
+        r, rd, rdd = ref(float(t[k]))
+        out[k, 0], out[k, 1], out[k, 2] = r, rd, rdd
+        sets[k] = core._setpoint(float(t[k]), r)
+    if len(_REFS) >= 8:
+        _REFS.clear()
+    _REFS[key] = (ref, out, sets)
+    return out, sets
+
+
+def _faults(groups, b: int):
+    """The groups' faults as the kernel's arrays, in composition order (start, then id) per
+    group; held values of frozen/stuck faults that already hold one are kept."""
+    items = []
+    for g in groups:
+        for f in sorted(g.faults.faults, key=lambda f: f.order_key):
+            items.append((g, f))
+    nf = len(items)
+    flo = np.zeros(nf, dtype=np.int64)
+    fhi = np.zeros(nf, dtype=np.int64)
+    ftgt = np.zeros(nf, dtype=np.int64)
+    fmod = np.zeros(nf, dtype=np.int64)
+    fstart = np.zeros(nf)
+    fend = np.zeros(nf)
+    fmag = np.zeros((nf, b, 2))
+    fvmax = np.zeros((nf, 2))
+    held = np.zeros((nf, b, 2))
+    hasheld = np.zeros((nf, b), dtype=np.bool_)
+    for i, (g, f) in enumerate(items):
+        lo, hi = g.rows.start, g.rows.stop
+        flo[i], fhi[i] = lo, hi
+        ftgt[i], fmod[i] = _TARGET[f.spec.target], _MODEL[f.spec.model]
+        fstart[i], fend[i] = f.spec.start, f.spec.end
+        fmag[i, lo:hi] = np.broadcast_to(f._mag, (hi - lo, 2))
+        fvmax[i] = g.faults.v_max
+        if f._held is not None:
+            held[i, lo:hi] = np.broadcast_to(f._held, (hi - lo, 2))
+            hasheld[i, lo:hi] = True
+    return flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld, items
+
+
+def run(
+    p0,
+    core,
+    period_ns: int,
+    n: int,
+    substeps: int,
+    counts_per_rev,
+    groups,
+    x0,
+    series,
+    delays=None,
+):
+    """The loop of :func:`heli_robustness.batch._loop` (same arguments), compiled.
+
+    The caller checked :func:`supported`. Returns ``(r, r_tracked, saturated, diverged, x_end)``
+    with the series written into ``series`` (``(theta, y, u)``, each (n, B, 2)). As the NumPy
+    loop, the core is reset and frozen/stuck faults keep the value they first held.
+    """
+    b = x0.shape[0]
+    core.reset()
+    dt_s = period_ns * 1e-9
+    t = (np.arange(n) * period_ns) * 1e-9
+    dt = np.zeros(n)
+    reinit = np.zeros(n, dtype=np.bool_)
+    last = None
+    for k in range(n):  # ControllerCore.update's interval and re-initialisation
+        tk = float(t[k])
+        if last is None or tk < last or tk - last > core.gap:
+            reinit[k] = True
+        else:
+            dt[k] = tk - last
+        last = tk
+    refs, sets = _reference(core, t, period_ns)
+    code, gains, ff = _law_gains(core.law, b)
+    dkind, order, dsub, dg = _diff_gains(core.differentiator, b)
+    alpha = np.zeros((n, 2))
+    beta = np.zeros((n, 2))
+    if dkind == 1:  # α = exp(−ω_c dt) by NumPy, as FilteredDifference forms it
+        for d in np.unique(dt[dt > 0]):
+            a = np.exp(-core.differentiator.cutoff * float(d))
+            alpha[dt == d], beta[dt == d] = a, 1.0 - a
+    k = p0.terms
+    plant = np.stack(
+        [np.broadcast_to(np.asarray(getattr(k, f), dtype=float), (b,)) for f in TERMS]
+    )
+    vlim = np.ascontiguousarray(np.broadcast_to(k.v_hi, (b, 2)).T)
+    nk = core.nominal.terms
+    nominal = np.array([float(getattr(nk, f)) for f in TERMS])
+    nlim = np.array([float(core.nominal.v_max_p), float(core.nominal.v_max_y)])
+    res = (
+        np.zeros(2)
+        if counts_per_rev is None
+        else np.broadcast_to(2.0 * np.pi / np.asarray(counts_per_rev, dtype=float), (2,)).copy()
+    )
+    flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld, items = _faults(groups, b)
+    d = np.zeros(b, dtype=np.int64) if delays is None else np.asarray(delays, dtype=np.int64)
+    slots = int(d.max()) + 1 if np.any(d) else 1
+    theta, ys, us = series  # (n, B, 2), any layout (run-major is the fast one)
+    sat = np.zeros((b, 2), dtype=np.int64)
+    diverged = np.zeros(b, dtype=np.bool_)
+    x_end = np.empty((4, b))
+    args = (
+        plant, vlim, nominal, nlim, np.ascontiguousarray(x0.T), float(dt_s / substeps),
+        int(substeps), res, t, dt, reinit, refs, int(code), gains, bool(ff), int(dkind),
+        int(order), int(dsub), dg, alpha, beta,
+        flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld, d, int(slots),
+        theta, ys, us, sat, diverged, x_end,
+    )  # fmt: skip
+    _kernel(args)(*args)
+    for i, (g, f) in enumerate(items):  # the held values, as the NumPy loop leaves them
+        lo, hi = g.rows.start, g.rows.stop
+        if f._held is None and fmod[i] == _HOLD and hasheld[i, lo:hi].all():
+            f._held = held[i, lo:hi].copy()
+    return sets.copy(), refs[:, 0].copy(), sat, diverged, np.ascontiguousarray(x_end.T)
