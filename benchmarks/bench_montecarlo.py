@@ -6,11 +6,14 @@ gains from heli_smc_controller/config/controller.yaml):
 
   update      the nodes' per-message path, one run: ControllerCore.update on shape (2,) and
               heli_model.plant.Plant.step, ``--steps`` samples; CPU microseconds per call
-  single      one run: model + law + differentiator + fault + quantisation (batch of 1)
-  batch-1000  1000 perturbed plants (±20 %) in one batched closed loop: the issue's goal is
-              under 10 s for one law/fault batch
-  batch-1000-jobs2  the same batch split over 2 processes (``simulate_batch(jobs=2)``:
-              2 x 500 rows, forked; identical results)
+  single      one run: model + law + differentiator + fault + quantisation (batch of 1), the
+              NumPy loop (``loop='numpy'``)
+  batch-1000  1000 perturbed plants (±20 %) in one batched closed loop, the NumPy loop
+  single-compiled, batch-1000-compiled  the same with the compiled loop
+              (``loop='compiled'``, heli_robustness.compiled; compiled once before timing, the
+              compile time printed); the largest difference from the NumPy loop is printed
+  batch-1000-jobs2  the batch split over 2 processes (``simulate_batch(jobs=2)``: 2 x 500 rows,
+              forked, the compiled loop; identical results)
   metrics     heli_score.metrics on the 1000 runs (ISE/IAE/ITSE/ITAE per axis, total variation)
 
 Each variant runs ``--repeats`` times; the median wall time is printed (with min and max), and
@@ -33,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from heli_model.plant import Plant
+from heli_robustness import compiled
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 from heli_robustness.study import load_config, load_setup, run_metrics
@@ -99,9 +103,10 @@ def main() -> None:
     )
     b_nom = np.stack([plants.b_p, plants.b_y], -1)
 
-    def run(p, n, damp, jobs=1):
+    def run(p, n, damp, jobs=1, loop='numpy'):
         g = FaultGroup(args.fault, slice(0, n), make_fault_set(fault, n, setup.v_max, damp))
         kw = {'jobs': jobs} if jobs > 1 else {}  # (the code before the split had no jobs)
+        kw['loop'] = loop
         return simulate_batch(
             p,
             core,
@@ -139,8 +144,33 @@ def main() -> None:
     ts, res, cpu = _timed(lambda: run(plants, args.runs, b_nom), args.repeats)
     rows.append((f'batch-{args.runs}', args.runs, ts, cpu))
     print(f'batch-{args.runs}  median {statistics.median(ts):7.2f} s', flush=True)
+    res_c = None
+    if compiled.supported(build_core(setup.controller, law=args.law), []) is None:
+        c0 = time.process_time()
+        run(setup.plant, 1, None, loop='compiled')  # compiles the loop
+        print(f'compile     {time.process_time() - c0:7.2f} s CPU (once per process)')
+        ts, _, cpu = _timed(lambda: run(setup.plant, 1, None, loop='compiled'), args.repeats)
+        rows.append(('single-compiled', 1, ts, cpu))
+        print(f'single-compiled  median {statistics.median(ts):7.2f} s', flush=True)
+        ts, res_c, cpu = _timed(
+            lambda: run(plants, args.runs, b_nom, loop='compiled'), args.repeats
+        )
+        rows.append((f'batch-{args.runs}-compiled', args.runs, ts, cpu))
+        worst = max(
+            float(np.nanmax(np.abs(getattr(res, f) - getattr(res_c, f))))
+            for f in ('theta', 'y', 'u', 'x_end')
+        )
+        same = all(np.array_equal(getattr(res, f), getattr(res_c, f)) for f in res._fields)
+        print(
+            f'batch-{args.runs}-compiled  median {statistics.median(ts):7.2f} s (largest '
+            f'difference from the NumPy loop {worst:.3g}; bit for bit: {same})',
+            flush=True,
+        )
     if args.jobs > 1:
-        ts, res2, cpu = _timed(lambda: run(plants, args.runs, b_nom, args.jobs), args.repeats)
+        ts, res2, cpu = _timed(
+            lambda: run(plants, args.runs, b_nom, args.jobs, loop='auto'), args.repeats
+        )
+        res = res if res_c is None else res_c  # the split runs the compiled loop too
         rows.append((f'batch-{args.runs}-jobs{args.jobs}', args.runs, ts, cpu))
         same = all(np.array_equal(getattr(res, f), getattr(res2, f)) for f in res._fields)
         print(

@@ -43,15 +43,20 @@ def candidates(workers: int, n: int) -> None:
     env = build_envelope(load_setup(cfg['scenario']), cfg)
     runs = 2 * env.runs * len(env.faults)
     t0 = time.perf_counter()
+    _score_unit(env, 'super_twisting', {})  # the first one compiles the batch loop
+    cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
     one = _score_unit(env, 'super_twisting', {})
     t1 = time.perf_counter() - t0
     print(
         f'candidates: one candidate ({runs} runs of {env.duration:g} s) in this process: '
         f'{t1:.2f} s '
-        f'({1 / t1:.3f} candidates/s, {runs * env.duration / t1:.0f} plant-seconds/s)'
+        f'({1 / t1:.3f} candidates/s, {runs * env.duration / t1:.0f} plant-seconds/s; '
+        f'the first one, which compiles the loop: {cold:.2f} s)'
     )
     laws = ['reaching_law', 'super_twisting', 'boundary_layer', 'pid', 'paper_super_twisting']
     with open_engine(workers) as eng:
+        eng.map(_score_unit, [(env, laws[i % len(laws)], {}) for i in range(eng.workers)])
         t0 = time.perf_counter()
         out = eng.map(_score_unit, [(env, laws[i % len(laws)], {}) for i in range(n)])
         tw = time.perf_counter() - t0
@@ -59,7 +64,8 @@ def candidates(workers: int, n: int) -> None:
     print(
         f'candidates: {n} candidates on {eng.kind} x {eng.workers}: {tw:.2f} s '
         f'({n / tw:.3f} candidates/s; '
-        f'incl. cluster start-up: no); same score as in this process: {same}'
+        f"incl. cluster start-up and the workers' first candidates: no); same score as in "
+        f'this process: {same}'
     )
 
 
