@@ -29,6 +29,7 @@ Dask workers too).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -438,28 +439,37 @@ def supported(core, groups, size: int | None = None) -> str | None:
     return None
 
 
-_REFS: dict = {}  # (id(reference), n, period_ns) -> (reference, (n, 3, 2), (n, 2))
+_REFS: dict = {}  # (the reference's values, n, period_ns) -> ((n, 3, 2), (n, 2))
+
+
+def _ref_key(ref: Reference) -> tuple:
+    """The values that define a :class:`Reference` (equal references: equal profiles)."""
+    return tuple(
+        tuple(np.asarray(v, dtype=float).tolist()) if isinstance(v, np.ndarray) else v
+        for v in (getattr(ref, f.name) for f in dataclasses.fields(ref))
+    )
 
 
 def _reference(core, t: np.ndarray, period_ns: int) -> tuple[np.ndarray, np.ndarray]:
     """``(r, ṙ, r̈)`` per sample, shape (n, 3, 2), and the setpoint (n, 2), from the core's own
-    reference (a function of time only, a frozen dataclass: kept for the next batch of the same
-    core, as a study runs many)."""
+    reference (a function of time only): kept for the next batch with an equal reference, as
+    a study or a tuner (a new core per candidate) runs many."""
     n = t.shape[0]
-    key = (id(core.reference), n, int(period_ns))
+    ref = core.reference
+    key = (_ref_key(ref), n, int(period_ns))
     hit = _REFS.get(key)
-    if hit is not None and hit[0] is core.reference:
-        return hit[1], hit[2]
+    if hit is not None:
+        return hit
     out = np.empty((n, 3, 2))
     sets = np.empty((n, 2))
-    ref = core.reference
     for k in range(n):
         r, rd, rdd = ref(float(t[k]))
         out[k, 0], out[k, 1], out[k, 2] = r, rd, rdd
         sets[k] = core._setpoint(float(t[k]), r)
+    out.flags.writeable = sets.flags.writeable = False  # shared by the batches that hit
     if len(_REFS) >= 8:
         _REFS.clear()
-    _REFS[key] = (ref, out, sets)
+    _REFS[key] = (out, sets)
     return out, sets
 
 
