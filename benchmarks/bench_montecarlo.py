@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
 import time
 from pathlib import Path
@@ -45,13 +46,16 @@ from heli_smc_controller.core import build_core
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _timed(fn, repeats: int) -> tuple[list[float], object, list[float]]:
+def _timed(fn, repeats: int) -> tuple[list[float], object, list[tuple[float, float]]]:
+    """Wall times, the last result, and this process's (user, system) CPU seconds per repeat
+    (system time is mostly the kernel zeroing the pages of new result arrays)."""
     times, cpu, out = [], [], None
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
         out = fn()
+        r1 = resource.getrusage(resource.RUSAGE_SELF)
         times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
+        cpu.append((r1.ru_utime - r0.ru_utime, r1.ru_stime - r0.ru_stime))
     return times, out, cpu
 
 
@@ -184,8 +188,8 @@ def main() -> None:
     print(f'metrics     median {statistics.median(ts):7.2f} s', flush=True)
     print(f'# load average {os.getloadavg()[0]:.1f} at the end')
     print(
-        '\n| variant | runs | median s | min s | max s | CPU s (this process) | run-steps/s '
-        '| × real time (all runs) |'
+        '\n| variant | runs | median s | min s | max s | CPU s, user + system (this process) '
+        '| run-steps/s | × real time (all runs) |'
     )
     print('|---|---:|---:|---:|---:|---:|---:|---:|')
     for name, n, ts, cpu in rows:
@@ -193,7 +197,9 @@ def main() -> None:
         rate = n * args.steps / med
         print(
             f'| `{name}` | {n} | {med:.2f} | {min(ts):.2f} | {max(ts):.2f} | '
-            f'{statistics.median(cpu):.2f} | '
+            f'{statistics.median(u + y for u, y in cpu):.2f} '
+            f'({statistics.median(u for u, _ in cpu):.2f} + '
+            f'{statistics.median(y for _, y in cpu):.2f}) | '
             f'{rate:,.0f} | {n * t_end / med:,.0f} |'.replace(',', ' ')
         )
     print(
