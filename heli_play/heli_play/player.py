@@ -23,6 +23,7 @@ corrupt (a one-line message); 2 for bad arguments.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
@@ -112,6 +113,8 @@ class Player(Node):
             self.clock_pub = self.create_publisher(Clock, graph.CLOCK_TOPIC.name, EVENTS)
         self.played = 0
         self.passes = 0
+        #: the latest a message went out after its due time, s, and the bag time it was due at
+        self.lag = (0.0, 0)
 
     def _nap(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -159,6 +162,9 @@ class Player(Node):
                 self.clock_pub.publish(self._clock_msg)
                 last_clock = stamp
             self.pubs[topic].publish(raw)
+            late = time.monotonic() - due
+            if late > self.lag[0]:
+                self.lag = (late, stamp - origin)
             self.played += 1
             progress(stamp - origin)
         self.passes += 1
@@ -272,6 +278,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f'{args.wait_for_subscribers:g} s; playing anyway',
                     file=sys.stderr,
                 )
+        # Everything allocated so far (rclpy, rosbags, the bag's index) is long-lived: out of
+        # the collector's way, so that a full collection during playback does not stall it.
+        gc.collect()
+        gc.freeze()
         while True:
             node.play_once(progress)
             if not args.loop:
@@ -292,7 +302,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if node is not None:
             print(
                 f'{prog}: played {node.played} messages of {len(source.tracks)} topics'
-                f'{f" in {node.passes} passes" if node.passes > 1 else ""}',
+                f'{f" in {node.passes} passes" if node.passes > 1 else ""}; at most '
+                f"{node.lag[0] * 1e3:.1f} ms behind the bag's timing "
+                f'(at {node.lag[1] * 1e-9:.2f} s of bag time)',
                 file=sys.stderr,
                 flush=True,
             )

@@ -9,7 +9,10 @@ after removing the constant offset between the bags (the median of t₂ − t₁
 what remains is the player's scheduling error plus the DDS delivery jitter of both recordings.
 
 Tolerances: the median deviation below 5 ms, the 95th percentile below 50 ms, the largest below
-0.5 s, and the span from the first to the last message equal within 1 % + 50 ms. Measured on the
+0.5 s (both plus the time the hypervisor held this virtual machine still during the replay: its
+steal time, in which no process runs; one fresh-clone CI run saw a 337 ms gap in the replay, and
+gaps of 333 ms were seen in the live recording too, where the sim itself fell silent), and the
+span from the first to the last message equal within 1 % + 50 ms. Measured on the
 shared 2-core machine while its sim missed periods (load from other jobs): p50 1.0 ms, p95 18 ms,
 max 73 ms (the worst in the first 0.5 s, while both processes warm up), span 4.852 s recorded and
 4.844 s replayed. A player that ignored the timing (everything at once, or at another rate)
@@ -18,6 +21,7 @@ fails by seconds.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +63,17 @@ def _subscribed_by_recorder(probe, topics) -> bool:
     )
 
 
+def _stolen_s() -> float:
+    """The most time any CPU of this machine has been held off by its hypervisor (steal time
+    of ``/proc/stat``, per CPU), s; 0 where the kernel does not report it."""
+    try:
+        lines = Path('/proc/stat').read_text().splitlines()
+        per_cpu = [ln.split() for ln in lines if ln.startswith('cpu') and ln[3:4].isdigit()]
+        return max(int(f[8]) for f in per_cpu) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
 def test_replay_recorded_again_has_the_same_bytes_and_timing(graph, probe, tmp_path):
     from sensor_msgs.msg import JointState
 
@@ -83,8 +98,10 @@ def test_replay_recorded_again_has_the_same_bytes_and_timing(graph, probe, tmp_p
 
     # 2. played back while recording again (nothing else publishes now)
     rec2 = graph.start('heli_record', '-o', str(bag2), '--storage', 'sqlite3')
+    stolen = _stolen_s()
     play = graph.start('heli_play', str(bag1), '--wait-for-subscribers', '30')
     assert probe.spin_until(lambda: not play.alive(), timeout=90), play.output()
+    paused = _stolen_s() - stolen  # the virtual machine held still meanwhile: no process ran
     assert play.stop() == 0, play.output()
     assert rec2.stop() == 0, rec2.output()
     types2, replay = read_bag(bag2)
@@ -101,13 +118,19 @@ def test_replay_recorded_again_has_the_same_bytes_and_timing(graph, probe, tmp_p
     dev = np.abs((t2 - t1) - np.median(t2 - t1)) * 1e-9
     span1, span2 = (t1.max() - t1.min()) * 1e-9, (t2.max() - t2.min()) * 1e-9
     p50, p95, worst = np.percentile(dev, 50), np.percentile(dev, 95), dev.max()
+    gaps = [np.diff(np.sort(t)) * 1e-9 for t in (t1, t2)]
     print(
         f'{t1.size} messages on {len(run)} topics; timing deviation p50 {p50 * 1e3:.2f} ms, '
         f'p95 {p95 * 1e3:.2f} ms, max {worst * 1e3:.2f} ms; span {span1:.3f} s recorded, '
-        f'{span2:.3f} s replayed'
-    )
+        f'{span2:.3f} s replayed; longest gap between messages {gaps[0].max() * 1e3:.1f} ms '
+        f'recorded, {gaps[1].max() * 1e3:.1f} ms replayed; the player: '
+        + next((ln for ln in reversed(play.output().splitlines()) if 'played' in ln), '?')
+        + f'; the machine held by its hypervisor {paused * 1e3:.0f} ms meanwhile'
+    )  # a stall of the player shows in its own lag, one of the second recorder does not
     assert p50 < 0.005
-    assert p95 < 0.050
-    assert worst < 0.5
+    # Messages due while the whole machine was held (steal time) go out late, all of them, and
+    # the player catches up after it: that much lateness is the machine's, not the player's.
+    assert p95 < 0.050 + paused
+    assert worst < 0.5 + paused
     assert abs(span2 - span1) < 0.01 * span1 + 0.05
     assert 'Traceback' not in play.output()
