@@ -91,7 +91,12 @@ def test_lockstep_injector_then_sim_killed_and_restarted(graph, probe):
     # on and the controller goes stale (motors off)
     inj.kill()
     assert sim.wait_for_output('applying safe voltages', 10), sim.output()[-2000:]
-    assert ctl.wait_for_output('motors off', 10), ctl.output()[-2000:]
+    # The controller goes stale after 0.5 s of *sim* time without a measurement (stale.periods
+    # x control.period); nobody answering, the sim steps once per lockstep.timeout, 5 ms of sim
+    # time per 0.1 s of wall time: 100 steps, about 10 s of wall time, plus up to one watchdog
+    # period (0.05 s of sim time, 1 s of wall). The sim's command timeout counts steady time, so
+    # its message comes after 0.5 s of wall time: waiting 10 s from it raced those 11 s.
+    assert ctl.wait_for_output('motors off', 30), ctl.output()[-2000:]
     inj2 = graph.start('heli_fault_injector', params={'use_sim_time': True})
     n = len(truth)
     assert wait_loop_closed(probe, truth, timeout=60, since=n), truth[-1].position
