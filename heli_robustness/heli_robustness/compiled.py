@@ -390,27 +390,29 @@ def _law_gains(law, b: int) -> tuple[int, np.ndarray, bool] | None:
             law._int_max,
             law._neg_int_max,
         ]
-    g = np.zeros((9, b, 2))
+    g = _per_run(rows, 9, b)
+    return None if g is None else (code, g, bool(getattr(law, 'gravity_ff', False)))
+
+
+def _per_run(rows, n: int, b: int) -> np.ndarray | None:
+    """Gains ``rows`` (each (2,) or (B, 2)) as one array (n, B, 2), zero-padded; None if one
+    does not broadcast to a batch of ``b``."""
+    g = np.zeros((n, b, 2))
     for i, row in enumerate(rows):
         try:
             g[i] = np.broadcast_to(np.asarray(row, dtype=float), (b, 2))
         except ValueError:
             return None
-    return code, g, bool(getattr(law, 'gravity_ff', False))
+    return g
 
 
 def _diff_gains(diff, b: int):
     """(kind, order, substeps, gains (3, B, 2)) or None; kind 0 Levant, 1 filtered difference."""
-    g = np.zeros((3, b, 2))
     if type(diff) is LevantDifferentiator:
-        for i, row in enumerate(diff._g):
-            try:
-                g[i] = np.broadcast_to(np.asarray(row, dtype=float), (b, 2))
-            except ValueError:
-                return None
-        return 0, diff.order, diff.substeps, g
+        g = _per_run(diff._g, 3, b)
+        return None if g is None else (0, diff.order, diff.substeps, g)
     if type(diff) is FilteredDifference and np.shape(diff.cutoff) == (2,):
-        return 1, 1, 1, g
+        return 1, 1, 1, _per_run((), 3, b)
     return None
 
 
