@@ -21,7 +21,8 @@ from __future__ import annotations
 import importlib
 import signal
 import threading
-from typing import Callable
+from contextlib import contextmanager
+from typing import Callable, Iterator
 
 __all__ = [
     'STOP_SIGNALS',
@@ -32,6 +33,7 @@ __all__ = [
     'entry_point',
     'block_in_child',
     'interrupt_on_stop',
+    'deferred_interrupt',
 ]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -120,6 +122,33 @@ def interrupt_on_stop() -> None:
         for sig in STOP_SIGNALS:
             signal.signal(sig, signal.default_int_handler)  # raises KeyboardInterrupt
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+@contextmanager
+def deferred_interrupt() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM off for a block that must not be cut in two: a write to a
+    study's journal (its file lock taken and released), a file replaced. A stop signal that
+    arrives inside is recorded and delivered again, to the handler that was in place, when the
+    block ends, so a batch tool's KeyboardInterrupt comes out after the block, never in it.
+
+    Only the main thread can change handlers; elsewhere (signals run there anyway) the block
+    runs as it is. Nested blocks deliver to the enclosing one.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    previous = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
+    held = [sig for sig, h in previous.items() if h is not None]  # None: not set from Python
+    for sig in held:
+        signal.signal(sig, lambda signum, _frame: got.append(signum))
+    try:
+        yield
+    finally:
+        for sig in held:
+            signal.signal(sig, previous[sig])
+        if got:
+            signal.raise_signal(got[0])  # the previous handler runs here (KeyboardInterrupt)
 
 
 def block_in_child() -> None:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from heli_common.params import load_params_file, package_config_path, package_defaults
+from heli_common.shutdown import deferred_interrupt
 from heli_tune.envelope import CONSTRAINTS, Envelope, evaluate
 
 __all__ = [
@@ -288,30 +289,39 @@ def tune_law(
 
     budget = int(cfg['search.budget'] if budget is None else budget)
     per_round = max(1, int(cfg['search.parallel']))
-    study, where = open_study(law, cfg, rngs, start, out, storage)
-    complete = optuna.trial.TrialState.COMPLETE
-    n_done = sum(t.state == complete for t in study.get_trials(deepcopy=False))
-    if n_done == 0 and not study.get_trials(deepcopy=False):
-        study.enqueue_trial({f'{k}[{i}]': v[i] for k, v in start.items() for i in range(2)})
+    # Every write to the storage runs with Ctrl-C held off (deferred_interrupt): a
+    # KeyboardInterrupt inside Optuna's journal lock, taken or released, leaves a broken lock
+    # and a FileNotFoundError instead of a clean stop. Only the evaluation is cut short.
+    with deferred_interrupt():
+        study, where = open_study(law, cfg, rngs, start, out, storage)
+        complete = optuna.trial.TrialState.COMPLETE
+        n_done = sum(t.state == complete for t in study.get_trials(deepcopy=False))
+        if n_done == 0 and not study.get_trials(deepcopy=False):
+            study.enqueue_trial({f'{k}[{i}]': v[i] for k, v in start.items() for i in range(2)})
     t0 = time.perf_counter()
     evaluated, eval_s = 0, 0.0
     while n_done < budget:
         k = min(per_round, budget - n_done)
-        trials = [study.ask() for _ in range(k)]
+        trials: list = []
         try:
-            scores = engine.map(_score_unit, [(env, law, _suggest(t, rngs)) for t in trials])
+            with deferred_interrupt():  # ask and suggest write the trial and its params
+                trials.extend(study.ask() for _ in range(k))
+                units = [(env, law, _suggest(t, rngs)) for t in trials]
+            scores = engine.map(_score_unit, units)
         except BaseException:
-            for t in trials:
-                study.tell(t, state=optuna.trial.TrialState.FAIL)
+            with deferred_interrupt():
+                for t in trials:
+                    study.tell(t, state=optuna.trial.TrialState.FAIL)
             raise
-        for t, sc in zip(trials, scores):
-            for key, val in _attrs(sc).items():
-                t.set_user_attr(key, val)
-            for name, val in zip(CONSTRAINTS, sc['constraints']):  # constrained TPE: <= 0 is met
-                t.set_constraint(name, float(val))
-            study.tell(t, sc['objective'])
-            evaluated += 1
-            eval_s += sc['seconds']
+        with deferred_interrupt():
+            for t, sc in zip(trials, scores):
+                for key, val in _attrs(sc).items():
+                    t.set_user_attr(key, val)
+                for name, val in zip(CONSTRAINTS, sc['constraints']):  # constrained TPE: <= 0
+                    t.set_constraint(name, float(val))
+                study.tell(t, sc['objective'])
+                evaluated += 1
+                eval_s += sc['seconds']
         n_done += k
         best = best_trial(study)
         wall = time.perf_counter() - t0

@@ -1,6 +1,9 @@
 """The gain search on a small problem: it improves a bad start under the constraints, it is
 reproducible, and two Dask workers give what one process gives."""
 
+import os
+import signal
+
 import numpy as np
 import pytest
 
@@ -151,3 +154,75 @@ def test_tuning_and_engine_modules_do_not_import_rclpy():
     )
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
+
+
+class _SignalAfter:
+    """Optuna's journal module sees this for ``os``: the ``nth`` call of ``name`` sends SIGINT
+    to this process right after it returns, inside the journal's file lock (taken or released)."""
+
+    def __init__(self, real, name: str, nth: int):
+        self._real, self._name, self._nth, self.calls = real, name, nth, 0
+
+    def __getattr__(self, attr):
+        fn = getattr(self._real, attr)
+        if attr != self._name:
+            return fn
+
+        def call(*args, **kwargs):
+            result = fn(*args, **kwargs)
+            self.calls += 1
+            if self.calls == self._nth:
+                self._real.kill(self._real.getpid(), signal.SIGINT)
+            return result
+
+        return call
+
+
+@pytest.mark.parametrize(
+    'name, nth',
+    # a run of this budget makes ~210 journal writes, each a lock taken and released: points
+    # spread over study creation, ask and suggest, the tells, and the last round
+    [('symlink', 2), ('symlink', 9), ('rename', 5), ('rename', 100)]
+    + [('unlink', n) for n in (3, 12, 60, 150, 200)],
+)
+def test_ctrl_c_inside_a_journal_write_stops_cleanly(tmp_path, monkeypatch, name, nth):
+    """A CI run failed with FileNotFoundError from Optuna's lock release: the KeyboardInterrupt
+    of Ctrl-C came between its ``os.unlink`` and its own cleanup. The signal is sent here at
+    such points (lock taken, lock released half-way, released): it must come out of tune_law as a
+    KeyboardInterrupt only, leave no lock behind and no candidate running, and a rerun resumes."""
+    import optuna.storages.journal._file as journal_file
+
+    hook = _SignalAfter(os, name, nth)
+    monkeypatch.setattr(journal_file, 'os', hook)
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in before:  # as heli_tune has them (interrupt_on_stop)
+        signal.signal(s, signal.default_int_handler)
+    try:
+        with open_engine(1) as eng:
+            with pytest.raises(KeyboardInterrupt):
+                _tune(tmp_path, eng, budget=10, name='i')
+            assert hook.calls >= nth
+            monkeypatch.setattr(journal_file, 'os', os)
+            left = sorted(p.name for p in (tmp_path / 'i' / 'reaching_law').iterdir())
+            assert left == ['study.journal'], left  # no lock file, no half-released lock
+            kept = _complete_in(tmp_path / 'i' / 'reaching_law' / 'study.journal')
+            *_, again = _tune(tmp_path, eng, budget=10, name='i')
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)
+    states = {t.state.name for t in again['study'].get_trials(deepcopy=False)}
+    assert states <= {'COMPLETE', 'FAIL'}, states
+    complete = [t for t in again['study'].trials if t.state.name == 'COMPLETE']
+    assert len(complete) == 10 and again['evaluated'] == 10 - kept  # resumed
+
+
+def _complete_in(journal) -> int:
+    import optuna
+    from optuna.storages.journal import JournalFileBackend
+
+    store = optuna.storages.JournalStorage(JournalFileBackend(str(journal)))
+    return sum(
+        t.state.name == 'COMPLETE'
+        for s in store.get_all_studies()
+        for t in store.get_all_trials(s._study_id, deepcopy=False)
+    )
