@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from heli_common import atomic
 from heli_common.jsonsafe import json_safe
 
 __all__ = ['write_outputs', 'most_robust', 'fmt']
@@ -288,7 +289,8 @@ def write_outputs(
                     arrays[f'{law}/{f}/{k}'] = np.asarray(v)
         arrays['factors'] = np.asarray(mc['factors'])
         paths['runs'] = out / 'runs.npz'
-        np.savez_compressed(paths['runs'], **arrays)
+        with atomic.replacing(paths['runs']) as tmp, open(tmp, 'wb') as f:
+            np.savez_compressed(f, **arrays)
     laws = (mc or sw)['settings']['laws']
     gains = {
         k: v

@@ -20,6 +20,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
+from heli_common import atomic
 from heli_experiment.equal_effort import pair_verdict
 from heli_robustness.study import Setup, fault_coefficients, xi_equivalent
 
@@ -56,15 +57,13 @@ def write_overlay(
     path: Path, law: str, gains: Mapping[str, Sequence[float]], comment: str
 ) -> Path:
     """Write the overlay of ``law`` to ``path`` (a ROS 2 params file for heli_smc_controller)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     body = yaml.safe_dump(
         {'heli_smc_controller': {'ros__parameters': overlay_values(law, gains)}},
         default_flow_style=None,
         sort_keys=False,
     )
     head = ''.join(f'# {line}\n' for line in comment.splitlines())
-    path.write_text(head + body)
-    return path
+    return atomic.write_text(path, head + body)
 
 
 def remark_rows(

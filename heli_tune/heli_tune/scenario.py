@@ -15,6 +15,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from heli_common import atomic
 from heli_common.params import load_params_file
 
 __all__ = ['tuned_scenario', 'write_tuned_scenario', 'overlay_gains']
@@ -74,7 +75,6 @@ def write_tuned_scenario(
     """Write :func:`tuned_scenario` of the overlays in ``gains_dir`` to ``dest``."""
     doc = tuned_scenario(source, overlay_gains(gains_dir))
     dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
     head = (
         '# Written by heli_tune (make tune): the cases of '
         f'{source}'
@@ -82,7 +82,6 @@ def write_tuned_scenario(
         '# (config/gains/<law>.yaml). Run: heli_experiment config/scenarios/paper_tuned.yaml '
         '--out runs/paper_tuned\n'
     )
-    dest.write_text(
-        head + yaml.safe_dump(doc, default_flow_style=None, sort_keys=False, width=110)
+    return atomic.write_text(
+        dest, head + yaml.safe_dump(doc, default_flow_style=None, sort_keys=False, width=110)
     )
-    return dest
