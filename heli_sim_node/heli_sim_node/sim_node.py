@@ -327,12 +327,15 @@ class SimNode(HeliNode):
             f'x0 = {self.plant.x.tolist()}, B = [{v["damping.pitch"]}, {v["damping.yaw"]}], '
             f'stop_time = {v["stop_time"]:g} s'
         )
+        # Parameter services before the tick thread starts: rclpy holds the GIL while it creates
+        # each (over 120 ms for one, seen here), which starved the started tick of 64-67
+        # periods at every few start-ups. Requests are served once the node spins, after
+        # __init__, so a node that answers is still complete.
+        self.ready()
         if not self._lockstep:
             realtime_scheduling(self, int(v['realtime.priority']))
-        if not self._lockstep:
             sys.setswitchinterval(_SWITCH_S)
             self._timer.start()
-        self.ready()  # parameter services last: a node that answers is complete
 
     # -- parameters ---------------------------------------------------------------------------
     @staticmethod
