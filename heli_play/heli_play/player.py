@@ -48,6 +48,7 @@ _MIN_DEPTH = 100  # keep-last depth of volatile publishers (bursts at --rate > 1
 _NAP = 0.05  # s, longest sleep between checks for Ctrl-C/SIGTERM
 _SETTLE = 0.5  # s after the publishers matched before --wait-for-subscribers starts
 _PROGRESS_PERIOD = 1.0  # s between progress lines
+_HELD_S = 0.01  # s, a publish call longer than this was held inside DDS (counted in .held)
 
 
 def message_class(msgtype: str):
@@ -115,6 +116,10 @@ class Player(Node):
         self.passes = 0
         #: the latest a message went out after its due time, s, and the bag time it was due at
         self.lag = (0.0, 0)
+        #: time spent in publish calls longer than _HELD_S, s: Fast DDS can hold a write for
+        #: hundreds of ms while it matches a reader (rclpy holds the GIL meanwhile); lateness
+        #: that no player loop can avoid, so it is told apart from the player's own
+        self.held = 0.0
 
     def _nap(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -157,12 +162,16 @@ class Player(Node):
         for topic, stamp, raw in self.source.messages():
             due = t0 + wall_offset(stamp, origin, self.rate)
             self._nap(due - time.monotonic())
+            start = time.monotonic()
             if self.clock_pub is not None and stamp != last_clock:
                 self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(stamp, 10**9)
                 self.clock_pub.publish(self._clock_msg)
                 last_clock = stamp
             self.pubs[topic].publish(raw)
-            late = time.monotonic() - due
+            now = time.monotonic()
+            if now - start > _HELD_S:
+                self.held += now - start
+            late = now - due
             if late > self.lag[0]:
                 self.lag = (late, stamp - origin)
             self.played += 1
@@ -304,7 +313,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f'{prog}: played {node.played} messages of {len(source.tracks)} topics'
                 f'{f" in {node.passes} passes" if node.passes > 1 else ""}; at most '
                 f"{node.lag[0] * 1e3:.1f} ms behind the bag's timing "
-                f'(at {node.lag[1] * 1e-9:.2f} s of bag time)',
+                f'(at {node.lag[1] * 1e-9:.2f} s of bag time); '
+                f'held in publish calls {node.held * 1e3:.0f} ms',
                 file=sys.stderr,
                 flush=True,
             )

@@ -22,6 +22,7 @@ fails by seconds.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -130,7 +131,11 @@ def test_replay_recorded_again_has_the_same_bytes_and_timing(graph, probe, tmp_p
     assert p50 < 0.005
     # Messages due while the whole machine was held (steal time) go out late, all of them, and
     # the player catches up after it: that much lateness is the machine's, not the player's.
-    assert p95 < 0.050 + paused
-    assert worst < 0.5 + paused
+    # So is the time its publish calls were held inside Fast DDS (it holds a write while it
+    # matches a reader, eProsima/Fast-DDS#3566: seen here for ~1/3 s, in the sim's tick as well,
+    # caught by a faulthandler watchdog), which the player measures and prints.
+    held = float(re.search(r'held in publish calls (\d+) ms', play.output()).group(1)) * 1e-3
+    assert p95 < 0.050 + paused + held
+    assert worst < 0.5 + paused + held
     assert abs(span2 - span1) < 0.01 * span1 + 0.05
     assert 'Traceback' not in play.output()
