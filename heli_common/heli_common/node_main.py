@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from typing import Any, Callable, Iterable, Sequence
 
 import rclpy
@@ -193,10 +194,31 @@ def make_executor(context=None):
     return EventsExecutor(context=context)
 
 
+#: Fast DDS 2.14 can deadlock destroying a participant while it handles the discovery of a
+#: remote endpoint: ``set_listener(nullptr)`` in rmw's ``destroy_participant`` waits, with the
+#: participant's mutex held, for a discovery callback that waits for that mutex (seen with gdb:
+#: a node stopped in its first second hung for good, about 1 start-up in 100 beside a running
+#: graph). Start-up is when a participant discovers the whole graph, so a participant is not
+#: destroyed younger than this (s); a stop request meanwhile is still seen at once.
+DISCOVERY_SETTLE_S = 2.0
+_init_at: float | None = None
+
+
+def settle_discovery() -> None:
+    """Wait until the participant that :func:`init` created is :data:`DISCOVERY_SETTLE_S` old:
+    call before destroying the last node (Ctrl-C twice still interrupts the wait)."""
+    if _init_at is not None:
+        left = _init_at + DISCOVERY_SETTLE_S - time.monotonic()
+        if left > 0:
+            time.sleep(left)
+
+
 def init(args: Sequence[str] | None = None, context=None, domain_id: int | None = None) -> None:
     """``rclpy.init`` without rclpy's signal handlers: SIGINT/SIGTERM become a stop request
     (:mod:`heli_common.shutdown`) that :func:`spin` reads, so the context is shut down only by
     the executable itself, after its loop has left and its files are closed."""
+    global _init_at
+    _init_at = time.monotonic()
     install_stop_handlers()
     kwargs = {} if domain_id is None else {'domain_id': domain_id}
     rclpy.init(
@@ -296,6 +318,7 @@ def run_node(
         # wait on a DDS listener that waits for the GIL (a hang at exit, seen once in 256 runs)
         executor.shutdown()
         if node is not None:
+            settle_discovery()
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -43,6 +43,7 @@ from heli_common.node_main import (
     default_discovery_range,
     init,
     make_executor,
+    settle_discovery,
     spin,
 )
 from heli_common.params import ParamSpec, package_defaults
@@ -342,6 +343,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             node.stop()
         executor.shutdown()  # before the node is destroyed (node_main.run_node says why)
         if node is not None:
+            settle_discovery()  # node_main.DISCOVERY_SETTLE_S says why
             node.destroy_node()
         rclpy.try_shutdown()
     return code
