@@ -99,7 +99,11 @@ def test_lockstep_injector_then_sim_killed_and_restarted(graph, probe):
     assert ctl.wait_for_output('motors off', 30), ctl.output()[-2000:]
     inj2 = graph.start('heli_fault_injector', params={'use_sim_time': True})
     n = len(truth)
-    assert wait_loop_closed(probe, truth, timeout=60, since=n), truth[-1].position
+    assert wait_loop_closed(probe, truth, timeout=60, since=n), (
+        list(truth[-1].position),
+        len(truth) - n,
+        *(p.output()[-1500:] for p in (sim, inj2, ctl)),
+    )  # a failure once: the loop did not close again; these logs say where it stopped
     assert ctl.wait_for_output('measurements resumed', 5)
     assert sim.wait_for_output('commands are back', 5)
 
