@@ -213,6 +213,21 @@ def settle_discovery() -> None:
             time.sleep(left)
 
 
+def teardown(executor, nodes: Iterable[Node | None]) -> None:
+    """The end of an executable's rclpy life, in the order that does not hang: the executor
+    first (a node destroyed while the executor still holds its entities can wait on a DDS
+    listener that waits for the GIL: a hang at exit, seen once in 256 runs), then the nodes once
+    the participant has settled (:func:`settle_discovery`), then the context."""
+    if executor is not None:
+        executor.shutdown()
+    nodes = [n for n in nodes if n is not None]
+    if nodes:
+        settle_discovery()
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown()
+
+
 def init(args: Sequence[str] | None = None, context=None, domain_id: int | None = None) -> None:
     """``rclpy.init`` without rclpy's signal handlers: SIGINT/SIGTERM become a stop request
     (:mod:`heli_common.shutdown`) that :func:`spin` reads, so the context is shut down only by
@@ -314,11 +329,5 @@ def run_node(
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
-        # the executor first: a node destroyed while the executor still holds its entities can
-        # wait on a DDS listener that waits for the GIL (a hang at exit, seen once in 256 runs)
-        executor.shutdown()
-        if node is not None:
-            settle_discovery()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        teardown(executor, [node])
     return 0

@@ -120,7 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
-    from heli_common.node_main import default_discovery_range, init, settle_discovery, spin
+    from heli_common.node_main import default_discovery_range, init, spin, teardown
 
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
@@ -168,13 +168,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     stop()
                 except Exception as err:  # noqa: BLE001 - keep closing the others
                     print(f'{parser.prog}: closing {role}: {err}', file=sys.stderr)
-        if executor is not None:
-            executor.shutdown()  # before the nodes are destroyed (node_main.run_node says why)
-        if nodes:
-            settle_discovery()  # node_main.DISCOVERY_SETTLE_S says why
-        for node in nodes.values():
-            node.destroy_node()
-        rclpy.try_shutdown()
+        teardown(executor, nodes.values())
     return code
 
 

@@ -37,7 +37,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from heli_common import graph
-from heli_common.node_main import default_discovery_range, init, settle_discovery
+from heli_common.node_main import default_discovery_range, init, teardown
 from heli_common.qos import EVENTS
 from heli_common.shutdown import requested
 from heli_play.source import BagReadError, BagSource, Track, wall_offset
@@ -318,10 +318,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 file=sys.stderr,
                 flush=True,
             )
-            settle_discovery()  # node_main.DISCOVERY_SETTLE_S says why
-            node.destroy_node()
         source.close()
-        rclpy.try_shutdown()
+        teardown(None, [node])
     return code
 
 

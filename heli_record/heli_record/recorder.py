@@ -43,8 +43,8 @@ from heli_common.node_main import (
     default_discovery_range,
     init,
     make_executor,
-    settle_discovery,
     spin,
+    teardown,
 )
 from heli_common.params import ParamSpec, package_defaults
 from heli_record.bag import BagSink
@@ -341,11 +341,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if node is not None:
             node.stop()
-        executor.shutdown()  # before the node is destroyed (node_main.run_node says why)
-        if node is not None:
-            settle_discovery()  # node_main.DISCOVERY_SETTLE_S says why
-            node.destroy_node()
-        rclpy.try_shutdown()
+        teardown(executor, [node])
     return code
 
 
