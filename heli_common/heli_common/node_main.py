@@ -4,8 +4,8 @@
 list with defaults from the package's params file, and installs one on-set callback that checks
 ranges and choices of the node's own names (others are left alone, as rclpy asks).
 ``run_node`` is the ``main()`` of ros2/demos' talker: init, spin, ``finally`` close, destroy and
-``try_shutdown``; it defaults ``ROS_AUTOMATIC_DISCOVERY_RANGE`` to ``LOCALHOST`` when unset
-(:func:`default_discovery_range`). Ctrl-C and SIGTERM end the spin loop through
+``try_shutdown``; :func:`init` sets the process's DDS up first (:mod:`heli_common.ddsconfig`:
+localhost-only UDP unless the user chose otherwise). Ctrl-C and SIGTERM end the spin loop through
 :mod:`heli_common.shutdown` (:func:`init` keeps rclpy's own handlers out), at any moment: exit 0.
 """
 
@@ -32,6 +32,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
 
+from heli_common import ddsconfig, rtsched
 from heli_common.params import ParamSpec, check_value, specs_by_name
 from heli_common.shutdown import STOP
 from heli_common.shutdown import install as install_stop_handlers
@@ -44,7 +45,6 @@ __all__ = [
     'make_executor',
     'init',
     'spin',
-    'default_discovery_range',
 ]
 
 
@@ -143,7 +143,8 @@ class HeliNode(Node):
 REALTIME_PRIORITY = ParamSpec(
     'realtime.priority',
     'realtime only (the sim in realtime mode, the others without use_sim_time): SCHED_FIFO '
-    'priority of every thread of the process (1-99; 0 = normal scheduling); refused privileges '
+    "priority of the loop's threads (the executor thread, the sim's tick, DDS user-data "
+    'reception; never DDS housekeeping) (1-99; 0 = normal scheduling); refused privileges '
     'leave normal scheduling with a warning',
     min=0,
     max=99,
@@ -152,29 +153,36 @@ REALTIME_PRIORITY = ParamSpec(
 
 
 def realtime_scheduling(node: Node, priority: int) -> bool:
-    """Every thread of this process under SCHED_FIFO at ``priority`` (1-99; 0: leave as is).
+    """The loop's threads of this process under SCHED_FIFO ``priority`` (0: leave all as is).
 
-    What ros2_control's controller manager does with its ``thread_priority``: a 200 Hz loop of
-    three processes on a machine busy with other work (a build, a browser, another test) is
-    otherwise scheduled late by several periods now and then (benchmarks/results.md section 2).
-    The nodes wait for events almost all the time, so the priority costs the rest of the machine
-    nothing but the nodes' own CPU. Called once the node exists, so the DDS threads are there.
-    Logs what it did on ``node``'s logger and returns True under SCHED_FIFO; without the
-    privilege (CAP_SYS_NICE or an ``rtprio`` limit) the process keeps normal scheduling and the
-    warning says how to grant it.
+    Call from the thread that spins the executor, once the node's entities exist: that thread
+    and the participant's user-data reception threads are promoted
+    (:func:`heli_common.rtsched.promote_loop_threads`); a loop thread of the node's own promotes
+    itself (:class:`heli_common.periodic.PeriodicThread` ``priority``). DDS housekeeping, rmw's
+    discovery listener and every other thread keep normal scheduling: a thread that may poll
+    or spin must not run at realtime priority. As ros2_control's controller manager puts only
+    its update loop under SCHED_FIFO: a 200 Hz loop of three processes on a machine busy with
+    other work is otherwise scheduled late by several periods now and then
+    (benchmarks/results.md section 2). Logs what it did and returns True under SCHED_FIFO;
+    without the privilege (CAP_SYS_NICE or an ``rtprio`` limit) the process keeps normal
+    scheduling and the warning says what that costs and how to grant it.
     """
     if priority <= 0:
         return False
-    try:
-        for tid in os.listdir('/proc/self/task'):
-            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(int(priority)))
-    except (OSError, ValueError) as err:
+    names, refused = rtsched.promote_loop_threads(priority, node.context.get_domain_id())
+    if refused:
         node.get_logger().warning(
-            f'normal scheduling: SCHED_FIFO {priority} refused ({err}); grant it with an rtprio '
-            'limit in /etc/security/limits.conf or CAP_SYS_NICE, or set realtime.priority 0'
+            f'normal scheduling: SCHED_FIFO {priority} refused ({refused}). The loop still '
+            'runs, but a busy machine can delay it by several periods now and then (missed '
+            'periods, late answers). Grant it with an rtprio limit in '
+            '/etc/security/limits.conf or CAP_SYS_NICE, or set realtime.priority 0 to '
+            'silence this'
         )
         return False
-    node.get_logger().info(f'SCHED_FIFO priority {priority} on every thread')
+    node.get_logger().info(
+        f"SCHED_FIFO priority {priority} on the loop's threads: {', '.join(names)}; "
+        'the others (DDS housekeeping, discovery) at normal priority'
+    )
     return True
 
 
@@ -231,10 +239,18 @@ def teardown(executor, nodes: Iterable[Node | None]) -> None:
 def init(args: Sequence[str] | None = None, context=None, domain_id: int | None = None) -> None:
     """``rclpy.init`` without rclpy's signal handlers: SIGINT/SIGTERM become a stop request
     (:mod:`heli_common.shutdown`) that :func:`spin` reads, so the context is shut down only by
-    the executable itself, after its loop has left and its files are closed."""
+    the executable itself, after its loop has left and its files are closed. The DDS
+    environment (transport, thread settings, localhost discovery) is set first
+    (:func:`heli_common.ddsconfig.configure`; a bad ``HELI_DDS_TRANSPORT`` ends the process with
+    exit code 2 and a one-line message)."""
     global _init_at
     _init_at = time.monotonic()
     install_stop_handlers()
+    try:
+        ddsconfig.configure()
+    except ValueError as err:
+        print(f'{os.path.basename(sys.argv[0]) or "heli"}: {err}', file=sys.stderr)
+        raise SystemExit(2) from None
     kwargs = {} if domain_id is None else {'domain_id': domain_id}
     rclpy.init(
         args=None if args is None else list(args),
@@ -270,19 +286,6 @@ def spin(executor, period: float = 0.1, until: Callable[[], bool] | None = None)
             return
 
 
-def default_discovery_range(environ=None) -> str:
-    """Localhost-only DDS discovery unless the user chose otherwise; returns the range in force.
-
-    ``source ./env.sh`` sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` already; this makes a node
-    started from another shell (or by ``ros2 run``) just as private. Must run before
-    ``rclpy.init``.
-    """
-    env = os.environ if environ is None else environ
-    if not env.get('ROS_AUTOMATIC_DISCOVERY_RANGE'):
-        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    return env['ROS_AUTOMATIC_DISCOVERY_RANGE']
-
-
 def run_node(
     factory: Callable[[], Node],
     argv: Sequence[str] | None,
@@ -310,7 +313,6 @@ def run_node(
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.parse_args(user_args)
-    default_discovery_range()
     init(argv)
     node = None
     executor = make_executor()

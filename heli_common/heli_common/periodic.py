@@ -16,6 +16,8 @@ import threading
 import time
 from typing import Callable
 
+from heli_common.rtsched import name_os_thread, promote_current_thread
+
 __all__ = ['PeriodicThread']
 
 
@@ -26,10 +28,16 @@ class PeriodicThread(threading.Thread):
         period: s, > 0.
         callback: runs in this thread; it must take what locks the shared state needs.
         name: thread name.
+        priority: SCHED_FIFO priority the thread takes for itself when it starts (0: normal
+            scheduling); a refusal is kept in :attr:`priority_refused`, the thread runs on.
     """
 
     def __init__(
-        self, period: float, callback: Callable[[], None], name: str = 'periodic'
+        self,
+        period: float,
+        callback: Callable[[], None],
+        name: str = 'periodic',
+        priority: int = 0,
     ) -> None:
         if not period > 0:
             msg = f'period must be > 0 s, got {period}'
@@ -40,8 +48,13 @@ class PeriodicThread(threading.Thread):
         self._cancelled = threading.Event()
         #: monotonic ns at which the running callback was due (a grid point, not when it ran)
         self.deadline_ns = 0
+        self._priority = int(priority)
+        #: why the thread could not take its priority (None: taken, or none asked)
+        self.priority_refused: str | None = None
 
     def run(self) -> None:
+        name_os_thread(self.name)
+        self.priority_refused = promote_current_thread(self._priority)
         period = self.period_ns
         t0 = time.monotonic_ns()
         k = 1

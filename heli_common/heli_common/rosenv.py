@@ -79,15 +79,15 @@ def lease_domain(lo: int = 30, hi: int = 100) -> DomainLease:
 def ros_environment(
     domain_id: int, log_dir: str | os.PathLike | None = None, base: dict[str, str] | None = None
 ) -> dict[str, str]:
-    """Environment for processes of one run: its domain, localhost discovery, logs, no SHM.
+    """Environment for processes of one run: its domain, localhost discovery, logs.
 
-    Fast DDS is restricted to UDP on loopback (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``) unless the
-    caller's environment already chose a transport, so killed processes leave nothing in /dev/shm.
+    The transport is the caller's ``HELI_DDS_TRANSPORT`` (default UDP on loopback, which the
+    processes set up themselves: :mod:`heli_common.ddsconfig`), so killed processes leave
+    nothing in /dev/shm unless shared memory was asked for.
     """
     env = dict(os.environ if base is None else base)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     env['PYTHONUNBUFFERED'] = '1'
     if log_dir is not None:
         Path(log_dir).mkdir(parents=True, exist_ok=True)

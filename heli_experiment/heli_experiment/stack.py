@@ -120,7 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
-    from heli_common.node_main import default_discovery_range, init, spin, teardown
+    from heli_common.node_main import init, spin, teardown
 
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
@@ -130,7 +130,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error('the record role needs --record-output DIR')
         if os.path.exists(args.record_output):
             parser.error(f'{args.record_output} exists already')
-    default_discovery_range()
     init(argv)
     nodes: dict[str, object] = {}
     finished: list[float] = []

@@ -129,11 +129,10 @@ class _Client:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from heli_common.node_main import default_discovery_range, init
+        from heli_common.node_main import init
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
-        default_discovery_range()
         init(argv, context=self.context)
         self.node = rclpy.create_node(f'heli_fault_cli_{os.getpid()}', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)

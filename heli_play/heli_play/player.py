@@ -37,7 +37,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from heli_common import graph
-from heli_common.node_main import default_discovery_range, init, teardown
+from heli_common.node_main import init, teardown
 from heli_common.qos import EVENTS
 from heli_common.shutdown import requested
 from heli_play.source import BagReadError, BagSource, Track, wall_offset
@@ -272,7 +272,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{prog}: {args.bag}: nothing to play', file=sys.stderr)
         source.close()
         return 1
-    default_discovery_range()
     init(argv)  # Ctrl-C/SIGTERM: a stop request the playback loop reads (heli_common.shutdown)
     node = None
     code = 0

@@ -40,7 +40,6 @@ from heli_common import graph
 from heli_common.node_main import (
     HeliNode,
     declare_described,
-    default_discovery_range,
     init,
     make_executor,
     spin,
@@ -324,7 +323,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             f'{parser.prog}: {output} exists already; choose a new folder with -o', file=sys.stderr
         )
         return 2
-    default_discovery_range()
     init(argv)
     node = None
     code = 0

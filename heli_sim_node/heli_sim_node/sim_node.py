@@ -320,7 +320,12 @@ class SimNode(HeliNode):
             )
         else:
             self._t0_ns: int | None = None  # anchored at the first tick
-            self._timer = PeriodicThread(self.plant.dt, self._tick_in_thread, name='heli_sim_tick')
+            self._timer = PeriodicThread(
+                self.plant.dt,
+                self._tick_in_thread,
+                name='heli_sim_tick',
+                priority=int(v['realtime.priority']),
+            )
             self.create_timer(1.0, self._each_second, clock=self._steady)
         self.get_logger().info(
             f'{v["mode"]} at {v["rate_hz"]:g} Hz, {self.plant.substeps} RK4 substeps, '

@@ -92,3 +92,70 @@ def wait_until(pred, timeout: float, step: float = 0.05) -> bool:
             return True
         time.sleep(step)
     return bool(pred())
+
+
+# -- threads: CPU budgets and scheduling -------------------------------------------------------
+#: share of one core a thread of a node may use over a measurement window: a DDS thread
+#: (reception, events, the asynchronous writer) wakes for a message and waits again; one over
+#: its budget is spinning. Any other thread (the executor, the sim's tick) does the loop's work.
+DDS_BUDGET = 0.20
+THREAD_BUDGET = 0.50
+
+
+class ThreadCpuGuard:
+    """Per-thread CPU of node processes over a window, against :data:`DDS_BUDGET` and
+    :data:`THREAD_BUDGET` (from ``/proc/<pid>/task/*/stat``).
+
+    Create it when the window starts; :meth:`check` returns what is over budget (thread,
+    process, share), empty when all is well; :meth:`busiest` names the top threads.
+    """
+
+    def __init__(self, procs: dict[str, int]) -> None:
+        from heli_common.rtsched import thread_table
+
+        self._table = thread_table
+        self.procs = dict(procs)  # label -> pid
+        self._t0 = time.monotonic()
+        self._start = {label: self._ticks(pid) for label, pid in self.procs.items()}
+
+    def _ticks(self, pid: int) -> dict[int, tuple[str, int]]:
+        try:
+            return {t.tid: (t.name, t.cpu_ticks) for t in self._table(pid)}
+        except OSError:  # the process is gone
+            return {}
+
+    def shares(self) -> list[tuple[float, str, str]]:
+        """(share of a core, process label, thread name) of every thread that lived through
+        the window, busiest first."""
+        dt = max(time.monotonic() - self._t0, 1e-3)
+        tck = os.sysconf('SC_CLK_TCK')
+        rows = []
+        for label, pid in self.procs.items():
+            for tid, (name, ticks) in self._ticks(pid).items():
+                if tid in self._start[label]:
+                    rows.append(((ticks - self._start[label][tid][1]) / tck / dt, label, name))
+        return sorted(rows, reverse=True)
+
+    def check(self) -> list[str]:
+        over = []
+        for share, label, name in self.shares():
+            budget = DDS_BUDGET if name.startswith('dds.') else THREAD_BUDGET
+            if share > budget:
+                over.append(f'{name} of the {label}: {share:.0%} of a core (budget {budget:.0%})')
+        return over
+
+    def busiest(self, n: int = 3) -> str:
+        return ', '.join(
+            f'{name} of the {label} {share:.0%}' for share, label, name in self.shares()[:n]
+        )
+
+
+def realtime_threads(pid: int, domain_id: int) -> dict[str, list[str]]:
+    """Thread names of process ``pid`` under SCHED_FIFO/RR, by kind (heli_common.rtsched)."""
+    from heli_common.rtsched import thread_kind, thread_table
+
+    out: dict[str, list[str]] = {}
+    for t in thread_table(pid):
+        if t.realtime:
+            out.setdefault(thread_kind(t.name, domain_id), []).append(t.name)
+    return out

@@ -2,9 +2,15 @@
 
 Default parameters (realtime, reference [1, 2] rad, super_twisting), heli_record recording, a
 probe reading the ground truth. Behaviour, not timing: the true angles stay in the 2 % band of
-[1, 2] rad from 5 s of plant time on, on a quiet machine and while a busy loop hogs a core
-(5 % band there), and a controller killed with kill -9 and restarted takes the helicopter back
-into the band. The bag is read back to check that it recorded the run it was started for.
+[1, 2] rad from 5 s of plant time on, on a quiet machine, while a busy loop hogs a core (5 %
+band there) and without realtime privileges (the nodes started with CAP_SYS_NICE dropped), and
+a controller killed with kill -9 and restarted takes the helicopter back into the band. The bag
+is read back to check that it recorded the run it was started for.
+
+Every run also checks the nodes' threads: no thread over its CPU budget over the run
+(reliability_util.ThreadCpuGuard: a DDS thread over 20 % of a core is spinning), and realtime
+priority only on the loop's threads (the executor thread, the sim's tick, DDS user-data
+reception), never on DDS housekeeping or discovery threads.
 """
 
 from __future__ import annotations
@@ -16,7 +22,9 @@ import numpy as np
 import pytest
 
 from heli_common.conversions import stamp_to_ns
-from reliability_util import wait_loop_closed
+from heli_common.procs import NodeProcess, find_executable
+from heli_common.rtsched import OTHER, USER_RX
+from reliability_util import ThreadCpuGuard, realtime_threads, wait_loop_closed
 
 pytestmark = pytest.mark.ros
 
@@ -25,12 +33,41 @@ RUN_S = 20.0  # s of plant time
 SETTLE_S = 5.0  # s of plant time before the band applies
 
 
-def _start_graph(graph, tmp_path):
-    nodes = [
-        graph.start(exe) for exe in ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
-    ]
+NODES = ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
+#: drop the privilege to raise scheduling priority, as in a normal user's shell
+UNPRIVILEGED = ('setpriv', '--bounding-set=-sys_nice', '--inh-caps=-sys_nice')
+
+
+def _start_graph(graph, tmp_path, unprivileged: bool = False):
+    if unprivileged:
+        nodes = []
+        for exe in NODES:
+            proc = NodeProcess(
+                UNPRIVILEGED[0],
+                [*UNPRIVILEGED[1:], find_executable(exe)],
+                env=graph.env,
+                log_path=tmp_path / f'{exe}.log',
+                hold_signals=True,
+            )
+            graph.procs.append(proc)
+            nodes.append(proc)
+    else:
+        nodes = [graph.start(exe) for exe in NODES]
     rec = graph.start('heli_record', '-o', str(tmp_path / 'bag'))
     return nodes, rec
+
+
+def _check_scheduling(nodes, domain_id: int, privileged: bool) -> None:
+    """Realtime priority on the loop's threads only (none at all without the privilege)."""
+    for proc, exe in zip(nodes, NODES):
+        kinds = realtime_threads(proc.pid, domain_id)
+        if not privileged:
+            assert not kinds, (exe, kinds)
+            continue
+        assert set(kinds) <= {OTHER, USER_RX}, f'{exe}: realtime threads {kinds}'
+        assert kinds.get(USER_RX), f'{exe}: no user-data reception thread promoted: {kinds}'
+        # the executor thread, and the sim's tick thread
+        assert len(kinds.get(OTHER, [])) == (2 if exe == 'heli_sim_node' else 1), (exe, kinds)
 
 
 def _truth(probe):
@@ -52,16 +89,23 @@ def _worst_error(truth, since: float) -> np.ndarray:
     return np.abs(x[late] - SETPOINT).max(axis=0)
 
 
-def _run_and_check(graph, probe, tmp_path, band: float) -> None:
-    nodes, rec = _start_graph(graph, tmp_path)
+def _run_and_check(graph, probe, tmp_path, band: float, privileged: bool = True) -> None:
+    nodes, rec = _start_graph(graph, tmp_path, unprivileged=not privileged)
     truth = _truth(probe)
+    started = lambda: truth and stamp_to_ns(truth[-1].header.stamp) >= 2e9  # noqa: E731
+    assert probe.spin_until(started, timeout=40), nodes[0].output()[-2000:]
+    guard = ThreadCpuGuard(dict(zip(('sim', 'injector', 'controller'), (p.pid for p in nodes))))
+    _check_scheduling(nodes, graph.domain_id, privileged)
     done = lambda: truth and stamp_to_ns(truth[-1].header.stamp) >= RUN_S * 1e9  # noqa: E731
     assert probe.spin_until(done, timeout=RUN_S + 40), nodes[0].output()[-2000:]
+    over, busiest = guard.check(), guard.busiest()
     worst = _worst_error(truth, SETTLE_S)
     print(
         f'\nworst true |e| from {SETTLE_S:g} s to {RUN_S:g} s: pitch {worst[0]:.4f} rad, '
-        f'yaw {worst[1]:.4f} rad ({len(truth)} samples); band {band:.0%}'
+        f'yaw {worst[1]:.4f} rad ({len(truth)} samples); band {band:.0%}; busiest threads: '
+        f'{busiest}'
     )
+    assert not over, f'threads over their CPU budget: {over}'
     assert rec.stop() == 0
     codes = [p.stop() for p in reversed(nodes)]
     sim_log = nodes[0].output()
@@ -88,6 +132,14 @@ def test_three_nodes_hold_the_setpoint_while_a_core_is_hogged(graph, probe, tmp_
     finally:
         hog.kill()
         hog.wait()
+
+
+def test_three_nodes_hold_the_setpoint_without_realtime_privileges(graph, probe, tmp_path):
+    _run_and_check(graph, probe, tmp_path, band=0.02, privileged=False)
+    for proc, exe in zip(graph.procs, NODES):
+        out = proc.output()
+        # the warning says what is lost and how to grant it
+        assert 'SCHED_FIFO 30 refused' in out and 'late' in out and 'rtprio' in out, (exe, out)
 
 
 def _motors_off(msg) -> bool:
