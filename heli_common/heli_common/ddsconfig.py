@@ -91,3 +91,26 @@ def configure(environ: MutableMapping[str, str] | None = None) -> DdsSetup:
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = ours['fastdds']
     env.pop('FASTDDS_DEFAULT_PROFILES_FILE', None)
     return DdsSetup(transport, env['FASTRTPS_DEFAULT_PROFILES_FILE'], discovery)
+
+
+def main() -> int:
+    """``python -m heli_common.ddsconfig``: the set-up as shell ``export`` lines (env.sh runs
+    it, so that viewers started from that shell, ``ros2 topic echo`` among them, use the same
+    transport as the nodes)."""
+    import shlex
+    import sys
+
+    env = dict(os.environ)
+    try:
+        configure(env)
+    except ValueError as err:
+        print(f'heli-ftc: {err}', file=sys.stderr)
+        return 2
+    for var in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTRTPS_DEFAULT_PROFILES_FILE'):
+        if var in env and env[var] != os.environ.get(var):
+            print(f'export {var}={shlex.quote(env[var])}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

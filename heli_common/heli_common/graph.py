@@ -64,6 +64,7 @@ __all__ = [
     'SIM_LATE_ANSWERS',
     'SIM_LOCKSTEP_TIMEOUTS',
     'SIM_TIME_REFERENCE',
+    'SIM_TICK_GAP',
     'CONTROLLER_SKIPPED',
     'SIM_NODE',
     'INJECTOR_NODE',
@@ -127,6 +128,7 @@ IMU = 'sensor_msgs/msg/Imu'
 WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 UINT64 = 'std_msgs/msg/UInt64'
+FLOAT64 = 'std_msgs/msg/Float64'
 TIME_REFERENCE = 'sensor_msgs/msg/TimeReference'
 
 # node names (defaults; all remappable)
@@ -177,6 +179,8 @@ SIM_MISSED_PERIODS = Topic('~/missed_periods', UINT64, LATCHED)
 SIM_LATE_ANSWERS = Topic('~/late_answers', UINT64, LATCHED)
 SIM_LOCKSTEP_TIMEOUTS = Topic('~/lockstep_timeouts', UINT64, LATCHED)
 SIM_TIME_REFERENCE = Topic('~/time_reference', TIME_REFERENCE, LATCHED)
+#: realtime: the longest interval between two ticks that stepped, over the last second (s)
+SIM_TICK_GAP = Topic('~/tick_gap', FLOAT64, LATCHED)
 CONTROLLER_SKIPPED = Topic('~/skipped_measurements', UINT64, LATCHED)
 
 # services of the fault injector

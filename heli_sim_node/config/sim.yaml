@@ -39,7 +39,8 @@ heli_sim_node:
       centripetal: false                 # add tangential/centripetal terms of the lever arm
       g: 9.81                            # m/s² (gravity the accelerometer reads)
       seed: 7                            # noise generator seed (0 <= seed < 2**32)
-    # realtime mode: SCHED_FIFO priority of the node's threads (1-99, below threaded IRQs at 50), so
+    # realtime mode: SCHED_FIFO priority of the loop's threads (the tick, the executor thread, DDS
+    # user-data reception; never DDS housekeeping; 1-99, below threaded IRQs at 50), so
     # the 200 Hz loop keeps its period on a busy machine; 0 = normal scheduling. Needs root,
     # CAP_SYS_NICE or an rtprio limit; without it the node warns and runs normally.
     realtime:

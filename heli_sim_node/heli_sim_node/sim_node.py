@@ -17,9 +17,12 @@ Modes (parameter ``mode``):
   logged at shutdown): ``~/missed_periods``, the periods the sim was late for (stepped in a
   catch-up); ``~/late_answers``, the samples whose answer had not arrived by the next tick (the
   step used an older command). Either one warns at most once a second with its share over that
-  second. ``~/time_reference`` (sensor_msgs/TimeReference, transient-local) maps plant time to
-  wall time: ``header.stamp`` is the wall time at which the sample of plant time ``time_ref``
-  was due; the controller reports each answer's ``measurement_age`` from it.
+  second. ``~/tick_gap`` (std_msgs/Float64, each second): the longest interval between two
+  ticks that stepped over the last second, s (5 ms when all is well; a tick held up shows
+  here, however it was caught up). ``~/time_reference`` (sensor_msgs/TimeReference,
+  transient-local) maps plant time to wall time: ``header.stamp`` is the wall time at which the
+  sample of plant time ``time_ref`` was due; the controller reports each answer's
+  ``measurement_age`` from it.
 * ``lockstep``: publishes ``/clock = t_k`` then the samples, and steps only when
   ``/heli/motor_voltages`` stamped ``t_k`` arrives; after ``lockstep.timeout`` wall seconds it
   logs, holds the last command and steps (counted in ``~/lockstep_timeouts``). Until the first
@@ -47,7 +50,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, TimeReference
-from std_msgs.msg import UInt64
+from std_msgs.msg import Float64, UInt64
 
 from heli_common import graph
 from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_state
@@ -212,12 +215,13 @@ _SWITCH_S = 0.0005
 
 
 class _Second:
-    """Realtime loop health over one second: ticks that stepped, late answers, missed periods."""
+    """Realtime loop health over one second: ticks that stepped, late answers, missed periods,
+    the longest interval between two stepping ticks (ns)."""
 
-    __slots__ = ('ticks', 'late', 'missed')
+    __slots__ = ('ticks', 'late', 'missed', 'gap_ns')
 
     def __init__(self) -> None:
-        self.ticks = self.late = self.missed = 0
+        self.ticks = self.late = self.missed = self.gap_ns = 0
 
 
 class SimNode(HeliNode):
@@ -265,6 +269,8 @@ class SimNode(HeliNode):
         self.late_answers = 0
         self._cmd_stamp_ns = -1  # stamp of the newest command received
         self._second = _Second()  # realtime: what the last second held, for the warnings
+        self._last_step_ns: int | None = None  # realtime: monotonic time of the last stepping tick
+        self.longest_tick_gap_ns = 0
         self.lockstep_timeouts = 0
         self.dropped_messages = 0
         self._loop_closed = False
@@ -295,6 +301,11 @@ class SimNode(HeliNode):
         )
         self._pub_time_ref = self.create_publisher(
             TimeReference, graph.SIM_TIME_REFERENCE.name, LATCHED
+        )
+        self._pub_gap = (
+            None
+            if self._lockstep
+            else self.create_publisher(Float64, graph.SIM_TICK_GAP.name, LATCHED)
         )
         self._pub_clock = (
             self.create_publisher(ClockMsg, graph.CLOCK_TOPIC.name, DATA)
@@ -552,6 +563,7 @@ class SimNode(HeliNode):
             # otherwise step twice and the next one not at all (a missed period that was not)
             self._t0_ns = self._timer.deadline_ns - (self.plant.k + 1) * period - period // 2
             self._last_cmd_wall = time.monotonic()
+            self._last_step_ns = None
             self._publish_time_reference(self._t0_ns)
         due = (now - self._t0_ns) // period
         n = min(due - self.plant.k, _MAX_CATCH_UP)
@@ -560,6 +572,11 @@ class SimNode(HeliNode):
         self._safe_check(time.monotonic() - self._last_cmd_wall)
         sec = self._second
         sec.ticks += 1
+        if self._last_step_ns is not None:
+            gap = now - self._last_step_ns
+            sec.gap_ns = max(sec.gap_ns, gap)
+            self.longest_tick_gap_ns = max(self.longest_tick_gap_ns, gap)
+        self._last_step_ns = now
         if self._have_cmd and self._cmd_stamp_ns < self.plant.time_ns:
             # the answer to the sample published last has not come in time for this step
             self.late_answers += 1
@@ -576,6 +593,8 @@ class SimNode(HeliNode):
         """Realtime: publish changed counters; warn with the shares of the last second."""
         with self._lock:
             sec, self._second = self._second, _Second()
+        if sec.ticks:
+            self._pub_gap.publish(Float64(data=sec.gap_ns * 1e-9))
         if sec.missed:
             self._publish_counter(self._pub_missed, self.missed_periods)
             self.get_logger().warning(
@@ -725,7 +744,7 @@ class SimNode(HeliNode):
         line = (
             f'heli_sim_node: shutdown at t = {self.plant.time:.3f} s after {self.plant.k} steps; '
             f'missed periods: {self.missed_periods}; late answers: {self.late_answers}; '
-            f'lockstep timeouts: '
+            f'longest tick gap: {self.longest_tick_gap_ns * 1e-6:.1f} ms; lockstep timeouts: '
             f'{self.lockstep_timeouts}; dropped messages: {self.dropped_messages}'
         )
         print(line, file=sys.stderr, flush=True)

@@ -138,3 +138,17 @@ def test_a_default_participant_is_udp_on_loopback_with_housekeeping_at_normal_pr
     for name, rt in threads:
         if thread_kind(name, domain) == DDS_HOUSEKEEPING and name != 'dds.shm.wdog':
             assert rt == '0', f'{name} inherited realtime priority'
+
+
+def test_the_shell_exports_of_env_sh():
+    env = {k: v for k, v in os.environ.items() if k not in ('FASTRTPS_DEFAULT_PROFILES_FILE',)}
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    run = lambda e: subprocess.run(  # noqa: E731
+        [sys.executable, '-m', 'heli_common.ddsconfig'], env=e, capture_output=True, text=True
+    )
+    out = run(env)
+    assert out.returncode == 0, out.stderr
+    assert 'export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET' in out.stdout
+    assert f'export FASTRTPS_DEFAULT_PROFILES_FILE={ddsconfig.profile_path("udp")}' in out.stdout
+    bad = run(dict(env, HELI_DDS_TRANSPORT='tcp'))
+    assert bad.returncode == 2 and 'expected one of udp, fastdds' in bad.stderr and not bad.stdout

@@ -1,0 +1,51 @@
+"""Viewers that come and go beside the realtime graph (the harness: ``churn.py``).
+
+The three nodes and heli_record in realtime with default parameters; then 20 viewer processes,
+one after the other, each reading every loop topic for a second and leaving (every other one
+killed with -9), a second heli_record killed with -9 once it has written, and 50
+``heli_fault list`` calls meanwhile (two at a time); then a quiet phase again. Twice: viewers
+with the nodes' DDS set-up (a shell after ``source ./env.sh``) and with rmw's own localhost
+defaults (shared memory and UDP, as ``ros2 topic echo`` from a plain ROS 2 shell has them).
+
+Behaviour, not timing (the figures against the issue's goals are ``benchmarks/bench_churn.py``'s):
+the helicopter stays in the 2 % band in every phase, every viewer got samples, every
+``heli_fault list`` answered, no node thread goes over its CPU budget in any phase, nothing is
+left spinning once the viewers are gone (the nodes' CPU comes back to the quiet phase's), and
+the loop keeps answering: under 5 % late answers while viewers churn (shared-memory writers to
+dead readers gave 16 % before the transport was changed), every figure printed.
+"""
+
+from __future__ import annotations
+
+import pytest
+from churn import ChurnRun
+
+pytestmark = pytest.mark.ros
+
+BAND = (0.02, 0.04)  # rad: 2 % of [1, 2]
+
+
+@pytest.mark.parametrize('viewers', ['same', 'rmw'])
+def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewers):
+    run = ChurnRun(ros_env, tmp_path, viewers=viewers)
+    try:
+        assert run.wait_settled(), run.sim_log()[-3000:]
+        failures: list[str] = []
+        run.phase('quiet', 10.0)
+        run.phase('churn', action=lambda: failures.extend(run.churn(20, 50)))
+        run.phase('after', 10.0)
+    finally:
+        phases = run.finish()
+    print()
+    for ph in phases:
+        print(ph.line())
+    print('\n'.join(run.events))
+    quiet, churn, after = phases
+    assert not failures, failures
+    assert run.codes == [0, 0, 0], (run.codes, run.sim_log()[-3000:])
+    for ph in phases:
+        assert ph.steps > 150 * (ph.t1 - ph.t0), f'{ph.name}: only {ph.steps} samples'
+        assert ph.worst[0] <= BAND[0] and ph.worst[1] <= BAND[1], f'{ph.name}: {ph.line()}'
+        assert not ph.over_budget, f'{ph.name}: threads over their CPU budget: {ph.over_budget}'
+    assert churn.late_share < 0.05, churn.line()
+    assert after.cpu < quiet.cpu + 0.25, f'left spinning? quiet {quiet.line()}; {after.line()}'
