@@ -297,6 +297,8 @@ class FaultInjectorNode(HeliNode):
     def _advance(self, t: float) -> None:
         """At stamp ``t``: drop ended faults, publish the state if the active set changed,
         bring the sim's damping in line."""
+        if not self._faults and not self._last_active and self._applied is None:
+            return  # no fault, none just ended, the sim's damping untouched: nothing to do
         expired = self._faults.expire(t)
         active = self._faults.active_ids(t)
         for fid in expired:
@@ -349,7 +351,14 @@ class FaultInjectorNode(HeliNode):
         t = msg.stamp_ns / 1e9
         self._t_latest = t
         self._advance(t)
-        y = self._faults.measure(t, pos)
+        if not self._faults.has_target('sensor'):
+            if msg.name == graph.JOINT_NAMES and not msg.velocity and not msg.effort:
+                # no sensor fault, and the sim's own layout: the bytes it would be encoded to
+                self._measured_pub.publish(data)
+                return
+            y = pos
+        else:
+            y = self._faults.measure(t, pos)
         if y is None:  # a dropout fault lost this measurement
             if self._dropout_hold and self._last_motor is not None:
                 zoh = self._last_motor._replace(stamp_ns=msg.stamp_ns, frame_id=msg.frame_id)
@@ -426,21 +435,27 @@ class FaultInjectorNode(HeliNode):
         t = msg.stamp_ns / 1e9
         self._t_latest = t
         self._advance(t)
+        if not self._faults.has_target('actuator'):
+            self._emit_voltage(msg, t, data)  # unchanged: relayed as it came
+            return
         u = self._faults.actuate(t, [msg.pitch, msg.yaw])
         self._emit_voltage(msg._replace(pitch=float(u[0]), yaw=float(u[1])), t)
 
-    def _emit_voltage(self, msg: MotorVoltagesData, t: float) -> None:
-        """Publish, unless a damping change the sim must see first is in flight (then hold)."""
+    def _emit_voltage(self, msg: MotorVoltagesData, t: float, data: bytes | None = None) -> None:
+        """Publish (``data``: ``msg`` serialized already), unless a damping change the sim must
+        see first is in flight (then hold)."""
         if self._held or (
             self._pending is not None and self._hold_from is not None and t >= self._hold_from
         ):
             self._held.append(msg)
             return
-        self._publish_motor(msg)
+        self._publish_motor(msg, data)
 
-    def _publish_motor(self, msg: MotorVoltagesData) -> None:
+    def _publish_motor(self, msg: MotorVoltagesData, data: bytes | None = None) -> None:
         self._motor_pub.publish(
-            encode_motor_voltages(msg.stamp_ns, msg.pitch, msg.yaw, msg.frame_id)
+            data
+            if data is not None
+            else encode_motor_voltages(msg.stamp_ns, msg.pitch, msg.yaw, msg.frame_id)
         )
         self._last_motor = msg
 

@@ -449,14 +449,15 @@ class SimNode(HeliNode):
                 f'dropped malformed motor voltages: {err}', throttle_duration_sec=1.0
             )
             return
-        u = np.array([msg.pitch, msg.yaw], dtype=float)
-        if not np.all(np.isfinite(u)):
+        if not (math.isfinite(msg.pitch) and math.isfinite(msg.yaw)):
             self.dropped_messages += 1
             self.get_logger().warning(
-                f'dropped non-finite motor voltages {u.tolist()}; keeping the last valid command',
+                f'dropped non-finite motor voltages {[msg.pitch, msg.yaw]}; keeping the last '
+                'valid command',
                 throttle_duration_sec=1.0,
             )
             return
+        u = np.array((msg.pitch, msg.yaw))
         if self._stopped:
             return
         self._cmd_stamp_ns = msg.stamp_ns
