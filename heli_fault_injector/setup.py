@@ -1,7 +1,13 @@
 from glob import glob
+from pathlib import Path
+from runpy import run_path
 
 from setuptools import find_packages, setup
 
+# console scripts that hold Ctrl-C back until their stop handlers are in (read that file);
+# setuptools' own where the package was copied without the repository (a ROS workspace)
+CONSOLE_SCRIPTS = Path(__file__).resolve().parents[1] / 'tools' / 'console_scripts.py'
+CMDCLASS = run_path(str(CONSOLE_SCRIPTS))['CMDCLASS'] if CONSOLE_SCRIPTS.is_file() else {}
 package_name = 'heli_fault_injector'
 
 setup(
@@ -25,4 +31,5 @@ setup(
             'heli_fault = heli_fault_injector.entry:fault_cli',
         ],
     },
+    cmdclass=CMDCLASS,
 )

@@ -54,9 +54,9 @@ else
 fi
 echo "$MODE" > "$ROOT/.heli-mode"
 
-# 3. colcon build, skipped while no package file changed
-src_hash=$(find heli_* -type f ! -name '*.pyc' ! -path '*/__pycache__/*' ! -path '*/test/*' -print0 \
-  | sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)
+# 3. colcon build, skipped while no package file (nor the console-script writer) changed
+src_hash=$( (find heli_* -type f ! -name '*.pyc' ! -path '*/__pycache__/*' ! -path '*/test/*' -print0;
+  printf '%s\0' tools/console_scripts.py) | sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)
 src_hash="$src_hash-$(cat "$VENV/.heli-stamp")"
 if [ -f install/setup.bash ] && [ "$(cat build/.heli-stamp 2>/dev/null)" = "$src_hash" ]; then
   say "workspace up to date"

@@ -13,9 +13,16 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from heli_common.shutdown import block_in_child
+from heli_common.shutdown import DEADLINE_ENV, child_preexec
 
-__all__ = ['NodeProcess', 'find_executable']
+__all__ = ['NodeProcess', 'find_executable', 'STOP_DEADLINE']
+
+#: Seconds a heli-ftc child has, once told to stop, before it ends itself with SIGALRM: longer
+#: than :meth:`NodeProcess.stop` escalates (SIGINT, then SIGTERM and SIGKILL 5 s apart; the
+#: runner gives a recorder 30 s) and than test_signals waits before it dumps a hung child's
+#: threads, so it only matters for a child whose stop hangs after its parent died (nobody left
+#: to SIGKILL it).
+STOP_DEADLINE = 90.0
 
 
 def find_executable(name: str) -> str:
@@ -43,7 +50,12 @@ class NodeProcess:
             unblocks them once its stop handlers are in (:mod:`heli_common.shutdown`), so a
             :meth:`stop` sent at any moment of its start-up waits until it can be handled
             cleanly, and is never lost. Default: for the heli-ftc console scripts (``heli_*``);
-            any other program would never see the signals.
+            any other program would never see the signals. Such a child also gets SIGTERM
+            when the thread that started it ends (its process dies, even by SIGKILL), exits at
+            once if that happened before it could be told, and ends at most ``stop_deadline``
+            seconds after it is first told to stop (:func:`heli_common.shutdown.child_preexec`).
+        stop_deadline: see ``hold_signals`` (None: no limit). Start a child from a thread that
+            lives as long as the child should (the SIGTERM comes when that thread ends).
     """
 
     def __init__(
@@ -53,12 +65,15 @@ class NodeProcess:
         env: dict[str, str] | None = None,
         log_path: str | os.PathLike | None = None,
         hold_signals: bool | None = None,
+        stop_deadline: float | None = STOP_DEADLINE,
     ) -> None:
         self.name = Path(exe).name
         if hold_signals is None:
             hold_signals = self.name.startswith('heli_')
         self.cmd = [exe if os.sep in exe else find_executable(exe), *args]
         self.log_path = Path(log_path) if log_path else None
+        if hold_signals and stop_deadline:
+            env = {**(os.environ if env is None else env), DEADLINE_ENV: f'{stop_deadline:g}'}
         self._log = open(self.log_path, 'ab') if self.log_path else subprocess.DEVNULL
         self.proc = subprocess.Popen(
             self.cmd,
@@ -67,7 +82,7 @@ class NodeProcess:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
-            preexec_fn=block_in_child if hold_signals else None,
+            preexec_fn=child_preexec() if hold_signals else None,
         )
 
     @property

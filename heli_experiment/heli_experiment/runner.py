@@ -260,6 +260,9 @@ def run_case(
                 )
 
     def start(exe: str, args: list[str]) -> None:
+        # no new process once a stop was asked for (or a process died): each would only be
+        # stopped again in the middle of its start-up, its DDS discovery
+        alive()
         procs[exe] = NodeProcess(exe, args, env=env, log_path=logs / f'{exe}.log')
 
     try:
@@ -318,6 +321,7 @@ def run_case(
         from heli_interfaces.msg import FaultDescription
         from heli_interfaces.srv import InjectFault
 
+        alive()
         control = _Control(lease.domain_id)
         inject = control.node.create_client(InjectFault, graph.INJECT_SERVICE)
         set_sim = control.node.create_client(SetParameters, f'/{graph.SIM_NODE}/set_parameters')

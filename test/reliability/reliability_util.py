@@ -74,6 +74,12 @@ def descendants(root: int) -> dict[int, tuple[str, str]]:
     return out
 
 
+def process(pid: int) -> dict[int, tuple[str, str]]:
+    """``pid`` in the form of :func:`descendants` (empty if it is gone)."""
+    st = _stat(pid)
+    return {} if st is None else {pid: (st[20], st[0])}
+
+
 def still_running(procs: dict[int, tuple[str, str]]) -> list[str]:
     """Those of ``procs`` (from :func:`descendants`) that still run: same pid, same start time,
     not a zombie."""

@@ -82,46 +82,52 @@ def _trials(name: str, argv, env, tmp: Path, expected: set[int], bag=None) -> No
         (signal.SIGINT if i % 2 == 0 else signal.SIGTERM, rng.uniform(0.0, MAX_DELAY))
         for i in range(RUNS)
     ]
-    failures, codes = [], {}
-    for first in range(0, RUNS, AT_ONCE):
-        wave = []
-        t0 = time.monotonic()
-        for i in range(first, min(first + AT_ONCE, RUNS)):
-            sig, delay = plan[i]
-            proc = NodeProcess(name, argv(i), env=env, log_path=tmp / f'{name}-{i}.log')
-            wave.append((i, sig, delay, proc, t0 + delay))
-        for i, sig, delay, proc, at in sorted(wave, key=lambda w: w[4]):
-            time.sleep(max(0.0, at - time.monotonic()))
-            proc.send_signal(sig)
-        for i, sig, delay, proc, at in wave:
-            try:
-                rc = proc.proc.wait(max(1.0, at + EXIT_WITHIN - time.monotonic()))
-            except subprocess.TimeoutExpired:  # did not exit: a failure; keep its thread stacks
-                proc.send_signal(signal.SIGABRT)  # faulthandler (the EventsExecutor enables it)
+    failures, codes, started = [], {}, []
+    try:
+        for first in range(0, RUNS, AT_ONCE):
+            wave = []
+            t0 = time.monotonic()
+            for i in range(first, min(first + AT_ONCE, RUNS)):
+                sig, delay = plan[i]
+                proc = NodeProcess(name, argv(i), env=env, log_path=tmp / f'{name}-{i}.log')
+                started.append(proc)
+                wave.append((i, sig, delay, proc, t0 + delay))
+            for i, sig, delay, proc, at in sorted(wave, key=lambda w: w[4]):
+                time.sleep(max(0.0, at - time.monotonic()))
+                proc.send_signal(sig)
+            for i, sig, delay, proc, at in wave:
                 try:
-                    proc.proc.wait(5.0)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                rc = None
-            proc.close_log()
-            out = proc.output()
-            codes[rc] = codes.get(rc, 0) + 1
-            why = []
-            if rc not in expected:
-                why.append(f'exit code {rc}, expected {sorted(expected)}')
-            if 'Traceback' in out:
-                why.append('a traceback')
-            if bag is not None:
-                broken = _bag_opens(bag(i))
-                if broken:
-                    why.append(f'bag {bag(i)} does not open: {broken}')
-            if why:
-                failures.append(
-                    f'run {i} ({signal.Signals(sig).name} after {delay:.3f} s): '
-                    + ', '.join(why)
-                    + '\n'
-                    + out[-1500:]
-                )
+                    rc = proc.proc.wait(max(1.0, at + EXIT_WITHIN - time.monotonic()))
+                except subprocess.TimeoutExpired:  # no exit: a failure; keep its thread stacks
+                    proc.send_signal(signal.SIGABRT)  # faulthandler (the EventsExecutor has it)
+                    try:
+                        proc.proc.wait(5.0)
+                    except subprocess.TimeoutExpired:
+                        proc.kill()
+                    rc = None
+                proc.close_log()
+                out = proc.output()
+                codes[rc] = codes.get(rc, 0) + 1
+                why = []
+                if rc not in expected:
+                    why.append(f'exit code {rc}, expected {sorted(expected)}')
+                if 'Traceback' in out:
+                    why.append('a traceback')
+                if bag is not None:
+                    broken = _bag_opens(bag(i))
+                    if broken:
+                        why.append(f'bag {bag(i)} does not open: {broken}')
+                if why:
+                    failures.append(
+                        f'run {i} ({signal.Signals(sig).name} after {delay:.3f} s): '
+                        + ', '.join(why)
+                        + '\n'
+                        + out[-1500:]
+                    )
+    finally:  # the test timed out (pytest-timeout) or failed: nothing it started runs on
+        for proc in started:
+            if proc.alive():
+                proc.kill()
     print(f'\n{name}: {RUNS} runs, exit codes {codes}')
     assert not failures, f'{len(failures)} of {RUNS} runs failed:\n' + '\n'.join(failures[:3])
 
