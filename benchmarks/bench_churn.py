@@ -60,6 +60,7 @@ def one_run(
                     'bag_gap_ms': p.bag_gap_ms,
                     'worst': p.worst,
                     'cpu': p.cpu,
+                    'steal': p.steal,
                     'over_budget': p.over_budget,
                     'line': p.line(),
                 }

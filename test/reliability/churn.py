@@ -79,6 +79,7 @@ class Phase:
     threads: list[tuple[float, str, str]] = field(default_factory=list)
     over_budget: list[str] = field(default_factory=list)
     cpu: float = 0.0  # the three nodes together, share of one core
+    steal: float = 0.0  # CPU time the hypervisor gave to other guests, share of one core
     # filled by ChurnRun.results()
     steps: int = 0
     late: int = 0
@@ -99,7 +100,7 @@ class Phase:
             f'{self.late:4d} ({self.late_share:.2%}), missed periods {self.missed:4d}, longest '
             f'tick gap {self.sim_gap_ms:6.1f} ms (bag: {self.bag_gap_ms:6.1f} ms), worst |e| '
             f'pitch {self.worst[0]:.4f} yaw {self.worst[1]:.4f} rad, nodes {self.cpu:.0%} of a '
-            f'core; busiest: {busy}; busiest DDS thread: '
+            f'core, steal {self.steal:.0%}; busiest: {busy}; busiest DDS thread: '
             + (f'{dds[2]} ({dds[1]}) {dds[0]:.0%}' if dds else '-')
         )
 
@@ -212,6 +213,7 @@ class ChurnRun:
         """One phase: ``action()`` (its own duration) or ``seconds`` of nothing."""
         ph = Phase(name, time.monotonic(), wall0=time.time_ns())
         guard = ThreadCpuGuard(dict(zip(LABELS, (p.pid for p in self.nodes))))
+        steal0 = _steal_s()
         if action is not None:
             action()
         left = ph.t0 + seconds - time.monotonic()
@@ -221,6 +223,7 @@ class ChurnRun:
         ph.threads = guard.shares()
         ph.over_budget = guard.check()
         ph.cpu = sum(s for s, _, _ in ph.threads)
+        ph.steal = (_steal_s() - steal0) / max(ph.t1 - ph.t0, 1e-3)
         self.phases.append(ph)
         return ph
 
@@ -322,6 +325,12 @@ class ChurnRun:
 
     def sim_log(self) -> str:
         return self.nodes[0].output()
+
+
+def _steal_s() -> float:
+    """Seconds of CPU the hypervisor has given to other guests since boot (all CPUs)."""
+    fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()
+    return int(fields[8]) / os.sysconf('SC_CLK_TCK')
 
 
 def _bag_receive_times(bag: Path) -> list[int]:
