@@ -1,6 +1,6 @@
 # source ./env.sh : a shell in which every heli-ftc command runs (after `make setup`).
-# Works in bash and zsh. Sets localhost-only discovery (UDP on 127.0.0.1) unless you chose
-# otherwise.
+# Works in bash and zsh. Sets localhost-only discovery unless you chose otherwise (every
+# heli-ftc process then runs Fast DDS on UDP over 127.0.0.1: heli_common/heli_common/ddsconfig.py).
 if [ -n "${BASH_SOURCE:-}" ]; then _heli_root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 else _heli_root="$(cd "$(dirname "$0")" && pwd)"; fi
 if [ ! -f "$_heli_root/install/setup.bash" ] || [ ! -x "$_heli_root/.venv/bin/python" ]; then
@@ -21,11 +21,6 @@ else
   done
   export PATH
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-  # the nodes' DDS set-up for this shell too (heli_common/heli_common/ddsconfig.py): UDP on
-  # loopback only, so a `ros2 topic echo` from here uses it as well. rmw_fastrtps imposes shared
-  # memory on a LOCALHOST participant, so this sets the SUBNET range with a Fast DDS profile
-  # that keeps every packet on 127.0.0.1. HELI_DDS_TRANSPORT=fastdds keeps rmw's own choice.
-  eval "$(python -m heli_common.ddsconfig)"
   export HELI_FTC_ROOT="$_heli_root"
   unset _heli_d
 fi

@@ -78,7 +78,7 @@ def main() -> int:
     ap.add_argument(
         '--viewers',
         default='same',
-        help="same,rmw: viewers with the nodes' DDS set-up (env.sh) and/or rmw's own defaults",
+        help="same,rmw: viewers with the nodes' DDS set-up and/or rmw's own defaults",
     )
     ap.add_argument('--quiet', type=float, default=60.0)
     ap.add_argument('--cycles', type=int, default=20)

@@ -94,9 +94,9 @@ def configure(environ: MutableMapping[str, str] | None = None) -> DdsSetup:
 
 
 def main() -> int:
-    """``python -m heli_common.ddsconfig``: the set-up as shell ``export`` lines (env.sh runs
-    it, so that viewers started from that shell, ``ros2 topic echo`` among them, use the same
-    transport as the nodes)."""
+    """``python -m heli_common.ddsconfig``: the set-up as shell ``export`` lines, for a shell
+    whose other ROS 2 programs (``ros2 topic echo``) should use the nodes' transport too:
+    ``eval "$(python -m heli_common.ddsconfig)"``. Not needed for them to talk to the nodes."""
     import shlex
     import sys
 

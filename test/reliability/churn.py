@@ -167,9 +167,9 @@ class ChurnRun:
     def __init__(
         self, env: dict[str, str], tmp: Path, transport: str = 'udp', viewers: str = 'same'
     ) -> None:
-        """``viewers``: ``same``, the DDS set-up of the nodes (a shell after ``source
-        ./env.sh``); ``rmw``, rmw's own localhost defaults (shared memory and UDP), as a viewer
-        from a plain ROS 2 shell has them."""
+        """``viewers``: ``same``, the DDS set-up of the nodes (a shell that ran ``eval
+        "$(python -m heli_common.ddsconfig)"``); ``rmw``, rmw's own localhost defaults (shared
+        memory and UDP), as ``ros2 topic echo`` on a full ROS 2 install has them."""
         self.env = dict(env, HELI_DDS_TRANSPORT=transport)
         self.tmp = Path(tmp)
         self.transport = transport

@@ -63,6 +63,7 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
     from rcl_interfaces.srv import SetParameters
     from sensor_msgs.msg import JointState
 
+    from heli_common.conversions import stamp_to_ns
     from heli_interfaces.msg import FaultDescription, MotorVoltages
     from heli_interfaces.srv import ClearFaults, InjectFault
 
@@ -72,11 +73,12 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
     node = probe.node
     truth = probe.collect(JointState, '/heli/ground_truth')
     cmds = probe.collect(MotorVoltages, '/heli/voltage_cmd')
-    plant_stamps: list[float] = []  # receive times of the sim's own joint_states
+    # (receive time, plant time) of the sim's own joint_states
+    plant_stamps: list[tuple[float, float]] = []
 
     def on_js(msg) -> None:
         if msg.header.frame_id != FUZZ_FRAME:
-            plant_stamps.append(time.monotonic())
+            plant_stamps.append((time.monotonic(), stamp_to_ns(msg.header.stamp) * 1e-9))
 
     node.create_subscription(JointState, '/heli/joint_states', on_js, 50)
 
@@ -179,8 +181,12 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
             probe.spin_for(0.002)
     elapsed = time.monotonic() - t_start
     probe.spin_for(0.2)
-    n_plant = len(plant_stamps) - n_js_before
-    rate = n_plant / (plant_stamps[-1] - t_start)
+    # the sim's rate from its own stamps (t_k = k T): the plant periods stepped between the
+    # first and the last sample of the window, per second of wall time. Not the count the probe
+    # received: the probe is this busy process, its depth-50 reader drops what it cannot take
+    # in time (a fresh-clone CI run counted 136 "Hz" so, with the sim on time).
+    (recv0, plant0), (recv1, plant1) = plant_stamps[n_js_before], plant_stamps[-1]
+    rate = (plant1 - plant0) / 0.005 / (recv1 - recv0)
     total = len(jobs)
     print(
         f'\nfuzz: {total} bad inputs in {elapsed:.1f} s ({N_INJECT} inject, {N_PARAM} sim '

@@ -176,30 +176,40 @@ def test_two_graphs_side_by_side_see_only_their_own(tmp_path):
 
 
 def test_run_node_defaults_discovery_to_localhost(tmp_path):
-    """In a fresh interpreter without the variable: run_node sets LOCALHOST before rclpy.init;
-    a value the user set is kept."""
+    """In a fresh interpreter without the variable: run_node makes the participant
+    localhost-only before rclpy.init (rmw's SUBNET range with the UDP-on-loopback profile,
+    heli_common.ddsconfig); a SUBNET range the user set is kept, with Fast DDS's transports."""
     code = r"""
 import os, sys
 import rclpy
 from heli_common import node_main
 seen = []
 def fake_init(*a, **k):
-    seen.append(os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'))
+    seen.append((os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'),
+                 os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')))
     raise SystemExit(0)
 rclpy.init = fake_init
 try:
     node_main.run_node(lambda: None, ['x'], 'test')
 except SystemExit:
     pass
-print(seen[0])
+print(*seen[0])
 """
-    env = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
+    from heli_common.ddsconfig import profile_path
+
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTRTPS_DEFAULT_PROFILES_FILE')
+    }
     res = subprocess.run(
         [sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60
     )
-    assert res.stdout.strip().splitlines()[-1] == 'LOCALHOST', res.stdout + res.stderr
+    last = res.stdout.strip().splitlines()[-1]
+    assert last == f'SUBNET {profile_path("udp")}', res.stdout + res.stderr
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
     res = subprocess.run(
         [sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60
     )
-    assert res.stdout.strip().splitlines()[-1] == 'SUBNET', res.stdout + res.stderr
+    last = res.stdout.strip().splitlines()[-1]
+    assert last == f'SUBNET {profile_path("fastdds")}', res.stdout + res.stderr

@@ -4,8 +4,8 @@ The three nodes and heli_record in realtime with default parameters; then 20 vie
 one after the other, each reading every loop topic for a second and leaving (every other one
 killed with -9), a second heli_record killed with -9 once it has written, and 50
 ``heli_fault list`` calls meanwhile (two at a time); then a quiet phase again. Twice: viewers
-with the nodes' DDS set-up (a shell after ``source ./env.sh``) and with rmw's own localhost
-defaults (shared memory and UDP, as ``ros2 topic echo`` from a plain ROS 2 shell has them).
+with the nodes' DDS set-up (``python -m heli_common.ddsconfig``) and with rmw's own localhost
+defaults (shared memory and UDP, as ``ros2 topic echo`` on a full ROS 2 install has them).
 
 Behaviour, not timing (the figures against the issue's goals are ``benchmarks/bench_churn.py``'s):
 the helicopter stays in the 2 % band in every phase, every viewer got samples, every
