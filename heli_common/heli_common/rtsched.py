@@ -35,6 +35,8 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+from heli_common.shutdown import libc_prctl
+
 __all__ = [
     'ThreadInfo',
     'thread_table',
@@ -49,6 +51,7 @@ __all__ = [
 
 PORT_BASE = 7400
 DOMAIN_GAIN = 250
+_PR_SET_NAME = 15
 _FIFO = os.SCHED_FIFO | getattr(os, 'SCHED_RESET_ON_FORK', 0)
 
 #: thread kinds (:func:`thread_kind`)
@@ -163,13 +166,9 @@ def promote_loop_threads(priority: int, domain_id: int) -> tuple[list[str], str 
 def name_os_thread(name: str) -> None:
     """Give the calling thread ``name`` (first 15 bytes) where ``top -H`` and /proc show it
     (Python 3.11 names only its own Thread objects); nothing where prctl is missing."""
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(15, name.encode()[:15] + b'\0', 0, 0, 0)  # PR_SET_NAME
-    except (OSError, AttributeError):
-        pass
+    prctl = libc_prctl()
+    if prctl is not None:
+        prctl(_PR_SET_NAME, name.encode()[:15] + b'\0', 0, 0, 0)
 
 
 def _own_name() -> str:

@@ -49,6 +49,7 @@ __all__ = [
     'DEADLINE_ENV',
     'interrupt_on_stop',
     'deferred_interrupt',
+    'libc_prctl',
 ]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -244,7 +245,7 @@ def deferred_interrupt() -> Iterator[None]:
 _PR_SET_PDEATHSIG = 1
 
 
-def _prctl() -> Callable[..., int] | None:
+def libc_prctl() -> Callable[..., int] | None:
     """libc's ``prctl`` (None where there is none: not Linux)."""
     try:
         import ctypes
@@ -269,7 +270,7 @@ def child_preexec() -> Callable[[], None]:
     child running with no death signal, a lockstep heli_stack paused for good.)
     """
     parent = os.getpid()
-    prctl = _prctl()
+    prctl = libc_prctl()
     sigterm = int(signal.SIGTERM)
 
     def preexec() -> None:
@@ -303,7 +304,7 @@ def stop_with_parent() -> None:
             STOP.request(signal.SIGTERM)
 
     signal.signal(signal.SIGHUP, on_hangup)
-    prctl = _prctl()
+    prctl = libc_prctl()
     if prctl is not None:
         prctl(_PR_SET_PDEATHSIG, int(signal.SIGHUP), 0, 0, 0)
     if os.getppid() != parent:  # died before the death signal was set
