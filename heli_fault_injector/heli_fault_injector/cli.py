@@ -111,11 +111,14 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
 
 
 def _number(text: str) -> float:
-    """A float, accepting nan and inf so that the injector (not argparse) judges them."""
+    """A float, accepting nan and inf so that the injector (not argparse) judges them
+    (:func:`heli_fault_injector.request.parse_number`, the parser heli_dashboard uses too)."""
+    from heli_fault_injector.request import parse_number
+
     try:
-        return float(text)
+        return parse_number(text)
     except ValueError as err:
-        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from err
+        raise argparse.ArgumentTypeError(str(err)) from err
 
 
 def _say(text: str, err: bool = False) -> None:

@@ -19,6 +19,7 @@ EXECUTABLES = {
     'heli_robustness': ['heli_montecarlo', 'heli_fdi_eval'],
     'heli_fdi': ['heli_fdi_node'],
     'heli_tune': ['heli_tune'],
+    'heli_dashboard': ['heli_dashboard'],
 }
 CASES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
 

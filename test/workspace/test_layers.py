@@ -159,6 +159,25 @@ def test_the_model_is_the_bottom_layer_and_the_controller_does_not_need_the_simu
     assert not {'heli_smc_controller', 'heli_sim_node', 'heli_robustness'} & set(fdi)
 
 
+def test_the_dashboard_is_a_viewer_that_nothing_depends_on():
+    """heli_dashboard reads the graph through heli_common and calls the injector's parser
+    (heli_fault_injector.request): it imports no node of the loop, and no package imports it."""
+    pkgs = packages(ROOT)
+    uses, _ = scan('heli_dashboard', pkgs['heli_dashboard'])
+    assert set(uses) <= {'heli_common', 'heli_interfaces', 'heli_fault_injector'}, uses
+    assert set(uses['heli_fault_injector']) and all(
+        'heli_dashboard/heli_dashboard/' in w for w in uses['heli_fault_injector']
+    )
+    loop_modules = ('injector_node', 'sim_node', 'controller_node')
+    for path in (pkgs['heli_dashboard'] / 'heli_dashboard').rglob('*.py'):
+        text = path.read_text()
+        assert not any(m in text for m in loop_modules), path
+    for name, folder in pkgs.items():
+        if name != 'heli_dashboard':
+            assert 'heli_dashboard' not in scan(name, folder)[0], name
+            assert 'heli_dashboard' not in declared(folder), name
+
+
 def _package(root: Path, name: str, deps: list[str], files: dict[str, str]) -> None:
     folder = root / name
     (folder / name).mkdir(parents=True)

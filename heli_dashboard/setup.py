@@ -1,0 +1,34 @@
+from glob import glob
+from pathlib import Path
+from runpy import run_path
+
+from setuptools import find_packages, setup
+
+# console scripts that hold Ctrl-C back until their stop handlers are in (read that file);
+# setuptools' own where the package was copied without the repository (a ROS workspace)
+CONSOLE_SCRIPTS = Path(__file__).resolve().parents[1] / 'tools' / 'console_scripts.py'
+CMDCLASS = run_path(str(CONSOLE_SCRIPTS))['CMDCLASS'] if CONSOLE_SCRIPTS.is_file() else {}
+package_name = 'heli_dashboard'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={package_name: ['web/*.*', 'web/vendor/*']},
+    include_package_data=True,
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.*')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='heli-ftc developers',
+    maintainer_email='heli-ftc@example.com',
+    description='Live web view of the running graph and /heli/markers for RViz and Foxglove.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': ['heli_dashboard = heli_dashboard.entry:dashboard'],
+    },
+    cmdclass=CMDCLASS,
+)

@@ -1,0 +1,203 @@
+"""Fixtures of the dashboard tests: the realtime graph with heli_dashboard, a probe of the
+graph in a thread, and Debian's Chromium driven by Playwright (never a browser download).
+
+The graph is one per test module (starting it and settling takes ~10 s of a 2-core machine);
+each browser test opens pages of its own in one Chromium.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from heli_common.procs import NodeProcess
+from heli_common.rosenv import lease_domain, ros_environment
+
+CHROMIUM = '/usr/bin/chromium'
+#: how this machine runs Chromium headless (.library/env/machines/python.md)
+CHROMIUM_ARGS = [
+    '--no-sandbox',
+    '--disable-gpu',
+    '--disable-quic',
+    '--no-first-run',
+    '--disable-background-networking',
+    '--disable-component-update',
+    '--disable-sync',
+]
+NODES = ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
+SETPOINT = (1.0, 2.0)
+BAND = (0.02, 0.04)  # rad: 2 % of [1, 2]
+
+
+class GraphProbe:
+    """The graph seen from this process: ground truth, fault state, the sim's counters."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import UInt64
+
+        from heli_common import graph
+        from heli_common.qos import profile
+        from heli_interfaces.msg import FaultState
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('heli_dash_test_probe', context=self.context)
+        self.lock = threading.Lock()
+        self.truth: list[tuple[float, float, float]] = []  # (monotonic, θ, ψ)
+        self.fault_states: list = []
+        self.late: list[tuple[float, int]] = []
+        self.missed: list[tuple[float, int]] = []
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+        def on_truth(m) -> None:
+            with self.lock:
+                self.truth.append((time.monotonic(), m.position[0], m.position[1]))
+
+        self.node.create_subscription(JointState, '/heli/ground_truth', on_truth, 1000)
+        self.node.create_subscription(
+            FaultState,
+            graph.FAULT_STATE_TOPIC.name,
+            self.fault_states.append,
+            profile(graph.FAULT_STATE_TOPIC.qos),
+        )
+        for box, name in ((self.late, 'late_answers'), (self.missed, 'missed_periods')):
+            self.node.create_subscription(
+                UInt64,
+                f'/heli_sim_node/{name}',
+                lambda m, b=box: b.append((time.monotonic(), int(m.data))),
+                latched,
+            )
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def faults(self) -> list | None:
+        """The injector's latest fault list (ids, targets, models), None before any state."""
+        if not self.fault_states:
+            return None
+        return [
+            (f.id, f.description.target, f.description.model, tuple(f.description.magnitude))
+            for f in self.fault_states[-1].faults
+        ]
+
+    def worst(self, t0: float, t1: float) -> tuple[float, float, int]:
+        """Worst |true error| of pitch and yaw between monotonic t0 and t1, and the count."""
+        with self.lock:
+            rows = [r for r in self.truth if t0 <= r[0] <= t1]
+        if not rows:
+            return (float('inf'), float('inf'), 0)
+        return (
+            max(abs(r[1] - SETPOINT[0]) for r in rows),
+            max(abs(r[2] - SETPOINT[1]) for r in rows),
+            len(rows),
+        )
+
+    def counter_at(self, box: list, t: float) -> int:
+        before = [v for ts, v in box if ts <= t]
+        return before[-1] if before else 0
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def wait_for(predicate, timeout: float, period: float = 0.05) -> bool:
+    """Poll ``predicate`` until true or ``timeout`` s; its last value."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(period)
+    return bool(predicate())
+
+
+class DashGraph:
+    """The three nodes in realtime (as the README starts them) and heli_dashboard."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.tmp = tmp
+        self.lease = lease_domain()
+        self.env = ros_environment(self.lease.domain_id, tmp / 'roslog')
+        self.procs: dict[str, NodeProcess] = {}
+        self.dash: NodeProcess | None = None
+        self.url = ''
+        for exe in NODES:
+            self.procs[exe] = NodeProcess(exe, [], env=self.env, log_path=tmp / f'{exe}.log')
+        self.probe = GraphProbe(self.lease.domain_id)
+
+    def start_dashboard(self, *args: str) -> str:
+        n = sum(1 for p in self.tmp.glob('heli_dashboard-*.log'))
+        self.dash = NodeProcess(
+            'heli_dashboard',
+            ['--port', '0', *args],
+            env=self.env,
+            log_path=self.tmp / f'heli_dashboard-{n}.log',
+        )
+        assert self.dash.wait_for_output('open http', 30), self.dash.output()
+        self.url = re.search(r'open (http://\S+)', self.dash.output()).group(1)
+        return self.url
+
+    def logs(self) -> str:
+        out = []
+        for p in [*self.procs.values(), self.dash]:
+            if p is not None:
+                out.append(f'--- {p.name}\n{p.output()[-1500:]}')
+        return '\n'.join(out)
+
+    def close(self) -> dict[str, int]:
+        codes = {}
+        if self.dash is not None:
+            codes['heli_dashboard'] = self.dash.stop()
+        for name, p in reversed(list(self.procs.items())):
+            codes[name] = p.stop()
+        self.probe.close()
+        self.lease.release()
+        return codes
+
+
+@pytest.fixture(scope='module')
+def dash_graph(tmp_path_factory):
+    g = DashGraph(tmp_path_factory.mktemp('dash'))
+    yield g
+    g.close()
+
+
+@pytest.fixture(scope='module')
+def chromium():
+    """Debian's Chromium under Playwright: a fresh profile, headless, this machine's flags."""
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.fail(f'{CHROMIUM} missing: make setup installs Debian chromium')
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        ctx = pw.chromium.launch_persistent_context(
+            tempfile.mkdtemp(prefix='heli-chromium-'),
+            executable_path=CHROMIUM,
+            headless=True,
+            args=CHROMIUM_ARGS,
+            viewport={'width': 1400, 'height': 960},
+        )
+        try:
+            yield ctx
+        finally:
+            ctx.close()
