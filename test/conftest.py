@@ -127,6 +127,15 @@ class Probe:
 
 
 @pytest.fixture
+def probe_factory(ros_env):
+    """Make fresh probes on the test's domain (a test that needs one per run); each is closed
+    by whoever made it. Tests take this fixture rather than ``from conftest import Probe``:
+    with one conftest per test folder, ``conftest`` names whichever was imported last."""
+    domain = int(ros_env['ROS_DOMAIN_ID'])
+    return lambda: Probe(domain)
+
+
+@pytest.fixture
 def probe(ros_env):
     p = Probe(int(ros_env['ROS_DOMAIN_ID']))
     yield p

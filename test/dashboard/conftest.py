@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from dash_util import SETPOINT
 
 from heli_common.procs import NodeProcess
 from heli_common.rosenv import lease_domain, ros_environment
@@ -31,8 +32,6 @@ CHROMIUM_ARGS = [
     '--disable-sync',
 ]
 NODES = ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
-SETPOINT = (1.0, 2.0)
-BAND = (0.02, 0.04)  # rad: 2 % of [1, 2]
 
 
 class GraphProbe:
@@ -119,16 +118,6 @@ class GraphProbe:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
-
-
-def wait_for(predicate, timeout: float, period: float = 0.05) -> bool:
-    """Poll ``predicate`` until true or ``timeout`` s; its last value."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(period)
-    return bool(predicate())
 
 
 class DashGraph:

@@ -30,7 +30,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import pytest
-from conftest import BAND, wait_for
+from dash_util import BAND, wait_for
 
 pytestmark = pytest.mark.ros
 

@@ -273,11 +273,8 @@ def _lockstep_run(graph, probe_factory, seconds: float):
     return [uniq[k * T_S_NS] for k in range(n + 1)], out
 
 
-def test_lockstep_deterministic_across_processes_and_equal_to_pure_plant(graph, ros_env):
-    from conftest import Probe  # noqa: PLC0415  (the fixture class, one probe per run)
-
-    domain = int(ros_env['ROS_DOMAIN_ID'])
-    runs = [_lockstep_run(graph, lambda: Probe(domain), 1.0)[0] for _ in range(2)]
+def test_lockstep_deterministic_across_processes_and_equal_to_pure_plant(graph, probe_factory):
+    runs = [_lockstep_run(graph, probe_factory, 1.0)[0] for _ in range(2)]
     a, b = (gt_arrays(r) for r in runs)
     for xa, xb in zip(a, b):
         np.testing.assert_array_equal(xa, xb)  # bit-identical, two separate sim processes
