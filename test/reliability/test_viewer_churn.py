@@ -13,6 +13,13 @@ the helicopter stays in the 2 % band in every phase, every viewer got samples, e
 left spinning once the viewers are gone (the nodes' CPU comes back to the quiet phase's), and
 the loop keeps answering: under 5 % late answers while viewers churn (shared-memory writers to
 dead readers gave 16 % before the transport was changed), every figure printed.
+
+Late answers are judged only while the hypervisor runs this VM: with steal time (CPU the host
+gave to other guests, /proc/stat) above :data:`STEAL_MAX` of a core in the churn phase, every
+thread of the VM, the SCHED_FIFO ones too, stands still for whole host time slices and the
+deadline misses measure the host, not the graph (a fresh-clone CI run saw 73 % steal in a quiet
+phase and 39 % late answers there, with nothing else running in the VM). The band, the budgets
+and the rest are asserted in every case.
 """
 
 from __future__ import annotations
@@ -23,6 +30,8 @@ from churn import ChurnRun
 pytestmark = pytest.mark.ros
 
 BAND = (0.02, 0.04)  # rad: 2 % of [1, 2]
+#: steal time (share of one core) above which a phase's deadline misses are not the graph's
+STEAL_MAX = 0.05
 
 
 @pytest.mark.parametrize('viewers', ['same', 'rmw'])
@@ -47,5 +56,8 @@ def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewe
         assert ph.steps > 150 * (ph.t1 - ph.t0), f'{ph.name}: only {ph.steps} samples'
         assert ph.worst[0] <= BAND[0] and ph.worst[1] <= BAND[1], f'{ph.name}: {ph.line()}'
         assert not ph.over_budget, f'{ph.name}: threads over their CPU budget: {ph.over_budget}'
-    assert churn.late_share < 0.05, churn.line()
+    if churn.steal <= STEAL_MAX:
+        assert churn.late_share < 0.05, churn.line()
+    else:
+        print(f'late answers not judged: the hypervisor took {churn.steal:.0%} of a core')
     assert after.cpu < quiet.cpu + 0.25, f'left spinning? quiet {quiet.line()}; {after.line()}'
