@@ -1,11 +1,11 @@
-# heli_tune: tuned gains of paper_super_twisting (meets every constraint).
-# Objective J = 199.045 (default 269.612), trial 41 of study heli_tune-paper_super_twisting-seed1-7eabbf2049.
+# heli_tune: tuned gains of paper_super_twisting (meets every constraint on the envelope and on the validation set).
+# Objective J = 204.049 (default 269.612), trial 118 of study heli_tune-paper_super_twisting-seed1-11bdaf410e.
 # Load: heli_smc_controller --ros-args --params-file config/gains/paper_super_twisting.yaml
 # Regenerate: make tune (report: runs/tune/report.md).
 heli_smc_controller:
   ros__parameters:
     law: paper_super_twisting
     surface:
-      c: [27.60141848841718, 2.7928943027078357]
+      c: [22.70004548531344, 4.839608092210987]
     paper_super_twisting:
-      xi: [17.384435531650755, 8.136977857268239]
+      xi: [21.51463052732156, 7.2066190544748165]

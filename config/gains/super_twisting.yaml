@@ -1,5 +1,5 @@
-# heli_tune: tuned gains of super_twisting (meets every constraint).
-# Objective J = 126.23 (default 127), trial 79 of study heli_tune-super_twisting-seed1-28b936efbc.
+# heli_tune: tuned gains of super_twisting (meets every constraint on the envelope and on the validation set).
+# Objective J = 126.23 (default 127), trial 79 of study heli_tune-super_twisting-seed1-1bb4f4ad7a.
 # Load: heli_smc_controller --ros-args --params-file config/gains/super_twisting.yaml
 # Regenerate: make tune (report: runs/tune/report.md).
 heli_smc_controller:

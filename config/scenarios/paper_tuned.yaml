@@ -43,8 +43,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {fault: none, law: reaching_law, gains: tuned}
 - name: none__paper_super_twisting
   law: paper_super_twisting
@@ -53,8 +53,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {fault: none, law: paper_super_twisting, gains: tuned}
 - name: none__super_twisting
   law: super_twisting
@@ -75,9 +75,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [29.797324945925734, 18.741162758579645]
-      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
-      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
+      surface.c: [25.385907548220572, 14.100667212117092]
+      boundary_layer.xi: [48.43546881221347, 12.463827654495345]
+      boundary_layer.phi: [0.9627372697357105, 0.19038239715935748]
   tags: {fault: none, law: boundary_layer, gains: tuned}
 - name: none__pid
   law: pid
@@ -86,9 +86,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [116.01177817174002, 65.64287344395481]
-      pid.ki: [221.59827945113037, 91.3650484149012]
-      pid.kd: [1.069816568364542, 0.9446432923802434]
+      pid.kp: [118.10270149512877, 89.12382605096033]
+      pid.ki: [358.8002610560133, 97.0976639507836]
+      pid.kd: [1.99610232322684, 0.9972253717508177]
   tags: {fault: none, law: pid, gains: tuned}
 - name: sensor_additive__reaching_law
   law: reaching_law
@@ -97,8 +97,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {fault: sensor_additive, law: reaching_law, gains: tuned}
 - name: sensor_additive__paper_super_twisting
   law: paper_super_twisting
@@ -107,8 +107,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {fault: sensor_additive, law: paper_super_twisting, gains: tuned}
 - name: sensor_additive__super_twisting
   law: super_twisting
@@ -129,9 +129,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [29.797324945925734, 18.741162758579645]
-      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
-      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
+      surface.c: [25.385907548220572, 14.100667212117092]
+      boundary_layer.xi: [48.43546881221347, 12.463827654495345]
+      boundary_layer.phi: [0.9627372697357105, 0.19038239715935748]
   tags: {fault: sensor_additive, law: boundary_layer, gains: tuned}
 - name: sensor_additive__pid
   law: pid
@@ -140,9 +140,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [116.01177817174002, 65.64287344395481]
-      pid.ki: [221.59827945113037, 91.3650484149012]
-      pid.kd: [1.069816568364542, 0.9446432923802434]
+      pid.kp: [118.10270149512877, 89.12382605096033]
+      pid.ki: [358.8002610560133, 97.0976639507836]
+      pid.kd: [1.99610232322684, 0.9972253717508177]
   tags: {fault: sensor_additive, law: pid, gains: tuned}
 - name: sensor_multiplicative__reaching_law
   law: reaching_law
@@ -151,8 +151,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {fault: sensor_multiplicative, law: reaching_law, gains: tuned}
 - name: sensor_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -161,8 +161,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {fault: sensor_multiplicative, law: paper_super_twisting, gains: tuned}
 - name: sensor_multiplicative__super_twisting
   law: super_twisting
@@ -183,9 +183,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [29.797324945925734, 18.741162758579645]
-      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
-      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
+      surface.c: [25.385907548220572, 14.100667212117092]
+      boundary_layer.xi: [48.43546881221347, 12.463827654495345]
+      boundary_layer.phi: [0.9627372697357105, 0.19038239715935748]
   tags: {fault: sensor_multiplicative, law: boundary_layer, gains: tuned}
 - name: sensor_multiplicative__pid
   law: pid
@@ -194,9 +194,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [116.01177817174002, 65.64287344395481]
-      pid.ki: [221.59827945113037, 91.3650484149012]
-      pid.kd: [1.069816568364542, 0.9446432923802434]
+      pid.kp: [118.10270149512877, 89.12382605096033]
+      pid.ki: [358.8002610560133, 97.0976639507836]
+      pid.kd: [1.99610232322684, 0.9972253717508177]
   tags: {fault: sensor_multiplicative, law: pid, gains: tuned}
 - name: actuator_additive__reaching_law
   law: reaching_law
@@ -205,8 +205,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {fault: actuator_additive, law: reaching_law, gains: tuned}
 - name: actuator_additive__paper_super_twisting
   law: paper_super_twisting
@@ -215,8 +215,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {fault: actuator_additive, law: paper_super_twisting, gains: tuned}
 - name: actuator_additive__super_twisting
   law: super_twisting
@@ -237,9 +237,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [29.797324945925734, 18.741162758579645]
-      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
-      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
+      surface.c: [25.385907548220572, 14.100667212117092]
+      boundary_layer.xi: [48.43546881221347, 12.463827654495345]
+      boundary_layer.phi: [0.9627372697357105, 0.19038239715935748]
   tags: {fault: actuator_additive, law: boundary_layer, gains: tuned}
 - name: actuator_additive__pid
   law: pid
@@ -248,9 +248,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [116.01177817174002, 65.64287344395481]
-      pid.ki: [221.59827945113037, 91.3650484149012]
-      pid.kd: [1.069816568364542, 0.9446432923802434]
+      pid.kp: [118.10270149512877, 89.12382605096033]
+      pid.ki: [358.8002610560133, 97.0976639507836]
+      pid.kd: [1.99610232322684, 0.9972253717508177]
   tags: {fault: actuator_additive, law: pid, gains: tuned}
 - name: actuator_multiplicative__reaching_law
   law: reaching_law
@@ -259,8 +259,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {fault: actuator_multiplicative, law: reaching_law, gains: tuned}
 - name: actuator_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -269,8 +269,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {fault: actuator_multiplicative, law: paper_super_twisting, gains: tuned}
 - name: actuator_multiplicative__super_twisting
   law: super_twisting
@@ -291,9 +291,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [29.797324945925734, 18.741162758579645]
-      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
-      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
+      surface.c: [25.385907548220572, 14.100667212117092]
+      boundary_layer.xi: [48.43546881221347, 12.463827654495345]
+      boundary_layer.phi: [0.9627372697357105, 0.19038239715935748]
   tags: {fault: actuator_multiplicative, law: boundary_layer, gains: tuned}
 - name: actuator_multiplicative__pid
   law: pid
@@ -302,9 +302,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [116.01177817174002, 65.64287344395481]
-      pid.ki: [221.59827945113037, 91.3650484149012]
-      pid.kd: [1.069816568364542, 0.9446432923802434]
+      pid.kp: [118.10270149512877, 89.12382605096033]
+      pid.ki: [358.8002610560133, 97.0976639507836]
+      pid.kd: [1.99610232322684, 0.9972253717508177]
   tags: {fault: actuator_multiplicative, law: pid, gains: tuned}
 - name: component_additive__reaching_law
   law: reaching_law
@@ -313,8 +313,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {fault: component_additive, law: reaching_law, gains: tuned}
 - name: component_additive__paper_super_twisting
   law: paper_super_twisting
@@ -323,8 +323,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {fault: component_additive, law: paper_super_twisting, gains: tuned}
 - name: component_additive__super_twisting
   law: super_twisting
@@ -345,9 +345,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [29.797324945925734, 18.741162758579645]
-      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
-      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
+      surface.c: [25.385907548220572, 14.100667212117092]
+      boundary_layer.xi: [48.43546881221347, 12.463827654495345]
+      boundary_layer.phi: [0.9627372697357105, 0.19038239715935748]
   tags: {fault: component_additive, law: boundary_layer, gains: tuned}
 - name: component_additive__pid
   law: pid
@@ -356,9 +356,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [116.01177817174002, 65.64287344395481]
-      pid.ki: [221.59827945113037, 91.3650484149012]
-      pid.kd: [1.069816568364542, 0.9446432923802434]
+      pid.kp: [118.10270149512877, 89.12382605096033]
+      pid.ki: [358.8002610560133, 97.0976639507836]
+      pid.kd: [1.99610232322684, 0.9972253717508177]
   tags: {fault: component_additive, law: pid, gains: tuned}
 - name: component_multiplicative__reaching_law
   law: reaching_law
@@ -367,8 +367,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {fault: component_multiplicative, law: reaching_law, gains: tuned}
 - name: component_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -377,8 +377,8 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {fault: component_multiplicative, law: paper_super_twisting, gains: tuned}
 - name: component_multiplicative__super_twisting
   law: super_twisting
@@ -399,9 +399,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      surface.c: [29.797324945925734, 18.741162758579645]
-      boundary_layer.xi: [38.507244622307226, 11.331767176834344]
-      boundary_layer.phi: [0.7856452569018674, 0.2559209462736999]
+      surface.c: [25.385907548220572, 14.100667212117092]
+      boundary_layer.xi: [48.43546881221347, 12.463827654495345]
+      boundary_layer.phi: [0.9627372697357105, 0.19038239715935748]
   tags: {fault: component_multiplicative, law: boundary_layer, gains: tuned}
 - name: component_multiplicative__pid
   law: pid
@@ -410,9 +410,9 @@ cases:
   duration: 50.0
   params:
     heli_smc_controller:
-      pid.kp: [116.01177817174002, 65.64287344395481]
-      pid.ki: [221.59827945113037, 91.3650484149012]
-      pid.kd: [1.069816568364542, 0.9446432923802434]
+      pid.kp: [118.10270149512877, 89.12382605096033]
+      pid.ki: [358.8002610560133, 97.0976639507836]
+      pid.kd: [1.99610232322684, 0.9972253717508177]
   tags: {fault: component_multiplicative, law: pid, gains: tuned}
 - name: moving__component_additive__reaching_law
   law: reaching_law
@@ -422,8 +422,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {law: reaching_law, fault: component_additive, gains: tuned}
 - name: moving__component_additive__paper_super_twisting
   law: paper_super_twisting
@@ -433,8 +433,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {law: paper_super_twisting, fault: component_additive, gains: tuned}
 - name: moving__component_additive__super_twisting
   law: super_twisting
@@ -457,8 +457,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [22.950264930759204, 2.3344897821200097]
-      reaching_law.xi: [25.66765386437618, 9.324141077686408]
+      surface.c: [14.218458370041885, 4.0227261172713815]
+      reaching_law.xi: [28.59560697581421, 10.335122399747862]
   tags: {law: reaching_law, fault: component_multiplicative, gains: tuned}
 - name: moving__component_multiplicative__paper_super_twisting
   law: paper_super_twisting
@@ -468,8 +468,8 @@ cases:
   params:
     heli_smc_controller:
       reference.profile: square
-      surface.c: [27.60141848841718, 2.7928943027078357]
-      paper_super_twisting.xi: [17.384435531650755, 8.136977857268239]
+      surface.c: [22.70004548531344, 4.839608092210987]
+      paper_super_twisting.xi: [21.51463052732156, 7.2066190544748165]
   tags: {law: paper_super_twisting, fault: component_multiplicative, gains: tuned}
 - name: moving__component_multiplicative__super_twisting
   law: super_twisting

@@ -24,6 +24,11 @@ __all__ = ['equal_effort_rows', 'tolerated', 'pair_verdict']
 PAPER_SMC = ('reaching_law', 'paper_super_twisting')
 SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
 
+#: Relative difference below which a pair of nominal cells is marked ``≈`` in the numbers: one
+#: deterministic run each, so such a difference is real for the nominal plant but far inside
+#: the spread over other plants (heli_tune's Monte-Carlo verdicts give the intervals).
+CLOSE = 0.01
+
 
 def tolerated(case, m: Mapping[str, Any], bound: float) -> bool | None:
     """Mean |e| after the fault below ``bound`` (rad) on both axes;
@@ -62,7 +67,10 @@ def _lower_everywhere(by: Mapping[tuple[str, str], Any], faults: Sequence[str], 
         lower = [f for f, a, b in pairs if a < b]
         parts.append(
             f'{law} lower under {len(lower)}/{len(pairs)} faults ('
-            + ', '.join(f'{f} {a:.4g} vs {b:.4g}' for f, a, b in pairs)
+            + ', '.join(
+                f'{f} {a:.4g} vs {b:.4g}' + (' ≈' if abs(a - b) < CLOSE * abs(b) else '')
+                for f, a, b in pairs
+            )
             + ')'
             + ('' if len(pairs) == len(faults) else f' [{len(faults) - len(pairs)} cases missing]')
         )
@@ -174,5 +182,13 @@ def equal_effort_rows(
         '| claim of the paper | verdict | numbers |',
         '|---|---|---|',
         *rows,
+        '',
+        'Each cell is one deterministic run on the nominal plant (the same bits on every rerun), '
+        'so every difference above is real for that plant, these gains and that fault, and '
+        'none says anything about another plant: a difference in the fourth digit (marked ≈, '
+        f'below {100 * CLOSE:g} %) is far inside the spread of the same metric over the '
+        'perturbed plants. The verdicts with their uncertainty, paired over 400 plants, are '
+        "`heli_tune`'s (`runs/tune/report.md`, section \"The paper's claims at equal tuning "
+        'effort", and its sensitivity table).',
         '',
     ]

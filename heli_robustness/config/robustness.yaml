@@ -28,6 +28,7 @@ heli_montecarlo:
       # batches (4 + 3 faults), ten batches for the two workers.
       max_batch_runs: 4000
       jobs: 2              # worker processes (this machine has 2 cores), one batch or one law's sweeps each
+      delay: 0             # samples: every command applied this many periods late (0: at once)
 
     criterion:
       bound: 0.1           # rad, |e| < bound on both axes for the whole window = "within the bound"

@@ -29,6 +29,26 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
     )
     p.add_argument('--scenario', help=f'scenario file with the faults (default {cfg["scenario"]})')
     p.add_argument(
+        '--gains',
+        nargs='+',
+        metavar='FILE',
+        help='params files of heli_smc_controller, as the controller reads them (e.g. '
+        'config/gains/reaching_law.yaml): a file that sets `law` gives that law its gains, one '
+        'without `law` every law; default: controller.yaml',
+    )
+    p.add_argument(
+        '--tuned',
+        action='store_true',
+        help="every law at its committed tuned gains (config/gains/<law>.yaml, make tune's "
+        'overlays); laws without one keep controller.yaml',
+    )
+    p.add_argument(
+        '--delay',
+        type=int,
+        help='apply every command this many samples late (default '
+        f'{cfg.get("study.delay", 0)}; the delay margin of the laws)',
+    )
+    p.add_argument(
         '--runs',
         type=int,
         help=f'perturbed plants per law and fault (default {cfg["study.runs"]})',
@@ -101,6 +121,13 @@ def main(argv=None) -> int:
     args = _parser(cfg).parse_args(argv)
     try:
         if args.config:
+            from heli_robustness.gains import require_section
+
+            require_section(
+                args.config,
+                'heli_montecarlo',
+                'a controller params file goes with --gains FILE (or --tuned)',
+            )
             cfg = load_config(args.config)
         for key, val in (
             ('study.runs', args.runs),
@@ -114,6 +141,7 @@ def main(argv=None) -> int:
             ('sweep.points', args.sweep_points),
             ('scenario', args.scenario),
             ('study.jobs', args.jobs),
+            ('study.delay', args.delay),
         ):
             if val is not None:
                 cfg[key] = val
@@ -126,6 +154,17 @@ def main(argv=None) -> int:
         if bad:
             raise ValueError(f'unknown laws {bad} (one of {", ".join(LAWS)})')
         setup = load_setup(cfg['scenario'])
+        if args.gains or args.tuned:
+            from heli_robustness.gains import gains_by_law, tuned_files
+
+            files = list(args.gains or [])
+            if args.tuned:
+                files = tuned_files(cfg['study.laws']) + files
+            found = gains_by_law(files, cfg['study.laws'], setup.controller, strict=not args.tuned)
+            if args.tuned and args.gains:  # an explicit file for a law outside --laws
+                gains_by_law(args.gains, cfg['study.laws'], setup.controller)
+            setup.gains = {law: g['values'] for law, g in found.items()}
+            setup.gains_files = {law: g['files'] for law, g in found.items()}
     except (OSError, ValueError, KeyError) as err:
         print(f'heli_montecarlo: {err}', file=sys.stderr)
         return 2
@@ -144,6 +183,13 @@ def main(argv=None) -> int:
     from heli_robustness import compiled
 
     progress(f'batch loop {compiled.describe()}')
+    from heli_robustness.gains import describe_gains
+
+    found = {
+        law: {'values': setup.gains[law], 'files': setup.gains_files[law]} for law in setup.gains
+    }
+    for line in describe_gains(found, cfg['study.laws']):
+        progress(f'gains: {line}')
     try:
         if not args.no_montecarlo:
             n, laws, faults = cfg['study.runs'], cfg['study.laws'], cfg['study.faults']
@@ -196,6 +242,8 @@ def _check(cfg: dict) -> None:
         raise ValueError(f'--bound must be > 0 rad, got {cfg["criterion.bound"]}')
     if int(cfg['study.jobs']) < 1:
         raise ValueError(f'--jobs must be >= 1, got {cfg["study.jobs"]}')
+    if int(cfg.get('study.delay', 0)) < 0:
+        raise ValueError(f'--delay must be >= 0 samples, got {cfg["study.delay"]}')
     if int(cfg['sweep.points']) < 2:
         raise ValueError(f'--sweep-points must be >= 2, got {cfg["sweep.points"]}')
     if float(cfg['criterion.window_start']) >= float(cfg['study.duration']):

@@ -18,7 +18,11 @@ and where each part comes from:
   in the other; the default study of ``heli_montecarlo`` came out bit for bit equal all the
   same, every array of its ``runs.npz``);
 * the reference, ``dt`` and the differentiator's ``exp``: evaluated in Python by the controller's
-  own objects, once per run of samples, and passed in.
+  own objects, once per run of samples, and passed in;
+* runs with the same inputs (the studies run every fault on the same plants) share their
+  fault-free start: a later one copies the first one's samples up to its first fault and goes on
+  from the state saved there (:func:`prefix_plan`), bit for bit the loop it would have run, at
+  about 4/7 of the cost for seven faults switched on half-way.
 
 :func:`supported` says whether a configuration can run here (numba installed, a law and
 differentiator of the five / two known classes, a time-only :class:`Reference`, batchable
@@ -55,7 +59,7 @@ try:  # numba is a pinned requirement; without it the NumPy loop runs
 except ImportError:  # pragma: no cover - exercised only where numba is missing
     numba = None
 
-__all__ = ['available', 'describe', 'supported', 'run', 'LOOP_ENV']
+__all__ = ['available', 'describe', 'supported', 'run', 'prefix_plan', 'LOOP_ENV']
 
 #: Environment variable: ``numpy`` forces the NumPy loop, ``compiled`` (or unset) allows this one.
 LOOP_ENV = 'HELI_BATCH_LOOP'
@@ -65,6 +69,11 @@ TERMS = tuple(f for f in _m.ModelTerms.__slots__ if f not in ('scalar', 'v_hi', 
 _BP, _BY = TERMS.index('b_p'), TERMS.index('b_y')
 assert (len(TERMS), _BP, _BY) == (13, 5, 6), TERMS  # the layout terms() below is written for
 Terms = namedtuple('Terms', TERMS)
+
+#: Columns of a run's saved loop state before its delay ring (kernel ``save``): the state
+#: x (4), the law's S (2 × 2), the differentiator's Z (3 × 2), the previous sample and rate of
+#: the filtered difference (2 + 2), the saturated-sample counts (2) and the divergence flag.
+_SNAP = 21
 
 _LAW_CODE = {ReachingLaw: 0, PaperSuperTwisting: 1, SuperTwisting: 2, BoundaryLayer: 3, PID: 4}
 _SENSOR, _ACTUATOR, _COMPONENT = 0, 1, 2
@@ -168,6 +177,19 @@ def _build_kernel():
                     v[ax] = (1.0 - g) * v[ax]
 
     @njit
+    def save(snap, b, th, ps, thd, psd, S, Z, yp, rate, sat, diverged, ring, slots):
+        """Run ``b``'s loop state into ``snap[b]`` (layout: :data:`_SNAP`)."""
+        snap[b, 0], snap[b, 1], snap[b, 2], snap[b, 3] = th, ps, thd, psd
+        for ax in range(2):
+            snap[b, 4 + ax], snap[b, 6 + ax] = S[0, ax], S[1, ax]
+            snap[b, 8 + ax], snap[b, 10 + ax], snap[b, 12 + ax] = Z[0, ax], Z[1, ax], Z[2, ax]
+            snap[b, 14 + ax], snap[b, 16 + ax] = yp[ax], rate[ax]
+            snap[b, 18 + ax] = float(sat[b, ax])
+            for j in range(slots):
+                snap[b, _SNAP + 2 * j + ax] = ring[j, ax]
+        snap[b, 20] = 1.0 if diverged[b] else 0.0
+
+    @njit
     def law_step(law, G, b, ax, e, e_dot, r_ddot, S):
         """Switching term (sliding-mode laws) of one axis; the requested acceleration."""
         c = G[0, b, ax]
@@ -189,7 +211,7 @@ def _build_kernel():
         P, vlim, N, nlim, x0, h, substeps, res, t, dt, reinit, R,
         law, G, ff, dkind, order, dsub, DG, alpha, beta,
         flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld,
-        delay, slots, theta, ys, us, sat, diverged, x_end,
+        delay, slots, src, kfork, ksave, snap, theta, ys, us, sat, diverged, x_end,
     ):  # fmt: skip
         n = t.shape[0]
         nb = x0.shape[1]
@@ -208,7 +230,29 @@ def _build_kernel():
         for b in range(nb):
             th, ps, thd, psd = x0[0, b], x0[1, b], x0[2, b], x0[3, b]
             ring[:, :] = 0.0
-            for k in range(n):
+            k0 = 0
+            s0 = src[b]
+            if s0 >= 0:  # the first kfork samples are run s0's (prefix_plan): copy, then go on
+                k0 = kfork[b]
+                for k in range(k0):
+                    for ax in range(2):
+                        theta[k, b, ax] = theta[k, s0, ax]
+                        ys[k, b, ax] = ys[k, s0, ax]
+                        us[k, b, ax] = us[k, s0, ax]
+                th, ps, thd, psd = snap[s0, 0], snap[s0, 1], snap[s0, 2], snap[s0, 3]
+                for ax in range(2):
+                    S[0, ax], S[1, ax] = snap[s0, 4 + ax], snap[s0, 6 + ax]
+                    Z[0, ax], Z[1, ax], Z[2, ax] = (
+                        snap[s0, 8 + ax], snap[s0, 10 + ax], snap[s0, 12 + ax]
+                    )  # fmt: skip
+                    yp[ax], rate[ax] = snap[s0, 14 + ax], snap[s0, 16 + ax]
+                    sat[b, ax] = np.int64(snap[s0, 18 + ax])
+                    for j in range(slots):
+                        ring[j, ax] = snap[s0, _SNAP + 2 * j + ax]
+                diverged[b] = snap[s0, 20] > 0.0
+            for k in range(k0, n):
+                if k == ksave[b]:  # the state at t_k, for the runs that continue from here
+                    save(snap, b, th, ps, thd, psd, S, Z, yp, rate, sat, diverged, ring, slots)
                 tk = t[k]
                 # 1. the plant's damping for the step from t_k (component faults, eqs 49–50)
                 bp, by = P[_BP, b], P[_BY, b]
@@ -326,6 +370,8 @@ def _build_kernel():
                 kp = terms(P, b, bp, by)
                 t_th, t_ps = torques(kp, (up, uy), None)
                 th, ps, thd, psd = rk4(kp, th, ps, thd, psd, t_th, t_ps, h, substeps, sin, cos)
+            if ksave[b] == n:
+                save(snap, b, th, ps, thd, psd, S, Z, yp, rate, sat, diverged, ring, slots)
             x_end[0, b], x_end[1, b], x_end[2, b], x_end[3, b] = th, ps, thd, psd
 
     return kernel
@@ -506,6 +552,55 @@ def _faults(groups, b: int):
     return flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld, items
 
 
+def prefix_plan(
+    columns, fstart: np.ndarray, flo: np.ndarray, fhi: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which runs of a batch can start from another run's state instead of from ``t_0``.
+
+    Two runs with the same inputs (plant, limits, start state, gains, differentiator gains,
+    delay: the rows of every array of ``columns``, whose first axis is the run) are the same
+    loop, sample for sample, until the first of their faults starts: every fault model acts
+    only for ``start <= t_k < end`` (kernel ``inject`` and the damping of step 1), and the rest
+    of the loop is a function of these inputs and of time. So run ``b`` copies the first
+    ``kfork[b]`` samples of the earliest run ``src[b]`` with the same inputs and continues from
+    its state at ``t_kfork`` (saved there, ``ksave``): bit for bit the loop it would have run
+    (``test/robustness/test_compiled.py`` checks against the NumPy loop). Faults start at 25 s
+    of 50 s in the studies, so a fault-free run and six faulted ones on the same plant cost
+    four runs instead of seven.
+
+    Args:
+        columns: arrays whose axis 0 is the run (B, ...).
+        fstart, flo, fhi: start time (s) and row range of each fault (the kernel's arrays).
+        t: (n,) sample times, s.
+
+    Returns:
+        ``(src, kfork, ksave)``, shape (B,) int64: the run to copy (−1: none), the samples
+        copied, and the sample at which a run's state is saved for others (n + 1: never).
+    """
+    n = t.shape[0]
+    b = columns[0].shape[0]
+    first = np.full(b, np.inf)  # the earliest start of a fault of each run
+    for lo, hi, start in zip(flo, fhi, fstart):
+        first[lo:hi] = np.minimum(first[lo:hi], start)
+    src = np.full(b, -1, dtype=np.int64)
+    kfork = np.zeros(b, dtype=np.int64)
+    ksave = np.full(b, n + 1, dtype=np.int64)
+    rows = np.concatenate([np.asarray(c, dtype=float).reshape(b, -1) for c in columns], axis=1)
+    seen: dict[bytes, int] = {}
+    for i in range(b):
+        key = rows[i].tobytes()
+        j = seen.setdefault(key, i)
+        if j == i:
+            continue
+        k = int(np.searchsorted(t, min(first[i], first[j]), side='left'))
+        if k > 1:
+            src[i], kfork[i] = j, k
+            ksave[j] = min(ksave[j], k)
+    forked = src >= 0
+    kfork[forked] = ksave[src[forked]]  # one saved state per source: the earliest fork
+    return src, kfork, ksave
+
+
 def run(
     p0,
     core,
@@ -517,8 +612,12 @@ def run(
     x0,
     series,
     delays=None,
+    share: bool = True,
 ):
     """The loop of :func:`heli_robustness.batch._loop` (same arguments), compiled.
+
+    ``share``: runs with the same inputs start from the state of the first of them where their
+    faults have not begun yet (:func:`prefix_plan`); the result is the same, bit for bit.
 
     The caller checked :func:`supported`. Returns ``(r, r_tracked, saturated, diverged, x_end)``
     with the series written into ``series`` (``(theta, y, u)``, each (n, B, 2)). As the NumPy
@@ -567,12 +666,20 @@ def run(
     sat = np.zeros((b, 2), dtype=np.int64)
     diverged = np.zeros(b, dtype=np.bool_)
     x_end = np.empty((4, b))
+    if share:
+        columns = (plant.T, vlim.T, x0, np.moveaxis(gains, 1, 0), np.moveaxis(dg, 1, 0), d)
+        src, kfork, ksave = prefix_plan(columns, fstart, flo, fhi, t)
+    else:
+        src = np.full(b, -1, dtype=np.int64)
+        kfork = np.zeros(b, dtype=np.int64)
+        ksave = np.full(b, n + 1, dtype=np.int64)
+    snap = np.zeros((b if np.any(src >= 0) else 1, _SNAP + 2 * slots))
     args = (
         plant, vlim, nominal, nlim, np.ascontiguousarray(x0.T), float(dt_s / substeps),
         int(substeps), res, t, dt, reinit, refs, int(code), gains, bool(ff), int(dkind),
         int(order), int(dsub), dg, alpha, beta,
         flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld, d, int(slots),
-        theta, ys, us, sat, diverged, x_end,
+        src, kfork, ksave, snap, theta, ys, us, sat, diverged, x_end,
     )  # fmt: skip
     _kernel(args)(*args)
     for i, (g, f) in enumerate(items):  # the held values, as the NumPy loop leaves them

@@ -17,6 +17,7 @@ import numpy as np
 
 from heli_common import atomic
 from heli_common.jsonsafe import json_safe
+from heli_robustness.stats import fmt_share
 
 __all__ = ['write_outputs', 'most_robust', 'fmt']
 
@@ -38,6 +39,13 @@ def fmt(v: Any) -> str:
 
 def _pct(v: float | None) -> str:
     return '–' if v is None else f'{100.0 * v:.1f} %'
+
+
+def _share(v: float | None, n: int) -> str:
+    """A share of ``n`` runs with its Wilson 95 % interval (:mod:`heli_robustness.stats`)."""
+    if v is None:
+        return '–'
+    return fmt_share(int(round(v * n)), n)
 
 
 def _jsonable(obj: Any) -> Any:
@@ -83,17 +91,22 @@ def _mc_tables(mc: dict, setup_faults: dict) -> list[str]:
         f'{", ".join(s["perturbed"])}) whose error stays below {s["bound"]:g} rad on both axes '
         f'over {win}. For sensor faults the measured error decides (no law can reject a sensor '
         'bias: the true error *is* the bias, SPEC 7.4; the truth share is shown beside it). '
-        'Ties: smaller median ISE (θ + ψ).',
+        'Ties: smaller median ISE (θ + ψ). Every share carries its Wilson 95 % interval '
+        f'over the {s["runs"]} plants (heli_robustness.stats): two laws whose intervals '
+        'overlap are not distinguished by this sample.',
         '',
-        '| fault | most robust law | share within | median ISE θ+ψ, rad²·s |',
+        '| fault | most robust law | share within [95 % interval] | median ISE θ+ψ, rad²·s |',
         '|---|---|---|---|',
     ]
     for f in faults:
         law, share, ise = most_robust(cells, f, laws, _sensor(f, setup_faults))
-        lines.append(f'| {f} | `{law}` | {_pct(share)} | {fmt(ise)} |')
+        lines.append(f'| {f} | `{law}` | {_share(share, s["runs"])} | {fmt(ise)} |')
     lines += [
         '',
-        '### Share of runs within the bound (truth; measured in brackets)',
+        '### Share of runs within the bound [Wilson 95 % interval]',
+        '',
+        'The deciding share (measured error for sensor faults, true error otherwise) first, the '
+        'other in brackets where it differs.',
         '',
         '| fault | ' + ' | '.join(f'`{l}`' for l in laws) + ' |',
         '|---|' + '---|' * len(laws),
@@ -101,14 +114,19 @@ def _mc_tables(mc: dict, setup_faults: dict) -> list[str]:
     for f in faults:
         sensor = _sensor(f, setup_faults)
         key = 'within_measured' if sensor else 'within_truth'
+        other = 'within_truth' if sensor else 'within_measured'
         top = max(cells[l][f][key] for l in laws)
         row = []
         for l in laws:
             c = cells[l][f]
-            text = f'{_pct(c["within_truth"])} ({_pct(c["within_measured"])})'
+            n = int(c.get('runs', s['runs']))
+            text = _share(c[key], n)
+            text = f'**{text}**' if c[key] == top else text
+            if c[other] != c[key]:  # the other error's share, where it differs
+                text += f' ({"truth" if sensor else "measured"} {_share(c[other], n)})'
             if c['diverged'] > 0:
-                text += f', {_pct(c["diverged"])} diverged'
-            row.append(f'**{text}**' if c[key] == top else text)
+                text += f', {_share(c["diverged"], n)} diverged'
+            row.append(text)
         lines.append(f'| {f} | ' + ' | '.join(row) + ' |')
     lines += [
         '',
@@ -315,6 +333,10 @@ def write_outputs(
             'encoder_counts': list(setup.counts),
         },
         'controller': gains,
+        'gains': {
+            law: {'files': setup.gains_files.get(law, []), 'values': setup.gains[law]}
+            for law in getattr(setup, 'gains', {})
+        },
         'faults': {f: setup.faults[f] for f in (mc or sw)['settings']['faults']},
         'montecarlo': None
         if mc is None
@@ -331,15 +353,27 @@ def write_outputs(
         f'{platform.python_version()}, NumPy {np.__version__}); wall time {wall_s:.1f} s. '
         f'Scenario `{setup.scenario}`; plant from heli_sim_node/config/sim.yaml '
         f'({setup.rate_hz:g} Hz, {setup.substeps} RK4 substeps, encoders {setup.counts[0]:g}/'
-        f'{setup.counts[1]:g} counts/rev); gains from heli_smc_controller/config/controller.yaml.',
+        f'{setup.counts[1]:g} counts/rev).',
+        '',
+        'Gains (heli_smc_controller/config/controller.yaml, then the params files given with '
+        '`--gains`/`--tuned`):',
         '',
     ]
+    from heli_robustness.gains import describe_gains
+
+    found = {
+        law: {'values': setup.gains[law], 'files': setup.gains_files.get(law, [])}
+        for law in setup.gains
+    }
+    lines += [f'* {line}' for line in describe_gains(found, laws)] + ['']
     if mc is not None:
         s = mc['settings']
         lines += [
             f'Monte-Carlo: {s["runs"]} plants × {len(s["laws"])} laws × '
             f'{len(s["faults"])} faults, '
-            f'{s["duration"]:g} s each from rest at the origin, seed {s["seed"]}; closed loops '
+            f'{s["duration"]:g} s each from rest at the origin, seed {s["seed"]}'
+            + (f', every command {s["delay"]} samples late' if s.get('delay') else '')
+            + '; closed loops '
             f'batched {mc["timing"][0]["runs"] if mc["timing"] else 0} runs at a time; '
             f'{mc["wall_s"]:.1f} s.',
             '',

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -112,6 +112,10 @@ class Setup:
         rate_hz, substeps, counts: the sim's sample rate, RK4 substeps and encoder counts.
         faults: fault name -> list of fault mappings (the scenario's ``faults:``).
         scenario: path of the scenario file.
+        gains: law -> controller parameters over ``controller`` for that law (a params file
+            given with ``--gains``/``--tuned``, :mod:`heli_robustness.gains`); laws not in it
+            run controller.yaml's values.
+        gains_files: law -> the params files its ``gains`` came from (for the reports).
     """
 
     plant: HeliParams
@@ -121,10 +125,16 @@ class Setup:
     counts: tuple[float, float]
     faults: dict[str, list[dict[str, Any]]]
     scenario: str
+    gains: dict[str, dict[str, Any]] = field(default_factory=dict)
+    gains_files: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def v_max(self) -> list[float]:
         return [float(self.plant.v_max_p), float(self.plant.v_max_y)]
+
+    def values(self, law: str) -> dict[str, Any]:
+        """The controller's parameters ``law`` runs with: controller.yaml's, then its gains."""
+        return {**self.controller, **self.gains.get(law, {})}
 
 
 def load_setup(scenario: str | os.PathLike) -> Setup:
@@ -134,6 +144,21 @@ def load_setup(scenario: str | os.PathLike) -> Setup:
     sim = sim_defaults()
     path = find_scenario(str(scenario))
     _, cases = load_scenario(path)
+    tuned = [
+        (c.name, sorted(k for k in c.params.get('heli_smc_controller', {}) if k != 'law'))
+        for c in cases
+        if any(
+            not k.startswith('reference.') and k != 'law'
+            for k in c.params.get('heli_smc_controller', {})
+        )
+    ]
+    if tuned:  # the studies read the scenario's faults only: per-case gains would be ignored
+        name, keys = tuned[0]
+        raise ValueError(
+            f'{path}: {len(tuned)} cases set controller gains (e.g. {name}: {", ".join(keys)}), '
+            'which the studies on the pure core do not read (they take its faults:); '
+            'give the gains with --tuned or --gains FILE...'
+        )
     faults: dict[str, list[dict[str, Any]]] = {}
     for c in cases:
         faults.setdefault(c.fault, c.faults)
@@ -290,7 +315,9 @@ def run_montecarlo(
 
     The faults of one law are packed into batches of at most ``study.max_batch_runs`` runs; every
     fault's rows hold the same N plants (common random numbers: differences between laws and
-    faults are not draw noise).
+    faults are not draw noise). Each law runs :meth:`Setup.values` (its ``--gains``, else
+    controller.yaml's); ``study.delay`` (default 0) applies every command that many samples
+    late (:func:`heli_robustness.batch.simulate_batch`).
 
     Returns:
         ``{'settings', 'cells': {law: {fault: summary}}, 'runs': {law: {fault: per-run arrays}}
@@ -323,8 +350,9 @@ def run_montecarlo(
     total = len(laws) * len(packs)
     done = 0
     t_all = time.perf_counter()
+    delay = int(cfg.get('study.delay', 0))
     for law in laws:
-        core = build_core(setup.controller, law=law)
+        core = build_core(setup.values(law), law=law)
         cells[law], runs[law] = {}, {}
         for pack in packs:
             groups = [
@@ -345,6 +373,7 @@ def run_montecarlo(
                 counts_per_rev=setup.counts,
                 groups=groups,
                 size=n * len(pack),
+                delay=delay,
             )
             t_sim = time.perf_counter() - t0
             for g in groups:
@@ -401,6 +430,7 @@ def run_montecarlo(
             'perturbed': list(cfg['study.perturbed']),
             'laws': laws,
             'faults': faults,
+            'delay': delay,
             **crit,
         },
         'cells': cells,
@@ -649,7 +679,7 @@ def predicted_tolerance(
     Returns:
         ``{'bound': float or inf or None (law without ξ), 'remark': str, 'per_axis': [..]}``.
     """
-    xi = xi_equivalent(law, setup.controller)
+    xi = xi_equivalent(law, setup.values(law))
     if not fault:
         return {'bound': None, 'remark': '', 'per_axis': None}
     a, remark = fault_coefficients(fault[0], setup, operating_point)
@@ -701,7 +731,7 @@ def run_sweeps(
     out: dict[str, Any] = {}
     t_all = time.perf_counter()
     for li, law in enumerate(laws):
-        core = build_core(setup.controller, law=law)
+        core = build_core(setup.values(law), law=law)
         errors: dict[str, list] = {f: [] for f in faults}
 
         def evaluate(grids: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -732,6 +762,7 @@ def run_sweeps(
                 counts_per_rev=setup.counts,
                 groups=groups,
                 size=start,
+                delay=int(cfg.get('study.delay', 0)),
             )
             oks = {}
             for g in groups:

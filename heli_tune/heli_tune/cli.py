@@ -95,6 +95,17 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
         f'(default {cfg["montecarlo.runs"]}; 0: skip)',
     )
     p.add_argument(
+        '--validation-runs',
+        type=int,
+        help=f'plants per fault of the validation set (default {cfg["validation.runs"]}; '
+        '0: no validation)',
+    )
+    p.add_argument(
+        '--no-sensitivity',
+        action='store_true',
+        help='skip the sensitivity study of the verdicts (other budgets, envelope sizes, delay)',
+    )
+    p.add_argument(
         '--config', help='a params file (heli_tune: ros__parameters: ...) over tune.yaml'
     )
     p.add_argument('--ranges', help='a ranges file instead of heli_tune/config/ranges.yaml')
@@ -107,8 +118,19 @@ def _settings(argv):
 
     cfg = load_settings()
     args = _parser(cfg).parse_args(argv)
+    from heli_robustness.gains import require_section
+
     if args.config:
+        require_section(
+            args.config,
+            'heli_tune',
+            'a controller params file (the first candidate) goes with --start',
+        )
         cfg = load_settings(args.config)
+    if args.start:
+        require_section(args.start, 'heli_smc_controller', 'heli_tune settings go with --config')
+    if args.no_sensitivity:
+        cfg['sensitivity.enable'] = False
     for key, val in (
         ('laws', args.laws),
         ('search.budget', args.budget),
@@ -124,6 +146,7 @@ def _settings(argv):
         ('scenario', args.scenario),
         ('objective.lambda_tv', args.lambda_tv),
         ('montecarlo.runs', args.mc_runs),
+        ('validation.runs', args.validation_runs),
     ):
         if val is not None:
             cfg[key] = val
@@ -133,9 +156,18 @@ def _settings(argv):
         ('envelope.runs', 1),
         ('montecarlo.runs', 0),
         ('search.parallel', 1),
+        ('validation.runs', 0),
+        ('validation.screen', 1),
+        ('validation.candidates', 1),
+        ('montecarlo.bootstrap', 100),
     ):
         if int(cfg[key]) < low:
             raise ValueError(f'{key} must be >= {low}, got {cfg[key]}')
+    for key in ('sensitivity.budgets', 'sensitivity.envelope_runs'):
+        bad = [v for v in cfg[key] if int(v) < 1]
+        if bad:
+            raise ValueError(f'{key} must be >= 1, got {bad}')
+
     if not float(cfg['objective.lambda_tv']) >= 0:
         raise ValueError(f'objective.lambda_tv must be >= 0, got {cfg["objective.lambda_tv"]}')
     return args, cfg
@@ -157,6 +189,9 @@ def main(argv=None) -> int:
             raise ValueError(f'unknown laws {bad} (one of {", ".join(LAWS)})')
         setup = load_setup(cfg['scenario'])
         env = build_envelope(setup, cfg)
+        from heli_tune.run import validation_envelope
+
+        venv = validation_envelope(env, cfg)
         ranges = load_ranges(args.ranges)
         plan = {}
         for law in cfg['laws']:
@@ -174,9 +209,21 @@ def main(argv=None) -> int:
     print(
         f'{PROG}: {len(plan)} laws × {cfg["search.budget"]} candidates; '
         f'envelope {env.runs} plants × {len(env.faults)} faults × 2 delays = '
-        f'{2 * env.runs * len(env.faults)} runs of {env.duration:g} s per candidate',
+        f'{2 * env.runs * len(env.faults)} runs of {env.duration:g} s per candidate'
+        + (
+            f'; validation set {venv.runs} plants × {len(venv.faults)} faults × 2 delays'
+            if venv is not None
+            else '; no validation set'
+        ),
         flush=True,
     )
+    over = [int(v) for v in cfg['sensitivity.budgets'] if int(v) >= int(cfg['search.budget'])]
+    if over and cfg['sensitivity.enable']:
+        print(
+            f'{PROG}: sensitivity: budgets {over} are not below the search budget '
+            f'{cfg["search.budget"]} (they are its first candidates): left out',
+            flush=True,
+        )
     try:
         with open_engine(int(cfg['search.workers']), scheduler=args.scheduler) as eng:
             print(
@@ -185,8 +232,10 @@ def main(argv=None) -> int:
                 + f'; batch loop {compiled.describe()}',
                 flush=True,
             )
-            results = tune_all(plan, env, cfg, eng, out=out)
-            paths = finish(results, plan, env, cfg, eng, out=out, plots=not args.no_plots)
+            results = tune_all(plan, env, cfg, eng, out=out, venv=venv)
+            paths = finish(
+                results, plan, env, cfg, eng, out=out, plots=not args.no_plots, venv=venv
+            )
     except KeyboardInterrupt:
         where = cfg['search.storage'] or f'{out}/<law>/study.journal'
         print(

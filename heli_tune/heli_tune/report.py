@@ -21,7 +21,15 @@ import numpy as np
 import yaml
 
 from heli_common import atomic
-from heli_experiment.equal_effort import pair_verdict
+from heli_robustness.stats import (
+    FAILS,
+    MEETS,
+    UNDECIDED,
+    compare_verdict,
+    fmt_share,
+    paired_bootstrap,
+    share_verdict,
+)
 from heli_robustness.study import Setup, fault_coefficients, xi_equivalent
 
 __all__ = [
@@ -30,9 +38,8 @@ __all__ = [
     'remark_rows',
     'pareto_front',
     'write_report',
-    'mc_shares',
-    'mc_medians',
-    'verdicts',
+    'mc_digest',
+    'claim_verdicts',
 ]
 
 #: The paper's two sliding-mode laws (section 3) and the law its name promises (SPEC 5, 7.2).
@@ -156,100 +163,181 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
     return np.asarray(keep, dtype=int)
 
 
-def mc_shares(result: Mapping[str, Any], law: str, sensor: Mapping[str, bool]) -> dict[str, float]:
-    """Fault -> share of Monte-Carlo runs within the bound (measured error for sensor faults)."""
-    cells = result['cells'][law]
-    return {f: cells[f]['within_measured' if sensor[f] else 'within_truth'] for f in cells}
-
-
-def mc_medians(result: Mapping[str, Any], law: str) -> dict[str, dict[str, float | None]]:
-    """Fault -> median over the Monte-Carlo runs of ITAE θ + ψ (rad·s²) and TV p + y (V)."""
+def mc_digest(
+    result: Mapping[str, Any], law: str, sensor: Mapping[str, bool]
+) -> dict[str, dict[str, Any]]:
+    """Fault -> what the verdicts need of a Monte-Carlo study (``run_montecarlo`` with
+    ``keep_runs``): ``k`` runs within the bound of ``n`` (measured error for sensor faults),
+    ``share``, and per run (the same plants for every law) ``itae`` θ + ψ (rad·s²) and ``tv``
+    V_p + V_y (V), with their medians."""
+    runs = result['runs'][law]
     out = {}
-    for f, cell in result['cells'][law].items():
-        ax = cell['axes']
-        med = {
-            k: [ax[a][k]['median'] for a in ('pitch', 'yaw')] for k in ('ITAE', 'total_variation')
+    for f, r in runs.items():
+        ok = np.asarray(r['within_measured' if sensor[f] else 'within_truth'], dtype=bool)
+        itae = np.asarray(r['ITAE'], dtype=float).sum(axis=1)
+        tv = np.asarray(r['total_variation'], dtype=float).sum(axis=1)
+        out[f] = {
+            'k': int(ok.sum()),
+            'n': int(ok.size),
+            'share': float(ok.mean()),
+            'itae': itae,
+            'tv': tv,
+            'median_itae': _finite_median(itae),
+            'median_tv': _finite_median(tv),
         }
-        out[f] = {k: (None if None in v else float(sum(v))) for k, v in med.items()}
     return out
 
 
-def verdicts(mc: Mapping[str, Any], min_within: float) -> list[dict[str, Any]]:
-    """The paper's claims at equal tuning effort, from the Monte-Carlo study with tuned gains.
+def _finite_median(a: np.ndarray) -> float | None:
+    a = a[np.isfinite(a)]
+    return float(np.median(a)) if a.size else None
 
-    (a) both SMC laws tolerate all six faults: every fault's share within the bound >= min_within;
-    (b) super-twisting chatters less than the reaching law: median TV lower under every fault;
-    (c) super-twisting tracks better: median ITAE lower under every fault. (b) and (c) are judged
-    for the paper's law (eq 30) and Levant's; "holds only if" names the one for which it holds.
+
+def _share_status(cells: Mapping[str, Mapping[str, Any]], faults, min_within: float):
+    """(status of the law: meets / fails / not distinguishable, {fault: status})."""
+    per = {f: share_verdict(cells[f]['k'], cells[f]['n'], min_within) for f in faults}
+    if any(v == FAILS for v in per.values()):
+        return FAILS, per
+    if all(v == MEETS for v in per.values()):
+        return MEETS, per
+    return UNDECIDED, per
+
+
+def _pair(status: Mapping[str, str]) -> tuple[str, str]:
+    """Claim (a) for the pair (reaching law, super-twisting): (verdict, detail)."""
+    rl, pst, st = (status.get(k) for k in ('reaching_law', *SUPER_TWISTING))
+    if rl == FAILS:
+        return 'does not hold', 'the reaching law fails'
+    if rl == UNDECIDED:
+        return UNDECIDED, 'the reaching law is not distinguishable from the threshold'
+    if pst == MEETS:
+        return 'holds', ''
+    if st == MEETS:
+        if pst == FAILS:
+            return 'holds only if "super-twisting" is super_twisting', 'eq 30 fails'
+        return UNDECIDED, 'eq 30 not distinguishable; super_twisting meets it'
+    if pst == FAILS and st in (FAILS, None):
+        return 'does not hold', 'both super-twisting laws fail'
+    return UNDECIDED, 'super-twisting not distinguishable from the threshold'
+
+
+def _lower_claim(per_law: Mapping[str, str]) -> tuple[str, str]:
+    """Claims (b), (c) from each super-twisting law's status: (verdict, detail)."""
+    holds = [l for l, v in per_law.items() if v == 'holds']
+    if holds and len(holds) == len(per_law):
+        return 'holds', ''
+    if holds:
+        other = [f'{l}: {v}' for l, v in per_law.items() if l not in holds]
+        return f'holds only if "super-twisting" is {holds[0]}', '; '.join(other)
+    if per_law and all(v == 'does not hold' for v in per_law.values()):
+        return 'does not hold', ''
+    return UNDECIDED, '; '.join(f'{l}: {v}' for l, v in per_law.items())
+
+
+def claim_verdicts(
+    tuned: Mapping[str, Mapping[str, Mapping[str, Any]]],
+    faults: Sequence[str],
+    min_within: float,
+    *,
+    resamples: int = 2000,
+    seed: int = 1,
+) -> list[dict[str, Any]]:
+    """The paper's claims at equal tuning effort, from the Monte-Carlo study at the tuned gains,
+    each with the uncertainty of the sample (:mod:`heli_robustness.stats`).
+
+    (a) both SMC laws tolerate all six faults: a law meets it when the Wilson 95 % interval of
+        every fault's share within the bound lies at or above ``min_within``, fails it when one
+        lies wholly below, else it is not distinguishable from the threshold;
+    (b) super-twisting chatters less than the reaching law, (c) it tracks better: per fault, the
+        median over the plants of the paired difference (TV p + y; ITAE θ + ψ) super-twisting −
+        reaching law, with a paired bootstrap 95 % interval; "lower" when the interval lies
+        below 0. A law holds the claim when it is lower under every fault (the fault-free run
+        included), does not when it is higher under one, else not distinguishable.
+
+    (b) and (c) are judged for the paper's law (eq 30) and Levant's; "holds only if" names the
+    one it holds for.
+
+    Args:
+        tuned: law -> :func:`mc_digest`.
+        faults: the study's faults (``'none'`` is left out of (a)).
 
     Returns:
-        ``[{'claim', 'verdict', 'numbers'}]``.
+        ``[{'claim', 'verdict', 'detail', 'numbers', 'laws' {law: status}}]``.
     """
-    faults = [f for f in mc['faults'] if f != 'none']
-    shares, med = mc['tuned'], mc['medians']['tuned']
-    laws = [l for l in PAPER_SMC if l in shares]
     out = []
-    if laws:
-        judged = [
-            l for l in ('reaching_law', 'paper_super_twisting', 'super_twisting') if l in shares
-        ]
-        bad = {l: {f: shares[l][f] for f in faults if shares[l][f] < min_within} for l in judged}
-        numbers = '; '.join(
-            f'{l}: min {100 * min(shares[l][f] for f in faults):.1f} %'
-            + (
-                f' (below: {", ".join(f"{f} {100 * v:.1f} %" for f, v in bad[l].items())})'
-                if bad[l]
-                else ''
+    six = [f for f in faults if f != 'none']
+    judged = [l for l in ('reaching_law', 'paper_super_twisting', 'super_twisting') if l in tuned]
+    if 'reaching_law' in tuned and len(judged) > 1:
+        status, parts = {}, []
+        for l in judged:
+            status[l], per = _share_status(tuned[l], six, min_within)
+            worst = min(six, key=lambda f: (tuned[l][f]['share'], f))
+            c = tuned[l][worst]
+            off = [f for f in six if per[f] != MEETS]
+            parts.append(
+                f'{l} {status[l]}: lowest {worst} {fmt_share(c["k"], c["n"])}'
+                + (
+                    f' (not ≥ {100 * min_within:g} % with 95 % confidence: '
+                    + ', '.join(f'{f} {_share_cell(tuned[l][f])}' for f in off)
+                    + ')'
+                    if off
+                    else ''
+                )
             )
-            for l in judged
-        )
-        verdict = pair_verdict({l: not bad[l] for l in judged})
+        verdict, detail = _pair(status)
         out.append(
             {
                 'claim': '(a) both SMC laws tolerate all six faults '
-                f'(≥ {100 * min_within:g} % of the plants within the bound)',
+                f'(≥ {100 * min_within:g} % of the plants within the bound, 95 % Wilson interval)',
                 'verdict': verdict,
-                'numbers': numbers,
+                'detail': detail,
+                'numbers': '; '.join(parts),
+                'laws': status,
             }
         )
-    if 'reaching_law' in med:
+    if 'reaching_law' in tuned and any(law in tuned for law in SUPER_TWISTING):
         for key, claim in (
-            ('total_variation', '(b) super-twisting chatters less than the reaching law'),
-            ('ITAE', '(c) super-twisting tracks better than the reaching law'),
+            ('tv', '(b) super-twisting chatters less than the reaching law (TV p+y, V)'),
+            ('itae', '(c) super-twisting tracks better than the reaching law (ITAE θ+ψ, rad·s²)'),
         ):
-            holds, parts = [], []
+            per_law, parts = {}, []
             for law in SUPER_TWISTING:
-                if law not in med:
+                if law not in tuned:
                     continue
-                lower = [
-                    f
-                    for f in mc['faults']
-                    if None not in (med[law][f][key], med['reaching_law'][f][key])
-                    and med[law][f][key] < med['reaching_law'][f][key]
-                ]
-                parts.append(
-                    f'{law} lower under {len(lower)}/{len(mc["faults"])} faults ('
-                    + ', '.join(
-                        f'{f} {_fmt(med[law][f][key], 3)} vs '
-                        f'{_fmt(med["reaching_law"][f][key], 3)}'
-                        for f in mc['faults']
+                cmps = {
+                    f: paired_bootstrap(
+                        tuned[law][f][key],
+                        tuned['reaching_law'][f][key],
+                        resamples=resamples,
+                        seed=seed,
                     )
-                    + ')'
+                    for f in faults
+                }
+                vs = {f: compare_verdict(c) for f, c in cmps.items()}
+                if all(v == 'lower' for v in vs.values()):
+                    per_law[law] = 'holds'
+                elif any(v == 'higher' for v in vs.values()):
+                    per_law[law] = 'does not hold'
+                else:
+                    per_law[law] = UNDECIDED
+                n_low = sum(v == 'lower' for v in vs.values())
+                parts.append(
+                    f'{law} lower under {n_low}/{len(faults)} faults, median difference '
+                    '[95 % paired bootstrap]: '
+                    + ', '.join(
+                        f'{f} {_fmt(c["median"], 3)} [{_fmt(c["low"], 3)}, {_fmt(c["high"], 3)}]'
+                        + ('' if vs[f] == 'lower' else f' ({vs[f]})')
+                        for f, c in cmps.items()
+                    )
                 )
-                if len(lower) == len(mc['faults']):
-                    holds.append(law)
-            if len(holds) == 2:
-                verdict = 'holds'
-            elif holds:
-                verdict = f'holds only if "super-twisting" is {holds[0]}'
-            else:
-                verdict = 'does not hold'
+            verdict, detail = _lower_claim(per_law)
             out.append(
                 {
-                    'claim': claim
-                    + f' (median {"TV p+y, V" if key != "ITAE" else "ITAE θ+ψ, rad·s²"})',
+                    'claim': claim + ', paired over the same plants',
                     'verdict': verdict,
+                    'detail': detail,
                     'numbers': '; '.join(parts),
+                    'laws': per_law,
                 }
             )
     return out
@@ -334,6 +422,157 @@ def _plots(out: Path, laws_doc: Mapping[str, Any], dpi: int) -> dict[str, Path]:
     return paths
 
 
+def _share_cell(c: Mapping[str, Any] | None) -> str:
+    """``k/n`` as a share with its Wilson 95 % interval (– for none)."""
+    if not c or not c.get('n'):
+        return '–'
+    return fmt_share(int(c['k']), int(c['n']))
+
+
+def _lowest_cell(c: Mapping[str, Any] | None) -> str:
+    if not c or not c.get('n'):
+        return '–'
+    return f'{_share_cell(c)} ({c.get("group") or c.get("fault")})'
+
+
+def _mc_lowest(cells: Mapping[str, Mapping[str, Any]] | None) -> dict[str, Any] | None:
+    if not cells:
+        return None
+    f = min(cells, key=lambda f: (cells[f]['k'] / cells[f]['n'], f))
+    return {'fault': f, 'k': cells[f]['k'], 'n': cells[f]['n']}
+
+
+def _shares_section(doc: Mapping[str, Any]) -> list[str]:
+    """Per law: envelope share -> validation share -> Monte-Carlo share, each the lowest over
+    the faults (and delays) with its interval; the laws that reached no validated candidate."""
+    s, mc = doc['settings'], doc.get('montecarlo') or {}
+    val = doc.get('validation')
+    lines = [
+        '## Envelope → validation → Monte-Carlo: the lowest share within the bound',
+        '',
+        f'Per law at its tuned gains, the lowest share over the faults (and, for the envelope '
+        f'and the validation set, the delays 0 and {s["constraints.delay"]}) of the runs within '
+        f'{s["criterion.bound"]:g} rad, with its Wilson 95 % interval: the envelope the search '
+        f'fitted ({s["envelope.runs"]} plants, seed {s["envelope.seed"]}), the validation set '
+        + (
+            f'it was checked on ({val["runs"]} other plants, seed {val["seed"]})'
+            if val
+            else '(none: validation.runs is 0)'
+        )
+        + (
+            f', the Monte-Carlo study neither saw ({mc["runs"]} plants, seed {mc["seed"]})'
+            if mc
+            else ''
+        )
+        + '.',
+        '',
+        '| law | envelope | validation | validated | Monte-Carlo | Monte-Carlo, command '
+        f'{s["constraints.delay"]} samples late |',
+        '|---|---|---|---|---|---|',
+    ]
+    notes = []
+    for law, d in doc['laws'].items():
+        v = d.get('validation') or {}
+        low = v.get('lowest') or {}
+        passed = v.get('passed')
+        tag = '–' if passed is None else ('**yes**' if passed else '**no**')
+        lines.append(
+            f'| {law} | {_lowest_cell(d.get("envelope_lowest"))} | {_lowest_cell(low)} | {tag} | '
+            f'{_lowest_cell(_mc_lowest((mc.get("tuned") or {}).get(law)))} | '
+            f'{_lowest_cell(_mc_lowest((mc.get("tuned_delayed") or {}).get(law)))} |'
+        )
+        if passed is False:
+            notes.append(
+                f'* **{law}: no candidate passed validation** ({len(v.get("validated", []))} '
+                f'validated after the search, {d.get("screened", 0)} screened in it); the '
+                f'overlay holds the one with the highest lowest share, {_lowest_cell(low)}: '
+                f'{v.get("why") or "see its section"}.'
+            )
+    lines.append('')
+    if notes:
+        lines += notes + ['']
+    return lines
+
+
+def _mc_section(doc: Mapping[str, Any]) -> list[str]:
+    mc = doc['montecarlo']
+    faults = mc['faults']
+    s = doc['settings']
+    lines = [
+        f'## Monte-Carlo: share of {mc["runs"]} plants within the bound, default → tuned',
+        '',
+        f"Plants drawn with the Monte-Carlo study's seed {mc['seed']} (neither the envelope's "
+        f"nor the validation set's), ±{100 * s['study.spread']:g} %; measured error for sensor "
+        'faults; Wilson 95 % intervals.',
+        '',
+        '| law | ' + ' | '.join(faults) + ' |',
+        '|---' * (len(faults) + 1) + '|',
+    ]
+    for law in mc['default']:
+        cells = [
+            f'{_share_cell(mc["default"][law][f])} → **{_share_cell(mc["tuned"][law][f])}**'
+            for f in faults
+        ]
+        lines.append(f'| {law} | ' + ' | '.join(cells) + ' |')
+    lines.append('')
+    if mc.get('tuned_delayed'):
+        lines += [
+            f'Tuned gains with every command {mc["delay"]} samples late (the delay the envelope '
+            'and the validation set also check):',
+            '',
+            '| law | ' + ' | '.join(faults) + ' |',
+            '|---' * (len(faults) + 1) + '|',
+        ]
+        for law, cells in mc['tuned_delayed'].items():
+            lines.append(f'| {law} | ' + ' | '.join(_share_cell(cells[f]) for f in faults) + ' |')
+        lines.append('')
+    return lines
+
+
+def _verdict_text(v: Mapping[str, Any]) -> str:
+    return f'**{v["verdict"]}**' + (f' ({v["detail"]})' if v.get('detail') else '')
+
+
+def _sensitivity_section(sens: Mapping[str, Any], fragile_mark: str = '**fragile**') -> list[str]:
+    variants = sens['variants']
+    claims = [c['claim'].split(' ', 1)[0] for c in variants[0]['verdicts']]
+    laws = sens['laws']
+    lines = [
+        '## Sensitivity of the verdicts',
+        '',
+        'The verdicts above recomputed with the gains of other tuning runs: a smaller budget (the '
+        'first candidates of the same studies, what a run with that budget gives), another '
+        'envelope size (studies of their own for the laws of the claims), and the main gains '
+        'with the command late; every variant validated by the same rule and judged on the same '
+        'Monte-Carlo plants. A claim whose verdict changes between variants is **fragile**.',
+        '',
+        '| variant | '
+        + ' | '.join(claims)
+        + ' | lowest Monte-Carlo share: '
+        + ', '.join(laws)
+        + ' | validated |',
+        '|---|' + '---|' * len(claims) + '---|---|',
+    ]
+    for v in variants:
+        cells = [_verdict_text(c) for c in v['verdicts']]
+        worst = '; '.join(
+            f'{_share_cell(v["worst"][law])} ({v["worst"][law]["fault"]})' for law in laws
+        )
+        ok = ', '.join(f'{law} {"yes" if v["validated"].get(law) else "no"}' for law in laws)
+        name = f'**{v["name"]}** (main)' if v.get('main') else v['name']
+        lines.append(f'| {name} | ' + ' | '.join(cells) + f' | {worst} | {ok} |')
+    lines.append(
+        '| **stability** | '
+        + ' | '.join(
+            fragile_mark if sens['fragile'][c['claim']] else 'stable'
+            for c in variants[0]['verdicts']
+        )
+        + ' | | |'
+    )
+    lines.append('')
+    return lines
+
+
 def write_report(
     out: Path, doc: Mapping[str, Any], *, plots: bool = True, dpi: int = 110
 ) -> dict[str, Path]:
@@ -341,7 +580,9 @@ def write_report(
 
     Args:
         doc: ``{'settings', 'laws': {law: {'ranges', 'start', 'best', 'gains_default', 'gains',
-            'overlay', 'remarks', 'curve', 'trials', 'storage', 'wall_s'}}, 'montecarlo'}``.
+            'overlay', 'remarks', 'curve', 'trials', 'storage', 'wall_s', 'validation',
+            'envelope_lowest'}}, 'validation', 'montecarlo', 'verdicts', 'sensitivity'}``
+            (:func:`heli_tune.run.finish`).
     """
     out.mkdir(parents=True, exist_ok=True)
     paths = {'json': out / 'tune.json', 'md': out / 'report.md'}
@@ -352,6 +593,7 @@ def write_report(
         figs = _plots(out / 'plots', doc['laws'], dpi)
     paths.update(figs)
     s = doc['settings']
+    val = doc.get('validation')
     lines = [
         '# Equal tuning effort: tuned gains (heli_tune)',
         '',
@@ -371,6 +613,25 @@ def write_report(
         f'mean saturated share ≤ {100 * s["constraints.max_saturation"]:g} %.',
         '',
     ]
+    if val:
+        rule = (
+            "the lower end of the Wilson 95 % interval of every group's share at or above "
+            f'{100 * s["constraints.min_within"]:g} %'
+            if val.get('rule') == 'interval'
+            else f"every group's share at or above {100 * s['constraints.min_within']:g} %"
+        )
+        lines += [
+            f'Validation (`validation.*`): the same constraints on {val["runs"]} other plants '
+            f'(seed {val["seed"]}) per fault and delay, {rule}: at most {val.get("allowed")} of '
+            f'{val["runs"]} runs out per group. In the search, a candidate that meets the '
+            'envelope with a lower J than every candidate screened so far is screened on the '
+            f'{s["validation.screen"]} group(s) likeliest to fail (most failures so far, then '
+            'closest to the bound on the envelope), and a failure is its fourth constraint; after '
+            'it, the candidates meeting the envelope are validated on every group in the order of '
+            f'J (at most {s["validation.candidates"]}): **the tuned gains are the first that '
+            'passes**.',
+            '',
+        ]
     lines += [
         '## Envelope figures, default against tuned',
         '',
@@ -390,12 +651,16 @@ def write_report(
             f'{"yes" if a["feasible"] else "no"} → {"**yes**" if b["feasible"] else "**no**"} |'
         )
     lines.append('')
+    lines += _shares_section(doc)
     for law, d in doc['laws'].items():
+        v = d.get('validation') or {}
         lines += [
             f'## {law}',
             '',
             f'Overlay: `{d["overlay"]}` (trial {d["best"]["number"]}; study in '
-            f'`{d["storage"]}`, {d["wall_s"]:.0f} s).',
+            f'`{d["storage"]}`, {d["wall_s"]:.0f} s; {d.get("screened", 0)} candidates screened '
+            f'in the search, {len(v.get("validated", []))} validated after it, '
+            f'{d.get("screen_s", 0.0) + v.get("seconds", 0.0):.0f} s of validation).',
             '',
             '| parameter | default | tuned | range | scale |',
             '|---|---|---|---|---|',
@@ -427,6 +692,38 @@ def write_report(
             ),
             '',
         ]
+        rec = v.get('record')
+        if v.get('validated'):
+            lines += [
+                'Validated after the search (in the order of J): '
+                + ', '.join(
+                    f'trial {x["number"]} (J {_fmt(x["objective"])}): '
+                    + ('**passes**' if x['passed'] else f'fails on {x["failed"]}')
+                    for x in v['validated']
+                ),
+                '',
+            ]
+        if rec and rec.get('groups'):
+            lines += [
+                'Validation set, tuned gains (within the bound per fault, undelayed / delayed, '
+                'Wilson 95 %): '
+                + ', '.join(
+                    f'{f} '
+                    + ' / '.join(
+                        _share_cell(
+                            {
+                                'k': rec['groups'][k]['runs'] - rec['groups'][k]['fail'],
+                                'n': rec['groups'][k]['runs'],
+                            }
+                        )
+                        if k in rec['groups']
+                        else 'not run'
+                        for k in (f'{f}@0', f'{f}@{s["constraints.delay"]}')
+                    )
+                    for f in d['best']['within']
+                ),
+                '',
+            ]
         if d['remarks']:
             lines += [
                 "Remarks 1–3 at the paper's magnitudes (ξ of the law: ξ; 1.1 ξ for "
@@ -445,35 +742,26 @@ def write_report(
                     f'{_yn(row["tuned_met"])} |'
                 )
             lines.append('')
-    mc = doc.get('montecarlo')
-    if mc:
-        faults = mc['faults']
+    if doc.get('montecarlo'):
+        lines += _mc_section(doc)
+    if doc.get('verdicts'):
         lines += [
-            f'## Monte-Carlo: share of {mc["runs"]} plants within the bound, default → tuned',
+            "## The paper's claims at equal tuning effort (Monte-Carlo, tuned gains)",
             '',
-            f"Plants drawn with the Monte-Carlo study's seed {mc['seed']} (not the envelope's), "
-            f'±{100 * s["study.spread"]:g} %; measured error for sensor faults.',
+            'A share decides claim (a) only when its whole 95 % interval lies on one side of the '
+            'threshold; claims (b) and (c) compare the laws plant by plant (the same plants), '
+            'the median difference with a paired bootstrap interval '
+            f'({s["montecarlo.bootstrap"]} resamples, seed {s["montecarlo.bootstrap_seed"]}); '
+            '"not distinguishable": this sample cannot tell.',
             '',
-            '| law | ' + ' | '.join(faults) + ' |',
-            '|---' * (len(faults) + 1) + '|',
+            '| claim | verdict | numbers |',
+            '|---|---|---|',
         ]
-        for law in mc['default']:
-            cells = [
-                f'{100 * mc["default"][law][f]:.1f} → **{100 * mc["tuned"][law][f]:.1f}**'
-                for f in faults
-            ]
-            lines.append(f'| {law} | ' + ' | '.join(cells) + ' |')
+        for v in doc['verdicts']:
+            lines.append(f'| {v["claim"]} | {_verdict_text(v)} | {v["numbers"]} |')
         lines.append('')
-        if 'medians' in mc:
-            lines += [
-                "## The paper's claims at equal tuning effort (Monte-Carlo, tuned gains)",
-                '',
-                '| claim | verdict | numbers |',
-                '|---|---|---|',
-            ]
-            for v in verdicts(mc, float(s['constraints.min_within'])):
-                lines.append(f'| {v["claim"]} | **{v["verdict"]}** | {v["numbers"]} |')
-            lines.append('')
+    if doc.get('sensitivity'):
+        lines += _sensitivity_section(doc['sensitivity'])
     if figs:
         lines += ['## Figures', ''] + [f'![{k}](plots/{p.name})' for k, p in figs.items()] + ['']
     paths['md'].write_text('\n'.join(lines))

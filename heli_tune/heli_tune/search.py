@@ -28,6 +28,14 @@ from typing import Any, Callable, Mapping
 from heli_common.params import load_params_file, package_config_path, package_defaults
 from heli_common.shutdown import deferred_interrupt
 from heli_tune.envelope import CONSTRAINTS, Envelope, evaluate
+from heli_tune.validation import (
+    complete,
+    failure_counts,
+    group_order,
+    record_summary,
+    screen,
+    violation,
+)
 
 __all__ = [
     'NODE_NAME',
@@ -40,8 +48,13 @@ __all__ = [
     'tune_law',
     'best_trial',
     'trial_gains',
+    'select',
     'TuneError',
+    'VALIDATION',
 ]
+
+#: Name of the constraint the validation screening sets (after the envelope's CONSTRAINTS).
+VALIDATION = 'validation'
 
 NODE_NAME = 'heli_tune'
 
@@ -151,7 +164,7 @@ def _digest(law: str, cfg: Mapping[str, Any], rngs: list[Range], start: Mapping[
     keys = sorted(
         k
         for k in cfg
-        if k.split('.')[0] in ('envelope', 'objective', 'constraints', 'criterion')
+        if k.split('.')[0] in ('envelope', 'objective', 'constraints', 'criterion', 'validation')
         or k
         in ('study.spread', 'study.perturbed', 'search.parallel', 'search.startup', 'scenario')
     )
@@ -240,16 +253,32 @@ def _score_unit(env: Envelope, law: str, gains: dict[str, list[float]]) -> dict[
     return evaluate(env, law, gains)
 
 
-def best_trial(study):
-    """The feasible complete trial with the lowest objective; if none is feasible, the one with
-    the smallest total constraint violation. None without complete trials."""
+def _complete_trials(study, budget: int | None = None) -> list:
     import optuna
 
-    done = [
-        t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE
+    return [
+        t
+        for t in study.get_trials(deepcopy=False)
+        if t.state == optuna.trial.TrialState.COMPLETE and (budget is None or t.number < budget)
     ]
+
+
+def _screen_failed(t) -> bool:
+    rec = t.user_attrs.get('validation')
+    return bool(rec) and rec.get('failed') is not None
+
+
+def best_trial(study, budget: int | None = None):
+    """Among the complete trials (numbered below ``budget``), the one with the lowest objective
+    that meets the envelope's constraints and did not fail its validation screening; if none,
+    the one with the smallest total violation of the envelope's constraints. None without
+    complete trials. (The tuned gains are :func:`select`'s: validated in full.)"""
+    done = _complete_trials(study, budget)
     if not done:
         return None
+    feasible = [t for t in done if t.user_attrs.get('feasible') and not _screen_failed(t)]
+    if feasible:
+        return min(feasible, key=lambda t: (t.value, t.number))
     feasible = [t for t in done if t.user_attrs.get('feasible')]
     if feasible:
         return min(feasible, key=lambda t: (t.value, t.number))
@@ -257,6 +286,108 @@ def best_trial(study):
         done,
         key=lambda t: (sum(max(0.0, c) for c in t.user_attrs['constraints']), t.value, t.number),
     )
+
+
+def select(
+    study,
+    law: str,
+    venv: Envelope | None,
+    cfg: Mapping[str, Any],
+    rngs: list[Range],
+    engine,
+    *,
+    budget: int | None = None,
+    progress: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """The tuned gains of a study: the candidate with the lowest objective among those that
+    meet the envelope's constraints and pass validation (:mod:`heli_tune.validation`).
+
+    The candidates numbered below ``budget`` (all: None) that meet the envelope's constraints
+    are taken in the order of their objective; one that failed its screening in the search is
+    skipped; the others are validated on every group (the groups its screening checked are not
+    run again) until one passes or ``validation.candidates`` have been validated. Records are
+    kept in the study (user attribute ``validation:<trial>``), so a rerun or a smaller budget
+    reuses them; every decision depends on the trials below ``budget`` only, so the result is
+    what a run with that budget gives. If none passes: the validated candidate with the highest
+    lowest share (``passed`` False, the report says so). Without a validation set (``venv``
+    None): :func:`best_trial`.
+
+    Returns:
+        ``{'best' (trial), 'validation' (its record or None), 'passed' (bool or None),
+        'validated' [{'number', 'objective', 'passed', 'failed', 'min_share'}], 'seconds'}``.
+    """
+    import time
+
+    t0 = time.perf_counter()
+    if venv is None:
+        return {'best': best_trial(study, budget), 'validation': None, 'passed': None,
+                'validated': [], 'seconds': 0.0}  # fmt: skip
+    done = sorted(_complete_trials(study, budget), key=lambda t: t.number)
+    fails = failure_counts([t.user_attrs.get('validation') for t in done])
+    cands = sorted(
+        (t for t in done if t.user_attrs.get('feasible')), key=lambda t: (t.value, t.number)
+    )
+    if not cands:  # nothing meets the envelope: validate the least violating one, for its share
+        cands = [best_trial(study, budget)]
+    limit = max(1, int(cfg['validation.candidates']))
+    first = int(cfg['validation.screen'])
+    max_runs = int(cfg.get('study.max_batch_runs', 4000))
+    stored = dict(study.user_attrs)
+    tried, chosen, validated = 0, None, []
+    records: dict[int, dict[str, Any]] = {}
+    for t in cands:
+        screened = t.user_attrs.get('validation')
+        if screened and screened.get('failed') is not None:
+            records[t.number] = screened
+            continue
+        if tried >= limit:
+            break
+        key = f'validation:{t.number}'
+        rec = stored.get(key)
+        if rec is None:
+            order = (screened or {}).get('order') or group_order(
+                venv, fails, t.user_attrs.get('groups', {})
+            )
+            rec = complete(
+                venv, law, trial_gains(t, rngs), screened, order, engine,
+                first=first, max_runs=max_runs,
+            )  # fmt: skip
+            rec = _attrs(record_summary(rec))
+            with deferred_interrupt():
+                study.set_user_attr(key, rec)
+            progress(
+                f'[validate {law}] trial {t.number} (J {t.value:.4g}): '
+                + ('passes' if rec['passed'] else f'fails on {rec["failed"]}')
+                + f' (lowest share {100 * rec["min_share"]:.2f} % of {rec["runs"]} plants)'
+            )
+        tried += 1
+        records[t.number] = rec
+        if rec.get('failed') and rec['failed'] != 'saturation':
+            fails[rec['failed']] += 1
+        validated.append(
+            {'number': t.number, 'objective': t.value, 'passed': bool(rec['passed']),
+             'failed': rec['failed'], 'min_share': rec['min_share']}
+        )  # fmt: skip
+        if rec['passed']:
+            chosen = t
+            break
+    if chosen is None:
+        pool = [t for t in cands if t.number in records and records[t.number].get('groups')]
+        if pool:
+            chosen = min(
+                pool,
+                key=lambda t: (-float(records[t.number]['min_share']), t.value, t.number),
+            )
+        else:
+            chosen = cands[0]
+    rec = records.get(chosen.number)
+    return {
+        'best': chosen,
+        'validation': rec,
+        'passed': bool(rec and rec.get('passed')),
+        'validated': validated,
+        'seconds': time.perf_counter() - t0,
+    }
 
 
 def tune_law(
@@ -270,16 +401,25 @@ def tune_law(
     out: Path,
     storage: str = '',
     budget: int | None = None,
+    venv: Envelope | None = None,
     progress: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Run (or resume) the study of ``law`` until it holds ``budget`` complete candidates.
 
+    With a validation set ``venv``, a candidate that meets the envelope's constraints with a
+    lower objective than every candidate that passed screening so far is screened on it
+    (:func:`heli_tune.validation.screen`, ``validation.screen`` groups, the likeliest to fail
+    first) before it is told; the outcome is its ``validation`` constraint.
+
     Args:
         engine: a started :class:`heli_robustness.engine.Engine`.
         budget: candidates in total (default ``search.budget``), the start included.
+        venv: the validation set (:func:`heli_tune.envelope.build_envelope` with
+            ``validation.runs`` and ``validation.seed``), or None.
 
     Returns:
-        ``{'study', 'storage', 'best', 'start_trial', 'wall_s', 'evaluated', 'eval_s'}``.
+        ``{'study', 'storage', 'best', 'start_trial', 'wall_s', 'evaluated', 'eval_s',
+        'screened', 'screen_s'}`` (``best``: :func:`best_trial`).
 
     Raises:
         KeyboardInterrupt: after marking the round's running candidates as failed (the storage
@@ -299,7 +439,15 @@ def tune_law(
         if n_done == 0 and not study.get_trials(deepcopy=False):
             study.enqueue_trial({f'{k}[{i}]': v[i] for k, v in start.items() for i in range(2)})
     t0 = time.perf_counter()
-    evaluated, eval_s = 0, 0.0
+    evaluated, eval_s, screened, screen_s = 0, 0.0, 0, 0.0
+    history = sorted(_complete_trials(study), key=lambda t: t.number)
+    fails = failure_counts([t.user_attrs.get('validation') for t in history])
+    passed = [
+        t.value
+        for t in history
+        if t.user_attrs.get('validation') and t.user_attrs['validation'].get('failed') is None
+    ]
+    best_ok = min(passed) if passed else None  # lowest J that passed screening
     while n_done < budget:
         k = min(per_round, budget - n_done)
         trials: list = []
@@ -308,17 +456,36 @@ def tune_law(
                 trials.extend(study.ask() for _ in range(k))
                 units = [(env, law, _suggest(t, rngs)) for t in trials]
             scores = engine.map(_score_unit, units)
+            recs = []
+            for (_, _, gains), sc in zip(units, scores):  # in trial order: the history decides
+                rec = None
+                if (
+                    venv is not None
+                    and sc['feasible']
+                    and (best_ok is None or sc['objective'] < best_ok)
+                ):
+                    order = group_order(venv, fails, sc['groups'])
+                    rec = screen(venv, law, gains, order, engine, int(cfg['validation.screen']))
+                    screened += 1
+                    screen_s += rec['seconds']
+                    if rec['failed'] is None:
+                        best_ok = sc['objective']
+                    elif rec['failed'] != 'saturation':
+                        fails[rec['failed']] += 1
+                    rec = {**record_summary(rec), 'order': rec['order']}
+                recs.append(rec)
         except BaseException:
             with deferred_interrupt():
                 for t in trials:
                     study.tell(t, state=optuna.trial.TrialState.FAIL)
             raise
         with deferred_interrupt():
-            for t, sc in zip(trials, scores):
-                for key, val in _attrs(sc).items():
+            for t, sc, rec in zip(trials, scores, recs):
+                for key, val in _attrs({**sc, 'validation': rec}).items():
                     t.set_user_attr(key, val)
                 for name, val in zip(CONSTRAINTS, sc['constraints']):  # constrained TPE: <= 0
                     t.set_constraint(name, float(val))
+                t.set_constraint(VALIDATION, violation(rec))
                 study.tell(t, sc['objective'])
                 evaluated += 1
                 eval_s += sc['seconds']
@@ -327,10 +494,12 @@ def tune_law(
         wall = time.perf_counter() - t0
         rate = evaluated / wall if wall > 0 else float('nan')
         left = (budget - n_done) / rate if rate > 0 else float('nan')
+        state = 'feasible' if best.user_attrs.get('feasible') else 'infeasible'
+        if venv is not None and best.user_attrs.get('validation'):
+            state += ', failed screening' if _screen_failed(best) else ', passed screening'
         progress(
             f'[tune {law} {n_done}/{budget}] best J {best.value:.4g} '
-            f'({"feasible" if best.user_attrs.get("feasible") else "infeasible"}, '
-            f'trial {best.number}); '
+            f'({state}, trial {best.number}); {screened} screened on the validation set; '
             f'{rate:.2f} candidates/s, ~{left:.0f} s left'
         )
     start_trial = next((t for t in study.get_trials(deepcopy=False) if t.number == 0), None)
@@ -342,4 +511,6 @@ def tune_law(
         'wall_s': time.perf_counter() - t0,
         'evaluated': evaluated,
         'eval_s': eval_s,
+        'screened': screened,
+        'screen_s': screen_s,
     }

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from batch_reference import COUNTS, PERTURBED, _f
+from heli_model.model import HeliParams
 from heli_model.plant import plant_params
 from heli_robustness import compiled
 from heli_robustness.batch import BatchError, FaultGroup, make_fault_set, simulate_batch
@@ -221,3 +222,64 @@ def test_what_is_not_compiled_falls_back_or_is_refused(setup, monkeypatch):
     assert compiled.supported(build_core(values), []) == f'{compiled.LOOP_ENV}=numpy'
     with pytest.raises(BatchError, match='loop must be one of auto, numpy, compiled'):
         _run(setup, build_core(values), loop='fast')
+
+
+@pytest.mark.parametrize('law', ['super_twisting', 'reaching_law', 'pid'])
+def test_runs_sharing_a_plant_start_from_the_first_ones_state_bit_for_bit(setup, law):
+    """The studies' layout: the same plants under every fault (fault-free first), each copy also
+    with the command 2 samples late. Runs with the same inputs are the same loop until their
+    faults start; the compiled loop then continues the later ones from the first one's saved
+    state (``compiled.prefix_plan``), and must still give what the NumPy loop gives."""
+    _, plants, damp = setup
+    n = 3  # plants per group
+    names = ['none', 'sensor_frozen_then_bias', 'actuator_stuck_and_loss', 'component_both']
+    tiled = HeliParams(
+        **{
+            k: (np.tile(v[:n], 2 * len(names)) if np.ndim(v) else v)
+            for k, v in plants.as_dict().items()
+        }
+    )
+    delay = np.repeat([0, 2], len(names) * n)
+
+    def groups():
+        return [
+            FaultGroup(
+                f'{f}@{d}',
+                slice((d * len(names) + i) * n, (d * len(names) + i + 1) * n),
+                make_fault_set(FAULTS[f], n, [24, 15], damp[:n]),
+            )
+            for d in range(2)
+            for i, f in enumerate(names)
+            if FAULTS[f]
+        ]
+
+    values = dict(controller_defaults(), **{'differentiator.order': 1})
+    out = [
+        simulate_batch(
+            tiled,
+            build_core(values, law=law),
+            t_end=3.0,
+            rate_hz=200.0,
+            substeps=2,
+            counts_per_rev=COUNTS,
+            groups=groups(),
+            size=2 * len(names) * n,
+            delay=delay,
+            loop=loop,
+        )
+        for loop in ('numpy', 'compiled')
+    ]
+    assert _compare(*out) == []
+    # and the compiled loop did share: every faulted run continues a fault-free one's state
+    # from its first fault's start (0.5 s: the stuck-and-loss pair starts there)
+    t = np.arange(600) * 0.005
+    fl = [g.rows for g in groups() for _ in g.faults.faults]
+    starts = [f.spec.start for g in groups() for f in g.faults.faults]
+    cols = (np.stack([tiled.k_pp, tiled.j_eq_p], -1), delay)
+    src, kfork, ksave = compiled.prefix_plan(
+        cols, np.array(starts), np.array([r.start for r in fl]), np.array([r.stop for r in fl]), t
+    )
+    b = np.arange(2 * len(names) * n)
+    first_of = (b // (len(names) * n)) * len(names) * n + b % n  # the fault-free copy
+    assert src[b >= 0].tolist() == np.where(b == first_of, -1, first_of).tolist()
+    assert set(kfork[src >= 0].tolist()) == {100} and set(ksave[src < 0].tolist()) == {100}

@@ -23,13 +23,14 @@ from heli_smc_controller.core import build_core
 SMOKE = 'config/scenarios/smoke.yaml'
 
 
-def _core_run(case, controller=None):
-    """The case on the pure core; ``controller``: values over controller.yaml's (an overlay)."""
+def _core_run(case, controller=None, plant=None):
+    """The case on the pure core; ``controller``: values over controller.yaml's (an overlay);
+    ``plant``: another true plant than sim.yaml's (HeliParams, scalars)."""
     setup = load_setup(SMOKE)
     core = build_core({**setup.controller, **(controller or {})}, law=case.law)
     groups = [FaultGroup(case.fault, slice(0, 1), make_fault_set(case.faults, 1, setup.v_max))]
     res = simulate_batch(
-        setup.plant,
+        setup.plant if plant is None else plant,
         core,
         t_end=case.duration,
         rate_hz=setup.rate_hz,
@@ -52,9 +53,10 @@ def smoke_case():
     return cases[0]
 
 
-def lockstep_truth(graph, probe, case, controller_args=(), controller_params=None):
-    """Run ``case`` on the lockstep graph (sim, injector with the case's faults as its schedule,
-    controller started with ``controller_args`` and ``controller_params``); the true angles.
+def lockstep_truth(graph, probe, case, controller_args=(), controller_params=None, sim_args=()):
+    """Run ``case`` on the lockstep graph (sim started with ``sim_args``, injector with the
+    case's faults as its schedule, controller started with ``controller_args`` and
+    ``controller_params``); the true angles.
 
     Returns:
         ``(stamps, pos)``: shape (m,) int ns and (m, 2) rad, one row per sample, in order.
@@ -71,6 +73,7 @@ def lockstep_truth(graph, probe, case, controller_args=(), controller_params=Non
     truth = probe.collect(JointState, '/heli/ground_truth', 1000)
     sim = graph.start(
         'heli_sim_node',
+        *sim_args,
         params={
             'mode': 'lockstep',
             'stop_time': case.duration,

@@ -77,6 +77,10 @@ def test_tuned_scenario_report_has_verdicts(tmp_path):
         '(c) super-twisting tracks better' in sec
         and 'super_twisting lower under 7/7 faults' in sec
     )
+    # one deterministic run per cell: equal ISE (eq 30 and the reaching law) is marked as
+    # within the fourth digit, and the note says what such a difference means
+    assert 'none 2 vs 2 ≈' in sec and 'none 1 vs 2,' in sec  # θ + ψ
+    assert 'one deterministic run on the nominal plant' in sec and 'runs/tune/report.md' in sec
 
 
 def test_missing_cases_are_not_judged(tmp_path):

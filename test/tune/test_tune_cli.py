@@ -5,6 +5,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -29,6 +30,9 @@ def _files(tmp_path):
                             'runs': 2,
                             'faults': ['none', 'actuator_multiplicative', 'sensor_additive'],
                         },
+                        'validation': {'runs': 6, 'rule': 'share'},
+                        'montecarlo': {'bootstrap': 200},
+                        'sensitivity': {'budgets': [2], 'envelope_runs': [1]},
                     }
                 }
             }
@@ -45,6 +49,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         *_files(tmp_path),
         '--laws',
         'reaching_law',
+        'super_twisting',
         'pid',
         '--budget',
         '4',
@@ -53,7 +58,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         '--gains-dir',
         str(gains),
         '--mc-runs',
-        '2',
+        '5',
         '--workers',
         '2',
         '--tuned-scenario',
@@ -63,7 +68,9 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert '[tune reaching_law 4/4]' in proc.stdout and '[tune pid 2/4]' in proc.stdout
     assert 'engine dask with 2 worker(s)' in proc.stdout
-    for law in ('reaching_law', 'pid'):
+    assert 'validation set 6 plants × 3 faults × 2 delays' in proc.stdout
+    assert '[envelope 1] [tune super_twisting 4/4]' in proc.stdout  # the sensitivity study
+    for law in ('reaching_law', 'super_twisting', 'pid'):
         values = load_params_file(gains / f'{law}.yaml', 'heli_smc_controller')
         assert values['law'] == law
         doc = json.loads((out / 'tune.json').read_text())['laws'][law]
@@ -78,7 +85,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
     _, cases = load_scenario(scen)
     assert {c.fault for c in cases} == {'none', 'actuator_multiplicative', 'sensor_additive'}
     for c in cases:
-        if c.law in ('reaching_law', 'pid'):
+        if c.law in ('reaching_law', 'super_twisting', 'pid'):
             tuned = load_params_file(gains / f'{c.law}.yaml', 'heli_smc_controller')
             assert all(
                 c.params['heli_smc_controller'][k] == v for k, v in tuned.items() if k != 'law'
@@ -88,16 +95,45 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         '## reaching_law',
         r'Remark 2: ξ > l\|q/J\|',
         r'corrected: ξ > l/(1 − l)·\|q/J\|',
-        '## Monte-Carlo: share of 2 plants within the bound, default → tuned',
+        '## Monte-Carlo: share of 5 plants within the bound, default → tuned',
+        '## Envelope → validation → Monte-Carlo: the lowest share within the bound',
+        'the validation set it was checked on (6 other plants, seed 11)',
+        '## Sensitivity of the verdicts',
+        '| **budget 4, envelope 2** (main) |',
+        '| budget 2, envelope 1 |',
+        '| main gains, command 2 samples late |',
+        '| **stability** |',
     ):
         assert text in md, text
+    # every share in the report carries its interval: 5 of 5 plants is [56.6, 100.0]
+    doc = json.loads((out / 'tune.json').read_text())
+    mc = doc['montecarlo']
+    for law, cells in mc['tuned'].items():
+        for f, c in cells.items():
+            from heli_robustness.stats import fmt_share
+
+            assert fmt_share(c['k'], c['n']) in md, (law, f)
+    claims = [v['claim'][:3] for v in doc['verdicts']]
+    assert claims == ['(a)', '(b)', '(c)']
+    for v in doc['verdicts']:
+        assert v['verdict'] in md
+    sens = doc['sensitivity']
+    assert len(sens['variants']) == 5 and sens['laws'] == ['reaching_law', 'super_twisting']
+    assert set(sens['fragile']) == {v['claim'] for v in doc['verdicts']}
+    for law in ('reaching_law', 'super_twisting', 'pid'):
+        val = doc['laws'][law]['validation']
+        assert val['passed'] in (True, False) and val['lowest']['n'] == 6
+        if not val['passed']:
+            assert f'**{law}: no candidate passed validation**' in md
+    with np.load(out / 'montecarlo.npz') as z:
+        assert z['tuned/super_twisting/none/itae'].shape == (5,)
     # tuned gains within 5 % of a range's end are named (the search stopped at a bound)
     from heli_tune.report import at_edge
 
     tune = json.loads((out / 'tune.json').read_text())['laws']
     edges = [
         f'`{r["name"]}` {("pitch", "yaw")[a]}'
-        for law in ('reaching_law', 'pid')
+        for law in ('reaching_law', 'super_twisting', 'pid')
         for r in tune[law]['ranges']
         for a in at_edge(tune[law]['gains'][r['name']], r['low'], r['high'], r['log'])
     ]
@@ -116,6 +152,10 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
             ['--scheduler', 'tcp://127.0.0.1:9', '--budget', '1'],
             'cannot start or reach the Dask scheduler',
         ),
+        (['--validation-runs', '-1'], 'validation.runs must be >= 0'),
+        # a controller overlay given as heli_tune's settings, and the other way round
+        (['--config', 'config/gains/reaching_law.yaml'], 'has no heli_tune section'),
+        (['--start', 'heli_tune/config/tune.yaml'], 'has no heli_smc_controller section'),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(tmp_path, args, msg):

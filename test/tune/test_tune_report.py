@@ -1,11 +1,12 @@
-"""Report pieces: the Pareto front, the verdicts on the paper's claims, overlays, Remarks rows."""
+"""Report pieces: the Pareto front, the verdicts on the paper's claims with their uncertainty,
+overlays, Remarks rows."""
 
 import numpy as np
 import pytest
 
 from heli_common.params import load_params_file
 from heli_robustness.study import load_setup
-from heli_tune.report import at_edge, pareto_front, remark_rows, verdicts, write_overlay
+from heli_tune.report import at_edge, claim_verdicts, pareto_front, remark_rows, write_overlay
 
 FAULTS = ['none', 'sensor_additive', 'actuator_additive']
 
@@ -15,52 +16,53 @@ def test_pareto_front_is_the_non_dominated_set():
     assert pareto_front(pts).tolist() == [0, 1, 3, 5]
 
 
-def _mc(shares, itae, tv):
-    laws = list(shares)
+def _digest(k, n, itae, tv):
+    """A law's Monte-Carlo digest: k of n within the bound per fault, per-plant metrics."""
     return {
-        'faults': FAULTS,
-        'tuned': {l: dict(zip(FAULTS, shares[l])) for l in laws},
-        'medians': {
-            'tuned': {
-                l: {
-                    f: {'ITAE': itae[l][i], 'total_variation': tv[l][i]}
-                    for i, f in enumerate(FAULTS)
-                }
-                for l in laws
-            }
-        },
+        f: {'k': k[i], 'n': n, 'share': k[i] / n, 'itae': itae[i], 'tv': tv[i]}
+        for i, f in enumerate(FAULTS)
     }
 
 
-def test_verdicts_name_the_law_a_claim_holds_for():
-    mc = _mc(
-        {
-            'reaching_law': [1.0, 1.0, 1.0],
-            'paper_super_twisting': [1.0, 1.0, 0.95],
-            'super_twisting': [1.0, 1.0, 1.0],
-        },
-        itae={
-            'reaching_law': [5, 5, 5],
-            'paper_super_twisting': [6, 6, 6],
-            'super_twisting': [4, 4, 4],
-        },
-        tv={
-            'reaching_law': [9, 9, 9],
-            'paper_super_twisting': [8, 8, 8],
-            'super_twisting': [1, 1, 1],
-        },
-    )
-    a, b, c = verdicts(mc, 0.99)
-    assert a['verdict'].startswith('holds only if') and 'super_twisting' in a['verdict']
-    assert 'actuator_additive 95.0 %' in a['numbers']
-    assert b['verdict'] == 'holds'
+def test_verdicts_carry_the_uncertainty_of_the_sample():
+    """(a) decided by the Wilson interval against 99 %, (b) and (c) by a paired bootstrap of
+    the per-plant differences: a clear difference holds, noise is "not distinguishable"."""
+    n = 400
+    rng = np.random.default_rng(5)
+    plant = rng.lognormal(1.0, 0.8, n)  # how hard each plant is, for every law
+    noise = [e - np.median(e) for e in (rng.normal(0.0, 0.05, n) for _ in range(3))]
+    rl = _digest([400, 400, 400], n, [plant] * 3, [plant * 9000] * 3)
+    st = _digest([400, 400, 400], n, [plant * 0.8] * 3, [plant * 300] * 3)
+    # eq 30 tracks like the reaching law up to noise, and chatters a little less
+    pst = _digest([400, 400, 380], n, [plant + e for e in noise], [plant * 8000] * 3)
+    tuned = {'reaching_law': rl, 'paper_super_twisting': pst, 'super_twisting': st}
+    a, b, c = claim_verdicts(tuned, FAULTS, 0.99, resamples=500, seed=1)
+    assert a['verdict'] == 'holds only if "super-twisting" is super_twisting'
+    assert a['laws'] == {'reaching_law': 'meets', 'paper_super_twisting': 'fails',
+                         'super_twisting': 'meets'}  # fmt: skip
+    assert 'actuator_additive 95.0 % [92.4, 96.7]' in a['numbers']
+    assert b['verdict'] == 'holds' and b['laws'] == {
+        'paper_super_twisting': 'holds',
+        'super_twisting': 'holds',
+    }
     assert c['verdict'] == 'holds only if "super-twisting" is super_twisting'
-    mc['tuned']['paper_super_twisting']['actuator_additive'] = 0.99
-    assert verdicts(mc, 0.99)[0]['verdict'] == 'holds'
-    mc['tuned']['reaching_law']['actuator_additive'] = 0.4  # whatever super-twisting does
-    assert verdicts(mc, 0.99)[0]['verdict'] == 'does not hold (the reaching law fails)'
-    mc['medians']['tuned']['super_twisting']['none']['ITAE'] = 7
-    assert verdicts(mc, 0.99)[2]['verdict'] == 'does not hold'
+    assert c['laws']['paper_super_twisting'] == 'not distinguishable'
+    assert '(not distinguishable)' in c['numbers']
+    # 399 of 400 for the reaching law cannot show 99 %: (a) is then not distinguishable
+    tuned['reaching_law'] = _digest([400, 399, 400], n, [plant] * 3, [plant * 9000] * 3)
+    assert claim_verdicts(tuned, FAULTS, 0.99, resamples=500)[0]['verdict'] == (
+        'not distinguishable'
+    )
+    tuned['reaching_law'] = _digest([400, 300, 400], n, [plant] * 3, [plant * 9000] * 3)
+    a = claim_verdicts(tuned, FAULTS, 0.99, resamples=500)[0]
+    assert (a['verdict'], a['detail']) == ('does not hold', 'the reaching law fails')
+    # super-twisting worse on one fault: (c) does not hold for it
+    tuned['super_twisting'] = _digest(
+        [400] * 3, n, [plant * 0.8, plant * 1.2, plant * 0.8], [plant * 300] * 3
+    )
+    c = claim_verdicts(tuned, FAULTS, 0.99, resamples=500)[2]
+    assert c['laws']['super_twisting'] == 'does not hold'
+    assert c['verdict'] == 'not distinguishable'  # eq 30 still cannot be told apart
 
 
 def test_overlay_is_a_params_file_of_the_controller(tmp_path):
