@@ -15,7 +15,7 @@ the loop keeps answering: under 5 % late answers while viewers churn (shared-mem
 dead readers gave 16 % before the transport was changed), every figure printed.
 
 Late answers are judged only while the hypervisor runs this VM: with steal time (CPU the host
-gave to other guests, /proc/stat) above :data:`STEAL_MAX` of a core in the churn phase, every
+gave to other guests, /proc/stat) above ``StealWindow.MAX`` of a core in the churn phase, every
 thread of the VM, the SCHED_FIFO ones too, stands still for whole host time slices and the
 deadline misses measure the host, not the graph (a fresh-clone CI run saw 73 % steal in a quiet
 phase and 39 % late answers there, with nothing else running in the VM). The band, the budgets
@@ -30,12 +30,10 @@ from churn import ChurnRun
 pytestmark = pytest.mark.ros
 
 BAND = (0.02, 0.04)  # rad: 2 % of [1, 2]
-#: steal time (share of one core) above which a phase's deadline misses are not the graph's
-STEAL_MAX = 0.05
 
 
 @pytest.mark.parametrize('viewers', ['same', 'rmw'])
-def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewers):
+def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewers, steal_window):
     run = ChurnRun(ros_env, tmp_path, viewers=viewers)
     try:
         assert run.wait_settled(), run.sim_log()[-3000:]
@@ -56,7 +54,7 @@ def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewe
         assert ph.steps > 150 * (ph.t1 - ph.t0), f'{ph.name}: only {ph.steps} samples'
         assert ph.worst[0] <= BAND[0] and ph.worst[1] <= BAND[1], f'{ph.name}: {ph.line()}'
         assert not ph.over_budget, f'{ph.name}: threads over their CPU budget: {ph.over_budget}'
-    if churn.steal <= STEAL_MAX:
+    if churn.steal <= steal_window.MAX:  # the harness measures steal per phase
         assert churn.late_share < 0.05, churn.line()
     else:
         print(f'late answers not judged: the hypervisor took {churn.steal:.0%} of a core')
