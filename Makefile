@@ -18,7 +18,7 @@ setup:
 	@bash tools/setup.sh
 
 test: setup
-	@$(RUN) python -m pytest test $(PYTEST_ARGS)
+	@$(RUN) python -m pytest test --durations=30 $(PYTEST_ARGS)
 
 lint: setup
 	@$(RUN) ruff check . && ruff format --check .
