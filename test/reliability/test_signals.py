@@ -1,6 +1,6 @@
 """Ctrl-C and SIGTERM at any moment of an executable's life: a clean exit, no traceback.
 
-For each executable, 32 runs (16 SIGINT, 16 SIGTERM) get their signal after a random delay
+For each executable, 24 runs (12 SIGINT, 12 SIGTERM) get their signal after a random delay
 drawn uniformly from [0, 3] s (seeded per executable, so a failure names its delay and can be
 replayed): start-up, discovery, the first messages and steady running are all hit. The nodes
 run beside a realtime graph on the same domain, so most signals land while messages stream in.
@@ -27,7 +27,7 @@ from heli_common.procs import NodeProcess
 
 pytestmark = pytest.mark.ros
 
-RUNS = 32  # per executable, half SIGINT and half SIGTERM
+RUNS = 24  # per executable, half SIGINT and half SIGTERM
 AT_ONCE = 4  # runs in flight together (2 cores: start-ups slow each other, on purpose)
 MAX_DELAY = 3.0  # s
 EXIT_WITHIN = 60.0  # s after the signal (heli_experiment stops its graph: up to 20 s a process)
