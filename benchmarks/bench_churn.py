@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'test' / 'reliability'))
+sys.path[:0] = [str(HERE.parent / 'test' / 'reliability'), str(HERE.parent / 'test')]
 
 
 def one_run(

@@ -31,6 +31,7 @@ from heli_common.procs import NodeProcess
 from heli_common.rosenv import lease_domain, ros_environment
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / 'test'))
 TCK = os.sysconf('SC_CLK_TCK')
 
 
@@ -42,13 +43,10 @@ def _cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / TCK
 
 
-def _steal() -> float:
-    fields = Path('/proc/stat').read_text().splitlines()[0].split()
-    return int(fields[8]) / TCK
-
-
 def phase(kind: str, seconds: float, warmup: float, tmp: Path) -> dict[str, float]:
     """% of one core per process over the window."""
+    from graphwatch import StealWindow  # test/'s: the steal share the tests judge by
+
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp / f'{kind}-log')
         if kind == 'graph':
@@ -81,11 +79,11 @@ def phase(kind: str, seconds: float, warmup: float, tmp: Path) -> dict[str, floa
         try:
             time.sleep(warmup)
             c0 = [_cpu(p.pid) for p in procs]
-            s0, t0 = _steal(), time.monotonic()
+            steal_w, t0 = StealWindow(), time.monotonic()
             time.sleep(seconds)
             dt = time.monotonic() - t0
             c1 = [_cpu(p.pid) for p in procs]
-            steal = (_steal() - s0) / dt
+            steal = steal_w.share()
         finally:
             for p in procs:
                 p.stop()

@@ -126,42 +126,6 @@ class Probe:
         self.rclpy.try_shutdown(context=self.context)
 
 
-class StealWindow:
-    """Steal time over a window: CPU the hypervisor gave to other guests (/proc/stat), as a
-    share of one core. While it is high every thread of this VM, SCHED_FIFO ones too, stands
-    still for whole host time slices: the loop's deadline misses then measure the host, not the
-    graph (20 % of a core of steal gave 3-6 % late answers on an idle VM here), so tests judge
-    late answers only in a :meth:`calm` window. Band, CPU budgets and the rest are judged always.
-    """
-
-    #: steal (share of one core) up to which a window's deadline misses are the graph's
-    MAX = 0.05
-
-    def __init__(self) -> None:
-        self.s0, self.t0 = self._steal_s(), time.monotonic()
-
-    @staticmethod
-    def _steal_s() -> float:
-        fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()
-        return int(fields[8]) / os.sysconf('SC_CLK_TCK')
-
-    def share(self) -> float:
-        return (self._steal_s() - self.s0) / max(time.monotonic() - self.t0, 1e-3)
-
-    def calm(self) -> bool:
-        """Steal up to :data:`MAX` since the window opened (prints why not, when not)."""
-        share = self.share()
-        if share > self.MAX:
-            print(f'late answers not judged: the hypervisor took {share:.0%} of a core')
-        return share <= self.MAX
-
-
-@pytest.fixture
-def steal_window():
-    """Open a :class:`StealWindow` (call it at the start of the measured window)."""
-    return StealWindow
-
-
 @pytest.fixture
 def probe_factory(ros_env):
     """Make fresh probes on the test's domain (a test that needs one per run); each is closed

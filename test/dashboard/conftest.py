@@ -10,12 +10,11 @@ from __future__ import annotations
 import os
 import re
 import tempfile
-import threading
-import time
 from pathlib import Path
 
 import pytest
 from dash_util import SETPOINT
+from graphwatch import GraphWatch
 
 from heli_common.procs import NodeProcess
 from heli_common.rosenv import lease_domain, ros_environment
@@ -34,58 +33,29 @@ CHROMIUM_ARGS = [
 NODES = ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
 
 
-class GraphProbe:
-    """The graph seen from this process: ground truth, fault state, the sim's counters."""
+class GraphProbe(GraphWatch):
+    """The graph seen from this process: ground truth, the sim's counters, the fault state."""
 
     def __init__(self, domain_id: int) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import UInt64
+        self.fault_states: list = []
+        super().__init__(domain_id, 'heli_dash_test_probe')
 
+    def subscribe(self, node) -> None:
         from heli_common import graph
         from heli_common.qos import profile
         from heli_interfaces.msg import FaultState
 
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('heli_dash_test_probe', context=self.context)
-        self.lock = threading.Lock()
-        self.truth: list[tuple[float, float, float]] = []  # (monotonic, θ, ψ)
-        self.fault_states: list = []
-        self.late: list[tuple[float, int]] = []
-        self.missed: list[tuple[float, int]] = []
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-        def on_truth(m) -> None:
-            with self.lock:
-                self.truth.append((time.monotonic(), m.position[0], m.position[1]))
-
-        self.node.create_subscription(JointState, '/heli/ground_truth', on_truth, 1000)
-        self.node.create_subscription(
+        node.create_subscription(
             FaultState,
             graph.FAULT_STATE_TOPIC.name,
             self.fault_states.append,
             profile(graph.FAULT_STATE_TOPIC.qos),
         )
-        for box, name in ((self.late, 'late_answers'), (self.missed, 'missed_periods')):
-            self.node.create_subscription(
-                UInt64,
-                f'/heli_sim_node/{name}',
-                lambda m, b=box: b.append((time.monotonic(), int(m.data))),
-                latched,
-            )
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
 
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.05)
+    @property
+    def late(self) -> list[tuple[float, int]]:
+        """``(monotonic time, late answers so far)`` as the sim published them."""
+        return self.series['late']
 
     def faults(self) -> list | None:
         """The injector's latest fault list (ids, targets, models), None before any state."""
@@ -103,21 +73,10 @@ class GraphProbe:
         if not rows:
             return (float('inf'), float('inf'), 0)
         return (
-            max(abs(r[1] - SETPOINT[0]) for r in rows),
-            max(abs(r[2] - SETPOINT[1]) for r in rows),
+            max(abs(r[2] - SETPOINT[0]) for r in rows),
+            max(abs(r[3] - SETPOINT[1]) for r in rows),
             len(rows),
         )
-
-    def counter_at(self, box: list, t: float) -> int:
-        before = [v for ts, v in box if ts <= t]
-        return before[-1] if before else 0
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5.0)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
 
 
 class DashGraph:

@@ -30,7 +30,8 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import pytest
-from dash_util import BAND, wait_for
+from dash_util import BAND
+from graphwatch import StealWindow, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -74,7 +75,7 @@ def _page(page, expr: str):
 def _until(page, expr: str, timeout: float) -> None:
     """Wait until ``expr`` is true in the page (polled from here: Playwright's own
     wait_for_function evaluates strings inside the page, which the page's CSP forbids)."""
-    assert wait_for(
+    assert wait_until(
         lambda: bool(
             page.evaluate(
                 f'(() => {{ try {{ return !!({expr}); }} catch (e) {{ return false; }} }})()'
@@ -94,7 +95,7 @@ def settled(dash_graph):
         e = probe.worst(now - 0.5, now)
         return e[2] > 50 and e[0] <= BAND[0] and e[1] <= BAND[1]
 
-    assert wait_for(in_band, 60.0), dash_graph.logs()
+    assert wait_until(in_band, 60.0), dash_graph.logs()
     dash_graph.start_dashboard()
     return dash_graph
 
@@ -107,15 +108,15 @@ def page(settled, chromium):
         p.close()
 
 
-def test_page_shows_the_loop_live_and_the_band_holds(settled, page, steal_window):
+def test_page_shows_the_loop_live_and_the_band_holds(settled, page):
     g = settled
     # pitch approaching (here: at) 1 rad, from the page's own data
-    assert wait_for(lambda: abs(_page(page, 'heliDash.last.a[1]') - 1.0) < 0.05, 10.0)
+    assert wait_until(lambda: abs(_page(page, 'heliDash.last.a[1]') - 1.0) < 0.05, 10.0)
     _page(page, 'heliDash.latencies.length = 0')
     pid = g.dash.pid
     t0, c0 = time.monotonic(), _cpu_s(pid)
     late0 = g.probe.late[-1][1] if g.probe.late else 0
-    steal = steal_window()
+    steal = StealWindow()
     draws0 = _page(page, 'heliDash.draws')
     rows0 = _page(page, 'heliDash.frames')
     time.sleep(MEASURE_S)  # the measurement window itself
@@ -175,17 +176,19 @@ def test_fault_panel_injects_refuses_and_clears(settled, page):
     g = settled
     res = _submit(page, 'sensor', 'additive', '0.2', '0.2')
     assert res['ok'] and res['sent'], res
-    assert wait_for(lambda: g.probe.faults() == [(res['id'], 'sensor', 'additive', (0.2, 0.2))], 5)
+    assert wait_until(
+        lambda: g.probe.faults() == [(res['id'], 'sensor', 'additive', (0.2, 0.2))], 5
+    )
     row = page.locator(f'#faults tr[data-id="{res["id"]}"]')
     row.wait_for(timeout=5000)
     assert 'sensor' in row.inner_text() and 'additive' in row.inner_text()
     # the charts show it within a second: measured = true + 0.2 on the page's own data
-    assert wait_for(
+    assert wait_until(
         lambda: abs(_page(page, 'heliDash.last.a[3] - heliDash.last.a[1]') - 0.2) < 0.01, 1.0
     )
     # let the chart show the fault's effect for a few seconds, then the screenshot
     t = _page(page, 'heliDash.last.a[0]')
-    assert wait_for(lambda: _page(page, 'heliDash.last.a[0]') > t + 4.0, 10.0)
+    assert wait_until(lambda: _page(page, 'heliDash.last.a[0]') > t + 4.0, 10.0)
     SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SCREENSHOT), full_page=True)
     assert SCREENSHOT.stat().st_size > 20_000
@@ -202,7 +205,7 @@ def test_fault_panel_injects_refuses_and_clears(settled, page):
         assert not res['ok'] and not res['sent'] and words in res['message'], res
         shown = page.inner_text('#fault-result')
         assert 'refused' in shown and words in shown, shown
-        assert not wait_for(lambda: _fault_count(g) != before, 0.5), 'the fault state changed'
+        assert not wait_until(lambda: _fault_count(g) != before, 0.5), 'the fault state changed'
     # refused by the injector itself (the bound needs the sim's damping): its message shown
     res = _submit(page, 'component', 'additive', '-5', '0')
     assert not res['ok'] and res['sent'] and 'B_nom' in res['message'], res
@@ -213,9 +216,11 @@ def test_fault_panel_injects_refuses_and_clears(settled, page):
     _page(page, 'heliDash.lastResult = null')
     page.click('#clear-all')
     assert _result(page)['ok']
-    assert wait_for(lambda: g.probe.faults() == [], 5)
+    assert wait_until(lambda: g.probe.faults() == [], 5)
     page.locator('#faults tr.none').wait_for(timeout=5000)
-    assert wait_for(lambda: abs(_page(page, 'heliDash.last.a[3] - heliDash.last.a[1]')) < 0.01, 2)
+    assert wait_until(
+        lambda: abs(_page(page, 'heliDash.last.a[3] - heliDash.last.a[1]')) < 0.01, 2
+    )
     assert not page.errors, page.errors
 
 
@@ -309,22 +314,22 @@ def test_foreign_origins_are_refused(settled, chromium):
         srv.shutdown()
     print(f'\nforeign page: {results}')
     assert results['ws'] != 'got data' and results['json'].startswith('blocked'), results
-    assert not wait_for(lambda: _fault_count(g) != before, 1.0), 'a foreign page changed faults'
+    assert not wait_until(lambda: _fault_count(g) != before, 1.0), 'a foreign page changed faults'
     assert g.probe.faults() == []
     log = g.dash.output()
     assert 'refused' in log and 'Origin' in log
 
 
 def test_killed_dashboard_leaves_the_loop_alone_and_a_killed_node_shows_missing(
-    settled, page, chromium, steal_window
+    settled, page, chromium
 ):
     g = settled
     page.close()  # a browser that goes away
     g.dash.send_signal(signal.SIGKILL)
-    assert wait_for(lambda: not g.dash.alive(), 5)
+    assert wait_until(lambda: not g.dash.alive(), 5)
     t0 = time.monotonic()
     late0 = g.probe.late[-1][1] if g.probe.late else 0
-    steal = steal_window()
+    steal = StealWindow()
     time.sleep(5.0)  # the window over which the loop must hold
     worst = g.probe.worst(t0, time.monotonic())
     late1 = g.probe.late[-1][1] if g.probe.late else 0

@@ -30,6 +30,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from graphwatch import GraphWatch, StealWindow
+
 from heli_common import ddsconfig
 from heli_common.procs import NodeProcess
 from reliability_util import ThreadCpuGuard
@@ -105,62 +107,6 @@ class Phase:
         )
 
 
-class _Probe:
-    """The sim's health counters and the ground truth, read in a thread of this process."""
-
-    def __init__(self, domain_id: int) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64, UInt64
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('churn_probe', context=self.context)
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.series: dict[str, list[tuple[float, float]]] = {'late': [], 'missed': [], 'gap': []}
-        self.truth: list[tuple[float, int, float, float]] = []  # (recv, stamp ns, θ, ψ)
-        for key, name, typ in (
-            ('late', '/heli_sim_node/late_answers', UInt64),
-            ('missed', '/heli_sim_node/missed_periods', UInt64),
-            ('gap', '/heli_sim_node/tick_gap', Float64),
-        ):
-            self.node.create_subscription(
-                typ,
-                name,
-                lambda m, k=key: self.series[k].append((time.monotonic(), m.data)),
-                latched,
-            )
-        self.node.create_subscription(JointState, '/heli/ground_truth', self._on_truth, 1000)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _on_truth(self, msg) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.truth.append((time.monotonic(), stamp, msg.position[0], msg.position[1]))
-
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def value_at(self, key: str, t: float) -> float:
-        """The counter's value as known at monotonic time ``t`` (0 before any)."""
-        known = [v for at, v in self.series[key] if at <= t]
-        return known[-1] if known else 0
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5.0)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
-
-
 class ChurnRun:
     """The graph, the recorder, the probe; :meth:`phase` runs one phase."""
 
@@ -191,7 +137,7 @@ class ChurnRun:
         saved = dict(os.environ)
         os.environ.update(self.viewer_env)  # the probe's participant: the same set-up
         try:
-            self.probe = _Probe(self.domain_id)
+            self.probe = GraphWatch(self.domain_id, 'churn_probe')
         finally:
             os.environ.clear()
             os.environ.update(saved)
@@ -213,7 +159,7 @@ class ChurnRun:
         """One phase: ``action()`` (its own duration) or ``seconds`` of nothing."""
         ph = Phase(name, time.monotonic(), wall0=time.time_ns())
         guard = ThreadCpuGuard(dict(zip(LABELS, (p.pid for p in self.nodes))))
-        steal0 = _steal_s()
+        steal = StealWindow()
         if action is not None:
             action()
         left = ph.t0 + seconds - time.monotonic()
@@ -223,7 +169,7 @@ class ChurnRun:
         ph.threads = guard.shares()
         ph.over_budget = guard.check()
         ph.cpu = sum(s for s, _, _ in ph.threads)
-        ph.steal = (_steal_s() - steal0) / max(ph.t1 - ph.t0, 1e-3)
+        ph.steal = steal.share()
         self.phases.append(ph)
         return ph
 
@@ -325,12 +271,6 @@ class ChurnRun:
 
     def sim_log(self) -> str:
         return self.nodes[0].output()
-
-
-def _steal_s() -> float:
-    """Seconds of CPU the hypervisor has given to other guests since boot (all CPUs)."""
-    fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()
-    return int(fields[8]) / os.sysconf('SC_CLK_TCK')
 
 
 def _bag_receive_times(bag: Path) -> list[int]:

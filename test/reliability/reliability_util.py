@@ -6,6 +6,8 @@ import os
 import time
 from pathlib import Path
 
+from graphwatch import wait_until  # noqa: F401  (the reliability tests take it from here)
+
 #: The setpoint [θ, ψ] of the default reference (rad) and its 2 % band (rad).
 SETPOINT = (1.0, 2.0)
 BAND = (0.02 * SETPOINT[0], 0.02 * SETPOINT[1])
@@ -89,15 +91,6 @@ def still_running(procs: dict[int, tuple[str, str]]) -> list[str]:
         if st is not None and st[20] == start and st[1] != 'Z':
             alive.append(f'{pid} {cmd}')
     return alive
-
-
-def wait_until(pred, timeout: float, step: float = 0.05) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(step)
-    return bool(pred())
 
 
 # -- threads: CPU budgets and scheduling -------------------------------------------------------

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import pytest
 from churn import ChurnRun
+from graphwatch import StealWindow
 
 pytestmark = pytest.mark.ros
 
@@ -33,7 +34,7 @@ BAND = (0.02, 0.04)  # rad: 2 % of [1, 2]
 
 
 @pytest.mark.parametrize('viewers', ['same', 'rmw'])
-def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewers, steal_window):
+def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewers):
     run = ChurnRun(ros_env, tmp_path, viewers=viewers)
     try:
         assert run.wait_settled(), run.sim_log()[-3000:]
@@ -54,7 +55,7 @@ def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewe
         assert ph.steps > 150 * (ph.t1 - ph.t0), f'{ph.name}: only {ph.steps} samples'
         assert ph.worst[0] <= BAND[0] and ph.worst[1] <= BAND[1], f'{ph.name}: {ph.line()}'
         assert not ph.over_budget, f'{ph.name}: threads over their CPU budget: {ph.over_budget}'
-    if churn.steal <= steal_window.MAX:  # the harness measures steal per phase
+    if churn.steal <= StealWindow.MAX:  # the harness measures steal per phase
         assert churn.late_share < 0.05, churn.line()
     else:
         print(f'late answers not judged: the hypervisor took {churn.steal:.0%} of a core')
