@@ -21,7 +21,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.*')),
     ],
-    install_requires=['setuptools'],
+    install_requires=['setuptools', 'tornado'],
     zip_safe=False,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',

@@ -8,6 +8,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_sim_node</exec_depend>
@@ -16,6 +18,10 @@
   <exec_depend>heli_record</exec_depend>
   <exec_depend>heli_score</exec_depend>
   <exec_depend>heli_fdi</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- no rosdep key: distributed (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -10,6 +10,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
+  <!-- no rosdep key: rosbags (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -15,6 +15,11 @@
   <exec_depend>heli_fault_injector</exec_depend>
   <exec_depend>heli_score</exec_depend>
   <exec_depend>heli_experiment</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- no rosdep key: distributed (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

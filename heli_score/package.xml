@@ -11,6 +11,9 @@
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_record</exec_depend>
   <exec_depend>heli_fdi</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- no rosdep key: rosbags (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

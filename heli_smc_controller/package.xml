@@ -9,10 +9,12 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_model</exec_depend>
   <exec_depend>heli_fdi</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
