@@ -16,7 +16,6 @@
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_fault_injector</exec_depend>
   <exec_depend>python3-tornado</exec_depend>
-  <test_depend>python3-pytest</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

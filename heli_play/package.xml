@@ -12,7 +12,6 @@
   <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <!-- no rosdep key: rosbags (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
-  <test_depend>python3-pytest</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

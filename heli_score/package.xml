@@ -14,7 +14,6 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <!-- no rosdep key: rosbags (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
-  <test_depend>python3-pytest</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
