@@ -7,7 +7,6 @@
   <maintainer email="heli-ftc@example.com">heli-ftc developers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>heli_interfaces</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_record</exec_depend>
   <exec_depend>heli_fdi</exec_depend>

@@ -9,10 +9,8 @@
 
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_model</exec_depend>
-  <exec_depend>heli_sim_node</exec_depend>
   <exec_depend>heli_smc_controller</exec_depend>
   <exec_depend>heli_robustness</exec_depend>
-  <exec_depend>heli_score</exec_depend>
   <exec_depend>heli_experiment</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
