@@ -13,7 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
     ],
-    install_requires=['setuptools', 'heli_model', 'numpy', 'PyYAML'],
+    install_requires=['setuptools', 'numpy', 'PyYAML'],
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
