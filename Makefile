@@ -7,6 +7,7 @@ RUN := source ./env.sh &&
 help:
 	@echo "make setup       venv with ROS 2 Jazzy wheels + colcon build (idempotent)"
 	@echo "make test        setup, then every test (unit, integration, reliability)"
+	@echo "make test-fast   setup, then the tests that start no process over DDS (pure cores, CLIs, bags)"
 	@echo "make lint        setup, then ruff check and ruff format --check (ruff.toml)"
 	@echo "make paper       setup, then the paper's scenarios -> runs/paper/ (bags, metrics, report, plots),"
 	@echo "                 and at the tuned gains (config/scenarios/paper_tuned.yaml) -> runs/paper_tuned/"
@@ -19,6 +20,9 @@ setup:
 
 test: setup
 	@$(RUN) python -m pytest test --durations=30 $(PYTEST_ARGS)
+
+test-fast: setup
+	@$(RUN) python -m pytest test -m "not ros" --durations=10 $(PYTEST_ARGS)
 
 lint: setup
 	@$(RUN) ruff check . && ruff format --check .

@@ -27,6 +27,25 @@ os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='heli-test-roslog-'
 
 ROOT = Path(__file__).resolve().parent.parent
 
+#: fixtures that start or reach a DDS graph: a test that takes one is marked ``ros``, so that
+#: ``make test-fast`` (``-m "not ros"``) starts no process over DDS
+DDS_FIXTURES = frozenset({'ros_env', 'graph', 'probe_factory', 'probe', 'dash_graph'})
+
+
+def pytest_collection_modifyitems(config, items):
+    """Refuse a test that takes a DDS fixture without the ``ros`` marker."""
+    wrong = [
+        f'{item.nodeid} takes {", ".join(sorted(DDS_FIXTURES & set(item.fixturenames)))}'
+        for item in items
+        if DDS_FIXTURES & set(getattr(item, 'fixturenames', ()))
+        and not item.get_closest_marker('ros')
+    ]
+    if wrong:
+        raise pytest.UsageError(
+            'tests that start DDS processes must be marked @pytest.mark.ros '
+            '(make test-fast leaves them out):\n  ' + '\n  '.join(wrong)
+        )
+
 
 @pytest.fixture
 def ros_env(tmp_path):

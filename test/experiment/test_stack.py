@@ -92,6 +92,7 @@ def _payload(topic: str, raw: bytes):
     return cdr.decode_motor_voltages(raw)
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize(
     'args, says',
     [
@@ -107,6 +108,7 @@ def test_bad_arguments(args, says, ros_env):
     assert res.returncode == 2 and says in res.stderr, res.stderr
 
 
+@pytest.mark.ros
 def test_bad_parameter_exits_2_with_the_reason(ros_env, tmp_path):
     params = tmp_path / 'p.yaml'
     params.write_text('heli_smc_controller:\n  ros__parameters:\n    law: no_such_law\n')

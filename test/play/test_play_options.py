@@ -157,6 +157,7 @@ def _run(args, env, timeout=60):
     )
 
 
+@pytest.mark.ros
 def test_cli_errors_are_one_line_and_exit_codes(tmp_path, ros_env):
     bag = make_bag(tmp_path / 'bag', 'mcap')
     res = _run(['--help'], ros_env)
