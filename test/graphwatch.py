@@ -13,6 +13,8 @@ import threading
 import time
 from pathlib import Path
 
+from heli_common.cdr import decode_joint_state
+
 __all__ = ['GraphWatch', 'StealWindow', 'steal_seconds', 'wait_until']
 
 
@@ -93,7 +95,11 @@ class GraphWatch:
                 lambda m, k=key: self.series[k].append((time.monotonic(), m.data)),
                 latched,
             )
-        self.node.create_subscription(JointState, '/heli/ground_truth', self._on_truth, 1000)
+        # raw, decoded by heli_common.cdr: a third of the cost of a rosidl message, so the probe
+        # keeps up with 200 Hz on a loaded machine (the writer keeps 1 s for a lagging reader)
+        self.node.create_subscription(
+            JointState, '/heli/ground_truth', self._on_truth, 1000, raw=True
+        )
         self.subscribe(self.node)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -104,14 +110,37 @@ class GraphWatch:
     def subscribe(self, node) -> None:
         """More subscriptions of a subclass (none here)."""
 
-    def _on_truth(self, msg) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def _on_truth(self, data: bytes) -> None:
+        msg = decode_joint_state(data)
         with self.lock:
-            self.truth.append((time.monotonic(), stamp, msg.position[0], msg.position[1]))
+            self.truth.append((time.monotonic(), msg.stamp_ns, msg.position[0], msg.position[1]))
 
     def _spin(self) -> None:
         while not self._stop.is_set():
             self.executor.spin_once(timeout_sec=0.05)
+
+    def window(
+        self, t0: float, t1: float, wait: float = 5.0
+    ) -> list[tuple[float, int, float, float]]:
+        """The ground-truth samples the sim published between monotonic ``t0`` and ``t1``.
+
+        Chosen by their stamps, not by when this probe took them: on a loaded machine the
+        probe (normal priority, Python deserialisation) falls behind the graph by seconds, and
+        a window of receive times would then hold fewer samples than the sim published in it
+        (a dashboard test saw 1015 of 2000 at load 7.6 while the band held). The stamps map to
+        this clock by the least-delayed sample around the window (realtime plant time runs
+        with the wall clock); the probe is given up to ``wait`` s to take the window's last
+        sample.
+        """
+        with self.lock:
+            near = [r for r in self.truth if t0 - 2.0 <= r[0] <= t1 + 2.0]
+        if not near:
+            return []
+        offset = min(r[0] - r[1] * 1e-9 for r in near)
+        s0, s1 = int((t0 - offset) * 1e9), int((t1 - offset) * 1e9)
+        wait_until(lambda: self.truth and self.truth[-1][1] >= s1, wait)
+        with self.lock:
+            return [r for r in self.truth if s0 <= r[1] <= s1]
 
     def value_at(self, key: str, t: float) -> float:
         """The counter's value as known at monotonic time ``t`` (0 before any)."""

@@ -66,17 +66,26 @@ class GraphProbe(GraphWatch):
             for f in self.fault_states[-1].faults
         ]
 
-    def worst(self, t0: float, t1: float) -> tuple[float, float, int]:
-        """Worst |true error| of pitch and yaw between monotonic t0 and t1, and the count."""
-        with self.lock:
-            rows = [r for r in self.truth if t0 <= r[0] <= t1]
+    def worst(self, t0: float, t1: float) -> tuple[float, float, int, float]:
+        """Worst |true error| of pitch and yaw over the samples the sim published between
+        monotonic t0 and t1 (:meth:`GraphWatch.window`), their count and the plant time
+        they span, s."""
+        rows = self.window(t0, t1)
         if not rows:
-            return (float('inf'), float('inf'), 0)
+            return (float('inf'), float('inf'), 0, 0.0)
         return (
             max(abs(r[2] - SETPOINT[0]) for r in rows),
             max(abs(r[3] - SETPOINT[1]) for r in rows),
             len(rows),
+            (rows[-1][1] - rows[0][1]) * 1e-9,
         )
+
+    def flowed(self, worst: tuple, seconds: float) -> bool:
+        """The sim published through the window: its samples span it, and the probe took
+        enough of them to judge the band (at least a fifth: a probe in a loaded test process
+        can fall more than the writers' 1 s of history behind and miss some, which is the
+        probe's loss, not the loop's)."""
+        return worst[3] >= 0.9 * seconds and worst[2] >= 0.2 * 200 * seconds
 
 
 class DashGraph:

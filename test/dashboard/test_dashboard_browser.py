@@ -136,7 +136,7 @@ def test_page_shows_the_loop_live_and_the_band_holds(settled, page):
         f'{worst[2]} samples; late answers +{late1 - late0}; page pitch {pitch_page:.4f}; '
         f'load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores'
     )
-    assert worst[2] > 150 * MEASURE_S, 'ground truth did not flow'
+    assert g.probe.flowed(worst, MEASURE_S), f'ground truth did not flow: {worst}'
     assert worst[0] <= BAND[0] and worst[1] <= BAND[1], worst
     if steal.calm():
         assert late1 - late0 < 0.05 * 200 * MEASURE_S
@@ -335,7 +335,8 @@ def test_killed_dashboard_leaves_the_loop_alone_and_a_killed_node_shows_missing(
     late1 = g.probe.late[-1][1] if g.probe.late else 0
     print(f'\nafter kill -9 of the dashboard: worst |e| {worst}, late answers +{late1 - late0}')
     assert all(p.alive() for p in g.procs.values())
-    assert worst[2] > 150 * 5 and worst[0] <= BAND[0] and worst[1] <= BAND[1], worst
+    assert g.probe.flowed(worst, 5.0), f'ground truth did not flow: {worst}'
+    assert worst[0] <= BAND[0] and worst[1] <= BAND[1], worst
     if steal.calm():
         assert late1 - late0 < 0.05 * 200 * 5
 

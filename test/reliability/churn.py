@@ -37,6 +37,7 @@ from heli_common.procs import NodeProcess
 from reliability_util import ThreadCpuGuard
 
 SETPOINT = (1.0, 2.0)
+PERIOD_NS = 5_000_000  # the sim's 200 Hz
 NODES = ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
 LABELS = ('sim', 'injector', 'controller')
 #: what a viewer reads: every topic of the loop (the IMU topics start the sim's IMU)
@@ -83,12 +84,14 @@ class Phase:
     cpu: float = 0.0  # the three nodes together, share of one core
     steal: float = 0.0  # CPU time the hypervisor gave to other guests, share of one core
     # filled by ChurnRun.results()
-    steps: int = 0
+    steps: int = 0  # plant steps in the phase, from the stamps of the samples the probe took
+    seen: int = 0  # samples the probe took (it may miss some when its process is starved)
     late: int = 0
     missed: int = 0
     sim_gap_ms: float = 0.0
     bag_gap_ms: float = 0.0
     worst: tuple[float, float] = (0.0, 0.0)
+    floor_ms: float = 0.0  # latest wake-up of a bare SCHED_FIFO thread (wakefloor.py)
 
     @property
     def late_share(self) -> float:
@@ -98,9 +101,11 @@ class Phase:
         busy = ', '.join(f'{n} ({lb}) {s:.0%}' for s, lb, n in self.threads[:2])
         dds = next(((s, lb, n) for s, lb, n in self.threads if n.startswith('dds.')), None)
         return (
-            f'{self.name:>6}: {self.t1 - self.t0:5.1f} s, {self.steps:5d} steps, late answers '
-            f'{self.late:4d} ({self.late_share:.2%}), missed periods {self.missed:4d}, longest '
-            f'tick gap {self.sim_gap_ms:6.1f} ms (bag: {self.bag_gap_ms:6.1f} ms), worst |e| '
+            f'{self.name:>6}: {self.t1 - self.t0:5.1f} s, {self.steps:5d} steps ({self.seen} '
+            f'seen), late answers {self.late:4d} ({self.late_share:.2%}), missed periods '
+            f'{self.missed:4d}, longest '
+            f'tick gap {self.sim_gap_ms:6.1f} ms (bag: {self.bag_gap_ms:6.1f} ms; a bare FIFO '
+            f'thread woke up to {self.floor_ms:.1f} ms late), worst |e| '
             f'pitch {self.worst[0]:.4f} yaw {self.worst[1]:.4f} rad, nodes {self.cpu:.0%} of a '
             f'core, steal {self.steal:.0%}; busiest: {busy}; busiest DDS thread: '
             + (f'{dds[2]} ({dds[1]}) {dds[0]:.0%}' if dds else '-')
@@ -143,6 +148,21 @@ class ChurnRun:
             os.environ.update(saved)
         self.phases: list[Phase] = []
         self.events: list[str] = []
+        # the machine's own floor, measured in the same seconds (test/wakefloor.py)
+        self.floor = subprocess.Popen(
+            [sys.executable, str(Path(__file__).resolve().parent.parent / 'wakefloor.py')],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        self.floor_lines: list[tuple[float, float]] = []  # (monotonic s, latest wake-up ms)
+        threading.Thread(target=self._read_floor, daemon=True).start()
+
+    def _read_floor(self) -> None:
+        for line in self.floor.stdout:
+            parts = line.split()
+            if len(parts) == 3:
+                self.floor_lines.append((float(parts[0]), float(parts[1])))
 
     def wait_settled(self, timeout: float = 60.0, settle_s: float = 6.0) -> bool:
         """Until the plant time reaches ``settle_s`` (the loop closed and settled)."""
@@ -247,8 +267,9 @@ class ChurnRun:
         time.sleep(1.5)  # the last counters and tick gaps of the last phase
         self.probe.close()
         self.codes = [p.stop() for p in reversed(self.nodes)][::-1]
+        self.floor.kill()
+        self.floor.wait()
         recv = _bag_receive_times(self.bag)
-        truth = self.probe.truth
         for ph in self.phases:
             # counters are published once a second: the value a second into the next phase
             # holds this phase's last second
@@ -257,8 +278,12 @@ class ChurnRun:
             ph.missed = int(self.probe.value_at('missed', b) - self.probe.value_at('missed', a))
             gaps = [v for at, v in self.probe.series['gap'] if a <= at <= b]
             ph.sim_gap_ms = 1e3 * max(gaps, default=0.0)
-            window = [x for x in truth if ph.t0 <= x[0] <= ph.t1]
-            ph.steps = len(window)
+            ph.floor_ms = max(
+                (ms for at, ms in self.floor_lines if a - 1.0 <= at <= b), default=0.0
+            )
+            window = self.probe.window(ph.t0, ph.t1, wait=0.0)  # by stamp: the probe may lag
+            ph.seen = len(window)
+            ph.steps = (window[-1][1] - window[0][1]) // PERIOD_NS + 1 if window else 0
             if window:
                 ph.worst = (
                     max(abs(x[2] - SETPOINT[0]) for x in window),

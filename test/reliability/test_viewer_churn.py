@@ -52,7 +52,11 @@ def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewe
     assert not failures, failures
     assert run.codes == [0, 0, 0], (run.codes, run.sim_log()[-3000:])
     for ph in phases:
-        assert ph.steps > 150 * (ph.t1 - ph.t0), f'{ph.name}: only {ph.steps} samples'
+        # the sim stepped through the phase (by the stamps), and the probe took enough samples
+        # to judge the band (a probe in a starved test process misses some: its loss)
+        seconds = ph.t1 - ph.t0
+        assert ph.steps > 0.9 * 200 * seconds, f'{ph.name}: only {ph.steps} steps: {ph.line()}'
+        assert ph.seen > 0.2 * 200 * seconds, f'{ph.name}: the probe saw {ph.seen}: {ph.line()}'
         assert ph.worst[0] <= BAND[0] and ph.worst[1] <= BAND[1], f'{ph.name}: {ph.line()}'
         assert not ph.over_budget, f'{ph.name}: threads over their CPU budget: {ph.over_budget}'
     if churn.steal <= StealWindow.MAX:  # the harness measures steal per phase
