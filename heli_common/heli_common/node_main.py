@@ -151,8 +151,20 @@ REALTIME_PRIORITY = ParamSpec(
     read_only=True,
 )
 
+#: ``realtime.housekeeping_nice``: the nice value of the DDS housekeeping threads under a
+#: realtime loop (:func:`heli_common.rtsched.promote_loop_threads`).
+REALTIME_HOUSEKEEPING_NICE = ParamSpec(
+    'realtime.housekeeping_nice',
+    'with realtime.priority > 0: nice value (-20..0) of the DDS housekeeping and discovery '
+    "threads, which stay at normal scheduling but hold locks the loop's threads wait for "
+    '(0 = leave them as they are)',
+    min=-20,
+    max=0,
+    read_only=True,
+)
 
-def realtime_scheduling(node: Node, priority: int) -> bool:
+
+def realtime_scheduling(node: Node, priority: int, housekeeping_nice: int = 0) -> bool:
     """The loop's threads of this process under SCHED_FIFO ``priority`` (0: leave all as is).
 
     Call from the thread that spins the executor, once the node's entities exist: that thread
@@ -169,7 +181,9 @@ def realtime_scheduling(node: Node, priority: int) -> bool:
     """
     if priority <= 0:
         return False
-    names, refused = rtsched.promote_loop_threads(priority, node.context.get_domain_id())
+    names, refused = rtsched.promote_loop_threads(
+        priority, node.context.get_domain_id(), housekeeping_nice
+    )
     if refused:
         node.get_logger().warning(
             f'normal scheduling: SCHED_FIFO {priority} refused ({refused}). The loop still '
@@ -182,6 +196,7 @@ def realtime_scheduling(node: Node, priority: int) -> bool:
     node.get_logger().info(
         f"SCHED_FIFO priority {priority} on the loop's threads: {', '.join(names)}; "
         'the others (DDS housekeeping, discovery) at normal priority'
+        + (f', nice {housekeeping_nice}' if housekeeping_nice else '')
     )
     return True
 

@@ -20,6 +20,18 @@ So, as ros2_control's controller manager puts only its update loop under SCHED_F
 * Fast DDS's housekeeping threads are also pinned to normal scheduling by the participant
   profile of :mod:`heli_common.ddsconfig` (thread settings, honoured by Fast DDS 2.14).
 
+The housekeeping threads hold locks the loop's threads need: the sim's tick, a SCHED_FIFO
+thread, was seen (perf, sched_switch with user stacks) blocked inside ``publish`` in
+``RTPSWriter::send_nts``/``LocatorSelectorSender::send`` and ``ResourceEvent::notify``, woken by
+the process's ``dds.asyn`` and ``dds.ev`` threads: a priority inversion, for as long as the
+scheduler leaves such a thread preempted by other normal-priority work (a viewer's Python
+start-up): publishes held up to 94 ms, tick gaps of 45-100 ms while viewers joined and left. So
+:func:`promote_loop_threads` also gives them a **nice value** (``realtime.housekeeping_nice``,
+-15 by default): still SCHED_OTHER, fair-shared with everything else (a thread that spins
+takes no more than its CFS weight and freezes nothing), but seldom preempted by nice-0 work
+while it holds a lock (same machine, same churn, three runs each: longest tick gap 100, 45,
+90 ms at nice 0; 15, 30, 10 ms at -15; ``benchmarks/results.md`` section 0.3c).
+
 Which reception thread is which comes from its name, ``dds.udp.<port>`` or ``dds.shm.<port>``,
 and the RTPS well-known ports (DDSI-RTPS 2.2, section 9.6.1.1): with ``PB = 7400``, ``DG = 250``,
 ``PG = 2`` and ``off = port - PB - DG·domain``, ``off = 0`` is the discovery multicast port,
@@ -44,6 +56,8 @@ __all__ = [
     'promote',
     'promote_current_thread',
     'promote_loop_threads',
+    'set_nice',
+    'thread_nice',
     'name_os_thread',
     'PORT_BASE',
     'DOMAIN_GAIN',
@@ -138,8 +152,11 @@ def promote_current_thread(priority: int) -> str | None:
     return None
 
 
-def promote_loop_threads(priority: int, domain_id: int) -> tuple[list[str], str | None]:
-    """The calling thread and the participant's user-data reception threads under SCHED_FIFO.
+def promote_loop_threads(
+    priority: int, domain_id: int, housekeeping_nice: int = 0
+) -> tuple[list[str], str | None]:
+    """The calling thread and the participant's user-data reception threads under SCHED_FIFO;
+    the DDS housekeeping and discovery threads at nice ``housekeeping_nice`` (module docstring).
 
     Returns:
         The names of the threads promoted, and None or why the promotion was refused (then
@@ -152,7 +169,11 @@ def promote_loop_threads(priority: int, domain_id: int) -> tuple[list[str], str 
         return [], refused
     names = [f'{_own_name()} (this thread)']
     for info in thread_table():
-        if thread_kind(info.name, domain_id) == USER_RX:
+        kind = thread_kind(info.name, domain_id)
+        if kind in (DDS_HOUSEKEEPING, DISCOVERY_RX) and housekeeping_nice:
+            set_nice(info.tid, housekeeping_nice)
+            continue
+        if kind == USER_RX:
             try:
                 promote(info.tid, priority)
             except OSError as err:  # a thread gone meanwhile, or a limit below priority
@@ -161,6 +182,21 @@ def promote_loop_threads(priority: int, domain_id: int) -> tuple[list[str], str 
                 continue
             names.append(info.name)
     return names, None
+
+
+def set_nice(tid: int, nice: int) -> bool:
+    """Thread ``tid`` at nice ``nice`` (SCHED_OTHER stays); False if refused or gone."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, int(nice))
+    except OSError:
+        return False
+    return True
+
+
+def thread_nice(pid: int | str, tid: int) -> int:
+    """The nice value of thread ``tid`` of process ``pid`` (/proc, field 19)."""
+    stat = Path(f'/proc/{pid}/task/{tid}/stat').read_text()
+    return int(stat[stat.rindex(')') + 2 :].split()[16])
 
 
 def name_os_thread(name: str) -> None:

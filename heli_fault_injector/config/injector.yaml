@@ -29,6 +29,9 @@ heli_fault_injector:
     # scheduling. Needs root, CAP_SYS_NICE or an rtprio limit; without it the node warns.
     realtime:
       priority: 30
+      # DDS housekeeping and discovery threads (normal scheduling) at this nice value: they
+      # hold locks the loop's threads wait for (-20..0; 0 = leave them; benchmarks/results.md 0.3c)
+      housekeeping_nice: -15
     # Faults scheduled at start: list of strings, "TARGET MODEL PITCH YAW START [DURATION [SEED]]"
     # or a YAML mapping; see config/schedule_example.yaml.
     schedule: []

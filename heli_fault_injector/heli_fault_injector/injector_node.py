@@ -65,6 +65,7 @@ from heli_common.cdr import (
 from heli_common.conversions import finite, joint_state_arrays
 from heli_common.errors import MalformedMessage
 from heli_common.node_main import (
+    REALTIME_HOUSEKEEPING_NICE,
     REALTIME_PRIORITY,
     HeliNode,
     declare_described,
@@ -150,6 +151,7 @@ SPECS = [
         read_only=True,
     ),
     REALTIME_PRIORITY,
+    REALTIME_HOUSEKEEPING_NICE,
 ]
 SCHEDULE_DOC = (
     'faults scheduled at start, list of strings "TARGET MODEL PITCH YAW START '
@@ -271,7 +273,11 @@ class FaultInjectorNode(HeliNode):
             f'damping via {self._sim_node}'
         )
         if not self.get_parameter('use_sim_time').value:
-            realtime_scheduling(self, int(values['realtime.priority']))
+            realtime_scheduling(
+                self,
+                int(values['realtime.priority']),
+                int(values['realtime.housekeeping_nice']),
+            )
         self.ready()  # parameter services last: a node that answers is complete
 
     def _declare_schedule(self, default: Sequence[Any]) -> list[str]:

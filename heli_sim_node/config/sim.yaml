@@ -45,6 +45,9 @@ heli_sim_node:
     # CAP_SYS_NICE or an rtprio limit; without it the node warns and runs normally.
     realtime:
       priority: 30
+      # DDS housekeeping and discovery threads (normal scheduling) at this nice value: they
+      # hold locks the loop's threads wait for (-20..0; 0 = leave them; benchmarks/results.md 0.3c)
+      housekeeping_nice: -15
     paused: false           # true: hold the plant until set false (heli_experiment starts the sim paused)
     # Model values: Quanser 2-DOF helicopter, manufacturer's data (SPEC section 3).
     model:

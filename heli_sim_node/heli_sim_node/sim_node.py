@@ -58,6 +58,7 @@ from heli_common.conversions import ns_to_stamp, stamp_to_ns
 from heli_common.errors import MalformedMessage
 from heli_common.imu_msg import sample_to_cdr
 from heli_common.node_main import (
+    REALTIME_HOUSEKEEPING_NICE,
     REALTIME_PRIORITY,
     HeliNode,
     declare_described,
@@ -190,6 +191,7 @@ SPECS = [
     ParamSpec('imu.g', 'gravity the accelerometer reads, m/s²', min=1e-6, read_only=True),
     ParamSpec('imu.seed', 'IMU noise generator seed', min=0, max=2**32 - 1, read_only=True),
     REALTIME_PRIORITY,
+    REALTIME_HOUSEKEEPING_NICE,
     *_MODEL_SPECS,
 ]
 
@@ -349,7 +351,11 @@ class SimNode(HeliNode):
         # __init__, so a node that answers is still complete.
         self.ready()
         if not self._lockstep:
-            realtime_scheduling(self, int(v['realtime.priority']))
+            realtime_scheduling(
+                self,
+                int(v['realtime.priority']),
+                int(v['realtime.housekeeping_nice']),
+            )
             sys.setswitchinterval(_SWITCH_S)
             self._timer.start()
 

@@ -24,6 +24,9 @@ heli_smc_controller:
     # scheduling. Needs root, CAP_SYS_NICE or an rtprio limit; without it the node warns.
     realtime:
       priority: 30
+      # DDS housekeeping and discovery threads (normal scheduling) at this nice value: they
+      # hold locks the loop's threads wait for (-20..0; 0 = leave them; benchmarks/results.md 0.3c)
+      housekeeping_nice: -15
 
     surface:
       c: [4.0, 3.0]        # 1/s, sliding surface s = c*e + de/dt (eq 21)

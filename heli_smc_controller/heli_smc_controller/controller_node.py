@@ -61,6 +61,7 @@ from heli_common.conversions import joint_state_arrays, ns_to_stamp, stamp_to_ns
 from heli_common.errors import MalformedMessage
 from heli_common.imu_msg import imu_arrays
 from heli_common.node_main import (
+    REALTIME_HOUSEKEEPING_NICE,
     REALTIME_PRIORITY,
     HeliNode,
     declare_described,
@@ -152,6 +153,7 @@ SPECS: list[ParamSpec] = [
         read_only=True,
     ),
     REALTIME_PRIORITY,
+    REALTIME_HOUSEKEEPING_NICE,
 ] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
 
 _LAW_PREFIXES = (
@@ -229,7 +231,11 @@ class ControllerNode(HeliNode):
             f'fdi.mode {self.values["fdi.mode"]}'
         )
         if not self._sim_time:
-            realtime_scheduling(self, int(self.values['realtime.priority']))
+            realtime_scheduling(
+                self,
+                int(self.values['realtime.priority']),
+                int(self.values['realtime.housekeeping_nice']),
+            )
         self.ready()  # parameter services last: a node that answers is complete
 
     # -- parameters --------------------------------------------------------------------------

@@ -15,6 +15,7 @@ reception), never on DDS housekeeping or discovery threads.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -23,7 +24,14 @@ import pytest
 
 from heli_common.conversions import stamp_to_ns
 from heli_common.procs import NodeProcess, find_executable
-from heli_common.rtsched import OTHER, USER_RX
+from heli_common.rtsched import (
+    DDS_HOUSEKEEPING,
+    OTHER,
+    USER_RX,
+    thread_kind,
+    thread_nice,
+    thread_table,
+)
 from reliability_util import ThreadCpuGuard, realtime_threads, wait_loop_closed
 
 pytestmark = pytest.mark.ros
@@ -68,6 +76,13 @@ def _check_scheduling(nodes, domain_id: int, privileged: bool) -> None:
         assert kinds.get(USER_RX), f'{exe}: no user-data reception thread promoted: {kinds}'
         # the executor thread, and the sim's tick thread
         assert len(kinds.get(OTHER, [])) == (2 if exe == 'heli_sim_node' else 1), (exe, kinds)
+        # the housekeeping threads at normal scheduling, at the configured nice value
+        keep = {
+            t.name: (t.policy, thread_nice(proc.pid, t.tid))
+            for t in thread_table(proc.pid)
+            if thread_kind(t.name, domain_id) == DDS_HOUSEKEEPING
+        }
+        assert keep and all(v == (os.SCHED_OTHER, -15) for v in keep.values()), (exe, keep)
 
 
 def _truth(probe):
