@@ -120,17 +120,26 @@ class ChurnRun:
     ) -> None:
         """``viewers``: ``same``, the DDS set-up of the nodes (a shell that ran ``eval
         "$(python -m heli_common.ddsconfig)"``); ``rmw``, rmw's own localhost defaults (shared
-        memory and UDP), as ``ros2 topic echo`` on a full ROS 2 install has them."""
+        memory and UDP), as ``ros2 topic echo`` on a full ROS 2 install has them; ``mixed``,
+        the two by turns (two viewers of one, two of the other; the recorder and the
+        ``heli_fault`` calls with the nodes' set-up)."""
+        if viewers not in ('same', 'rmw', 'mixed'):
+            raise ValueError(f'viewers: same, rmw or mixed, not {viewers!r}')
         self.env = dict(env, HELI_DDS_TRANSPORT=transport)
         self.tmp = Path(tmp)
         self.transport = transport
-        self.viewer_env = dict(self.env)
-        if viewers == 'same':
-            ddsconfig.configure(self.viewer_env)
-        else:
-            for var in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'HELI_DDS_TRANSPORT'):
-                self.viewer_env.pop(var, None)
-            self.viewer_env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        same = dict(self.env)
+        ddsconfig.configure(same)
+        rmw = dict(self.env)
+        for var in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'HELI_DDS_TRANSPORT'):
+            rmw.pop(var, None)
+        rmw['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.viewer_env = rmw if viewers == 'rmw' else same
+        #: (name, environment) of the viewers' set-ups; viewer i takes [(i // 2) % len]: each
+        #: set-up joins as often killed with -9 as interrupted
+        self.setups = {'same': [('same', same)], 'rmw': [('rmw', rmw)]}.get(
+            viewers, [('same', same), ('rmw', rmw)]
+        )
         self.domain_id = int(env['ROS_DOMAIN_ID'])
         self.nodes = [
             NodeProcess(exe, env=self.env, log_path=self.tmp / f'{exe}.log') for exe in NODES
@@ -195,9 +204,10 @@ class ChurnRun:
 
     # -- what users do ---------------------------------------------------------------------
     def _viewer_cycle(self, i: int) -> None:
+        kind, setup = self.setups[(i // 2) % len(self.setups)]
         proc = subprocess.Popen(
             [sys.executable, '-c', VIEWER],
-            env=self.viewer_env,
+            env=setup,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             start_new_session=True,
@@ -213,7 +223,7 @@ class ChurnRun:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(5.0)
-        self.events.append(f'viewer {i}: {"read" if joined else "NO SAMPLE"}, {sig.name}')
+        self.events.append(f'viewer {i} ({kind}): {"read" if joined else "NO SAMPLE"}, {sig.name}')
 
     def _second_recorder(self) -> None:
         out = self.tmp / 'second_bag'

@@ -3,9 +3,11 @@
 The three nodes and heli_record in realtime with default parameters; then 20 viewer processes,
 one after the other, each reading every loop topic for a second and leaving (every other one
 killed with -9), a second heli_record killed with -9 once it has written, and 50
-``heli_fault list`` calls meanwhile (two at a time); then a quiet phase again. Twice: viewers
-with the nodes' DDS set-up (``python -m heli_common.ddsconfig``) and with rmw's own localhost
-defaults (shared memory and UDP, as ``ros2 topic echo`` on a full ROS 2 install has them).
+``heli_fault list`` calls meanwhile (two at a time); then a quiet phase again. The viewers take
+two set-ups by turns, ten each (half of them killed with -9): the nodes' DDS set-up (``python
+-m heli_common.ddsconfig``) and rmw's own localhost defaults (shared memory and UDP, as ``ros2
+topic echo`` on a full ROS 2 install has them). One graph for both (it was one run per set-up,
+two minutes each; ``benchmarks/bench_churn.py`` still measures them apart).
 
 Behaviour, not timing (the figures against the issue's goals are ``benchmarks/bench_churn.py``'s):
 the helicopter stays in the 2 % band in every phase, every viewer got samples, every
@@ -33,9 +35,8 @@ pytestmark = pytest.mark.ros
 BAND = (0.02, 0.04)  # rad: 2 % of [1, 2]
 
 
-@pytest.mark.parametrize('viewers', ['same', 'rmw'])
-def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path, viewers):
-    run = ChurnRun(ros_env, tmp_path, viewers=viewers)
+def test_viewers_joining_and_dying_leave_the_loop_alone(ros_env, tmp_path):
+    run = ChurnRun(ros_env, tmp_path, viewers='mixed')
     try:
         assert run.wait_settled(), run.sim_log()[-3000:]
         failures: list[str] = []
