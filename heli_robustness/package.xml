@@ -14,7 +14,7 @@
   <exec_depend>heli_smc_controller</exec_depend>
   <exec_depend>heli_fault_injector</exec_depend>
   <exec_depend>heli_score</exec_depend>
-  <exec_depend>heli_experiment</exec_depend>
+  <exec_depend>heli_campaign</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

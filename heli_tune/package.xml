@@ -11,7 +11,7 @@
   <exec_depend>heli_model</exec_depend>
   <exec_depend>heli_smc_controller</exec_depend>
   <exec_depend>heli_robustness</exec_depend>
-  <exec_depend>heli_experiment</exec_depend>
+  <exec_depend>heli_campaign</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -16,8 +16,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
+from heli_campaign.scenario import ScenarioError, load_scenario
 from heli_common.shutdown import install as install_stop_handlers
-from heli_experiment.scenario import ScenarioError, load_scenario
 
 __all__ = ['main']
 

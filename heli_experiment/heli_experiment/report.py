@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from heli_experiment.equal_effort import equal_effort_rows
+from heli_campaign.equal_effort import equal_effort_rows
 
 __all__ = ['write_report', 'table2_rows', 'PAPER_TABLE2']
 

@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from heli_campaign.scenario import Case
 from heli_common import graph
 from heli_common.procs import NodeProcess
 from heli_common.rosenv import lease_domain, ros_environment
-from heli_experiment.scenario import Case
 
 __all__ = [
     'CaseResult',

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from heli_experiment.scenario import Case
+from heli_campaign.scenario import Case
 
 __all__ = ['score_case', 'write_metrics']
 

@@ -35,6 +35,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from heli_campaign.scenario import load_scenario
 from heli_common.params import package_defaults
 from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
 from heli_model.plant import plant_params
@@ -139,8 +140,6 @@ class Setup:
 
 def load_setup(scenario: str | os.PathLike) -> Setup:
     """Read the sim, controller and scenario files (see module doc)."""
-    from heli_experiment.scenario import load_scenario
-
     sim = sim_defaults()
     path = find_scenario(str(scenario))
     _, cases = load_scenario(path)

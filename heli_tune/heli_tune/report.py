@@ -20,6 +20,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
+from heli_campaign.equal_effort import SUPER_TWISTING
 from heli_common import atomic
 from heli_robustness.stats import (
     FAILS,
@@ -41,10 +42,6 @@ __all__ = [
     'mc_digest',
     'claim_verdicts',
 ]
-
-#: The paper's two sliding-mode laws (section 3) and the law its name promises (SPEC 5, 7.2).
-PAPER_SMC = ('reaching_law', 'paper_super_twisting')
-SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
 
 
 def overlay_values(law: str, gains: Mapping[str, Sequence[float]]) -> dict[str, Any]:

@@ -15,6 +15,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from heli_campaign.scenario import load_scenario
 from heli_common import atomic
 from heli_common.params import load_params_file
 
@@ -35,8 +36,6 @@ def tuned_scenario(
     source: str | os.PathLike, gains: Mapping[str, Mapping[str, Any]]
 ) -> dict[str, Any]:
     """The scenario document: ``source``'s cases with their law's ``gains``."""
-    from heli_experiment.scenario import load_scenario
-
     doc = yaml.safe_load(Path(source).read_text())
     _, cases = load_scenario(source)
     specs = []

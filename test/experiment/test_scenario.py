@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from heli_experiment.scenario import ScenarioError, expand, load_scenario
+from heli_campaign.scenario import ScenarioError, expand, load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 

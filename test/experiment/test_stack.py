@@ -124,8 +124,8 @@ def test_bad_parameter_exits_2_with_the_reason(ros_env, tmp_path):
 
 @pytest.mark.ros
 def test_sigint_closes_the_bag(ros_env, tmp_path):
+    from heli_campaign.scenario import Case
     from heli_experiment.runner import node_params, write_params_file
-    from heli_experiment.scenario import Case
 
     case = Case(name='c', law='super_twisting', fault='none', faults=[], duration=600.0)
     params = node_params(case)

@@ -14,7 +14,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from heli_experiment.scenario import load_scenario
+from heli_campaign.scenario import load_scenario
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.study import load_setup
 from heli_score import metrics

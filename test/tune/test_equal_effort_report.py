@@ -4,8 +4,8 @@ import json
 
 import yaml
 
+from heli_campaign.scenario import load_scenario
 from heli_experiment.report import write_report
-from heli_experiment.scenario import load_scenario
 from heli_tune.scenario import tuned_scenario
 
 GAINS = {

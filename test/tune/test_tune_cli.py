@@ -80,7 +80,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         assert (out / 'plots' / f'pareto_{law}.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert (out / 'plots' / 'convergence.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     # the scenario at the tuned gains: every case of the source, with its law's overlay
-    from heli_experiment.scenario import load_scenario
+    from heli_campaign.scenario import load_scenario
 
     _, cases = load_scenario(scen)
     assert {c.fault for c in cases} == {'none', 'actuator_multiplicative', 'sensor_additive'}

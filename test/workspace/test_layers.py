@@ -178,6 +178,23 @@ def test_the_dashboard_is_a_viewer_that_nothing_depends_on():
             assert 'heli_dashboard' not in declared(folder), name
 
 
+def test_the_pure_studies_do_not_import_the_graph_runner():
+    """heli_montecarlo and heli_tune read scenarios from heli_campaign, a pure package with no
+    heli_* dependency and no rclpy, never from heli_experiment (which runs ROS graphs)."""
+    pkgs = packages(ROOT)
+    for name in ('heli_robustness', 'heli_tune'):
+        uses, _ = scan(name, pkgs[name])
+        assert 'heli_experiment' not in uses, (name, uses.get('heli_experiment'))
+        assert 'heli_experiment' not in declared(pkgs[name]), name
+        assert 'heli_campaign' in uses, name
+    uses, _ = scan('heli_campaign', pkgs['heli_campaign'])
+    assert uses == {} and declared(pkgs['heli_campaign']) == set()
+    for path in (pkgs['heli_campaign'] / 'heli_campaign').rglob('*.py'):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        mods = [m for node in ast.walk(tree) for m in _modules(node)]
+        assert not [m for m in mods if m.split('.')[0] == 'rclpy'], path
+
+
 def _package(root: Path, name: str, deps: list[str], files: dict[str, str]) -> None:
     folder = root / name
     (folder / name).mkdir(parents=True)

@@ -1,5 +1,8 @@
 """Scenario files: which cases an experiment runs (pure Python, no rclpy).
 
+``heli_experiment`` runs the cases as node graphs; ``heli_montecarlo`` and ``heli_tune`` take
+their faults (and ``heli_tune`` the cases, for ``paper_tuned.yaml``) onto the pure core.
+
 A scenario YAML has four parts; ``cases`` and ``matrix`` may both be given::
 
     name: paper

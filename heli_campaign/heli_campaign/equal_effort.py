@@ -1,4 +1,5 @@
-"""The "Equal tuning effort" section of ``report.md``: the paper's claims with every law tuned.
+"""The "Equal tuning effort" section of heli_experiment's ``report.md``: the paper's claims with
+every law tuned.
 
 Applies to the cases tagged ``gains: tuned`` (``config/scenarios/paper_tuned.yaml``, written by
 ``heli_tune``: the paper's cases with each law at its ``config/gains/<law>.yaml``). From their
@@ -19,9 +20,12 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-__all__ = ['equal_effort_rows', 'tolerated', 'pair_verdict']
+__all__ = ['equal_effort_rows', 'tolerated', 'pair_verdict', 'PAPER_SMC', 'SUPER_TWISTING']
 
+#: The paper's two sliding-mode laws (section 3).
 PAPER_SMC = ('reaching_law', 'paper_super_twisting')
+#: The two laws "super-twisting" may name: the paper's eq 30 and Levant's (SPEC 5, 7.2); the
+#: claims (b), (c) are judged for each (here and in heli_tune's Monte-Carlo verdicts).
 SUPER_TWISTING = ('paper_super_twisting', 'super_twisting')
 
 #: Relative difference below which a pair of nominal cells is marked ``≈`` in the numbers: one
