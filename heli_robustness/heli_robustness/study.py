@@ -18,11 +18,12 @@ within the bound and did not diverge; the reported tolerance is the largest grid
 below which every grid point is tolerated (then refined on a second grid).
 
 Remarks 1–3 of the paper (eqs 43–52) bound the switching gain ξ against the fault's term in the
-sliding dynamics; :func:`predicted_tolerance` inverts them for the gains in use (see its doc).
+sliding dynamics; each sweep reports the largest magnitude they allow for the gains in use
+(:func:`heli_smc_controller.remarks.predicted_tolerance`) beside the one found.
 
 References
 ----------
-The paper (``shared/paper``): Remarks 1–3 (section 4.4), eqs 11–14 (J, q), 17, 18, 49–50.
+The paper (``shared/paper``): Remarks 1–3 (section 4.4), eqs 17, 18.
 """
 
 from __future__ import annotations
@@ -31,19 +32,20 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from heli_campaign.scenario import load_scenario
 from heli_common.params import package_defaults
-from heli_model.model import HeliParams, generalized_forces, inertia, input_matrix
+from heli_model.model import HeliParams
 from heli_model.plant import plant_params
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
 from heli_score import metrics
 from heli_sim_node.defaults import sim_defaults
-from heli_smc_controller.core import build_core, controller_defaults
+from heli_smc_controller.core import build_core, build_nominal, controller_defaults
+from heli_smc_controller.remarks import predicted_tolerance, reference_at_rest, xi_equivalent
 
 __all__ = [
     'Setup',
@@ -55,9 +57,6 @@ __all__ = [
     'fault_packs',
     'sweep_thresholds',
     'threshold_from_grid',
-    'predicted_tolerance',
-    'fault_coefficients',
-    'xi_equivalent',
     'criterion',
     'crit_kw',
     'score_group',
@@ -604,97 +603,6 @@ def sweep_thresholds(
     return out
 
 
-def xi_equivalent(law: str, values: Mapping[str, Any]) -> np.ndarray | None:
-    """ξ the Remarks compare with, per axis [pitch, yaw] (rad/s²), from the gains in use.
-
-    reaching_law, boundary_layer: ξ; paper_super_twisting: 1.1 ξ (the √ξ√|s| term vanishes on
-    the surface); super_twisting: z_max, the largest constant perturbation its integral state
-    can cancel (anti-windup bound); pid: None (no switching gain, the Remarks do not apply).
-    """
-    if law in ('reaching_law', 'boundary_layer'):
-        return np.asarray(values[f'{law}.xi'], dtype=float)
-    if law == 'paper_super_twisting':
-        return 1.1 * np.asarray(values['paper_super_twisting.xi'], dtype=float)
-    if law == 'super_twisting':
-        return np.asarray(values['super_twisting.z_max'], dtype=float)
-    return None
-
-
-def fault_coefficients(
-    fault: Mapping[str, Any], setup: Setup, operating_point: Sequence[float]
-) -> tuple[np.ndarray | None, str]:
-    """``a_i`` of the fault's term ``δ_i = m · a_i`` in the sliding dynamics
-    (Remarks 1–3), per axis.
-
-    At the operating point ``x* = [r_θ, r_ψ, 0, 0]`` on the nominal model (controller.yaml
-    ``model.*``); see :func:`predicted_tolerance` for each fault's ``a_i``. A Remark reads
-    ``ξ_i > m · a_i``.
-
-    Args:
-        fault: one fault mapping (target, model, ...).
-        operating_point: [r_θ, r_ψ], rad.
-
-    Returns:
-        ``(a, remark)``: a, shape (2,) in rad/s² per unit magnitude (None: no Remark for it).
-    """
-    key = (fault['target'], fault['model'])
-    nom = HeliParams.from_mapping(setup.controller, prefix='model.')
-    x = np.array([operating_point[0], operating_point[1], 0.0, 0.0])
-    j = np.array(inertia(nom, x[0]), dtype=float)
-    q = np.abs(np.array(generalized_forces(nom, x), dtype=float))
-    if key == ('sensor', 'additive'):
-        return 1.0 / j, 'Remark 1: ξ > |b/J|'
-    if key == ('sensor', 'multiplicative'):
-        return np.abs(x[:2]) / j, 'Remark 1 with b·r: ξ > |b r/J|'
-    if key == ('actuator', 'multiplicative'):
-        return q / j, 'Remark 2: ξ > l|q/J|'
-    if key == ('actuator', 'additive'):
-        kv = np.abs(input_matrix(nom) @ np.array(setup.v_max))
-        return kv / j, 'Remark 2 for u − l·V_max: ξ > l|K V_max/J|'
-    if key[0] == 'component':
-        rates = np.abs(x[2:])
-        scale = np.array([float(nom.b_p), float(nom.b_y)]) if key[1] == 'multiplicative' else 1.0
-        return scale * rates / j, 'Remark 3: ξ > |Φ θ̇/J| (θ̇ = 0 at rest)'
-    return None, f'no Remark for {key[0]} {key[1]}'
-
-
-def predicted_tolerance(
-    law: str, fault: Sequence[Mapping[str, Any]], setup: Setup, operating_point: Sequence[float]
-) -> dict[str, Any]:
-    """Largest magnitude ``m`` (``[m, m]``) the paper's Remarks 1–3 allow for the gains in use.
-
-    Each Remark reads ``ξ_i > |δ_i|``, ``δ_i`` the fault's term in the sliding dynamics at the
-    operating point ``x* = [r_θ, r_ψ, 0, 0]`` (at rest on the reference), nominal model. With
-    ``δ_i = m · a_i`` the bound is ``m < min_i ξ_i / |a_i|``:
-
-    * sensor additive, Remark 1 (``ξ > |b/J|``, as printed; it is derived from eqs 41–42, the
-      dynamics-side drift SPEC 7.3 rejects): ``a_i = 1/J_i``;
-    * sensor multiplicative: Remark 1 with the bias ``b·r_i``: ``a_i = |r_i|/J_i``;
-    * actuator multiplicative, Remark 2 (``ξ > l |q/J|``): ``a_i = |q_i(x*)|/J_i``;
-    * actuator additive (Remark 2 re-derived for ``u_f = u − l V_max``): ``a = |K V_max|/J``;
-    * component, Remark 3 (``ξ > |Φ θ̇ / J|``): ``a_i = |ẋ_i|/J_i`` (× B_nom for the
-      multiplicative model, Φ = −φ B): θ̇ = ψ̇ = 0 at rest, so no bound (inf).
-
-    Returns:
-        ``{'bound': float or inf or None (law without ξ), 'remark': str, 'per_axis': [..]}``.
-    """
-    xi = xi_equivalent(law, setup.values(law))
-    if not fault:
-        return {'bound': None, 'remark': '', 'per_axis': None}
-    a, remark = fault_coefficients(fault[0], setup, operating_point)
-    if a is None:
-        return {'bound': None, 'remark': remark, 'per_axis': None}
-    if xi is None:
-        return {'bound': None, 'remark': remark + ' (no ξ: n/a)', 'per_axis': None}
-    with np.errstate(divide='ignore'):
-        per_axis = np.where(a > 0, xi / np.where(a > 0, a, 1.0), np.inf)
-    return {
-        'bound': float(np.min(per_axis)),
-        'remark': remark,
-        'per_axis': [float(v) for v in per_axis],
-    }
-
-
 def run_sweeps(
     setup: Setup, cfg: Mapping[str, Any], *, progress: Progress | None = None
 ) -> dict[str, Any]:
@@ -724,9 +632,8 @@ def run_sweeps(
     crit = crit_kw(cfg)
     duration = float(cfg['study.duration'])
     points = int(cfg['sweep.points'])
-    ref = np.asarray(setup.controller['reference.offset'], dtype=float) + np.asarray(
-        setup.controller['reference.amplitude'], dtype=float
-    )
+    ref = reference_at_rest(setup.controller)
+    nominal = build_nominal(setup.controller)
     out: dict[str, Any] = {}
     t_all = time.perf_counter()
     for li, law in enumerate(laws):
@@ -796,7 +703,13 @@ def run_sweeps(
                 if setup.faults[f][0]['target'] == 'sensor'
                 else 'truth',
                 'range': ranges[f],
-                'predicted': predicted_tolerance(law, setup.faults[f], setup, ref),
+                'predicted': predicted_tolerance(
+                    xi_equivalent(law, setup.values(law)),
+                    setup.faults[f],
+                    nominal,
+                    ref,
+                    setup.v_max,
+                ),
             }
     return {
         'settings': {

@@ -31,7 +31,14 @@ from heli_robustness.stats import (
     paired_bootstrap,
     share_verdict,
 )
-from heli_robustness.study import Setup, fault_coefficients, xi_equivalent
+from heli_robustness.study import Setup
+from heli_smc_controller.core import build_nominal
+from heli_smc_controller.remarks import (
+    conditions,
+    fault_coefficients,
+    reference_at_rest,
+    xi_equivalent,
+)
 
 __all__ = [
     'write_overlay',
@@ -80,40 +87,38 @@ def remark_rows(
 ) -> list[dict[str, Any]]:
     """The Remarks 1–3 bounds at the paper's fault magnitudes beside the law's ξ (default, tuned).
 
-    Required ``ξ_i = m_i · a_i`` (:func:`heli_robustness.study.fault_coefficients`, at rest on
-    the reference); for the multiplicative actuator fault also the corrected
-    ``m/(1 − m) · a_i`` (docs/gains.md §4). ``ξ`` of the law: :func:`heli_robustness.study.
-    xi_equivalent` (z_max for super_twisting, 1.1 ξ for paper_super_twisting, None for pid).
-    With ``plants`` (HeliParams, fields scalars or shape (n,)), ``required_worst`` is the largest
-    ``m · a_i`` over those plants (each plant's own K, J, q in place of the nominal model's): a law
-    must dominate the term of the plant it actually drives.
+    Each condition of :func:`heli_smc_controller.remarks.conditions` (at rest on the reference,
+    on the nominal model): required ``ξ_i = m_i · a_i``, and for the multiplicative actuator
+    fault also the corrected ``m/(1 − m) · a_i`` (docs/gains.md §4). ``ξ`` of the law:
+    :func:`heli_smc_controller.remarks.xi_equivalent` (z_max for super_twisting, 1.1 ξ for
+    paper_super_twisting, None for pid). With ``plants`` (HeliParams, fields scalars or shape
+    (n,)), ``required_worst`` is the largest ``m · a_i`` over those plants (each plant's own K, J,
+    q in place of the nominal model's): a law must dominate the term of the plant it actually
+    drives.
     """
-    ref = np.asarray(setup.controller['reference.offset'], dtype=float) + np.asarray(
-        setup.controller['reference.amplitude'], dtype=float
-    )
+    ref = reference_at_rest(setup.controller)
+    nominal = build_nominal(setup.controller)
     xi_d = xi_equivalent(law, default)
     xi_t = xi_equivalent(law, tuned)
     rows = []
     for f in faults:
         for spec in setup.faults.get(f, []):
-            a, remark = fault_coefficients(spec, setup, ref)
-            if a is None:
+            needs = conditions(spec, nominal, ref, setup.v_max)
+            if not needs:
                 continue
             m = np.asarray(spec['magnitude'], dtype=float)
-            needs = [(remark, m * a)]
-            if (spec['target'], spec['model']) == ('actuator', 'multiplicative'):
-                needs.append(('corrected: ξ > l/(1 − l)·|q/J|', m / (1.0 - m) * a))
             worst = _worst(spec, setup, ref, plants, m) if plants is not None else None
-            for j, (text, req) in enumerate(needs):
+            for j, cond in enumerate(needs):
+                req = cond.required
                 w = None
-                if worst is not None:
+                if worst is not None:  # the Remark's own term, else rescaled by the condition
                     w = (
-                        worst if j == 0 else m / (1.0 - m) * worst / np.where(m > 0, m, 1.0)
+                        worst if j == 0 else cond.factor * worst / np.where(m > 0, m, 1.0)
                     ).tolist()
                 rows.append(
                     {
                         'fault': f,
-                        'remark': text,
+                        'remark': cond.text,
                         'required': req.tolist(),
                         'required_worst': w,
                         'default': None if xi_d is None else xi_d.tolist(),
@@ -126,10 +131,8 @@ def remark_rows(
 
 
 def _worst(spec, setup: Setup, ref: np.ndarray, plants, m: np.ndarray) -> np.ndarray:
-    """max over ``plants`` of ``m · a_i`` (:func:`heli_robustness.study.fault_coefficients` with
-    each plant as the model), shape (2,)."""
-    from dataclasses import replace
-
+    """max over ``plants`` of ``m · a_i`` (:func:`heli_smc_controller.remarks.
+    fault_coefficients` with each plant as the model), shape (2,)."""
     fields = {
         k: np.atleast_1d(np.asarray(v, dtype=float))
         for k, v in plants.as_dict().items()
@@ -142,7 +145,7 @@ def _worst(spec, setup: Setup, ref: np.ndarray, plants, m: np.ndarray) -> np.nda
             **setup.controller,
             **{f'model.{k}': float(v[i if v.size > 1 else 0]) for k, v in fields.items()},
         }
-        a, _ = fault_coefficients(spec, replace(setup, controller=values), ref)
+        a, _ = fault_coefficients(spec, build_nominal(values), ref, setup.v_max)
         worst = np.maximum(worst, m * a)
     return worst
 

@@ -1,7 +1,7 @@
-"""Study logic: seeding, criterion, the sweep's threshold search, the Remarks' bounds, the CLI."""
+"""Study logic: seeding, criterion, the sweep's threshold search, the CLI (the Remarks' bounds:
+test/controller/test_remarks.py)."""
 
 import json
-import math
 import subprocess
 
 import numpy as np
@@ -11,7 +11,6 @@ from heli_robustness.study import (
     criterion,
     load_config,
     load_setup,
-    predicted_tolerance,
     run_montecarlo,
     run_parallel,
     sweep_thresholds,
@@ -64,31 +63,6 @@ def test_criterion():
     assert c['within'].tolist() == [True, False, False]
     assert c['diverged'].tolist() == [False, False, True]
     np.testing.assert_allclose(c['max_window'][1], [0.2, 0.0])
-
-
-def test_remark_bounds_for_the_gains_in_use(setup):
-    """Remark 2 at rest on θ = 1 rad: l < ξ_θ J_θ / |q_θ| with q_θ = m g l_cm cos 1
-    (eqs 11, 13)."""
-    v = setup.controller
-    m, l, jp, g = (float(v[f'model.{k}']) for k in ('m_heli', 'l_cm', 'j_eq_p', 'g'))
-    j_theta = jp + m * l * l
-    q_theta = m * g * l * math.cos(1.0)
-    xi = float(v['reaching_law.xi'][0])
-    got = predicted_tolerance(
-        'reaching_law', setup.faults['actuator_multiplicative'], setup, [1.0, 2.0]
-    )
-    assert got['per_axis'][1] == math.inf  # q_ψ = 0 at rest
-    assert got['bound'] == pytest.approx(xi * j_theta / q_theta, rel=1e-12)
-    got = predicted_tolerance('reaching_law', setup.faults['sensor_additive'], setup, [1.0, 2.0])
-    assert got['per_axis'][0] == pytest.approx(xi * j_theta, rel=1e-12)  # Remark 1: b < ξ J
-    got = predicted_tolerance(
-        'super_twisting', setup.faults['component_multiplicative'], setup, [1.0, 2.0]
-    )
-    assert got['bound'] == math.inf  # Remark 3: θ̇ = 0 at rest
-    assert (
-        predicted_tolerance('pid', setup.faults['actuator_additive'], setup, [1.0, 2.0])['bound']
-        is None
-    )
 
 
 def test_montecarlo_is_reproducible(setup):

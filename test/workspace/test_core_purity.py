@@ -15,6 +15,7 @@ PURE = [
     'heli_smc_controller.reference',
     'heli_smc_controller.differentiator',
     'heli_smc_controller.core',
+    'heli_smc_controller.remarks',
     'heli_fault_injector.faults',
     'heli_fault_injector.request',
     'heli_dashboard.rig',
