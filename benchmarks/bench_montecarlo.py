@@ -39,8 +39,9 @@ import numpy as np
 from heli_model.plant import Plant
 from heli_robustness import compiled
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
+from heli_robustness.inputs import load_config, load_setup
 from heli_robustness.perturb import draw_plants
-from heli_robustness.study import load_config, load_setup, run_metrics
+from heli_robustness.scoring import run_metrics
 from heli_smc_controller.core import build_core
 
 ROOT = Path(__file__).resolve().parents[1]

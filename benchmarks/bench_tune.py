@@ -35,7 +35,7 @@ def _machine() -> str:
 
 def candidates(workers: int, n: int) -> None:
     from heli_robustness.engine import open_engine
-    from heli_robustness.study import load_setup
+    from heli_robustness.inputs import load_setup
     from heli_tune.envelope import build_envelope
     from heli_tune.search import _score_unit, load_settings
 
@@ -70,7 +70,7 @@ def candidates(workers: int, n: int) -> None:
 
 
 def _study_cfg(runs: int, laws=None, faults=None):
-    from heli_robustness.study import load_config
+    from heli_robustness.inputs import load_config
 
     cfg = load_config()
     cfg['study.runs'] = runs
@@ -82,7 +82,9 @@ def _study_cfg(runs: int, laws=None, faults=None):
 
 
 def study(runs: int, workers: int, engines=('pool', 'dask')) -> None:
-    from heli_robustness.study import load_setup, run_montecarlo, run_parallel
+    from heli_robustness.inputs import load_setup
+    from heli_robustness.montecarlo import run_montecarlo
+    from heli_robustness.parallel import run_parallel
 
     cfg = _study_cfg(runs)
     setup = load_setup(cfg['scenario'])
@@ -114,7 +116,9 @@ def study(runs: int, workers: int, engines=('pool', 'dask')) -> None:
 
 
 def scaling(runs_list: list[int], workers_list: list[int]) -> None:
-    from heli_robustness.study import load_setup, run_montecarlo, run_parallel
+    from heli_robustness.inputs import load_setup
+    from heli_robustness.montecarlo import run_montecarlo
+    from heli_robustness.parallel import run_parallel
 
     for runs in runs_list:
         for w in workers_list:

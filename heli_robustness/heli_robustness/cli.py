@@ -111,7 +111,7 @@ def main(argv=None) -> int:
     from heli_common.shutdown import interrupt_on_stop
 
     interrupt_on_stop()  # Ctrl-C, kill -INT and SIGTERM stop it, even as a background job
-    from heli_robustness.study import load_config
+    from heli_robustness.inputs import load_config
 
     try:
         cfg = load_config()
@@ -146,8 +146,11 @@ def main(argv=None) -> int:
             if val is not None:
                 cfg[key] = val
         _check(cfg)
+        from heli_robustness.inputs import load_setup
+        from heli_robustness.montecarlo import run_montecarlo
+        from heli_robustness.parallel import run_parallel
         from heli_robustness.report import write_outputs
-        from heli_robustness.study import load_setup, run_montecarlo, run_parallel, run_sweeps
+        from heli_robustness.sweeps import run_sweeps
         from heli_smc_controller.laws import LAWS
 
         bad = [l for l in cfg['study.laws'] if l not in LAWS]

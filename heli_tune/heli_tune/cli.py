@@ -179,7 +179,7 @@ def main(argv=None) -> int:
     interrupt_on_stop()  # Ctrl-C, kill -INT and SIGTERM stop it, even as a background job
     try:
         args, cfg = _settings(argv)
-        from heli_robustness.study import load_setup
+        from heli_robustness.inputs import load_setup
         from heli_smc_controller.laws import LAWS
         from heli_tune.envelope import build_envelope
         from heli_tune.search import law_ranges, load_ranges, start_gains

@@ -16,7 +16,7 @@ Score (see ``heli_tune/config/tune.yaml``):
   TV = Σ |u_k − u_{k−1}| of the saturated command (chattering);
 * constraints (each ``<= 0`` when met): for the undelayed and the delayed runs,
   ``min_within − min_f share within``, the share of runs within ``criterion.bound`` over the window
-  after the fault transient (:func:`heli_robustness.study.criterion`; measured error for sensor
+  after the fault transient (:func:`heli_robustness.scoring.criterion`; measured error for sensor
   faults, SPEC 7.4); and ``mean saturated share − max_saturation``.
 
 References
@@ -34,9 +34,11 @@ import numpy as np
 
 from heli_model.model import HeliParams
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
+from heli_robustness.inputs import Setup
+from heli_robustness.montecarlo import tile_params
 from heli_robustness.perturb import draw_plants
+from heli_robustness.scoring import crit_kw, score_group
 from heli_robustness.stats import wilson
-from heli_robustness.study import Setup, crit_kw, score_group, tile_params
 from heli_smc_controller.core import build_core
 
 __all__ = [
@@ -60,12 +62,12 @@ class Envelope:
 
     Attributes:
         setup: plant, controller defaults, rates and faults
-            (:func:`heli_robustness.study.load_setup`).
+            (:func:`heli_robustness.inputs.load_setup`).
         plants: the drawn plants, perturbed fields shape (runs,).
         runs: plants per fault.
         faults: fault names of ``setup.faults``.
         duration: s per run.
-        crit: :func:`heli_robustness.study.criterion` keywords (bound, window, divergence).
+        crit: :func:`heli_robustness.scoring.criterion` keywords (bound, window, divergence).
         delay: samples of the delayed copy of the envelope (>= 1).
         lambda_tv: λ, rad·s² per V.
         min_within, max_saturation: constraint limits (shares in [0, 1]).

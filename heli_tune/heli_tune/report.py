@@ -22,6 +22,7 @@ import yaml
 
 from heli_campaign.equal_effort import SUPER_TWISTING
 from heli_common import atomic
+from heli_robustness.inputs import Setup
 from heli_robustness.stats import (
     FAILS,
     MEETS,
@@ -31,7 +32,6 @@ from heli_robustness.stats import (
     paired_bootstrap,
     share_verdict,
 )
-from heli_robustness.study import Setup
 from heli_smc_controller.core import build_nominal
 from heli_smc_controller.remarks import (
     conditions,

@@ -72,7 +72,7 @@ def tune_all(
 def mc_unit(setup, cfg: Mapping[str, Any], law: str) -> dict[str, Any]:
     """The Monte-Carlo study of one law with ``setup``'s controller values (a work unit): its
     per-run figures (:func:`heli_tune.report.mc_digest`)."""
-    from heli_robustness.study import run_montecarlo
+    from heli_robustness.montecarlo import run_montecarlo
 
     res = run_montecarlo(setup, {**cfg, 'study.laws': [law]}, keep_runs=True)
     sensor = {f: any(x['target'] == 'sensor' for x in setup.faults[f]) for f in res['runs'][law]}
@@ -104,7 +104,7 @@ def _cells(digest: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]
 
 
 def _mc_cfg(cfg: Mapping[str, Any], env: Envelope, runs: int, delay: int = 0) -> dict[str, Any]:
-    from heli_robustness.study import load_config
+    from heli_robustness.inputs import load_config
 
     return {
         **load_config(),
@@ -343,8 +343,8 @@ def finish(
     gains_dir = Path(cfg['gains_dir'])
     written: list[Path] = []
     laws_doc: dict[str, Any] = {}
+    from heli_robustness.inputs import load_config
     from heli_robustness.perturb import draw_plants
-    from heli_robustness.study import load_config
 
     rob = load_config()
     mc_plants, _ = draw_plants(

@@ -19,7 +19,7 @@ import numpy as np
 from heli_model.plant import Plant, plant_params
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
 from heli_robustness.perturb import draw_plants
-from heli_robustness.study import run_metrics
+from heli_robustness.scoring import run_metrics
 from heli_sim_node.defaults import sim_defaults
 from heli_smc_controller.core import build_core, controller_defaults
 from heli_smc_controller.laws import LAWS

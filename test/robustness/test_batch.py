@@ -209,7 +209,11 @@ def test_draw_stays_within_bounds_and_is_seeded(nominal):
     [
         'heli_robustness.batch',
         'heli_robustness.perturb',
-        'heli_robustness.study',
+        'heli_robustness.inputs',
+        'heli_robustness.scoring',
+        'heli_robustness.montecarlo',
+        'heli_robustness.sweeps',
+        'heli_robustness.parallel',
         'heli_robustness.report',
         'heli_robustness.cli',
     ],

@@ -11,7 +11,7 @@ from heli_robustness.batch import (
     make_fault_set,
     simulate_batch,
 )
-from heli_robustness.study import load_setup
+from heli_robustness.inputs import load_setup
 from heli_smc_controller.core import build_core
 
 

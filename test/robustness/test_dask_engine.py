@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from heli_robustness.engine import open_engine
-from heli_robustness.study import load_config, load_setup, run_montecarlo, run_parallel
+from heli_robustness.inputs import load_config, load_setup
+from heli_robustness.montecarlo import run_montecarlo
+from heli_robustness.parallel import run_parallel
 
 
 @pytest.fixture(scope='module')

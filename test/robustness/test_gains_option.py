@@ -12,7 +12,8 @@ import yaml
 
 from heli_common.params import load_params_file
 from heli_robustness.gains import GainsError, gains_by_law, require_section
-from heli_robustness.study import load_config, load_setup, run_montecarlo
+from heli_robustness.inputs import load_config, load_setup
+from heli_robustness.montecarlo import run_montecarlo
 from heli_smc_controller.core import controller_defaults
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -16,7 +16,7 @@ import pytest
 
 from heli_campaign.scenario import load_scenario
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch
-from heli_robustness.study import load_setup
+from heli_robustness.inputs import load_setup
 from heli_score import metrics
 from heli_smc_controller.core import build_core
 

@@ -7,15 +7,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from heli_robustness.study import (
-    criterion,
-    load_config,
-    load_setup,
-    run_montecarlo,
-    run_parallel,
-    sweep_thresholds,
-    threshold_from_grid,
-)
+from heli_robustness.inputs import load_config, load_setup
+from heli_robustness.montecarlo import run_montecarlo
+from heli_robustness.parallel import run_parallel
+from heli_robustness.scoring import criterion
+from heli_robustness.sweeps import sweep_thresholds, threshold_from_grid
 
 
 @pytest.fixture(scope='module')
@@ -225,7 +221,7 @@ def test_criterion_equals_its_definition_with_nan_and_inf():
 def test_scoring_in_chunks_equals_scoring_at_once(setup, monkeypatch):
     """run_montecarlo scores a batch SCORE_CHUNK runs at a time:
     the same figures as all at once."""
-    from heli_robustness import study
+    from heli_robustness import scoring
 
     cfg = load_config()
     cfg.update(
@@ -238,7 +234,7 @@ def test_scoring_in_chunks_equals_scoring_at_once(setup, monkeypatch):
         }
     )
     whole = run_montecarlo(setup, cfg)
-    monkeypatch.setattr(study, 'SCORE_CHUNK', 2)
+    monkeypatch.setattr(scoring, 'SCORE_CHUNK', 2)
     chunked = run_montecarlo(setup, cfg)
     assert chunked['cells'] == whole['cells']
     for f in cfg['study.faults']:

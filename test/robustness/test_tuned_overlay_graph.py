@@ -15,8 +15,8 @@ from test_graph_agreement import _core_run, assert_graph_matches_core, lockstep_
 
 from heli_common.params import load_params_file
 from heli_model.model import HeliParams
+from heli_robustness.inputs import load_config, load_setup
 from heli_robustness.perturb import draw_plants
-from heli_robustness.study import load_config, load_setup
 
 GAINS = Path(__file__).resolve().parents[2] / 'config' / 'gains'
 

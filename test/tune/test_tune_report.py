@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from heli_common.params import load_params_file
-from heli_robustness.study import load_setup
+from heli_robustness.inputs import load_setup
 from heli_tune.report import at_edge, claim_verdicts, pareto_front, remark_rows, write_overlay
 
 FAULTS = ['none', 'sensor_additive', 'actuator_additive']

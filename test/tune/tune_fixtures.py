@@ -4,7 +4,7 @@ from pathlib import Path
 
 import yaml
 
-from heli_robustness.study import load_setup
+from heli_robustness.inputs import load_setup
 from heli_tune.envelope import build_envelope
 from heli_tune.search import law_ranges, load_ranges, load_settings
 
