@@ -34,7 +34,7 @@ def _machine() -> str:
 
 
 def candidates(workers: int, n: int) -> None:
-    from heli_robustness.engine import open_engine
+    from heli_campaign.engine import open_engine
     from heli_robustness.inputs import load_setup
     from heli_tune.envelope import build_envelope
     from heli_tune.search import _score_unit, load_settings

@@ -175,7 +175,7 @@ def main(argv=None) -> int:
     def progress(msg: str) -> None:
         print(msg, flush=True)
 
-    from heli_robustness.engine import EngineError
+    from heli_campaign.engine import EngineError
 
     where = {'scheduler': args.scheduler, 'engine': args.engine}
     if args.scheduler and args.engine != 'dask':

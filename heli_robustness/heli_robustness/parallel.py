@@ -58,9 +58,9 @@ def run_parallel(
         scheduler: an existing Dask scheduler's address (``tcp://HOST:8786``) instead of a
             local cluster.
         engine: ``'dask'`` (``dask.distributed``, default) or ``'pool'`` (forked process pool),
-            :mod:`heli_robustness.engine`.
+            :mod:`heli_campaign.engine`.
     """
-    from heli_robustness.engine import open_engine
+    from heli_campaign.engine import open_engine
 
     laws = list(cfg['study.laws'])
     t0 = time.perf_counter()

@@ -200,8 +200,8 @@ def main(argv=None) -> int:
     except (OSError, ValueError, KeyError) as err:
         print(f'{PROG}: {err}', file=sys.stderr)
         return 2
+    from heli_campaign.engine import EngineError, open_engine
     from heli_robustness import compiled
-    from heli_robustness.engine import EngineError, open_engine
     from heli_tune.run import finish, tune_all
 
     out = Path(cfg['out'])

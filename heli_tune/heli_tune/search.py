@@ -1,7 +1,7 @@
 """The gain search: a seeded Optuna TPE study per law over the ranges of ``ranges.yaml``.
 
 Each round asks ``search.parallel`` candidates from the sampler, evaluates them side by side on
-the engine (:mod:`heli_robustness.engine`: a local Dask cluster, an existing one, or this
+the engine (:mod:`heli_campaign.engine`: a local Dask cluster, an existing one, or this
 process) and tells the results in trial order. The sampler sees the same history whatever the
 number of workers, so the same seed and budget give the same gains. The first candidate is the
 start (controller.yaml's gains unless another overlay is given), so the tuned law is never worse
@@ -412,7 +412,7 @@ def tune_law(
     first) before it is told; the outcome is its ``validation`` constraint.
 
     Args:
-        engine: a started :class:`heli_robustness.engine.Engine`.
+        engine: a started :class:`heli_campaign.engine.Engine`.
         budget: candidates in total (default ``search.budget``), the start included.
         venv: the validation set (:func:`heli_tune.envelope.build_envelope` with
             ``validation.runs`` and ``validation.seed``), or None.

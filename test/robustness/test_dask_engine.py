@@ -5,7 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from heli_robustness.engine import open_engine
+from heli_campaign.engine import open_engine
 from heli_robustness.inputs import load_config, load_setup
 from heli_robustness.montecarlo import run_montecarlo
 from heli_robustness.parallel import run_parallel
@@ -92,5 +92,5 @@ def test_cli_refuses_an_unreachable_scheduler_with_exit_2(tmp_path):
         timeout=120,
     )
     assert proc.returncode == 2, proc.stdout + proc.stderr
-    assert 'cannot start or reach the Dask scheduler' in proc.stderr
+    assert 'cannot reach the Dask scheduler at tcp://127.0.0.1:9' in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr

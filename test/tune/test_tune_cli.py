@@ -150,7 +150,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         (['--runs', 'x'], "invalid int value: 'x'"),
         (
             ['--scheduler', 'tcp://127.0.0.1:9', '--budget', '1'],
-            'cannot start or reach the Dask scheduler',
+            'cannot reach the Dask scheduler at tcp://127.0.0.1:9',
         ),
         (['--validation-runs', '-1'], 'validation.runs must be >= 0'),
         # a controller overlay given as heli_tune's settings, and the other way round

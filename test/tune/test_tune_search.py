@@ -7,7 +7,7 @@ import signal
 import numpy as np
 import pytest
 
-from heli_robustness.engine import open_engine
+from heli_campaign.engine import open_engine
 from heli_tune.envelope import evaluate
 from heli_tune.search import TuneError, law_ranges, load_ranges, trial_gains, tune_law
 from tune_fixtures import BAD_START, small_problem
@@ -149,7 +149,7 @@ def test_tuning_and_engine_modules_do_not_import_rclpy():
 
     code = (
         'import sys, heli_tune.envelope, heli_tune.search, heli_tune.run, heli_tune.report, '
-        'heli_tune.scenario, heli_tune.cli, heli_robustness.engine; '
+        'heli_tune.scenario, heli_tune.cli, heli_campaign.engine; '
         'assert "rclpy" not in sys.modules, "rclpy imported"'
     )
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)

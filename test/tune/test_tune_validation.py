@@ -4,7 +4,7 @@ what a run with that budget gives, a law that cannot pass said so."""
 
 import pytest
 
-from heli_robustness.engine import open_engine
+from heli_campaign.engine import open_engine
 from heli_tune.envelope import allowed_failures, build_envelope, group_key, simulate_groups
 from heli_tune.search import VALIDATION, select, trial_gains, tune_law
 from heli_tune.validation import violation
