@@ -22,7 +22,6 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- no rosdep key: distributed (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
 
   <export>
     <build_type>ament_python</build_type>

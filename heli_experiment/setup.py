@@ -19,7 +19,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'distributed', 'matplotlib', 'numpy', 'PyYAML'],
+    install_requires=['setuptools', 'matplotlib', 'numpy', 'PyYAML'],
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',

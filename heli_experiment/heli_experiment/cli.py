@@ -18,6 +18,7 @@ from pathlib import Path
 
 from heli_campaign.scenario import ScenarioError, load_scenario
 from heli_common.shutdown import install as install_stop_handlers
+from heli_experiment.case import run_one
 
 __all__ = ['main']
 
@@ -46,46 +47,6 @@ class _Progress:
             elif now - self._last.get(name, 0.0) >= 10.0:
                 self._last[name] = now
                 print(f'  {name}: {text}', flush=True)
-
-
-def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
-    """Run and score one case into ``out/<case>``; the result line of summary.json."""
-    from heli_experiment.runner import CaseFailed, run_case
-    from heli_experiment.scoring import score_case
-
-    t0 = time.monotonic()
-    try:
-        run = run_case(
-            case,
-            out,
-            progress=lambda m: progress.status(case.name, m),
-            stop_event=stop,
-            storage=args.storage,
-            isolated=args.isolated,
-        )
-        metrics = score_case(
-            case, out / case.name, plots_dir=None if args.no_plots else out / 'plots'
-        )
-        result = {
-            'name': case.name,
-            'status': 'ok',
-            'wall_time': time.monotonic() - t0,
-            'metrics': metrics,
-        }
-        if run.message:
-            result['warning'] = run.message
-        return result
-    except KeyboardInterrupt:
-        (out / case.name / 'INTERRUPTED').write_text('cut short by Ctrl-C/SIGTERM\n')
-        return {'name': case.name, 'status': 'interrupted', 'wall_time': time.monotonic() - t0}
-    except (CaseFailed, OSError, ValueError, RuntimeError) as err:
-        (out / case.name / 'FAILED').write_text(f'{err}\n')
-        return {
-            'name': case.name,
-            'status': 'failed',
-            'wall_time': time.monotonic() - t0,
-            'message': str(err),
-        }
 
 
 def _finished(progress: _Progress, total: int, r: dict, where: str = '') -> None:
@@ -117,7 +78,8 @@ def _interrupted(out: Path, results: list[dict]) -> None:
 
 def _run_cluster(args, todo, out: Path, progress: _Progress, stop, results: list) -> int | None:
     """The cases on a Dask cluster; an exit status if it could not be reached, else None."""
-    from heli_experiment.remote import SchedulerError, run_on_cluster
+    from heli_campaign.engine import EngineError
+    from heli_experiment.remote import run_on_cluster
 
     try:
         run_on_cluster(
@@ -128,7 +90,7 @@ def _run_cluster(args, todo, out: Path, progress: _Progress, stop, results: list
             stop,
             lambda r, host: (results.append(r), _finished(progress, len(todo), r, host)),
         )
-    except SchedulerError as err:
+    except EngineError as err:
         print(f'heli_experiment: {err}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

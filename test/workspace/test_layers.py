@@ -2,8 +2,9 @@
 
 Fails on a ``heli_*`` import (at module level or inside a function) that the importing package's
 package.xml does not declare (``depend`` or ``exec_depend``), on a cycle among the packages
-(by their imports or by their declarations), on an ``except ImportError`` around a ``heli_*``
-import (a compatibility fallback) and on ``from heli_... import *`` (a re-export shim).
+(by their imports or by their declarations) or among the modules of one package, on an
+``except ImportError`` around a ``heli_*`` import (a compatibility fallback) and on
+``from heli_... import *`` (a re-export shim).
 The checker itself is tested on a small made-up workspace, so it is known to find each of these.
 """
 
@@ -118,6 +119,21 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
+def module_graph(name: str, folder: Path) -> dict[str, set[str]]:
+    """``{module: modules of the same package it imports}`` (at module level or inside a
+    function: a lazy import that dodges a loop is still a loop)."""
+    graph: dict[str, set[str]] = {}
+    for path in sorted((folder / name).rglob('*.py')):
+        module = '.'.join(path.relative_to(folder).with_suffix('').parts)
+        deps: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            deps.update(m for m in _modules(node) if m.startswith(name + '.'))
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module == name:
+                deps.update(f'{name}.{a.name}' for a in node.names)
+        graph[module] = deps - {module}
+    return graph
+
+
 def check_workspace(root: Path) -> list[str]:
     """Every problem found, one line each (empty: the layers are fine)."""
     problems: list[str] = []
@@ -145,6 +161,14 @@ def check_workspace(root: Path) -> list[str]:
 def test_every_heli_import_is_declared_and_the_layers_have_no_cycle():
     problems = check_workspace(ROOT)
     assert not problems, '\n'.join(problems)
+
+
+def test_no_package_has_a_cycle_among_its_own_modules():
+    """E.g. heli_experiment's cli.py and remote.py once imported each other (one lazily)."""
+    cycles = {
+        name: find_cycle(module_graph(name, folder)) for name, folder in packages(ROOT).items()
+    }
+    assert not {k: v for k, v in cycles.items() if v}, cycles
 
 
 def test_the_model_is_the_bottom_layer_and_the_controller_does_not_need_the_simulator():
@@ -234,3 +258,18 @@ def test_the_check_finds_undeclared_imports_cycles_fallbacks_and_shims(tmp_path)
     assert 'cycle in the package.xml' not in text  # the declarations alone are one way
     assert len(problems) == 4, text
     assert find_cycle({'a': {'b'}, 'b': {'c'}, 'c': set()}) is None
+
+
+def test_the_module_graph_sees_a_lazy_import_loop(tmp_path):
+    _package(
+        tmp_path,
+        'heli_low',
+        [],
+        {
+            'cli.py': 'from heli_low.remote import run\n',
+            'remote.py': 'def run():\n    from heli_low import cli  # lazy\n',
+        },
+    )
+    graph = module_graph('heli_low', tmp_path / 'heli_low')
+    assert graph == {'heli_low.cli': {'heli_low.remote'}, 'heli_low.remote': {'heli_low.cli'}}
+    assert find_cycle(graph) == ['heli_low.cli', 'heli_low.remote', 'heli_low.cli']
