@@ -11,6 +11,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
+  <exec_depend>heli_campaign</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_sim_node</exec_depend>
   <exec_depend>heli_smc_controller</exec_depend>
@@ -21,7 +22,6 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- no rosdep key: distributed (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
 
   <export>
     <build_type>ament_python</build_type>

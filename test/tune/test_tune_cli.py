@@ -80,7 +80,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         assert (out / 'plots' / f'pareto_{law}.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert (out / 'plots' / 'convergence.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     # the scenario at the tuned gains: every case of the source, with its law's overlay
-    from heli_experiment.scenario import load_scenario
+    from heli_campaign.scenario import load_scenario
 
     _, cases = load_scenario(scen)
     assert {c.fault for c in cases} == {'none', 'actuator_multiplicative', 'sensor_additive'}
@@ -150,7 +150,7 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         (['--runs', 'x'], "invalid int value: 'x'"),
         (
             ['--scheduler', 'tcp://127.0.0.1:9', '--budget', '1'],
-            'cannot start or reach the Dask scheduler',
+            'cannot reach the Dask scheduler at tcp://127.0.0.1:9',
         ),
         (['--validation-runs', '-1'], 'validation.runs must be >= 0'),
         # a controller overlay given as heli_tune's settings, and the other way round
