@@ -22,6 +22,7 @@ thread's share of a core (reliability_util.ThreadCpuGuard).
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -38,6 +39,7 @@ from reliability_util import ThreadCpuGuard
 
 SETPOINT = (1.0, 2.0)
 PERIOD_NS = 5_000_000  # the sim's 200 Hz
+VIEWER_JOIN_S = 20.0  # s a viewer may take to get its first sample
 NODES = ('heli_sim_node', 'heli_fault_injector', 'heli_smc_controller')
 LABELS = ('sim', 'injector', 'controller')
 #: what a viewer reads: every topic of the loop (the IMU topics start the sim's IMU)
@@ -213,8 +215,10 @@ class ChurnRun:
             start_new_session=True,
             text=True,
         )
-        line = proc.stdout.readline()  # 'first': it reads the loop's topics
-        joined = bool(line.strip())
+        # 'first': it reads the loop's topics; a viewer that never gets a sample (shared memory
+        # held by a dead reader's port) must not hold the harness: 20 s, then it counts as one
+        ready, _, _ = select.select([proc.stdout], [], [], VIEWER_JOIN_S)
+        joined = bool(ready and proc.stdout.readline().strip())
         time.sleep(1.0)
         sig = signal.SIGKILL if i % 2 else signal.SIGINT
         os.killpg(proc.pid, sig)
