@@ -86,6 +86,7 @@ def test_smoke_scenario_end_to_end(tmp_path):
     assert n >= 0.95 * 4.0 / 0.005
 
 
+@pytest.mark.ros
 def test_lockstep_timeouts_are_reported_not_hidden(tmp_path):
     """A lockstep case whose sim stepped on a held command is flagged: progress line,
     summary.json, report.md (the run is no longer the deterministic one)."""
