@@ -7,11 +7,19 @@ which is how Monte-Carlo batches run.
 
 This module is the one definition of eqs 7–15: the plant integrates it with the true parameters,
 the controllers' equivalent control inverts it with the nominal ones (:func:`inverse_dynamics`).
-The equations are written once (``_inertia_sc``, ``_forces_sc``, ``_accel``, ``_inverse``) on
-floats or arrays alike, with the parameter combinations formed once per parameter set
-(:class:`ModelTerms`); one state runs them on Python floats, batches on NumPy arrays, and the
-Monte-Carlo loop integrates a batch held as rows ``[θ; ψ; θ̇; ψ̇]`` in preallocated buffers
-(:class:`BatchRK4`), bit for bit what :func:`rk4_step` gives.
+The equations are written once, as the **scalar kernels** ``*_scalar`` (:data:`SCALAR_KERNELS`:
+:func:`inertia_scalar`, :func:`forces_scalar`, :func:`accel_scalar`, :func:`torques_scalar`,
+:func:`rk4_scalar`, :func:`inverse_scalar`, and around them the encoder and the saturation),
+with the parameter combinations formed once per parameter set (:class:`ModelTerms`). They are
+plain Python on floats (:mod:`math`, :mod:`.scalar`), so ``numba.njit`` compiles them as they are
+(the compiled Monte-Carlo loop, :mod:`heli_robustness.compiled`); the equations' kernels use
+arithmetic only, so the NumPy paths run the very same functions on arrays: one state on Python
+floats, batches on NumPy arrays, and the Monte-Carlo loop on a batch held as rows
+``[θ; ψ; θ̇; ψ̇]`` in preallocated buffers (:class:`BatchRK4`), bit for bit what
+:func:`rk4_step` gives. A kernel's ``k`` is a :class:`ModelTerms` or any object with its
+attributes (the compiled loop's named tuple). On Python floats, :func:`math.sin` raises
+ValueError for an infinite angle where NumPy and the compiled kernels give NaN: the float paths
+are for finite states (a diverged batch run is the compiled loop's, which flags it).
 
 References
 ----------
@@ -27,6 +35,8 @@ from functools import cached_property
 from typing import Any, Mapping
 
 import numpy as np
+
+from heli_model.scalar import clip, rint
 
 __all__ = [
     'HeliParams',
@@ -45,6 +55,17 @@ __all__ = [
     'linearize',
     'saturate',
     'quantize',
+    'inertia_scalar',
+    'forces_scalar',
+    'accel_scalar',
+    'torques_scalar',
+    'rk4_scalar',
+    'inverse_scalar',
+    'inverse_at_scalar',
+    'equilibrium_scalar',
+    'saturate_scalar',
+    'quantize_scalar',
+    'SCALAR_KERNELS',
 ]
 
 #: Parameter names as in the params file, with their paper symbol and unit.
@@ -208,37 +229,40 @@ class ModelTerms:
         self.v_hi, self.v_lo = lim, -lim  # saturation bounds, shape (..., 2)
 
 
-def _inertia_sc(k: ModelTerms, c):
-    """``J_θ`` (eq 11) and ``J_ψ`` (eq 12) from ``c = cos θ``; floats or arrays alike.
+# -- the scalar kernels of eqs 9–15 (floats; the NumPy paths run them on arrays) ---------------
+def inertia_scalar(k: ModelTerms, c):
+    """``J_θ`` (eq 11) and ``J_ψ`` (eq 12), kg·m², from ``c = cos θ``; floats or arrays alike.
 
     ``J_θ`` does not depend on θ: it is returned as is (a float or the parameters' shape).
     """
     return k.j_th, k.j_eq_y + k.ml2 * c * c
 
 
-def _forces_sc(k: ModelTerms, s, c, thd, psd):
-    """``q_θ`` (eq 13) and ``q_ψ`` (eq 14) from ``s = sin θ``, ``c = cos θ``; floats or arrays."""
+def forces_scalar(k: ModelTerms, s, c, thd, psd):
+    """``q_θ`` (eq 13) and ``q_ψ`` (eq 14), N·m, from ``s = sin θ``, ``c = cos θ`` and the rates
+    ``θ̇, ψ̇`` (rad/s); floats or arrays alike."""
     sc = s * c
     q_theta = k.b_p * thd + k.mgl * c + k.ml2 * sc * psd * psd
     q_psi = k.b_y * psd - k.two_ml2 * sc * thd * psd
     return q_theta, q_psi
 
 
-def _accel(k: ModelTerms, s, c, thd, psd, t_th, t_ps):
-    """``(θ̈, ψ̈)`` of eqs 9–10 given the total torques ``t_θ, t_ψ``; floats or arrays alike.
+def accel_scalar(k: ModelTerms, s, c, thd, psd, t_th, t_ps):
+    """``(θ̈, ψ̈)`` of eqs 9–10, rad/s², given the total torques ``t_θ, t_ψ`` (N·m); floats or
+    arrays alike.
 
     The one definition of the accelerations: the single-state path (floats), the array path of
-    :func:`dynamics` / :func:`rk4_step` and :class:`BatchRK4` all evaluate it.
+    :func:`dynamics` / :func:`rk4_step`, :class:`BatchRK4` and the compiled loop all evaluate it.
     """
-    j_th, j_ps = _inertia_sc(k, c)
-    q_th, q_ps = _forces_sc(k, s, c, thd, psd)
+    j_th, j_ps = inertia_scalar(k, c)
+    q_th, q_ps = forces_scalar(k, s, c, thd, psd)
     return (t_th - q_th) / j_th, (t_ps - q_ps) / j_ps
 
 
 def inertia(p: HeliParams, theta):
     """Effective inertias ``J_θ`` (eq 11) and ``J_ψ(θ)`` (eq 12), kg·m², shaped like ``theta``."""
     c = np.cos(theta)
-    j_th, j_ps = _inertia_sc(p.terms, c)
+    j_th, j_ps = inertia_scalar(p.terms, c)
     return j_th + 0.0 * c, j_ps
 
 
@@ -250,7 +274,7 @@ def generalized_forces(p: HeliParams, x):
     """
     x = np.asarray(x, dtype=float)
     th = x[..., 0]
-    return _forces_sc(p.terms, np.sin(th), np.cos(th), x[..., 2], x[..., 3])
+    return forces_scalar(p.terms, np.sin(th), np.cos(th), x[..., 2], x[..., 3])
 
 
 def _scalar_case(p: HeliParams, x, u, w) -> bool:
@@ -267,10 +291,14 @@ def _scalar_case(p: HeliParams, x, u, w) -> bool:
     )
 
 
+def torques_scalar(k: ModelTerms, up, uy):
+    """Propeller torques ``K u`` of eqs 9–10, N·m, for the voltages ``V_m,p, V_m,y`` (V); floats
+    or arrays alike."""
+    return k.k_pp * up + k.k_py * uy, k.k_yp * up + k.k_yy * uy
+
+
 def _scalar_torques(k: ModelTerms, u, w):
-    up, uy = float(u[0]), float(u[1])
-    t_th = k.k_pp * up + k.k_py * uy
-    t_ps = k.k_yp * up + k.k_yy * uy
+    t_th, t_ps = torques_scalar(k, float(u[0]), float(u[1]))
     if w is not None:
         t_th += float(w[0])
         t_ps += float(w[1])
@@ -286,9 +314,7 @@ def input_matrix(p: HeliParams):
 def _torques(k: ModelTerms, u, w=None):
     """Torques ``K u (+ w)`` of eqs 9–10 for voltages ``u`` (..., 2), as two arrays (...,)."""
     u = np.asarray(u, dtype=float)
-    up, uy = u[..., 0], u[..., 1]
-    t_th = k.k_pp * up + k.k_py * uy
-    t_ps = k.k_yp * up + k.k_yy * uy
+    t_th, t_ps = torques_scalar(k, u[..., 0], u[..., 1])
     if w is not None:
         w = np.asarray(w, dtype=float)
         t_th = t_th + w[..., 0]
@@ -310,29 +336,45 @@ def dynamics(p: HeliParams, x, u, w=None):
     k = p.terms
     if _scalar_case(p, x, u, w):
         th, _, thd, psd = (float(v) for v in x)
-        thdd, psdd = _accel(k, math.sin(th), math.cos(th), thd, psd, *_scalar_torques(k, u, w))
+        thdd, psdd = accel_scalar(
+            k, math.sin(th), math.cos(th), thd, psd, *_scalar_torques(k, u, w)
+        )
         return np.array([thd, psd, thdd, psdd])
     x = np.asarray(x, dtype=float)
     th = x[..., 0]
     t_th, t_ps = _torques(k, u, w)
-    thdd, psdd = _accel(k, np.sin(th), np.cos(th), x[..., 2], x[..., 3], t_th, t_ps)
+    thdd, psdd = accel_scalar(k, np.sin(th), np.cos(th), x[..., 2], x[..., 3], t_th, t_ps)
     return np.stack(np.broadcast_arrays(x[..., 2], x[..., 3], thdd, psdd), axis=-1)
 
 
-def _rk4(k: ModelTerms, th, ps, thd, psd, t_th, t_ps, h: float, substeps: int, sin, cos):
-    """Classical RK4 of eq 15 on the state's components, torques held; floats or arrays alike.
+def rk4_scalar(
+    k: ModelTerms,
+    th,
+    ps,
+    thd,
+    psd,
+    t_th,
+    t_ps,
+    h: float,
+    substeps: int,
+    sin=math.sin,
+    cos=math.cos,
+):
+    """``substeps`` classical RK4 steps of ``h`` seconds of eq 15 (the accelerations of eqs 9–10,
+    :func:`accel_scalar`), torques ``t_θ, t_ψ`` (N·m) held; floats or arrays alike.
 
-    ``sin``/``cos`` are :mod:`math`'s for floats, NumPy's for arrays. Returns ``(θ, ψ, θ̇, ψ̇)``.
+    ``sin``/``cos`` are :mod:`math`'s for floats (the default), NumPy's for arrays
+    (:func:`rk4_step`). Returns ``(θ, ψ, θ̇, ψ̇)`` at ``t + substeps·h``, rad and rad/s.
     """
     h2, h6 = 0.5 * h, h / 6.0
     for _ in range(substeps):
-        a1, b1 = _accel(k, sin(th), cos(th), thd, psd, t_th, t_ps)
+        a1, b1 = accel_scalar(k, sin(th), cos(th), thd, psd, t_th, t_ps)
         th2, v2, r2 = th + h2 * thd, thd + h2 * a1, psd + h2 * b1
-        a2, b2 = _accel(k, sin(th2), cos(th2), v2, r2, t_th, t_ps)
+        a2, b2 = accel_scalar(k, sin(th2), cos(th2), v2, r2, t_th, t_ps)
         th3, v3, r3 = th + h2 * v2, thd + h2 * a2, psd + h2 * b2
-        a3, b3 = _accel(k, sin(th3), cos(th3), v3, r3, t_th, t_ps)
+        a3, b3 = accel_scalar(k, sin(th3), cos(th3), v3, r3, t_th, t_ps)
         th4, v4, r4 = th + h * v3, thd + h * a3, psd + h * b3
-        a4, b4 = _accel(k, sin(th4), cos(th4), v4, r4, t_th, t_ps)
+        a4, b4 = accel_scalar(k, sin(th4), cos(th4), v4, r4, t_th, t_ps)
         th = th + h6 * (thd + 2.0 * v2 + 2.0 * v3 + v4)
         ps = ps + h6 * (psd + 2.0 * r2 + 2.0 * r3 + r4)
         thd = thd + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
@@ -355,12 +397,10 @@ def rk4_step(p: HeliParams, x, u, dt: float, w=None, substeps: int = 1):
     k = p.terms
     if _scalar_case(p, x, u, w):
         th, ps, thd, psd = (float(v) for v in x)
-        return np.array(
-            _rk4(k, th, ps, thd, psd, *_scalar_torques(k, u, w), h, substeps, math.sin, math.cos)
-        )
+        return np.array(rk4_scalar(k, th, ps, thd, psd, *_scalar_torques(k, u, w), h, substeps))
     x = np.asarray(x, dtype=float)
     t_th, t_ps = _torques(k, u, w)
-    out = _rk4(
+    out = rk4_scalar(
         k, x[..., 0], x[..., 1], x[..., 2], x[..., 3], t_th, t_ps, h, substeps, np.sin, np.cos
     )
     return np.stack(np.broadcast_arrays(*out), axis=-1)
@@ -404,17 +444,19 @@ class BatchRK4:
         mul, add, sin, cos = np.multiply, np.add, np.sin, np.cos
         for _ in range(substeps):
             b1[2:4] = X[2:4]  # stage 1 is X itself; its slope needs the velocities beside θ̈, ψ̈
-            b1[4], b1[5] = _accel(k, sin(X[0], out=sn), cos(X[0], out=cs), X[2], X[3], t_th, t_ps)
+            b1[4], b1[5] = accel_scalar(
+                k, sin(X[0], out=sn), cos(X[0], out=cs), X[2], X[3], t_th, t_ps
+            )
             add(X, mul(h2, k1, out=tmp), out=b2[0:4])
-            b2[4], b2[5] = _accel(
+            b2[4], b2[5] = accel_scalar(
                 k, sin(b2[0], out=sn), cos(b2[0], out=cs), b2[2], b2[3], t_th, t_ps
             )
             add(X, mul(h2, k2, out=tmp), out=b3[0:4])
-            b3[4], b3[5] = _accel(
+            b3[4], b3[5] = accel_scalar(
                 k, sin(b3[0], out=sn), cos(b3[0], out=cs), b3[2], b3[3], t_th, t_ps
             )
             add(X, mul(h, k3, out=tmp), out=b4[0:4])
-            b4[4], b4[5] = _accel(
+            b4[4], b4[5] = accel_scalar(
                 k, sin(b4[0], out=sn), cos(b4[0], out=cs), b4[2], b4[3], t_th, t_ps
             )
             # X += h/6 (k1 + 2 k2 + 2 k3 + k4), summed left to right as rk4_step does
@@ -442,16 +484,34 @@ def inverse_dynamics(p: HeliParams, x, acc):
     return inverse_dynamics_at(p, x[..., 0:2], x[..., 2:4], acc)
 
 
-def _inverse(k: ModelTerms, s, c, thd, psd, a_th, a_ps):
-    """``(V_p, V_y)`` of eqs 27–29 for accelerations ``a_θ, a_ψ``; floats or arrays alike."""
-    j_th, j_ps = _inertia_sc(k, c)
-    q_th, q_ps = _forces_sc(k, s, c, thd, psd)
+def inverse_scalar(k: ModelTerms, s, c, thd, psd, a_th, a_ps):
+    """``(V_p, V_y)`` of eqs 27–29, V, that give the accelerations ``a_θ, a_ψ`` (rad/s²) at
+    ``s = sin θ``, ``c = cos θ`` and the rates ``θ̇, ψ̇``; floats or arrays alike.
+
+    ``K u = J ⊙ a + q`` solved with ``K_1 = 1/(K_pp K_yy − K_py K_yp)`` (eq 29), from the same
+    :func:`inertia_scalar` and :func:`forces_scalar` as the plant's accelerations.
+    """
+    j_th, j_ps = inertia_scalar(k, c)
+    q_th, q_ps = forces_scalar(k, s, c, thd, psd)
     r_th = j_th * a_th + q_th
     r_ps = j_ps * a_ps + q_ps
     return (
         k.k_inv * (k.k_yy * r_th - k.k_py * r_ps),
         k.k_inv * (k.neg_k_yp * r_th + k.k_pp * r_ps),
     )
+
+
+def inverse_at_scalar(k: ModelTerms, th, thd, psd, a_th, a_ps):
+    """:func:`inverse_scalar` at the pitch ``θ`` (rad) itself, on floats: the equivalent control
+    of eqs 27–29 at ``x̂ = [θ, ψ, θ̇, ψ̇]`` (:func:`inverse_dynamics_at` for one state)."""
+    return inverse_scalar(k, math.sin(th), math.cos(th), thd, psd, a_th, a_ps)
+
+
+def equilibrium_scalar(k: ModelTerms, th):
+    """Voltages ``(V_p, V_y)`` that hold the helicopter at rest at pitch ``θ`` (rad), on floats:
+    eqs 9–14 with zero rates and accelerations (:func:`equilibrium_voltages` for one pitch)."""
+    zero = 0.0 * th
+    return inverse_scalar(k, math.sin(th), math.cos(th), zero, zero, 0.0, 0.0)
 
 
 def _pair_out(a, b, like_shape):
@@ -480,23 +540,16 @@ def inverse_dynamics_at(p: HeliParams, y, y_dot, acc):
     """
     k = p.terms
     if k.scalar and np.shape(y) == (2,) and np.shape(y_dot) == (2,) and np.shape(acc) == (2,):
-        th = float(y[0])  # one state: Python floats (see _scalar_case)
-        return np.array(
-            _inverse(
-                k,
-                math.sin(th),
-                math.cos(th),
-                float(y_dot[0]),
-                float(y_dot[1]),
-                float(acc[0]),
-                float(acc[1]),
+        return np.array(  # one state: Python floats (see _scalar_case)
+            inverse_at_scalar(
+                k, float(y[0]), float(y_dot[0]), float(y_dot[1]), float(acc[0]), float(acc[1])
             )
         )
     y = np.asarray(y, dtype=float)
     y_dot = np.asarray(y_dot, dtype=float)
     acc = np.asarray(acc, dtype=float)
     th = y[..., 0]
-    v_p, v_y = _inverse(
+    v_p, v_y = inverse_scalar(
         k, np.sin(th), np.cos(th), y_dot[..., 0], y_dot[..., 1], acc[..., 0], acc[..., 1]
     )
     return _pair_out(v_p, v_y, np.shape(y))
@@ -507,10 +560,9 @@ def equilibrium_voltages(p: HeliParams, theta, psi=0.0):
     k = p.terms
     theta = np.asarray(theta, dtype=float)
     if k.scalar and theta.ndim == 0 and np.ndim(psi) == 0:  # one pitch: Python floats
-        th = float(theta)
-        return np.array(_inverse(k, math.sin(th), math.cos(th), 0.0 * th, 0.0 * th, 0.0, 0.0))
+        return np.array(equilibrium_scalar(k, float(theta)))
     zero = 0.0 * theta  # at rest: θ̇ = ψ̇ = 0, zero accelerations
-    v_p, v_y = _inverse(k, np.sin(theta), np.cos(theta), zero, zero, 0.0, 0.0)
+    v_p, v_y = inverse_scalar(k, np.sin(theta), np.cos(theta), zero, zero, 0.0, 0.0)
     return _pair_out(v_p, v_y, np.shape(psi) + (2,))
 
 
@@ -546,6 +598,12 @@ def linearize(p: HeliParams, x0, u0, eps: float = 1e-6):
     return a, b
 
 
+def saturate_scalar(u, v_max):
+    """One voltage ``u`` (V) clipped to ``±v_max`` (V), NaN kept: the saturation of
+    :func:`saturate` (``np.minimum(np.maximum(u, −v_max), v_max)``) on floats."""
+    return clip(u, -v_max, v_max)
+
+
 def saturate(p: HeliParams, u):
     """Clip voltages to ``±[V_p, V_y]`` (SPEC §3: ±24 V pitch, ±15 V yaw)."""
     if (
@@ -553,10 +611,17 @@ def saturate(p: HeliParams, u):
         and isinstance(p.v_max_p, (int, float))
         and isinstance(p.v_max_y, (int, float))
     ):  # one command: skip NumPy's overhead
-        up, uy = float(u[0]), float(u[1])
-        return np.array([min(max(up, -p.v_max_p), p.v_max_p), min(max(uy, -p.v_max_y), p.v_max_y)])
+        return np.array(
+            [saturate_scalar(float(u[0]), p.v_max_p), saturate_scalar(float(u[1]), p.v_max_y)]
+        )
     k = p.terms
     return np.minimum(np.maximum(np.asarray(u, dtype=float), k.v_lo), k.v_hi)  # = np.clip, cheaper
+
+
+def quantize_scalar(angle, res):
+    """Encoder reading of one angle (rad): rounded to the nearest multiple of the resolution
+    ``res = 2π/counts`` (rad), ties to even, as :func:`quantize`."""
+    return rint(angle / res) * res
 
 
 def quantize(angles, counts_per_rev):
@@ -566,3 +631,19 @@ def quantize(angles, counts_per_rev):
     return (
         np.rint(np.asarray(angles, dtype=float) / res) * res
     )  # rint = round to nearest even, as np.round
+
+
+#: The scalar kernels of this module, callees first (what :mod:`heli_robustness.compiled`
+#: compiles; the helpers of :mod:`heli_model.scalar` they call are listed there).
+SCALAR_KERNELS = (
+    inertia_scalar,
+    forces_scalar,
+    accel_scalar,
+    torques_scalar,
+    rk4_scalar,
+    inverse_scalar,
+    inverse_at_scalar,
+    equilibrium_scalar,
+    saturate_scalar,
+    quantize_scalar,
+)

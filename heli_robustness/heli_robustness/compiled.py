@@ -5,10 +5,11 @@ guard, controller, actuator faults, transport delay, plant saturation, RK4 of eq
 in one compiled function, instead of one NumPy call per operation on all runs. What it computes,
 and where each part comes from:
 
-* the model (eqs 9–15: :func:`heli_model.model._accel`, ``_rk4``, ``_inverse``,
-  ``_scalar_torques``): **the model's own functions**, compiled from their code object with their
-  global names bound to the compiled versions (:func:`_model`), so there is one definition of
-  each equation; the plant step is bit for bit :class:`heli_model.model.BatchRK4`'s;
+* the model (eqs 9–15: :func:`heli_model.model.accel_scalar`, ``rk4_scalar``,
+  ``inverse_scalar``, ``_scalar_torques``): **the model's own functions**, compiled from their
+  code object with their global names bound to the compiled versions (:func:`_model`), so there
+  is one definition of each equation; the plant step is bit for bit
+  :class:`heli_model.model.BatchRK4`'s;
 * the laws, the differentiators, the fault models and the saturations: the scalar form of
   :mod:`heli_smc_controller.laws`, :mod:`.differentiator` and
   :mod:`heli_fault_injector.faults`, operation for operation in the same order, checked against
@@ -105,7 +106,15 @@ def describe() -> str:
 def _model():
     """The model's equations (heli_model.model), compiled from their own code objects."""
     ns = {'math': math, 'np': np}
-    for f in (_m._inertia_sc, _m._forces_sc, _m._accel, _m._rk4, _m._inverse, _m._scalar_torques):
+    for f in (
+        _m.inertia_scalar,
+        _m.forces_scalar,
+        _m.accel_scalar,
+        _m.torques_scalar,
+        _m.rk4_scalar,
+        _m.inverse_scalar,
+        _m._scalar_torques,
+    ):
         fn = types.FunctionType(f.__code__, ns, f.__name__, f.__defaults__, f.__closure__)
         ns[f.__name__] = numba.njit(fn, error_model='numpy')
     return ns
@@ -113,7 +122,7 @@ def _model():
 
 def _build_kernel():
     ns = _model()
-    rk4, inverse, torques = ns['_rk4'], ns['_inverse'], ns['_scalar_torques']
+    rk4, inverse, torques = ns['rk4_scalar'], ns['inverse_scalar'], ns['_scalar_torques']
     njit = functools.partial(numba.njit, error_model='numpy')  # x/0 -> inf/NaN, as NumPy
 
     @njit
