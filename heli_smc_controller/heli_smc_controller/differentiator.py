@@ -11,6 +11,11 @@ API::
 The first update after a reset initialises the estimator at the sample (rate 0); callers reset it
 after a gap in the measurements instead of differentiating across the gap.
 
+Beside each estimator, one step of it on one axis as plain Python on floats, ``*_scalar``
+(:data:`SCALAR_KERNELS`): operation for operation the NumPy update, so that ``numba.njit``
+compiles it as written here (the compiled Monte-Carlo loop, :mod:`heli_robustness.compiled`);
+``test/controller/test_differentiator_kernels.py`` checks each against its NumPy update.
+
 References
 ----------
 A. Levant, "Higher-order sliding modes, differentiation and output-feedback control",
@@ -19,11 +24,23 @@ Int. J. Control 76(9–10), 2003 (the differentiator and its coefficients λ).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-__all__ = ['DIFFERENTIATORS', 'LevantDifferentiator', 'FilteredDifference', 'make_differentiator']
+from heli_model.scalar import sign
+
+__all__ = [
+    'DIFFERENTIATORS',
+    'LevantDifferentiator',
+    'FilteredDifference',
+    'make_differentiator',
+    'levant1_scalar',
+    'levant2_scalar',
+    'filtered_difference_scalar',
+    'SCALAR_KERNELS',
+]
 
 DIFFERENTIATORS = ('levant', 'filtered_difference')
 
@@ -116,6 +133,36 @@ class LevantDifferentiator:
         return np.array(z[..., 1])
 
 
+def levant1_scalar(z0: float, z1: float, f: float, g0: float, g1: float, h: float):
+    """One explicit-Euler step of ``h`` seconds of the order-1 differentiator (Levant 2003) on
+    one axis: ``(z₀, z₁)`` after it, for the sample ``f`` (rad) held.
+
+    ``g0 = −1.5 L^½`` and ``g1 = −1.1 L`` are the update's gains as
+    :class:`LevantDifferentiator` forms them; ``z₁`` is the rate estimate, rad/s.
+    """
+    d0 = z0 - f
+    v0 = g0 * math.sqrt(abs(d0)) * sign(d0) + z1
+    v1 = g1 * sign(d0)
+    return z0 + h * v0, z1 + h * v1
+
+
+def levant2_scalar(z0, z1, z2, f, g0, g1, g2, h):
+    """One explicit-Euler step of ``h`` seconds of the order-2 differentiator (Levant 2003) on
+    one axis: ``(z₀, z₁, z₂)`` after it, for the sample ``f`` (rad) held.
+
+    ``g0 = −2 L^⅓``, ``g1 = −1.5 L^½``, ``g2 = −1.1 L`` as :class:`LevantDifferentiator` forms
+    them. ``|d|^⅔`` is ``**`` (libm's ``pow`` on floats; NumPy's ``power`` on arrays may differ
+    from it in the last bit).
+    """
+    d0 = z0 - f
+    v0 = g0 * abs(d0) ** (2.0 / 3.0) * sign(d0) + z1
+    d1 = z1 - v0
+    v1 = g1 * math.sqrt(abs(d1)) * sign(d1) + z2
+    d2 = z2 - v1
+    v2 = g2 * sign(d2)
+    return z0 + h * v0, z1 + h * v1, z2 + h * v2
+
+
 class FilteredDifference:
     """Backward difference through a first-order low-pass of cut-off ``ω_c``.
 
@@ -156,9 +203,18 @@ class FilteredDifference:
             self._dt = dt
             self._alpha = np.exp(-self.cutoff * dt)
             self._beta = 1.0 - self._alpha
-        self.rate = self._alpha * self.rate + self._beta * (y - self.prev) / dt
+        self.rate = filtered_difference_scalar(
+            self.rate, self.prev, y, self._alpha, self._beta, dt
+        )
         self.prev = np.array(y)
         return np.array(self.rate)
+
+
+def filtered_difference_scalar(rate, prev, y, alpha, beta, dt):
+    """One update of the filtered difference, rad/s: ``α v + β (y − y_prev)/dt`` with
+    ``α = exp(−ω_c dt)``, ``β = 1 − α`` (as :class:`FilteredDifference` forms them), the previous
+    rate ``v`` (rad/s), samples ``y_prev``, ``y`` (rad) and ``dt`` (s); floats or arrays alike."""
+    return alpha * rate + beta * (y - prev) / dt
 
 
 def make_differentiator(kind: str, **kw: Any):
@@ -176,3 +232,7 @@ def make_differentiator(kind: str, **kw: Any):
         return FilteredDifference(kw['cutoff'])
     msg = f'unknown differentiator {kind!r} (one of {", ".join(DIFFERENTIATORS)})'
     raise ValueError(msg)
+
+
+#: The scalar kernels of this module (what :mod:`heli_robustness.compiled` compiles).
+SCALAR_KERNELS = (levant1_scalar, levant2_scalar, filtered_difference_scalar)

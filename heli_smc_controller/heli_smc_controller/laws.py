@@ -51,6 +51,15 @@ boundary_layer         ξ sat(s/φ)                                             
 
 :class:`PID` is the per-axis baseline ``u = k_p e + k_i ∫e + k_d ė (+ gravity feed-forward)``.
 
+Scalar kernels
+--------------
+Beside each law, its switching term (and integral state) on one axis as plain Python on floats,
+``*_scalar`` (:data:`SCALAR_KERNELS`): operation for operation the NumPy code, so that
+``numba.njit`` compiles the law as it is written here (the compiled Monte-Carlo loop,
+:mod:`heli_robustness.compiled`); ``test/controller/test_law_kernels.py`` checks each one
+against its NumPy law. The surface (eq 21) and the requested acceleration (eqs 27–28) use
+arithmetic only: the NumPy laws evaluate those kernels on their arrays.
+
 References
 ----------
 The paper: "Pitch and yaw motion control of 2 DoF helicopter subjected to faults using
@@ -62,11 +71,13 @@ the super-twisting algorithm", IEEE TAC 57(4), 2012 (gain conditions).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from heli_model.model import HeliParams, equilibrium_voltages, inverse_dynamics_at
+from heli_model.scalar import clip, sign
 
 __all__ = [
     'LAWS',
@@ -79,6 +90,17 @@ __all__ = [
     'PID',
     'sat',
     'state_estimate',
+    'sat_scalar',
+    'sliding_variable_scalar',
+    'acceleration_scalar',
+    'reaching_law_scalar',
+    'paper_super_twisting_scalar',
+    'super_twisting_scalar',
+    'super_twisting_integral_scalar',
+    'boundary_layer_scalar',
+    'pid_scalar',
+    'pid_integral_scalar',
+    'SCALAR_KERNELS',
 ]
 
 #: Law names accepted by the node's ``law`` parameter (SPEC §5).
@@ -121,6 +143,11 @@ def sat(x):
     return np.minimum(np.maximum(x, -1.0), 1.0)  # = np.clip, without its per-call overhead
 
 
+def sat_scalar(x: float) -> float:
+    """:func:`sat` on a float: ``clip(x, −1, 1)``, NaN kept."""
+    return clip(x, -1.0, 1.0)
+
+
 def state_estimate(y, y_dot) -> np.ndarray:
     """``x̂ = [θ, ψ, θ̇, ψ̇]``, shape (..., 4), from angles ``y`` and rates ``y_dot`` (..., 2)."""
     y = np.asarray(y, dtype=float)
@@ -147,7 +174,15 @@ class SlidingSurface:
 
     def __call__(self, e, e_dot) -> np.ndarray:
         """Sliding variable s (eq 21), rad/s, shape (..., 2)."""
-        return self.c * np.asarray(e, dtype=float) + np.asarray(e_dot, dtype=float)
+        return sliding_variable_scalar(
+            self.c, np.asarray(e, dtype=float), np.asarray(e_dot, dtype=float)
+        )
+
+
+def sliding_variable_scalar(c, e, e_dot):
+    """Sliding variable ``s = c e + ė`` (eq 21), rad/s, of one axis: slope ``c`` (1/s), error
+    ``e`` (rad, eq 20) and its rate ``ė`` (rad/s); floats or arrays alike."""
+    return c * e + e_dot
 
 
 class SlidingModeLaw:
@@ -188,8 +223,8 @@ class SlidingModeLaw:
 
     def acceleration(self, e_dot, r_ddot, v) -> np.ndarray:
         """Requested accelerations ``a = c ė + r̈ + v`` (the brackets of eqs 27–28), rad/s²."""
-        return (
-            self.surface.c * np.asarray(e_dot, dtype=float) + np.asarray(r_ddot, dtype=float) + v
+        return acceleration_scalar(
+            self.surface.c, np.asarray(e_dot, dtype=float), np.asarray(r_ddot, dtype=float), v
         )
 
     def equivalent(self, y, y_dot, acc) -> np.ndarray:
@@ -209,6 +244,14 @@ class SlidingModeLaw:
         """Hook for laws with states (integration after the output is known)."""
 
 
+def acceleration_scalar(c, e_dot, r_ddot, v):
+    """Requested acceleration ``a = c ė + r̈ + v`` (the brackets of eqs 27–28), rad/s², of one
+    axis: slope ``c`` (1/s), ``ė`` (rad/s), ``r̈`` (rad/s²) and the switching term ``v``;
+    floats or arrays alike. The voltages follow from :func:`heli_model.model.inverse_at_scalar`.
+    """
+    return c * e_dot + r_ddot + v
+
+
 class ReachingLaw(SlidingModeLaw):
     """Constant-rate reaching law ``ṡ = −ξ sgn(s)`` (eq 26), control of eqs 27–28.
 
@@ -226,6 +269,11 @@ class ReachingLaw(SlidingModeLaw):
 
     def switching(self, s, dt):
         return self.xi * np.sign(s)
+
+
+def reaching_law_scalar(xi: float, s: float) -> float:
+    """Switching term ``v = ξ sgn(s)`` of the reaching law (eq 26) on one axis, rad/s²."""
+    return xi * sign(s)
 
 
 class PaperSuperTwisting(SlidingModeLaw):
@@ -250,6 +298,13 @@ class PaperSuperTwisting(SlidingModeLaw):
     def switching(self, s, dt):
         sg = np.sign(s)
         return self._a * sg + self._b * np.sqrt(np.abs(s)) * sg
+
+
+def paper_super_twisting_scalar(a: float, b: float, s: float) -> float:
+    """Switching term ``v = 1.1 ξ sgn(s) + √ξ √|s| sgn(s)`` of eqs 30–32 on one axis, rad/s²,
+    with ``a = 1.1 ξ`` and ``b = √ξ`` formed once (:class:`PaperSuperTwisting`)."""
+    sg = sign(s)
+    return a * sg + b * math.sqrt(abs(s)) * sg
 
 
 class SuperTwisting(SlidingModeLaw):
@@ -314,6 +369,22 @@ class SuperTwisting(SlidingModeLaw):
         self.z = np.minimum(np.maximum(self.z + z_dot * float(dt), self._neg_z_max), self.z_max)
 
 
+def super_twisting_scalar(k1: float, z: float, s: float) -> float:
+    """Switching term ``v = k₁ √|s| sgn(s) − z`` of the super-twisting law (SPEC 5) on one axis,
+    rad/s², with its integral state ``z`` (rad/s²)."""
+    return k1 * math.sqrt(abs(s)) * sign(s) - z
+
+
+def super_twisting_integral_scalar(z, s, u, dt, k2, z_max, v_max):
+    """The next ``z`` of one axis (:meth:`SuperTwisting._after`): ``z + ż dt`` with
+    ``ż = −k₂ sgn(s)``, held while the raw voltage ``u`` (V) beyond ``±v_max`` would be pushed
+    further out, and bounded by ``±z_max``. ``dt`` in s, ``k₂`` in rad/s³, ``z`` in rad/s²."""
+    z_dot = -k2 * sign(s)
+    if (u > v_max and z_dot < 0) or (u < -v_max and z_dot > 0):
+        z_dot = 0.0
+    return clip(z + z_dot * dt, -z_max, z_max)
+
+
 class BoundaryLayer(SlidingModeLaw):
     """Boundary-layer SMC baseline: ``ṡ = −ξ sat(s/φ)`` (continuous inside ``|s| < φ``).
 
@@ -333,6 +404,11 @@ class BoundaryLayer(SlidingModeLaw):
 
     def switching(self, s, dt):
         return self.xi * sat(s / self.phi)
+
+
+def boundary_layer_scalar(xi: float, phi: float, s: float) -> float:
+    """Switching term ``v = ξ sat(s/φ)`` of the boundary-layer baseline on one axis, rad/s²."""
+    return xi * sat_scalar(s / phi)
 
 
 class PID:
@@ -397,3 +473,34 @@ class PID:
         # clamp the stored integral so that |k_i ∫e| never exceeds i_max
         self.integral = np.minimum(np.maximum(integral, self._neg_int_max), self._int_max)
         return u
+
+
+def pid_scalar(kp, ki, kd, i_max, integral, e, e_dot):
+    """The PID's voltage of one axis before the feed-forward (:meth:`PID.step`), V:
+    ``k_p e + clip(k_i ∫e, ±i_max) + k_d ė``, with the stored integral ``∫e`` (rad·s). The
+    feed-forward, when on, is :func:`heli_model.model.equilibrium_scalar` at the measured pitch."""
+    return kp * e + clip(ki * integral, -i_max, i_max) + kd * e_dot
+
+
+def pid_integral_scalar(integral, e, u, dt, v_max, int_max):
+    """The next stored integral ``∫e`` of one axis (:meth:`PID.step`), rad·s: ``e dt`` added
+    unless the voltage ``u`` (V, with the feed-forward) is beyond ``±v_max`` in the direction
+    the error pushes, then bounded by ``±int_max`` (``i_max/k_i``, 0 when ``k_i = 0``)."""
+    grow = e * dt
+    frozen = (u > v_max and grow > 0) or (u < -v_max and grow < 0)
+    return clip(integral + (0.0 if frozen else grow), -int_max, int_max)
+
+
+#: The scalar kernels of this module (what :mod:`heli_robustness.compiled` compiles).
+SCALAR_KERNELS = (
+    sat_scalar,
+    sliding_variable_scalar,
+    acceleration_scalar,
+    reaching_law_scalar,
+    paper_super_twisting_scalar,
+    super_twisting_scalar,
+    super_twisting_integral_scalar,
+    boundary_layer_scalar,
+    pid_scalar,
+    pid_integral_scalar,
+)
