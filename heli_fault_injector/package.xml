@@ -11,6 +11,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
+  <exec_depend>heli_model</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -46,6 +46,12 @@ earliest-starting fault acts first, its output feeds the next). For example an a
 later-starting bias still adds on top of a frozen reading. Component faults compose the same way
 on the damping, starting from ``B_nom``; the result is clipped at 0.
 
+Scalar kernels: beside the models, each batchable one's effect on one axis as plain Python on
+floats, ``*_scalar`` (:data:`SCALAR_KERNELS`), so that ``numba.njit`` compiles them as written
+here (the compiled Monte-Carlo loop, :mod:`heli_robustness.compiled`). The arithmetic ones are
+what the ``apply`` methods evaluate on their arrays; the held values and the damping's clip
+are checked against their NumPy form by ``test/injector/test_fault_kernels.py``.
+
 Paper errors handled here (SPEC section 7): the sensor fault is eq 17 on the output, not the
 dynamics-side drift of eqs 41-42.
 
@@ -65,6 +71,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from heli_model.scalar import maximum
+
 __all__ = [
     'TARGETS',
     'MODELS',
@@ -78,6 +86,17 @@ __all__ = [
     'make_fault',
     'parse_schedule_entry',
     'check_component_range',
+    'active_scalar',
+    'hold_scalar',
+    'sensor_additive_scalar',
+    'sensor_multiplicative_scalar',
+    'sensor_drift_scalar',
+    'actuator_additive_scalar',
+    'actuator_multiplicative_scalar',
+    'component_additive_scalar',
+    'component_multiplicative_scalar',
+    'damping_scalar',
+    'SCALAR_KERNELS',
 ]
 
 TARGETS = ('sensor', 'actuator', 'component', 'imu')
@@ -248,7 +267,7 @@ class FaultSpec:
 
     def active_at(self, t: float) -> bool:
         """True if ``start <= t < start + duration`` (``t >= start`` when permanent)."""
-        return self.start <= t < self.end
+        return active_scalar(t, self.start, self.end)
 
     def ended_at(self, t: float) -> bool:
         """True once ``t >= start + duration`` (never for a permanent fault)."""
@@ -272,6 +291,12 @@ class FaultSpec:
             'duration': self.duration,
             'seed': self.seed,
         }
+
+
+def active_scalar(t: float, start: float, end: float) -> bool:
+    """The time window of a fault: active at ``t`` when ``start <= t < end`` (s; ``end = inf``
+    when permanent, :attr:`FaultSpec.end`)."""
+    return start <= t < end
 
 
 def check_component_range(spec: FaultSpec, nominal_damping: Sequence[float]) -> None:
@@ -328,6 +353,27 @@ class Fault:
         return np.where(self._mag > 0.5, self._held, value)
 
 
+def hold_scalar(value: float, held: float, mask: float) -> float:
+    """Frozen sensor / stuck actuator on one axis: ``held`` (the stage's input at the fault's
+    first message) where ``mask`` is 1, else ``value`` (:meth:`Fault._hold`)."""
+    return held if mask > 0.5 else value
+
+
+def sensor_additive_scalar(y, b):
+    """Sensor bias (eq 17): ``y + b``, rad; floats or arrays alike."""
+    return y + b
+
+
+def sensor_multiplicative_scalar(y, b):
+    """Sensor gain error: ``(1 + b) y``, rad; floats or arrays alike."""
+    return (1.0 + b) * y
+
+
+def sensor_drift_scalar(y, r, t, start):
+    """Sensor drift: ``y + r (t − t_start)``, rate ``r`` in rad/s, times in s; floats or arrays."""
+    return y + r * (t - start)
+
+
 class SensorFault(Fault):
     """A fault on the measured angles ``y = [theta, psi]`` (rad), eq 17 and beyond."""
 
@@ -340,11 +386,11 @@ class SensorFault(Fault):
         """
         m, b = self.spec.model, self._mag
         if m == 'additive':
-            return y + b
+            return sensor_additive_scalar(y, b)
         if m == 'multiplicative':
-            return (1.0 + b) * y
+            return sensor_multiplicative_scalar(y, b)
         if m == 'drift':
-            return y + b * (t - self.spec.start)
+            return sensor_drift_scalar(y, b, t, self.spec.start)
         if m == 'noise':
             return y + b * self._rng.standard_normal(2)
         if m == 'frozen':
@@ -368,12 +414,23 @@ class ActuatorFault(Fault):
         """
         m, l = self.spec.model, self._mag
         if m == 'additive':
-            return u - l * v_max
+            return actuator_additive_scalar(u, l, v_max)
         if m == 'multiplicative':
-            return (1.0 - l) * u
+            return actuator_multiplicative_scalar(u, l)
         if m == 'stuck':
             return self._hold(u)
         raise AssertionError(m)
+
+
+def actuator_additive_scalar(u, l, v_max):
+    """Additive actuator loss: ``u − l V_max``, V (``l`` a fraction of the limit ``V_max``, V);
+    floats or arrays alike."""
+    return u - l * v_max
+
+
+def actuator_multiplicative_scalar(u, l):
+    """Loss of actuator effectiveness (eq 18): ``(1 − l) u``, V; floats or arrays alike."""
+    return (1.0 - l) * u
 
 
 class ComponentFault(Fault):
@@ -382,10 +439,26 @@ class ComponentFault(Fault):
     def apply(self, b: np.ndarray) -> np.ndarray:
         """Damping after this fault; ``b`` shape (2,), N*m*s/rad."""
         if self.spec.model == 'additive':
-            return b + self._mag
+            return component_additive_scalar(b, self._mag)
         if self.spec.model == 'multiplicative':
-            return (1.0 - self._mag) * b
+            return component_multiplicative_scalar(b, self._mag)
         raise AssertionError(self.spec.model)
+
+
+def component_additive_scalar(b, phi):
+    """Damping change (eqs 49–50): ``B + Φ``, N·m·s/rad; floats or arrays alike."""
+    return b + phi
+
+
+def component_multiplicative_scalar(b, phi):
+    """Damping reduction: ``(1 − φ) B``, N·m·s/rad; floats or arrays alike."""
+    return (1.0 - phi) * b
+
+
+def damping_scalar(b: float) -> float:
+    """The damping after the component faults, clipped at 0 (NaN kept), N·m·s/rad: the last step
+    of :meth:`FaultSet.damping` on one axis."""
+    return maximum(b, 0.0)
 
 
 _CLASSES = {
@@ -632,3 +705,18 @@ def _spec_from_mapping(doc: Mapping[str, Any]) -> FaultSpec:
         doc.get('duration', 0.0),
         doc.get('seed', 0),
     )
+
+
+#: The scalar kernels of this module (what :mod:`heli_robustness.compiled` compiles).
+SCALAR_KERNELS = (
+    active_scalar,
+    hold_scalar,
+    sensor_additive_scalar,
+    sensor_multiplicative_scalar,
+    sensor_drift_scalar,
+    actuator_additive_scalar,
+    actuator_multiplicative_scalar,
+    component_additive_scalar,
+    component_multiplicative_scalar,
+    damping_scalar,
+)
