@@ -633,8 +633,8 @@ def quantize(angles, counts_per_rev):
     )  # rint = round to nearest even, as np.round
 
 
-#: The scalar kernels of this module, callees first (what :mod:`heli_robustness.compiled`
-#: compiles; the helpers of :mod:`heli_model.scalar` they call are listed there).
+#: The scalar kernels of this module (what :mod:`heli_robustness.compiled` compiles; the helpers
+#: of :mod:`heli_model.scalar` they call are listed there).
 SCALAR_KERNELS = (
     inertia_scalar,
     forces_scalar,

@@ -55,5 +55,5 @@ def rint(x: float) -> float:
     return math.copysign((a + _TWO_52) - _TWO_52, x)
 
 
-#: The kernels of this module, callees first (what :mod:`heli_robustness.compiled` compiles).
+#: The kernels of this module (what :mod:`heli_robustness.compiled` compiles).
 SCALAR_KERNELS = (sign, maximum, minimum, clip, rint)

@@ -2,25 +2,37 @@
 
 :func:`run` steps the same loop as :func:`heli_robustness.batch._loop` (encoder, sensor faults,
 guard, controller, actuator faults, transport delay, plant saturation, RK4 of eqs 7–15) run by run
-in one compiled function, instead of one NumPy call per operation on all runs. What it computes,
-and where each part comes from:
+in one compiled function, instead of one NumPy call per operation on all runs. It computes nothing
+of its own: every equation is a **scalar kernel** of the package that owns it, compiled as it is
+written there, and this module only composes them into the loop.
 
-* the model (eqs 9–15: :func:`heli_model.model.accel_scalar`, ``rk4_scalar``,
-  ``inverse_scalar``, ``_scalar_torques``): **the model's own functions**, compiled from their
-  code object with their global names bound to the compiled versions (:func:`_model`), so there
-  is one definition of each equation; the plant step is bit for bit
-  :class:`heli_model.model.BatchRK4`'s;
-* the laws, the differentiators, the fault models and the saturations: the scalar form of
-  :mod:`heli_smc_controller.laws`, :mod:`.differentiator` and
-  :mod:`heli_fault_injector.faults`, operation for operation in the same order, checked against
-  the NumPy loop by ``test/robustness/test_compiled.py`` (every law, both differentiators, every
-  batchable fault, delays, divergence: within 1e-9; bit for bit without the order-2
-  differentiator, whose ``|d|^(2/3)`` is NumPy's SIMD ``power`` in one loop and libm's ``pow``
-  in the other; the default study of ``heli_montecarlo`` came out bit for bit equal all the
-  same, every array of its ``runs.npz``);
-* the reference, ``dt`` and the differentiator's ``exp``: evaluated in Python by the controller's
-  own objects, once per run of samples, and passed in;
-* runs with the same inputs (the studies run every fault on the same plants) share their
+* The kernels (plain Python on floats, ``*_scalar``; each module lists its own in
+  ``SCALAR_KERNELS``, :data:`KERNEL_MODULES`): the model (eqs 9–15, 27–29: ``accel_scalar``,
+  ``rk4_scalar``, ``inverse_at_scalar``, ``equilibrium_scalar``, ``torques_scalar``, the encoder
+  and the saturation) of :mod:`heli_model.model`, the same functions the plant and the
+  controllers' equivalent control evaluate on arrays, so the plant step is bit for bit
+  :class:`heli_model.model.BatchRK4`'s; the laws of :mod:`heli_smc_controller.laws`, the
+  differentiators of :mod:`heli_smc_controller.differentiator`, the fault models of
+  :mod:`heli_fault_injector.faults`, and NumPy's ``sign``/``maximum``/``minimum``/``rint`` on
+  floats (:mod:`heli_model.scalar`). Each is checked against its NumPy function by its package's
+  tests (``test_*_kernels.py``).
+* How they compile (:func:`_register`): each kernel is registered with
+  ``numba.extending.register_jitable`` (``error_model='numpy'``: x/0 gives inf/NaN as in
+  NumPy), numba's way to make a plain Python function callable from compiled code: a call of it
+  inside a compiled function compiles it for the argument types there, and so do its own calls of
+  other kernels, by their ordinary names. The kernels' modules import no numba, and nothing here
+  rebuilds a function.
+* What this module adds is the loop's composition only: the iteration over runs and samples, the
+  state arrays, the faults in composition order per target, the delay ring, the re-initialisation
+  after a gap, the divergence guard, and the shared fault-free start below.
+* The whole loop is checked against the NumPy loop by ``test/robustness/test_compiled.py`` (every
+  law, both differentiators, every batchable fault, delays, divergence: within 1e-9; bit for bit
+  without the order-2 differentiator, whose ``|d|^(2/3)`` is NumPy's SIMD ``power`` in one loop
+  and libm's ``pow`` in the other; the default study of ``heli_montecarlo`` came out bit for bit
+  equal all the same, every array of its ``runs.npz``).
+* The reference, ``dt`` and the filtered difference's ``exp``: evaluated in Python by the
+  controller's own objects, once per run of samples, and passed in.
+* Runs with the same inputs (the studies run every fault on the same plants) share their
   fault-free start: a later one copies the first one's samples up to its first fault and goes on
   from the state saved there (:func:`prefix_plan`), bit for bit the loop it would have run, at
   about 4/7 of the cost for seven faults switched on half-way.
@@ -39,12 +51,15 @@ import functools
 import math
 import os
 import threading
-import types
 from collections import namedtuple
 
 import numpy as np
 
+from heli_fault_injector import faults as _f
 from heli_model import model as _m
+from heli_model import scalar as _sc
+from heli_smc_controller import differentiator as _d
+from heli_smc_controller import laws as _laws
 from heli_smc_controller.differentiator import FilteredDifference, LevantDifferentiator
 from heli_smc_controller.laws import (
     PID,
@@ -57,13 +72,25 @@ from heli_smc_controller.reference import Reference
 
 try:  # numba is a pinned requirement; without it the NumPy loop runs
     import numba
+    from numba.extending import register_jitable
 except ImportError:  # pragma: no cover - exercised only where numba is missing
     numba = None
 
-__all__ = ['available', 'describe', 'supported', 'run', 'prefix_plan', 'LOOP_ENV']
+__all__ = [
+    'available',
+    'describe',
+    'supported',
+    'run',
+    'prefix_plan',
+    'LOOP_ENV',
+    'KERNEL_MODULES',
+]
 
 #: Environment variable: ``numpy`` forces the NumPy loop, ``compiled`` (or unset) allows this one.
 LOOP_ENV = 'HELI_BATCH_LOOP'
+
+#: The modules whose scalar kernels (their ``SCALAR_KERNELS``) the loop is composed of.
+KERNEL_MODULES = (_sc, _m, _laws, _d, _f)
 
 #: The :class:`heli_model.model.ModelTerms` the compiled model reads (its floats), in its order.
 TERMS = tuple(f for f in _m.ModelTerms.__slots__ if f not in ('scalar', 'v_hi', 'v_lo'))
@@ -103,51 +130,25 @@ def describe() -> str:
     return f'compiled (numba {numba.__version__}; the NumPy loop for what it does not know)'
 
 
-def _model():
-    """The model's equations (heli_model.model), compiled from their own code objects."""
-    ns = {'math': math, 'np': np}
-    for f in (
-        _m.inertia_scalar,
-        _m.forces_scalar,
-        _m.accel_scalar,
-        _m.torques_scalar,
-        _m.rk4_scalar,
-        _m.inverse_scalar,
-        _m._scalar_torques,
-    ):
-        fn = types.FunctionType(f.__code__, ns, f.__name__, f.__defaults__, f.__closure__)
-        ns[f.__name__] = numba.njit(fn, error_model='numpy')
-    return ns
+_REGISTERED = False
+
+
+def _register() -> None:
+    """Every scalar kernel of :data:`KERNEL_MODULES` callable from compiled code, once per
+    process (``register_jitable`` returns the function unchanged: the Python one stays as it
+    is)."""
+    global _REGISTERED
+    if _REGISTERED:
+        return
+    for module in KERNEL_MODULES:
+        for kernel in module.SCALAR_KERNELS:
+            register_jitable(error_model='numpy')(kernel)
+    _REGISTERED = True
 
 
 def _build_kernel():
-    ns = _model()
-    rk4, inverse, torques = ns['rk4_scalar'], ns['inverse_scalar'], ns['_scalar_torques']
+    _register()
     njit = functools.partial(numba.njit, error_model='numpy')  # x/0 -> inf/NaN, as NumPy
-
-    @njit
-    def sin(x):
-        return math.sin(x)
-
-    @njit
-    def cos(x):
-        return math.cos(x)
-
-    @njit
-    def sign(x):  # np.sign: 0 at 0, NaN for NaN
-        if x > 0.0:
-            return 1.0
-        if x < 0.0:
-            return -1.0
-        return x * 0.0 if x != x else 0.0
-
-    @njit
-    def maximum(a, b):  # np.maximum: NaN if either is NaN
-        return a if (a >= b or a != a) else b
-
-    @njit
-    def minimum(a, b):
-        return a if (a <= b or a != a) else b
 
     @njit
     def terms(T, b, bp, by):
@@ -157,12 +158,35 @@ def _build_kernel():
         )  # fmt: skip
 
     @njit
+    def on(f, b, tk, F):
+        """Fault ``f`` acts on run ``b`` at ``tk``: its rows and its window (start <= t < end)."""
+        flo, fhi, fstart, fend = F[0], F[1], F[4], F[5]
+        return flo[f] <= b < fhi[f] and _f.active_scalar(tk, fstart[f], fend[f])
+
+    @njit
+    def damping(P, b, tk, F):
+        """``(B_p, B_y)`` of run ``b`` for the step from ``tk``: its component faults in
+        composition order, clipped at 0 once (:meth:`FaultSet.damping`, eqs 49–50)."""
+        ftgt, fmod, fmag = F[2], F[3], F[6]
+        bp, by = P[_BP, b], P[_BY, b]
+        for f in range(ftgt.shape[0]):
+            if ftgt[f] != _COMPONENT or not on(f, b, tk, F):
+                continue
+            if fmod[f] == _ADD:
+                bp = _f.component_additive_scalar(bp, fmag[f, b, 0])
+                by = _f.component_additive_scalar(by, fmag[f, b, 1])
+            else:
+                bp = _f.component_multiplicative_scalar(bp, fmag[f, b, 0])
+                by = _f.component_multiplicative_scalar(by, fmag[f, b, 1])
+        return _f.damping_scalar(bp), _f.damping_scalar(by)
+
+    @njit
     def inject(target, b, tk, v, F):
         """The faults of ``target`` active on run ``b`` at ``tk``, in composition order, on ``v``
-        (2,) in place: :meth:`SensorFault.apply` / :meth:`ActuatorFault.apply`."""
-        flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld = F
-        for f in range(flo.shape[0]):
-            if ftgt[f] != target or not (flo[f] <= b < fhi[f] and fstart[f] <= tk < fend[f]):
+        (2,) in place: :meth:`FaultSet.measure` / :meth:`FaultSet.actuate`."""
+        ftgt, fmod, fstart, fmag, fvmax, held, hasheld = F[2], F[3], F[4], F[6], F[7], F[8], F[9]
+        for f in range(ftgt.shape[0]):
+            if ftgt[f] != target or not on(f, b, tk, F):
                 continue
             m = fmod[f]
             if m == _HOLD and not hasheld[f, b]:  # the input of this stage at its first message
@@ -171,19 +195,18 @@ def _build_kernel():
             for ax in range(2):
                 g = fmag[f, b, ax]
                 if m == _HOLD:
-                    if g > 0.5:
-                        v[ax] = held[f, b, ax]
+                    v[ax] = _f.hold_scalar(v[ax], held[f, b, ax], g)
                 elif target == _SENSOR:
                     if m == _ADD:
-                        v[ax] = v[ax] + g
+                        v[ax] = _f.sensor_additive_scalar(v[ax], g)
                     elif m == _MUL:
-                        v[ax] = (1.0 + g) * v[ax]
+                        v[ax] = _f.sensor_multiplicative_scalar(v[ax], g)
                     else:
-                        v[ax] = v[ax] + g * (tk - fstart[f])
+                        v[ax] = _f.sensor_drift_scalar(v[ax], g, tk, fstart[f])
                 elif m == _ADD:
-                    v[ax] = v[ax] - g * fvmax[f, ax]
+                    v[ax] = _f.actuator_additive_scalar(v[ax], g, fvmax[f, ax])
                 else:
-                    v[ax] = (1.0 - g) * v[ax]
+                    v[ax] = _f.actuator_multiplicative_scalar(v[ax], g)
 
     @njit
     def save(snap, b, th, ps, thd, psd, S, Z, yp, rate, sat, diverged, ring, slots):
@@ -199,21 +222,15 @@ def _build_kernel():
         snap[b, 20] = 1.0 if diverged[b] else 0.0
 
     @njit
-    def law_step(law, G, b, ax, e, e_dot, r_ddot, S):
-        """Switching term (sliding-mode laws) of one axis; the requested acceleration."""
-        c = G[0, b, ax]
-        s = c * e + e_dot
-        if law == 0:  # reaching law, eq 26: ξ sgn(s)
-            v = G[1, b, ax] * sign(s)
-        elif law == 1:  # the paper's eqs 30–32: 1.1ξ sgn(s) + √ξ √|s| sgn(s)
-            sg = sign(s)
-            v = G[1, b, ax] * sg + G[2, b, ax] * math.sqrt(abs(s)) * sg
-        elif law == 2:  # super-twisting: k₁ √|s| sgn(s) − z
-            v = G[1, b, ax] * math.sqrt(abs(s)) * sign(s) - S[0, ax]
-        else:  # boundary layer: ξ sat(s/φ)
-            v = G[1, b, ax] * minimum(maximum(s / G[2, b, ax], -1.0), 1.0)
-        S[1, ax] = s
-        return c * e_dot + r_ddot + v
+    def switching(law, G, b, ax, s, z):
+        """The switching term ``v(s)`` of a sliding-mode law on one axis."""
+        if law == 0:
+            return _laws.reaching_law_scalar(G[1, b, ax], s)
+        if law == 1:
+            return _laws.paper_super_twisting_scalar(G[1, b, ax], G[2, b, ax], s)
+        if law == 2:
+            return _laws.super_twisting_scalar(G[1, b, ax], z, s)
+        return _laws.boundary_layer_scalar(G[1, b, ax], G[2, b, ax], s)
 
     @njit
     def kernel(
@@ -224,7 +241,6 @@ def _build_kernel():
     ):  # fmt: skip
         n = t.shape[0]
         nb = x0.shape[1]
-        nf = flo.shape[0]
         F = (flo, fhi, ftgt, fmod, fstart, fend, fmag, fvmax, held, hasheld)
         kn = terms(N.reshape(13, 1), 0, N[_BP], N[_BY])
         S = np.zeros((2, 2))  # law state per axis: [z or ∫e, s]
@@ -233,7 +249,10 @@ def _build_kernel():
         rate = np.zeros(2)
         y = np.zeros(2)
         yd = np.zeros(2)
-        upid = np.zeros(2)  # the PID's voltages
+        e = np.zeros(2)
+        ed = np.zeros(2)
+        acc = np.zeros(2)  # the sliding-mode law's requested accelerations
+        uc = np.zeros(2)  # the law's raw voltages
         u = np.zeros(2)
         ring = np.zeros((slots, 2))
         for b in range(nb):
@@ -264,24 +283,13 @@ def _build_kernel():
                     save(snap, b, th, ps, thd, psd, S, Z, yp, rate, sat, diverged, ring, slots)
                 tk = t[k]
                 # 1. the plant's damping for the step from t_k (component faults, eqs 49–50)
-                bp, by = P[_BP, b], P[_BY, b]
-                for f in range(nf):
-                    if (
-                        ftgt[f] == _COMPONENT
-                        and flo[f] <= b < fhi[f]
-                        and fstart[f] <= tk < fend[f]
-                    ):
-                        if fmod[f] == _ADD:
-                            bp, by = bp + fmag[f, b, 0], by + fmag[f, b, 1]
-                        else:
-                            bp, by = (1.0 - fmag[f, b, 0]) * bp, (1.0 - fmag[f, b, 1]) * by
-                bp, by = maximum(bp, 0.0), maximum(by, 0.0)  # clipped once, as FaultSet.damping
+                bp, by = damping(P, b, tk, F)
                 theta[k, b, 0] = th
                 theta[k, b, 1] = ps
                 # 2. encoder, sensor faults in composition order, guard
                 if res[0] > 0.0:
-                    y[0] = np.rint(th / res[0]) * res[0]
-                    y[1] = np.rint(ps / res[1]) * res[1]
+                    y[0] = _m.quantize_scalar(th, res[0])
+                    y[1] = _m.quantize_scalar(ps, res[1])
                 else:
                     y[0], y[1] = th, ps
                 inject(_SENSOR, b, tk, y, F)
@@ -292,77 +300,66 @@ def _build_kernel():
                 ys[k, b, 1] = y[1]
                 # 3. the controller: differentiator, law, equivalent control, saturation
                 d = dt[k]
-                if reinit[k]:
+                if reinit[k]:  # the differentiator and the law start again at this sample
                     S[:, :] = 0.0
                     Z[:, :] = 0.0
                     Z[0, 0], Z[0, 1] = y[0], y[1]
                     yp[0], yp[1] = y[0], y[1]
                     rate[:] = 0.0
                     yd[:] = 0.0
-                elif dkind == 0:
+                elif dkind == 0:  # dsub Euler steps of Levant's differentiator
                     hd = d / dsub
                     for _ in range(dsub):
                         for ax in range(2):
-                            z0, z1, z2 = Z[0, ax], Z[1, ax], Z[2, ax]
-                            d0 = z0 - y[ax]
                             if order == 1:
-                                v0 = DG[0, b, ax] * math.sqrt(abs(d0)) * sign(d0) + z1
-                                v1 = DG[1, b, ax] * sign(d0)
-                                Z[0, ax], Z[1, ax] = z0 + hd * v0, z1 + hd * v1
+                                Z[0, ax], Z[1, ax] = _d.levant1_scalar(
+                                    Z[0, ax], Z[1, ax], y[ax], DG[0, b, ax], DG[1, b, ax], hd
+                                )
                             else:
-                                v0 = DG[0, b, ax] * abs(d0) ** (2.0 / 3.0) * sign(d0) + z1
-                                d1 = z1 - v0
-                                v1 = DG[1, b, ax] * math.sqrt(abs(d1)) * sign(d1) + z2
-                                d2 = z2 - v1
-                                v2 = DG[2, b, ax] * sign(d2)
-                                Z[0, ax], Z[1, ax] = z0 + hd * v0, z1 + hd * v1
-                                Z[2, ax] = z2 + hd * v2
+                                Z[0, ax], Z[1, ax], Z[2, ax] = _d.levant2_scalar(
+                                    Z[0, ax], Z[1, ax], Z[2, ax], y[ax],
+                                    DG[0, b, ax], DG[1, b, ax], DG[2, b, ax], hd,
+                                )  # fmt: skip
                     yd[0], yd[1] = Z[1, 0], Z[1, 1]
-                else:
+                else:  # the filtered difference
                     for ax in range(2):
-                        rate[ax] = alpha[k, ax] * rate[ax] + beta[k, ax] * (y[ax] - yp[ax]) / d
+                        rate[ax] = _d.filtered_difference_scalar(
+                            rate[ax], yp[ax], y[ax], alpha[k, ax], beta[k, ax], d
+                        )
                         yp[ax] = y[ax]
                     yd[0], yd[1] = rate[0], rate[1]
-                e0, e1 = R[k, 0, 0] - y[0], R[k, 0, 1] - y[1]
-                ed0, ed1 = R[k, 1, 0] - yd[0], R[k, 1, 1] - yd[1]
+                for ax in range(2):  # e = r − y (eq 20), ė = ṙ − ẏ
+                    e[ax], ed[ax] = R[k, 0, ax] - y[ax], R[k, 1, ax] - yd[ax]
                 if law == 4:  # PID, with the gravity feed-forward of eqs 9–14 at rest
                     for ax in range(2):
-                        e_ax = e0 if ax == 0 else e1
-                        ed_ax = ed0 if ax == 0 else ed1
-                        i_term = minimum(maximum(G[1, b, ax] * S[0, ax], G[4, b, ax]), G[3, b, ax])
-                        upid[ax] = G[0, b, ax] * e_ax + i_term + G[2, b, ax] * ed_ax
+                        uc[ax] = _laws.pid_scalar(
+                            G[0, b, ax], G[1, b, ax], G[2, b, ax], G[3, b, ax], S[0, ax], e[ax],
+                            ed[ax],
+                        )  # fmt: skip
                     if ff:
-                        zero = 0.0 * y[0]
-                        g0, g1 = inverse(kn, sin(y[0]), cos(y[0]), zero, zero, 0.0, 0.0)
-                        upid[0], upid[1] = upid[0] + g0, upid[1] + g1
+                        g0, g1 = _m.equilibrium_scalar(kn, y[0])
+                        uc[0], uc[1] = uc[0] + g0, uc[1] + g1
                     for ax in range(2):
-                        grow = (e0 if ax == 0 else e1) * d
-                        frozen = (upid[ax] > G[5, b, ax] and grow > 0) or (
-                            upid[ax] < G[6, b, ax] and grow < 0
+                        S[0, ax] = _laws.pid_integral_scalar(
+                            S[0, ax], e[ax], uc[ax], d, G[4, b, ax], G[5, b, ax]
                         )
-                        integral = S[0, ax] + (0.0 if frozen else grow)
-                        S[0, ax] = minimum(maximum(integral, G[8, b, ax]), G[7, b, ax])
-                    u0, u1 = upid[0], upid[1]
-                else:
-                    a0 = law_step(law, G, b, 0, e0, ed0, R[k, 2, 0], S)
-                    a1 = law_step(law, G, b, 1, e1, ed1, R[k, 2, 1], S)
-                    u0, u1 = inverse(kn, sin(y[0]), cos(y[0]), yd[0], yd[1], a0, a1)
+                else:  # a sliding-mode law: a = c ė + r̈ + v(s), then eqs 27–29
+                    for ax in range(2):
+                        S[1, ax] = _laws.sliding_variable_scalar(G[0, b, ax], e[ax], ed[ax])
+                        v = switching(law, G, b, ax, S[1, ax], S[0, ax])
+                        acc[ax] = _laws.acceleration_scalar(G[0, b, ax], ed[ax], R[k, 2, ax], v)
+                    uc[0], uc[1] = _m.inverse_at_scalar(kn, y[0], yd[0], yd[1], acc[0], acc[1])
                     if law == 2:  # z after the output, with conditional integration
                         for ax in range(2):
-                            ua = u0 if ax == 0 else u1
-                            z_dot = G[2, b, ax] * sign(S[1, ax])
-                            if (ua > G[5, b, ax] and z_dot < 0) or (
-                                ua < G[6, b, ax] and z_dot > 0
-                            ):
-                                z_dot = 0.0
-                            S[0, ax] = minimum(
-                                maximum(S[0, ax] + z_dot * d, G[4, b, ax]), G[3, b, ax]
-                            )
-                us0 = minimum(maximum(u0, -nlim[0]), nlim[0])
-                us1 = minimum(maximum(u1, -nlim[1]), nlim[1])
-                if us0 != u0:
+                            S[0, ax] = _laws.super_twisting_integral_scalar(
+                                S[0, ax], S[1, ax], uc[ax], d, G[2, b, ax], G[3, b, ax],
+                                G[4, b, ax],
+                            )  # fmt: skip
+                us0 = _m.saturate_scalar(uc[0], nlim[0])
+                us1 = _m.saturate_scalar(uc[1], nlim[1])
+                if us0 != uc[0]:
                     sat[b, 0] += 1
-                if us1 != u1:
+                if us1 != uc[1]:
                     sat[b, 1] += 1
                 us[k, b, 0] = us0
                 us[k, b, 1] = us1
@@ -373,12 +370,12 @@ def _build_kernel():
                     ring[k % slots, 0], ring[k % slots, 1] = u[0], u[1]
                     j = (k - delay[b]) % slots
                     u[0], u[1] = ring[j, 0], ring[j, 1]
-                up = minimum(maximum(u[0], -vlim[0, b]), vlim[0, b])
-                uy = minimum(maximum(u[1], -vlim[1, b]), vlim[1, b])
+                up = _m.saturate_scalar(u[0], vlim[0, b])
+                uy = _m.saturate_scalar(u[1], vlim[1, b])
                 # 5. the plant to t_{k+1}: the model's RK4 (eqs 7–15), voltage held
                 kp = terms(P, b, bp, by)
-                t_th, t_ps = torques(kp, (up, uy), None)
-                th, ps, thd, psd = rk4(kp, th, ps, thd, psd, t_th, t_ps, h, substeps, sin, cos)
+                t_th, t_ps = _m.torques_scalar(kp, up, uy)
+                th, ps, thd, psd = _m.rk4_scalar(kp, th, ps, thd, psd, t_th, t_ps, h, substeps)
             if ksave[b] == n:
                 save(snap, b, th, ps, thd, psd, S, Z, yp, rate, sat, diverged, ring, slots)
             x_end[0, b], x_end[1, b], x_end[2, b], x_end[3, b] = th, ps, thd, psd
@@ -413,7 +410,9 @@ def _kernel(args):
 
 # -- what the kernel can run ---------------------------------------------------------------------
 def _law_gains(law, b: int) -> tuple[int, np.ndarray, bool] | None:
-    """(law code, gains (9, B, 2) in the kernel's order, gravity feed-forward) or None."""
+    """(law code, gains (6, B, 2) in the order of the law's kernels, gravity feed-forward) or
+    None: rows 1– are the arguments of the switching term after row 0, the slope ``c``
+    (sliding-mode laws), or the PID's ``kp, ki, kd, i_max, v_max, int_max``."""
     code = _LAW_CODE.get(type(law))
     if code is None:
         return None
@@ -422,30 +421,12 @@ def _law_gains(law, b: int) -> tuple[int, np.ndarray, bool] | None:
     elif code == 1:
         rows = [law.surface.c, law._a, law._b]
     elif code == 2:
-        rows = [
-            law.surface.c,
-            law.k1,
-            law._neg_k2,
-            law.z_max,
-            law._neg_z_max,
-            law.v_max,
-            law._neg_v_max,
-        ]
+        rows = [law.surface.c, law.k1, law.k2, law.z_max, law.v_max]
     elif code == 3:
         rows = [law.surface.c, law.xi, law.phi]
     else:
-        rows = [
-            law.kp,
-            law.ki,
-            law.kd,
-            law.i_max,
-            law._neg_i_max,
-            law.v_max,
-            law._neg_v_max,
-            law._int_max,
-            law._neg_int_max,
-        ]
-    g = _per_run(rows, 9, b)
+        rows = [law.kp, law.ki, law.kd, law.i_max, law.v_max, law._int_max]
+    g = _per_run(rows, 6, b)
     return None if g is None else (code, g, bool(getattr(law, 'gravity_ff', False)))
 
 
