@@ -20,8 +20,9 @@ its command ``d`` periods late?). ``d = 0`` is the loop above, untouched.
 
 Two loops compute this: the NumPy loop below (:class:`LoopStep` on arrays of all runs, one
 NumPy call per operation) and the compiled loop of :mod:`heli_robustness.compiled` (run by
-run, the model's own functions compiled), which ``loop='auto'`` takes wherever it can; tests
-check one against the other. Each writes the series in its own memory order.
+run, the scalar kernels of the model, laws, differentiators and faults compiled), which
+``loop='auto'`` takes wherever it can; tests check one against the other. Each writes the
+series in its own memory order.
 
 The runs of a batch may differ in their plant parameters (every :class:`HeliParams` field may
 have shape ``(B,)``) and in their faults: the batch is split into contiguous :class:`FaultGroup`
