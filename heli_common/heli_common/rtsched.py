@@ -57,7 +57,6 @@ __all__ = [
     'promote_current_thread',
     'promote_loop_threads',
     'set_nice',
-    'thread_nice',
     'name_os_thread',
     'PORT_BASE',
     'DOMAIN_GAIN',
@@ -84,6 +83,7 @@ class ThreadInfo:
     policy: int  # os.SCHED_OTHER, os.SCHED_FIFO, ... (without the reset-on-fork flag)
     priority: int
     cpu_ticks: int  # user + system time, clock ticks (os.sysconf('SC_CLK_TCK') a second)
+    nice: int = 0  # the nice value (SCHED_OTHER's weight)
 
     @property
     def realtime(self) -> bool:
@@ -105,7 +105,7 @@ def thread_table(pid: int | str = 'self') -> list[ThreadInfo]:
             continue
         # comm may hold spaces and parentheses: the fields start after the last ')'
         fields = stat[stat.rindex(')') + 2 :].split()
-        # fields[0] is field 3 of proc(5): utime 14, stime 15, rt_priority 40, policy 41
+        # fields[0] is field 3 of proc(5): utime 14, stime 15, nice 19, rt_priority 40, policy 41
         out.append(
             ThreadInfo(
                 tid=int(entry),
@@ -113,6 +113,7 @@ def thread_table(pid: int | str = 'self') -> list[ThreadInfo]:
                 policy=int(fields[38]) & ~getattr(os, 'SCHED_RESET_ON_FORK', 0),
                 priority=int(fields[37]),
                 cpu_ticks=int(fields[11]) + int(fields[12]),
+                nice=int(fields[16]),
             )
         )
     return out
@@ -184,19 +185,13 @@ def promote_loop_threads(
     return names, None
 
 
-def set_nice(tid: int, nice: int) -> bool:
-    """Thread ``tid`` at nice ``nice`` (SCHED_OTHER stays); False if refused or gone."""
+def set_nice(tid: int, nice: int) -> None:
+    """Thread ``tid`` at nice ``nice`` (SCHED_OTHER stays); nothing if refused or gone (the
+    thread keeps its weight, :attr:`ThreadInfo.nice` shows it)."""
     try:
         os.setpriority(os.PRIO_PROCESS, tid, int(nice))
     except OSError:
-        return False
-    return True
-
-
-def thread_nice(pid: int | str, tid: int) -> int:
-    """The nice value of thread ``tid`` of process ``pid`` (/proc, field 19)."""
-    stat = Path(f'/proc/{pid}/task/{tid}/stat').read_text()
-    return int(stat[stat.rindex(')') + 2 :].split()[16])
+        pass
 
 
 def name_os_thread(name: str) -> None:

@@ -105,12 +105,11 @@ class Phase:
         return (
             f'{self.name:>6}: {self.t1 - self.t0:5.1f} s, {self.steps:5d} steps ({self.seen} '
             f'seen), late answers {self.late:4d} ({self.late_share:.2%}), missed periods '
-            f'{self.missed:4d}, longest '
-            f'tick gap {self.sim_gap_ms:6.1f} ms (bag: {self.bag_gap_ms:6.1f} ms; a bare FIFO '
-            f'thread woke up to {self.floor_ms:.1f} ms late), worst |e| '
-            f'pitch {self.worst[0]:.4f} yaw {self.worst[1]:.4f} rad, nodes {self.cpu:.0%} of a '
-            f'core, steal {self.steal:.0%}; busiest: {busy}; busiest DDS thread: '
-            + (f'{dds[2]} ({dds[1]}) {dds[0]:.0%}' if dds else '-')
+            f'{self.missed:4d}, longest tick gap {self.sim_gap_ms:6.1f} ms (bag: '
+            f'{self.bag_gap_ms:6.1f} ms; a bare FIFO thread woke up to {self.floor_ms:.1f} ms '
+            f'late), worst |e| pitch {self.worst[0]:.4f} yaw {self.worst[1]:.4f} rad, nodes '
+            f'{self.cpu:.0%} of a core, steal {self.steal:.0%}; busiest: {busy}; busiest DDS '
+            f'thread: ' + (f'{dds[2]} ({dds[1]}) {dds[0]:.0%}' if dds else '-')
         )
 
 

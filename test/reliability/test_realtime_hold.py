@@ -29,7 +29,6 @@ from heli_common.rtsched import (
     OTHER,
     USER_RX,
     thread_kind,
-    thread_nice,
     thread_table,
 )
 from reliability_util import ThreadCpuGuard, realtime_threads, wait_loop_closed
@@ -78,7 +77,7 @@ def _check_scheduling(nodes, domain_id: int, privileged: bool) -> None:
         assert len(kinds.get(OTHER, [])) == (2 if exe == 'heli_sim_node' else 1), (exe, kinds)
         # the housekeeping threads at normal scheduling, at the configured nice value
         keep = {
-            t.name: (t.policy, thread_nice(proc.pid, t.tid))
+            t.name: (t.policy, t.nice)
             for t in thread_table(proc.pid)
             if thread_kind(t.name, domain_id) == DDS_HOUSEKEEPING
         }
