@@ -37,6 +37,7 @@ from heli_common.params import ParamSpec, package_defaults
 from heli_common.qos import EVENTS
 from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
 from heli_fdi.fdi_msg import fdi_state_message
+from heli_fdi.pairing import CommandedPairs
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
 from heli_model.model import PARAM_DOC, HeliParams
 
@@ -104,14 +105,8 @@ class FdiNode(HeliNode):
         v = self._values
         self.core = FdiCore(FdiConfig.from_mapping(v), HeliParams.from_mapping(v, prefix='model.'))
         self._max_pending = int(v['sync.max_pending'])
-        self._y: dict[int, np.ndarray] = {}
-        self._imu: dict[int, Any] = {}
-        self._cmd: dict[int, np.ndarray] = {}
-        self._cmd_fallback: dict[int, np.ndarray] = {}
-        self._last_stamp: int | None = None
-        self._last_u: np.ndarray | None = None
+        self._sync = CommandedPairs(self._max_pending)
         self.processed = 0
-        self.held_commands = 0
         self.dropped_messages = 0
         self._pub = self.create_publisher(FdiState, v['topics.state'], EVENTS)
         self.create_subscription(JointState, v['topics.measured'], self._on_measured, EVENTS)
@@ -138,7 +133,7 @@ class FdiNode(HeliNode):
         except MalformedMessage as err:
             self._drop('joint state', err)
             return
-        self._y[stamp_to_ns(msg.header.stamp)] = pos
+        self._sync.pairs.add_key(stamp_to_ns(msg.header.stamp), pos)
         self._process()
 
     def _on_imu(self, msg: Imu) -> None:
@@ -147,7 +142,7 @@ class FdiNode(HeliNode):
         except MalformedMessage as err:
             self._drop('IMU reading', err)
             return
-        self._imu[stamp_to_ns(msg.header.stamp)] = sample
+        self._sync.pairs.add_partner(stamp_to_ns(msg.header.stamp), sample)
         self._process()
 
     def _on_command(self, msg: MotorVoltages) -> None:
@@ -155,7 +150,7 @@ class FdiNode(HeliNode):
         if not np.all(np.isfinite(u)):
             self._drop('command', f'non-finite {u.tolist()}')
             return
-        self._cmd[stamp_to_ns(msg.header.stamp)] = u
+        self._sync.add_command(stamp_to_ns(msg.header.stamp), u)
         self._process()
 
     def _on_controller_state(self, msg: ControllerState) -> None:
@@ -163,39 +158,26 @@ class FdiNode(HeliNode):
         if u.shape != (2,) or not np.all(np.isfinite(u)):
             self._drop('controller state', f'bad command {u.tolist()}')
             return
-        self._cmd_fallback[stamp_to_ns(msg.header.stamp)] = u
+        self._sync.add_command(stamp_to_ns(msg.header.stamp), u, fallback=True)
 
     # -- processing ---------------------------------------------------------------------------
     def _process(self) -> None:
-        while True:
-            ready = sorted(s for s in self._y if s in self._imu)
-            if not ready:
-                self._trim()
-                return
-            s = ready[0]
-            if self._last_stamp is not None and s <= self._last_stamp:
-                if self._last_stamp - s > 1_000_000_000:  # time jumped back: a restarted sim
-                    self.get_logger().warning('stamps jumped back; FDI reset')
-                    self.core.reset()
-                    self._last_stamp = None
-                    self._last_u = None
-                else:
-                    self._y.pop(s, None)
-                    self._imu.pop(s, None)
-                    continue
-            u = None
-            if self._last_stamp is not None:
-                u = self._cmd.get(self._last_stamp, self._cmd_fallback.get(self._last_stamp))
-                if u is None:
-                    if len(ready) < 2 and len(self._y) < self._max_pending:
-                        return  # wait for the command answering the previous sample
-                    u = self._last_u
-                    self.held_commands += 1
-                    self.get_logger().warning(
-                        'no command for the previous sample; holding the last one',
-                        throttle_duration_sec=1.0,
-                    )
-            self._step(s, self._y.pop(s), self._imu.pop(s), u)
+        """Process what :class:`heli_fdi.pairing.CommandedPairs` releases, in stamp order."""
+        while (item := self._sync.next()) is not None:
+            pair, u, held = item
+            if pair.reset:  # a restarted sim
+                self.get_logger().warning('stamps jumped back; FDI reset')
+                self.core.reset()
+            if held:
+                self.get_logger().warning(
+                    'no command for the previous sample; holding the last one',
+                    throttle_duration_sec=1.0,
+                )
+            self._step(pair.stamp, pair.key, pair.partner, u)
+
+    @property
+    def held_commands(self) -> int:
+        return self._sync.held
 
     def _step(self, stamp: int, y: np.ndarray, imu, u) -> None:
         try:
@@ -203,24 +185,12 @@ class FdiNode(HeliNode):
         except ValueError as err:
             self._drop('sample', err)
             return
-        self._last_stamp = stamp
-        if u is not None:
-            self._last_u = u
+        self._sync.done(stamp, u)
         self.processed += 1
         msg = fdi_state_message(out, stamp)
         self._pub.publish(msg)
         if msg.detected and self.core.k > 0 and msg.detect_time == msg.header.stamp:
             self.get_logger().warning(f'fault detected at t = {stamp * 1e-9:.3f} s')
-        self._trim()
-
-    def _trim(self) -> None:
-        """Drop buffered entries at or before the last processed stamp (and overflow)."""
-        last = self._last_stamp
-        for buf in (self._y, self._imu, self._cmd, self._cmd_fallback):
-            for s in [s for s in buf if last is not None and s < last]:
-                del buf[s]
-            while len(buf) > self._max_pending:
-                del buf[min(buf)]
 
     def close(self) -> None:
         print(

@@ -71,6 +71,7 @@ from heli_common.node_main import (
 from heli_common.params import ParamSpec
 from heli_common.qos import DATA, EVENTS, FRESHEST, LATCHED
 from heli_fdi.fdi_msg import fdi_state_message
+from heli_fdi.pairing import StampPairer
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
 from heli_model.model import PARAM_DOC
 from heli_smc_controller.core import (
@@ -216,9 +217,7 @@ class ControllerNode(HeliNode):
         self._skipped_published = -1
         self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
         if self.fdi is not None:
-            self._pending: dict[int, tuple[JointState, Any, float]] = {}  # stamp -> (msg, y, wall)
-            self._imu: dict[int, Any] = {}
-            self._imu_seen = False  # no IMU yet (none published?): measurements do not wait
+            self._pairs = StampPairer(wait_s=float(self.values['fdi.imu_wait']))
             self.fdi_pub = self.create_publisher(FdiState, graph.FDI_STATE_TOPIC.name, EVENTS)
             self.create_subscription(Imu, graph.IMU_TOPIC.name, self._on_imu, EVENTS)
             self.create_timer(
@@ -376,7 +375,7 @@ class ControllerNode(HeliNode):
         except MalformedMessage as err:
             self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
             return
-        self._pending[msg.stamp_ns] = (msg, y, time.monotonic())
+        self._pairs.add_key(msg.stamp_ns, (msg, y), time.monotonic())
         self._fdi_process()
 
     def _on_imu(self, msg: Imu) -> None:
@@ -385,52 +384,32 @@ class ControllerNode(HeliNode):
         except MalformedMessage as err:
             self.get_logger().warning(f'IMU sample dropped: {err}', throttle_duration_sec=1.0)
             return
-        self._imu[stamp_to_ns(msg.header.stamp)] = sample
-        self._imu_seen = True
+        self._pairs.add_partner(stamp_to_ns(msg.header.stamp), sample)
         self._fdi_process()
 
     def _on_imu_wait(self) -> None:
-        if self._pending:
-            self._fdi_process(time.monotonic() - float(self.values['fdi.imu_wait']))
+        if self._pairs.pending:
+            self._fdi_process()
 
-    def _fdi_process(self, expired_before: float | None = None) -> None:
-        """Control the pending measurements in stamp order, each once its IMU sample is in (or
-        a later IMU/measurement stamp arrived, or it waited ``fdi.imu_wait``: then without)."""
-        while self._pending:
-            stamp = min(self._pending)
-            msg, y, wall = self._pending[stamp]
-            imu = self._imu.get(stamp)
-            later = any(s > stamp for s in self._imu) or len(self._pending) > 1
-            waiting = self._imu_seen and (expired_before is None or wall > expired_before)
-            if imu is None and not later and waiting:
-                break
-            del self._pending[stamp]
-            if imu is None:
+    def _fdi_process(self) -> None:
+        """Control the measurements in stamp order, each with its IMU sample when it came
+        (:class:`heli_fdi.pairing.StampPairer`: waiting at most ``fdi.imu_wait``)."""
+        for pair in self._pairs.pop(time.monotonic()):
+            msg, y = pair.key
+            if pair.partner is None:
                 self.get_logger().warning(
-                    f'no IMU sample stamped {stamp} ns: controlled without '
-                    'an FDI update' + ('' if self._imu_seen else ' (nothing on /heli/imu yet)'),
+                    f'no IMU sample stamped {pair.stamp} ns: controlled without an FDI update'
+                    + ('' if self._pairs.partner_seen else ' (nothing on /heli/imu yet)'),
                     throttle_duration_sec=1.0,
                 )
-            self._fdi_control(stamp, msg, y, imu)
-        for s in [
-            s
-            for s in self._imu
-            if self._pending
-            and s < min(self._pending)
-            or not self._pending
-            and self.fdi.t_last is not None
-            and s <= round(self.fdi.t_last * 1e9)
-        ]:
-            del self._imu[s]
-        while len(self._imu) > 200:
-            del self._imu[min(self._imu)]
+            if pair.reset:
+                self.get_logger().warning('stamps jumped back; FDI reset')
+                self.fdi.reset()
+            self._fdi_control(pair.stamp, msg, y, pair.partner)
 
     def _fdi_control(self, stamp: int, msg: JointState, y, imu) -> None:
         fdi = self.fdi
         t = stamp * 1e-9
-        if fdi.t_last is not None and t < fdi.t_last - 1.0:
-            self.get_logger().warning('stamps jumped back; FDI reset')
-            fdi.reset()
         try:
             fdi.observe(t, y, imu)
         except ValueError as err:
