@@ -1,6 +1,6 @@
 # source ./env.sh : a shell in which every heli-ftc command runs (after `make setup`).
 # Works in bash and zsh. Sets localhost-only discovery unless you chose otherwise (every
-# heli-ftc process then runs Fast DDS on UDP over 127.0.0.1: heli_common/heli_common/ddsconfig.py).
+# heli-ftc process then runs Fast DDS on UDP over 127.0.0.1: heli_common/heli_common/system/ddsconfig.py).
 if [ -n "${BASH_SOURCE:-}" ]; then _heli_root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 else _heli_root="$(cd "$(dirname "$0")" && pwd)"; fi
 if [ ! -f "$_heli_root/install/setup.bash" ] || [ ! -x "$_heli_root/.venv/bin/python" ]; then

@@ -30,7 +30,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
-from heli_common.node_main import spin
+from heli_common.runtime.node_main import spin
 
 
 def _executor(kind: str):

@@ -3,10 +3,10 @@
 The graph's eight loop topics a period, as the three nodes publish them with heli_record
 recording (the IMU is on while /heli/imu has a reader), with the same message types, sizes and
 QoS, pre-serialized (the bytes are built once), on the EventsExecutor, with realtime priority
-on the same threads as the nodes (heli_common.rtsched), and no work besides:
+on the same threads as the nodes (heli_common.system.rtsched), and no work besides:
 
-    sim   200 Hz tick (heli_common.periodic): joint_states, ground_truth, imu_raw; reads volt
-    relay joint_states -> measured; imu_raw -> imu; cmd -> volt
+    sim   200 Hz tick (heli_common.system.periodic): joint_states, ground_truth, imu_raw; reads
+    volt relay joint_states -> measured; imu_raw -> imu; cmd -> volt
     ctrl  measured -> cmd, controller_state
     rec   a raw reader of all eight topics, as heli_record reads them (bytes kept, not written)
 
@@ -24,12 +24,12 @@ import rclpy
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu, JointState
 
-from heli_common import graph
-from heli_common.cdr import encode_joint_state, encode_motor_voltages
-from heli_common.node_main import init, make_executor, spin, teardown
-from heli_common.periodic import PeriodicThread
-from heli_common.qos import DATA, FRESHEST
-from heli_common.rtsched import promote_loop_threads
+from heli_common.contract import graph
+from heli_common.runtime.node_main import init, make_executor, spin, teardown
+from heli_common.runtime.qos import DATA, FRESHEST
+from heli_common.system.periodic import PeriodicThread
+from heli_common.system.rtsched import promote_loop_threads
+from heli_common.wire.cdr import encode_joint_state, encode_motor_voltages
 from heli_interfaces.msg import ControllerState, MotorVoltages
 
 TOPICS = {

@@ -34,7 +34,7 @@ def one_run(
 ) -> dict:
     from churn import ChurnRun
 
-    from heli_common.rosenv import lease_domain, ros_environment
+    from heli_common.system.rosenv import lease_domain, ros_environment
 
     with lease_domain() as lease, tempfile.TemporaryDirectory(prefix='heli-churn-') as tmp:
         env = ros_environment(lease.domain_id, Path(tmp) / 'roslog')

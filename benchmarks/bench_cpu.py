@@ -27,8 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from heli_common.procs import NodeProcess
-from heli_common.rosenv import lease_domain, ros_environment
+from heli_common.system.procs import NodeProcess
+from heli_common.system.rosenv import lease_domain, ros_environment
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test'))

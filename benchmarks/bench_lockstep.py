@@ -7,7 +7,7 @@ Variants (each ``--repeats`` times, interleaved so load drifts hit all alike; me
   graph        heli_sim_node (lockstep) + heli_fault_injector + heli_smc_controller
                (super_twisting, use_sim_time), one probe subscribed to /heli/ground_truth (as the
                heli_experiment runner is); HELI_EXECUTOR as in the environment (default of
-               heli_common.node_main.make_executor)
+               heli_common.runtime.node_main.make_executor)
   graph-rec    graph plus heli_record recording every topic (heli_experiment --isolated)
   bare-composed  the bare chain's three nodes in one process, EventsExecutor
   stack        sim + injector + controller in one heli_stack process (EventsExecutor), probe
@@ -32,8 +32,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from heli_common.procs import NodeProcess
-from heli_common.rosenv import lease_domain, ros_environment
+from heli_common.system.procs import NodeProcess
+from heli_common.system.rosenv import lease_domain, ros_environment
 
 HERE = Path(__file__).resolve().parent
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
 from heli_model import model
 from heli_model.plant import Plant, plant_params
 

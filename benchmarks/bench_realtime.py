@@ -63,8 +63,8 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_common.procs import NodeProcess, find_executable
-from heli_common.rosenv import lease_domain, ros_environment
+from heli_common.system.procs import NodeProcess, find_executable
+from heli_common.system.rosenv import lease_domain, ros_environment
 
 HERE = Path(__file__).resolve().parent
 T_NS = 5_000_000  # 200 Hz

@@ -230,7 +230,7 @@ def _builders():
 
     b_mv.field_names = ['pitch', 'yaw']
 
-    from heli_common.graph import CONTROLLER_STATE_PAIRS
+    from heli_common.contract.graph import CONTROLLER_STATE_PAIRS
 
     cs_arrays = list(CONTROLLER_STATE_PAIRS)
 

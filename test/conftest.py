@@ -2,8 +2,8 @@
 
 Every test that talks DDS gets a domain id of its own (leased with a file lock, so parallel
 pytest sessions on one machine never meet), localhost-only discovery, Fast DDS on UDP over
-loopback only (heli_common.ddsconfig: nothing is left in /dev/shm) and ROS logs in the test's
-tmp dir.
+loopback only (heli_common.system.ddsconfig: nothing is left in /dev/shm) and ROS logs in the
+test's tmp dir.
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ from pathlib import Path
 
 import pytest
 
-from heli_common import ddsconfig
-from heli_common.procs import NodeProcess
-from heli_common.rosenv import lease_domain, ros_environment
+from heli_common.system import ddsconfig
+from heli_common.system.procs import NodeProcess
+from heli_common.system.rosenv import lease_domain, ros_environment
 
 # Before any rclpy import: transport and discovery for in-process test nodes as well, set up
-# as the executables set themselves up (heli_common.ddsconfig: UDP on loopback by default)
+# as the executables set themselves up (heli_common.system.ddsconfig: UDP on loopback by default)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 ddsconfig.configure()
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='heli-test-roslog-'))

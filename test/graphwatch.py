@@ -13,7 +13,7 @@ import threading
 import time
 from pathlib import Path
 
-from heli_common.cdr import decode_joint_state
+from heli_common.wire.cdr import decode_joint_state
 
 __all__ = ['GraphWatch', 'StealWindow', 'steal_seconds', 'wait_until']
 
@@ -95,8 +95,9 @@ class GraphWatch:
                 lambda m, k=key: self.series[k].append((time.monotonic(), m.data)),
                 latched,
             )
-        # raw, decoded by heli_common.cdr: a third of the cost of a rosidl message, so the probe
-        # keeps up with 200 Hz on a loaded machine (the writer keeps 1 s for a lagging reader)
+        # raw, decoded by heli_common.wire.cdr: a third of the cost of a rosidl message, so the
+        # probe keeps up with 200 Hz on a loaded machine (the writer keeps 1 s for a lagging
+        # reader)
         self.node.create_subscription(
             JointState, '/heli/ground_truth', self._on_truth, 1000, raw=True
         )

@@ -11,7 +11,7 @@ heli_fault, measured; none with this wrapper).
 The wrapper written here instead (the one pip writes for a wheel, plus three lines) blocks SIGINT
 and SIGTERM first, with the ``_signal`` module the interpreter loaded during its own start-up,
 so no Python code runs before the mask is in; then it imports the entry point. A heli-ftc entry
-point (:func:`heli_common.shutdown.entry_point` and ``batch_entry_point``) installs its stop
+point (:func:`heli_common.system.shutdown.entry_point` and ``batch_entry_point``) installs its stop
 handlers and unblocks both signals before its heavy imports: a signal sent meanwhile waits,
 pending, and is then handled as the executable documents. Any other entry point gets the
 signals unblocked at once. What remains is the interpreter's own start-up (site, ``.pth`` files).

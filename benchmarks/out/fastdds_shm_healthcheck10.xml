@@ -2,7 +2,7 @@
 <!--
   heli-ftc's default Fast DDS profile (HELI_DDS_TRANSPORT=udp): UDP on the loopback interface
   only, no shared memory, no multicast, and Fast DDS's housekeeping threads pinned to normal
-  scheduling. Loaded by heli_common.ddsconfig before rclpy starts, for a localhost graph.
+  scheduling. Loaded by heli_common.system.ddsconfig before rclpy starts, for a localhost graph.
 
   Why not rmw's own ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: in Jazzy it imposes shared memory
   plus UDP on every participant (an XML profile or FASTDDS_BUILTIN_TRANSPORTS cannot change it),

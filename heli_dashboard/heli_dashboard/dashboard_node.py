@@ -49,11 +49,12 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from heli_common import graph, node_main
-from heli_common.conversions import stamp_to_ns
-from heli_common.node_main import HeliNode, declare_described
-from heli_common.params import ParamSpec, package_defaults
-from heli_common.qos import profile
+from heli_common.contract import graph
+from heli_common.contract.params import ParamSpec, package_defaults
+from heli_common.runtime import node_main
+from heli_common.runtime.node_main import HeliNode, declare_described
+from heli_common.runtime.qos import profile
+from heli_common.wire.conversions import stamp_to_ns
 from heli_dashboard import rig
 from heli_dashboard.server import WebServer, allowed_host_names, is_loopback
 

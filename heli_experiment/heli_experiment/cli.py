@@ -17,7 +17,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 from heli_campaign.scenario import ScenarioError, load_scenario
-from heli_common.shutdown import install as install_stop_handlers
+from heli_common.system.shutdown import install as install_stop_handlers
 from heli_experiment.case import run_one
 
 __all__ = ['main']

@@ -31,7 +31,7 @@ TABLE2_FAULTS = (
 
 def _find_table2() -> Path | None:
     """The paper's printed Table 2 (``heli_experiment/config/paper_table2.yaml``)."""
-    from heli_common.params import ParamsFileError, package_config_path
+    from heli_common.contract.params import ParamsFileError, package_config_path
 
     try:
         return package_config_path('heli_experiment', 'paper_table2.yaml')

@@ -1,6 +1,6 @@
 """Run one case: start the node graph as processes, record, inject the faults, stop, score.
 
-Each case runs on a ROS domain id of its own (leased, see :mod:`heli_common.rosenv`), so
+Each case runs on a ROS domain id of its own (leased, see :mod:`heli_common.system.rosenv`), so
 ``--jobs N`` cases run side by side without cross-talk. Nothing is slept on: the runner waits
 for the graph to be connected (publishers and subscribers matched, services up, the recorder
 subscribed to every topic) before it unpauses the sim.
@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Callable
 
 from heli_campaign.scenario import Case
-from heli_common import graph
-from heli_common.procs import NodeProcess
-from heli_common.rosenv import lease_domain, ros_environment
+from heli_common.contract import graph
+from heli_common.system.procs import NodeProcess
+from heli_common.system.rosenv import lease_domain, ros_environment
 
 __all__ = [
     'CaseResult',
@@ -155,7 +155,7 @@ class _Control:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from heli_common.node_main import init
+        from heli_common.runtime.node_main import init
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -167,7 +167,7 @@ class _Control:
         self.last_stamp = 0.0
         from sensor_msgs.msg import JointState
 
-        from heli_common.qos import FRESHEST
+        from heli_common.runtime.qos import FRESHEST
 
         # progress only: keep-last 1, read a few times a second (see drain), never the bottleneck
         self.node.create_subscription(
@@ -366,8 +366,8 @@ def run_case(
         req = SetParameters.Request(
             parameters=[Parameter('paused', value=False).to_parameter_msg()]
         )
-        # the sim's parameter services start only once it is complete (heli_common.node_main
-        # .HeliNode), so its answer is final
+        # the sim's parameter services start only once it is complete
+        # (heli_common.runtime.node_main .HeliNode), so its answer is final
         res = control.call(set_sim, req, 20.0, alive)
         if not res.results[0].successful:
             raise CaseFailed(f'could not unpause the sim: {res.results[0].reason}')

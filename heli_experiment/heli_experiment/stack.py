@@ -22,7 +22,7 @@ import sys
 import time
 from typing import Sequence
 
-from heli_common import graph
+from heli_common.contract import graph
 
 __all__ = ['ROLES', 'main']
 
@@ -120,7 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
-    from heli_common.node_main import init, spin, teardown
+    from heli_common.runtime.node_main import init, spin, teardown
 
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])

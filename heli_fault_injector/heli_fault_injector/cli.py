@@ -24,8 +24,8 @@ import sys
 import time
 from typing import Sequence
 
-from heli_common import graph
-from heli_common.shutdown import requested
+from heli_common.contract import graph
+from heli_common.system.shutdown import requested
 
 EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_UNREACHABLE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -132,7 +132,7 @@ class _Client:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from heli_common.node_main import init
+        from heli_common.runtime.node_main import init
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -224,8 +224,8 @@ def _clear(c: _Client, args) -> int:
 
 
 def _list(c: _Client, args) -> int:
-    from heli_common import graph
-    from heli_common.qos import profile
+    from heli_common.contract import graph
+    from heli_common.runtime.qos import profile
     from heli_interfaces.msg import FaultState
 
     box: list = []
@@ -234,8 +234,8 @@ def _list(c: _Client, args) -> int:
     )
     if not c.spin_until(lambda: bool(box), args.timeout):
         return _unreachable(f'topic {STATE_TOPIC}', args.timeout)
-    # the topic keeps its history for late joiners (heli_common.graph.LOGGED), oldest first: let
-    # the rest of it arrive, the newest state is the answer
+    # the topic keeps its history for late joiners (heli_common.contract.graph.LOGGED), oldest
+    # first: let the rest of it arrive, the newest state is the answer
     c.spin_until(lambda: False, 0.3)
     state = box[-1]
     rows = [

@@ -1,7 +1,8 @@
 """Console-script entry points: the stop handlers go in before the node modules are imported
-(:func:`heli_common.shutdown.entry_point`), so a Ctrl-C during start-up exits cleanly too."""
+(:func:`heli_common.system.shutdown.entry_point`), so a Ctrl-C during start-up exits cleanly
+too."""
 
-from heli_common.shutdown import entry_point
+from heli_common.system.shutdown import entry_point
 
 injector_node = entry_point('heli_fault_injector.injector_node:main')
 fault_cli = entry_point('heli_fault_injector.cli:main')

@@ -52,8 +52,19 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
-from heli_common import graph
-from heli_common.cdr import (
+from heli_common.contract import graph
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.params import ParamSpec, package_defaults
+from heli_common.runtime.node_main import (
+    REALTIME_HOUSEKEEPING_NICE,
+    REALTIME_PRIORITY,
+    HeliNode,
+    declare_described,
+    realtime_scheduling,
+    run_node,
+)
+from heli_common.runtime.qos import DATA, FRESHEST, profile
+from heli_common.wire.cdr import (
     MotorVoltagesData,
     decode_imu,
     decode_joint_state,
@@ -62,18 +73,7 @@ from heli_common.cdr import (
     encode_joint_state,
     encode_motor_voltages,
 )
-from heli_common.conversions import finite, joint_state_arrays
-from heli_common.errors import MalformedMessage
-from heli_common.node_main import (
-    REALTIME_HOUSEKEEPING_NICE,
-    REALTIME_PRIORITY,
-    HeliNode,
-    declare_described,
-    realtime_scheduling,
-    run_node,
-)
-from heli_common.params import ParamSpec, package_defaults
-from heli_common.qos import DATA, FRESHEST, profile
+from heli_common.wire.conversions import finite, joint_state_arrays
 from heli_fault_injector.faults import (
     FaultError,
     FaultSet,
@@ -237,7 +237,7 @@ class FaultInjectorNode(HeliNode):
         self._state_pub = self.create_publisher(
             FaultState, graph.FAULT_STATE_TOPIC.name, profile(graph.FAULT_STATE_TOPIC.qos)
         )
-        # the loop's topics are taken and published serialized (heli_common.cdr): no rosidl
+        # the loop's topics are taken and published serialized (heli_common.wire.cdr): no rosidl
         # message is built per control step; keep-last 1: the newest input is relayed, no
         # queue of overtaken ones (SPEC 2)
         self.create_subscription(

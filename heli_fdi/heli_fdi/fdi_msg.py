@@ -7,7 +7,7 @@ What the controller (``fdi.mode`` monitor/active) and ``heli_fdi_node`` publish 
 
 from __future__ import annotations
 
-from heli_common.conversions import ns_to_stamp
+from heli_common.wire.conversions import ns_to_stamp
 from heli_fdi.fdi import CHANNELS, ESTIMATE_FIELDS, FdiOutput
 from heli_interfaces.msg import FdiState
 

@@ -28,13 +28,13 @@ from typing import Any
 import numpy as np
 from sensor_msgs.msg import Imu, JointState
 
-from heli_common import graph
-from heli_common.conversions import joint_state_arrays, stamp_to_ns
-from heli_common.errors import MalformedMessage
-from heli_common.imu_msg import imu_arrays
-from heli_common.node_main import HeliNode, declare_described, run_node
-from heli_common.params import ParamSpec, package_defaults
-from heli_common.qos import EVENTS
+from heli_common.contract import graph
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.params import ParamSpec, package_defaults
+from heli_common.runtime.node_main import HeliNode, declare_described, run_node
+from heli_common.runtime.qos import EVENTS
+from heli_common.wire.conversions import joint_state_arrays, stamp_to_ns
+from heli_common.wire.imu_msg import imu_arrays
 from heli_fdi.fdi import CHANNELS, FdiConfig, FdiCore
 from heli_fdi.fdi_msg import fdi_state_message
 from heli_fdi.pairing import CommandedPairs

@@ -36,10 +36,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from heli_common import graph
-from heli_common.node_main import init, teardown
-from heli_common.qos import EVENTS
-from heli_common.shutdown import requested
+from heli_common.contract import graph
+from heli_common.runtime.node_main import init, teardown
+from heli_common.runtime.qos import EVENTS
+from heli_common.system.shutdown import requested
 from heli_play.source import BagReadError, BagSource, Track, wall_offset
 
 __all__ = ['Player', 'main', 'message_class', 'playback_qos']
@@ -82,7 +82,8 @@ def playback_qos(track: Track) -> QoSProfile:
 
 
 class _Stopped(Exception):
-    """A stop request (Ctrl-C, SIGTERM: :mod:`heli_common.shutdown`) or the context went down."""
+    """A stop request (Ctrl-C, SIGTERM: :mod:`heli_common.system.shutdown`) or the context went
+    down."""
 
 
 class Player(Node):
@@ -272,7 +273,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{prog}: {args.bag}: nothing to play', file=sys.stderr)
         source.close()
         return 1
-    init(argv)  # Ctrl-C/SIGTERM: a stop request the playback loop reads (heli_common.shutdown)
+    init(
+        argv
+    )  # Ctrl-C/SIGTERM: a stop request the playback loop reads (heli_common.system.shutdown)
     node = None
     code = 0
     progress = None

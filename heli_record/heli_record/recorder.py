@@ -36,8 +36,9 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from heli_common import graph
-from heli_common.node_main import (
+from heli_common.contract import graph
+from heli_common.contract.params import ParamSpec, package_defaults
+from heli_common.runtime.node_main import (
     HeliNode,
     declare_described,
     init,
@@ -45,7 +46,6 @@ from heli_common.node_main import (
     spin,
     teardown,
 )
-from heli_common.params import ParamSpec, package_defaults
 from heli_record.bag import BagSink
 from heli_record.reindex import BagRepairError, reindex
 from heli_record.types import heli_typestore

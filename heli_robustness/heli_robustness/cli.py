@@ -108,7 +108,7 @@ def _parser(cfg: dict) -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from heli_common.shutdown import interrupt_on_stop
+    from heli_common.system.shutdown import interrupt_on_stop
 
     interrupt_on_stop()  # Ctrl-C, kill -INT and SIGTERM stop it, even as a background job
     from heli_robustness.inputs import load_config

@@ -346,7 +346,7 @@ def markdown(
 
 
 def main(argv: list[str] | None = None) -> int:
-    from heli_common.shutdown import interrupt_on_stop
+    from heli_common.system.shutdown import interrupt_on_stop
 
     interrupt_on_stop()  # Ctrl-C, kill -INT and SIGTERM stop it, even as a background job
     parser = argparse.ArgumentParser(

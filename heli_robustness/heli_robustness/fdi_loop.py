@@ -22,7 +22,7 @@ from typing import Any, Iterable, Mapping, NamedTuple
 
 import numpy as np
 
-from heli_common.params import package_defaults
+from heli_common.contract.params import package_defaults
 from heli_fault_injector.faults import FaultSet, FaultSpec
 from heli_fdi.compensation import compensate_command, compensate_measurement, compensated_damping
 from heli_fdi.fdi import FdiConfig, FdiCore

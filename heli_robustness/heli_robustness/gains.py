@@ -16,7 +16,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import yaml
 
-from heli_common.params import ParamsFileError, load_params_file
+from heli_common.contract.params import ParamsFileError, load_params_file
 
 __all__ = [
     'GainsError',
@@ -49,8 +49,8 @@ def _sections(path: Path) -> list[str]:
 
 def require_section(path: str | os.PathLike, node_name: str, hint: str = '') -> None:
     """Refuse a params file without a section for ``node_name`` (its own name, with or without
-    a namespace, or ``/**``): read with :func:`heli_common.params.load_params_file` it would give
-    nothing and the command would silently run its defaults.
+    a namespace, or ``/**``): read with :func:`heli_common.contract.params.load_params_file` it
+    would give nothing and the command would silently run its defaults.
 
     Raises:
         GainsError: the file is unreadable or has no such section (``hint`` appended).

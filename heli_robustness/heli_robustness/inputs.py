@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from heli_campaign.scenario import load_scenario
-from heli_common.params import package_defaults
+from heli_common.contract.params import package_defaults
 from heli_model.model import HeliParams
 from heli_model.plant import plant_params
 from heli_sim_node.defaults import sim_defaults
@@ -32,7 +32,7 @@ def load_config(path: str | os.PathLike | None = None) -> dict[str, Any]:
     """The study settings (flattened): ``robustness.yaml`` defaults, or the file ``path``."""
     if path is None:
         return package_defaults('heli_robustness', 'robustness.yaml', NODE_NAME)
-    from heli_common.params import load_params_file
+    from heli_common.contract.params import load_params_file
 
     cfg = package_defaults('heli_robustness', 'robustness.yaml', NODE_NAME)
     cfg.update(load_params_file(path, NODE_NAME))

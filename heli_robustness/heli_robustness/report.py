@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from heli_common import atomic
-from heli_common.jsonsafe import json_safe
+from heli_common.contract.jsonsafe import json_safe
+from heli_common.system import atomic
 from heli_robustness.stats import fmt_share
 
 __all__ = ['write_outputs', 'most_robust', 'fmt']

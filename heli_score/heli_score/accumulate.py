@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from heli_common import graph
+from heli_common.contract import graph
 from heli_score.columns import decode_each, decode_rows
 from heli_score.run import Series
 

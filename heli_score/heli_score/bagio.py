@@ -18,7 +18,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.storage_mcap import McapReader
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 
-from heli_common import graph
+from heli_common.contract import graph
 from heli_score.accumulate import TopicColumns
 from heli_score.documents import fault_rows, fdi_messages
 from heli_score.mcap_rows import read_mcap

@@ -2,7 +2,7 @@
 
 JointState, MotorVoltages and ControllerState messages of one byte length are stacked into a
 ``(n, length)`` uint8 array; the field offsets are parsed once from the first row
-(:mod:`heli_common.cdr` layouts), every row is checked to have the same layout (string
+(:mod:`heli_common.wire.cdr` layouts), every row is checked to have the same layout (string
 lengths, array counts, joint names) and the float64 fields are read as column views. Rows that
 differ (and big-endian CDR) are decoded one at a time through a rosbags typestore.
 """
@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from heli_common import cdr, graph
-from heli_common.errors import MalformedMessage
+from heli_common.contract import graph
+from heli_common.contract.errors import MalformedMessage
+from heli_common.wire import cdr
 
 __all__ = ['gather_rows', 'decode_rows', 'decode_each', 'joint_order']
 

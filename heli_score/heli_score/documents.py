@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from heli_common import graph
+from heli_common.contract import graph
 
 __all__ = ['fault_rows', 'fdi_messages']
 

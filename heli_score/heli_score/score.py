@@ -39,9 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_common import graph
-from heli_common.jsonsafe import json_safe
-from heli_common.params import load_params_file, package_config_path
+from heli_common.contract import graph
+from heli_common.contract.jsonsafe import json_safe
+from heli_common.contract.params import load_params_file, package_config_path
 from heli_fdi import metrics as fm
 from heli_fdi.fdi import ESTIMATE_FIELDS
 from heli_score import metrics

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from heli_common.params import package_defaults
+from heli_common.contract.params import package_defaults
 from heli_model.model import HeliParams
 from heli_model.plant import plant_params
 

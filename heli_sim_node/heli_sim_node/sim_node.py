@@ -11,8 +11,8 @@ zero-order hold and ``/heli/disturbance`` torques (``torque.y`` pitch, ``torque.
 Modes (parameter ``mode``):
 
 * ``realtime``: a 200 Hz tick on absolute monotonic deadlines, in a thread of its own
-  (:class:`heli_common.periodic.PeriodicThread`; rclpy's timers drift); on each tick the plant
-  steps as many periods as the wall clock says with the newest command (zero-order hold). Two
+  (:class:`heli_common.system.periodic.PeriodicThread`; rclpy's timers drift); on each tick the
+  plant steps as many periods as the wall clock says with the newest command (zero-order hold). Two
   counters (std_msgs/UInt64, transient-local, published once a second when they changed, and
   logged at shutdown): ``~/missed_periods``, the periods the sim was late for (stepped in a
   catch-up); ``~/late_answers``, the samples whose answer had not arrived by the next tick (the
@@ -52,12 +52,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import Float64, UInt64
 
-from heli_common import graph
-from heli_common.cdr import decode_motor_voltages, encode_clock, encode_joint_state
-from heli_common.conversions import ns_to_stamp, stamp_to_ns
-from heli_common.errors import MalformedMessage
-from heli_common.imu_msg import sample_to_cdr
-from heli_common.node_main import (
+from heli_common.contract import graph
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.params import ParamSpec, package_defaults
+from heli_common.runtime.node_main import (
     REALTIME_HOUSEKEEPING_NICE,
     REALTIME_PRIORITY,
     HeliNode,
@@ -65,9 +63,11 @@ from heli_common.node_main import (
     realtime_scheduling,
     run_node,
 )
-from heli_common.params import ParamSpec, package_defaults
-from heli_common.periodic import PeriodicThread
-from heli_common.qos import DATA, FRESHEST, LATCHED
+from heli_common.runtime.qos import DATA, FRESHEST, LATCHED
+from heli_common.system.periodic import PeriodicThread
+from heli_common.wire.cdr import decode_motor_voltages, encode_clock, encode_joint_state
+from heli_common.wire.conversions import ns_to_stamp, stamp_to_ns
+from heli_common.wire.imu_msg import sample_to_cdr
 from heli_interfaces.msg import MotorVoltages
 from heli_model.imu import ImuModel, ImuParams
 from heli_model.model import PARAM_DOC, dynamics
@@ -446,7 +446,7 @@ class SimNode(HeliNode):
 
     # -- inputs -------------------------------------------------------------------------------
     def _on_voltages(self, data: bytes) -> None:
-        # a raw subscription (heli_common.cdr): no rosidl message built per control step
+        # a raw subscription (heli_common.wire.cdr): no rosidl message built per control step
         try:
             msg = decode_motor_voltages(data)
         except MalformedMessage as err:
@@ -721,7 +721,7 @@ class SimNode(HeliNode):
                 )
                 self._imu_msg, self._imu_ns = sample_to_cdr(self._imu, t_ns, x, acc), t_ns
             self._pub_imu.publish(self._imu_msg)
-        # serialized directly (heli_common.cdr): the loop's hot path builds no rosidl messages
+        # serialized directly (heli_common.wire.cdr): the loop's hot path builds no rosidl messages
         reading = self.plant.reading()
         self._pub_js.publish(
             encode_joint_state(t_ns, graph.JOINT_NAMES, (float(reading[0]), float(reading[1])))

@@ -1,9 +1,9 @@
 """heli_smc_controller: the sliding-mode controller node (thin rclpy adapter of :mod:`.core`).
 
 Subscribes ``/heli/measured_joint_states`` (sensor_msgs/JointState [pitch, yaw]) and, with
-``reference.profile: topic``, ``/heli/reference`` (JointState: position/velocity/effort = r, ṙ, r̈).
-For every valid measurement it publishes, stamped with the measurement's own stamp (lockstep relies
-on it), ``/heli/voltage_cmd`` (heli_interfaces/MotorVoltages, saturated to ±v_max) and
+``reference.profile: topic``, ``/heli/reference`` (JointState: position/velocity/effort = r, ṙ,
+r̈). For every valid measurement it publishes, stamped with the measurement's own stamp (lockstep
+relies on it), ``/heli/voltage_cmd`` (heli_interfaces/MotorVoltages, saturated to ±v_max) and
 ``/heli/controller_state`` (heli_interfaces/ControllerState). Reference, differentiator dt and
 integrators use measurement stamps only, so lockstep runs are deterministic.
 
@@ -50,17 +50,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import UInt64
 
-from heli_common import graph
-from heli_common.cdr import (
-    JointStateData,
-    decode_joint_state,
-    encode_controller_state,
-    encode_motor_voltages,
-)
-from heli_common.conversions import joint_state_arrays, ns_to_stamp, stamp_to_ns
-from heli_common.errors import MalformedMessage
-from heli_common.imu_msg import imu_arrays
-from heli_common.node_main import (
+from heli_common.contract import graph
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.params import ParamSpec
+from heli_common.runtime.node_main import (
     REALTIME_HOUSEKEEPING_NICE,
     REALTIME_PRIORITY,
     HeliNode,
@@ -68,8 +61,15 @@ from heli_common.node_main import (
     realtime_scheduling,
     run_node,
 )
-from heli_common.params import ParamSpec
-from heli_common.qos import DATA, EVENTS, FRESHEST, LATCHED
+from heli_common.runtime.qos import DATA, EVENTS, FRESHEST, LATCHED
+from heli_common.wire.cdr import (
+    JointStateData,
+    decode_joint_state,
+    encode_controller_state,
+    encode_motor_voltages,
+)
+from heli_common.wire.conversions import joint_state_arrays, ns_to_stamp, stamp_to_ns
+from heli_common.wire.imu_msg import imu_arrays
 from heli_fdi.fdi_msg import fdi_state_message
 from heli_fdi.pairing import StampPairer
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
@@ -194,8 +194,8 @@ class ControllerNode(HeliNode):
         self.state_pub = self.create_publisher(
             ControllerState, graph.CONTROLLER_STATE_TOPIC.name, DATA
         )
-        # the loop's topics go serialized (heli_common.cdr): no rosidl message per control step;
-        # keep-last 1: only the newest measurement is answered (SPEC 2, freshest sample wins)
+        # the loop's topics go serialized (heli_common.wire.cdr): no rosidl message per control
+        # step; keep-last 1: only the newest measurement is answered (SPEC 2, freshest sample wins)
         self.create_subscription(
             JointState, graph.MEASURED_JOINT_STATES.name, self._on_measurement, FRESHEST, raw=True
         )
@@ -343,7 +343,7 @@ class ControllerNode(HeliNode):
             u_raw,
             (u0, u1),
             out.r_set,
-        )  # heli_common.graph.CONTROLLER_STATE_PAIRS order
+        )  # heli_common.contract.graph.CONTROLLER_STATE_PAIRS order
         saturated = u0 != float(u_raw[0]) or u1 != float(u_raw[1])
         self.state_pub.publish(
             encode_controller_state(

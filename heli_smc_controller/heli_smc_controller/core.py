@@ -23,7 +23,7 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
-from heli_common import graph
+from heli_common.contract import graph
 from heli_model.model import HeliParams, saturate
 from heli_smc_controller.differentiator import DIFFERENTIATORS, make_differentiator
 from heli_smc_controller.laws import (
@@ -110,7 +110,7 @@ class ControlOutput(NamedTuple):
 
 def controller_defaults() -> dict[str, Any]:
     """The defaults of ``config/controller.yaml`` (flattened names)."""
-    from heli_common.params import package_defaults
+    from heli_common.contract.params import package_defaults
 
     return package_defaults('heli_smc_controller', 'controller.yaml', NODE_NAME)
 

@@ -1,6 +1,7 @@
 """Console-script entry points: the stop handlers go in before the node modules are imported
-(:func:`heli_common.shutdown.entry_point`), so a Ctrl-C during start-up exits cleanly too."""
+(:func:`heli_common.system.shutdown.entry_point`), so a Ctrl-C during start-up exits cleanly
+too."""
 
-from heli_common.shutdown import entry_point
+from heli_common.system.shutdown import entry_point
 
 controller_node = entry_point('heli_smc_controller.controller_node:main')

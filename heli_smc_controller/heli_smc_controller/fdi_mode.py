@@ -27,7 +27,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from heli_common.params import package_defaults
+from heli_common.contract.params import package_defaults
 from heli_fdi import compensation
 from heli_fdi.fdi import FdiConfig, FdiCore
 from heli_model.model import HeliParams, saturate

@@ -174,7 +174,7 @@ def _settings(argv):
 
 
 def main(argv=None) -> int:
-    from heli_common.shutdown import interrupt_on_stop
+    from heli_common.system.shutdown import interrupt_on_stop
 
     interrupt_on_stop()  # Ctrl-C, kill -INT and SIGTERM stop it, even as a background job
     try:

@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 from heli_campaign.equal_effort import SUPER_TWISTING
-from heli_common import atomic
+from heli_common.system import atomic
 from heli_robustness.inputs import Setup
 from heli_robustness.stats import (
     FAILS,

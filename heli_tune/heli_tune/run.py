@@ -485,7 +485,7 @@ def finish(
             for f, c in d.items()
             for m in ('itae', 'tv')
         }
-        from heli_common import atomic
+        from heli_common.system import atomic
 
         npz = Path(out) / 'montecarlo.npz'
         with atomic.replacing(npz) as tmp, open(tmp, 'wb') as fh:

@@ -16,8 +16,8 @@ from typing import Any, Mapping
 import yaml
 
 from heli_campaign.scenario import load_scenario
-from heli_common import atomic
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
+from heli_common.system import atomic
 
 __all__ = ['tuned_scenario', 'write_tuned_scenario', 'overlay_gains']
 

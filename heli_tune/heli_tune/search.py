@@ -25,8 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from heli_common.params import load_params_file, package_config_path, package_defaults
-from heli_common.shutdown import deferred_interrupt
+from heli_common.contract.params import load_params_file, package_config_path, package_defaults
+from heli_common.system.shutdown import deferred_interrupt
 from heli_tune.envelope import CONSTRAINTS, Envelope, evaluate
 from heli_tune.validation import (
     complete,

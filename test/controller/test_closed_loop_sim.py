@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from heli_common.conversions import stamp_to_ns
+from heli_common.wire.conversions import stamp_to_ns
 
 pytestmark = pytest.mark.ros
 

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from heli_common.conversions import joint_state, stamp_to_ns
+from heli_common.wire.conversions import joint_state, stamp_to_ns
 
 pytestmark = pytest.mark.ros
 

@@ -16,8 +16,8 @@ import pytest
 from dash_util import SETPOINT
 from graphwatch import GraphWatch
 
-from heli_common.procs import NodeProcess
-from heli_common.rosenv import lease_domain, ros_environment
+from heli_common.system.procs import NodeProcess
+from heli_common.system.rosenv import lease_domain, ros_environment
 
 CHROMIUM = '/usr/bin/chromium'
 #: how this machine runs Chromium headless (.library/env/machines/python.md)
@@ -41,8 +41,8 @@ class GraphProbe(GraphWatch):
         super().__init__(domain_id, 'heli_dash_test_probe')
 
     def subscribe(self, node) -> None:
-        from heli_common import graph
-        from heli_common.qos import profile
+        from heli_common.contract import graph
+        from heli_common.runtime.qos import profile
         from heli_interfaces.msg import FaultState
 
         node.create_subscription(

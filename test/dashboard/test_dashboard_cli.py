@@ -12,7 +12,7 @@ import subprocess
 
 import pytest
 
-from heli_common.procs import NodeProcess
+from heli_common.system.procs import NodeProcess
 
 pytestmark = pytest.mark.ros
 

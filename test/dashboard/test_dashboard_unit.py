@@ -176,7 +176,7 @@ CONFIG = ROOT / 'heli_dashboard' / 'config'
 
 def _field_exists(path: str) -> bool:
     """``/topic.field[i]`` names a field of the topic's message type."""
-    from heli_common import graph
+    from heli_common.contract import graph
 
     topic, _, field = path.partition('.')
     field = re.sub(r'\[\d+\]$', '', field)

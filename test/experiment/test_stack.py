@@ -77,8 +77,8 @@ def test_composed_and_isolated_runs_are_identical(tmp_path):
 
 
 def _payload(topic: str, raw: bytes):
-    from heli_common import cdr
-    from heli_common.graph import CONTROLLER_STATE_PAIRS
+    from heli_common.contract.graph import CONTROLLER_STATE_PAIRS
+    from heli_common.wire import cdr
 
     if topic in ('/heli/ground_truth', '/heli/measured_joint_states'):
         return cdr.decode_joint_state(raw)

@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from heli_common.conversions import joint_state, ns_to_stamp, stamp_to_ns
+from heli_common.wire.conversions import joint_state, ns_to_stamp, stamp_to_ns
 from heli_model.model import HeliParams, equilibrium_voltages
 
 pytestmark = pytest.mark.ros

@@ -49,7 +49,7 @@ def test_controller_default_is_off_and_monitor_never_changes_the_control():
     from heli_smc_controller.fdi_mode import FdiMode
 
     assert controller_defaults()['fdi.mode'] == 'disabled'
-    from heli_common.params import package_defaults
+    from heli_common.contract.params import package_defaults
 
     imu = ImuModel(
         ImuParams.from_mapping(package_defaults('heli_sim_node', 'sim.yaml', 'heli_sim_node'))
@@ -69,7 +69,7 @@ def test_controller_default_is_off_and_monitor_never_changes_the_control():
     np.testing.assert_array_equal(mon.measurement([0.7, 0.2]), [0.7, 0.2])
     assert mon.command([30.0, 1.0], [24.0, 1.0])[1].tolist() == [24.0, 1.0]
     np.testing.assert_allclose(act.measurement([0.7, 0.2]), [0.5, 0.2], atol=0.01)
-    from heli_common.conversions import stamp_to_ns
+    from heli_common.wire.conversions import stamp_to_ns
     from heli_fdi.fdi_msg import fdi_state_message
 
     msg = fdi_state_message(act.out, 123, mode=act.mode, compensating=act.compensating)

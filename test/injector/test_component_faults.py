@@ -95,7 +95,7 @@ def test_lockstep_damping_change_lands_on_its_step(graph, probe, tmp_path):
     offline Plant whose damping is halved exactly for the steps starting in [0.2, 0.4) s."""
     from sensor_msgs.msg import JointState
 
-    from heli_common.params import package_defaults
+    from heli_common.contract.params import package_defaults
     from heli_interfaces.msg import MotorVoltages
     from heli_model.plant import Plant, plant_params
 

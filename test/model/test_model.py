@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
 from heli_model import model
 from heli_model.model import HeliParams
 from heli_model.plant import EndStops, Plant, period_ns, plant_params

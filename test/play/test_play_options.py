@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from heli_common.graph import JOINT_STATE, MOTOR_VOLTAGES
+from heli_common.contract.graph import JOINT_STATE, MOTOR_VOLTAGES
 from heli_play.source import BagReadError, BagSource, wall_offset
 from heli_record.bag import BagSink
 from heli_record.types import heli_typestore
@@ -247,7 +247,7 @@ def test_a_signal_at_any_moment_exits_0_without_a_traceback(ros_env, tmp_path):
     """SIGINT/SIGTERM during start-up (imports, bag opening, rclpy init) or playback."""
     import random
 
-    from heli_common.procs import NodeProcess
+    from heli_common.system.procs import NodeProcess
 
     bag = make_bag(tmp_path / 'bag', 'mcap')
     rng = random.Random(7)

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
-from heli_common.graph import MOTOR_VOLTAGES
+from heli_common.contract.graph import MOTOR_VOLTAGES
 from heli_record.bag import BagSink
 from heli_record.reindex import BagRepairError, reindex
 from heli_record.types import heli_typestore

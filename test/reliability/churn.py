@@ -33,8 +33,8 @@ from pathlib import Path
 
 from graphwatch import GraphWatch, StealWindow
 
-from heli_common import ddsconfig
-from heli_common.procs import NodeProcess
+from heli_common.system import ddsconfig
+from heli_common.system.procs import NodeProcess
 from reliability_util import ThreadCpuGuard
 
 SETPOINT = (1.0, 2.0)
@@ -120,9 +120,9 @@ class ChurnRun:
         self, env: dict[str, str], tmp: Path, transport: str = 'udp', viewers: str = 'same'
     ) -> None:
         """``viewers``: ``same``, the DDS set-up of the nodes (a shell that ran ``eval
-        "$(python -m heli_common.ddsconfig)"``); ``rmw``, rmw's own localhost defaults (shared
-        memory and UDP), as ``ros2 topic echo`` on a full ROS 2 install has them; ``mixed``,
-        the two by turns (two viewers of one, two of the other; the recorder and the
+        "$(python -m heli_common.system.ddsconfig)"``); ``rmw``, rmw's own localhost defaults
+        (shared memory and UDP), as ``ros2 topic echo`` on a full ROS 2 install has them;
+        ``mixed``, the two by turns (two viewers of one, two of the other; the recorder and the
         ``heli_fault`` calls with the nodes' set-up)."""
         if viewers not in ('same', 'rmw', 'mixed'):
             raise ValueError(f'viewers: same, rmw or mixed, not {viewers!r}')

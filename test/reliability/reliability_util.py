@@ -110,7 +110,7 @@ class ThreadCpuGuard:
     """
 
     def __init__(self, procs: dict[str, int]) -> None:
-        from heli_common.rtsched import thread_table
+        from heli_common.system.rtsched import thread_table
 
         self._table = thread_table
         self.procs = dict(procs)  # label -> pid
@@ -150,8 +150,9 @@ class ThreadCpuGuard:
 
 
 def realtime_threads(pid: int, domain_id: int) -> dict[str, list[str]]:
-    """Thread names of process ``pid`` under SCHED_FIFO/RR, by kind (heli_common.rtsched)."""
-    from heli_common.rtsched import thread_kind, thread_table
+    """Thread names of process ``pid`` under SCHED_FIFO/RR, by kind
+    (heli_common.system.rtsched)."""
+    from heli_common.system.rtsched import thread_kind, thread_table
 
     out: dict[str, list[str]] = {}
     for t in thread_table(pid):

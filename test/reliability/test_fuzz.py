@@ -39,7 +39,7 @@ FUZZ_FRAME = 'fuzz'
 def _joint_state(fields: dict):
     from sensor_msgs.msg import JointState
 
-    from heli_common.conversions import ns_to_stamp
+    from heli_common.wire.conversions import ns_to_stamp
 
     msg = JointState()
     ns_to_stamp(fields['stamp_ns'], msg.header.stamp)
@@ -63,7 +63,7 @@ def test_fuzz_1000_bad_inputs_nothing_dies_rate_kept(graph, probe):
     from rcl_interfaces.srv import SetParameters
     from sensor_msgs.msg import JointState
 
-    from heli_common.conversions import stamp_to_ns
+    from heli_common.wire.conversions import stamp_to_ns
     from heli_interfaces.msg import FaultDescription, MotorVoltages
     from heli_interfaces.srv import ClearFaults, InjectFault
 
@@ -227,8 +227,8 @@ def test_every_generated_fault_is_refused_by_the_core(seed):
 @settings(max_examples=1000, deadline=None)
 @given(st.integers(min_value=0, max_value=2**32 - 1))
 def test_every_generated_joint_state_is_refused_or_huge(seed):
-    from heli_common.conversions import joint_state_arrays
-    from heli_common.errors import MalformedMessage
+    from heli_common.contract.errors import MalformedMessage
+    from heli_common.wire.conversions import joint_state_arrays
 
     kind, fields = bad_joint_state(random.Random(seed))
     msg = _joint_state(fields)

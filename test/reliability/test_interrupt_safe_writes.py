@@ -1,5 +1,5 @@
 """Stop signals held off where a write must not be cut in two (deferred_interrupt), and files
-replaced all or nothing (heli_common.atomic)."""
+replaced all or nothing (heli_common.system.atomic)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import signal
 
 import pytest
 
-from heli_common import atomic
-from heli_common.shutdown import deferred_interrupt
+from heli_common.system import atomic
+from heli_common.system.shutdown import deferred_interrupt
 
 
 @pytest.fixture

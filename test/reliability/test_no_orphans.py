@@ -10,11 +10,11 @@ none of them is still running 45 s later. What each way relies on:
 * Ctrl-C to its process group (a terminal), SIGINT to its pid, SIGTERM to its pid: its own
   stop path (heli_experiment.runner: SIGINT, then SIGTERM and SIGKILL, to every process).
 * its parent killed with SIGKILL (the shell, the script or the test that started it): the
-  death signal it asks for at start-up (heli_common.shutdown.stop_with_parent), a stop request
-  like Ctrl-C; before, it ran its whole scenario on, orphaned.
+  death signal it asks for at start-up (heli_common.system.shutdown.stop_with_parent), a stop
+  request like Ctrl-C; before, it ran its whole scenario on, orphaned.
 * kill -9 of heli_experiment itself: nothing of it runs any more; each child dies on its own,
   by the SIGTERM the kernel sends it when its starter dies (PR_SET_PDEATHSIG, set by
-  heli_common.shutdown.child_preexec), which closes its bag.
+  heli_common.system.shutdown.child_preexec), which closes its bag.
 
 Two tests of NodeProcess follow. One kills the starter between the fork and the child's program,
 deterministically (an ``os.register_at_fork`` hook in the child kills its parent before the
@@ -64,7 +64,7 @@ def _kill_left(procs: dict[int, tuple[str, str]]) -> None:
     'how', ['ctrl-c-to-group', 'sigint-to-pid', 'sigterm', 'parent-sigkill', 'kill-9']
 )
 def test_nothing_runs_on_after_heli_experiment_stops(tmp_path, how):
-    from heli_common.rosenv import ros_environment
+    from heli_common.system.rosenv import ros_environment
 
     scen = tmp_path / 'orphans.yaml'
     scen.write_text(SCENARIO)
@@ -118,7 +118,7 @@ def test_nothing_runs_on_after_heli_experiment_stops(tmp_path, how):
 #: run in a parent that dies between the fork of a NodeProcess and its child's program
 RACE = """\
 import os, signal, sys, time
-from heli_common.procs import NodeProcess
+from heli_common.system.procs import NodeProcess
 
 parent = os.getpid()
 
@@ -134,7 +134,7 @@ NodeProcess(sys.argv[1], log_path=sys.argv[3])
 
 
 def test_a_child_whose_starter_died_before_it_could_be_told_does_not_run_on(tmp_path):
-    from heli_common.rosenv import lease_domain, ros_environment
+    from heli_common.system.rosenv import lease_domain, ros_environment
 
     pid_file = tmp_path / 'child.pid'
     with lease_domain() as lease:
@@ -168,9 +168,9 @@ def test_a_child_told_to_stop_ends_by_its_deadline_whatever_it_is_doing(tmp_path
     ever come): once told to stop it ends at most ``stop_deadline`` s later, by the kernel's
     SIGALRM, even if its stop hangs in C code. Here the stop is simply longer than the deadline:
     a node stopped during its start-up still waits until its DDS participant is 2 s old before
-    it destroys it (heli_common.node_main.settle_discovery)."""
-    from heli_common.procs import NodeProcess
-    from heli_common.rosenv import lease_domain, ros_environment
+    it destroys it (heli_common.runtime.node_main.settle_discovery)."""
+    from heli_common.system.procs import NodeProcess
+    from heli_common.system.rosenv import lease_domain, ros_environment
 
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp_path / 'roslog')

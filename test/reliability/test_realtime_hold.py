@@ -22,15 +22,15 @@ import sys
 import numpy as np
 import pytest
 
-from heli_common.conversions import stamp_to_ns
-from heli_common.procs import NodeProcess, find_executable
-from heli_common.rtsched import (
+from heli_common.system.procs import NodeProcess, find_executable
+from heli_common.system.rtsched import (
     DDS_HOUSEKEEPING,
     OTHER,
     USER_RX,
     thread_kind,
     thread_table,
 )
+from heli_common.wire.conversions import stamp_to_ns
 from reliability_util import ThreadCpuGuard, realtime_threads, wait_loop_closed
 
 pytestmark = pytest.mark.ros

@@ -85,8 +85,8 @@ def test_same_lockstep_case_twice_is_bit_identical(smoke_twice):
     assert m1 == m2  # JSON floats round-trip exactly: equal means bit-identical
     assert set(counts[0]) == set(counts[1])
     copies = [{}, {}]
-    # the fault log keeps its history for late joiners (heli_common.graph.LOGGED): both bags hold
-    # every state; their stamps are the injector's clock at publication, so not compared
+    # the fault log keeps its history for late joiners (heli_common.contract.graph.LOGGED): both
+    # bags hold every state; their stamps are the injector's clock at publication, so not compared
     assert counts[0]['/heli/fault_state'] == counts[1]['/heli/fault_state'] == 3
     for topic in counts[0]:
         if topic == '/heli/fault_state':
@@ -178,11 +178,12 @@ def test_two_graphs_side_by_side_see_only_their_own(tmp_path):
 def test_run_node_defaults_discovery_to_localhost(tmp_path):
     """In a fresh interpreter without the variable: run_node makes the participant
     localhost-only before rclpy.init (rmw's SUBNET range with the UDP-on-loopback profile,
-    heli_common.ddsconfig); a SUBNET range the user set is kept, with Fast DDS's transports."""
+    heli_common.system.ddsconfig); a SUBNET range the user set is kept, with Fast DDS's
+    transports."""
     code = r"""
 import os, sys
 import rclpy
-from heli_common import node_main
+from heli_common.runtime import node_main
 seen = []
 def fake_init(*a, **k):
     seen.append((os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'),
@@ -195,7 +196,7 @@ except SystemExit:
     pass
 print(*seen[0])
 """
-    from heli_common.ddsconfig import profile_path
+    from heli_common.system.ddsconfig import profile_path
 
     env = {
         k: v

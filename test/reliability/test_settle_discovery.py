@@ -4,7 +4,7 @@ The end-to-end check is test_signals, which stops every executable at random mom
 
 import time
 
-from heli_common import node_main
+from heli_common.runtime import node_main
 
 
 def test_a_young_participant_waits_until_it_is_settled(monkeypatch):

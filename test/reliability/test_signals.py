@@ -7,9 +7,9 @@ run beside a realtime graph on the same domain, so most signals land while messa
 Each run must end with the documented exit code (0; 130 for an interrupted ``heli_experiment``
 or ``heli_fault``), print no "Traceback", and a bag it began must open with ``rosbags``.
 
-The processes start as :class:`heli_common.procs.NodeProcess` starts them (heli_experiment does
-the same): with SIGINT/SIGTERM blocked until the executable's handlers are in, so a signal sent
-while the interpreter itself is still starting waits instead of meeting Python's default.
+The processes start as :class:`heli_common.system.procs.NodeProcess` starts them (heli_experiment
+does the same): with SIGINT/SIGTERM blocked until the executable's handlers are in, so a signal
+sent while the interpreter itself is still starting waits instead of meeting Python's default.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from heli_common.procs import NodeProcess
+from heli_common.system.procs import NodeProcess
 
 pytestmark = pytest.mark.ros
 
@@ -44,7 +44,7 @@ cases:
 @pytest.fixture(scope='module')
 def background(tmp_path_factory):
     """A realtime sim, injector and controller on a domain of their own: the message stream."""
-    from heli_common.rosenv import lease_domain, ros_environment
+    from heli_common.system.rosenv import lease_domain, ros_environment
 
     tmp = tmp_path_factory.mktemp('signals')
     lease = lease_domain()
@@ -161,7 +161,7 @@ def test_heli_stack_exits_cleanly_and_closes_its_bag(background):
 
 def test_heli_fault_exits_130_when_interrupted_waiting(tmp_path):
     # a domain with no injector: the client waits for the service (10 s) and is interrupted
-    from heli_common.rosenv import lease_domain, ros_environment
+    from heli_common.system.rosenv import lease_domain, ros_environment
 
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp_path / 'roslog')
@@ -169,7 +169,7 @@ def test_heli_fault_exits_130_when_interrupted_waiting(tmp_path):
 
 
 def test_heli_experiment_exits_130_when_interrupted(tmp_path):
-    from heli_common.rosenv import ros_environment
+    from heli_common.system.rosenv import ros_environment
 
     scen = tmp_path / 'signals.yaml'
     scen.write_text(SCENARIO)

@@ -76,14 +76,15 @@ CASES = {
         lambda tmp, i: [str(tmp / 'startup.yaml'), '--out', str(tmp / f'exp-{i}'), '--no-plots'],
         {130},
     ),
-    # a batch tool without handling of its own: 130 through heli_common.shutdown's entry point
+    # a batch tool without handling of its own: 130 through heli_common.system.shutdown's entry
+    # point
     'heli_fdi_eval': (lambda tmp, i: ['--out', str(tmp / f'fdi-{i}')], {130}),
 }
 
 
 @pytest.mark.parametrize('name', list(CASES))
 def test_ctrl_c_while_starting_exits_cleanly(tmp_path, name):
-    from heli_common.rosenv import lease_domain, ros_environment
+    from heli_common.system.rosenv import lease_domain, ros_environment
 
     (tmp_path / 'startup.yaml').write_text(SCENARIO)
     argv, expected = CASES[name]

@@ -5,9 +5,9 @@ one after the other, each reading every loop topic for a second and leaving (eve
 killed with -9), a second heli_record killed with -9 once it has written, and 50
 ``heli_fault list`` calls meanwhile (two at a time); then a quiet phase again. The viewers take
 two set-ups by turns, ten each (half of them killed with -9): the nodes' DDS set-up (``python
--m heli_common.ddsconfig``) and rmw's own localhost defaults (shared memory and UDP, as ``ros2
-topic echo`` on a full ROS 2 install has them). One graph for both (it was one run per set-up,
-two minutes each; ``benchmarks/bench_churn.py`` still measures them apart).
+-m heli_common.system.ddsconfig``) and rmw's own localhost defaults (shared memory and UDP, as
+``ros2 topic echo`` on a full ROS 2 install has them). One graph for both (it was one run per
+set-up, two minutes each; ``benchmarks/bench_churn.py`` still measures them apart).
 
 Behaviour, not timing (the figures against the issue's goals are ``benchmarks/bench_churn.py``'s):
 the helicopter stays in the 2 % band in every phase, every viewer got samples, every

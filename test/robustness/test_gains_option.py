@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
 from heli_robustness.gains import GainsError, gains_by_law, require_section
 from heli_robustness.inputs import load_config, load_setup
 from heli_robustness.montecarlo import run_montecarlo

@@ -13,7 +13,7 @@ import pytest
 import yaml
 from test_graph_agreement import _core_run, assert_graph_matches_core, lockstep_truth, smoke_case  # noqa: F401
 
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
 from heli_model.model import HeliParams
 from heli_robustness.inputs import load_config, load_setup
 from heli_robustness.perturb import draw_plants

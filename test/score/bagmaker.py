@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from heli_common import graph
+from heli_common.contract import graph
 from heli_record.types import heli_typestore
 
 STORE = heli_typestore()

@@ -14,7 +14,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bagmaker import STORE, controller_state, fault_state, joint_state, voltages, write_bag  # noqa: E402
-from heli_common import graph  # noqa: E402
+from heli_common.contract import graph  # noqa: E402
 from heli_score import metrics  # noqa: E402
 from heli_score.accumulate import decode_stamped  # noqa: E402
 from heli_score.run import BagError  # noqa: E402

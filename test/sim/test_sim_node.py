@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
 from heli_model import model
 from heli_model.plant import Plant, plant_params
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
 from tune_fixtures import SCENARIO
 
 

@@ -4,7 +4,7 @@ overlays, Remarks rows."""
 import numpy as np
 import pytest
 
-from heli_common.params import load_params_file
+from heli_common.contract.params import load_params_file
 from heli_robustness.inputs import load_setup
 from heli_tune.report import at_edge, claim_verdicts, pareto_front, remark_rows, write_overlay
 

@@ -41,10 +41,10 @@ class EchoPeer(Node):
 
 
 def main() -> int:
-    # the nodes' main body (heli_common.node_main.run_node), not rclpy.spin: rclpy's handler
-    # shuts the context down inside the signal, and a spin that had just checked it then fails
-    # on a dead context under load (exit 1, the race of issue 14)
-    from heli_common import node_main
+    # the nodes' main body (heli_common.runtime.node_main.run_node), not rclpy.spin: rclpy's
+    # handler shuts the context down inside the signal, and a spin that had just checked it then
+    # fails on a dead context under load (exit 1, the race of issue 14)
+    from heli_common.runtime import node_main
 
     return node_main.run_node(EchoPeer, sys.argv, 'echo peer of the interface round-trip test')
 

@@ -1,4 +1,4 @@
-"""heli_common.cdr against rclpy's own serialization, both ways,
+"""heli_common.wire.cdr against rclpy's own serialization, both ways,
 on random and edge-case messages."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from heli_common import cdr
-from heli_common.errors import MalformedMessage
-from heli_common.graph import CONTROLLER_STATE_PAIRS
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.graph import CONTROLLER_STATE_PAIRS
+from heli_common.wire import cdr
 from heli_interfaces.msg import ControllerState, MotorVoltages
 
 NAMES = [
@@ -120,7 +120,7 @@ def test_sim_imu_bytes_equal_the_typed_message():
     """The sim publishes sample_to_cdr; readers of /heli/imu_raw see sample_to_message."""
     from sensor_msgs.msg import Imu
 
-    from heli_common.imu_msg import sample_to_cdr, sample_to_message
+    from heli_common.wire.imu_msg import sample_to_cdr, sample_to_message
     from heli_model.imu import ImuModel, ImuParams
 
     params = ImuParams.from_mapping(

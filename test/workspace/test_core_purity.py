@@ -24,9 +24,9 @@ PURE = [
     'heli_score.score',
     'heli_campaign.scenario',
     'heli_campaign.equal_effort',
-    'heli_common.params',
-    'heli_common.rosenv',
-    'heli_common.procs',
+    'heli_common.contract.params',
+    'heli_common.system.rosenv',
+    'heli_common.system.procs',
 ]
 
 

@@ -1,5 +1,5 @@
-"""heli_common.ddsconfig and heli_common.rtsched: the DDS set-up of every process, and which
-threads may run at realtime priority.
+"""heli_common.system.ddsconfig and heli_common.system.rtsched: the DDS set-up of every process,
+and which threads may run at realtime priority.
 
 The pure parts are checked on dictionaries and names; one process test checks what a real
 rclpy participant does with the default set-up: UDP on 127.0.0.1 only, no shared memory, and
@@ -15,8 +15,8 @@ import sys
 
 import pytest
 
-from heli_common import ddsconfig
-from heli_common.rtsched import (
+from heli_common.system import ddsconfig
+from heli_common.system.rtsched import (
     DDS_HOUSEKEEPING,
     DISCOVERY_RX,
     OTHER,
@@ -103,12 +103,12 @@ def test_an_unknown_transport_is_refused_with_the_choices():
 _PARTICIPANT = """
 import os, subprocess, sys, time
 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))  # a FIFO parent: the worst case
-from heli_common.node_main import init
+from heli_common.runtime.node_main import init
 import rclpy
 init()
 node = rclpy.create_node('heli_test_ddsconfig')
 time.sleep(0.5)
-from heli_common.rtsched import thread_table
+from heli_common.system.rtsched import thread_table
 for t in thread_table():
     print('T', t.name, int(t.realtime))
 ss = subprocess.run(['ss', '-ulpn'], capture_output=True, text=True).stdout
@@ -144,7 +144,10 @@ def test_the_shell_exports_of_env_sh():
     env = {k: v for k, v in os.environ.items() if k not in ('FASTRTPS_DEFAULT_PROFILES_FILE',)}
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     run = lambda e: subprocess.run(  # noqa: E731
-        [sys.executable, '-m', 'heli_common.ddsconfig'], env=e, capture_output=True, text=True
+        [sys.executable, '-m', 'heli_common.system.ddsconfig'],
+        env=e,
+        capture_output=True,
+        text=True,
     )
     out = run(env)
     assert out.returncode == 0, out.stderr

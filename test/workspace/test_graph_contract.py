@@ -1,4 +1,4 @@
-"""heli_common.graph (the graph contract), its rclpy adapter,
+"""heli_common.contract.graph (the graph contract), its rclpy adapter,
 and the CDR layouts the bag reader uses."""
 
 from __future__ import annotations
@@ -13,8 +13,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from heli_common import cdr, graph, qos
-from heli_common.errors import MalformedMessage
+from heli_common.contract import graph
+from heli_common.contract.errors import MalformedMessage
+from heli_common.runtime import qos
+from heli_common.wire import cdr
 from heli_interfaces.msg import ControllerState, MotorVoltages
 
 #: SPEC section 2, as written there
@@ -37,7 +39,8 @@ SPEC_TOPICS = {
 
 def test_pure_modules_import_no_ros():
     code = (
-        'import sys, heli_common.graph, heli_common.cdr, heli_common.errors, '
+        'import sys, heli_common.contract.graph, heli_common.wire.cdr, '
+        'heli_common.contract.errors, '
         'heli_record.mcap, heli_score.columns; '
         'bad = [m for m in ("rclpy", "sensor_msgs", "std_msgs", "heli_interfaces") '
         'if m in sys.modules]; assert not bad, bad'

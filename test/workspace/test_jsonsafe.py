@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from heli_common.jsonsafe import json_safe
+from heli_common.contract.jsonsafe import json_safe
 
 
 def test_numpy_and_non_finite_values_become_strict_json():

@@ -1,4 +1,5 @@
-"""heli_common.periodic.PeriodicThread: deadlines on a fixed grid (no drift), clean cancel."""
+"""heli_common.system.periodic.PeriodicThread: deadlines on a fixed grid (no drift), clean
+cancel."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import time
 
 import pytest
 
-from heli_common.periodic import PeriodicThread
+from heli_common.system.periodic import PeriodicThread
 
 
 def test_deadlines_stay_on_the_grid_and_cancel_stops_the_thread():

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import Imu
 
-from heli_common.cdr import encode_imu
-from heli_common.conversions import ns_to_stamp
-from heli_common.errors import MalformedMessage
+from heli_common.contract.errors import MalformedMessage
+from heli_common.wire.cdr import encode_imu
+from heli_common.wire.conversions import ns_to_stamp
 from heli_model.imu import ImuModel, ImuSample
 
 __all__ = ['IMU_FRAME', 'imu_message', 'imu_arrays', 'sample_to_message', 'sample_to_cdr']
@@ -67,8 +67,8 @@ _NO_ORIENTATION = ((0.0, 0.0, 0.0, 1.0), (-1.0,) + (0.0,) * 8)
 
 
 def sample_to_cdr(model: ImuModel, stamp_ns: int, x, acc=None, frame_id: str = IMU_FRAME) -> bytes:
-    """:func:`sample_to_message` serialized directly (heli_common.cdr): the same bytes, without
-    building a rosidl message each sample (the sim's hot path)."""
+    """:func:`sample_to_message` serialized directly (heli_common.wire.cdr): the same bytes,
+    without building a rosidl message each sample (the sim's hot path)."""
     g, a = (np.asarray(v, dtype=float).reshape(3) for v in model.measure(x, acc))
     p = model.params
     return encode_imu(

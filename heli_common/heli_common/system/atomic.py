@@ -3,7 +3,7 @@ leaves the old file or the new one, never half of one.
 
 The new content goes to a temporary file beside the target (same file system), is flushed to
 disk and renamed over the target (``os.replace``, atomic on POSIX), with the stop signals held
-off meanwhile (:func:`heli_common.shutdown.deferred_interrupt`). A params overlay cut in two
+off meanwhile (:func:`heli_common.system.shutdown.deferred_interrupt`). A params overlay cut in two
 would otherwise load as another set of gains, or not load, the next time.
 """
 
@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-from heli_common.shutdown import deferred_interrupt
+from heli_common.system.shutdown import deferred_interrupt
 
 __all__ = ['replacing', 'write_text', 'write_bytes']
 

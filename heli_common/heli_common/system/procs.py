@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from heli_common.shutdown import DEADLINE_ENV, child_preexec
+from heli_common.system.shutdown import DEADLINE_ENV, child_preexec
 
 __all__ = ['NodeProcess', 'find_executable', 'STOP_DEADLINE']
 
@@ -44,16 +44,17 @@ class NodeProcess:
     Args:
         exe: console script name (``heli_sim_node``) or path.
         args: command-line arguments (e.g. ``['--ros-args', '-p', 'mode:=lockstep']``).
-        env: environment (see :func:`heli_common.rosenv.ros_environment`).
+        env: environment (see :func:`heli_common.system.rosenv.ros_environment`).
         log_path: file receiving stdout and stderr.
         hold_signals: start the child with SIGINT and SIGTERM blocked; a heli-ftc executable
-            unblocks them once its stop handlers are in (:mod:`heli_common.shutdown`), so a
+            unblocks them once its stop handlers are in (:mod:`heli_common.system.shutdown`), so a
             :meth:`stop` sent at any moment of its start-up waits until it can be handled
             cleanly, and is never lost. Default: for the heli-ftc console scripts (``heli_*``);
             any other program would never see the signals. Such a child also gets SIGTERM
             when the thread that started it ends (its process dies, even by SIGKILL), exits at
             once if that happened before it could be told, and ends at most ``stop_deadline``
-            seconds after it is first told to stop (:func:`heli_common.shutdown.child_preexec`).
+            seconds after it is first told to stop
+            (:func:`heli_common.system.shutdown.child_preexec`).
         stop_deadline: see ``hold_signals`` (None: no limit). Start a child from a thread that
             lives as long as the child should (the SIGTERM comes when that thread ends).
     """

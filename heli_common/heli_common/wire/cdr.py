@@ -18,8 +18,8 @@ import math
 import struct
 from typing import NamedTuple, Sequence
 
-from heli_common.errors import MalformedMessage
-from heli_common.graph import CONTROLLER_STATE_PAIRS
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.graph import CONTROLLER_STATE_PAIRS
 
 __all__ = [
     'JointStateData',
@@ -222,7 +222,7 @@ def encode_controller_state(
 ) -> bytes:
     """Serialized heli_interfaces/ControllerState.
 
-    ``pairs`` in :data:`heli_common.graph.CONTROLLER_STATE_PAIRS` order.
+    ``pairs`` in :data:`heli_common.contract.graph.CONTROLLER_STATE_PAIRS` order.
     """
     body = _header(stamp_ns, frame_id)
     body += _string(law, len(body))

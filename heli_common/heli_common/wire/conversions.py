@@ -7,8 +7,8 @@ import math
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from heli_common.errors import MalformedMessage
-from heli_common.graph import JOINT_NAMES
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.graph import JOINT_NAMES
 
 __all__ = ['stamp_to_ns', 'ns_to_stamp', 'joint_state', 'joint_state_arrays', 'finite']
 

@@ -18,7 +18,7 @@ So, as ros2_control's controller manager puts only its update loop under SCHED_F
 * Every promotion carries ``SCHED_RESET_ON_FORK``: a thread created later by a promoted
   thread (a Python thread, a DDS thread made for a new entity) starts under normal scheduling.
 * Fast DDS's housekeeping threads are also pinned to normal scheduling by the participant
-  profile of :mod:`heli_common.ddsconfig` (thread settings, honoured by Fast DDS 2.14).
+  profile of :mod:`heli_common.system.ddsconfig` (thread settings, honoured by Fast DDS 2.14).
 
 The housekeeping threads hold locks the loop's threads need: the sim's tick, a SCHED_FIFO
 thread, was seen (perf, sched_switch with user stacks) blocked inside ``publish`` in
@@ -47,7 +47,7 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
-from heli_common.shutdown import libc_prctl
+from heli_common.system.shutdown import libc_prctl
 
 __all__ = [
     'ThreadInfo',

@@ -82,7 +82,7 @@ def ros_environment(
     """Environment for processes of one run: its domain, localhost discovery, logs.
 
     The transport is the caller's ``HELI_DDS_TRANSPORT`` (default UDP on loopback, which the
-    processes set up themselves: :mod:`heli_common.ddsconfig`), so killed processes leave
+    processes set up themselves: :mod:`heli_common.system.ddsconfig`), so killed processes leave
     nothing in /dev/shm unless shared memory was asked for.
     """
     env = dict(os.environ if base is None else base)

@@ -2,7 +2,7 @@
 
 Pure module (no rclpy, no message packages), so that the nodes, the experiment runner, the
 stack, the recorder, the player and the rclpy-free bag reader all take the same table.
-:mod:`heli_common.qos` turns the :class:`QosSpec` values into rclpy ``QoSProfile`` objects.
+:mod:`heli_common.runtime.qos` turns the :class:`QosSpec` values into rclpy ``QoSProfile`` objects.
 
 QoS of the loop:
 

@@ -15,7 +15,7 @@ Fast DDS participant profile by ``HELI_DDS_TRANSPORT``:
   the housekeeping threads' settings only (``config/fastdds_threads.xml``).
 
 Both profiles pin Fast DDS's housekeeping threads (asynchronous writer, events, discovery
-server, security log) to normal scheduling (:mod:`heli_common.rtsched`). A profile of the
+server, security log) to normal scheduling (:mod:`heli_common.system.rtsched`). A profile of the
 user's own (``FASTRTPS_DEFAULT_PROFILES_FILE``, ``FASTDDS_DEFAULT_PROFILES_FILE`` or a
 ``DEFAULT_FASTRTPS_PROFILES.xml`` in the working directory) is left alone, and so is a discovery
 range other than ``LOCALHOST`` (then only the thread settings are added).
@@ -52,7 +52,7 @@ class DdsSetup:
 
 def profile_path(transport: str) -> str:
     """The installed profile file of ``transport`` (one of :data:`TRANSPORTS`)."""
-    from heli_common.params import package_config_path
+    from heli_common.contract.params import package_config_path
 
     return str(package_config_path('heli_common', _PROFILES[transport]))
 
@@ -94,9 +94,10 @@ def configure(environ: MutableMapping[str, str] | None = None) -> DdsSetup:
 
 
 def main() -> int:
-    """``python -m heli_common.ddsconfig``: the set-up as shell ``export`` lines, for a shell
-    whose other ROS 2 programs (``ros2 topic echo``) should use the nodes' transport too:
-    ``eval "$(python -m heli_common.ddsconfig)"``. Not needed for them to talk to the nodes."""
+    """``python -m heli_common.system.ddsconfig``: the set-up as shell ``export`` lines, for a
+    shell whose other ROS 2 programs (``ros2 topic echo``) should use the nodes' transport too:
+    ``eval "$(python -m heli_common.system.ddsconfig)"``. Not needed for them to talk to the
+    nodes."""
     import shlex
     import sys
 

@@ -7,9 +7,9 @@ luck). Here a signal only *records* the request; the executable's loop sees it b
 ``spin_once`` calls, leaves, closes its files and shuts rclpy down itself, in that order.
 
 :func:`install` puts the handlers in and unblocks both signals. A parent that starts a heli-ftc
-executable with SIGINT/SIGTERM blocked (:class:`heli_common.procs.NodeProcess` does) therefore
-gets a clean stop even for a signal sent before the interpreter ran a line of the project:
-the signal waits, pending, until the handler is there. Console scripts go through
+executable with SIGINT/SIGTERM blocked (:class:`heli_common.system.procs.NodeProcess` does)
+therefore gets a clean stop even for a signal sent before the interpreter ran a line of the
+project: the signal waits, pending, until the handler is there. Console scripts go through
 :func:`entry_point` (:func:`batch_entry_point` for the tools that stop by KeyboardInterrupt),
 which installs the handlers before the heavy imports (rclpy, NumPy); the script that calls it
 (``tools/console_scripts.py``) blocks both signals in its first line, so a Ctrl-C during the
@@ -54,7 +54,7 @@ __all__ = [
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Environment variable with the seconds a process has to end once told to stop (set for its
-#: children by :class:`heli_common.procs.NodeProcess`; read and removed by :func:`install`).
+#: children by :class:`heli_common.system.procs.NodeProcess`; read and removed by :func:`install`).
 DEADLINE_ENV = 'HELI_STOP_DEADLINE'
 
 

@@ -16,7 +16,7 @@ import threading
 import time
 from typing import Callable
 
-from heli_common.rtsched import name_os_thread, promote_current_thread
+from heli_common.system.rtsched import name_os_thread, promote_current_thread
 
 __all__ = ['PeriodicThread']
 

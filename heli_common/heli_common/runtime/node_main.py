@@ -1,12 +1,14 @@
 """The rclpy side shared by every heli-ftc node: described parameters and a clean ``main()``.
 
-``declare_described`` declares a node's parameters from its :class:`~heli_common.params.ParamSpec`
-list with defaults from the package's params file, and installs one on-set callback that checks
-ranges and choices of the node's own names (others are left alone, as rclpy asks).
-``run_node`` is the ``main()`` of ros2/demos' talker: init, spin, ``finally`` close, destroy and
-``try_shutdown``; :func:`init` sets the process's DDS up first (:mod:`heli_common.ddsconfig`:
-localhost-only UDP unless the user chose otherwise). Ctrl-C and SIGTERM end the spin loop through
-:mod:`heli_common.shutdown` (:func:`init` keeps rclpy's own handlers out), at any moment: exit 0.
+``declare_described`` declares a node's parameters from its
+:class:`~heli_common.contract.params.ParamSpec` list with defaults from the package's params file,
+and installs one on-set callback that checks ranges and choices of the node's own names (others are
+left alone, as rclpy asks). ``run_node`` is the ``main()`` of ros2/demos' talker: init, spin,
+``finally`` close, destroy and ``try_shutdown``; :func:`init` sets the process's DDS up first
+(:mod:`heli_common.system.ddsconfig`: localhost-only UDP unless the user chose otherwise). Ctrl-C
+and SIGTERM end the spin loop through
+:mod:`heli_common.system.shutdown` (:func:`init` keeps rclpy's own handlers out), at any moment:
+exit 0.
 """
 
 from __future__ import annotations
@@ -32,10 +34,10 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.signals import SignalHandlerOptions
 
-from heli_common import ddsconfig, rtsched
-from heli_common.params import ParamSpec, check_value, specs_by_name
-from heli_common.shutdown import STOP
-from heli_common.shutdown import install as install_stop_handlers
+from heli_common.contract.params import ParamSpec, check_value, specs_by_name
+from heli_common.system import ddsconfig, rtsched
+from heli_common.system.shutdown import STOP
+from heli_common.system.shutdown import install as install_stop_handlers
 
 __all__ = [
     'HeliNode',
@@ -152,7 +154,7 @@ REALTIME_PRIORITY = ParamSpec(
 )
 
 #: ``realtime.housekeeping_nice``: the nice value of the DDS housekeeping threads under a
-#: realtime loop (:func:`heli_common.rtsched.promote_loop_threads`).
+#: realtime loop (:func:`heli_common.system.rtsched.promote_loop_threads`).
 REALTIME_HOUSEKEEPING_NICE = ParamSpec(
     'realtime.housekeeping_nice',
     'with realtime.priority > 0: nice value (-20..0) of the DDS housekeeping and discovery '
@@ -169,12 +171,12 @@ def realtime_scheduling(node: Node, priority: int, housekeeping_nice: int = 0) -
 
     Call from the thread that spins the executor, once the node's entities exist: that thread
     and the participant's user-data reception threads are promoted
-    (:func:`heli_common.rtsched.promote_loop_threads`); a loop thread of the node's own promotes
-    itself (:class:`heli_common.periodic.PeriodicThread` ``priority``). DDS housekeeping, rmw's
-    discovery listener and every other thread keep normal scheduling: a thread that may poll
-    or spin must not run at realtime priority. As ros2_control's controller manager puts only
-    its update loop under SCHED_FIFO: a 200 Hz loop of three processes on a machine busy with
-    other work is otherwise scheduled late by several periods now and then
+    (:func:`heli_common.system.rtsched.promote_loop_threads`); a loop thread of the node's own
+    promotes itself (:class:`heli_common.system.periodic.PeriodicThread` ``priority``). DDS
+    housekeeping, rmw's discovery listener and every other thread keep normal scheduling: a thread
+    that may poll or spin must not run at realtime priority. As ros2_control's controller manager
+    puts only its update loop under SCHED_FIFO: a 200 Hz loop of three processes on a machine busy
+    with other work is otherwise scheduled late by several periods now and then
     (benchmarks/results.md section 2). Logs what it did and returns True under SCHED_FIFO;
     without the privilege (CAP_SYS_NICE or an ``rtprio`` limit) the process keeps normal
     scheduling and the warning says what that costs and how to grant it.
@@ -253,11 +255,11 @@ def teardown(executor, nodes: Iterable[Node | None]) -> None:
 
 def init(args: Sequence[str] | None = None, context=None, domain_id: int | None = None) -> None:
     """``rclpy.init`` without rclpy's signal handlers: SIGINT/SIGTERM become a stop request
-    (:mod:`heli_common.shutdown`) that :func:`spin` reads, so the context is shut down only by
-    the executable itself, after its loop has left and its files are closed. The DDS
+    (:mod:`heli_common.system.shutdown`) that :func:`spin` reads, so the context is shut down only
+    by the executable itself, after its loop has left and its files are closed. The DDS
     environment (transport, thread settings, localhost discovery) is set first
-    (:func:`heli_common.ddsconfig.configure`; a bad ``HELI_DDS_TRANSPORT`` ends the process with
-    exit code 2 and a one-line message)."""
+    (:func:`heli_common.system.ddsconfig.configure`; a bad ``HELI_DDS_TRANSPORT`` ends the process
+    with exit code 2 and a one-line message)."""
     global _init_at
     _init_at = time.monotonic()
     install_stop_handlers()

@@ -1,15 +1,15 @@
-"""rclpy QoS profiles of the graph's QoS data (:mod:`heli_common.graph`, SPEC section 2).
+"""rclpy QoS profiles of the graph's QoS data (:mod:`heli_common.contract.graph`, SPEC section 2).
 
-:func:`profile` turns a :class:`~heli_common.graph.QosSpec` into a ``QoSProfile``;
+:func:`profile` turns a :class:`~heli_common.contract.graph.QosSpec` into a ``QoSProfile``;
 :data:`FRESHEST`, :data:`DATA`, :data:`LATCHED`, :data:`LOGGED` and :data:`EVENTS` are those of
-the graph's named specs (what each is for: :mod:`heli_common.graph`).
+the graph's named specs (what each is for: :mod:`heli_common.contract.graph`).
 """
 
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from heli_common import graph
+from heli_common.contract import graph
 
 __all__ = ['profile', 'FRESHEST', 'DATA', 'LATCHED', 'LOGGED', 'EVENTS']
 
