@@ -44,6 +44,7 @@ def _load(name: str, path: Path, replace: tuple[str, str] | None = None):
             sys.exit(f'{path}: no {replace[0]!r} to redirect; compare by hand')
         src = src.replace(*replace)
     mod = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader=None))
+    mod.__file__ = str(path)
     sys.modules[name] = mod
     exec(compile(src, str(path), 'exec'), mod.__dict__)
     return mod

@@ -36,6 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
+# the compile line times a compile, not a load of the machine code from the cache
+os.environ.setdefault('HELI_NUMBA_CACHE', 'off')
+
 from heli_model.plant import Plant
 from heli_robustness import compiled
 from heli_robustness.batch import FaultGroup, make_fault_set, simulate_batch

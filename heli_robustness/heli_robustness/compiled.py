@@ -48,10 +48,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import math
 import os
+import shutil
 import threading
 from collections import namedtuple
+from pathlib import Path
 
 import numpy as np
 
@@ -146,9 +149,54 @@ def _register() -> None:
     _REGISTERED = True
 
 
-def _build_kernel():
+#: Environment variable: the folder numba keeps the compiled loop in between processes
+#: (default ``$XDG_CACHE_HOME/heli-ftc/numba``, else ``~/.cache/heli-ftc/numba``); ``off``: none.
+CACHE_ENV = 'HELI_NUMBA_CACHE'
+
+
+def cache_dir() -> Path | None:
+    """The folder of the compiled loop's machine code, one per version of the sources it is
+    compiled from (this module and :data:`KERNEL_MODULES`), or None (``HELI_NUMBA_CACHE=off``,
+    or no writable place). numba's own cache checks the time stamp of this file only, not of the
+    kernels' modules it calls into: keyed so, an edited kernel is compiled afresh instead of
+    loading the machine code of the old one. The five newest versions are kept."""
+    setting = os.environ.get(CACHE_ENV, '')
+    if setting == 'off':
+        return None
+    if setting:
+        base = Path(setting)
+    else:
+        home = Path(os.environ.get('XDG_CACHE_HOME') or Path.home() / '.cache')
+        base = home / 'heli-ftc' / 'numba'
+    digest = hashlib.sha256()
+    for source in (*(m.__file__ for m in KERNEL_MODULES), __file__):
+        digest.update(Path(source).read_bytes())
+    folder = base / digest.hexdigest()[:16]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        old = sorted(
+            (d for d in base.iterdir() if d.is_dir() and d != folder),
+            key=lambda d: d.stat().st_mtime,
+            reverse=True,
+        )
+        for d in old[4:]:
+            shutil.rmtree(d, ignore_errors=True)
+    except OSError:
+        return None
+    return folder
+
+
+if numba is not None:
+    # Defined at module level, not in a function: numba keys a closure's cache entry on its
+    # free variables (the other dispatchers, new objects in every process), so a closure is
+    # compiled again in every process; module globals are not part of the key.
     _register()
-    njit = functools.partial(numba.njit, error_model='numpy')  # x/0 -> inf/NaN, as NumPy
+    _CACHE = cache_dir()
+    _saved_dir = numba.config.CACHE_DIR
+    if _CACHE is not None:
+        numba.config.CACHE_DIR = str(_CACHE)  # read when each dispatcher below is made
+    # x/0 -> inf/NaN, as NumPy
+    njit = functools.partial(numba.njit, error_model='numpy', cache=_CACHE is not None)
 
     @njit
     def terms(T, b, bp, by):
@@ -380,7 +428,8 @@ def _build_kernel():
                 save(snap, b, th, ps, thd, psd, S, Z, yp, rate, sat, diverged, ring, slots)
             x_end[0, b], x_end[1, b], x_end[2, b], x_end[3, b] = th, ps, thd, psd
 
-    return kernel
+    numba.config.CACHE_DIR = _saved_dir
+    del _saved_dir
 
 
 _KERNEL = None
@@ -394,12 +443,13 @@ _LOCK = threading.Lock()
 
 
 def _kernel(args):
-    """The kernel, compiled once per process for the types of ``args`` (about 4 s)."""
+    """The kernel, compiled once per process for the types of ``args`` (about 4-20 s), or
+    loaded from :func:`cache_dir` (well under a second) when compiled so before."""
     global _KERNEL
     with _LOCK:
         if _KERNEL is not None:
             return _KERNEL
-        kern = _build_kernel()
+        kern = kernel
         sig = [numba.typeof(a) for a in args]
         sig[_SERIES_ARGS] = [t.copy(layout='A') for t in sig[_SERIES_ARGS]]
         kern.compile(tuple(sig))

@@ -8,6 +8,9 @@ differentiator's ``|d|^(2/3)`` is NumPy's SIMD ``power`` in one loop and libm's 
 other, which differ in the last bit for some inputs. Pure (no rclpy).
 """
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -21,6 +24,8 @@ from heli_sim_node.defaults import sim_defaults
 from heli_smc_controller.core import build_core, controller_defaults
 from heli_smc_controller.laws import LAWS, ReachingLaw
 from heli_smc_controller.reference import ExternalReference
+
+ROOT = Path(__file__).resolve().parents[2]
 
 pytestmark = pytest.mark.skipif(compiled.numba is None, reason='numba is not installed')
 
@@ -283,3 +288,54 @@ def test_runs_sharing_a_plant_start_from_the_first_ones_state_bit_for_bit(setup,
     first_of = (b // (len(names) * n)) * len(names) * n + b % n  # the fault-free copy
     assert src[b >= 0].tolist() == np.where(b == first_of, -1, first_of).tolist()
     assert set(kfork[src >= 0].tolist()) == {100} and set(ksave[src < 0].tolist()) == {100}
+
+
+# -- the compiled loop's cache between processes -------------------------------------------------
+def test_cache_folder_follows_every_kernel_source_and_keeps_five(tmp_path, monkeypatch):
+    import types
+
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / 'cache'))
+    kernel_src = tmp_path / 'kernels.py'
+    kernel_src.write_text('def f_scalar(x):\n    return x\n')
+    fake = types.SimpleNamespace(__file__=str(kernel_src))
+    monkeypatch.setattr(compiled, 'KERNEL_MODULES', (*compiled.KERNEL_MODULES, fake))
+    first = compiled.cache_dir()
+    assert first is not None and first.parent == tmp_path / 'cache' and first.is_dir()
+    assert compiled.cache_dir() == first  # the same sources: the same folder
+    kernel_src.write_text('def f_scalar(x):\n    return 2 * x\n')  # an edited kernel
+    second = compiled.cache_dir()
+    assert second != first
+    for i in range(6):
+        kernel_src.write_text(f'def f_scalar(x):\n    return {i + 3} * x\n')
+        compiled.cache_dir()
+    assert len(list((tmp_path / 'cache').iterdir())) == 5
+    monkeypatch.setenv(compiled.CACHE_ENV, 'off')
+    assert compiled.cache_dir() is None
+
+
+def test_a_second_process_loads_the_compiled_loop_and_gets_the_same_arrays(tmp_path):
+    """The machine code loaded from the cache is the code compiled: the same arrays."""
+    import subprocess
+    import sys
+
+    code = (
+        'import numpy as np, sys\n'
+        'from heli_robustness.inputs import load_config, load_setup\n'
+        'from heli_robustness.montecarlo import run_montecarlo\n'
+        "cfg = load_config(); cfg.update({'study.runs': 2, 'study.duration': 0.3,\n"
+        "  'study.laws': ['super_twisting'], 'study.faults': ['none', 'actuator_additive'],\n"
+        "  'criterion.window_start': 0.1})\n"
+        "r = run_montecarlo(load_setup('config/scenarios/paper.yaml'), cfg)\n"
+        "np.savez(sys.argv[1], **{f'{f}_{k}': v for f, d in r['runs']['super_twisting'].items()"
+        ' for k, v in d.items()})\n'
+    )
+    env = dict(os.environ, HELI_NUMBA_CACHE=str(tmp_path / 'cache'))
+    outs = []
+    for i in range(2):  # the first compiles and saves, the second loads
+        out = tmp_path / f'r{i}.npz'
+        subprocess.run([sys.executable, '-c', code, str(out)], env=env, check=True, cwd=ROOT)
+        outs.append(np.load(out))
+    assert any((tmp_path / 'cache').rglob('*.nbc'))
+    assert set(outs[0].files) == set(outs[1].files)
+    for k in outs[0].files:
+        np.testing.assert_array_equal(outs[0][k], outs[1][k], err_msg=k)
