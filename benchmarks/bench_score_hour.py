@@ -8,7 +8,7 @@
    (bag time = stamp), ``/heli/measured_joint_states``, ``/heli/imu``, ``/heli/controller_state``,
    ``/heli/voltage_cmd``, ``/heli/motor_voltages`` (stamp of step k, received at k + 1), and
    ``/heli/fault_state`` (empty at 0, the fault listed at 0, active at half time: a sensor bias
-   of 0.2 rad). Written with heli_record's ``BagSink`` (rosbags MCAP writer, uncompressed),
+   of 0.2 rad). Written with heli_bag's ``BagWriter`` (MCAP, uncompressed),
    a chunk closed every 200 steps as heli_record's 1 s ``flush_period`` does.
    Message bytes come from a typestore-serialised template per topic (padded to 4 bytes, as
    rmw_fastrtps hands them to heli_record) with the stamps and float fields patched in with
@@ -239,7 +239,11 @@ def _builders():
         arr = {k: np.array([v[f'{k}0'], v[f'{k}1']]) for k in cs_arrays}
         sat = bool(np.any(arr['command_raw'] != arr['command'])) if row is not None else False
         return types[CONTROLLER_STATE](
-            header=hdr(types, sec, nsec), law='super_twisting', saturated=sat, **arr
+            header=hdr(types, sec, nsec),
+            law='super_twisting',
+            saturated=sat,
+            measurement_age=0.0,  # lockstep: 0 (ControllerState.msg)
+            **arr,
         )
 
     b_cs.field_names = [f'{k}{j}' for k in cs_arrays for j in (0, 1)]
@@ -307,8 +311,8 @@ def _signals(k: np.ndarray, tf: float, rng) -> dict[str, np.ndarray]:
 
 def synthesise(path: Path, minutes: float, check: bool = True) -> dict:
     """Write the bag folder ``path`` (must not exist). Returns {topic: count}."""
-    from heli_record.bag import BagSink
-    from heli_record.types import heli_typestore
+    from heli_bag.typestore import heli_typestore
+    from heli_bag.writer import BagWriter
 
     store = heli_typestore()
     builders = _builders()
@@ -326,7 +330,7 @@ def synthesise(path: Path, minutes: float, check: bool = True) -> dict:
     cs_sat_at = _saturated_offset(store, builders['cs'])
     n = int(round(minutes * 60 * RATE))
     tf = n / RATE / 2
-    sink = BagSink(path, 'mcap', typestore=store)
+    sink = BagWriter(path, 'mcap', typestore=store)
     for topic, msgtype, _, dur in TOPICS:
         sink.add_topic(topic, msgtype, [_qos(dur)])
     types = store.types

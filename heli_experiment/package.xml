@@ -11,6 +11,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
+  <exec_depend>heli_bag</exec_depend>
   <exec_depend>heli_campaign</exec_depend>
   <exec_depend>heli_common</exec_depend>
   <exec_depend>heli_sim_node</exec_depend>

@@ -10,8 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
+  <exec_depend>heli_bag</exec_depend>
   <exec_depend>heli_common</exec_depend>
-  <!-- no rosdep key: rosbags (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -3,15 +3,14 @@
 <package format="3">
   <name>heli_record</name>
   <version>0.1.0</version>
-  <description>rosbag2 recorder of every /heli topic and /clock, written with rosbags.</description>
+  <description>rosbag2 recorder of every /heli topic and /clock, written with heli_bag.</description>
   <maintainer email="heli-ftc@example.com">heli-ftc developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>heli_interfaces</exec_depend>
+  <exec_depend>heli_bag</exec_depend>
   <exec_depend>heli_common</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- no rosdep key: rosbags (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
 
   <export>

@@ -19,11 +19,11 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'rosbags', 'ruamel.yaml'],
+    install_requires=['setuptools', 'rosbags'],
     zip_safe=True,
     maintainer='heli-ftc developers',
     maintainer_email='heli-ftc@example.com',
-    description='rosbag2 recorder of every /heli topic and /clock, written with rosbags.',
+    description='rosbag2 recorder of every /heli topic and /clock, written with heli_bag.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['heli_record = heli_record.entry:recorder'],

@@ -7,12 +7,11 @@
   <maintainer email="heli-ftc@example.com">heli-ftc developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>heli_bag</exec_depend>
   <exec_depend>heli_common</exec_depend>
-  <exec_depend>heli_record</exec_depend>
   <exec_depend>heli_fdi</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <!-- no rosdep key: rosbags (none in rosdistro's rosdep/python.yaml; from PyPI, pinned in requirements.txt) -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -20,6 +20,7 @@ def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
             comes back ``interrupted``, its folder kept and marked ``INTERRUPTED``.
         args: ``heli_experiment``'s options (``storage``, ``isolated``, ``no_plots``).
     """
+    from heli_bag.errors import BagError
     from heli_experiment.runner import CaseFailed, run_case
     from heli_experiment.scoring import score_case
 
@@ -48,7 +49,7 @@ def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
     except KeyboardInterrupt:
         (out / case.name / 'INTERRUPTED').write_text('cut short by Ctrl-C/SIGTERM\n')
         return {'name': case.name, 'status': 'interrupted', 'wall_time': time.monotonic() - t0}
-    except (CaseFailed, OSError, ValueError, RuntimeError) as err:
+    except (CaseFailed, BagError, OSError, ValueError, RuntimeError) as err:
         (out / case.name / 'FAILED').write_text(f'{err}\n')
         return {
             'name': case.name,

@@ -15,7 +15,8 @@ def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dic
     return the dict.
 
     Raises:
-        heli_score.run.BagError (a ValueError): the bag is unreadable or lacks topics.
+        heli_bag.errors.BagError: the bag is unreadable (BagReadError) or lacks topics
+            (BagContentError).
     """
     from heli_score.bagio import read_run
     from heli_score.score import score_run

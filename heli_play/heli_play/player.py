@@ -36,11 +36,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from heli_bag.errors import BagContentError, BagError
+from heli_bag.source import BagSource, Track, wall_offset
 from heli_common import graph
 from heli_common.node_main import init, teardown
 from heli_common.qos import EVENTS
 from heli_common.shutdown import requested
-from heli_play.source import BagReadError, BagSource, Track, wall_offset
 
 __all__ = ['Player', 'main', 'message_class', 'playback_qos']
 
@@ -262,12 +263,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     exclude = [graph.CLOCK_TOPIC.name] if args.clock else []
     try:
         source = BagSource(args.bag, args.topics, exclude=exclude)
-    except BagReadError as err:
-        print(f'{prog}: {err}', file=sys.stderr)
-        return 1
-    except ValueError as err:
+    except BagContentError as err:  # a --topics entry not in the bag
         print(f'{prog}: {err}', file=sys.stderr)
         return 2
+    except BagError as err:
+        print(f'{prog}: {err}', file=sys.stderr)
+        return 1
     if not source.tracks:
         print(f'{prog}: {args.bag}: nothing to play', file=sys.stderr)
         source.close()
@@ -301,7 +302,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ImportError as err:
         print(f'{prog}: cannot publish: {err}', file=sys.stderr)
         code = 1
-    except BagReadError as err:
+    except BagError as err:
         print(f'{prog}: {err}', file=sys.stderr)
         code = 1
     finally:

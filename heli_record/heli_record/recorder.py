@@ -4,15 +4,16 @@ The node polls the ROS graph (``get_topic_names_and_types``) and subscribes to e
 as soon as it has a publisher, with ``raw=True``: the CDR bytes go to the bag unchanged. The bag
 timestamp of a message is its receive time on the node's clock (sim time under
 ``use_sim_time:=true``, wall time otherwise). Types are written with their full definitions and
-RIHS01 hashes (:mod:`heli_record.types`), so the bag decodes without heli-ftc installed.
+RIHS01 hashes (:mod:`heli_bag.typestore`), so the bag decodes without heli-ftc installed.
 
 QoS: a topic all of whose publishers are transient-local (``/heli/fault_state``) is subscribed
 transient-local, so a recorder started late still gets the latest fault state; a topic with a
 best-effort publisher is subscribed best effort; every subscription is keep-last ``qos_depth``.
 The publishers' profiles are stored as the connection's ``offered_qos_profiles``.
 
-Crash safety: every ``flush_period`` seconds the bag is flushed (:meth:`BagSink.flush`); after a
-``kill -9``, ``heli_record --reindex DIR`` restores a readable bag with everything flushed.
+Crash safety: every ``flush_period`` seconds the bag is flushed
+(:meth:`heli_bag.writer.BagWriter.flush`); after a ``kill -9``, ``heli_record --reindex DIR``
+restores a readable bag with everything flushed (:func:`heli_bag.reindex.reindex`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,10 @@ from rosbags.interfaces import (
     QosTime,
 )
 
+from heli_bag.errors import BagError, BagRepairError
+from heli_bag.reindex import reindex
+from heli_bag.typestore import heli_typestore
+from heli_bag.writer import BagWriter
 from heli_common import graph
 from heli_common.node_main import (
     HeliNode,
@@ -46,9 +51,6 @@ from heli_common.node_main import (
     teardown,
 )
 from heli_common.params import ParamSpec, package_defaults
-from heli_record.bag import BagSink
-from heli_record.reindex import BagRepairError, reindex
-from heli_record.types import heli_typestore
 
 __all__ = ['Recorder', 'SPECS', 'main', 'qos_to_rosbags']
 
@@ -136,7 +138,7 @@ class Recorder(HeliNode):
         self.storage = storage
         self.duration = duration
         self.typestore = heli_typestore()
-        self.sink: BagSink | None = None
+        self.sink: BagWriter | None = None
         self.done = False
         self.counts: dict[str, int] = {}
         self._subs: dict[str, object] = {}
@@ -154,7 +156,7 @@ class Recorder(HeliNode):
         """Create the bag folder and start discovering and recording topics."""
         if self.sink is not None:
             return
-        self.sink = BagSink(self.output, self.storage, self.typestore)
+        self.sink = BagWriter(self.output, self.storage, self.typestore)
         self._t_start = time.monotonic()
         self._timers = [
             self.create_timer(self.discovery_period, self.discover, clock=self._steady),
@@ -333,7 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         spin(executor, until=lambda: node.done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (KeyError, ValueError, OSError) as err:
+    except (KeyError, ValueError, OSError, BagError) as err:
         print(f'{parser.prog}: {err}', file=sys.stderr)
         code = 2
     finally:

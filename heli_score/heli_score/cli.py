@@ -49,9 +49,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
     if args.case and len(args.bags) > 1:
         parser.error('--case needs exactly one BAG')
+    from heli_bag.errors import BagError
     from heli_score.bagio import read_run
     from heli_score.report import csv_table, markdown_table
-    from heli_score.run import BagError
     from heli_score.score import load_config, score_run
 
     try:
@@ -70,10 +70,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 plot_run(run, args.plots, res['case'], int(cfg['plot_max_points']))
         except Exception as err:  # noqa: BLE001 - one line per bad bag, never a traceback
             why = str(err) if isinstance(err, BagError) else f'{type(err).__name__}: {err}'
-            print(
-                f'heli_score: {bag}: {why.splitlines()[0] if why else type(err).__name__}',
-                file=sys.stderr,
+            why = why.splitlines()[0] if why else type(err).__name__
+            # a BagError's message names the bag already
+            where = (
+                '' if isinstance(err, BagError) and why.startswith(str(Path(bag))) else f'{bag}: '
             )
+            print(f'heli_score: {where}{why}', file=sys.stderr)
             failed += 1
             continue
         results.append(res)

@@ -11,11 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ['BagError', 'Series', 'RunData']
-
-
-class BagError(ValueError):
-    """A bag that cannot be scored: unreadable, truncated, corrupt, or lacking topics."""
+__all__ = ['Series', 'RunData']
 
 
 @dataclass

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_bag.errors import BagContentError
 from heli_common import graph
 from heli_common.jsonsafe import json_safe
 from heli_common.params import load_params_file, package_config_path
@@ -46,7 +47,7 @@ from heli_fdi import metrics as fm
 from heli_fdi.fdi import ESTIMATE_FIELDS
 from heli_score import metrics
 from heli_score.bagio import read_run
-from heli_score.run import BagError, RunData
+from heli_score.run import RunData
 
 __all__ = ['CONVENTIONS', 'score_bag', 'score_run', 'load_config', 'fault_start_ns', 'fdi_section']
 
@@ -136,7 +137,8 @@ def score_run(
     """Metrics dictionary of a bag already read (see module doc and SPEC 8).
 
     Raises:
-        BagError: ``/heli/ground_truth`` or ``/heli/controller_state`` missing or not aligned.
+        heli_bag.errors.BagContentError: ``/heli/ground_truth`` or ``/heli/controller_state``
+            missing or not aligned (a BagError and a ValueError).
     """
     if convention not in CONVENTIONS:
         msg = f'convention must be one of {", ".join(CONVENTIONS)}, got {convention!r}'
@@ -150,13 +152,13 @@ def score_run(
         if s is None or not len(s)
     ]
     if missing:
-        msg = f'bag has no messages on {" and ".join(missing)}'
-        raise BagError(msg)
+        msg = f'{run.path}: bag has no messages on {" and ".join(missing)}'
+        raise BagContentError(msg)
     minf = float(cfg['align_min_fraction'])
     it, ic = _pair(truth.t, ctrl.t, minf)
     if it.size < 2:
-        msg = 'ground truth and controller state share fewer than 2 stamps'
-        raise BagError(msg)
+        msg = f'{run.path}: ground truth and controller state share fewer than 2 stamps'
+        raise BagContentError(msg)
     t_ns = truth.t[it]
     t0 = int(t_ns[0])
     steps = np.diff(truth.t)
@@ -365,7 +367,8 @@ def score_bag(
         config: thresholds (default :func:`load_config`).
 
     Raises:
-        BagError: unreadable, truncated or corrupt bag, or one without the needed topics.
+        heli_bag.errors.BagError: unreadable, truncated or corrupt bag (BagReadError), or one
+            without the needed topics (BagContentError).
     """
     path = Path(path)
     if case is None:

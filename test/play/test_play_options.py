@@ -1,4 +1,4 @@
-"""heli_play on small bags written here (heli_record's BagSink, MCAP and sqlite3): the source's
+"""heli_play on small bags written here (heli_bag's BagWriter, MCAP and sqlite3): the source's
 topics and order (pure), then the process over DDS: --topics, --clock, --rate, --loop, the exit
 codes and the one-line errors."""
 
@@ -11,10 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from heli_bag.errors import BagReadError
+from heli_bag.source import BagSource, wall_offset
+from heli_bag.typestore import heli_typestore
+from heli_bag.writer import BagWriter
 from heli_common.graph import JOINT_STATE, MOTOR_VOLTAGES
-from heli_play.source import BagReadError, BagSource, wall_offset
-from heli_record.bag import BagSink
-from heli_record.types import heli_typestore
 
 CLOCK = 'rosgraph_msgs/msg/Clock'
 T0 = 1_700_000_000_000_000_000  # bag timestamps: wall-clock-like ns
@@ -48,7 +49,7 @@ def _bytes(msgtype: str, i: int) -> bytes:
 
 def make_bag(path: Path, storage: str) -> Path:
     """1 s at 100 Hz of /heli/voltage_cmd and /clock; /heli/ground_truth every 5th period."""
-    sink = BagSink(path, storage, heli_typestore())
+    sink = BagWriter(path, storage, heli_typestore())
     for topic, msgtype in (
         ('/heli/voltage_cmd', MOTOR_VOLTAGES),
         ('/clock', CLOCK),
@@ -108,8 +109,8 @@ def test_publisher_qos_follows_the_recorded_publishers():
         QosTime,
     )
 
+    from heli_bag.source import Track
     from heli_play.player import playback_qos
-    from heli_play.source import Track
 
     def qos(rel, dur, depth):
         t = QosTime(0, 0)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from heli_bag.typestore import heli_typestore
 from heli_common import graph
-from heli_record.types import heli_typestore
 
 STORE = heli_typestore()
 TYPES = STORE.types

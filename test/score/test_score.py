@@ -14,10 +14,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bagmaker import STORE, controller_state, fault_state, joint_state, voltages, write_bag  # noqa: E402
+from heli_bag.errors import BagError  # noqa: E402
 from heli_common import graph  # noqa: E402
 from heli_score import metrics  # noqa: E402
 from heli_score.accumulate import decode_stamped  # noqa: E402
-from heli_score.run import BagError  # noqa: E402
 from heli_score.score import score_bag  # noqa: E402
 
 BASE = 100_000_000_000  # runs need not start at t = 0: 100 s
@@ -256,10 +256,10 @@ def test_many_chunks_match_generic_reader(tmp_path):
     """The vectorised MCAP path over many chunks equals rosbags' own reader + typestore."""
     from rosbags.highlevel import AnyReader
 
-    from heli_record.bag import BagSink
+    from heli_bag.writer import BagWriter
     from heli_score.bagio import read_run
 
-    sink = BagSink(tmp_path / 'b', 'mcap', STORE)
+    sink = BagWriter(tmp_path / 'b', 'mcap', STORE)
     for i, (topic, msgtype, ts, msg) in enumerate(_run_messages()):
         if topic not in sink.connections:
             sink.add_topic(topic, msgtype)

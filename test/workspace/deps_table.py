@@ -56,8 +56,11 @@ USED_WITHOUT_IMPORT: dict[str, dict[str, str]] = {
     'heli_play': {
         'heli_interfaces': "imports a bag's message classes by type name (player.message_class)",
     },
+    'heli_bag': {
+        'heli_interfaces': 'reads share/heli_interfaces/msg/*.msg (typestore.py)',
+    },
     'heli_record': {
-        'heli_interfaces': 'reads share/heli_interfaces/msg/*.msg (types.py) and imports the '
-        'recorded message classes by type name (recorder._message_class)',
+        'heli_interfaces': 'imports the recorded message classes by type name '
+        '(recorder._message_class)',
     },
 }

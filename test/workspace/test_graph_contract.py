@@ -38,7 +38,7 @@ SPEC_TOPICS = {
 def test_pure_modules_import_no_ros():
     code = (
         'import sys, heli_common.graph, heli_common.cdr, heli_common.errors, '
-        'heli_record.mcap, heli_score.columns; '
+        'heli_bag.mcap, heli_score.columns; '
         'bad = [m for m in ("rclpy", "sensor_msgs", "std_msgs", "heli_interfaces") '
         'if m in sys.modules]; assert not bad, bad'
     )

@@ -219,6 +219,46 @@ def test_the_pure_studies_do_not_import_the_graph_runner():
         assert not [m for m in mods if m.split('.')[0] == 'rclpy'], path
 
 
+def _imports(folder: Path, name: str) -> list[tuple[str, str]]:
+    """``(module imported, where)`` of every import of a package's Python."""
+    out = []
+    for path in sorted((folder / name).rglob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            out += [(m, f'{path.name}:{node.lineno}') for m in _modules(node)]
+    return out
+
+
+#: rosbags' public modules (what its packages' ``__init__`` export); the rest are internals
+_ROSBAGS_PUBLIC = {'rosbags.rosbag2', 'rosbags.interfaces', 'rosbags.typesys', 'rosbags.highlevel'}
+
+
+def test_bags_are_heli_bag_a_pure_bottom_layer_on_rosbags_public_api():
+    """heli_bag (issue 24 item 2): no heli_* import and no rclpy, only heli_interfaces' .msg
+    files declared; heli_record, heli_score and heli_play read and write bags through it
+    (heli_score no longer depends on the recorder's package; heli_score and heli_play import no
+    rosbags at all); nothing imports rosbags' internals (``storage_mcap``, ``metadata``, ...)."""
+    pkgs = packages(ROOT)
+    uses, _ = scan('heli_bag', pkgs['heli_bag'])
+    assert uses == {}, uses
+    assert declared(pkgs['heli_bag']) == {'heli_interfaces'}
+    mods = _imports(pkgs['heli_bag'], 'heli_bag')
+    assert not [m for m, _ in mods if m.split('.')[0] == 'rclpy']
+    for name in ('heli_record', 'heli_score', 'heli_play'):
+        assert 'heli_bag' in scan(name, pkgs[name])[0], name
+    assert 'heli_record' not in scan('heli_score', pkgs['heli_score'])[0]
+    assert 'heli_record' not in declared(pkgs['heli_score'])
+    for name in ('heli_score', 'heli_play'):
+        got = [w for m, w in _imports(pkgs[name], name) if m.split('.')[0] == 'rosbags']
+        assert not got, (name, got)
+    for name, folder in pkgs.items():
+        private = [
+            (m, w)
+            for m, w in _imports(folder, name)
+            if m.startswith('rosbags.') and m not in _ROSBAGS_PUBLIC
+        ]
+        assert not private, (name, private)
+
+
 def _package(root: Path, name: str, deps: list[str], files: dict[str, str]) -> None:
     folder = root / name
     (folder / name).mkdir(parents=True)

@@ -1,4 +1,4 @@
-"""The topics and messages of a rosbag2 bag, for playback (pure: rosbags, no rclpy).
+"""The topics and messages of a rosbag2 bag, for playback (pure: rosbags' public Reader, no rclpy).
 
 A bag folder (MCAP or sqlite3, any rosbag2 version rosbags reads) is opened with
 ``rosbags.rosbag2.Reader``; :class:`BagSource` lists its topics (:class:`Track`: name, type,
@@ -15,11 +15,9 @@ from typing import Iterator, Sequence
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import Reader
 
-__all__ = ['BagReadError', 'BagSource', 'Track', 'wall_offset']
+from heli_bag.errors import BagContentError, BagCorruptError, BagReadError
 
-
-class BagReadError(RuntimeError):
-    """A bag that cannot be played: missing, not a rosbag2 folder, truncated or corrupt."""
+__all__ = ['BagSource', 'Track', 'wall_offset']
 
 
 @dataclass(frozen=True)
@@ -53,7 +51,8 @@ class BagSource:
 
     Raises:
         BagReadError: the bag cannot be opened.
-        ValueError: a topic of ``topics`` is not in the bag (the message lists those that are).
+        BagContentError: a topic of ``topics`` is not in the bag (the message lists those that
+            are; also a ValueError).
     """
 
     def __init__(
@@ -75,10 +74,10 @@ class BagSource:
         if missing:
             self.close()
             msg = (
-                f'not in the bag: {", ".join(missing)} '
+                f'{self.path}: not in the bag: {", ".join(missing)} '
                 f'(it has {", ".join(present) or "no topics"})'
             )
-            raise ValueError(msg)
+            raise BagContentError(msg)
         keep = set(topics) if topics else set(present)
         self.connections = [c for c in conns if c.topic in keep and c.topic not in exclude]
         tracks: dict[str, Track] = {}
@@ -87,7 +86,7 @@ class BagSource:
             old = tracks.get(c.topic)
             if old is not None and old.msgtype != c.msgtype:
                 self.close()
-                msg = f'{c.topic} has two types in the bag ({old.msgtype}, {c.msgtype})'
+                msg = f'{self.path}: {c.topic} has two types ({old.msgtype}, {c.msgtype})'
                 raise BagReadError(msg)
             tracks[c.topic] = Track(
                 c.topic,
@@ -111,7 +110,8 @@ class BagSource:
         """``(topic, bag timestamp ns, CDR bytes)`` of the selected topics in timestamp order.
 
         Raises:
-            BagReadError: the bag turned out truncated or corrupt while reading.
+            BagCorruptError: the bag turned out truncated or corrupt while reading (a
+                BagReadError).
         """
         if not self.connections:
             return
@@ -120,7 +120,7 @@ class BagSource:
                 yield conn.topic, int(stamp), bytes(raw)
         except Exception as err:  # noqa: BLE001 - corrupt data surfaces as many exception types
             msg = f'{self.path}: corrupt bag: {_why(err)}'
-            raise BagReadError(msg) from err
+            raise BagCorruptError(msg) from err
 
     def close(self) -> None:
         try:

@@ -2,14 +2,15 @@
 
 :func:`reindex` rebuilds a bag whose writer died (``kill -9``, power cut of the process): for
 MCAP it drops the incomplete tail, re-creates the message index of the last complete chunk if
-it was cut, appends the summary section and footer (record layout: :mod:`heli_record.mcap`);
-for sqlite3 it lets SQLite roll back the uncommitted transaction. In both cases it writes
-``metadata.yaml`` afresh from the storage file, so ``rosbags`` readers and ``ros2 bag info``
-open the bag again. Everything flushed before the crash (:meth:`heli_record.bag.BagSink.flush`,
-by default up to the last second) is recovered.
+it was cut, appends the summary section and footer (records: :mod:`heli_bag.mcap`, summary:
+:func:`heli_bag.mcap_write.write_summary`); for sqlite3 it lets SQLite roll back the
+uncommitted transaction. In both cases it writes ``metadata.yaml`` afresh from the storage
+file, so ``rosbags`` readers and ``ros2 bag info`` open the bag again. Everything flushed before
+the crash (:meth:`heli_bag.writer.BagWriter.flush`, by default up to the last second) is
+recovered.
 
-The MCAP writer internals used (``McapWriter.close``, ``PendingChunk``) are those of rosbags
-0.11 (pinned in requirements.txt).
+Only uncompressed chunks are recovered (the ones :class:`heli_bag.writer.BagWriter` writes):
+a compressed chunk ends the usable part of a damaged file.
 """
 
 from __future__ import annotations
@@ -18,34 +19,20 @@ import sqlite3
 from binascii import crc32
 from collections import defaultdict
 from dataclasses import dataclass, field
-from io import BytesIO
 from pathlib import Path
 
-from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
-from rosbags.rosbag2.storage_mcap import (
-    DECOMPRESSORS,
-    Channel,
-    McapWriter,
-    PendingChunk,
-    Schema,
-    write_record,
-    write_uint16,
-    write_uint32,
-    write_uint64,
-)
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-from ruamel.yaml import YAML
 
-from heli_record import mcap
-from heli_record.mcap import Op
+from heli_bag import mcap
+from heli_bag.errors import BagRepairError
+from heli_bag.mcap import Channel, ChunkIndex, Op, Schema
+from heli_bag.mcap_write import write_summary
+from heli_bag.metadata import VERSION, bag_info, dump_yaml, parse_qos, write_metadata
 
-__all__ = ['BagRepairError', 'reindex']
+__all__ = ['reindex']
 
 _MAX_TS = 2**63 - 1
-
-
-class BagRepairError(RuntimeError):
-    """A bag folder that cannot be reindexed (no storage file, not MCAP/sqlite3, bad header)."""
+_RECOVERED = {'recovered_by': 'heli_record --reindex'}
 
 
 @dataclass
@@ -99,57 +86,6 @@ def _type_hashes(defs: dict[str, tuple[str, str]]) -> dict[str, str]:
     return out
 
 
-def _metadata(
-    storage_id: str, file_name: str, topics: list[dict], counts: dict[str, int], t0: int, t1: int
-) -> dict:
-    total = sum(counts.values())
-    start = t0 if total else 0
-    duration = max(0, t1 - t0) if total else 0
-    return {
-        'rosbag2_bagfile_information': {
-            'version': 9,
-            'storage_identifier': storage_id,
-            'relative_file_paths': [file_name],
-            'duration': {'nanoseconds': duration},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': total,
-            'topics_with_message_count': [
-                {
-                    'topic_metadata': {
-                        'name': t['name'],
-                        'type': t['type'],
-                        'serialization_format': 'cdr',
-                        'offered_qos_profiles': dump_qos_v9(t['qos']),
-                        'type_description_hash': t['hash'],
-                    },
-                    'message_count': counts.get(t['name'], 0),
-                }
-                for t in topics
-            ],
-            'compression_format': '',
-            'compression_mode': '',
-            'files': [
-                {
-                    'path': file_name,
-                    'starting_time': {'nanoseconds_since_epoch': start},
-                    'duration': {'nanoseconds': duration},
-                    'message_count': total,
-                }
-            ],
-            'custom_data': {'recovered_by': 'heli_record --reindex'},
-            'ros_distro': 'rosbags',
-        }
-    }
-
-
-def _dump_yaml(doc) -> str:
-    yaml = YAML(typ='safe')
-    yaml.default_flow_style = False
-    bio = BytesIO()
-    yaml.dump(doc, bio)
-    return bio.getvalue().decode()
-
-
 def _mcap_complete(f, size: int) -> bool:
     if size < len(mcap.MAGIC) + mcap.FOOTER_TAIL:
         return False
@@ -187,11 +123,10 @@ def _reindex_mcap(path: Path) -> dict:
             if op == Op.CHUNK:
                 head = mcap.chunk_head(body)
                 o, csize, unc = head.records_at, head.compressed_size, head.uncompressed_size
-                try:
-                    data = DECOMPRESSORS[head.compression](bytes(body[o : o + csize]), unc)
-                except Exception:  # noqa: BLE001 - a damaged chunk ends the usable part
-                    break
-                if len(data) != unc or (head.crc and crc32(data) != head.crc):
+                if head.compression or csize != unc or o + csize > ln:
+                    break  # compressed or damaged: the usable part ends here
+                data = bytes(body[o : o + csize])
+                if head.crc and crc32(data) != head.crc:
                     break
                 ch = _Chunk(pos, end, head.start_time, head.end_time, unc, head.compression, csize)
                 _scan_inner(data, ch, schemas, channels)
@@ -226,7 +161,7 @@ def _reindex_mcap(path: Path) -> dict:
             for c in sorted(channels.values())
         ]
         counts = {c.topic: counts_by_cid.get(c.id, 0) for c in channels.values()}
-        meta = _metadata('mcap', path.name, topics, counts, t_lo, t_hi)
+        meta = bag_info('mcap', path.name, topics, counts, t_lo, t_hi, _RECOVERED)
         if tail_from is not None:
             f.truncate(tail_from)
             f.seek(tail_from)
@@ -234,49 +169,33 @@ def _reindex_mcap(path: Path) -> dict:
             if last is not None and not last.index and last.msgs:
                 for cid, lst in last.msgs.items():
                     last.index[cid] = f.tell()
-                    rec = BytesIO()
-                    write_uint16(rec, cid)
-                    write_uint32(rec, len(lst) * 16)
-                    for ts, off in lst:
-                        write_uint64(rec, ts)
-                        write_uint64(rec, off)
-                    write_record(f, Op.MESSAGE_INDEX, rec)
+                    f.write(mcap.message_index_record(cid, lst))
                 last.index_end = f.tell()
-            w = McapWriter.__new__(McapWriter)
-            w.path, w.bio = path, f
-            w.schemas = [schemas[k] for k in sorted(schemas)]
-            w.channels = [channels[k] for k in sorted(channels)]
-            w.chunks = [_chunk_index(ch) for ch in chunks]
-            w.chunk = PendingChunk(_MAX_TS, 0, BytesIO(), defaultdict(list))
-            w.compression, w.compressor = '', (lambda x: x)
-            w.message_start_time, w.message_end_time = (
-                (t_lo, t_hi) if counts_by_cid else (_MAX_TS, 0)
+            write_summary(
+                f,
+                [schemas[k] for k in sorted(schemas)],
+                [channels[k] for k in sorted(channels)],
+                [_chunk_index(ch) for ch in chunks],
+                {cid: counts_by_cid.get(cid, 0) for cid in sorted(channels)},
+                *((t_lo, t_hi) if counts_by_cid else (_MAX_TS, 0)),
+                dump_yaml(meta).strip(),
             )
-            w.channel_stats = {cid: counts_by_cid.get(cid, 0) for cid in sorted(channels)}
-            text = _dump_yaml(meta['rosbag2_bagfile_information']).strip()
-            McapWriter.close(w, 9, text)  # writes summary + footer and closes f
         repaired = tail_from is not None
     return {'meta': meta, 'counts': counts, 'repaired': repaired}
 
 
-def _chunk_index(ch: _Chunk) -> BytesIO:
-    rec = BytesIO()
-    write_uint64(rec, ch.t0)
-    write_uint64(rec, ch.t1)
-    write_uint64(rec, ch.start)
-    write_uint64(rec, ch.end - ch.start)
-    offsets = sorted(ch.index.items(), key=lambda kv: kv[1])
-    write_uint32(rec, len(offsets) * 10)
-    for cid, off in offsets:
-        write_uint16(rec, cid)
-        write_uint64(rec, off)
-    write_uint64(rec, (ch.index_end - ch.end) if ch.index else 0)
-    comp = ch.compression.encode()
-    write_uint32(rec, len(comp))
-    rec.write(comp)
-    write_uint64(rec, ch.comp_size)
-    write_uint64(rec, ch.unc_size)
-    return rec
+def _chunk_index(ch: _Chunk) -> ChunkIndex:
+    return ChunkIndex(
+        ch.t0,
+        ch.t1,
+        ch.start,
+        ch.end - ch.start,
+        dict(ch.index),
+        (ch.index_end - ch.end) if ch.index else 0,
+        ch.compression,
+        ch.comp_size,
+        ch.unc_size,
+    )
 
 
 def _reindex_sqlite(path: Path) -> dict:
@@ -301,11 +220,11 @@ def _reindex_sqlite(path: Path) -> dict:
     counts = {r[1]: (by_id[r[0]][1] if r[0] in by_id else 0) for r in rows}
     t_lo = min((s[2] for s in stats), default=0)
     t_hi = max((s[3] for s in stats), default=0)
-    meta = _metadata('sqlite3', path.name, topics, counts, t_lo, t_hi)
+    meta = bag_info('sqlite3', path.name, topics, counts, t_lo, t_hi, _RECOVERED)
     if not has_meta:
         conn.execute(
             'INSERT INTO metadata(metadata_version, metadata) VALUES(?, ?)',
-            (9, _dump_yaml(meta['rosbag2_bagfile_information']).strip()),
+            (VERSION, dump_yaml(meta).strip()),
         )
         conn.commit()
     conn.close()
@@ -334,7 +253,5 @@ def reindex(path: str | Path) -> dict[str, int]:
         if storage_file.suffix == '.mcap'
         else _reindex_sqlite(storage_file)
     )
-    tmp = path / 'metadata.yaml.tmp'
-    tmp.write_text(_dump_yaml(result['meta']))
-    tmp.replace(path / 'metadata.yaml')
+    write_metadata(path, result['meta'])
     return result['counts']

@@ -1,4 +1,4 @@
-"""heli_record's pure core: BagSink round trips, flush + crash + reindex, purity."""
+"""heli_bag's writer and repair: BagWriter round trips, flush + crash + reindex, purity."""
 
 from __future__ import annotations
 
@@ -10,10 +10,11 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
+from heli_bag.errors import BagRepairError
+from heli_bag.reindex import reindex
+from heli_bag.typestore import heli_typestore
+from heli_bag.writer import BagWriter
 from heli_common.graph import MOTOR_VOLTAGES
-from heli_record.bag import BagSink
-from heli_record.reindex import BagRepairError, reindex
-from heli_record.types import heli_typestore
 
 
 def _mv(store, i: int) -> bytes:
@@ -36,7 +37,7 @@ def _read(path: Path) -> list[float]:
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_roundtrip_embeds_definitions(tmp_path, storage):
     store = heli_typestore()
-    sink = BagSink(tmp_path / 'bag', storage, store)
+    sink = BagWriter(tmp_path / 'bag', storage, store)
     sink.add_topic('/heli/voltage_cmd', MOTOR_VOLTAGES)
     for i in range(50):
         sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
@@ -50,12 +51,12 @@ def test_roundtrip_embeds_definitions(tmp_path, storage):
 
 _CRASH = """
 import os, sys
-from heli_record.bag import BagSink
-from heli_record.types import heli_typestore
+from heli_bag.writer import BagWriter
+from heli_bag.typestore import heli_typestore
 sys.path.insert(0, {here!r})
 from test_bag import _mv
 store = heli_typestore()
-sink = BagSink({path!r}, {storage!r}, store)
+sink = BagWriter({path!r}, {storage!r}, store)
 sink.add_topic('/heli/voltage_cmd', {mv!r})
 for i in range(3000):
     sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
@@ -85,7 +86,7 @@ def test_reindex_truncated_anywhere(tmp_path):
     """Cut a flushed MCAP file at many offsets: reindex always yields a readable prefix."""
     store = heli_typestore()
     src = tmp_path / 'src'
-    sink = BagSink(src, 'mcap', store)
+    sink = BagWriter(src, 'mcap', store)
     sink.add_topic('/heli/voltage_cmd', MOTOR_VOLTAGES)
     for i in range(400):
         sink.write('/heli/voltage_cmd', 1000 + i, _mv(store, i))
@@ -118,7 +119,7 @@ def test_reindex_errors(tmp_path):
 
 def test_core_is_pure():
     code = (
-        'import sys, heli_record.bag, heli_record.types; '
+        'import sys, heli_bag.writer, heli_bag.typestore, heli_bag.reindex, heli_bag.read; '
         'assert "rclpy" not in sys.modules, "rclpy imported"'
     )
     subprocess.run([sys.executable, '-c', code], check=True, timeout=60, env=dict(os.environ))
