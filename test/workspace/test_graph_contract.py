@@ -41,7 +41,7 @@ def test_pure_modules_import_no_ros():
     code = (
         'import sys, heli_common.contract.graph, heli_common.wire.cdr, '
         'heli_common.contract.errors, '
-        'heli_record.mcap, heli_score.columns; '
+        'heli_bag.mcap, heli_score.columns; '
         'bad = [m for m in ("rclpy", "sensor_msgs", "std_msgs", "heli_interfaces") '
         'if m in sys.modules]; assert not bad, bad'
     )
