@@ -18,6 +18,7 @@ PURE = [
     'heli_smc_controller.remarks',
     'heli_fault_injector.faults',
     'heli_fault_injector.request',
+    'heli_fault_injector.core',
     'heli_dashboard.rig',
     'heli_dashboard.server',
     'heli_score.metrics',
