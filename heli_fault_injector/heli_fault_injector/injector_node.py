@@ -34,16 +34,19 @@ becoming active, a fault ending (ended faults are dropped from the list).
 Faults may be scheduled at start with the ``schedule`` parameter
 (``config/schedule_example.yaml``). The fault models and their composition order are in
 :mod:`heli_fault_injector.faults`.
+
+This node is an adapter: subscriptions, services, clients and timers that decode, call the pure
+:class:`heli_fault_injector.core.InjectorCore` (fault time, input watchdog, hold of the voltage
+commands, damping sync and its hold timeout) and carry out the actions it returns.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import time
+from functools import partial
 from typing import Any, Sequence
 
-import numpy as np
 import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, ParameterValue
@@ -74,13 +77,17 @@ from heli_common.node_main import (
 )
 from heli_common.params import ParamSpec, package_defaults
 from heli_common.qos import DATA, FRESHEST, profile
-from heli_fault_injector.faults import (
-    FaultError,
-    FaultSet,
-    FaultSpec,
-    check_component_range,
-    parse_schedule_entry,
+from heli_fault_injector.core import (
+    GET_SERVICE,
+    Abandon,
+    GetNominal,
+    InjectorCore,
+    Log,
+    PublishState,
+    Relay,
+    SetDamping,
 )
+from heli_fault_injector.faults import FaultSpec, parse_schedule_entry
 from heli_interfaces.msg import Fault as FaultMsg
 from heli_interfaces.msg import FaultDescription, FaultState, MotorVoltages
 from heli_interfaces.srv import ClearFaults, InjectFault
@@ -159,10 +166,6 @@ SCHEDULE_DOC = (
 )
 
 
-#: Inputs watched for silence, and who publishes them.
-_INPUTS = {graph.JOINT_STATES.name: 'heli_sim_node', graph.VOLTAGE_CMD.name: 'the controller'}
-
-
 def description_msg(spec: FaultSpec) -> FaultDescription:
     """A FaultSpec as a heli_interfaces/msg/FaultDescription."""
     return FaultDescription(
@@ -190,43 +193,19 @@ class FaultInjectorNode(HeliNode):
         super().__init__(NODE_NAME, **kwargs)
         defaults = package_defaults('heli_fault_injector', 'injector.yaml', NODE_NAME)
         values = declare_described(self, SPECS, defaults)
-        self._v_max = np.array([values['v_max.pitch'], values['v_max.yaw']], dtype=float)
-        self._sim_node = '/' + str(values['sim_node']).strip('/')
-        self._damping_names = [
-            str(values['damping_parameter.pitch']),
-            str(values['damping_parameter.yaw']),
-        ]
-        self._hold_timeout = float(values['hold_timeout'])
+        self._core = InjectorCore(
+            [values['v_max.pitch'], values['v_max.yaw']],
+            sim_node='/' + str(values['sim_node']).strip('/'),
+            damping_names=[values['damping_parameter.pitch'], values['damping_parameter.yaw']],
+            hold_timeout=float(values['hold_timeout']),
+            input_timeout=float(values['input_timeout']),
+            ready=self._service_ready,
+        )
         self._dropout_hold = bool(values['dropout_hold_last_command'])
-
-        self._faults = FaultSet(self._v_max)
-        self._unchecked: set[int] = set()  # component additive faults awaiting the nominal damping
         for entry in self._declare_schedule(defaults.get('schedule') or []):
-            spec = parse_schedule_entry(entry)
-            fault = self._faults.add(spec, require_nominal=False)
-            if (spec.target, spec.model) == ('component', 'additive'):
-                self._unchecked.add(fault.id)
-            self.get_logger().info(f'scheduled fault {fault.id}: {spec.describe()}')
-
-        # relay state
-        self._t_latest: float | None = None  # latest relayed stamp, s
-        self._last_active: frozenset[int] = frozenset()
+            self._do(self._core.schedule(parse_schedule_entry(entry)))
         self._last_motor: MotorVoltagesData | None = None
-        # component-fault state (damping on the sim)
-        self._nominal: np.ndarray | None = None  # B_nom read from the sim
-        self._applied: np.ndarray | None = None  # what we last set on the sim (None: untouched)
-        self._failed: np.ndarray | None = None  # a target the sim refused (not retried)
-        self._pending = None  # rclpy Future of a get/set in flight
-        self._pending_since = 0.0
-        self._pending_target: np.ndarray | None = None
-        self._resync = False
-        self._hold_from: float | None = None  # hold voltage stamps >= this while pending
-        self._held: list[MotorVoltagesData] = []
-        # input watchdog (wall clock: sim time stands still when the sim is gone)
-        self._input_timeout = float(values['input_timeout'])
-        self._last_input: dict[str, float | None] = {t: None for t in _INPUTS}
-        self._silent: set[str] = set()
-        self._warned: dict[str, float] = {}  # topic -> when its silence was last warned about
+        self._fut = None  # rclpy Future of the get/set request in flight
 
         self._measured_pub = self.create_publisher(
             JointState, graph.MEASURED_JOINT_STATES.name, DATA
@@ -258,19 +237,20 @@ class FaultInjectorNode(HeliNode):
             )
         self.create_service(InjectFault, graph.INJECT_SERVICE, self._on_inject)
         self.create_service(ClearFaults, graph.CLEAR_SERVICE, self._on_clear)
-        self._get_cli = self.create_client(GetParameters, f'{self._sim_node}/get_parameters')
-        self._set_cli = self.create_client(SetParameters, f'{self._sim_node}/set_parameters')
+        sim_node = self._core.sim_node
+        self._get_cli = self.create_client(GetParameters, f'{sim_node}/get_parameters')
+        self._set_cli = self.create_client(SetParameters, f'{sim_node}/set_parameters')
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._poll_timer = self.create_timer(
             float(values['sim_poll_period']), self._poll_sim, clock=steady
         )
         self.create_timer(0.05, self._check_hold_timeout, clock=steady)
         self.create_timer(0.1, self._check_inputs, clock=steady)
-        self._publish_state()
+        self._do([self._core.publish_state(self._sim_clock())])
         self.get_logger().info(
             f'relaying /heli/joint_states -> /heli/measured_joint_states and /heli/voltage_cmd -> '
-            f'/heli/motor_voltages; {len(self._faults)} fault(s) scheduled; '
-            f'damping via {self._sim_node}'
+            f'/heli/motor_voltages; {len(self._core.faults)} fault(s) scheduled; '
+            f'damping via {sim_node}'
         )
         if not self.get_parameter('use_sim_time').value:
             realtime_scheduling(
@@ -289,63 +269,72 @@ class FaultInjectorNode(HeliNode):
         value = param.value
         return list(value) if value else []
 
-    # -- time --------------------------------------------------------------------------------
-    def _now(self) -> float | None:
-        """The latest relayed stamp, s; before any message the sim clock (use_sim_time and a
-        /clock received), else None: time is not known yet, so no fault is active."""
-        if self._t_latest is not None:
-            return self._t_latest
+    def _sim_clock(self) -> float | None:
+        """The sim clock, s (use_sim_time and a /clock received), else None: the fault time
+        before the first message (:meth:`InjectorCore.now`)."""
         if self.get_parameter('use_sim_time').value:
             ns = self.get_clock().now().nanoseconds
             return ns / 1e9 if ns > 0 else None
         return None
 
-    def _advance(self, t: float) -> None:
-        """At stamp ``t``: drop ended faults, publish the state if the active set changed,
-        bring the sim's damping in line."""
-        if not self._faults and not self._last_active and self._applied is None:
-            return  # no fault, none just ended, the sim's damping untouched: nothing to do
-        expired = self._faults.expire(t)
-        active = self._faults.active_ids(t)
-        for fid in expired:
-            self._unchecked.discard(fid)
-            self.get_logger().info(f'fault {fid} ended at t = {t:.6f} s')
-        if expired or active != self._last_active:
-            for fid in sorted(active - self._last_active):
-                self.get_logger().info(f'fault {fid} active from t = {t:.6f} s')
-            self._publish_state()
-        if self._faults.has_target('component') or self._applied is not None:
-            self._sync_damping(t)
+    def _service_ready(self, service: str) -> bool:
+        return (self._get_cli if service == GET_SERVICE else self._set_cli).service_is_ready()
+
+    # -- the core's actions ------------------------------------------------------------------
+    def _do(self, actions) -> None:
+        for a in actions:
+            if isinstance(a, Log):  # one call site per level: rclpy refuses a change of one
+                if a.level == 'info':
+                    self.get_logger().info(a.text)
+                elif a.level == 'warning':
+                    self.get_logger().warning(a.text)
+                else:
+                    self.get_logger().error(a.text)
+            elif isinstance(a, PublishState):
+                msg = FaultState()
+                msg.header.stamp = self.get_clock().now().to_msg()
+                msg.faults = [
+                    FaultMsg(id=i, description=description_msg(spec), active=on)
+                    for i, spec, on in a.faults
+                ]
+                self._state_pub.publish(msg)
+            elif isinstance(a, Relay):
+                for msg in a.items:
+                    self._publish_motor(msg)
+            elif isinstance(a, GetNominal):
+                names = self._core.damping_names
+                self._fut = self._get_cli.call_async(GetParameters.Request(names=names))
+                self._fut.add_done_callback(partial(self._on_nominal, a.seq))
+            elif isinstance(a, SetDamping):
+                self._fut = self._set_cli.call_async(self._set_request(a.values))
+                self._fut.add_done_callback(partial(self._on_set, a.seq))
+            elif isinstance(a, Abandon):
+                for cli in (self._get_cli, self._set_cli):
+                    try:
+                        cli.remove_pending_request(self._fut)
+                    except (KeyError, ValueError, AttributeError):
+                        pass
+                self._fut = None
+            else:
+                raise AssertionError(a)
+
+    def _set_request(self, values: Sequence[float]) -> SetParameters.Request:
+        request = SetParameters.Request()
+        for name, value in zip(self._core.damping_names, values):
+            request.parameters.append(
+                ParameterMsg(
+                    name=name,
+                    value=ParameterValue(
+                        type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
+                    ),
+                )
+            )
+        return request
 
     # -- relays ------------------------------------------------------------------------------
-    def _heard(self, topic: str) -> None:
-        self._last_input[topic] = time.monotonic()
-        if topic in self._silent:
-            self._silent.discard(topic)
-            self._warned.pop(topic, None)
-            self.get_logger().info(f'{topic} is back ({_INPUTS[topic]} up again): relaying')
-
-    def _check_inputs(self) -> None:
-        """Warn while an input that was flowing has been silent for ``input_timeout`` s."""
-        if self._input_timeout <= 0.0:
-            return
-        now = time.monotonic()
-        for topic, last in self._last_input.items():
-            if last is None or now - last < self._input_timeout:
-                continue
-            self._silent.add(topic)
-            # throttled per topic: one throttled call site for both inputs let a warning about
-            # one silence hide the other's for 10 s
-            if now - self._warned.get(topic, -math.inf) < 10.0:
-                continue
-            self._warned[topic] = now
-            self.get_logger().warning(
-                f'no {topic} for {now - last:.1f} s (input_timeout {self._input_timeout:g} s): is '
-                f'{_INPUTS[topic]} running? Relaying resumes when it is back'
-            )
-
     def _on_joint_states(self, data: bytes) -> None:
-        self._heard(graph.JOINT_STATES.name)
+        now = time.monotonic()
+        self._do(self._core.heard(graph.JOINT_STATES.name, now))
         try:
             msg = decode_joint_state(data)
             pos, vel = joint_state_arrays(msg, need_velocity=len(msg.velocity) > 0)
@@ -355,16 +344,16 @@ class FaultInjectorNode(HeliNode):
             )
             return
         t = msg.stamp_ns / 1e9
-        self._t_latest = t
-        self._advance(t)
-        if not self._faults.has_target('sensor'):
+        self._do(self._core.on_sample(t, now))
+        faults = self._core.faults
+        if not faults.has_target('sensor'):
             if msg.name == graph.JOINT_NAMES and not msg.velocity and not msg.effort:
                 # no sensor fault, and the sim's own layout: the bytes it would be encoded to
                 self._measured_pub.publish(data)
                 return
             y = pos
         else:
-            y = self._faults.measure(t, pos)
+            y = faults.measure(t, pos)
         if y is None:  # a dropout fault lost this measurement
             if self._dropout_hold and self._last_motor is not None:
                 zoh = self._last_motor._replace(stamp_ns=msg.stamp_ns, frame_id=msg.frame_id)
@@ -409,8 +398,8 @@ class FaultInjectorNode(HeliNode):
                 'dropped /heli/imu_raw: non-finite gyro rates', throttle_duration_sec=1.0
             )
             return
-        if self._faults.has_target('imu'):
-            g = self._faults.measure_imu(msg.stamp_ns / 1e9, list(msg.angular_velocity))
+        if self._core.faults.has_target('imu'):
+            g = self._core.faults.measure_imu(msg.stamp_ns / 1e9, list(msg.angular_velocity))
             data = encode_imu(
                 msg.stamp_ns,
                 msg.frame_id,
@@ -424,7 +413,8 @@ class FaultInjectorNode(HeliNode):
         self._imu_pub.publish(data)
 
     def _on_voltage_cmd(self, data: bytes) -> None:
-        self._heard(graph.VOLTAGE_CMD.name)
+        now = time.monotonic()
+        self._do(self._core.heard(graph.VOLTAGE_CMD.name, now))
         try:
             msg = decode_motor_voltages(data)
         except MalformedMessage as err:
@@ -439,23 +429,18 @@ class FaultInjectorNode(HeliNode):
             )
             return
         t = msg.stamp_ns / 1e9
-        self._t_latest = t
-        self._advance(t)
-        if not self._faults.has_target('actuator'):
+        self._do(self._core.on_sample(t, now))
+        if not self._core.faults.has_target('actuator'):
             self._emit_voltage(msg, t, data)  # unchanged: relayed as it came
             return
-        u = self._faults.actuate(t, [msg.pitch, msg.yaw])
+        u = self._core.faults.actuate(t, [msg.pitch, msg.yaw])
         self._emit_voltage(msg._replace(pitch=float(u[0]), yaw=float(u[1])), t)
 
     def _emit_voltage(self, msg: MotorVoltagesData, t: float, data: bytes | None = None) -> None:
-        """Publish (``data``: ``msg`` serialized already), unless a damping change the sim must
-        see first is in flight (then hold)."""
-        if self._held or (
-            self._pending is not None and self._hold_from is not None and t >= self._hold_from
-        ):
-            self._held.append(msg)
-            return
-        self._publish_motor(msg, data)
+        """Publish (``data``: ``msg`` serialized already), unless the core holds it (a damping
+        change the sim must see first is in flight: it comes back in a Relay)."""
+        if not self._core.hold(t, msg):
+            self._publish_motor(msg, data)
 
     def _publish_motor(self, msg: MotorVoltagesData, data: bytes | None = None) -> None:
         self._motor_pub.publish(
@@ -465,233 +450,59 @@ class FaultInjectorNode(HeliNode):
         )
         self._last_motor = msg
 
-    def _flush_held(self) -> None:
-        held, self._held, self._hold_from = self._held, [], None
-        for msg in held:
-            self._publish_motor(msg)
-
-    # -- services ----------------------------------------------------------------------------
+    # -- services, answers, timers -----------------------------------------------------------
     def _on_inject(self, request: InjectFault.Request, response: InjectFault.Response):
         d = request.fault
-        now = self._now()
-        try:
-            spec = FaultSpec.create(
-                d.target, d.model, list(d.magnitude), d.start, d.duration, d.seed
-            )
-            fault = self._faults.add(spec, now=now, nominal_damping=self._nominal)
-        except FaultError as err:
-            response.success, response.message, response.id = False, str(err), 0
-            self.get_logger().warning(f'refused fault: {err}')
-            return response
-        note = ''
-        if fault.spec.start != spec.start:
-            note = f' (requested start {spec.start:g} s is past: starts now)'
-        if spec.target == 'component' and self._nominal is None:
-            note += f'; {self._sim_node} not reached yet: the damping is set when it is'
-        response.success, response.id = True, fault.id
-        response.message = f'fault {fault.id}: {fault.spec.describe()}{note}'
-        self.get_logger().info(f'injected {response.message}')
-        self._publish_state()
-        if spec.target == 'component' and now is not None:
-            self._sync_damping(now)
+        r = self._core.inject(
+            d.target,
+            d.model,
+            list(d.magnitude),
+            d.start,
+            d.duration,
+            d.seed,
+            now=time.monotonic(),
+            clock=self._sim_clock(),
+        )
+        response.success, response.message, response.id = r.success, r.message, r.id
+        self._do(r.actions)
         return response
 
     def _on_clear(self, request: ClearFaults.Request, response: ClearFaults.Response):
-        ids = [int(i) for i in request.ids]
-        cleared = self._faults.remove(ids)
-        self._unchecked.difference_update(cleared)
-        unknown = sorted(set(ids) - set(cleared))
-        response.cleared = cleared
-        response.success = not unknown
-        response.message = (
-            f'cleared {len(cleared)} fault(s): {cleared}'
-            if not unknown
-            else f'no fault with id {unknown}; cleared {cleared}'
-        )
-        self.get_logger().info(response.message)
-        self._publish_state()
-        if (self._applied is not None or self._pending is not None) and self._now() is not None:
-            self._sync_damping(self._now())
+        r = self._core.clear(request.ids, now=time.monotonic(), clock=self._sim_clock())
+        response.cleared, response.success, response.message = r.cleared, r.success, r.message
+        self._do(r.actions)
         return response
 
-    def _publish_state(self) -> None:
-        t = self._now()
-        msg = FaultState()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        active = set()
-        for f in self._faults.faults:
-            on = t is not None and f.active_at(t)
-            if on:
-                active.add(f.id)
-            msg.faults.append(FaultMsg(id=f.id, description=description_msg(f.spec), active=on))
-        self._last_active = frozenset(active)
-        self._state_pub.publish(msg)
+    def _on_nominal(self, seq: int, fut) -> None:
+        result = fut.result()
+        values = None if result is None else [_param_float(v) for v in result.values]
+        self._do(self._core.on_nominal(seq, values, time.monotonic(), self._sim_clock()))
 
-    # -- damping on the sim (component faults) -----------------------------------------------
+    def _on_set(self, seq: int, fut) -> None:
+        result = fut.result()
+        results = None if result is None else [(r.successful, r.reason) for r in result.results]
+        self._do(self._core.on_set_result(seq, results, time.monotonic(), self._sim_clock()))
+
     def _poll_sim(self) -> None:
         """Read the nominal damping from the sim once its parameter service is there."""
-        if self._nominal is not None:
+        if self._core.nominal is not None:
             self._poll_timer.cancel()
             return
-        if self._pending is None and self._get_cli.service_is_ready():
-            self._request_nominal()
-
-    def _request_nominal(self) -> None:
-        fut = self._get_cli.call_async(GetParameters.Request(names=self._damping_names))
-        self._start_pending(fut, None)
-        fut.add_done_callback(self._on_nominal)
-
-    def _start_pending(self, fut, target: np.ndarray | None) -> None:
-        self._pending, self._pending_target = fut, target
-        self._pending_since = time.monotonic()
-
-    def _on_nominal(self, fut) -> None:
-        if fut is not self._pending:
-            return
-        self._pending = None
-        values = [] if fut.result() is None else [_param_float(v) for v in fut.result().values]
-        if len(values) != 2 or any(v is None or not np.isfinite(v) for v in values):
-            self.get_logger().error(
-                f'{self._sim_node} has no numeric parameters {self._damping_names} '
-                f'(got {values}); component faults cannot be applied',
-                throttle_duration_sec=5.0,
-            )
-        else:
-            self._nominal = np.array(values, dtype=float)
-            self.get_logger().info(
-                f'nominal damping from {self._sim_node}: '
-                f'B = [{values[0]:g}, {values[1]:g}] N*m*s/rad'
-            )
-            self._check_deferred()
-        self._after_pending()
-
-    def _check_deferred(self) -> None:
-        """Check scheduled component additive faults now that B_nom is known; drop bad ones."""
-        bad = []
-        for f in self._faults.faults:
-            if f.id in self._unchecked:
-                try:
-                    check_component_range(f.spec, self._nominal)
-                except FaultError as err:
-                    self.get_logger().error(f'scheduled fault {f.id} dropped: {err}')
-                    bad.append(f.id)
-        self._unchecked.clear()
-        if bad:
-            self._faults.remove(bad)
-            self._publish_state()
-
-    def _sync_damping(self, t: float) -> None:
-        """Make the sim's damping what the component faults call for at stamp ``t``."""
-        if self._pending is not None:  # one request at a time; look again when it is answered
-            self._resync = True
-            if self._hold_from is None and self._faults.has_target('component'):
-                self._hold_from = t
-            return
-        if self._nominal is None:
-            if self._get_cli.service_is_ready():
-                self._request_nominal()
-                self._hold_from = t if self._hold_from is None else min(self._hold_from, t)
-                self._resync = True
-            else:
-                self.get_logger().warning(
-                    f'component fault pending but {self._sim_node}/get_parameters '
-                    'is not reachable',
-                    throttle_duration_sec=2.0,
-                )
-            return
-        desired = self._faults.damping(t, self._nominal)
-        current = self._nominal if self._applied is None else self._applied
-        if np.array_equal(desired, current):
-            self._failed = None
-            return
-        if self._failed is not None and np.array_equal(desired, self._failed):
-            return
-        if not self._set_cli.service_is_ready():
-            self.get_logger().warning(
-                f'cannot set damping: {self._sim_node}/set_parameters is not reachable',
-                throttle_duration_sec=2.0,
-            )
-            return
-        request = SetParameters.Request()
-        for name, value in zip(self._damping_names, desired):
-            request.parameters.append(
-                ParameterMsg(
-                    name=name,
-                    value=ParameterValue(
-                        type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
-                    ),
-                )
-            )
-        fut = self._set_cli.call_async(request)
-        self._start_pending(fut, desired)
-        self._hold_from = t if self._hold_from is None else min(self._hold_from, t)
-        fut.add_done_callback(self._on_set)
-
-    def _on_set(self, fut) -> None:
-        if fut is not self._pending:
-            return
-        self._pending = None
-        target = self._pending_target
-        result = fut.result()
-        reasons = [] if result is None else [r.reason for r in result.results if not r.successful]
-        if result is None or reasons or len(result.results) != 2:
-            self._failed = target
-            self.get_logger().error(
-                f'{self._sim_node} refused damping {target.tolist()}: {reasons}'
-            )
-        else:
-            self._applied = None if np.array_equal(target, self._nominal) else target
-            self._failed = None
-            self.get_logger().info(
-                f'damping on {self._sim_node}: B = [{target[0]:g}, {target[1]:g}] N*m*s/rad'
-            )
-        self._after_pending()
-
-    def _after_pending(self) -> None:
-        if self._resync:
-            self._resync = False
-            if self._now() is not None:
-                self._sync_damping(self._now())
-        if self._pending is None:
-            self._flush_held()
+        self._do(self._core.poll(time.monotonic()))
 
     def _check_hold_timeout(self) -> None:
-        if self._pending is None or self._hold_timeout <= 0.0:
-            if self._pending is None and self._held:
-                self._flush_held()
-            return
-        if time.monotonic() - self._pending_since > self._hold_timeout:
-            self.get_logger().error(
-                f'{self._sim_node} did not answer a parameter request '
-                f'within {self._hold_timeout:g} s;'
-                f' relaying {len(self._held)} held command(s)',
-                throttle_duration_sec=2.0,
-            )
-            for cli in (self._get_cli, self._set_cli):
-                try:
-                    cli.remove_pending_request(self._pending)
-                except (KeyError, ValueError, AttributeError):
-                    pass
-            self._pending = None
-            self._resync = False
-            self._flush_held()
+        self._do(self._core.check_hold_timeout(time.monotonic()))
+
+    def _check_inputs(self) -> None:
+        self._do(self._core.check_inputs(time.monotonic()))
 
     def close(self) -> None:
         """Best effort at shutdown: restore the sim's nominal damping if a fault changed it."""
-        if self._applied is None or self._nominal is None or not self.context.ok():
+        nominal = self._core.restore()
+        if nominal is None or not self.context.ok():
             return
         try:
-            request = SetParameters.Request()
-            for name, value in zip(self._damping_names, self._nominal):
-                request.parameters.append(
-                    ParameterMsg(
-                        name=name,
-                        value=ParameterValue(
-                            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)
-                        ),
-                    )
-                )
-            fut = self._set_cli.call_async(request)
+            fut = self._set_cli.call_async(self._set_request(nominal))
             rclpy.spin_until_future_complete(self, fut, timeout_sec=1.0)
         except Exception:  # noqa: BLE001 - shutting down; nothing more to do
             pass

@@ -189,22 +189,10 @@ def test_scheduled_fault_switches_on_and_off_at_its_stamp_times(graph, probe, tm
 @pytest.mark.parametrize(
     'bad',
     [
+        # the refusal's wiring: the reason in the answer, nothing published, the relays go on;
+        # every reason is checked on the core (test_injector_core.py), these two over DDS: one
+        # of FaultSpec's checks and one the node's state decides (no sim reached)
         dict(target='sensor', model='additive', magnitude=[math.nan, 0.2], why='finite'),
-        dict(target='sensor', model='additive', magnitude=[0.2, math.inf], why='finite'),
-        dict(
-            target='sensor', model='teleport', magnitude=[0.2, 0.2], why="unknown model 'teleport'"
-        ),
-        dict(
-            target='gearbox',
-            model='additive',
-            magnitude=[0.2, 0.2],
-            why="unknown target 'gearbox'",
-        ),
-        dict(target='actuator', model='multiplicative', magnitude=[1.3, 0.2], why='[0, 1]'),
-        dict(
-            target='sensor', model='additive', magnitude=[0.2, 0.2], duration=-1.0, why='duration'
-        ),
-        dict(target='sensor', model='additive', magnitude=[0.2], why='2 values'),
         dict(
             target='component',
             model='additive',
@@ -267,6 +255,46 @@ def test_stateful_models_over_dds(graph, probe):
         6.0,
     )
     assert rig.proc.stop() == 0
+
+
+def test_damping_refused_then_unanswered_over_dds(graph, probe):
+    """The adapter's side of the damping sync, against a sim stand-in in the probe's context
+    (a real rclpy node with the damping parameters, read-only): the refusal's reasons reach the
+    log and the held command is relayed; then, with the stand-in no longer spun, the request
+    is abandoned after hold_timeout (2 s) and the held command relayed. (The policy itself:
+    test_injector_core.py.)"""
+    import time
+
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    sim = probe.rclpy.create_node('fake_sim', context=probe.context)
+    ro = ParameterDescriptor(read_only=True)
+    sim.declare_parameter('damping.pitch', 0.8, ro)
+    sim.declare_parameter('damping.yaw', 0.318, ro)
+    probe.executor.add_node(sim)
+    try:
+        rig = start_injector(graph, probe, params={'sim_node': '/fake_sim'})
+        assert probe.spin_until(
+            lambda: 'nominal damping from /fake_sim: B = [0.8, 0.318]' in rig.proc.output(), 20
+        ), rig.proc.output()
+        assert rig.inject('component', 'multiplicative', [0.5, 0.5]).success
+        assert rig.command(1.0, 3.0, 4.0) == [3.0, 4.0]  # held until the refusal came back
+        assert probe.spin_until(lambda: 'refused damping [0.4, 0.159]' in rig.proc.output(), 5), (
+            rig.proc.output()
+        )
+        assert 'read-only' in rig.proc.output()
+        assert rig.clear().success
+
+        probe.executor.remove_node(sim)  # the stand-in stops answering
+        assert rig.inject('component', 'multiplicative', [0.25, 0.25]).success  # sent at once
+        t0 = time.monotonic()
+        assert rig.command(1.005, 5.0, 6.0) == [5.0, 6.0]
+        assert time.monotonic() - t0 > 1.5  # it waited for the hold timeout
+        out = rig.proc.output()
+        assert 'did not answer a parameter request within 2 s; relaying 1 held command(s)' in out
+        assert rig.proc.stop() == 0
+    finally:
+        sim.destroy_node()
 
 
 def run_cli(env, *args, timeout=60):
