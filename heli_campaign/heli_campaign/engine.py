@@ -26,12 +26,14 @@ No module here imports rclpy.
 from __future__ import annotations
 
 import contextlib
+import math
+import os
 import threading
 import time
 import uuid
 from typing import Any, Callable, Iterator, Sequence
 
-__all__ = ['ENGINES', 'EngineError', 'open_engine', 'Engine', 'StopFlag']
+__all__ = ['ENGINES', 'EngineError', 'open_engine', 'connect_timeout', 'Engine', 'StopFlag']
 
 ENGINES = ('dask', 'pool')
 
@@ -260,6 +262,23 @@ class Engine:
             link.join(timeout=1.0)
 
 
+#: Environment variable: seconds to wait for a Dask scheduler to answer (default 10).
+CONNECT_TIMEOUT_ENV = 'HELI_SCHEDULER_TIMEOUT'
+
+
+def connect_timeout() -> float:
+    """Seconds :func:`open_engine` waits for a scheduler (``HELI_SCHEDULER_TIMEOUT``, default
+    10: a slow link may want more, a test of an unreachable address less)."""
+    text = os.environ.get(CONNECT_TIMEOUT_ENV, '')
+    try:
+        value = float(text) if text else 10.0
+    except ValueError:
+        value = math.nan
+    if not value > 0.0:
+        raise EngineError(f'{CONNECT_TIMEOUT_ENV} must be a number of seconds > 0, got {text!r}')
+    return value
+
+
 @contextlib.contextmanager
 def open_engine(
     workers: int, *, scheduler: str | None = None, engine: str = 'dask'
@@ -306,7 +325,7 @@ def open_engine(
     cluster = None
     try:
         if scheduler:
-            client = Client(scheduler, timeout=10)
+            client = Client(scheduler, timeout=connect_timeout())
         else:
             # one thread per worker process: the loop is NumPy-bound and holds the GIL between
             # calls; no memory limit (a 4000-run batch holds ~2 GB); no dashboard port

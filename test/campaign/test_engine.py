@@ -96,3 +96,16 @@ def test_the_pool_has_no_stop_flags():
     with open_engine(2, engine='pool') as eng:
         with pytest.raises(EngineError, match='not the pool'):
             eng.stop_flag()
+
+
+def test_the_scheduler_timeout_comes_from_the_environment(monkeypatch):
+    from heli_campaign.engine import CONNECT_TIMEOUT_ENV, EngineError, connect_timeout
+
+    monkeypatch.delenv(CONNECT_TIMEOUT_ENV, raising=False)
+    assert connect_timeout() == 10.0
+    monkeypatch.setenv(CONNECT_TIMEOUT_ENV, '2.5')
+    assert connect_timeout() == 2.5
+    for bad in ('0', '-1', 'soon', 'nan'):
+        monkeypatch.setenv(CONNECT_TIMEOUT_ENV, bad)
+        with pytest.raises(EngineError, match=CONNECT_TIMEOUT_ENV):
+            connect_timeout()

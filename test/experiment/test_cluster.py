@@ -60,7 +60,8 @@ def test_cases_on_a_dask_cluster_equal_the_local_run_bit_for_bit(tmp_path):
     assert all(name in report for name in CASES)
 
 
-def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, monkeypatch):
+    monkeypatch.setenv('HELI_SCHEDULER_TIMEOUT', '1')  # tcp://127.0.0.1:9 never answers
     scenario = tmp_path / 'cluster.yaml'
     scenario.write_text(SCENARIO)
     run = _run(str(scenario), '--out', str(tmp_path / 'o'), '--scheduler', 'tcp://127.0.0.1:9')

@@ -71,7 +71,8 @@ def _pid_and_square(i):
     return os.getpid(), i * i
 
 
-def test_cli_refuses_an_unreachable_scheduler_with_exit_2(tmp_path):
+def test_cli_refuses_an_unreachable_scheduler_with_exit_2(tmp_path, monkeypatch):
+    monkeypatch.setenv('HELI_SCHEDULER_TIMEOUT', '1')  # tcp://127.0.0.1:9 never answers
     proc = subprocess.run(
         [
             'heli_montecarlo',

@@ -158,7 +158,8 @@ def test_quick_run_writes_overlays_report_and_plots(tmp_path):
         (['--start', 'heli_tune/config/tune.yaml'], 'has no heli_smc_controller section'),
     ],
 )
-def test_bad_arguments_exit_2_with_one_line(tmp_path, args, msg):
+def test_bad_arguments_exit_2_with_one_line(tmp_path, monkeypatch, args, msg):
+    monkeypatch.setenv('HELI_SCHEDULER_TIMEOUT', '1')  # tcp://127.0.0.1:9 never answers
     proc = subprocess.run(
         [
             'heli_tune',
