@@ -88,6 +88,7 @@ from heli_smc_controller.differentiator import DIFFERENTIATORS
 from heli_smc_controller.fdi_mode import FDI_MODES, FdiMode
 from heli_smc_controller.laws import LAWS
 from heli_smc_controller.reference import PROFILES, ExternalReference
+from heli_smc_controller.watch import MeasurementWatch
 
 __all__ = ['ControllerNode', 'SPECS', 'main']
 
@@ -208,11 +209,7 @@ class ControllerNode(HeliNode):
             self._on_time_reference,
             LATCHED,
         )
-        self.last_valid_ns: int | None = None  # node-clock time of the last valid measurement
-        self.last_stamp_ns = 0  # its header stamp (the sim's plant time)
-        self.stale = False
-        #: measurement stamps never answered: overtaken by a newer one, or lost on the way
-        self.skipped = 0
+        self.watch = MeasurementWatch(float(self.values['control.period']), self._gap())
         self._skipped_pub = self.create_publisher(UInt64, graph.CONTROLLER_SKIPPED.name, LATCHED)
         self._skipped_published = -1
         self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
@@ -286,6 +283,7 @@ class ControllerNode(HeliNode):
             core.reference = build_reference(self.values)
         if names & {'control.period', 'stale.periods'}:
             core.gap = self._gap()
+            self.watch.period_s, self.watch.gap_s = float(self.values['control.period']), core.gap
             self.destroy_timer(self.watchdog)
             self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
 
@@ -319,15 +317,9 @@ class ControllerNode(HeliNode):
                 throttle_duration_sec=1.0,
             )
             return
-        self.last_valid_ns = self.get_clock().now().nanoseconds
-        period_ns = float(self.values['control.period']) * 1e9
-        if self.last_stamp_ns and msg.stamp_ns > self.last_stamp_ns:
-            self.skipped += max(0, round((msg.stamp_ns - self.last_stamp_ns) / period_ns) - 1)
-        self.last_stamp_ns = msg.stamp_ns
-        if self.stale:
-            self.stale = False
+        if self.watch.answered(msg.stamp_ns, self.get_clock().now().nanoseconds):
             self.get_logger().info('measurements resumed; differentiator re-initialised')
-        if out.reinitialised and self.last_valid_ns is not None:
+        if out.reinitialised:
             self.get_logger().debug(f'controller (re)initialised at t = {out.t:.3f} s')
         u0, u1 = float(u[0]), float(u[1])
         self.cmd_pub.publish(encode_motor_voltages(msg.stamp_ns, u0, u1, msg.frame_id))
@@ -451,36 +443,30 @@ class ControllerNode(HeliNode):
         """Called by run_node at shutdown: the counter, once."""
         print(
             f'heli_smc_controller: shutdown; measurements never answered (overtaken or lost): '
-            f'{self.skipped}',
+            f'{self.watch.skipped}',
             file=sys.stderr,
             flush=True,
         )
 
     # -- watchdog -----------------------------------------------------------------------------
     def _on_watchdog(self) -> None:
-        if self.skipped != self._skipped_published:
-            self._skipped_published = self.skipped
-            self._skipped_pub.publish(UInt64(data=self.skipped))
-        if self.last_valid_ns is None:
-            return  # nothing commanded yet: nothing to make safe
-        now = self.get_clock().now()
-        silent = (now.nanoseconds - self.last_valid_ns) * 1e-9
-        if silent < self._gap():
+        skipped = self.watch.skipped
+        if skipped != self._skipped_published:
+            self._skipped_published = skipped
+            self._skipped_pub.publish(UInt64(data=skipped))
+        off = self.watch.check(self.get_clock().now().nanoseconds)
+        if off is None:
             return
-        if not self.stale:
-            self.stale = True
+        if off.first:
             self.core.reset()
         self.get_logger().warning(
-            f'no valid measurement for {silent:.3f} s '
+            f'no valid measurement for {off.silent_s:.3f} s '
             f'(> {int(self.values["stale.periods"])} periods): '
             'motors off (0 V), controller reset',
             throttle_duration_sec=1.0,
         )
-        cmd = MotorVoltages()
-        # stamped on the sim's time base (last stamp + silence), not the node clock: in realtime
-        # the node clock is the wall clock, and a stamp of ~1.7e9 s would end every fault
-        # window in the injector, which evaluates windows at relayed stamps
-        ns_to_stamp(self.last_stamp_ns + now.nanoseconds - self.last_valid_ns, cmd.header.stamp)
+        cmd = MotorVoltages()  # stamped on the sim's time base (heli_smc_controller.watch)
+        ns_to_stamp(off.stamp_ns, cmd.header.stamp)
         cmd.pitch = 0.0
         cmd.yaw = 0.0
         self.cmd_pub.publish(cmd)
