@@ -54,7 +54,7 @@ from std_msgs.msg import Float64, UInt64
 
 from heli_common.contract import graph
 from heli_common.contract.errors import MalformedMessage
-from heli_common.contract.params import ParamSpec, package_defaults
+from heli_common.contract.params import package_defaults
 from heli_common.runtime.node_main import (
     REALTIME_HOUSEKEEPING_NICE,
     REALTIME_PRIORITY,
@@ -70,141 +70,18 @@ from heli_common.wire.conversions import ns_to_stamp, stamp_to_ns
 from heli_common.wire.imu_msg import sample_to_cdr
 from heli_interfaces.msg import MotorVoltages
 from heli_model.imu import ImuModel, ImuParams
-from heli_model.model import PARAM_DOC, dynamics
-from heli_model.plant import EndStops, Plant, plant_params
+from heli_model.model import dynamics
+from heli_sim_node.params import MODEL_SPECS, SIM_SPECS, build_plant, check, configure_plant
 
 __all__ = ['SimNode', 'SPECS', 'main']
 
 NODE_NAME = graph.SIM_NODE
 
-_MODEL_SPECS = [
-    ParamSpec(
-        f'model.{name}', f'{doc}; live, must be > 0 (and <= 1e6, a sanity bound)', min=0.0, max=1e6
-    )
-    for name, doc in PARAM_DOC.items()
-    if name not in ('b_p', 'b_y')
-]
-
 #: Every parameter of the node (defaults in config/sim.yaml).
-SPECS = [
-    ParamSpec(
-        'mode',
-        'timing: realtime (wall-clock timer, zero-order hold) or lockstep '
-        '(publish /clock, step when the command answering the latest sample arrives)',
-        choices=('realtime', 'lockstep'),
-        read_only=True,
-    ),
-    ParamSpec(
-        'rate_hz',
-        'sample and control rate, Hz (period T_s = 1/rate_hz)',
-        min=1.0,
-        max=10000.0,
-        read_only=True,
-    ),
-    ParamSpec(
-        'substeps', 'RK4 steps per sample period (integration step T_s/substeps)', min=1, max=1000
-    ),
-    ParamSpec(
-        'encoder.counts_pitch', 'pitch encoder resolution, counts/rev', min=1, max=2**31 - 1
-    ),
-    ParamSpec('encoder.counts_yaw', 'yaw encoder resolution, counts/rev', min=1, max=2**31 - 1),
-    ParamSpec('end_stops.enable', 'pitch end stops on (θ clipped, inelastic) or off'),
-    ParamSpec(
-        'end_stops.pitch_min',
-        'lower pitch stop, rad (real rig rests at -0.7069)',
-        min=-math.pi,
-        max=math.pi,
-    ),
-    ParamSpec('end_stops.pitch_max', 'upper pitch stop, rad', min=-math.pi, max=math.pi),
-    ParamSpec('initial_state', '[θ, ψ, θ̇, ψ̇] at t = 0, rad and rad/s', read_only=True),
-    ParamSpec(
-        'damping.pitch',
-        'B_p, viscous damping about the pitch axis (eq 13), N·m·s/rad; live',
-        min=0.0,
-    ),
-    ParamSpec(
-        'damping.yaw', 'B_y, viscous damping about the yaw axis (eq 14), N·m·s/rad; live', min=0.0
-    ),
-    ParamSpec(
-        'command_timeout',
-        'seconds without motor voltages before safe_voltages apply '
-        '(realtime: wall time; lockstep: consecutive lockstep timeouts x lockstep.timeout); '
-        '0 = never',
-        min=0.0,
-    ),
-    ParamSpec(
-        'safe_voltages',
-        '[V_m,p, V_m,y] applied on command timeout, V (default motors off); '
-        'within the limits model.v_max_p, model.v_max_y',
-    ),
-    ParamSpec(
-        'disturbance.max_torque',
-        'largest |torque| per axis accepted on /heli/disturbance, '
-        'N·m; larger ones are dropped like NaN (0 = no limit)',
-        min=0.0,
-    ),
-    ParamSpec(
-        'lockstep.timeout',
-        'wall seconds to wait for the command answering the latest '
-        'sample before stepping with the held command',
-        min=0.001,
-        max=3600.0,
-    ),
-    ParamSpec(
-        'lockstep.min_subscribers',
-        'lockstep: publish the first sample only once '
-        '/heli/joint_states and /heli/ground_truth each have this many subscribers '
-        '(heli_experiment: the recorder must not miss sample 0)',
-        min=0,
-        max=1000,
-    ),
-    ParamSpec('stop_time', 'plant time at which stepping stops, s; 0 = never', min=0.0),
-    ParamSpec('exit_at_stop', 'exit with code 0 when stop_time is reached'),
-    ParamSpec(
-        'paused',
-        'hold the plant (no stepping; lockstep publishes nothing) until set to '
-        'false; heli_experiment starts the sim paused and unpauses it once the graph is up',
-    ),
-    ParamSpec(
-        'imu.enable',
-        'publish the body IMU on /heli/imu_raw each sample (sensor_msgs/Imu)',
-        read_only=True,
-    ),
-    ParamSpec(
-        'imu.gyro_noise', 'gyro white-noise std per sample [x, y, z], rad/s, >= 0', read_only=True
-    ),
-    ParamSpec(
-        'imu.accel_noise',
-        'accelerometer white-noise std per sample [x, y, z], m/s², >= 0',
-        read_only=True,
-    ),
-    ParamSpec('imu.gyro_bias', 'gyro constant bias [x, y, z], rad/s', read_only=True),
-    ParamSpec('imu.accel_bias', 'accelerometer constant bias [x, y, z], m/s²', read_only=True),
-    ParamSpec(
-        'imu.lever_arm', 'IMU position from the pivot, body FRD [x, y, z], m', read_only=True
-    ),
-    ParamSpec(
-        'imu.centripetal',
-        'add the tangential and centripetal terms of the lever arm',
-        read_only=True,
-    ),
-    ParamSpec('imu.g', 'gravity the accelerometer reads, m/s²', min=1e-6, read_only=True),
-    ParamSpec('imu.seed', 'IMU noise generator seed', min=0, max=2**32 - 1, read_only=True),
-    REALTIME_PRIORITY,
-    REALTIME_HOUSEKEEPING_NICE,
-    *_MODEL_SPECS,
-]
+SPECS = [*SIM_SPECS, REALTIME_PRIORITY, REALTIME_HOUSEKEEPING_NICE, *MODEL_SPECS]
 
 #: Cap on periods stepped in one realtime tick (the rest follow on the next ticks).
 _MAX_CATCH_UP = 50
-
-
-def _finite_list(value: Any, n: int) -> bool:
-    return (
-        isinstance(value, (list, tuple))
-        and len(value) == n
-        and all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)
-    )
 
 
 #: a lockstep timeout that fires later than this after it was due means the process was stalled
@@ -246,14 +123,7 @@ class SimNode(HeliNode):
         self.add_post_set_parameters_callback(self._after_set)
         v = self._values
         self._lockstep = v['mode'] == 'lockstep'
-        self.plant = Plant(
-            plant_params(v),
-            rate_hz=v['rate_hz'],
-            substeps=v['substeps'],
-            x0=v['initial_state'],
-            counts_per_rev=self._counts(v),
-            end_stops=self._end_stops(v),
-        )
+        self.plant = build_plant(v)
         self._stop_ns = self._stop_time_ns(v)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -360,61 +230,12 @@ class SimNode(HeliNode):
             self._timer.start()
 
     # -- parameters ---------------------------------------------------------------------------
-    @staticmethod
-    def _counts(v: dict[str, Any]) -> tuple[int, int]:
-        return int(v['encoder.counts_pitch']), int(v['encoder.counts_yaw'])
-
-    @staticmethod
-    def _end_stops(v: dict[str, Any]) -> EndStops | None:
-        if not v['end_stops.enable']:
-            return None
-        return EndStops(float(v['end_stops.pitch_min']), float(v['end_stops.pitch_max']))
-
     def _stop_time_ns(self, v: dict[str, Any]) -> int:
         return int(round(float(v['stop_time']) * 1e9))
 
     def _check(self, own: dict[str, Any]) -> str | None:
         """Cross-parameter validation of a proposed change; a reason to refuse, or None."""
-        cand = {**self._values, **own}
-        if not _finite_list(cand['initial_state'], 4):
-            return (
-                f'initial_state must be 4 finite numbers [θ, ψ, θ̇, ψ̇], got {cand["initial_state"]}'
-            )
-        if not _finite_list(cand['safe_voltages'], 2):
-            return (
-                'safe_voltages must be 2 finite numbers [V_m,p, V_m,y], '
-                f'got {cand["safe_voltages"]}'
-            )
-        v_lim = (cand['model.v_max_p'], cand['model.v_max_y'])
-        if any(abs(v) > lim for v, lim in zip(cand['safe_voltages'], v_lim)):
-            return (
-                f'safe_voltages {list(cand["safe_voltages"])} V exceed the limits '
-                f'[{v_lim[0]:g}, {v_lim[1]:g}] V (model.v_max_p, model.v_max_y)'
-            )
-        # RK4 on the damping mode x' = -(B/J) x is stable for h*B/J < 2.78: keep a margin
-        h = 1.0 / (float(cand['rate_hz']) * int(cand['substeps']))
-        for axis, j_name in (('pitch', 'model.j_eq_p'), ('yaw', 'model.j_eq_y')):
-            stiff = h * float(cand[f'damping.{axis}']) / float(cand[j_name])
-            if stiff > 2.5:
-                return (
-                    f'damping.{axis} = {cand[f"damping.{axis}"]:g} N·m·s/rad with {j_name} = '
-                    f'{cand[j_name]:g} kg·m² and an RK4 step of {h:g} s is beyond the '
-                    f"integrator's stability (h·B/J = {stiff:.3g} > 2.5); raise substeps"
-                )
-        if cand['end_stops.pitch_min'] >= cand['end_stops.pitch_max']:
-            return (
-                f'end_stops.pitch_min = {cand["end_stops.pitch_min"]} must be below '
-                f'end_stops.pitch_max = {cand["end_stops.pitch_max"]}'
-            )
-        try:
-            plant_params(cand)
-        except (KeyError, ValueError) as err:
-            return f'model parameters refused: {err}'
-        try:
-            ImuParams.from_mapping(cand)
-        except (KeyError, ValueError, TypeError) as err:
-            return f'IMU parameters refused: {err}'
-        return None
+        return check({**self._values, **own})
 
     def _after_set(self, params: list[Parameter]) -> None:
         """Apply accepted parameter changes to the running plant (from the next step on)."""
@@ -424,10 +245,7 @@ class SimNode(HeliNode):
         with self._lock:  # the realtime tick thread steps this plant
             self._values.update(own)
             v = self._values
-            self.plant.set_params(plant_params(v))
-            self.plant.set_substeps(v['substeps'])
-            self.plant.set_counts(self._counts(v))
-            self.plant.end_stops = self._end_stops(v)
+            configure_plant(self.plant, v)
             self._stop_ns = self._stop_time_ns(v)
             if self._safe_active or not self._have_cmd:
                 self._cmd = np.asarray(v['safe_voltages'], dtype=float)
