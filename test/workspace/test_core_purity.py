@@ -10,6 +10,7 @@ PURE = [
     'heli_model.plant',
     'heli_model.imu',
     'heli_sim_node.defaults',
+    'heli_sim_node.loop',
     'heli_sim_node.params',
     'heli_bag.source',
     'heli_bag.writer',
