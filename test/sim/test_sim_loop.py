@@ -54,8 +54,9 @@ def logs(effects, level: str | None = None) -> list[str]:
 
 
 class Ticker:
-    """Realtime ticks as heli_common.periodic.PeriodicThread makes them: deadline k of the grid
-    from D0, run at ``deadline + late``; after a stall the deadlines already past are skipped."""
+    """Realtime ticks as heli_common.system.periodic.PeriodicThread makes them: deadline k of the
+    grid from D0, run at ``deadline + late``; after a stall the deadlines already past are
+    skipped."""
 
     def __init__(self, loop: SimLoop) -> None:
         self.loop, self.k = loop, 0
