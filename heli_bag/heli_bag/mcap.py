@@ -33,6 +33,7 @@ __all__ = [
     'MESSAGE_HEAD',
     'FOOTER_TAIL',
     'Op',
+    'keep_definition',
     'McapError',
     'ChunkHead',
     'ChunkIndex',
@@ -430,3 +431,16 @@ def data_end_record() -> bytes:
 
 def footer_record(summary_start: int, summary_offset_start: int) -> bytes:
     return record(Op.FOOTER, p64(summary_start) + p64(summary_offset_start) + p32(0))
+
+
+def keep_definition(op: int, body, schemas: dict, channels: dict) -> bool:
+    """Keep a schema or channel record (by id); False for other records."""
+    if op == Op.SCHEMA:
+        s = parse_schema(body)
+        schemas[s.id] = s
+    elif op == Op.CHANNEL:
+        c = parse_channel(body, schemas)
+        channels[c.id] = c
+    else:
+        return False
+    return True

@@ -80,13 +80,9 @@ def mcap_index(path: str | Path) -> McapIndex | None:
     try:
         for op, body, at in mcap.records(data):
             n = at + mcap.RECORD_HEAD + len(body)
-            if op == Op.SCHEMA:
-                s = mcap.parse_schema(body)
-                schemas[s.id] = s
-            elif op == Op.CHANNEL:
-                c = mcap.parse_channel(body, schemas)
-                channels[c.id] = c
-            elif op == Op.CHUNK_INDEX:
+            if mcap.keep_definition(op, body, schemas, channels):
+                continue
+            if op == Op.CHUNK_INDEX:
                 chunks.append(mcap.chunk_index(body))
     except (struct.error, IndexError, UnicodeDecodeError) as err:
         raise McapError(f'{path}: bad MCAP summary record: {err}') from err

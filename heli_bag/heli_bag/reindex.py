@@ -49,22 +49,9 @@ class _Chunk:
     index_end: int = 0
 
 
-def _definition(op: int, body, schemas: dict, channels: dict) -> bool:
-    """Keep a schema or channel record (by id); False for other records."""
-    if op == Op.SCHEMA:
-        s = mcap.parse_schema(body)
-        schemas[s.id] = s
-    elif op == Op.CHANNEL:
-        c = mcap.parse_channel(body, schemas)
-        channels[c.id] = c
-    else:
-        return False
-    return True
-
-
 def _scan_inner(data: bytes, chunk: _Chunk, schemas: dict, channels: dict) -> None:
     for op, body, pos in mcap.records(data):
-        if _definition(op, body, schemas, channels):
+        if mcap.keep_definition(op, body, schemas, channels):
             continue
         if op == Op.MESSAGE:
             cid, log_time = mcap.message_head(body)
@@ -136,7 +123,7 @@ def _reindex_mcap(path: Path) -> dict:
                     chunks[-1].index[mcap.message_index_channel(body)] = pos
                     chunks[-1].index_end = end
             else:
-                _definition(op, body, schemas, channels)
+                mcap.keep_definition(op, body, schemas, channels)
             pos = end
             good = end
         tail_from = None if complete else good

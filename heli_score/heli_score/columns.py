@@ -15,7 +15,7 @@ from heli_common.contract import graph
 from heli_common.contract.errors import MalformedMessage
 from heli_common.wire import cdr
 
-__all__ = ['gather_rows', 'decode_rows', 'decode_each', 'joint_order']
+__all__ = ['decode_rows', 'decode_each', 'joint_order']
 
 _LAYOUTS = {
     graph.JOINT_STATE: cdr.joint_state_layout,
@@ -30,17 +30,6 @@ def joint_order(names) -> list[int] | None:
         return [list(names).index(j) for j in graph.JOINT_NAMES]
     except ValueError:
         return None
-
-
-def gather_rows(src: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
-    """``(n, length)`` uint8 copy of ``src[s:s + length]`` for each s of ``starts``
-    (one gather)."""
-    if not starts.size:
-        return np.zeros((0, length), dtype=np.uint8)
-    items = np.ndarray(
-        (src.size - length + 1,), dtype=np.dtype((np.void, length)), buffer=src, strides=(1,)
-    )
-    return items[starts].view(np.uint8).reshape(-1, length)
 
 
 def _same_bytes(buf: np.ndarray, at: int, nbytes: int) -> np.ndarray:
