@@ -16,6 +16,7 @@ caller that reports "this bag is unusable" and carries on. The subclasses say wh
 from __future__ import annotations
 
 __all__ = [
+    'why',
     'BagError',
     'BagWriteError',
     'BagReadError',
@@ -52,3 +53,8 @@ class BagRepairError(BagError):
 
 class BagContentError(BagError, ValueError):
     """A readable bag without what the caller needs: a topic, messages, aligned stamps."""
+
+
+def why(err: BaseException) -> str:
+    """The first line of an exception's message (its type's name if it has none)."""
+    return (str(err).strip() or type(err).__name__).splitlines()[0]

@@ -15,16 +15,27 @@ from pathlib import Path
 from rosbags.rosbag2 import Reader
 from ruamel.yaml import YAML
 
-from heli_bag.errors import BagCorruptError, BagError, BagReadError
+from heli_bag.errors import BagCorruptError, BagError, BagReadError, why
 from heli_bag.read_mcap import mcap_index, read_mcap
 from heli_bag.read_sqlite import read_sqlite, sqlite_topics
 
-__all__ = ['BagReader', 'why']
+__all__ = ['BagReader', 'open_reader']
 
 
-def why(err: BaseException) -> str:
-    """The first line of an exception's message (its type's name if it has none)."""
-    return (str(err).strip() or type(err).__name__).splitlines()[0]
+def open_reader(path: Path) -> Reader:
+    """rosbags' public ``Reader`` on the bag folder ``path``, opened.
+
+    Raises:
+        BagReadError: no such folder, or not a bag rosbags can open.
+    """
+    if not path.exists():
+        raise BagReadError(f'{path}: no such bag folder')
+    try:
+        reader = Reader(path)
+        reader.open()
+    except Exception as err:  # noqa: BLE001 - rosbags raises several kinds; all mean "unreadable"
+        raise BagReadError(f'{path}: not a readable rosbag2 bag: {why(err)}') from err
+    return reader
 
 
 class BagReader:
@@ -41,14 +52,7 @@ class BagReader:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        if not self.path.exists():
-            raise BagReadError(f'{self.path}: no such bag folder')
-        try:
-            self.reader = Reader(self.path)
-            self.reader.open()
-        except Exception as err:  # noqa: BLE001 - rosbags raises several kinds; all mean "unreadable"
-            msg = f'{self.path}: not a readable rosbag2 bag: {why(err)}'
-            raise BagReadError(msg) from err
+        self.reader = open_reader(self.path)
         self.connections = list(self.reader.connections)
 
     def __enter__(self) -> BagReader:

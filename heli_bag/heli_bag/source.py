@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Iterator, Sequence
 
 from rosbags.interfaces import Qos
-from rosbags.rosbag2 import Reader
 
-from heli_bag.errors import BagContentError, BagCorruptError, BagReadError
+from heli_bag.errors import BagContentError, BagCorruptError, BagReadError, why
+from heli_bag.read import open_reader
 
 __all__ = ['BagSource', 'Track', 'wall_offset']
 
@@ -37,10 +37,6 @@ class Track:
     count: int
 
 
-def _why(err: Exception) -> str:
-    return (str(err).strip() or type(err).__name__).splitlines()[0]
-
-
 class BagSource:
     """An open bag, restricted to some topics.
 
@@ -59,15 +55,7 @@ class BagSource:
         self, path: str | Path, topics: Sequence[str] | None = None, exclude: Sequence[str] = ()
     ) -> None:
         self.path = Path(path)
-        if not self.path.exists():
-            msg = f'{self.path}: no such bag folder'
-            raise BagReadError(msg)
-        try:
-            self.reader = Reader(self.path)
-            self.reader.open()
-        except Exception as err:  # noqa: BLE001 - rosbags raises several kinds; all mean "unreadable"
-            msg = f'{self.path}: not a readable rosbag2 bag: {_why(err)}'
-            raise BagReadError(msg) from err
+        self.reader = open_reader(self.path)
         conns = list(self.reader.connections)
         present = sorted({c.topic for c in conns})
         missing = [t for t in (topics or ()) if t not in present]
@@ -119,7 +107,7 @@ class BagSource:
             for conn, stamp, raw in self.reader.messages(connections=self.connections):
                 yield conn.topic, int(stamp), bytes(raw)
         except Exception as err:  # noqa: BLE001 - corrupt data surfaces as many exception types
-            msg = f'{self.path}: corrupt bag: {_why(err)}'
+            msg = f'{self.path}: corrupt bag: {why(err)}'
             raise BagCorruptError(msg) from err
 
     def close(self) -> None:

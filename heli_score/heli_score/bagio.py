@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_bag.errors import BagCorruptError, BagError
-from heli_bag.read import BagReader, why
+from heli_bag.errors import BagCorruptError, BagError, why
+from heli_bag.read import BagReader
 from heli_bag.typestore import bag_typestore
 from heli_common.contract import graph
 from heli_score.accumulate import TopicColumns
