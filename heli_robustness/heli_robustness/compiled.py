@@ -133,20 +133,13 @@ def describe() -> str:
     return f'compiled (numba {numba.__version__}; the NumPy loop for what it does not know)'
 
 
-_REGISTERED = False
-
-
 def _register() -> None:
-    """Every scalar kernel of :data:`KERNEL_MODULES` callable from compiled code, once per
-    process (``register_jitable`` returns the function unchanged: the Python one stays as it
+    """Every scalar kernel of :data:`KERNEL_MODULES` callable from compiled code; called once,
+    at import (``register_jitable`` returns the function unchanged: the Python one stays as it
     is)."""
-    global _REGISTERED
-    if _REGISTERED:
-        return
     for module in KERNEL_MODULES:
         for kernel in module.SCALAR_KERNELS:
             register_jitable(error_model='numpy')(kernel)
-    _REGISTERED = True
 
 
 #: Environment variable: the folder numba keeps the compiled loop in between processes
