@@ -670,7 +670,7 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (KeyError, ValueError, ParameterException) as err:
-        print(f'{prog}: {err}', file=sys.stderr)
+        print(f'{prog}: {node_main.start_error(err)}', file=sys.stderr)
         node_main.settle_discovery()
         return 2
     except OSError as err:

@@ -120,7 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
 
-    from heli_common.runtime.node_main import init, spin, teardown
+    from heli_common.runtime.node_main import init, spin, start_error, teardown
 
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
@@ -153,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (KeyError, ValueError, ParameterException, OSError) as err:
-        print(f'{parser.prog}: {err}', file=sys.stderr)
+        print(f'{parser.prog}: {start_error(err)}', file=sys.stderr)
         code = 2
     finally:
         # the recorder first, so the bag is closed whatever the others do at shutdown

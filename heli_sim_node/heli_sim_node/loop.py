@@ -516,6 +516,16 @@ class SimLoop:
         return out
 
     # -- logging ------------------------------------------------------------------------------
+    def summary(self) -> str:
+        """The shutdown line: where the plant stopped and the loop's counters."""
+        p = self.plant
+        return (
+            f'heli_sim_node: shutdown at t = {p.time:.3f} s after {p.k} steps; '
+            f'missed periods: {self.missed_periods}; late answers: {self.late_answers}; '
+            f'longest tick gap: {self.longest_tick_gap_ns * 1e-6:.1f} ms; lockstep timeouts: '
+            f'{self.lockstep_timeouts}; dropped messages: {self.dropped_messages}'
+        )
+
     def _throttled(
         self, key: str, now_ns: int, text: str, level: str = WARNING, period_s: float = 1.0
     ) -> list:

@@ -1,39 +1,16 @@
-"""ROS 2 node ``heli_sim_node``: the simulated 2-DOF helicopter, an adapter around the pure
-stepping policy :class:`.loop.SimLoop` and the plant :class:`heli_model.plant.Plant` (parameters:
-:mod:`.params`). It decodes what arrives, reads the clocks, calls the loop and publishes what it
-returns; the realtime tick thread, the timers and the lock are its own.
+"""ROS 2 node ``heli_sim_node``: the simulated 2-DOF helicopter (the paper's eqs 7-15).
 
-Publishes ``/heli/joint_states`` (encoder angles), ``/heli/ground_truth`` (true angles, rates
-and the applied voltages as effort) and, with ``imu.enable``, ``/heli/imu_raw`` (sensor_msgs/Imu,
-the body IMU of :mod:`.imu`; the injector relays it to ``/heli/imu``; in realtime only while it
-has a reader) once per sample, stamped with the plant's own time
-``t_k = k · T_s`` (0 at the first sample, in both modes); applies ``/heli/motor_voltages`` with a
-zero-order hold and ``/heli/disturbance`` torques (``torque.y`` pitch, ``torque.z`` yaw).
+An adapter: it decodes what arrives, reads the clocks, calls the pure stepping policy
+:class:`.loop.SimLoop` (realtime tick and lockstep handshake, safe voltages, disturbances, stop
+time) and publishes what it returns, serialized by :class:`.outputs.SampleEncoder`; the plant is
+:class:`heli_model.plant.Plant`, its parameters :mod:`.params`. The realtime tick thread, the
+timers and the lock are the node's own.
 
-Modes (parameter ``mode``):
-
-* ``realtime``: a 200 Hz tick on absolute monotonic deadlines, in a thread of its own
-  (:class:`heli_common.system.periodic.PeriodicThread`; rclpy's timers drift); on each tick the
-  plant steps as many periods as the wall clock says with the newest command (zero-order hold). Two
-  counters (std_msgs/UInt64, transient-local, published once a second when they changed, and
-  logged at shutdown): ``~/missed_periods``, the periods the sim was late for (stepped in a
-  catch-up); ``~/late_answers``, the samples whose answer had not arrived by the next tick (the
-  step used an older command). Either one warns at most once a second with its share over that
-  second. ``~/tick_gap`` (std_msgs/Float64, each second): the longest interval between two
-  ticks that stepped over the last second, s (5 ms when all is well; a tick held up shows
-  here, however it was caught up). ``~/time_reference`` (sensor_msgs/TimeReference,
-  transient-local) maps plant time to wall time: ``header.stamp`` is the wall time at which the
-  sample of plant time ``time_ref`` was due; the controller reports each answer's
-  ``measurement_age`` from it.
-* ``lockstep``: publishes ``/clock = t_k`` then the samples, and steps only when
-  ``/heli/motor_voltages`` stamped ``t_k`` arrives; after ``lockstep.timeout`` wall seconds it
-  logs, holds the last command and steps (counted in ``~/lockstep_timeouts``; not when the timeout
-  fired late, after a stall of this process). Until the first answer it re-publishes sample 0
-  each timeout instead of stepping.
-
-References
-----------
-The paper (``shared/paper``), eqs 7–15; SPEC §2 (graph), §3 (model).
+Publishes ``/heli/joint_states``, ``/heli/ground_truth`` and (``imu.enable``) ``/heli/imu_raw``
+once per sample, stamped with plant time ``t_k = k · T_s``; in lockstep ``/clock`` first.
+Applies ``/heli/motor_voltages`` (zero-order hold) and ``/heli/disturbance``. Modes, counters
+(``~/missed_periods``, ``~/late_answers``, ``~/tick_gap``, ``~/time_reference``,
+``~/lockstep_timeouts``) and parameters: heli_sim_node/README.md; the graph: SPEC §2.
 """
 
 from __future__ import annotations
@@ -47,7 +24,6 @@ import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState, TimeReference
@@ -66,13 +42,12 @@ from heli_common.runtime.node_main import (
 )
 from heli_common.runtime.qos import DATA, FRESHEST, LATCHED
 from heli_common.system.periodic import PeriodicThread
-from heli_common.wire.cdr import decode_motor_voltages, encode_clock, encode_joint_state
+from heli_common.wire.cdr import decode_motor_voltages
 from heli_common.wire.conversions import ns_to_stamp, stamp_to_ns
-from heli_common.wire.imu_msg import sample_to_cdr
 from heli_interfaces.msg import MotorVoltages
 from heli_model.imu import ImuModel, ImuParams
-from heli_model.model import dynamics
 from heli_sim_node import loop
+from heli_sim_node.outputs import SampleEncoder
 from heli_sim_node.params import MODEL_SPECS, SIM_SPECS, build_plant, check, configure_plant
 
 __all__ = ['SimNode', 'SPECS', 'main']
@@ -96,11 +71,7 @@ class SimNode(HeliNode):
         #: process); a process hosting several nodes replaces it (heli_stack)
         self.on_exit: Callable[[], None] = self._exit
         defaults = package_defaults('heli_sim_node', 'sim.yaml', NODE_NAME)
-        try:
-            self._values = declare_described(self, SPECS, defaults, self._check)
-        except ParameterException as err:  # wrong type or range given at start-up
-            hint = ' (floats need a decimal point, e.g. 1.0)' if 'INTEGER' in str(err) else ''
-            raise ValueError(f'{err}{hint}') from err
+        self._values = declare_described(self, SPECS, defaults, self._check)
         reason = self._check({})
         if reason:
             raise ValueError(reason)
@@ -124,8 +95,7 @@ class SimNode(HeliNode):
         self._pub_js = self.create_publisher(JointState, graph.JOINT_STATES.name, DATA)
         self._pub_gt = self.create_publisher(JointState, graph.GROUND_TRUTH.name, DATA)
         self._imu = ImuModel(ImuParams.from_mapping(v)) if v['imu.enable'] else None
-        self._imu_msg: bytes | None = None  # the serialized sample (re-published as it is)
-        self._imu_ns = -1
+        self._encoder = SampleEncoder(self._imu, clock=self._lockstep)
         self._pub_imu = (
             self.create_publisher(Imu, graph.IMU_RAW.name, DATA) if self._imu is not None else None
         )
@@ -166,7 +136,7 @@ class SimNode(HeliNode):
             self._publish_counter(loop.Counter(name, 0))
         self._do = {
             loop.Sample: self._publish_sample,
-            loop.Log: self._log,
+            loop.Log: lambda e: self.log_at(e.level, e.text),
             loop.Counter: self._publish_counter,
             loop.TickGap: lambda e: self._pub_gap.publish(Float64(data=e.seconds)),
             loop.TimeReference: self._publish_time_reference,
@@ -316,43 +286,14 @@ class SimNode(HeliNode):
         rclpy.try_shutdown(context=self.context)
 
     # -- outputs ------------------------------------------------------------------------------
-    def _log(self, e: loop.Log) -> None:
-        # one call site per level (rclpy keeps a logging context per call site and level)
-        log = self.get_logger()
-        if e.level == loop.WARNING:
-            log.warning(e.text)
-        elif e.level == loop.INFO:
-            log.info(e.text)
-        else:
-            log.debug(e.text)
-
     def _publish_sample(self, s: loop.Sample) -> None:
-        t_ns = s.t_ns
-        if self._pub_clock is not None:
-            self._pub_clock.publish(encode_clock(t_ns))
-        if self._imu_wanted:  # before the encoders: a consumer pairing by stamp has it first
-            if self._imu_msg is None or self._imu_ns != t_ns:  # a re-published sample: same draw
-                acc = (
-                    dynamics(s.params, s.x, s.applied)[2:]
-                    if self._imu.needs_acceleration
-                    else None
-                )
-                self._imu_msg, self._imu_ns = sample_to_cdr(self._imu, t_ns, s.x, acc), t_ns
-            self._pub_imu.publish(self._imu_msg)
-        # serialized directly (heli_common.wire.cdr): the loop's hot path builds no rosidl messages
-        reading, x, u = s.reading, s.x, s.applied
-        self._pub_js.publish(
-            encode_joint_state(t_ns, graph.JOINT_NAMES, (float(reading[0]), float(reading[1])))
-        )
-        self._pub_gt.publish(
-            encode_joint_state(
-                t_ns,
-                graph.JOINT_NAMES,
-                (float(x[0]), float(x[1])),
-                (float(x[2]), float(x[3])),
-                (float(u[0]), float(u[1])),
-            )
-        )
+        out = self._encoder.encode(s, self._imu_wanted)
+        if out.clock is not None:
+            self._pub_clock.publish(out.clock)
+        if out.imu is not None:
+            self._pub_imu.publish(out.imu)
+        self._pub_js.publish(out.joint_states)
+        self._pub_gt.publish(out.ground_truth)
 
     def _publish_counter(self, e: loop.Counter) -> None:
         self._pub_counter[e.name].publish(UInt64(data=int(e.value)))
@@ -375,14 +316,7 @@ class SimNode(HeliNode):
         """Called by run_node at shutdown: stop the realtime tick, then the counters, once."""
         if not self._lockstep:
             self._timer.cancel()
-        c = self.loop
-        line = (
-            f'heli_sim_node: shutdown at t = {self.plant.time:.3f} s after {self.plant.k} steps; '
-            f'missed periods: {c.missed_periods}; late answers: {c.late_answers}; '
-            f'longest tick gap: {c.longest_tick_gap_ns * 1e-6:.1f} ms; lockstep timeouts: '
-            f'{c.lockstep_timeouts}; dropped messages: {c.dropped_messages}'
-        )
-        print(line, file=sys.stderr, flush=True)
+        print(self.loop.summary(), file=sys.stderr, flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -422,12 +422,15 @@ def test_bad_input_dropped_and_bad_parameters_refused(graph, probe):
         ({'model.m_heli': 0.0}, 'm_heli must be > 0'),
         ({'safe_voltages': [1.0]}, 'safe_voltages must be 2 finite numbers'),
         ({'mode': 'fast'}, 'mode'),
+        ({'rate_hz': 200}, '(floats need a decimal point, e.g. 1.0)'),
     ],
-    ids=['negative-damping', 'zero-mass', 'short-list', 'unknown-mode'],
+    ids=['negative-damping', 'zero-mass', 'short-list', 'unknown-mode', 'integer-for-float'],
 )
 def test_startup_refuses_bad_parameters(graph, params, expect):
     sim = start_sim(graph, **params)
     sim.proc.wait(30)
     assert sim.proc.returncode == 2, sim.output()
     assert expect in sim.output()
+    if 'decimal point' in expect:  # the hint once, from run_node's one start-up error text
+        assert sim.output().count(expect) == 1, sim.output()
     assert 'Traceback' not in sim.output()

@@ -47,6 +47,7 @@ __all__ = [
     'make_executor',
     'init',
     'spin',
+    'start_error',
 ]
 
 
@@ -140,6 +141,20 @@ class HeliNode(Node):
         if self._serve_parameters and getattr(self, '_parameter_service', None) is None:
             self._parameter_service = ParameterService(self)
 
+    def log_at(self, level: str, text: str) -> None:
+        """Log ``text`` at ``level`` ('debug', 'info', 'warning', 'error'), as a pure core's
+        log action asks. One call site per level: rclpy keeps a logging context per call site
+        and refuses a second level at the same one."""
+        log = self.get_logger()
+        if level == 'error':
+            log.error(text)
+        elif level == 'warning':
+            log.warning(text)
+        elif level == 'info':
+            log.info(text)
+        else:
+            log.debug(text)
+
 
 #: The ``realtime.priority`` parameter of the three nodes (read by :func:`realtime_scheduling`).
 REALTIME_PRIORITY = ParamSpec(
@@ -201,6 +216,13 @@ def realtime_scheduling(node: Node, priority: int, housekeeping_nice: int = 0) -
         + (f', nice {housekeeping_nice}' if housekeeping_nice else '')
     )
     return True
+
+
+def start_error(err: Exception) -> str:
+    """The one-line text of a node's refused start-up (a parameter of the wrong type or out
+    of range, a params file without a default), with the usual cause of a type error."""
+    hint = ' (floats need a decimal point, e.g. 1.0)' if 'INTEGER' in str(err) else ''
+    return f'{err}{hint}'
 
 
 def make_executor(context=None):
@@ -340,8 +362,7 @@ def run_node(
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (KeyError, ValueError, ParameterException) as err:
-        hint = ' (floats need a decimal point, e.g. 1.0)' if 'INTEGER' in str(err) else ''
-        print(f'{parser.prog}: {err}{hint}', file=sys.stderr)
+        print(f'{parser.prog}: {start_error(err)}', file=sys.stderr)
         return 2
     finally:
         if node is not None:
