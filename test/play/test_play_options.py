@@ -229,10 +229,16 @@ def test_topics_clock_and_rate(graph, probe, bag):
     ids=['sqlite3-sigterm', 'mcap-sigint'],
 )
 def test_loop_repeats_until_stopped_and_exits_0(graph, probe, tmp_path, storage, sig):
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
     from heli_interfaces.msg import MotorVoltages
 
     bag = make_bag(tmp_path / 'bag', storage)
     mv = probe.collect(MotorVoltages, '/heli/voltage_cmd')
+    # a reader on every played topic: --wait-for-subscribers waits for all of them
+    probe.collect(Clock, '/clock')
+    probe.collect(JointState, '/heli/ground_truth')
     proc = graph.start(
         'heli_play', str(bag), '--loop', '--rate', '5', '--wait-for-subscribers', '30'
     )
@@ -241,6 +247,7 @@ def test_loop_repeats_until_stopped_and_exits_0(graph, probe, tmp_path, storage,
     assert proc.stop(sig=sig) == 0
     assert [m.pitch for m in mv[: 2 * N]] == [float(i % N) for i in range(2 * N)]
     assert 'Traceback' not in proc.output() and 'passes' in proc.output()
+    assert 'playing anyway' not in proc.output()  # every topic's reader was waited for
 
 
 @pytest.mark.ros
