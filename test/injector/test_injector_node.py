@@ -229,19 +229,16 @@ def test_malformed_messages_dropped_with_a_warning(graph, probe):
 
 
 def test_stateful_models_over_dds(graph, probe):
-    """Frozen, stuck, drift and a dropout that zero-order-holds the last voltages."""
+    """A stuck actuator, then a dropout that zero-order-holds the last voltages *relayed* (the
+    stuck ones). The models at the stamps (frozen, drift, stuck, dropout with and without the
+    hold): test_relay.py."""
     rig = start_injector(graph, probe)
     assert rig.command(1.0, 3.0, 4.0) == [3.0, 4.0]
-    assert rig.inject('sensor', 'frozen', [1, 0], start=2.0, duration=1.0).success
     assert rig.inject('actuator', 'stuck', [0, 1], start=2.0).success
-    assert rig.inject('sensor', 'drift', [0.0, 0.5], start=4.0).success
     assert rig.measure(1.5, 0.1, 0.1) == [0.1, 0.1]
-    assert rig.measure(2.0, 0.2, 0.2) == [0.2, 0.2]
-    assert rig.measure(2.5, 0.3, 0.3) == [0.2, 0.3]
     assert rig.command(2.5, 5.0, 6.0) == [5.0, 6.0]
     assert rig.command(2.6, 7.0, 8.0) == [7.0, 6.0]
-    assert rig.measure(3.0, 0.4, 0.4) == [0.4, 0.4]
-    assert rig.measure(5.0, 0.4, 0.4) == pytest.approx([0.4, 0.9], abs=1e-12)
+    assert rig.measure(5.0, 0.4, 0.4) == [0.4, 0.4]
     # a certain dropout: the measurement vanishes, the last motor voltages come back with its stamp
     assert rig.inject('sensor', 'dropout', [1.0, 0.0]).success
     n = len(rig.motor)

@@ -25,6 +25,8 @@ PURE = [
     'heli_fault_injector.faults',
     'heli_fault_injector.request',
     'heli_fault_injector.core',
+    'heli_fault_injector.relay',
+    'heli_fault_injector.params',
     'heli_dashboard.rig',
     'heli_dashboard.server',
     'heli_score.metrics',
