@@ -6,7 +6,7 @@ RUN := source ./env.sh &&
 .PHONY: help setup test lint test-fast paper robustness tune bench clean
 help:
 	@echo "make setup       venv with ROS 2 Jazzy wheels + colcon build (idempotent)"
-	@echo "make test        setup, then every test (unit, integration, reliability)"
+	@echo "make test        setup, then every test: the ones without DDS on every core, then the DDS ones"
 	@echo "make test-fast   setup, then the tests that start no process over DDS (pure cores, CLIs, bags)"
 	@echo "make lint        setup, then ruff check and ruff format --check (ruff.toml)"
 	@echo "make paper       setup, then the paper's scenarios -> runs/paper/ (bags, metrics, report, plots),"
@@ -19,10 +19,10 @@ setup:
 	@bash tools/setup.sh
 
 test: setup
-	@$(RUN) python -m pytest test --durations=30 $(PYTEST_ARGS)
+	@$(RUN) bash tools/test.sh
 
 test-fast: setup
-	@$(RUN) python -m pytest test -m "not ros" --durations=10 $(PYTEST_ARGS)
+	@$(RUN) bash tools/test.sh fast
 
 lint: setup
 	@$(RUN) ruff check . && ruff format --check .

@@ -148,13 +148,8 @@ class FaultInjectorNode(HeliNode):
     # -- the core's actions ------------------------------------------------------------------
     def _do(self, actions) -> None:
         for a in actions:
-            if isinstance(a, core.Log):  # one call site per level: rclpy refuses a change of one
-                if a.level == 'info':
-                    self.get_logger().info(a.text)
-                elif a.level == 'warning':
-                    self.get_logger().warning(a.text)
-                else:
-                    self.get_logger().error(a.text)
+            if isinstance(a, core.Log):
+                self.log_at(a.level, a.text)
             elif isinstance(a, core.PublishState):
                 self._state_pub.publish(fault_state(a.faults, self.get_clock().now().to_msg()))
             elif isinstance(a, core.Relay):
