@@ -1,46 +1,16 @@
-"""heli_smc_controller: the sliding-mode controller node (thin rclpy adapter of :mod:`.core`).
+"""heli_smc_controller: the sliding-mode controller node, a thin rclpy adapter.
 
-Subscribes ``/heli/measured_joint_states`` (sensor_msgs/JointState [pitch, yaw]) and, with
-``reference.profile: topic``, ``/heli/reference`` (JointState: position/velocity/effort = r, ṙ,
-r̈). For every valid measurement it publishes, stamped with the measurement's own stamp (lockstep
-relies on it), ``/heli/voltage_cmd`` (heli_interfaces/MotorVoltages, saturated to ±v_max) and
-``/heli/controller_state`` (heli_interfaces/ControllerState). Reference, differentiator dt and
-integrators use measurement stamps only, so lockstep runs are deterministic.
-
-Bad input (wrong names, short arrays, NaN/inf) is logged (throttled) and dropped: nothing is
-published for it and the controller state is untouched. A finite but absurd measurement whose
-command overflows (non-finite rate estimate, sliding variable or raw command) is dropped too, and
-the controller re-initialises at the next measurement.
-
-Freshest sample wins (SPEC 2): the measurement reader keeps the newest sample only, so a
-measurement that a newer one overtook is never answered late; the stamps never answered are
-counted (``~/skipped_measurements``, std_msgs/UInt64, transient-local). ``ControllerState``
-carries ``measurement_age``: in realtime the seconds from when the sample was due at the sim
-(``/heli_sim_node/time_reference``, sensor_msgs/TimeReference: the wall time at which the
-sample of plant time ``time_ref`` was due) to the answer; 0 in lockstep.
-
-Safe action: a timer on the node's clock (sim time under ``use_sim_time``) checks ten times per
-``stale.periods`` × ``control.period`` (0.5 s by default, the sim's own command timeout); when
-no valid measurement arrived for that long the node publishes 0 V on both motors ("motors off")
-at every check, stamped on the sim's time base (the last measurement's stamp plus the silence
-since, by the node's clock), resets differentiator and law states, and warns (throttled). The
-next valid measurement re-initialises the differentiator (no difference across the gap) and
-control resumes. Shorter gaps (a busy machine) change nothing: the sim holds the last command.
-
-Fault-tolerant mode (``fdi.mode``, :mod:`.fdi_mode`; default ``disabled``, then none of this runs):
-``monitor`` or ``active`` also subscribe ``/heli/imu`` (sensor_msgs/Imu), pair each measurement
-with the IMU sample of the same stamp (waiting for it, at most ``fdi.imu_wait`` wall seconds),
-run heli_fdi's detector on it and publish ``/heli/fdi_state`` (heli_interfaces/FdiState, stamped
-with the measurement's stamp); ``active`` also applies the compensation of the isolated fault.
-
-Live parameter changes: gains, model, reference and differentiator settings apply at once;
-changing ``law`` resets the law's states; a gain change of the running law keeps its integral
-state; a differentiator change re-initialises at the next measurement.
+Measurements in (``/heli/measured_joint_states``; ``/heli/reference``, ``/heli/imu`` as
+configured), one command and one controller state out per valid measurement, stamped like it;
+motors off after a silence; live parameters. The behaviour, topics and parameters are documented
+in heli_smc_controller/README.md; the logic is pure, beside this file: :mod:`.core` (the control
+step), :mod:`.params` (parameters, check, live changes), :mod:`.watch` (skipped stamps, motors
+off), :mod:`.fdi_mode` (fault-tolerant mode), :mod:`.reference`. This file subscribes, decodes,
+calls them, encodes, publishes and logs.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from typing import Any
@@ -52,7 +22,6 @@ from std_msgs.msg import UInt64
 
 from heli_common.contract import graph
 from heli_common.contract.errors import MalformedMessage
-from heli_common.contract.params import ParamSpec
 from heli_common.runtime.node_main import (
     REALTIME_HOUSEKEEPING_NICE,
     REALTIME_PRIORITY,
@@ -73,118 +42,44 @@ from heli_common.wire.imu_msg import imu_arrays
 from heli_fdi.fdi_msg import fdi_state_message
 from heli_fdi.pairing import StampPairer
 from heli_interfaces.msg import ControllerState, FdiState, MotorVoltages
-from heli_model.model import PARAM_DOC
+from heli_smc_controller import params
 from heli_smc_controller.core import (
     NODE_NAME,
     BadMeasurement,
     ControllerCore,
-    build_differentiator,
-    build_law,
-    build_nominal,
-    build_reference,
+    build_core,
     controller_defaults,
+    overflowed,
+    state_fields,
 )
-from heli_smc_controller.differentiator import DIFFERENTIATORS
-from heli_smc_controller.fdi_mode import FDI_MODES, FdiMode
-from heli_smc_controller.laws import LAWS
-from heli_smc_controller.reference import PROFILES, ExternalReference
-from heli_smc_controller.watch import MeasurementWatch
+from heli_smc_controller.fdi_mode import FdiMode
+from heli_smc_controller.reference import ExternalReference, joint_state_reference
+from heli_smc_controller.watch import MeasurementWatch, measurement_age
 
 __all__ = ['ControllerNode', 'SPECS', 'main']
 
-_PAIR = ' [pitch, yaw]'
-
-SPECS: list[ParamSpec] = [
-    ParamSpec('law', 'control law', choices=LAWS),
-    ParamSpec('control.period', 'nominal measurement period, s', min=1e-4, max=1.0),
-    ParamSpec(
-        'stale.periods',
-        'periods without a valid measurement before motors off and a '
-        'controller reset (checked ten times per stale interval)',
-        min=1,
-        max=100000,
-    ),
-    ParamSpec('surface.c', 'sliding-surface slope c of s = c e + de/dt (eq 21), 1/s, > 0' + _PAIR),
-    ParamSpec('reaching_law.xi', 'reaching-law gain xi (eq 26), rad/s^2, >= 0' + _PAIR),
-    ParamSpec('paper_super_twisting.xi', "paper's super-twisting gain xi (eq 30), >= 0" + _PAIR),
-    ParamSpec('super_twisting.k1', 'super-twisting k1 (sqrt|s| gain), >= 0' + _PAIR),
-    ParamSpec('super_twisting.k2', 'super-twisting k2 (integral gain), rad/s^3, >= 0' + _PAIR),
-    ParamSpec('super_twisting.z_max', 'super-twisting anti-windup bound of |z|, rad/s^2' + _PAIR),
-    ParamSpec('boundary_layer.xi', 'boundary-layer SMC gain xi, rad/s^2, >= 0' + _PAIR),
-    ParamSpec('boundary_layer.phi', 'boundary-layer width phi, rad/s, > 0' + _PAIR),
-    ParamSpec('pid.kp', 'PID proportional gain, V/rad' + _PAIR),
-    ParamSpec('pid.ki', 'PID integral gain, V/(rad s)' + _PAIR),
-    ParamSpec('pid.kd', 'PID derivative gain, V s/rad' + _PAIR),
-    ParamSpec('pid.i_max', 'PID bound of the integral term, V' + _PAIR),
-    ParamSpec('pid.gravity_ff', 'PID: add the voltages holding the measured pitch at rest'),
-    ParamSpec('differentiator.type', 'rate estimator', choices=DIFFERENTIATORS),
-    ParamSpec('differentiator.order', 'Levant differentiator order (1 or 2)', min=1, max=2),
-    ParamSpec(
-        'differentiator.lipschitz',
-        'Levant differentiator L (bound of the highest derivative), > 0' + _PAIR,
-    ),
-    ParamSpec(
-        'differentiator.substeps', 'Levant differentiator Euler steps per sample', min=1, max=100
-    ),
-    ParamSpec('differentiator.cutoff', 'filtered_difference low-pass cut-off, rad/s, > 0' + _PAIR),
-    ParamSpec('reference.profile', 'reference profile (topic: /heli/reference)', choices=PROFILES),
-    ParamSpec('reference.initial', 'reference before start_time, rad' + _PAIR),
-    ParamSpec('reference.offset', 'reference base value, rad' + _PAIR),
-    ParamSpec('reference.amplitude', 'step height / square or sine amplitude, rad' + _PAIR),
-    ParamSpec('reference.start_time', 'profile start, s (measurement stamp time)'),
-    ParamSpec('reference.period', 'square and sine period, s', min=1e-3),
-    ParamSpec('reference.slope', 'ramp rate, rad/s' + _PAIR),
-    ParamSpec(
-        'reference.prefilter_omega',
-        'prefilter omega^2/(s+omega)^2 on jumps, rad/s (0 = plain step)' + _PAIR,
-    ),
-    ParamSpec(
-        'fdi.mode',
-        'fault-tolerant mode: disabled (passive laws only), monitor (heli_fdi detection '
-        'published on /heli/fdi_state), active (monitor + compensation of the isolated fault)',
-        choices=FDI_MODES,
-        read_only=True,
-    ),
-    ParamSpec(
-        'fdi.imu_wait',
-        'monitor/active: longest wall time a measurement waits for the IMU '
-        'sample of its stamp before it is controlled without an FDI update (no wait before '
-        'the first IMU message; a later IMU or measurement ends the wait at once), s',
-        min=0.0,
-        max=10.0,
-        read_only=True,
-    ),
+#: declared in this order (as before the table moved to :mod:`.params`)
+SPECS = [
+    *params.CONTROLLER_SPECS,
     REALTIME_PRIORITY,
     REALTIME_HOUSEKEEPING_NICE,
-] + [ParamSpec('model.' + name, 'nominal ' + doc) for name, doc in PARAM_DOC.items()]
-
-_LAW_PREFIXES = (
-    'surface.',
-    'reaching_law.',
-    'paper_super_twisting.',
-    'super_twisting.',
-    'boundary_layer.',
-    'pid.',
-)
+    *params.MODEL_SPECS,
+]
 
 
 class ControllerNode(HeliNode):
-    """The controller node; see the module docstring for topics and behaviour."""
+    """The controller node; see heli_smc_controller/README.md for topics and behaviour."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.values: dict[str, Any] = declare_described(
-            self, SPECS, controller_defaults(), extra_check=self._check
+            self,
+            SPECS,
+            controller_defaults(),
+            extra_check=lambda proposed: params.check({**self.values, **proposed}),
         )
         try:
-            nominal = build_nominal(self.values)
-            self.core = ControllerCore(
-                nominal,
-                build_law(self.values['law'], self.values, nominal),
-                build_differentiator(self.values),
-                build_reference(self.values),
-                self._gap(),
-            )
+            self.core: ControllerCore = build_core(self.values)
         except (KeyError, ValueError) as err:
             msg = f'invalid parameters: {err}'
             raise ValueError(msg) from err
@@ -209,10 +104,10 @@ class ControllerNode(HeliNode):
             self._on_time_reference,
             LATCHED,
         )
-        self.watch = MeasurementWatch(float(self.values['control.period']), self._gap())
+        self.watch = MeasurementWatch(float(self.values['control.period']), self.core.gap)
         self._skipped_pub = self.create_publisher(UInt64, graph.CONTROLLER_SKIPPED.name, LATCHED)
         self._skipped_published = -1
-        self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
+        self.watchdog = self.create_timer(params.watchdog_period(self.values), self._on_watchdog)
         if self.fdi is not None:
             self._pairs = StampPairer(wait_s=float(self.values['fdi.imu_wait']))
             self.fdi_pub = self.create_publisher(FdiState, graph.FDI_STATE_TOPIC.name, EVENTS)
@@ -234,58 +129,19 @@ class ControllerNode(HeliNode):
             )
         self.ready()  # parameter services last: a node that answers is complete
 
-    # -- parameters --------------------------------------------------------------------------
-    def _gap(self, values: dict[str, Any] | None = None) -> float:
-        v = self.values if values is None else values
-        return float(v['control.period']) * float(v['stale.periods'])
-
-    def _watchdog_period(self) -> float:
-        """Ten checks per stale interval (not one per period: 200 callbacks/s for nothing)."""
-        return max(float(self.values['control.period']), self._gap() / 10.0)
-
-    def _check(self, proposed: dict[str, Any]) -> str | None:
-        """Refuse a change that would not build (cross-parameter and array checks)."""
-        merged = dict(self.values)
-        merged.update(proposed)
-        try:
-            nominal = build_nominal(merged)
-            for law in LAWS:  # every law's gains must stay valid, so switching law never fails
-                build_law(law, merged, nominal)
-            build_differentiator(merged)
-            build_reference(merged)
-        except (KeyError, ValueError, TypeError) as err:
-            return str(err)
-        return None
-
-    def _apply(self, params: list[Parameter]) -> None:
-        changed = {p.name: p.value for p in params if p.name in self.values}
+    def _apply(self, changes: list[Parameter]) -> None:
+        changed = {p.name: p.value for p in changes if p.name in self.values}
         if not changed:
             return
         self.values.update(changed)
-        names = set(changed)
-        core = self.core
-        if any(n.startswith('model.') for n in names):
-            core.nominal = build_nominal(self.values)
-            if self.fdi is not None:
-                self.fdi.set_nominal(core.nominal)
-        if 'law' in names:
-            core.replace_law(
-                build_law(self.values['law'], self.values, core.nominal), keep_state=False
-            )
-            self.get_logger().info(f'law -> {core.law_name} (law states reset)')
-        elif any(n.startswith(_LAW_PREFIXES) or n.startswith('model.') for n in names):
-            core.replace_law(
-                build_law(self.values['law'], self.values, core.nominal), keep_state=True
-            )
-        if any(n.startswith('differentiator.') for n in names):
-            core.replace_differentiator(build_differentiator(self.values))
-        if any(n.startswith('reference.') for n in names):
-            core.reference = build_reference(self.values)
-        if names & {'control.period', 'stale.periods'}:
-            core.gap = self._gap()
-            self.watch.period_s, self.watch.gap_s = float(self.values['control.period']), core.gap
+        done = params.reconfigure(self.core, self.values, set(changed), self.watch, self.fdi)
+        for line in done.log:
+            self.get_logger().info(line)
+        if done.retime:
             self.destroy_timer(self.watchdog)
-            self.watchdog = self.create_timer(self._watchdog_period(), self._on_watchdog)
+            self.watchdog = self.create_timer(
+                params.watchdog_period(self.values), self._on_watchdog
+            )
 
     # -- input --------------------------------------------------------------------------------
     def _on_measurement(self, data: bytes) -> None:
@@ -294,22 +150,21 @@ class ControllerNode(HeliNode):
         except MalformedMessage as err:
             self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
             return
-        if self.fdi is not None:
-            self._fdi_measurement(msg)
-            return
-        try:
+        try:  # fdi.mode is read-only: one of the two paths for the node's life
             y, _ = joint_state_arrays(msg)
-            out = self.core.update(msg.stamp_ns * 1e-9, y)
+            out = None if self.fdi is not None else self.core.update(msg.stamp_ns * 1e-9, y)
         except (MalformedMessage, BadMeasurement) as err:
             self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
             return
-        self._publish(msg, out, out.u_raw, out.u)
+        if out is not None:
+            self._publish(msg, out, out.u_raw, out.u)
+        else:  # FDI: wait for the IMU sample of the same stamp (or fdi.imu_wait)
+            self._pairs.add_key(msg.stamp_ns, (msg, y), time.monotonic())
+            self._fdi_process()
 
     def _publish(self, msg: JointStateData, out, u_raw, u) -> None:
         """Publish the command ``u`` answering ``msg`` and the controller state."""
-        if not all(math.isfinite(float(v)) for a in (out.u_raw, out.y_dot, out.s) for v in a):
-            # finite but absurd input (e.g. 1e300 rad) overflowed: forget it, or the
-            # differentiator and the law would carry NaN into every later command
+        if overflowed(out):
             self.core.reset()
             self.get_logger().warning(
                 f'measurement dropped: {out.y.tolist()} rad gives a non-finite command; '
@@ -321,55 +176,29 @@ class ControllerNode(HeliNode):
             self.get_logger().info('measurements resumed; differentiator re-initialised')
         if out.reinitialised:
             self.get_logger().debug(f'controller (re)initialised at t = {out.t:.3f} s')
-        u0, u1 = float(u[0]), float(u[1])
+        u0, u1, pairs, saturated = state_fields(out, u_raw, u)
         self.cmd_pub.publish(encode_motor_voltages(msg.stamp_ns, u0, u1, msg.frame_id))
-        pairs = (
-            out.r,
-            out.r_dot,
-            out.r_ddot,
-            out.y,
-            out.y_dot,
-            out.e,
-            out.e_dot,
-            out.s,
-            u_raw,
-            (u0, u1),
-            out.r_set,
-        )  # heli_common.contract.graph.CONTROLLER_STATE_PAIRS order
-        saturated = u0 != float(u_raw[0]) or u1 != float(u_raw[1])
+        rt = not self._sim_time  # lockstep: age 0
+        age = measurement_age(time.time_ns(), msg.stamp_ns, self._time_ref) if rt else 0.0
         self.state_pub.publish(
             encode_controller_state(
-                msg.stamp_ns,
-                msg.frame_id,
-                self.core.law_name,
-                pairs,
-                saturated,
-                self._age(msg.stamp_ns),
+                msg.stamp_ns, msg.frame_id, self.core.law_name, pairs, saturated, age
             )
         )
 
     def _on_time_reference(self, msg: TimeReference) -> None:
         self._time_ref = (stamp_to_ns(msg.header.stamp), stamp_to_ns(msg.time_ref))
 
-    def _age(self, stamp_ns: int) -> float:
-        """Seconds since the sample stamped ``stamp_ns`` was due at the sim (realtime)."""
-        if self._sim_time:
-            return 0.0
-        if self._time_ref is None:
-            return math.nan
-        wall, plant = self._time_ref
-        return (time.time_ns() - wall - (stamp_ns - plant)) * 1e-9
+    def _on_reference(self, msg: JointState) -> None:
+        ref = self.core.reference
+        if not isinstance(ref, ExternalReference):
+            return
+        try:
+            ref.set(*joint_state_reference(msg.name, msg.position, msg.velocity, msg.effort))
+        except (MalformedMessage, ValueError) as err:
+            self.get_logger().warning(f'reference dropped: {err}', throttle_duration_sec=1.0)
 
     # -- fault-tolerant mode (fdi.mode monitor | active) ---------------------------------------
-    def _fdi_measurement(self, msg: JointStateData) -> None:
-        try:
-            y, _ = joint_state_arrays(msg)
-        except MalformedMessage as err:
-            self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
-            return
-        self._pairs.add_key(msg.stamp_ns, (msg, y), time.monotonic())
-        self._fdi_process()
-
     def _on_imu(self, msg: Imu) -> None:
         try:
             sample = imu_arrays(msg)
@@ -386,58 +215,36 @@ class ControllerNode(HeliNode):
     def _fdi_process(self) -> None:
         """Control the measurements in stamp order, each with its IMU sample when it came
         (:class:`heli_fdi.pairing.StampPairer`: waiting at most ``fdi.imu_wait``)."""
+        log = self.get_logger()
         for pair in self._pairs.pop(time.monotonic()):
             msg, y = pair.key
             if pair.partner is None:
-                self.get_logger().warning(
+                log.warning(
                     f'no IMU sample stamped {pair.stamp} ns: controlled without an FDI update'
                     + ('' if self._pairs.partner_seen else ' (nothing on /heli/imu yet)'),
                     throttle_duration_sec=1.0,
                 )
             if pair.reset:
-                self.get_logger().warning('stamps jumped back; FDI reset')
+                log.warning('stamps jumped back; FDI reset')
                 self.fdi.reset()
-            self._fdi_control(pair.stamp, msg, y, pair.partner)
-
-    def _fdi_control(self, stamp: int, msg: JointState, y, imu) -> None:
-        fdi = self.fdi
-        t = stamp * 1e-9
-        try:
-            fdi.observe(t, y, imu)
-        except ValueError as err:
-            self.get_logger().warning(f'FDI sample dropped: {err}', throttle_duration_sec=1.0)
-        b = fdi.damping_update()
-        if b is not None:
-            self.core.law.nominal = self.core.nominal.replace(b_p=float(b[0]), b_y=float(b[1]))
-            self.get_logger().info(f'active FTC: nominal damping B = {b.tolist()} N*m*s/rad')
-        try:
-            out = self.core.update(t, fdi.measurement(y))
-        except BadMeasurement as err:
-            self.get_logger().warning(f'measurement dropped: {err}', throttle_duration_sec=1.0)
-            return
-        u_raw, u = fdi.command(out.u_raw, out.u)
-        fdi.sent(u)
-        self._publish(msg, out, u_raw, u)
-        if fdi.out is not None:
-            self.fdi_pub.publish(
-                fdi_state_message(fdi.out, stamp, mode=fdi.mode, compensating=fdi.compensating)
-            )
-
-    def _on_reference(self, msg: JointState) -> None:
-        ref = self.core.reference
-        if not isinstance(ref, ExternalReference):
-            return
-        try:
-            r, _ = joint_state_arrays(msg)
-            names = list(msg.name)
-            order = [names.index(j) for j in graph.JOINT_NAMES]
-            rd = [msg.velocity[i] for i in order] if len(msg.velocity) == len(names) else None
-            rdd = [msg.effort[i] for i in order] if len(msg.effort) == len(names) else None
-            if (msg.velocity and rd is None) or (msg.effort and rdd is None):
-                raise MalformedMessage('velocity/effort must be empty or have one value per joint')
-            ref.set(r, rd, rdd)
-        except (MalformedMessage, ValueError) as err:
-            self.get_logger().warning(f'reference dropped: {err}', throttle_duration_sec=1.0)
+            step = self.fdi.control(self.core, pair.stamp * 1e-9, y, pair.partner)
+            if step.fdi_dropped:
+                log.warning(step.fdi_dropped, throttle_duration_sec=1.0)
+            if step.damping:
+                log.info(step.damping)
+            if step.dropped:
+                log.warning(step.dropped, throttle_duration_sec=1.0)
+                continue
+            self._publish(msg, step.out, step.u_raw, step.u)
+            if self.fdi.out is not None:
+                self.fdi_pub.publish(
+                    fdi_state_message(
+                        self.fdi.out,
+                        pair.stamp,
+                        mode=self.fdi.mode,
+                        compensating=self.fdi.compensating,
+                    )
+                )
 
     def close(self) -> None:
         """Called by run_node at shutdown: the counter, once."""

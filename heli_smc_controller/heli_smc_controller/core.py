@@ -46,6 +46,8 @@ __all__ = [
     'build_reference',
     'build_core',
     'controller_defaults',
+    'overflowed',
+    'state_fields',
 ]
 
 NODE_NAME = graph.CONTROLLER_NODE
@@ -317,3 +319,37 @@ def build_core(
         build_reference(values) if reference is None else reference,
         gap,
     )
+
+
+def overflowed(out: ControlOutput) -> bool:
+    """A finite but absurd measurement (e.g. 1e300 rad) overflowed: a non-finite rate estimate,
+    sliding variable or raw command. Such an output is not sent, and the core must be
+    :meth:`~ControllerCore.reset`, or the differentiator and the law would carry NaN into every
+    later command."""
+    return not all(math.isfinite(float(v)) for a in (out.u_raw, out.y_dot, out.s) for v in a)
+
+
+def state_fields(out: ControlOutput, u_raw, u) -> tuple[float, float, tuple, bool]:
+    """``(u_pitch, u_yaw, pairs, saturated)`` of the answer to one measurement: the command sent
+    (as floats), the ControllerState's [pitch, yaw] pairs in
+    :data:`heli_common.contract.graph.CONTROLLER_STATE_PAIRS` order, and whether the command
+    ``u`` differs from ``u_raw`` (saturation, eqs 27-29's ±v_max).
+
+    ``u_raw``, ``u``: the command before and after saturation (the core's, or the FDI mode's
+    compensated one), V.
+    """
+    u0, u1 = float(u[0]), float(u[1])
+    pairs = (
+        out.r,
+        out.r_dot,
+        out.r_ddot,
+        out.y,
+        out.y_dot,
+        out.e,
+        out.e_dot,
+        out.s,
+        u_raw,
+        (u0, u1),
+        out.r_set,
+    )
+    return u0, u1, pairs, u0 != float(u_raw[0]) or u1 != float(u_raw[1])

@@ -23,7 +23,7 @@ nominal model (``model.*``).
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
@@ -31,8 +31,9 @@ from heli_common.contract.params import package_defaults
 from heli_fdi import compensation
 from heli_fdi.fdi import FdiConfig, FdiCore
 from heli_model.model import HeliParams, saturate
+from heli_smc_controller.core import BadMeasurement, ControllerCore, ControlOutput
 
-__all__ = ['FDI_MODES', 'FdiMode', 'fdi_tuning']
+__all__ = ['FDI_MODES', 'FdiMode', 'FdiStep', 'fdi_tuning']
 
 FDI_MODES = ('disabled', 'monitor', 'active')
 
@@ -40,6 +41,21 @@ FDI_MODES = ('disabled', 'monitor', 'active')
 def fdi_tuning() -> dict[str, Any]:
     """heli_fdi's defaults (``share/heli_fdi/config/fdi.yaml``, node ``heli_fdi_node``)."""
     return package_defaults('heli_fdi', 'fdi.yaml', 'heli_fdi_node')
+
+
+class FdiStep(NamedTuple):
+    """One sample of :meth:`FdiMode.control`: what the node logs and publishes.
+
+    Warnings (``fdi_dropped``, ``dropped``) are the node's throttled ones, ``damping`` its info
+    line; ``out`` None: nothing to publish (the measurement was dropped).
+    """
+
+    fdi_dropped: str | None  # the FDI update refused the sample (the control goes on)
+    damping: str | None  # the nominal damping of the law changed (active)
+    dropped: str | None  # the core refused the measurement: nothing published
+    out: ControlOutput | None
+    u_raw: np.ndarray | None  # the command after compensation, before saturation, V
+    u: np.ndarray | None  # saturated, V: what is sent
 
 
 class FdiMode:
@@ -142,3 +158,26 @@ class FdiMode:
     def compensating(self) -> bool:
         """The latest estimates are applied: active mode and the core says they apply."""
         return self.active and self.out is not None and bool(self.out.applicable)
+
+    def control(self, core: ControllerCore, t: float, y, imu) -> FdiStep:
+        """One measurement ``y`` (2,) stamped ``t`` (s) with its IMU sample (or None) through
+        FDI, compensation and ``core``, in the module docstring's order: FDI update, the law's
+        nominal damping (eqs 49-50, active), the core on the corrected measurement, the
+        compensated command (eq 18 inverted), which becomes the FDI's ``u_prev``.
+        """
+        fdi_dropped = damping = None
+        try:
+            self.observe(t, y, imu)
+        except ValueError as err:
+            fdi_dropped = f'FDI sample dropped: {err}'
+        b = self.damping_update()
+        if b is not None:
+            core.law.nominal = core.nominal.replace(b_p=float(b[0]), b_y=float(b[1]))
+            damping = f'active FTC: nominal damping B = {b.tolist()} N*m*s/rad'
+        try:
+            out = core.update(t, self.measurement(y))
+        except BadMeasurement as err:
+            return FdiStep(fdi_dropped, damping, f'measurement dropped: {err}', None, None, None)
+        u_raw, u = self.command(out.u_raw, out.u)
+        self.sent(u)
+        return FdiStep(fdi_dropped, damping, None, out, u_raw, u)

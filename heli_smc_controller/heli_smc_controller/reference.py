@@ -8,7 +8,8 @@ Profiles (``profile`` parameter), all per axis ``[pitch, yaw]`` and equal to ``i
 * ``square``: ``offset ± amplitude``, +amplitude for the first half ``period``, then alternating;
 * ``sine``: ``offset + amplitude · sin(2π (t − start)/period)``;
 * ``ramp``: ``offset + slope · (t − start)``;
-* ``topic``: the latest /heli/reference message (:class:`ExternalReference`, used by the node).
+* ``topic``: the latest /heli/reference message (:class:`ExternalReference`, used by the node;
+  :func:`joint_state_reference` reads the message's arrays).
 
 The piecewise-constant part of each profile (the jumps at ``start_time`` and at the square-wave
 edges) may go through a critically damped second-order prefilter ``ω²/(s + ω)²`` per axis
@@ -31,7 +32,16 @@ from typing import Any, Mapping
 
 import numpy as np
 
-__all__ = ['PROFILES', 'Reference', 'ExternalReference', 'filtered_step']
+from heli_common.contract.errors import MalformedMessage
+from heli_common.contract.graph import JOINT_NAMES
+
+__all__ = [
+    'PROFILES',
+    'Reference',
+    'ExternalReference',
+    'filtered_step',
+    'joint_state_reference',
+]
 
 PROFILES = ('step', 'square', 'sine', 'ramp', 'topic')
 
@@ -292,3 +302,29 @@ class ExternalReference:
     def setpoint(self, t: float) -> np.ndarray:
         """The latest received position (no prefilter on a topic reference), rad."""
         return np.array(self.value[0])
+
+
+def joint_state_reference(names, position, velocity, effort):
+    """``(r, ṙ, r̈)`` [pitch, yaw] of a /heli/reference JointState's arrays (joints in any
+    order; ``ṙ``, ``r̈`` None when ``velocity``, ``effort`` are empty), for
+    :meth:`ExternalReference.set` (which checks that the rates are finite).
+
+    Raises:
+        MalformedMessage: names not exactly pitch and yaw, a position per joint missing, a
+            non-finite position, or velocity/effort neither empty nor one value per joint (the
+            checks of :func:`heli_common.wire.conversions.joint_state_arrays`, same texts).
+    """
+    names = list(names)
+    if sorted(names) != sorted(JOINT_NAMES):
+        raise MalformedMessage(f'joint names must be {list(JOINT_NAMES)}, got {names}')
+    if len(position) != len(names):
+        raise MalformedMessage(f'{len(names)} names but {len(position)} positions')
+    order = [names.index(j) for j in JOINT_NAMES]
+    p0, p1 = (float(position[i]) for i in order)
+    if not (math.isfinite(p0) and math.isfinite(p1)):
+        raise MalformedMessage(f'non-finite position {[p0, p1]}')
+    rd = [velocity[i] for i in order] if len(velocity) == len(names) else None
+    rdd = [effort[i] for i in order] if len(effort) == len(names) else None
+    if (len(velocity) and rd is None) or (len(effort) and rdd is None):
+        raise MalformedMessage('velocity/effort must be empty or have one value per joint')
+    return np.array((p0, p1)), rd, rdd

@@ -11,13 +11,16 @@ Two things the node decides from the stamps and its clock alone:
   silence since by the node's clock (in realtime the node clock is the wall clock, and a stamp of
   ~1.7e9 s would end every fault window in the injector, which evaluates windows at relayed
   stamps). The next valid measurement ends it.
+
+And, in realtime, the age of an answered measurement (:func:`measurement_age`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-__all__ = ['MeasurementWatch', 'MotorsOff']
+__all__ = ['MeasurementWatch', 'MotorsOff', 'measurement_age']
 
 
 @dataclass(frozen=True)
@@ -61,3 +64,13 @@ class MeasurementWatch:
             return None
         first, self.stale = not self.stale, True
         return MotorsOff(silent_ns * 1e-9, self.last_stamp_ns + silent_ns, first)
+
+
+def measurement_age(now_ns: int, stamp_ns: int, time_ref: tuple[int, int] | None) -> float:
+    """Seconds from when the sample stamped ``stamp_ns`` was due at the sim to ``now_ns`` (wall
+    time), by ``time_ref`` = (wall ns, plant ns) of one due sample (the sim's
+    /heli_sim_node/time_reference); NaN before the first reference."""
+    if time_ref is None:
+        return math.nan
+    wall, plant = time_ref
+    return (now_ns - wall - (stamp_ns - plant)) * 1e-9
