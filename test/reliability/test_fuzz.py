@@ -253,14 +253,14 @@ def test_controller_core_after_absurd_reading_recovers_with_a_reset(y_bad, law):
     and the next ordinary readings give finite commands again."""
     import numpy as np
 
-    from heli_smc_controller.core import build_core, controller_defaults
+    from heli_smc_controller.core import build_core, controller_defaults, overflowed
 
     core = build_core(controller_defaults(), law=law)
 
-    def node_update(t, y):  # ControllerNode._on_measurement's guard
+    def node_update(t, y):  # ControllerNode._publish's guard
         with np.errstate(all='ignore'):
             out = core.update(t, y)
-        if not all(np.all(np.isfinite(a)) for a in (out.u_raw, out.y_dot, out.s)):
+        if overflowed(out):
             core.reset()
             return None
         return out
