@@ -71,6 +71,11 @@ def test_a_law_change_resets_the_law_states_and_says_so():
     assert np.all(core.law.state()['integral'] == 0)
     done = reconfigure(core, {**v, 'law': 'super_twisting'}, {'law'})
     assert np.all(core.law.state()['z'] == 0)
+    # setting law to the running one resets too (different laws share no state anyway)
+    v, core = _running('super_twisting')
+    done = reconfigure(core, v, {'law'})
+    assert done.log == ['law -> super_twisting (law states reset)']
+    assert np.all(core.law.state()['z'] == 0)
 
 
 def test_a_gain_change_of_the_running_law_keeps_its_integral_state():
