@@ -555,19 +555,9 @@ class DashboardNode(HeliNode):
                 )
                 continue
             if kind == 'inject':
-                from heli_interfaces.msg import FaultDescription
+                from heli_fault_injector.msgs import description_msg
 
-                s = payload
-                req = InjectFault.Request(
-                    fault=FaultDescription(
-                        target=s.target,
-                        model=s.model,
-                        magnitude=[float(v) for v in s.magnitude],
-                        start=float(s.start),
-                        duration=float(s.duration),
-                        seed=int(s.seed),
-                    )
-                )
+                req = InjectFault.Request(fault=description_msg(payload))
             else:
                 req = ClearFaults.Request(ids=list(payload))
             deadline = time.monotonic() + float(self._v['inject_timeout'])

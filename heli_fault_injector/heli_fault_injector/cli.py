@@ -176,7 +176,7 @@ def _unreachable(what: str, timeout: float) -> int:
 
 
 def _inject(c: _Client, args) -> int:
-    from heli_interfaces.msg import FaultDescription
+    from heli_fault_injector.msgs import description_msg
     from heli_interfaces.srv import InjectFault
 
     cli = c.node.create_client(InjectFault, INJECT_SERVICE)
@@ -187,16 +187,7 @@ def _inject(c: _Client, args) -> int:
             f'heli_fault: refused: seed must satisfy 0 <= seed < 2**32, got {args.seed}', err=True
         )
         return EXIT_REFUSED
-    req = InjectFault.Request(
-        fault=FaultDescription(
-            target=args.target,
-            model=args.model,
-            magnitude=[float(v) for v in args.magnitude],
-            start=float(args.start),
-            duration=float(args.duration),
-            seed=int(args.seed),
-        )
-    )
+    req = InjectFault.Request(fault=description_msg(args))
     res = c.call(cli, req, args.timeout)
     if res is None:
         return _unreachable(f'an answer from {INJECT_SERVICE}', args.timeout)
@@ -279,8 +270,9 @@ def _list(c: _Client, args) -> int:
 
 
 def _set_damping(c: _Client, args) -> int:
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
+
+    from heli_fault_injector.msgs import set_request
 
     values = [args.pitch, args.yaw]
     if not all(math.isfinite(v) and v >= 0 for v in values):
@@ -295,14 +287,7 @@ def _set_damping(c: _Client, args) -> int:
             err=True,
         )
         return EXIT_UNREACHABLE
-    req = SetParameters.Request(
-        parameters=[
-            Parameter(
-                name=n, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
-            )
-            for n, v in zip(('damping.pitch', 'damping.yaw'), values)
-        ]
-    )
+    req = set_request(('damping.pitch', 'damping.yaw'), values)
     res = c.call(cli, req, args.timeout)
     if res is None:
         return _unreachable(f'an answer from {service}', args.timeout)

@@ -18,7 +18,8 @@ __all__ = ['description_fields', 'description_msg', 'fault_state', 'set_request'
 
 
 def description_msg(spec: FaultSpec) -> FaultDescription:
-    """A FaultSpec as a heli_interfaces/msg/FaultDescription."""
+    """A FaultSpec (or anything with its fields: ``heli_fault``'s arguments) as a
+    heli_interfaces/msg/FaultDescription."""
     return FaultDescription(
         target=spec.target,
         model=spec.model,

@@ -368,6 +368,40 @@ def test_live_damping_change_via_parameter_service(graph, probe):
     assert 'damping.pitch = 0.2' in sim.output()
 
 
+def test_heli_fault_set_damping_sets_the_sims_damping(graph, probe, ros_env):
+    """``heli_fault set-damping`` (msgs.set_request): the sim's damping changes; a negative
+    value is refused by the CLI and the sim keeps the values it has."""
+    import subprocess
+
+    from rclpy.parameter_client import AsyncParameterClient
+
+    sim = start_sim(graph, mode='lockstep')
+    client = AsyncParameterClient(probe.node, 'heli_sim_node')
+    assert client.wait_for_services(20.0)
+
+    def heli_fault(*args):
+        return subprocess.run(
+            ['heli_fault', '--timeout', '20', 'set-damping', *args],
+            env=ros_env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+
+    def damping():
+        fut = client.get_parameters(['damping.pitch', 'damping.yaw'])
+        assert probe.spin_until(fut.done, 10.0)
+        return [v.double_value for v in fut.result().values]
+
+    res = heli_fault('0.25', '0.5')
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert damping() == [0.25, 0.5]
+    res = heli_fault('-1', '0.5')
+    assert res.returncode == 1 and 'refused' in res.stderr, res.stderr
+    assert damping() == [0.25, 0.5]
+    assert sim.stop() == 0
+
+
 def test_bad_input_dropped_and_bad_parameters_refused(graph, probe):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.parameter_client import AsyncParameterClient
