@@ -11,8 +11,10 @@ participant comes up. Before the console scripts held the two signals back from 
 import distribution``) for every executable; heli_fdi_eval printed one for every Ctrl-C.
 
 A SIGINT that arrives before the script's first line is the interpreter's business and is only
-counted: it kills the process silently (no handler yet), or Python aborts its start-up with
-"Fatal Python error: init_..." (the signal interrupted ``site`` and its ``.pth`` files).
+counted: it kills the process silently (no handler yet), Python aborts its start-up with
+"Fatal Python error: init_..." (the signal interrupted ``site`` and its ``.pth`` files), or, for
+one that came after ``site``, prints a bare "KeyboardInterrupt" and exits 1 (see
+``_interpreter_start``).
 """
 
 from __future__ import annotations
@@ -60,6 +62,12 @@ def _interpreter_start(out: str, rc: int | None, script: Path) -> bool:
         return True  # no handler yet: killed by the default action
     if out.lstrip().startswith('Fatal Python error: init_'):
         return True  # site (or the standard streams) interrupted
+    if rc == 1 and out.strip() == 'KeyboardInterrupt':
+        # after site, before the script: CPython's pymain_run_file_obj runs the pending signal
+        # handlers (Py_MakePendingCalls) just before it compiles the script, outside any frame:
+        # a KeyboardInterrupt without a traceback, and exit 1 (the exit by SIGINT is only for
+        # one raised while the script's code runs). Seen once in a CI run, at 0.187 s.
+        return True
     # raised by the wrapper's own first lines, before the mask was in: the signal came before
     frames = re.findall(r'File "([^"]+)", line (\d+)', out)
     text = script.read_text().splitlines()
