@@ -22,7 +22,6 @@ and their composition order are in :mod:`heli_fault_injector.faults`.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple, Sequence
 
 from heli_common.contract.graph import JOINT_NAMES
@@ -34,6 +33,7 @@ from heli_common.wire.cdr import (
     encode_joint_state,
     encode_motor_voltages,
 )
+from heli_common.wire.conversions import finite
 from heli_fault_injector.faults import FaultSet
 
 __all__ = [
@@ -103,7 +103,7 @@ def joint_states(
 
 def imu_refusal(msg: ImuData) -> str | None:
     """Why an IMU sample is not relayed (non-finite gyro rates), None if it is."""
-    if all(math.isfinite(v) for v in msg.angular_velocity):
+    if finite(*msg.angular_velocity):
         return None
     return 'non-finite gyro rates'
 
@@ -128,7 +128,7 @@ def imu(data: bytes, msg: ImuData, faults: FaultSet) -> bytes:
 
 def voltage_refusal(msg: MotorVoltagesData) -> str | None:
     """Why a voltage command is not relayed (non-finite voltages), None if it is."""
-    if math.isfinite(msg.pitch) and math.isfinite(msg.yaw):
+    if finite(msg.pitch, msg.yaw):
         return None
     return f'non-finite voltages [{msg.pitch}, {msg.yaw}]'
 

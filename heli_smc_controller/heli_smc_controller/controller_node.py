@@ -194,7 +194,7 @@ class ControllerNode(HeliNode):
         if not isinstance(ref, ExternalReference):
             return
         try:
-            ref.set(*joint_state_reference(msg.name, msg.position, msg.velocity, msg.effort))
+            ref.set(*joint_state_reference(msg))
         except (MalformedMessage, ValueError) as err:
             self.get_logger().warning(f'reference dropped: {err}', throttle_duration_sec=1.0)
 

@@ -34,6 +34,7 @@ import numpy as np
 
 from heli_common.contract.errors import MalformedMessage
 from heli_common.contract.graph import JOINT_NAMES
+from heli_common.wire.conversions import joint_state_arrays
 
 __all__ = [
     'PROFILES',
@@ -304,27 +305,23 @@ class ExternalReference:
         return np.array(self.value[0])
 
 
-def joint_state_reference(names, position, velocity, effort):
-    """``(r, ṙ, r̈)`` [pitch, yaw] of a /heli/reference JointState's arrays (joints in any
-    order; ``ṙ``, ``r̈`` None when ``velocity``, ``effort`` are empty), for
-    :meth:`ExternalReference.set` (which checks that the rates are finite).
+def joint_state_reference(msg):
+    """``(r, ṙ, r̈)`` [pitch, yaw] of a /heli/reference JointState ``msg`` (or anything with its
+    ``name``, ``position``, ``velocity``, ``effort``; joints in any order; ``ṙ``, ``r̈`` None when
+    ``velocity``, ``effort`` are empty), for :meth:`ExternalReference.set` (which checks that the
+    rates are finite).
 
     Raises:
-        MalformedMessage: names not exactly pitch and yaw, a position per joint missing, a
-            non-finite position, or velocity/effort neither empty nor one value per joint (the
-            checks of :func:`heli_common.wire.conversions.joint_state_arrays`, same texts).
+        MalformedMessage: the position checks of
+            :func:`heli_common.wire.conversions.joint_state_arrays`, or velocity/effort neither
+            empty nor one value per joint.
     """
-    names = list(names)
-    if sorted(names) != sorted(JOINT_NAMES):
-        raise MalformedMessage(f'joint names must be {list(JOINT_NAMES)}, got {names}')
-    if len(position) != len(names):
-        raise MalformedMessage(f'{len(names)} names but {len(position)} positions')
+    r, _ = joint_state_arrays(msg)
+    names = list(msg.name)
     order = [names.index(j) for j in JOINT_NAMES]
-    p0, p1 = (float(position[i]) for i in order)
-    if not (math.isfinite(p0) and math.isfinite(p1)):
-        raise MalformedMessage(f'non-finite position {[p0, p1]}')
+    velocity, effort = msg.velocity, msg.effort
     rd = [velocity[i] for i in order] if len(velocity) == len(names) else None
     rdd = [effort[i] for i in order] if len(effort) == len(names) else None
     if (len(velocity) and rd is None) or (len(effort) and rdd is None):
         raise MalformedMessage('velocity/effort must be empty or have one value per joint')
-    return np.array((p0, p1)), rd, rdd
+    return r, rd, rdd

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,6 +18,13 @@ from heli_smc_controller.core import build_core, controller_defaults, overflowed
 from heli_smc_controller.fdi_mode import FdiMode
 from heli_smc_controller.reference import ExternalReference, joint_state_reference
 from heli_smc_controller.watch import measurement_age
+
+
+def reference_of(names, position, velocity, effort):
+    """joint_state_reference of a JointState with these arrays (any object with its fields)."""
+    msg = SimpleNamespace(name=names, position=position, velocity=velocity, effort=effort)
+    return joint_state_reference(msg)
+
 
 PURE = [
     'heli_smc_controller.params',
@@ -40,12 +48,12 @@ def test_the_node_s_logic_imports_neither_rclpy_nor_message_classes(module):
 
 # -- /heli/reference -------------------------------------------------------------------------
 def test_a_reference_in_any_joint_order_with_or_without_rates():
-    r, rd, rdd = joint_state_reference(['yaw', 'pitch'], [2.0, 1.0], [0.2, 0.1], [])
+    r, rd, rdd = reference_of(['yaw', 'pitch'], [2.0, 1.0], [0.2, 0.1], [])
     assert r.tolist() == [1.0, 2.0] and rd == [0.1, 0.2] and rdd is None
     ref = ExternalReference([0.0, 0.0])
     ref.set(r, rd, rdd)
     assert [a.tolist() for a in ref(0.0)] == [[1.0, 2.0], [0.1, 0.2], [0.0, 0.0]]
-    r, rd, rdd = joint_state_reference(('pitch', 'yaw'), np.array([1.0, 2.0]), [], [3.0, 4.0])
+    r, rd, rdd = reference_of(('pitch', 'yaw'), np.array([1.0, 2.0]), [], [3.0, 4.0])
     assert r.tolist() == [1.0, 2.0] and rd is None and rdd == [3.0, 4.0]
 
 
@@ -61,7 +69,7 @@ def test_a_reference_in_any_joint_order_with_or_without_rates():
 )
 def test_a_bad_reference_is_refused_with_the_node_s_texts(names, pos, vel, eff, says):
     with pytest.raises(MalformedMessage, match=says.replace('[', r'\[').replace(']', r'\]')):
-        joint_state_reference(names, pos, vel, eff)
+        reference_of(names, pos, vel, eff)
 
 
 def test_the_position_checks_say_what_joint_state_arrays_says():
@@ -76,12 +84,12 @@ def test_the_position_checks_say_what_joint_state_arrays_says():
         with pytest.raises(MalformedMessage) as theirs:
             joint_state_arrays(msg)
         with pytest.raises(MalformedMessage) as ours:
-            joint_state_reference(msg.name, msg.position, msg.velocity, msg.effort)
+            joint_state_reference(msg)
         assert str(ours.value) == str(theirs.value)
 
 
 def test_non_finite_rates_are_refused_by_the_external_reference():
-    r, rd, rdd = joint_state_reference(['pitch', 'yaw'], [0.0, 0.0], [math.nan, 0.0], [])
+    r, rd, rdd = reference_of(['pitch', 'yaw'], [0.0, 0.0], [math.nan, 0.0], [])
     with pytest.raises(ValueError, match='velocity'):
         ExternalReference([0.0, 0.0]).set(r, rd, rdd)
 

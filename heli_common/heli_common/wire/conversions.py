@@ -1,14 +1,22 @@
-"""Message <-> NumPy conversion shared by the nodes (needs the message packages, not rclpy)."""
+"""Message <-> NumPy conversion shared by the nodes (no rclpy).
+
+The readers take any object with a message's fields (a rosidl message, or the decoded tuples of
+:mod:`heli_common.wire.cdr`), so the pure cores use them too; only :func:`joint_state`, which
+builds a ``sensor_msgs/JointState``, imports the message package.
+"""
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-from sensor_msgs.msg import JointState
 
 from heli_common.contract.errors import MalformedMessage
 from heli_common.contract.graph import JOINT_NAMES
+
+if TYPE_CHECKING:
+    from sensor_msgs.msg import JointState
 
 __all__ = ['stamp_to_ns', 'ns_to_stamp', 'joint_state', 'joint_state_arrays', 'finite']
 
@@ -25,6 +33,8 @@ def ns_to_stamp(ns: int, stamp) -> None:
 
 def joint_state(ns: int, position, velocity=None, frame_id: str = '') -> JointState:
     """A JointState named ``[pitch, yaw]`` stamped ``ns`` (positions rad, velocities rad/s)."""
+    from sensor_msgs.msg import JointState
+
     msg = JointState()
     ns_to_stamp(ns, msg.header.stamp)
     msg.header.frame_id = frame_id
