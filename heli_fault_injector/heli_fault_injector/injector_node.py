@@ -45,8 +45,8 @@ from heli_common.wire.cdr import (
 from heli_common.wire.conversions import joint_state_arrays
 from heli_fault_injector import core, relay
 from heli_fault_injector.faults import parse_schedule_entry
-from heli_fault_injector.msgs import description_fields, fault_state, set_request
-from heli_fault_injector.params import DESCRIPTION, INJECTOR_SPECS, SCHEDULE_DOC, param_float
+from heli_fault_injector.msgs import description_fields, fault_state, param_float, set_request
+from heli_fault_injector.params import DESCRIPTION, INJECTOR_SPECS, SCHEDULE_DOC
 from heli_interfaces.msg import FaultState, MotorVoltages
 from heli_interfaces.srv import ClearFaults, InjectFault
 

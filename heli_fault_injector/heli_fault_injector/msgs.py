@@ -1,6 +1,7 @@
-"""The rosidl messages the injector node builds (not pure: heli_interfaces, rcl_interfaces):
-``/heli/fault_state`` and the sim's ``set_parameters`` request. The loop's topics are relayed
-serialized (:mod:`.relay`), never as rosidl messages."""
+"""The rosidl messages the injector node builds and reads (not pure: heli_interfaces,
+rcl_interfaces): ``/heli/fault_state``, the sim's ``set_parameters`` request and its
+``get_parameters`` answer. The loop's topics are relayed serialized (:mod:`.relay`), never as
+rosidl messages."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from heli_fault_injector.faults import FaultSpec
 from heli_interfaces.msg import Fault as FaultMsg
 from heli_interfaces.msg import FaultDescription, FaultState
 
-__all__ = ['description_fields', 'description_msg', 'fault_state', 'set_request']
+__all__ = ['description_fields', 'description_msg', 'fault_state', 'param_float', 'set_request']
 
 
 def description_msg(spec: FaultSpec) -> FaultDescription:
@@ -61,3 +62,13 @@ def set_request(names: Sequence[str], values: Sequence[float]) -> SetParameters.
             )
         )
     return request
+
+
+def param_float(value: ParameterValue) -> float | None:
+    """A numeric rcl_interfaces/msg/ParameterValue (the sim's ``get_parameters`` answer) as a
+    float, None if it is not a double or an integer (the damping sync then reads again)."""
+    if value.type == ParameterType.PARAMETER_DOUBLE:
+        return float(value.double_value)
+    if value.type == ParameterType.PARAMETER_INTEGER:
+        return float(value.integer_value)
+    return None

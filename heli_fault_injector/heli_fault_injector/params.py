@@ -1,5 +1,5 @@
 """heli_fault_injector's parameters, pure (no rclpy): what each one is (defaults in
-config/injector.yaml), and the reading of the sim's damping from its parameter service.
+config/injector.yaml).
 
 :mod:`.injector_node` declares :data:`INJECTOR_SPECS`, then the realtime scheduling parameters
 of :mod:`heli_common.runtime.node_main`, then ``schedule`` (:data:`SCHEDULE_DOC`; a string
@@ -8,11 +8,9 @@ array, declared apart because an empty list has no type).
 
 from __future__ import annotations
 
-from typing import Any
-
 from heli_common.contract.params import ParamSpec
 
-__all__ = ['INJECTOR_SPECS', 'SCHEDULE_DOC', 'DESCRIPTION', 'param_float']
+__all__ = ['INJECTOR_SPECS', 'SCHEDULE_DOC', 'DESCRIPTION']
 
 INJECTOR_SPECS = [
     ParamSpec(
@@ -90,17 +88,3 @@ DESCRIPTION = (
     'parameters. Services /heli/fault_injector/inject and /heli/fault_injector/clear; '
     'state on /heli/fault_state.'
 )
-
-#: rcl_interfaces/msg/ParameterType's codes of the two numeric types (a test checks them)
-PARAMETER_INTEGER = 2
-PARAMETER_DOUBLE = 3
-
-
-def param_float(value: Any) -> float | None:
-    """A numeric rcl_interfaces/msg/ParameterValue (the sim's ``get_parameters`` answer) as a
-    float, None if it is not a double or an integer (the damping sync then reads again)."""
-    if value.type == PARAMETER_DOUBLE:
-        return float(value.double_value)
-    if value.type == PARAMETER_INTEGER:
-        return float(value.integer_value)
-    return None

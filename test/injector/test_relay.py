@@ -183,14 +183,11 @@ def test_non_finite_voltages_are_refused_with_the_old_text():
 
 
 # -- parameters ------------------------------------------------------------------------------
-def test_param_float_reads_numbers_and_the_type_codes_are_ros():
+def test_param_float_reads_numbers_only():
     from rcl_interfaces.msg import ParameterType, ParameterValue
 
-    from heli_fault_injector import params
+    from heli_fault_injector.msgs import param_float as f
 
-    assert params.PARAMETER_DOUBLE == ParameterType.PARAMETER_DOUBLE
-    assert params.PARAMETER_INTEGER == ParameterType.PARAMETER_INTEGER
-    f = params.param_float
     assert f(ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.8)) == 0.8
     got = f(ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=2))
     assert got == 2.0 and isinstance(got, float)
