@@ -3,9 +3,15 @@
 Each repeat runs ``heli_experiment config/scenarios/paper.yaml --case CASE --out TMP`` (start-up,
 graph discovery, 10 000 lockstep steps, recording, scoring, report and plots), interleaving the
 variants so load drifts hit both alike; prints the medians and the ratio, and where the time
-went in the composed run (start-up, loop, close, score + plots) from its stack log.
+went in the composed run: start-up (command start to the sim unpaused), loop, and the rest (the
+stack's exit, scoring, figures, report) from its stack log; then, measured on their own on the
+run's bag in this process, what scoring (reading the bag, the metrics) and the case's figures
+cost, and the command's imports (``python -c 'import heli_experiment.cli'``, a process of its
+own). Variants: ``composed`` (default: one heli_stack, intra-process delivery), ``dds`` (one
+heli_stack, every message through DDS: ``HELI_INTRA_PROCESS=off``), ``isolated``.
 
 Usage: source ./env.sh && python benchmarks/bench_case.py [--repeats 3] [--case NAME]
+       [--variants composed,dds,isolated]
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ import os
 import re
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -44,8 +51,9 @@ def _phases(case_dir: Path, t_start: float, t_end: float) -> dict[str, float]:
     }
 
 
-def run(case: str, isolated: bool, tmp: Path) -> tuple[float, dict]:
-    out = tmp / f'{"iso" if isolated else "comp"}_{time.time_ns()}'
+def run(case: str, variant: str, tmp: Path) -> tuple[float, dict, Path]:
+    isolated = variant == 'isolated'
+    out = tmp / f'{variant}_{time.time_ns()}'
     cmd = [
         'heli_experiment',
         str(ROOT / 'config/scenarios/paper.yaml'),
@@ -55,12 +63,40 @@ def run(case: str, isolated: bool, tmp: Path) -> tuple[float, dict]:
         case,
         *(['--isolated'] if isolated else []),
     ]
+    env = dict(os.environ)
+    if variant == 'dds':
+        env['HELI_INTRA_PROCESS'] = 'off'
     t0 = time.time()
-    res = subprocess.run(cmd, capture_output=True, text=True)
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env)
     t1 = time.time()
     if res.returncode != 0:
         raise RuntimeError(res.stdout[-2000:] + res.stderr[-2000:])
-    return t1 - t0, ({} if isolated else _phases(out / case, t0, t1))
+    return t1 - t0, ({} if isolated else _phases(out / case, t0, t1)), out / case
+
+
+def score_and_plot(case_dir: Path, tmp: Path) -> dict[str, float]:
+    """Seconds to read and score ``case_dir/bag``, and to draw its figures (warm: the imports
+    are a suite's once, measured apart)."""
+    from heli_score.bagio import read_run
+    from heli_score.plots import plot_run
+    from heli_score.score import score_run
+
+    t0 = time.perf_counter()
+    run_data = read_run(case_dir / 'bag')
+    score_run(run_data, case_dir.name)
+    t1 = time.perf_counter()
+    plot_run(run_data, tmp / 'plots', case_dir.name)
+    t2 = time.perf_counter()
+    return {'read + score': t1 - t0, 'figures': t2 - t1}
+
+
+def import_time() -> float:
+    """Seconds for a fresh interpreter to import the command's modules (its start-up)."""
+    t0 = time.perf_counter()
+    subprocess.run(
+        [sys.executable, '-c', 'import heli_experiment.cli, heli_experiment.runner'], check=True
+    )
+    return time.perf_counter() - t0
 
 
 def main() -> None:
@@ -71,15 +107,20 @@ def main() -> None:
     args = ap.parse_args()
     variants = args.variants.split(',')
     walls: dict[str, list[float]] = {v: [] for v in variants}
-    phases: list[dict] = []
+    phases: dict[str, list[dict]] = {v: [] for v in variants}
+    apart: list[dict] = []
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix='bench_case_') as d:
         for r in range(args.repeats):
             for v in variants:
-                wall, ph = run(args.case, v == 'isolated', Path(d))
+                wall, ph, case_dir = run(args.case, v, Path(d))
                 walls[v].append(wall)
                 if ph:
-                    phases.append(ph)
+                    phases[v].append(ph)
+                if v == variants[0]:
+                    if r == 0:
+                        score_and_plot(case_dir, Path(d))  # warm-up: imports, fonts
+                    apart.append({**score_and_plot(case_dir, Path(d)), 'imports': import_time()})
                 print(f'  repeat {r + 1} {v}: {wall:.1f} s', flush=True)
     load1 = os.getloadavg()[0]
     print(f'\n{args.case}, 50 s of plant time; loadavg start {load0:.2f}, end {load1:.2f}')
@@ -88,13 +129,19 @@ def main() -> None:
     for v, w in walls.items():
         med = statistics.median(w)
         print(f'| {v} | {med:.1f} | {min(w):.1f} | {max(w):.1f} | {50.0 / med:.2f} |')
-    if len(walls) == 2 and all(walls.values()):
-        a, b = (statistics.median(w) for w in walls.values())
-        print(f'ratio {variants[1]}/{variants[0]}: {b / a:.2f}')
-    if phases:
+    first = statistics.median(walls[variants[0]])
+    for v in variants[1:]:
+        print(f'ratio {v}/{variants[0]}: {statistics.median(walls[v]) / first:.2f}')
+    for v, ph in phases.items():
+        if ph:
+            print(
+                f'{v} run, median seconds per phase: '
+                + ', '.join(f'{k} {statistics.median(p[k] for p in ph):.2f}' for k in ph[0])
+            )
+    if apart:
         print(
-            'composed run, median seconds per phase: '
-            + ', '.join(f'{k} {statistics.median(p[k] for p in phases):.1f}' for k in phases[0])
+            f'measured apart on the {variants[0]} bags, median seconds: '
+            + ', '.join(f'{k} {statistics.median(a[k] for a in apart):.2f}' for k in apart[0])
         )
 
 

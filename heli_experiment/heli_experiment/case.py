@@ -3,14 +3,48 @@
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-__all__ = ['run_one']
+__all__ = ['Plotter', 'run_one']
 
 
-def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
+class Plotter:
+    """Draws the cases' figures in a thread of its own, off the cases' critical path.
+
+    A case's three figures cost about as much CPU as 10 % of its loop, and a job slot that drew
+    them would start its next case that much later; here they are drawn while the next cases
+    start up and run (matplotlib imported once per suite). :meth:`wait` before the report, which
+    lists them. Figures are bare ``Figure`` objects (heli_score.plots): no pyplot state shared
+    with other threads.
+    """
+
+    def __init__(self) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix='heli_plots')
+        self._jobs: list[tuple[str, object]] = []
+
+    def submit(self, run, plots_dir: Path, name: str) -> None:
+        from heli_score.plots import plot_run
+
+        self._jobs.append((name, self._pool.submit(plot_run, run, plots_dir, name)))
+
+    def wait(self, cancel: bool = False) -> None:
+        """Every figure drawn (``cancel``: those not started are dropped); failures reported."""
+        self._pool.shutdown(wait=True, cancel_futures=cancel)
+        for name, fut in self._jobs:
+            if fut.cancelled():
+                continue
+            err = fut.exception()
+            if err is not None:
+                print(f'heli_experiment: figures of {name} failed: {err}', file=sys.stderr)
+
+
+def run_one(
+    case, out: Path, progress, stop: threading.Event, args, plotter: Plotter | None = None
+) -> dict:
     """Run and score one case into ``out/<case>``; the result line of summary.json.
 
     Args:
@@ -19,6 +53,7 @@ def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
         stop: set to stop the case's graph (Ctrl-C, SIGTERM, a cluster's stop flag): the case
             comes back ``interrupted``, its folder kept and marked ``INTERRUPTED``.
         args: ``heli_experiment``'s options (``storage``, ``isolated``, ``no_plots``).
+        plotter: draws the figures later, off this case's path; None: drawn here.
     """
     from heli_bag.errors import BagError
     from heli_experiment.runner import CaseFailed, run_case
@@ -35,7 +70,10 @@ def run_one(case, out: Path, progress, stop: threading.Event, args) -> dict:
             isolated=args.isolated,
         )
         metrics = score_case(
-            case, out / case.name, plots_dir=None if args.no_plots else out / 'plots'
+            case,
+            out / case.name,
+            plots_dir=None if args.no_plots else out / 'plots',
+            defer=None if plotter is None else plotter.submit,
         )
         result = {
             'name': case.name,

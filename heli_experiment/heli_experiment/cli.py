@@ -18,7 +18,7 @@ from pathlib import Path
 
 from heli_campaign.scenario import ScenarioError, load_scenario
 from heli_common.system.shutdown import install as install_stop_handlers
-from heli_experiment.case import run_one
+from heli_experiment.case import Plotter, run_one
 
 __all__ = ['main']
 
@@ -100,9 +100,10 @@ def _run_cluster(args, todo, out: Path, progress: _Progress, stop, results: list
 
 
 def _run_local(args, todo, out: Path, progress: _Progress, stop, results: list) -> None:
-    """The cases in threads of this process, ``--jobs`` at a time."""
+    """The cases in threads of this process, ``--jobs`` at a time; their figures in one more."""
     pool = ThreadPoolExecutor(max_workers=args.jobs)
-    futures = {pool.submit(run_one, c, out, progress, stop, args): c for c in todo}
+    plotter = Plotter()
+    futures = {pool.submit(run_one, c, out, progress, stop, args, plotter): c for c in todo}
     try:
         pending = set(futures)
         while pending:
@@ -129,6 +130,7 @@ def _run_local(args, todo, out: Path, progress: _Progress, stop, results: list) 
         _interrupted(out, results)
     finally:
         pool.shutdown(wait=True)
+        plotter.wait(cancel=stop.is_set())
 
 
 def main(argv=None) -> int:

@@ -22,6 +22,7 @@ from heli_campaign.scenario import Case
 from heli_common.contract import graph
 from heli_common.system.procs import NodeProcess
 from heli_common.system.rosenv import lease_domain, ros_environment
+from heli_experiment.stack import PROGRESS_RE
 
 __all__ = [
     'CaseResult',
@@ -53,6 +54,9 @@ LOOP = (
     (graph.MOTOR_VOLTAGES_TOPIC.name, graph.SIM_NODE),
 )
 
+
+#: seconds of wall time between a composed stack's plant-time lines (heli_stack --progress)
+PROGRESS_S = 1.0
 
 #: extra (topic, subscriber) pairs when the controller runs the FDI (fdi.mode monitor | active)
 FDI_LOOP = (
@@ -94,8 +98,9 @@ def lockstep_timeouts(sim_log: str) -> int:
     return int(found[-1]) if found else 0
 
 
-def node_params(case: Case) -> dict[str, dict]:
-    """Parameters of every node of ``case``, by node name (what the runner passes)."""
+def node_params(case: Case, composed: bool = False) -> dict[str, dict]:
+    """Parameters of every node of ``case``, by node name (what the runner passes); ``composed``:
+    for one ``heli_stack`` process, where this runner reads no loop topic (see run_case)."""
     lockstep = case.mode == 'lockstep'
     needs_imu = fdi_mode(case) != 'disabled' or graph.FDI_NODE in case.params
     sim_time = {'use_sim_time': lockstep}
@@ -106,7 +111,9 @@ def node_params(case: Case) -> dict[str, dict]:
             'stop_time': float(case.duration),
             'exit_at_stop': True,
             'paused': True,
-            'lockstep.min_subscribers': 2,
+            # sample 0 waits for the injector and the recorder (joint_states), the recorder and,
+            # one process per node, this runner's progress probe (ground_truth)
+            'lockstep.min_subscribers': 1 if composed else 2,
             # the runner fails a case whose node died, so the sim's safety net (step on the held
             # command when no answer came) is only for stalls here: 10 s of wall time absorbs a
             # loaded machine's, where 1 s made an --isolated case differ from run to run
@@ -149,9 +156,15 @@ def _param_args(params: dict) -> list[str]:
 
 
 class _Control:
-    """The runner's own rclpy node on the case's domain: waits, injects, unpauses, watches."""
+    """The runner's own rclpy node on the case's domain: waits, injects, unpauses, watches.
 
-    def __init__(self, domain_id: int) -> None:
+    ``probe_truth``: follow the plant time on /heli/ground_truth. Not for a composed stack,
+    which prints its plant time instead (``heli_stack --progress``): a reader outside its
+    process would make it write every ground-truth sample to DDS as well (heli_experiment.intra),
+    and have this process receive it, a third of the loop's CPU for a progress line.
+    """
+
+    def __init__(self, domain_id: int, probe_truth: bool = True) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
@@ -170,9 +183,10 @@ class _Control:
         from heli_common.runtime.qos import FRESHEST
 
         # progress only: keep-last 1, read a few times a second (see drain), never the bottleneck
-        self.node.create_subscription(
-            JointState, graph.GROUND_TRUTH.name, self._on_truth, FRESHEST
-        )
+        if probe_truth:
+            self.node.create_subscription(
+                JointState, graph.GROUND_TRUTH.name, self._on_truth, FRESHEST
+            )
 
     def _on_truth(self, msg) -> None:
         self.last_stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
@@ -266,8 +280,7 @@ def run_case(
         procs[exe] = NodeProcess(exe, args, env=env, log_path=logs / f'{exe}.log')
 
     try:
-        # paused until the graph is up; then sample 0 waits for the injector and the recorder
-        # (joint_states) and the recorder and this runner (ground_truth)
+        # paused until the graph is up; then sample 0 waits for its readers (node_params)
         loop, recorded = list(LOOP), list(RECORDED_TOPICS)
         fdi_node = graph.FDI_NODE in case.params  # the standalone FDI node (heli_fdi), on request
         if fdi_mode(case) != 'disabled':
@@ -275,8 +288,8 @@ def run_case(
             recorded.append(graph.FDI_STATE_TOPIC.name)
         if fdi_node:
             loop += FDI_NODE_LOOP
-        params = node_params(case)
         composed = lockstep and not isolated
+        params = node_params(case, composed)
         if composed:
             # one process, one executor (heli_experiment.stack): same result, several times faster
             params_file = case_dir / 'params.yaml'
@@ -291,6 +304,8 @@ def run_case(
                     str(bag),
                     '--storage',
                     storage,
+                    '--progress',
+                    str(PROGRESS_S),
                     '--ros-args',
                     '--params-file',
                     str(params_file),
@@ -322,7 +337,7 @@ def run_case(
         from heli_interfaces.srv import InjectFault
 
         alive()
-        control = _Control(lease.domain_id)
+        control = _Control(lease.domain_id, probe_truth=not composed)
         inject = control.node.create_client(InjectFault, graph.INJECT_SERVICE)
         set_sim = control.node.create_client(SetParameters, f'/{graph.SIM_NODE}/set_parameters')
         progress('waiting for the node graph')
@@ -376,7 +391,14 @@ def run_case(
         # the sim exits by itself at stop_time (exit_at_stop). No wall-clock limit on the whole run
         # (a loaded machine is slow, not broken); a plant time that stops advancing is a failure.
         stalled_after = 60.0
-        progress_stamp, progress_wall = control.last_stamp, time.monotonic()
+
+        def plant_time() -> float:
+            if not composed:
+                return control.last_stamp
+            found = PROGRESS_RE.findall(procs[sim_proc].output())
+            return float(found[-1]) if found else 0.0
+
+        progress_stamp, progress_wall = plant_time(), time.monotonic()
         sim = procs[sim_proc].proc
         while procs[sim_proc].alive():
             alive()
@@ -388,8 +410,9 @@ def run_case(
                 pass
             control.drain()
             now = time.monotonic()
-            if control.last_stamp != progress_stamp:
-                progress_stamp, progress_wall = control.last_stamp, now
+            stamp = plant_time()
+            if stamp != progress_stamp:
+                progress_stamp, progress_wall = stamp, now
             elif now - progress_wall > stalled_after:
                 raise CaseFailed(
                     f'plant time stuck at {progress_stamp:.3f} s for {stalled_after:.0f} s '
@@ -397,10 +420,8 @@ def run_case(
                 )
             if now - last >= 1.0:
                 last = now
-                rate = control.last_stamp / max(now - t_run, 1e-9)
-                progress(
-                    f't = {control.last_stamp:5.1f}/{case.duration:.0f} s ({rate:4.1f}x real time)'
-                )
+                rate = stamp / max(now - t_run, 1e-9)
+                progress(f't = {stamp:5.1f}/{case.duration:.0f} s ({rate:4.1f}x real time)')
         if procs[sim_proc].proc.returncode != 0:
             raise CaseFailed(
                 f'{sim_proc} exited with {procs[sim_proc].proc.returncode}; '

@@ -4,15 +4,24 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Callable
 
 from heli_campaign.scenario import Case
 
 __all__ = ['score_case', 'write_metrics']
 
 
-def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dict:
+def score_case(
+    case: Case,
+    case_dir: Path,
+    plots_dir: Path | None = None,
+    defer: Callable[[object, Path, str], None] | None = None,
+) -> dict:
     """Read ``case_dir/bag`` once, write ``case_dir/metrics.json`` and the figures;
     return the dict.
+
+    ``defer``: called with (the run read, ``plots_dir``, the case name) instead of drawing the
+    figures here, so that a suite draws them while its next cases run (heli_experiment.cli).
 
     Raises:
         heli_bag.errors.BagError: the bag is unreadable (BagReadError) or lacks topics
@@ -29,9 +38,12 @@ def score_case(case: Case, case_dir: Path, plots_dir: Path | None = None) -> dic
     metrics['params'] = case.params
     write_metrics(case_dir, metrics)
     if plots_dir is not None:
-        from heli_score.plots import plot_run
+        if defer is not None:
+            defer(run, plots_dir, case.name)
+        else:
+            from heli_score.plots import plot_run
 
-        plot_run(run, plots_dir, case.name)
+            plot_run(run, plots_dir, case.name)
     return metrics
 
 

@@ -2,12 +2,23 @@
 
 The nodes are the same classes their own executables run (``heli_sim_node``, ...), built with
 the parameters of a params file whose sections are keyed by node name, as for ROS 2
-composition. They share one context, hence one DDS participant: Fast DDS hands a message to a
-reader of the same process without the loopback socket, and one thread runs the whole
-lockstep loop, so no step waits for another process to be scheduled on a busy machine. With
-rclpy's EventsExecutor this runs a lockstep case several times faster than one process per node
+composition. They share one context, hence one DDS participant, and one thread runs the whole
+loop, so no step waits for another process to be scheduled on a busy machine. With rclpy's
+EventsExecutor this runs a lockstep case several times faster than one process per node
 (``benchmarks/results.md``); the lockstep protocol makes the result the same either way
-(``test/experiment/test_composed.py`` checks it bit for bit).
+(``test/experiment/test_stack.py`` checks it bit for bit).
+
+Intra-process delivery (``--intra-process``, :mod:`heli_experiment.intra`): a message one
+hosted node publishes for another is handed over directly (same bytes, same callbacks, in the
+order DDS would deliver them, on the executor's thread), and written to DDS only while a reader
+outside the process is matched. ``auto`` (the default; ``HELI_INTRA_PROCESS`` overrides it)
+turns it on when the hosted sim runs lockstep, or with no sim when every hosted node runs on sim
+time. Realtime stacks keep DDS: there, readers outside the process are the rule (heli_record,
+the dashboard, a ``ros2 topic echo``), so each sample would still be written to DDS and each
+reader of the process would also take and drop its echo, more work than DDS alone, for a loop
+that has the CPU it needs at 200 Hz; ``on`` forces it (the realtime semantics hold: the sim's
+tick thread publishes, each callback runs on the executor thread, keep-last inboxes keep the
+newest sample).
 
 When the sim reaches ``stop_time`` with ``exit_at_stop``, the stack spins a little longer so the
 last sample's answers reach the recorder, closes the bag and exits 0. Ctrl-C or SIGTERM close
@@ -18,9 +29,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
-from typing import Sequence
+from typing import Callable, Sequence
 
 from heli_common.contract import graph
 
@@ -36,6 +48,7 @@ ROLES = {
 }
 #: seconds spun after the sim stopped, for the last answers to reach the recorder
 DRAIN_S = 0.3
+INTRA_CHOICES = ('auto', 'on', 'off')
 
 
 def _parser(prog: str | None) -> argparse.ArgumentParser:
@@ -64,6 +77,23 @@ def _parser(prog: str | None) -> argparse.ArgumentParser:
         choices=('events', 'single'),
         default='events',
         help="rclpy executor (default: events, rclpy's EventsExecutor)",
+    )
+    p.add_argument(
+        '--progress',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help="print the sim's plant time every S seconds of wall time (heli_experiment reads "
+        'it instead of subscribing to a loop topic, which would add a DDS write per sample); '
+        'default 0: never',
+    )
+    p.add_argument(
+        '--intra-process',
+        choices=INTRA_CHOICES,
+        default=os.environ.get('HELI_INTRA_PROCESS', 'auto'),
+        help='deliver messages between the hosted nodes directly, and through DDS only to '
+        'readers outside the process (auto: when the sim runs lockstep, or with no sim when '
+        'every node runs on sim time; default: $HELI_INTRA_PROCESS or auto)',
     )
     return p
 
@@ -111,6 +141,42 @@ def share_time_source(nodes: list) -> int:
     return len(sim_time) - 1
 
 
+#: the progress line, and how heli_experiment.runner finds the plant time in it
+PROGRESS = 'heli_stack: plant time {:.3f} s'
+PROGRESS_RE = re.compile(r'heli_stack: plant time (\d+\.\d+) s')
+
+
+def _progress(every: float, sim, finished: list) -> Callable[[], bool]:
+    """The spin loop's ``until``: True once the sim finished; on the way, every ``every`` s of
+    wall time, prints the sim's plant time (:data:`PROGRESS`)."""
+    if every <= 0 or sim is None:
+        return lambda: bool(finished)
+    due = [time.monotonic()]
+
+    def until() -> bool:
+        now = time.monotonic()
+        if now >= due[0]:
+            due[0] = now + every
+            print(PROGRESS.format(sim.plant.time), file=sys.stderr, flush=True)
+        return bool(finished)
+
+    return until
+
+
+def wants_intra_process(choice: str, nodes: dict[str, object]) -> bool:
+    """Whether ``--intra-process choice`` turns direct delivery on for these built nodes.
+
+    ``auto``: a lockstep graph, where the loop is one message in flight at a time and the
+    readers are the stack's own (see the module docstring for why realtime keeps DDS).
+    """
+    if choice != 'auto':
+        return choice == 'on'
+    sim = nodes.get('sim')
+    if sim is not None:
+        return sim.get_parameter('mode').value == 'lockstep'
+    return bool(nodes) and all(n.get_parameter('use_sim_time').value for n in nodes.values())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Console script ``heli_stack``; returns the exit code (2: bad arguments or parameters)."""
     argv = list(sys.argv if argv is None else argv)
@@ -121,6 +187,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from heli_common.runtime.node_main import init, spin, start_error, teardown
+    from heli_experiment.intra import IntraProcess
 
     parser = _parser(os.path.basename(argv[0]) if argv else None)
     args = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
@@ -135,21 +202,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     finished: list[float] = []
     code = 0
     executor = None
+    # the entities of every hosted node are registered from the start; delivery is direct only
+    # once enabled (below), and a realtime "auto" gives them back to DDS alone
+    intra = None if args.intra_process == 'off' else IntraProcess()
     try:
         executor = _executor(args.executor)
         # the recorder first: it is subscribed before the others publish anything
         for role in sorted(roles, key=lambda r: r != 'record'):
             module, cls_name, _ = ROLES[role]
             cls = getattr(importlib.import_module(module), cls_name)
+            if intra is not None:
+                cls = intra.compose(cls)
             node = cls(args.record_output, args.storage) if role == 'record' else cls()
             nodes[role] = node
             executor.add_node(node)
         if 'sim' in nodes:
             nodes['sim'].on_exit = lambda: finished.append(time.monotonic())
         share_time_source(list(nodes.values()))
-        spin(executor, until=lambda: bool(finished))
+        if intra is not None and wants_intra_process(args.intra_process, nodes):
+            intra.attach(executor)
+            intra.enable()
+        elif intra is not None:
+            intra.release()  # DDS alone, as with --intra-process off
+        direct = intra is not None and intra.enabled
+        spin(executor, until=_progress(args.progress, nodes.get('sim'), finished))
         if finished:
-            spin(executor, 0.05, until=lambda: time.monotonic() - finished[0] >= DRAIN_S)
+            # directly delivered answers are all in this process: done once none is waiting
+            spin(
+                executor,
+                0.05,
+                until=lambda: (
+                    (direct and intra.idle()) or time.monotonic() - finished[0] >= DRAIN_S
+                ),
+            )
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (KeyError, ValueError, ParameterException, OSError) as err:
@@ -168,6 +253,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 except Exception as err:  # noqa: BLE001 - keep closing the others
                     print(f'{parser.prog}: closing {role}: {err}', file=sys.stderr)
         teardown(executor, nodes.values())
+        if intra is not None and intra.enabled:
+            print(f'{parser.prog}: {intra.summary()}', file=sys.stderr, flush=True)
     return code
 
 

@@ -19,6 +19,7 @@ restores a readable bag with everything flushed (:func:`heli_bag.reindex.reindex
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import os
 import sys
@@ -236,8 +237,9 @@ class Recorder(HeliNode):
                 ),
             )
             self.sink.add_topic(topic, msgtype, [qos_to_rosbags(p) for p in profiles])
+            # a partial, not a lambda: one Python frame less for each of ~7 messages a step
             self._subs[topic] = self.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True
+                cls, topic, functools.partial(self._on_message, topic), qos, raw=True
             )
 
     def _skip(self, topic: str, why: str) -> None:

@@ -4,20 +4,24 @@
 the reference, per axis, fault start marked), ``<name>_voltages.png`` (commanded and applied
 voltages) and ``<name>_sliding.png`` (sliding variables s = c·e + ė, eq 21). Time in s from the
 first reference sample; long series are decimated to ``max_points``.
+
+A suite plots 3 figures for each of its ~80 cases, so their cost counts: each figure is a bare
+``Figure`` (no pyplot: no global figure registry, so threads may plot side by side), with fixed
+margins instead of ``tight_layout`` (which draws the figure once more to measure it), one legend
+above both axes instead of one per axis placed ``'best'`` (which searches every vertex of every
+line), and PNG compression level 1: about half the CPU of the per-axis ``'best'`` legends and
+tight layout, for the same curves.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from heli_score.run import RunData  # noqa: E402
-from heli_score.score import fault_start_ns  # noqa: E402
+from heli_score.run import RunData
+from heli_score.score import fault_start_ns
 
 __all__ = ['plot_run']
 
@@ -46,20 +50,30 @@ def plot_run(run: RunData, out_dir: str | Path, name: str, max_points: int = 200
         return (s.t - t0) / 1e9
 
     def figure(kind: str, draw, ylabel: str):
-        fig, axs = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+        fig = Figure(figsize=(8, 6))
+        axs = fig.subplots(2, 1, sharex=True)
         for j, (ax, axis) in enumerate(zip(axs, AXES)):
             draw(ax, j)
             if tf is not None:
                 ax.axvline((tf - t0) / 1e9, color='k', ls=':', lw=1, label='fault')
             ax.set_ylabel(f'{axis} {ylabel}')
             ax.grid(True, alpha=0.3)
-            ax.legend(loc='best', fontsize=8)
         axs[-1].set_xlabel('t [s]')
+        handles, labels = axs[0].get_legend_handles_labels()
+        if handles:  # the same lines on both axes: one legend, between title and axes
+            fig.legend(
+                handles,
+                labels,
+                loc='upper center',
+                ncol=len(labels),
+                fontsize=8,
+                frameon=False,
+                bbox_to_anchor=(0.5, 0.955),
+            )
         fig.suptitle(f'{name}: {kind}')
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.1, right=0.97, top=0.9, bottom=0.08, hspace=0.08)
         path = out_dir / f'{name}_{kind}.png'
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        fig.savefig(path, dpi=100, pil_kwargs={'compress_level': 1})
         paths.append(path)
 
     def series_line(ax, role, fname, j, label, **kw):

@@ -44,6 +44,11 @@ _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _F64_PAIR = struct.Struct('<2d')
 _PAIRS = struct.Struct('<22d?7xd')  # the pairs, saturated, padding, measurement_age
+#: MotorVoltages with an empty frame_id: encapsulation, stamp, string length 1 and its NUL,
+#: padding to 8, pitch, yaw
+_NO_FRAME = b'\x01\x00\x00\x00\x00'
+_MV_NO_FRAME = struct.Struct('<4xiI5x3x2d')
+_MV_SIZE = _MV_NO_FRAME.size
 
 
 class JointStateData(NamedTuple):
@@ -83,6 +88,19 @@ class MotorVoltagesData(NamedTuple):
     frame_id: str
     pitch: float
     yaw: float
+
+
+#: float64 arrays by length (the loop's are 2 long: one Struct each, not one per message)
+_DOUBLES: dict[int, struct.Struct] = {}
+
+
+def _doubles(count: int) -> struct.Struct:
+    fmt = _DOUBLES.get(count)
+    if fmt is None:
+        fmt = struct.Struct(f'<{count}d')
+        if len(_DOUBLES) < 64:
+            _DOUBLES[count] = fmt
+    return fmt
 
 
 def _pad(n: int, align: int) -> int:
@@ -152,11 +170,25 @@ class _Reader:
             return ()
         if count > len(self.b):
             raise MalformedMessage('bad sequence length')
-        return self._take(struct.Struct(f'<{count}d'), 8)
+        return self._take(_doubles(count), 8)
 
     def header(self) -> tuple[int, str]:
         sec, nsec = self._take(_STAMP, 4)
         return sec * 1_000_000_000 + nsec, self.string()
+
+    def header_stamp(self) -> int:
+        """The header's stamp, ns, leaving the offset as it is (a caller that knows the
+        frame_id's bytes skips them itself)."""
+        sec, nsec = _STAMP.unpack_from(self.b, 0)
+        return sec * 1_000_000_000 + nsec
+
+
+#: the frame_id and joint names of the JointState last decoded, as the bytes of the body after
+#: the stamp (a decoder that meets the same bytes again skips parsing the strings: the loop's
+#: messages all carry the same ones), with what they say
+_JS_SEEN: tuple[bytes, str, tuple[str, ...]] | None = None
+#: the same for encoding, by (frame_id, names); bounded, the loop uses one or two
+_JS_HEADS: dict[tuple[str, tuple[str, ...]], bytes] = {}
 
 
 def decode_joint_state(data: bytes) -> JointStateData:
@@ -165,13 +197,36 @@ def decode_joint_state(data: bytes) -> JointStateData:
     Raises:
         MalformedMessage: not CDR little-endian, truncated, or inconsistent lengths.
     """
+    global _JS_SEEN
     r = _Reader(data)
-    stamp_ns, frame_id = r.header()
-    count = r.u32()
-    if count > len(r.b):
-        raise MalformedMessage('bad name count')
-    names = tuple(r.string() for _ in range(count))
+    seen = _JS_SEEN
+    if seen is not None and data[12 : 12 + len(seen[0])] == seen[0]:  # right after the stamp
+        head, frame_id, names = seen
+        stamp_ns = r.header_stamp()
+        r.o = 8 + len(head)
+    else:
+        stamp_ns, frame_id = r.header()
+        count = r.u32()
+        if count > len(r.b):
+            raise MalformedMessage('bad name count')
+        names = tuple(r.string() for _ in range(count))
+        _JS_SEEN = (bytes(r.b[8 : r.o]), frame_id, names)
     return JointStateData(stamp_ns, frame_id, names, r.doubles(), r.doubles(), r.doubles())
+
+
+def _js_head(frame_id: str, name: Sequence[str]) -> bytes:
+    """A JointState body's frame_id and names, after the stamp (at body offset 8)."""
+    key = (frame_id, name if isinstance(name, tuple) else tuple(name))
+    head = _JS_HEADS.get(key)
+    if head is None:
+        body = bytearray(8) + _string(frame_id, 8)
+        body += b'\x00' * _pad(len(body), 4) + _U32.pack(len(name))
+        for n in name:
+            body += _string(n, len(body))
+        head = bytes(body[8:])
+        if len(_JS_HEADS) < 64:
+            _JS_HEADS[key] = head
+    return head
 
 
 def encode_joint_state(
@@ -183,14 +238,12 @@ def encode_joint_state(
     frame_id: str = '',
 ) -> bytes:
     """Serialized sensor_msgs/JointState."""
-    body = bytearray(_header(stamp_ns, frame_id))
-    body += b'\x00' * _pad(len(body), 4) + _U32.pack(len(name))
-    for n in name:
-        body += _string(n, len(body))
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    body = bytearray(_STAMP.pack(sec, nsec) + _js_head(frame_id, name))
     for seq in (position, velocity, effort):
         body += b'\x00' * _pad(len(body), 4) + _U32.pack(len(seq))
         if seq:
-            body += b'\x00' * _pad(len(body), 8) + struct.pack(f'<{len(seq)}d', *seq)
+            body += b'\x00' * _pad(len(body), 8) + _doubles(len(seq)).pack(*seq)
     return _ENCAPSULATION + bytes(body)
 
 
@@ -200,6 +253,10 @@ def decode_motor_voltages(data: bytes) -> MotorVoltagesData:
     Raises:
         MalformedMessage: not CDR little-endian or truncated.
     """
+    if len(data) == _MV_SIZE and data[12:17] == _NO_FRAME and data[:2] == b'\x00\x01':
+        # the loop's: an empty frame_id, so the voltages are at a fixed offset
+        sec, nsec, pitch, yaw = _MV_NO_FRAME.unpack(data)
+        return MotorVoltagesData(sec * 1_000_000_000 + nsec, '', pitch, yaw)
     r = _Reader(data)
     stamp_ns, frame_id = r.header()
     pitch, yaw = r._take(_F64_PAIR, 8)
