@@ -20,6 +20,7 @@ the messages of an indexed file by the offsets of its message indexes.
 
 from __future__ import annotations
 
+import itertools
 import struct
 from typing import Iterator, NamedTuple
 
@@ -365,7 +366,7 @@ def message_record(channel_id: int, log_time: int, data) -> bytes:
 def message_index_record(channel_id: int, entries: list[tuple[int, int]]) -> bytes:
     """The message index of one channel in a chunk: ``(log_time, offset)`` pairs."""
     body = p16(channel_id) + p32(16 * len(entries))
-    body += b''.join(struct.pack('<QQ', t, o) for t, o in entries)
+    body += struct.pack(f'<{2 * len(entries)}Q', *itertools.chain.from_iterable(entries))
     return record(Op.MESSAGE_INDEX, body)
 
 

@@ -12,10 +12,13 @@ indexes, metadata index, statistics, summary offsets) and the footer.
 
 from __future__ import annotations
 
+import struct
 from collections import defaultdict
 from pathlib import Path
+from typing import Callable
 
 from heli_bag import mcap
+from heli_bag.errors import BagWriteError
 from heli_bag.mcap import Channel, ChunkIndex, Op, Schema
 
 __all__ = ['CHUNK_SIZE', 'McapFile', 'write_summary']
@@ -23,6 +26,10 @@ __all__ = ['CHUNK_SIZE', 'McapFile', 'write_summary']
 #: bytes of records after which a chunk is closed (rosbags' and rosbag2's default: 1 MiB)
 CHUNK_SIZE = 1 << 20
 _MAX_TS = 2**63 - 1
+#: :func:`heli_bag.mcap.message_record_head`, packed without a call per message (the recorder
+#: writes ~7 messages per lockstep step)
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ').pack
+_MESSAGE_OP = int(Op.MESSAGE)
 
 
 def write_summary(
@@ -100,13 +107,28 @@ class McapFile:
         self.channels: list[Channel] = []
         self.chunks: list[ChunkIndex] = []
         self.counts: dict[int, int] = {}
-        self.t0, self.t1 = _MAX_TS, 0
+        self.t0, self.t1 = _MAX_TS, 0  # of the closed chunks (stats(): with the pending one)
+        self._writers: dict[int, Callable] = {}
         self._new_chunk()
 
     def _new_chunk(self) -> None:
         self._buf = bytearray()
+        #: channel id -> the chunk's (log time, offset) pairs; lists kept from chunk to chunk
+        #: (cleared), so :meth:`channel_writer`'s functions hold theirs
         self._index: dict[int, list[tuple[int, int]]] = defaultdict(list)
-        self._c0, self._c1 = _MAX_TS, 0
+
+    def _chunk_range(self) -> tuple[int, int]:
+        """First and last log times of the pending chunk (``2**63 - 1, 0`` without messages)."""
+        lists = [e for e in self._index.values() if e]
+        if not lists:
+            return _MAX_TS, 0
+        return min(min(e)[0] for e in lists), max(max(e)[0] for e in lists)
+
+    def stats(self) -> tuple[dict[int, int], int, int]:
+        """Messages per channel id, first and last log times, of everything written so far."""
+        counts = {cid: n + len(self._index.get(cid, ())) for cid, n in self.counts.items()}
+        c0, c1 = self._chunk_range()
+        return counts, min(self.t0, c0), max(self.t1, c1)
 
     def add_schema(self, name: str, encoding: str, data: str) -> Schema:
         """Add the schema of type ``name`` (``encoding`` ``ros2msg`` or ``ros2idl``)."""
@@ -125,44 +147,71 @@ class McapFile:
         self.counts[cid] = 0
         self._buf += mcap.channel_record(c, sid)
 
+    def channel_writer(self, cid: int) -> Callable[[int, bytes | memoryview], None]:
+        """``write(timestamp, data)``: append a message of channel ``cid`` logged at
+        ``timestamp`` (ns). The chunk's time range and the counts are taken from its message
+        index when it is closed, so a message costs an index entry, one ``struct`` pack and two
+        appends (a recorder writes ~7 per lockstep step).
+
+        Raises:
+            KeyError: ``cid`` was not added; from the function: BagWriteError once closed.
+        """
+        if cid not in self.counts:
+            raise KeyError(f'channel {cid} not added')
+        entries = self._index[cid]
+        buf = self._buf  # the same bytearray for every chunk (cleared when one is closed)
+        extend = buf.extend
+        head = _MESSAGE_HEAD
+        op, fixed = _MESSAGE_OP, mcap.MESSAGE_HEAD
+        f = self.f
+
+        def write(timestamp: int, data) -> None:
+            if f.closed:
+                raise BagWriteError(f'{self.path}: closed')
+            entries.append((timestamp, len(buf)))
+            n = data.nbytes if isinstance(data, memoryview) else len(data)
+            extend(head(op, fixed + n, cid, 0, timestamp, timestamp))
+            extend(data)
+            if len(buf) > CHUNK_SIZE:
+                self.close_chunk()
+
+        return write
+
     def write(self, cid: int, timestamp: int, data) -> None:
         """Append a message of channel ``cid`` logged at ``timestamp`` (ns)."""
-        if timestamp < self.t0:
-            self.t0 = timestamp
-        if timestamp > self.t1:
-            self.t1 = timestamp
-        if timestamp < self._c0:
-            self._c0 = timestamp
-        if timestamp > self._c1:
-            self._c1 = timestamp
-        self.counts[cid] += 1
-        self._index[cid].append((timestamp, len(self._buf)))
-        n = data.nbytes if isinstance(data, memoryview) else len(data)
-        self._buf += mcap.message_record_head(cid, timestamp, n)
-        self._buf += data
-        if len(self._buf) > CHUNK_SIZE:
-            self.close_chunk()
+        writer = self._writers.get(cid)
+        if writer is None:
+            writer = self._writers[cid] = self.channel_writer(cid)
+        writer(timestamp, data)
 
     def close_chunk(self) -> None:
         """Write the pending chunk (if any record is pending) and its message indexes."""
         if not self._buf:
             return
         f = self.f
+        c0, c1 = self._chunk_range()
         start = f.tell()
-        f.write(mcap.chunk_record_head(self._c0, self._c1, len(self._buf)))
+        f.write(mcap.chunk_record_head(c0, c1, len(self._buf)))
         f.write(self._buf)
         end = f.tell()
         offsets = {}
-        for cid, entries in self._index.items():
+        # in the order the channels first appear in the chunk (as one index per first write)
+        for cid, entries in sorted(
+            ((c, e) for c, e in self._index.items() if e), key=lambda ce: ce[1][0][1]
+        ):
             offsets[cid] = f.tell()
             f.write(mcap.message_index_record(cid, entries))
+            self.counts[cid] += len(entries)
+            entries.clear()
         size = len(self._buf)
         self.chunks.append(
-            ChunkIndex(
-                self._c0, self._c1, start, end - start, offsets, f.tell() - end, '', size, size
-            )
+            ChunkIndex(c0, c1, start, end - start, offsets, f.tell() - end, '', size, size)
         )
-        self._new_chunk()
+        if c0 < self.t0:
+            self.t0 = c0
+        if c1 > self.t1:
+            self.t1 = c1
+        self._buf.clear()
 
     def flush(self) -> None:
         """Close the pending chunk and hand the file's buffer to the OS (see the module doc)."""

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import sqlite3
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from rosbags.interfaces import Qos
 
@@ -155,8 +155,10 @@ class BagWriter:
         self._topics: list[dict] = []
         self._types: set[str] = set()
         self.connections: dict[str, int] = {}  # topic -> connection (channel / topic) id
+        #: sqlite3: messages per topic and the time range (MCAP: its file's, see _stats)
         self.counts: dict[str, int] = {}
         self.t0, self.t1 = 2**63 - 1, 0
+        self._writers: dict[str, Callable] = {}
         self.closed = False
 
     def __enter__(self) -> BagWriter:
@@ -202,17 +204,45 @@ class BagWriter:
         Raises:
             BagWriteError: unknown topic, or the bag is closed.
         """
+        write = self._writers.get(topic)
+        if write is None:
+            write = self._writers[topic] = self.topic_writer(topic)
+        write(int(timestamp_ns), data)
+
+    def topic_writer(self, topic: str) -> Callable[[int, bytes | memoryview], None]:
+        """``write(timestamp_ns, data)`` for ``topic`` (an int, ns): :meth:`write` with the
+        topic looked up once (a recorder's per-message path).
+
+        Raises:
+            BagWriteError: unknown topic, or the bag is closed (from the function too).
+        """
         cid = self.connections.get(topic)
         if cid is None or self.closed:
             why = 'bag closed' if self.closed else f'topic {topic} not added'
             raise BagWriteError(f'{self.path}: {why}')
-        t = int(timestamp_ns)
-        self._st.write(cid, t, data)
-        self.counts[topic] += 1
-        if t < self.t0:
-            self.t0 = t
-        if t > self.t1:
-            self.t1 = t
+        if isinstance(self._st, _Mcap):
+            return self._st.file.channel_writer(cid)  # counts and times: McapFile.stats()
+        st_write = self._st.write
+        counts = self.counts
+
+        def write(timestamp_ns: int, data: bytes | memoryview) -> None:
+            if self.closed:
+                raise BagWriteError(f'{self.path}: bag closed')
+            st_write(cid, timestamp_ns, data)
+            counts[topic] += 1
+            if timestamp_ns < self.t0:
+                self.t0 = timestamp_ns
+            if timestamp_ns > self.t1:
+                self.t1 = timestamp_ns
+
+        return write
+
+    def _stats(self) -> tuple[dict[str, int], int, int]:
+        """Messages per topic, first and last bag timestamps, of what was written."""
+        if isinstance(self._st, _Mcap):
+            by_id, t0, t1 = self._st.file.stats()
+            return {t: by_id[cid] for t, cid in self.connections.items()}, t0, t1
+        return dict(self.counts), self.t0, self.t1
 
     def flush(self) -> None:
         """Make everything written so far survive a crash of this process (see module doc)."""
@@ -221,7 +251,8 @@ class BagWriter:
 
     def info(self) -> dict:
         """The ``rosbag2_bagfile_information`` of what has been written so far."""
-        return bag_info(self.storage, self.file.name, self._topics, self.counts, self.t0, self.t1)
+        counts, t0, t1 = self._stats()
+        return bag_info(self.storage, self.file.name, self._topics, counts, t0, t1)
 
     def close(self) -> dict[str, int]:
         """Close the storage and write ``metadata.yaml``; returns messages per topic.
@@ -242,4 +273,4 @@ class BagWriter:
                     pass
                 msg = f'{self.path}: closing the bag failed: {err}'
                 raise BagWriteError(msg) from err
-        return dict(self.counts)
+        return self._stats()[0]

@@ -89,10 +89,6 @@ def _one_argument(callback: Callable) -> bool:
     return True
 
 
-def _same(data: bytes) -> bytes:
-    return data
-
-
 class _Reader:
     """A subscription of this process as the intra-process path sees it."""
 
@@ -108,7 +104,7 @@ class _Reader:
         'alive',
         'overtaken',
         'sub',
-        'message',
+        'decode',
         'lock',
     )
 
@@ -125,9 +121,9 @@ class _Reader:
         self.alive = True
         self.overtaken = 0
         self.sub = None
-        #: CDR bytes -> what the callback takes (the bytes themselves for a raw subscription)
-        self.message: Callable[[bytes], Any] = (
-            _same if raw else (_clock_decoder(msg_type) or self._deserialize)
+        #: CDR bytes -> what the callback takes; None: the bytes themselves (raw subscription)
+        self.decode: Callable[[bytes], Any] | None = (
+            None if raw else (_clock_decoder(msg_type) or self._deserialize)
         )
 
     def bind(self, sub) -> None:
@@ -145,7 +141,8 @@ class _Reader:
         """The DDS callback: drop the echo of a sample delivered directly, pass on the rest."""
         if self.echoes and self._is_echo(data):
             return
-        self.callback(self.message(data))
+        decode = self.decode
+        self.callback(data if decode is None else decode(data))
 
     def _is_echo(self, data: bytes) -> bool:
         with self.lock:
@@ -428,8 +425,12 @@ class IntraProcess:
                 r = tokens[i]
                 inbox = r.inbox
                 if inbox and r.alive:  # empty: overtaken, an earlier token took the newest
+                    decode = r.decode
                     try:
-                        r.callback(r.message(inbox.popleft()))
+                        if decode is None:
+                            r.callback(inbox.popleft())
+                        else:
+                            r.callback(decode(inbox.popleft()))
                     except BaseException:
                         self._requeue(tokens[i + 1 :])
                         raise

@@ -239,19 +239,24 @@ class Recorder(HeliNode):
             self.sink.add_topic(topic, msgtype, [qos_to_rosbags(p) for p in profiles])
             # a partial, not a lambda: one Python frame less for each of ~7 messages a step
             self._subs[topic] = self.create_subscription(
-                cls, topic, functools.partial(self._on_message, topic), qos, raw=True
+                cls,
+                topic,
+                functools.partial(self._on_message, self.sink.topic_writer(topic)),
+                qos,
+                raw=True,
             )
 
     def _skip(self, topic: str, why: str) -> None:
         self._skipped.add(topic)
         self.get_logger().warning(f'{topic} {why}')
 
-    def _on_message(self, topic: str, data: bytes) -> None:
+    def _on_message(self, write, data: bytes) -> None:
+        """``write``: the topic's :meth:`BagWriter.topic_writer` of the bag being written."""
         if self.sink is not None:
             # the clock's handle, not Clock.now(): no Time object per message (7 per lockstep step)
             with self._clock_handle:
                 now = self._clock_handle.get_now().nanoseconds
-            self.sink.write(topic, now, data)
+            write(now, data)
 
     def flush(self) -> None:
         if self.sink is not None:

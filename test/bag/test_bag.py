@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
-from heli_bag.errors import BagRepairError
+from heli_bag.errors import BagRepairError, BagWriteError
 from heli_bag.reindex import reindex
 from heli_bag.typestore import heli_typestore
 from heli_bag.writer import BagWriter
@@ -47,6 +47,79 @@ def test_roundtrip_embeds_definitions(tmp_path, storage):
         conn = r.connections[0]
         assert conn.digest == store.hash_rihs01(MOTOR_VOLTAGES)
         assert 'float64 pitch' in conn.msgdef.data
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_interleaved_topics_over_many_chunks(tmp_path, storage, monkeypatch):
+    """Topics interleaved at random, one added late, stamps going back, flushes, many chunks:
+    every message comes back in order with its stamp, and the counts, the time range of the
+    metadata and each chunk's time range (MCAP) are those of the messages written."""
+    import random
+
+    import heli_bag.mcap_write as mcap_write
+
+    monkeypatch.setattr(mcap_write, 'CHUNK_SIZE', 2000)
+    store = heli_typestore()
+    rng = random.Random(7)
+    sink = BagWriter(tmp_path / 'bag', storage, store)
+    topics = ['/heli/a', '/heli/b', '/heli/c']
+    for topic in topics[:2]:
+        sink.add_topic(topic, MOTOR_VOLTAGES)
+    written, t = [], 10_000
+    for i in range(1500):
+        if i == 200:
+            sink.add_topic(topics[2], MOTOR_VOLTAGES)
+        topic = rng.choice(topics if i >= 200 else topics[:2])
+        t += rng.randint(-3, 10)
+        write = sink.write if i % 2 else sink.topic_writer(topic)
+        if i % 2:
+            write(topic, t, _mv(store, i))
+        else:
+            write(t, _mv(store, i))
+        written.append((topic, t, float(i)))
+        if rng.random() < 0.01:
+            sink.flush()
+    counts = sink.close()
+    assert counts == {tp: sum(1 for w in written if w[0] == tp) for tp in topics}
+    with AnyReader([tmp_path / 'bag']) as r:
+        got = [(c.topic, ts, r.deserialize(d, c.msgtype).pitch) for c, ts, d in r.messages()]
+        stamps = [w[1] for w in written]
+        assert r.start_time == min(stamps) and r.end_time == max(stamps) + 1
+        assert {c.topic: c.msgcount for c in r.connections} == counts
+    # rosbags sorts by stamp; the file order is the write order
+    assert sorted(got, key=lambda g: (g[1], g[2])) == sorted(written, key=lambda w: (w[1], w[2]))
+    if storage == 'mcap':
+        _check_chunks(tmp_path / 'bag' / 'bag.mcap', written)
+    with pytest.raises(BagWriteError, match='closed'):
+        sink.topic_writer(topics[0])
+
+
+def _check_chunks(path: Path, written: list) -> None:
+    """Each chunk's time range (chunk record and chunk index) is that of its messages, and the
+    chunks hold the messages in the order written."""
+    import struct
+
+    from heli_bag import mcap
+    from heli_bag.read_mcap import mcap_index
+
+    data = path.read_bytes()
+    index = mcap_index(path)
+    assert len(index.chunks) > 20
+    order = []
+    for ix in sorted(index.chunks, key=lambda c: c.chunk_start_offset):
+        at = ix.chunk_start_offset + mcap.RECORD_HEAD
+        head = mcap.chunk_head(data, at)
+        body = data[head.records_at : head.records_at + head.uncompressed_size]
+        times = []
+        for op, rec, _ in mcap.records(body):
+            if op == mcap.Op.MESSAGE:
+                cid, _seq, log_time, _pub = struct.unpack_from('<HIQQ', rec, 0)
+                times.append(log_time)
+                order.append((index.channels[cid].topic, log_time))
+        if times:
+            assert (ix.start_time, ix.end_time) == (min(times), max(times))
+            assert (head.start_time, head.end_time) == (min(times), max(times))
+    assert order == [(w[0], w[1]) for w in written]
 
 
 _CRASH = """

@@ -59,6 +59,47 @@ def test_joint_state_both_ways(seed):
     )
 
 
+def test_joint_state_codec_caches_follow_each_message():
+    """The codec keeps the frame_id and names of the JointState it last decoded and encoded
+    (the loop's all carry the same): a run of messages whose heads change, repeat and differ
+    by one byte or by the name count is decoded and encoded as rclpy does, one by one."""
+    rng = random.Random(3)
+    heads = [(f, n) for f in FRAMES for n in NAMES] + [('', ('pitch', 'yax')), ('a', ('pitch',))]
+    seq = [rng.choice(heads) for _ in range(300)] + [heads[5]] * 5 + heads
+    for frame, names in seq:
+        n = len(names)
+        pos = [rng.uniform(-1, 1) for _ in range(n)]
+        vel = [rng.uniform(-1, 1) for _ in range(rng.choice([0, n]))]
+        ns = _stamp(rng)
+        theirs = serialize_message(_js_msg(ns, frame, names, pos, vel, []))
+        back = deserialize_message(
+            cdr.encode_joint_state(ns, names, pos, vel, [], frame), JointState
+        )
+        # compared as messages: rclpy leaves CDR padding bytes unset
+        assert back.header.frame_id == frame and tuple(back.name) == names
+        assert list(back.position) == pos and list(back.velocity) == vel
+        assert cdr.decode_joint_state(theirs) == cdr.JointStateData(
+            ns, frame, names, tuple(pos), tuple(vel), ()
+        )
+
+
+def test_motor_voltages_fixed_offset_path_and_the_general_one_agree():
+    """An empty frame_id is read at fixed offsets; any other frame_id, or bytes that only look
+    like it, by the general reader: both as rclpy wrote them."""
+    for frame in ['', 'a', 'abcd', 'x' * 9]:
+        m = MotorVoltages(pitch=1.5, yaw=-2.25)
+        m.header.stamp.sec, m.header.stamp.nanosec = 7, 11
+        m.header.frame_id = frame
+        assert cdr.decode_motor_voltages(serialize_message(m)) == (
+            7_000_000_011,
+            frame,
+            1.5,
+            -2.25,
+        )
+    with pytest.raises(MalformedMessage):  # big-endian encapsulation with the loop's length
+        cdr.decode_motor_voltages(b'\x00\x00' + cdr.encode_motor_voltages(5, 1.0, 2.0)[2:])
+
+
 @pytest.mark.parametrize('seed', range(20))
 def test_motor_voltages_both_ways(seed):
     rng = random.Random(seed)
