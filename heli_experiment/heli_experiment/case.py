@@ -27,9 +27,7 @@ class Plotter:
         self._jobs: list[tuple[str, object]] = []
 
     def submit(self, run, plots_dir: Path, name: str) -> None:
-        from heli_score.plots import plot_run
-
-        self._jobs.append((name, self._pool.submit(plot_run, run, plots_dir, name)))
+        self._jobs.append((name, self._pool.submit(_plot, run, plots_dir, name)))
 
     def wait(self, cancel: bool = False) -> None:
         """Every figure drawn (``cancel``: those not started are dropped); failures reported."""
@@ -40,6 +38,12 @@ class Plotter:
             err = fut.exception()
             if err is not None:
                 print(f'heli_experiment: figures of {name} failed: {err}', file=sys.stderr)
+
+
+def _plot(run, plots_dir: Path, name: str) -> None:
+    from heli_score.plots import plot_run  # matplotlib: imported by the plotting thread
+
+    plot_run(run, plots_dir, name)
 
 
 def run_one(

@@ -163,11 +163,12 @@ class _Reader:
 
 
 class _Writer:
-    __slots__ = ('pub', 'topic', 'msg_type', 'reliable', 'latched', 'readers', 'history')
+    __slots__ = ('pub', 'handle', 'topic', 'msg_type', 'reliable', 'latched', 'readers', 'history')
 
     def __init__(self, pub: Publisher) -> None:
         qos = pub.qos_profile
         self.pub = pub
+        self.handle = pub.handle  # the rcl publisher: its matched count per publish
         self.topic = pub.topic_name
         self.msg_type = pub.msg_type
         self.reliable = qos.reliability == ReliabilityPolicy.RELIABLE
@@ -365,8 +366,10 @@ class IntraProcess:
         if w.history is None and (not self.enabled or not readers):
             Publisher.publish(w.pub, msg)
             return
-        if isinstance(msg, bytes):
+        if type(msg) is bytes:
             data = msg
+        elif isinstance(msg, bytes):
+            data = bytes(msg)
         elif isinstance(msg, w.msg_type):
             data = serialize_message(msg)
         else:
@@ -379,13 +382,14 @@ class IntraProcess:
             if not self.enabled or not readers:
                 Publisher.publish(w.pub, data)
                 return
+        queue = self._queue
         with self._lock:
             for r in readers:
                 inbox = r.inbox
                 if len(inbox) == inbox.maxlen:
                     r.overtaken += 1
                 inbox.append(data)
-                self._queue.append(r)
+                queue.append(r)
             start = not self._scheduled
             self._scheduled = True
             self.delivered += len(readers)
@@ -393,7 +397,7 @@ class IntraProcess:
             self._executor.create_task(self._pump)
         # as rclcpp: through DDS too while a reader outside the process is matched (the count
         # includes the readers of this process, whose DDS readers match as well)
-        if w.latched or w.pub.handle.get_subscription_count() > len(readers):
+        if w.latched or w.handle.get_subscription_count() > len(readers):
             key = id(w)
             with self._lock:
                 for r in readers:
@@ -407,39 +411,37 @@ class IntraProcess:
     def _pump(self) -> None:
         """Run up to :attr:`batch` deliveries in FIFO order, then yield to the executor.
 
-        Tokens are taken from the FIFO a run at a time (one lock for all); each reader's sample
-        is taken from its inbox when its token's turn comes, as a DDS take would be, so a
-        sample a callback of the same run published is seen the same way.
+        Each token is taken when its turn comes, and its reader's sample from the reader's inbox
+        then, as a DDS take would be, so a sample that a callback of the same run published is
+        seen the same way. The FIFO is a deque (atomic appends and pops): publishers append
+        under the lock, and the empty FIFO is found under it before the task ends, so no token
+        is left without a task to run it.
         """
-        queue, lock = self._queue, self._lock
-        left = self.batch
-        while left > 0:
-            with lock:
-                n = min(len(queue), left)
-                if not n:
-                    self._scheduled = False
-                    return
-                tokens = [queue.popleft() for _ in range(n)]
-            left -= n
-            for i in range(n):
-                r = tokens[i]
-                inbox = r.inbox
-                if inbox and r.alive:  # empty: overtaken, an earlier token took the newest
-                    decode = r.decode
-                    try:
-                        if decode is None:
-                            r.callback(inbox.popleft())
-                        else:
-                            r.callback(decode(inbox.popleft()))
-                    except BaseException:
-                        self._requeue(tokens[i + 1 :])
-                        raise
+        queue = self._queue
+        popleft = queue.popleft
+        for _ in range(self.batch):
+            try:
+                r = popleft()
+            except IndexError:
+                with self._lock:
+                    if not queue:
+                        self._scheduled = False
+                        return
+                continue
+            inbox = r.inbox
+            if inbox and r.alive:  # empty: overtaken, an earlier token took the newest
+                decode = r.decode
+                try:
+                    data = inbox.popleft()
+                    r.callback(data if decode is None else decode(data))
+                except BaseException:
+                    self._resume()  # the tokens after it stay queued, as DDS events would
+                    raise
         self._executor.create_task(self._pump)  # more to do: the executor's other work first
 
-    def _requeue(self, tokens: list) -> None:
-        """A callback raised: the tokens after it stay queued, as DDS events would."""
+    def _resume(self) -> None:
+        """A callback raised: a new task for what is still queued."""
         with self._lock:
-            self._queue.extendleft(reversed(tokens))
             self._scheduled = bool(self._queue)
         if self._scheduled:
             self._executor.create_task(self._pump)
