@@ -12,6 +12,7 @@ indexes, metadata index, statistics, summary offsets) and the footer.
 
 from __future__ import annotations
 
+import operator
 import struct
 from collections import defaultdict
 from pathlib import Path
@@ -30,6 +31,7 @@ _MAX_TS = 2**63 - 1
 #: writes ~7 messages per lockstep step)
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ').pack
 _MESSAGE_OP = int(Op.MESSAGE)
+_FIRST = operator.itemgetter(0)
 
 
 def write_summary(
@@ -122,7 +124,10 @@ class McapFile:
         lists = [e for e in self._index.values() if e]
         if not lists:
             return _MAX_TS, 0
-        return min(min(e)[0] for e in lists), max(max(e)[0] for e in lists)
+        return (
+            min(min(map(_FIRST, e)) for e in lists),
+            max(max(map(_FIRST, e)) for e in lists),
+        )
 
     def stats(self) -> tuple[dict[int, int], int, int]:
         """Messages per channel id, first and last log times, of everything written so far."""

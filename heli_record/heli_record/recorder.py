@@ -253,10 +253,10 @@ class Recorder(HeliNode):
     def _on_message(self, write, data: bytes) -> None:
         """``write``: the topic's :meth:`BagWriter.topic_writer` of the bag being written."""
         if self.sink is not None:
-            # the clock's handle, not Clock.now(): no Time object per message (7 per lockstep step)
-            with self._clock_handle:
-                now = self._clock_handle.get_now().nanoseconds
-            write(now, data)
+            # the clock's handle, not Clock.now(): no Time object per message (7 per lockstep
+            # step); and not under ``with``, whose destruction guard costs as much as the read:
+            # the handle lives as long as the node, which outlives every callback of its executor
+            write(self._clock_handle.get_now().nanoseconds, data)
 
     def flush(self) -> None:
         if self.sink is not None:

@@ -269,6 +269,23 @@ def encode_motor_voltages(stamp_ns: int, pitch: float, yaw: float, frame_id: str
     return _ENCAPSULATION + head + b'\x00' * _pad(len(head), 8) + _F64_PAIR.pack(pitch, yaw)
 
 
+def _state_head(frame_id: str, law: str) -> bytes:
+    """A ControllerState body's frame_id and law, after the stamp, padded to its pairs."""
+    key = (frame_id, law)
+    head = _CS_HEADS.get(key)
+    if head is None:
+        body = _header(0, frame_id)
+        body += _string(law, len(body))
+        head = bytes(body[8:]) + b'\x00' * _pad(len(body), 8)
+        if len(_CS_HEADS) < 64:
+            _CS_HEADS[key] = head
+    return head
+
+
+#: ControllerState heads by (frame_id, law): the loop sends one or two
+_CS_HEADS: dict[tuple[str, str], bytes] = {}
+
+
 def encode_controller_state(
     stamp_ns: int,
     frame_id: str,
@@ -279,15 +296,21 @@ def encode_controller_state(
 ) -> bytes:
     """Serialized heli_interfaces/ControllerState.
 
-    ``pairs`` in :data:`heli_common.contract.graph.CONTROLLER_STATE_PAIRS` order.
+    ``pairs`` in :data:`heli_common.contract.graph.CONTROLLER_STATE_PAIRS` order, each two
+    numbers (a tuple, or an array whose ``tolist`` gives them).
+
+    Raises:
+        struct.error: not 11 pairs of two numbers.
     """
-    body = _header(stamp_ns, frame_id)
-    body += _string(law, len(body))
-    flat = [float(v) for p in pairs for v in (p[0], p[1])]
+    flat: list = []
+    for p in pairs:  # an array's two values in one call
+        tolist = getattr(p, 'tolist', None)
+        flat += tolist() if tolist is not None else p
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     return (
         _ENCAPSULATION
-        + body
-        + b'\x00' * _pad(len(body), 8)
+        + _STAMP.pack(sec, nsec)
+        + _state_head(frame_id, law)
         + _PAIRS.pack(*flat, bool(saturated), float(measurement_age))
     )
 
