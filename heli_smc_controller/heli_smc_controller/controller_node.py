@@ -97,6 +97,9 @@ class ControllerNode(HeliNode):
         )
         self.create_subscription(JointState, graph.REFERENCE.name, self._on_reference, EVENTS)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        # ROS time (sim time with use_sim_time) per answered measurement from the clock's handle,
+        # not Clock.now(): the same nanoseconds without a Time object per sample
+        self._clock_handle = self.get_clock().handle
         self._time_ref: tuple[int, int] | None = None  # (wall ns, plant ns) of one due sample
         self.create_subscription(
             TimeReference,
@@ -172,7 +175,9 @@ class ControllerNode(HeliNode):
                 throttle_duration_sec=1.0,
             )
             return
-        if self.watch.answered(msg.stamp_ns, self.get_clock().now().nanoseconds):
+        with self._clock_handle:
+            now_ns = self._clock_handle.get_now().nanoseconds
+        if self.watch.answered(msg.stamp_ns, now_ns):
             self.get_logger().info('measurements resumed; differentiator re-initialised')
         if out.reinitialised:
             self.get_logger().debug(f'controller (re)initialised at t = {out.t:.3f} s')

@@ -14,6 +14,14 @@ Per sample (``update(t, y)``):
    across the gap;
 3. ``ẏ`` from the differentiator, ``(r, ṙ, r̈)`` from the reference at ``t``,
    ``e = r − y``, ``ė = ṙ − ẏ`` (eq 20), law -> raw voltages, saturation to ``±v_max``.
+
+One state (``y`` of shape (2,), what the node calls per sample) runs on Python floats
+(:meth:`ControllerCore._update_one`): the same operations in the same order as the NumPy path,
+composed of the same kernels (the laws' and differentiators' ``*_one`` methods; NumPy where the
+NumPy path calls a transcendental function on an array, ``math`` where it calls ``math``), so the
+output is the same bit for bit, without NumPy's per-call cost on 2 values
+(``test/controller/test_one_state.py`` compares the two paths; ``_one_state = False`` runs the
+NumPy path for one state too).
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 
 from heli_common.contract import graph
-from heli_model.model import HeliParams, saturate
+from heli_model.model import HeliParams, saturate, saturate_scalar
 from heli_smc_controller.differentiator import DIFFERENTIATORS, make_differentiator
 from heli_smc_controller.laws import (
     LAWS,
@@ -197,6 +205,10 @@ class ControllerCore:
         gap: s; a longer interval between samples re-initialises differentiator and law.
     """
 
+    #: one state (``y`` of shape (2,)) on Python floats when the law, differentiator and
+    #: reference can (:meth:`_update_one`); False: the NumPy path for it too (the tests' reference)
+    _one_state = True
+
     def __init__(self, nominal: HeliParams, law, differentiator, reference, gap: float) -> None:
         if not (gap > 0 and math.isfinite(gap)):
             msg = f'gap must be > 0 s, got {gap}'
@@ -245,6 +257,8 @@ class ControllerCore:
         y = np.asarray(y, dtype=float)
         t = float(t)
         shape = y.shape
+        if shape == (2,) and self._one_state and self._one_ready():
+            return self._update_one(t, y)
         if not shape or shape[-1] != 2:
             msg = f'measurement must be [pitch, yaw], got shape {y.shape}'
             raise BadMeasurement(msg)
@@ -296,6 +310,71 @@ class ControllerCore:
         self.last = out
         return out
 
+    def _one_ready(self) -> bool:
+        """:meth:`_update_one` can run: law, differentiator and reference of one state (see
+        their ``one_state``, ``values``), the output limits floats."""
+        nominal = self.nominal
+        return (
+            self.law.one_state()
+            and self.differentiator.one_state()
+            and hasattr(self.reference, 'values')
+            and isinstance(nominal.v_max_p, (int, float))
+            and isinstance(nominal.v_max_y, (int, float))
+        )
+
+    def _update_one(self, t: float, y: np.ndarray) -> ControlOutput:
+        """:meth:`update` for ``y`` of shape (2,), on Python floats (module docstring): the
+        same checks, the same output (bit for bit, the same types and shapes)."""
+        y0, y1 = y.tolist()
+        if not (math.isfinite(t) and math.isfinite(y0) and math.isfinite(y1)):
+            msg = f'non-finite measurement t={t} y={[y0, y1]}'
+            raise BadMeasurement(msg)
+        last_t = self.last_t
+        reinit = False
+        if last_t is None:
+            dt = 0.0
+            reinit = True
+        elif t == last_t and self.last is not None:
+            return self.last
+        elif t < last_t or t - last_t > self.gap:
+            dt = 0.0
+            reinit = True
+        else:
+            dt = t - last_t
+        law = self.law
+        if reinit:
+            self.differentiator.reset()
+            law.reset(())
+        yd0, yd1 = self.differentiator.update_one(dt, y, y0, y1)
+        ref = self.reference
+        r, rd, rdd = ref.values(t)
+        r0, r1 = r
+        e0, e1 = r0 - y0, r1 - y1  # eq 20
+        ed0, ed1 = rd[0] - yd0, rd[1] - yd1
+        ur0, ur1 = law.step_one(dt, e0, e1, ed0, ed1, rdd[0], rdd[1], y0, yd0, yd1)
+        nominal = self.nominal
+        u0 = saturate_scalar(ur0, nominal.v_max_p)
+        u1 = saturate_scalar(ur1, nominal.v_max_y)
+        out = ControlOutput(
+            t,
+            np.array(r),
+            np.array(rd),
+            np.array(rdd),
+            y,
+            np.array([yd0, yd1]),
+            np.array([e0, e1]),
+            np.array([ed0, ed1]),
+            law.s,
+            np.array([ur0, ur1]),
+            np.array([u0, u1]),
+            np.array([u0 != ur0, u1 != ur1]),
+            reinit,
+            np.array(ref.setpoint_values(t, r)),
+        )
+        self.last_t = t
+        self.last = out
+        return out
+
 
 def build_core(
     values: Mapping[str, Any], law: str | None = None, reference=None
@@ -326,7 +405,20 @@ def overflowed(out: ControlOutput) -> bool:
     sliding variable or raw command. Such an output is not sent, and the core must be
     :meth:`~ControllerCore.reset`, or the differentiator and the law would carry NaN into every
     later command."""
-    return not all(math.isfinite(float(v)) for a in (out.u_raw, out.y_dot, out.s) for v in a)
+    u, y_dot, s = out.u_raw, out.y_dot, out.s
+    if u.shape == y_dot.shape == s.shape == (2,):  # one state: six floats
+        u0, u1 = u.tolist()
+        d0, d1 = y_dot.tolist()
+        s0, s1 = s.tolist()
+        return not (
+            math.isfinite(u0)
+            and math.isfinite(u1)
+            and math.isfinite(d0)
+            and math.isfinite(d1)
+            and math.isfinite(s0)
+            and math.isfinite(s1)
+        )
+    return not all(math.isfinite(float(v)) for a in (u, y_dot, s) for v in a)
 
 
 def state_fields(out: ControlOutput, u_raw, u) -> tuple[float, float, tuple, bool]:

@@ -25,6 +25,7 @@ Int. J. Control 76(9–10), 2003 (the differentiator and its coefficients λ).
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -38,6 +39,7 @@ __all__ = [
     'make_differentiator',
     'levant1_scalar',
     'levant2_scalar',
+    'levant2_power_scalar',
     'filtered_difference_scalar',
     'SCALAR_KERNELS',
 ]
@@ -132,6 +134,46 @@ class LevantDifferentiator:
         self.z = z
         return np.array(z[..., 1])
 
+    def one_state(self) -> bool:
+        """:meth:`update_one` can run: gains of one estimator (shape (2,))."""
+        return self.lipschitz.shape == (2,)
+
+    def update_one(self, dt: float, y: np.ndarray, y0: float, y1: float) -> tuple[float, float]:
+        """:meth:`update` for one sample ``y`` of shape (2,) (``y0, y1 = y.tolist()``), on
+        Python floats: the rate estimate ``(ż₀ pitch, ż₀ yaw)`` as floats, the state as
+        :meth:`update` leaves it, bit for bit (the kernels :func:`levant1_scalar`,
+        :func:`levant2_power_scalar` per axis; ``|d|^⅔`` by NumPy's power on the pair, as the
+        array update computes it)."""
+        if self.z is None or self.z.shape[:-1] != (2,):
+            self.update(dt, y)
+            return 0.0, 0.0
+        h = float(dt) / self.substeps
+        za, zb = self.z.tolist()  # per axis: [z₀, z₁(, z₂)]
+        if h <= 0:
+            return za[1], zb[1]
+        if self.order == 1:
+            (a0, a1), (b0, b1) = za, zb
+            (g00, g01), (g10, g11) = self._g_one
+            for _ in range(self.substeps):
+                a0, a1 = levant1_scalar(a0, a1, y0, g00, g10, h)
+                b0, b1 = levant1_scalar(b0, b1, y1, g01, g11, h)
+            self.z = np.array([[a0, a1], [b0, b1]], order='F')
+        else:
+            (a0, a1, a2), (b0, b1, b2) = za, zb
+            (g00, g01), (g10, g11), (g20, g21) = self._g_one
+            for _ in range(self.substeps):
+                da, db = a0 - y0, b0 - y1
+                pa, pb = (np.array([abs(da), abs(db)]) ** (2.0 / 3.0)).tolist()
+                a0, a1, a2 = levant2_power_scalar(a0, a1, a2, da, pa, g00, g10, g20, h)
+                b0, b1, b2 = levant2_power_scalar(b0, b1, b2, db, pb, g01, g11, g21, h)
+            self.z = np.array([[a0, a1, a2], [b0, b1, b2]], order='F')
+        return a1, b1
+
+    @cached_property
+    def _g_one(self) -> tuple:
+        """The gains :attr:`_g` as ``[pitch, yaw]`` lists of floats."""
+        return tuple(g.tolist() for g in self._g)
+
 
 def levant1_scalar(z0: float, z1: float, f: float, g0: float, g1: float, h: float):
     """One explicit-Euler step of ``h`` seconds of the order-1 differentiator (Levant 2003) on
@@ -155,7 +197,14 @@ def levant2_scalar(z0, z1, z2, f, g0, g1, g2, h):
     from it in the last bit).
     """
     d0 = z0 - f
-    v0 = g0 * abs(d0) ** (2.0 / 3.0) * sign(d0) + z1
+    return levant2_power_scalar(z0, z1, z2, d0, abs(d0) ** (2.0 / 3.0), g0, g1, g2, h)
+
+
+def levant2_power_scalar(z0, z1, z2, d0, p0, g0, g1, g2, h):
+    """:func:`levant2_scalar` given ``d0 = z₀ − f`` and ``p0 = |d0|^⅔``, computed by the caller
+    (``**`` on a float there; NumPy's ``power`` on the pair of axes in
+    :meth:`LevantDifferentiator.update_one`, as the array update computes it)."""
+    v0 = g0 * p0 * sign(d0) + z1
     d1 = z1 - v0
     v1 = g1 * math.sqrt(abs(d1)) * sign(d1) + z2
     d2 = z2 - v1
@@ -185,6 +234,7 @@ class FilteredDifference:
         self.rate: np.ndarray | None = None
         self._dt = None
         self._alpha = self._beta = None
+        self._ab = None  # (α, α as floats, β as floats) of update_one
 
     def reset(self) -> None:
         self.prev = None
@@ -199,15 +249,46 @@ class FilteredDifference:
         dt = float(dt)
         if dt <= 0:
             return np.array(self.rate)
-        if dt != self._dt:  # α = exp(−ω_c dt), formed again only when the interval changes
-            self._dt = dt
-            self._alpha = np.exp(-self.cutoff * dt)
-            self._beta = 1.0 - self._alpha
+        self._coefficients(dt)
         self.rate = filtered_difference_scalar(
             self.rate, self.prev, y, self._alpha, self._beta, dt
         )
         self.prev = np.array(y)
         return np.array(self.rate)
+
+    def _coefficients(self, dt: float) -> None:
+        """α = exp(−ω_c dt) and β = 1 − α, formed again only when the interval changes."""
+        if dt != self._dt:
+            self._dt = dt
+            self._alpha = np.exp(-self.cutoff * dt)
+            self._beta = 1.0 - self._alpha
+
+    def one_state(self) -> bool:
+        """:meth:`update_one` can run: cut-offs of one estimator (shape (2,))."""
+        return self.cutoff.shape == (2,)
+
+    def update_one(self, dt: float, y: np.ndarray, y0: float, y1: float) -> tuple[float, float]:
+        """:meth:`update` for one sample ``y`` of shape (2,) (``y0, y1 = y.tolist()``), on
+        Python floats (:func:`filtered_difference_scalar` per axis): the rate as floats, the
+        state as :meth:`update` leaves it, bit for bit (α = exp(−ω_c dt) by NumPy as there)."""
+        if self.prev is None or self.prev.shape != (2,):
+            self.update(dt, y)
+            return 0.0, 0.0
+        dt = float(dt)
+        r0, r1 = self.rate.tolist()
+        if dt <= 0:
+            return r0, r1
+        self._coefficients(dt)
+        ab = self._ab
+        if ab is None or ab[0] is not self._alpha:  # α, β as floats, once per interval
+            ab = self._ab = (self._alpha, self._alpha.tolist(), self._beta.tolist())
+        _, (a0, a1), (b0, b1) = ab
+        p0, p1 = self.prev.tolist()
+        r0 = filtered_difference_scalar(r0, p0, y0, a0, b0, dt)
+        r1 = filtered_difference_scalar(r1, p1, y1, a1, b1, dt)
+        self.rate = np.array([r0, r1])
+        self.prev = np.array(y)
+        return r0, r1
 
 
 def filtered_difference_scalar(rate, prev, y, alpha, beta, dt):
@@ -235,4 +316,4 @@ def make_differentiator(kind: str, **kw: Any):
 
 
 #: The scalar kernels of this module (what :mod:`heli_robustness.compiled` compiles).
-SCALAR_KERNELS = (levant1_scalar, levant2_scalar, filtered_difference_scalar)
+SCALAR_KERNELS = (levant1_scalar, levant2_power_scalar, levant2_scalar, filtered_difference_scalar)

@@ -60,6 +60,18 @@ Beside each law, its switching term (and integral state) on one axis as plain Py
 against its NumPy law. The surface (eq 21) and the requested acceleration (eqs 27–28) use
 arithmetic only: the NumPy laws evaluate those kernels on their arrays.
 
+One state on floats
+-------------------
+``law.step_one(dt, e0, e1, ė0, ė1, r̈0, r̈1, θ, θ̇, ψ̇)`` is :meth:`~SlidingModeLaw.step` for one
+state (``(2,)`` arrays) on Python floats, composed of the same kernels per axis: it returns the
+raw voltages ``(V_p, V_y)`` as floats and leaves ``law.s`` and the integral states as ``step``
+does, bit for bit (what the controller node runs per sample, :class:`~.core.ControllerCore`;
+``test/controller/test_one_state.py`` compares the two). It runs when ``law.one_state()``: gains
+of one law (shape (2,)), states of one state, a nominal model of floats.
+
+Gains are read once (as floats) for it: they are not changed after construction (a live gain
+change builds a new law, :meth:`~.core.ControllerCore.replace_law`).
+
 References
 ----------
 The paper: "Pitch and yaw motion control of 2 DoF helicopter subjected to faults using
@@ -72,11 +84,18 @@ the super-twisting algorithm", IEEE TAC 57(4), 2012 (gain conditions).
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from heli_model.model import HeliParams, equilibrium_voltages, inverse_dynamics_at
+from heli_model.model import (
+    HeliParams,
+    equilibrium_scalar,
+    equilibrium_voltages,
+    inverse_at_scalar,
+    inverse_dynamics_at,
+)
 from heli_model.scalar import clip, sign
 
 __all__ = [
@@ -243,6 +262,49 @@ class SlidingModeLaw:
     def _after(self, s: np.ndarray, u: np.ndarray, dt: float) -> None:
         """Hook for laws with states (integration after the output is known)."""
 
+    # -- one state on floats (module docstring) ---------------------------------------------
+    @cached_property
+    def _one(self) -> tuple | None:
+        """The gains as ``[pitch, yaw]`` lists of floats (the surface's c first, then those of
+        :attr:`_ONE_GAINS`), or None for batched gains."""
+        gains = (self.surface.c, *(getattr(self, n) for n in self._ONE_GAINS))
+        return tuple(g.tolist() for g in gains) if all(g.shape == (2,) for g in gains) else None
+
+    #: the gains :meth:`_switching_one` and :meth:`_after_one` read from :attr:`_one`
+    _ONE_GAINS: tuple[str, ...] = ()
+
+    def one_state(self) -> bool:
+        """:meth:`step_one` can run: gains of one law, a nominal model of floats."""
+        return self._one is not None and self.nominal.terms.scalar
+
+    def step_one(self, dt: float, e0, e1, ed0, ed1, rdd0, rdd1, th, thd, psd):
+        """:meth:`step` for one state on floats: errors ``e`` (rad), ``ė`` (rad/s), ``r̈``
+        (rad/s²) per axis, pitch ``θ`` (rad) and rates ``θ̇, ψ̇`` (rad/s) of ``x̂``; the raw
+        voltages ``(V_p, V_y)``. The surface (eq 21), the requested accelerations and the
+        equivalent control (eqs 27–29) by the kernels of :meth:`step`."""
+        gains = self._one
+        c0, c1 = gains[0]
+        s0 = sliding_variable_scalar(c0, e0, ed0)
+        s1 = sliding_variable_scalar(c1, e1, ed1)
+        v0, v1 = self._switching_one(gains, s0, s1)
+        self.s, self.v = np.array([s0, s1]), np.array([v0, v1])
+        u0, u1 = inverse_at_scalar(
+            self.nominal.terms,
+            th,
+            thd,
+            psd,
+            acceleration_scalar(c0, ed0, rdd0, v0),
+            acceleration_scalar(c1, ed1, rdd1, v1),
+        )
+        self._after_one(gains, s0, s1, u0, u1, dt)
+        return u0, u1
+
+    def _switching_one(self, gains, s0, s1):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _after_one(self, gains, s0, s1, u0, u1, dt) -> None:
+        """:meth:`_after` on floats (laws with states)."""
+
 
 def acceleration_scalar(c, e_dot, r_ddot, v):
     """Requested acceleration ``a = c ė + r̈ + v`` (the brackets of eqs 27–28), rad/s², of one
@@ -269,6 +331,12 @@ class ReachingLaw(SlidingModeLaw):
 
     def switching(self, s, dt):
         return self.xi * np.sign(s)
+
+    _ONE_GAINS = ('xi',)
+
+    def _switching_one(self, gains, s0, s1):
+        xi = gains[1]
+        return reaching_law_scalar(xi[0], s0), reaching_law_scalar(xi[1], s1)
 
 
 def reaching_law_scalar(xi: float, s: float) -> float:
@@ -298,6 +366,15 @@ class PaperSuperTwisting(SlidingModeLaw):
     def switching(self, s, dt):
         sg = np.sign(s)
         return self._a * sg + self._b * np.sqrt(np.abs(s)) * sg
+
+    _ONE_GAINS = ('_a', '_b')
+
+    def _switching_one(self, gains, s0, s1):
+        a, b = gains[1], gains[2]
+        return (
+            paper_super_twisting_scalar(a[0], b[0], s0),
+            paper_super_twisting_scalar(a[1], b[1], s1),
+        )
 
 
 def paper_super_twisting_scalar(a: float, b: float, s: float) -> float:
@@ -368,6 +445,26 @@ class SuperTwisting(SlidingModeLaw):
         z_dot = np.where((over & (z_dot < 0)) | (under & (z_dot > 0)), 0.0, z_dot)
         self.z = np.minimum(np.maximum(self.z + z_dot * float(dt), self._neg_z_max), self.z_max)
 
+    _ONE_GAINS = ('k1', 'k2', 'z_max', 'v_max')
+
+    def one_state(self) -> bool:
+        return self._one is not None and self.nominal.terms.scalar and self.z.shape == (2,)
+
+    def _switching_one(self, gains, s0, s1):
+        k1 = gains[1]
+        z0, z1 = self.z.tolist()
+        return super_twisting_scalar(k1[0], z0, s0), super_twisting_scalar(k1[1], z1, s1)
+
+    def _after_one(self, gains, s0, s1, u0, u1, dt):
+        _, _, k2, z_max, v_max = gains
+        z0, z1 = self.z.tolist()
+        self.z = np.array(
+            [
+                super_twisting_integral_scalar(z0, s0, u0, dt, k2[0], z_max[0], v_max[0]),
+                super_twisting_integral_scalar(z1, s1, u1, dt, k2[1], z_max[1], v_max[1]),
+            ]
+        )
+
 
 def super_twisting_scalar(k1: float, z: float, s: float) -> float:
     """Switching term ``v = k₁ √|s| sgn(s) − z`` of the super-twisting law (SPEC 5) on one axis,
@@ -404,6 +501,12 @@ class BoundaryLayer(SlidingModeLaw):
 
     def switching(self, s, dt):
         return self.xi * sat(s / self.phi)
+
+    _ONE_GAINS = ('xi', 'phi')
+
+    def _switching_one(self, gains, s0, s1):
+        xi, phi = gains[1], gains[2]
+        return boundary_layer_scalar(xi[0], phi[0], s0), boundary_layer_scalar(xi[1], phi[1], s1)
 
 
 def boundary_layer_scalar(xi: float, phi: float, s: float) -> float:
@@ -473,6 +576,42 @@ class PID:
         # clamp the stored integral so that |k_i ∫e| never exceeds i_max
         self.integral = np.minimum(np.maximum(integral, self._neg_int_max), self._int_max)
         return u
+
+    # -- one state on floats (module docstring) ---------------------------------------------
+    @cached_property
+    def _one(self) -> tuple | None:
+        """``(kp, ki, kd, i_max, v_max, ∫e bound)`` as lists of floats, or None (batched)."""
+        gains = (self.kp, self.ki, self.kd, self.i_max, self.v_max, self._int_max)
+        return tuple(g.tolist() for g in gains) if all(g.shape == (2,) for g in gains) else None
+
+    def one_state(self) -> bool:
+        """:meth:`step_one` can run: gains and integral of one law, and a nominal model of
+        floats for the feed-forward."""
+        return (
+            self._one is not None
+            and self.integral.shape == (2,)
+            and (not self.gravity_ff or self.nominal.terms.scalar)
+        )
+
+    def step_one(self, dt: float, e0, e1, ed0, ed1, rdd0, rdd1, th, thd, psd):
+        """:meth:`step` for one state on floats (:meth:`SlidingModeLaw.step_one`'s arguments;
+        ``r̈``, ``θ̇``, ``ψ̇`` unused): :func:`pid_scalar`, the feed-forward
+        (:func:`heli_model.model.equilibrium_scalar`), :func:`pid_integral_scalar` per axis."""
+        kp, ki, kd, i_max, v_max, int_max = self._one
+        i0, i1 = self.integral.tolist()
+        self.s = np.zeros(2)
+        u0 = pid_scalar(kp[0], ki[0], kd[0], i_max[0], i0, e0, ed0)
+        u1 = pid_scalar(kp[1], ki[1], kd[1], i_max[1], i1, e1, ed1)
+        if self.gravity_ff:
+            g0, g1 = equilibrium_scalar(self.nominal.terms, th)
+            u0, u1 = u0 + g0, u1 + g1
+        self.integral = np.array(
+            [
+                pid_integral_scalar(i0, e0, u0, dt, v_max[0], int_max[0]),
+                pid_integral_scalar(i1, e1, u1, dt, v_max[1], int_max[1]),
+            ]
+        )
+        return u0, u1
 
 
 def pid_scalar(kp, ki, kd, i_max, integral, e, e_dot):

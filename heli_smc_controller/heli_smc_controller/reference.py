@@ -46,6 +46,7 @@ __all__ = [
 
 PROFILES = ('step', 'square', 'sine', 'ramp', 'topic')
 
+_PLAIN = (1.0, 0.0, 0.0)  # (h, ḣ, ḧ) of an unfiltered step
 _HORIZON = 60.0  # ω·τ beyond which a filtered edge is complete (e^-60 · 61 < 1e-24)
 
 
@@ -172,26 +173,41 @@ class Reference:
     def _unfiltered(self) -> 'Reference':
         return replace(self, prefilter_omega=np.zeros(2))
 
+    @cached_property
+    def _lists(self):
+        """The profile's constants as ``[pitch, yaw]`` lists of floats, formed once (by the
+        array operations :meth:`_level` and :meth:`_edges` used to form them per call):
+        ``(levels, deltas, ω_safe, amplitude, slope)`` with ``levels`` before the start, after
+        an even edge, after an odd edge, and ``deltas`` the heights of edge 0 (at
+        ``start_time``), of even edges ``j ≥ 2``, of odd edges."""
+        levels = (self.initial.tolist(), self._level(0).tolist(), self._level(1).tolist())
+        deltas = (
+            self._step_edge.tolist(),
+            (self._level(2) - self._level(1)).tolist(),
+            (self._level(1) - self._level(0)).tolist(),
+        )
+        return (
+            levels,
+            deltas,
+            self._filter[1].tolist(),
+            self.amplitude.tolist(),
+            self.slope.tolist(),
+        )
+
     def _filtered_edge(self, tau: float):
         """:func:`filtered_step` ``(h, ḣ, ḧ)`` at ``tau`` for this reference's ω, per axis as
-        Python floats (the same operations; e^{−ωτ} by NumPy as there). ``(h, None, None)``
-        without a filter: ``h = 1``, ``ḣ = ḧ = 0``."""
-        kind, safe, safe2, pos, _ = self._filter
+        Python floats (the same operations; e^{−ωτ} by NumPy's exp on the pair as there).
+        ``(h, None, None)`` without a filter: ``h = 1``, ``ḣ = ḧ = 0``."""
+        kind, _, (q0, q1), (on0, on1), _ = self._filter
         if kind == 'none':
             return (1.0, 1.0), None, None
-        x = safe * tau
-        ex = np.exp(-x).tolist()
-        h, hd, hdd = [], [], []
-        for xi, ei, s2, on in zip(x.tolist(), ex, safe2, pos):
-            if on:
-                h.append(1.0 - (1.0 + xi) * ei)
-                hd.append(s2 * tau * ei)
-                hdd.append(s2 * (1.0 - xi) * ei)
-            else:  # this axis unfiltered
-                h.append(1.0)
-                hd.append(0.0)
-                hdd.append(0.0)
-        return h, hd, hdd
+        w0, w1 = self._lists[2]
+        x0, x1 = w0 * tau, w1 * tau
+        e0, e1 = np.exp(np.array([-x0, -x1])).tolist()
+        # an axis without the filter (ω = 0): h = 1, ḣ = ḧ = 0
+        p = (1.0 - (1.0 + x0) * e0, q0 * tau * e0, q0 * (1.0 - x0) * e0) if on0 else _PLAIN
+        y = (1.0 - (1.0 + x1) * e1, q1 * tau * e1, q1 * (1.0 - x1) * e1) if on1 else _PLAIN
+        return (p[0], y[0]), (p[1], y[1]), (p[2], y[2])
 
     # -- piecewise-constant part ------------------------------------------------------------
     def _level(self, n: int) -> np.ndarray:
@@ -204,24 +220,26 @@ class Reference:
             return self.offset + self.amplitude * (1.0 if n % 2 == 0 else -1.0)
         return self.offset
 
-    def _edges(self, t: float) -> tuple[np.ndarray, list[tuple[float, np.ndarray]]]:
-        """Base value and the recent edges ``(t_j, Δ_j)`` with ``t_j ≤ t``."""
+    def _edges(self, t: float) -> tuple[list[float], list[tuple[float, list[float]]]]:
+        """Base value and the recent edges ``(t_j, Δ_j)`` with ``t_j ≤ t``, as lists (from
+        :attr:`_lists`: :meth:`_level` of edge ``n`` depends on the parity of ``n`` only)."""
+        levels, deltas = self._lists[:2]
         if t < self.start_time:
-            return self.initial, []
+            return levels[0], []
         if self.profile != 'square':
-            return self.initial, [(self.start_time, self._step_edge)]
+            return levels[0], [(self.start_time, deltas[0])]
         half = 0.5 * self.period
         n = int(math.floor((t - self.start_time) / half))
         w_min = self._filter[4]
         if w_min is None:
-            return self._level(n), []
+            return levels[1 + n % 2], []
         keep = int(math.ceil(_HORIZON / w_min / half)) + 1
         j0 = max(0, n - keep + 1)
         edges = [
-            (self.start_time + j * half, self._level(j) - self._level(j - 1))
+            (self.start_time + j * half, deltas[0 if j == 0 else 1 + j % 2])
             for j in range(j0, n + 1)
         ]
-        return self._level(j0 - 1), edges
+        return (levels[0] if j0 == 0 else levels[1 + (j0 - 1) % 2]), edges
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(r, ṙ, r̈)`` at time ``t`` (s), each shape (2,).
@@ -229,33 +247,40 @@ class Reference:
         Evaluated per axis on Python floats (one call per controller sample: NumPy's per-call
         cost on 2 values would dominate), the same operations as on arrays.
         """
+        r, rd, rdd = self.values(t)
+        return np.array(r), np.array(rd), np.array(rdd)
+
+    def values(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`__call__` as three ``[pitch, yaw]`` lists of floats (the controller core's
+        one-state path: no array per sample)."""
         t = float(t)
         base, edges = self._edges(t)
-        r = base.tolist()
-        rd = [0.0, 0.0]
-        rdd = [0.0, 0.0]
-        for tj, delta in edges:
-            h, hd, hdd = self._filtered_edge(t - tj)
-            d = delta.tolist()
-            for i in (0, 1):
-                r[i] += d[i] * h[i]
-                if hd is not None:  # no filter: ḣ = ḧ = 0, and 0 + Δ·0 = 0 exactly
-                    rd[i] += d[i] * hd[i]
-                    rdd[i] += d[i] * hdd[i]
+        r0, r1 = base
+        rd0 = rd1 = rdd0 = rdd1 = 0.0
+        for tj, (d0, d1) in edges:
+            (h0, h1), hd, hdd = self._filtered_edge(t - tj)
+            r0 += d0 * h0
+            r1 += d1 * h1
+            if hd is not None:  # no filter: ḣ = ḧ = 0, and 0 + Δ·0 = 0 exactly
+                rd0 += d0 * hd[0]
+                rd1 += d1 * hd[1]
+                rdd0 += d0 * hdd[0]
+                rdd1 += d1 * hdd[1]
+        r, rd, rdd = [r0, r1], [rd0, rd1], [rdd0, rdd1]
         if t >= self.start_time:
             tau = t - self.start_time
             if self.profile == 'sine':
                 w = 2.0 * math.pi / self.period
                 sn, cs = math.sin(w * tau), math.cos(w * tau)
-                for i, a in enumerate(self.amplitude.tolist()):
+                for i, a in enumerate(self._lists[3]):
                     r[i] += a * sn
                     rd[i] += a * w * cs
                     rdd[i] += -a * w * w * sn
             elif self.profile == 'ramp':
-                for i, sl in enumerate(self.slope.tolist()):
+                for i, sl in enumerate(self._lists[4]):
                     r[i] += sl * tau
                     rd[i] += sl
-        return np.array(r), np.array(rd), np.array(rdd)
+        return r, rd, rdd
 
     def setpoint(self, t: float) -> np.ndarray:
         """The reference before the prefilter at time ``t``
@@ -266,6 +291,13 @@ class Reference:
         if self._filter[0] == 'none':
             return self(t)[0]
         return self._unfiltered(t)[0]
+
+    def setpoint_values(self, t: float, r: list[float]) -> list[float]:
+        """:meth:`setpoint` as a ``[pitch, yaw]`` list, given ``r = values(t)[0]`` (without a
+        prefilter the setpoint is ``r``: the same operations again would give the same floats)."""
+        if self._filter[0] == 'none':
+            return r
+        return self._unfiltered.values(t)[0]
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Evaluate at every time of ``t`` (shape (n,)); arrays of shape (n, 2)."""
@@ -300,9 +332,18 @@ class ExternalReference:
     def __call__(self, t: float):
         return tuple(np.array(v) for v in self.value)
 
+    def values(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`__call__` as three ``[pitch, yaw]`` lists of floats."""
+        r, rd, rdd = self.value
+        return r.tolist(), rd.tolist(), rdd.tolist()
+
     def setpoint(self, t: float) -> np.ndarray:
         """The latest received position (no prefilter on a topic reference), rad."""
         return np.array(self.value[0])
+
+    def setpoint_values(self, t: float, r: list[float]) -> list[float]:
+        """:meth:`setpoint` as a list, given ``r = values(t)[0]`` (the same position)."""
+        return r
 
 
 def joint_state_reference(msg):
