@@ -60,6 +60,8 @@ __all__ = [
 
 NODE_NAME = graph.CONTROLLER_NODE
 
+_array = np.array  # one global look-up per (2,) array of the one-state path
+
 
 class BadMeasurement(ValueError):
     """A measurement that must not reach the output (non-finite, wrong shape)."""
@@ -357,19 +359,19 @@ class ControllerCore:
         u1 = saturate_scalar(ur1, nominal.v_max_y)
         out = ControlOutput(
             t,
-            np.array(r),
-            np.array(rd),
-            np.array(rdd),
+            _array(r),
+            _array(rd),
+            _array(rdd),
             y,
-            np.array([yd0, yd1]),
-            np.array([e0, e1]),
-            np.array([ed0, ed1]),
+            _array([yd0, yd1]),
+            _array([e0, e1]),
+            _array([ed0, ed1]),
             law.s,
-            np.array([ur0, ur1]),
-            np.array([u0, u1]),
-            np.array([u0 != ur0, u1 != ur1]),
+            _array([ur0, ur1]),
+            _array([u0, u1]),
+            _array([u0 != ur0, u1 != ur1]),
             reinit,
-            np.array(ref.setpoint_values(t, r)),
+            _array(ref.setpoint_values(t, r)),
         )
         self.last_t = t
         self.last = out

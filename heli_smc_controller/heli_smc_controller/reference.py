@@ -257,11 +257,15 @@ class Reference:
         base, edges = self._edges(t)
         r0, r1 = base
         rd0 = rd1 = rdd0 = rdd1 = 0.0
-        for tj, (d0, d1) in edges:
-            (h0, h1), hd, hdd = self._filtered_edge(t - tj)
-            r0 += d0 * h0
-            r1 += d1 * h1
-            if hd is not None:  # no filter: ḣ = ḧ = 0, and 0 + Δ·0 = 0 exactly
+        if self._filter[0] == 'none':  # h = 1 (_filtered_edge), ḣ = ḧ = 0: 0 + Δ·0 = 0 exactly
+            for _, (d0, d1) in edges:
+                r0 += d0 * 1.0
+                r1 += d1 * 1.0
+        else:
+            for tj, (d0, d1) in edges:
+                (h0, h1), hd, hdd = self._filtered_edge(t - tj)
+                r0 += d0 * h0
+                r1 += d1 * h1
                 rd0 += d0 * hd[0]
                 rd1 += d1 * hd[1]
                 rdd0 += d0 * hdd[0]

@@ -104,6 +104,12 @@ CASES = {
 
 STEPS = 1500
 
+# the NumPy path warns on the absurd measurements (overflow to inf, inf - inf); the float path
+# gives the same infinities and NaNs without a warning
+pytestmark = pytest.mark.filterwarnings(
+    'ignore:overflow encountered:RuntimeWarning', 'ignore:invalid value encountered:RuntimeWarning'
+)
+
 
 def _pair(a, b, what: str) -> None:
     """Bit for bit: type, dtype, shape and bytes of two output fields."""
