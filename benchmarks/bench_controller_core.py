@@ -48,7 +48,8 @@ CASES = {
     },
     'st_step_plain': {'law': 'super_twisting', 'reference.prefilter_omega': [0.0, 0.0]},
     'st_sine': {'law': 'super_twisting', 'reference.profile': 'sine'},
-    'st_square': {'law': 'super_twisting', 'reference.profile': 'square', 'reference.period': 4.0},
+    # the default period (20 s) and prefilter keep the last 4 edges (one np.exp each)
+    'st_square': {'law': 'super_twisting', 'reference.profile': 'square'},
     'st_topic': {'law': 'super_twisting', 'reference.profile': 'topic'},
 }
 
@@ -67,7 +68,9 @@ def run(case: str, fast: bool, steps: int) -> tuple[float, float, float]:
     core = _core(case, fast)
     # a slowly moving measurement (the law away from s = 0, the differentiator busy)
     ys = [np.array([0.01 + 1e-4 * (k % 97), 0.02 - 1e-4 * (k % 89)]) for k in range(steps)]
-    ts = [0.005 * (k + 1) for k in range(steps)]
+    # stamps as the node computes them (stamp_ns * 1e-9), every 5 ms: dt repeats bit for bit
+    # now and then (the filtered difference forms α = exp(−ω_c dt) again only when it changes)
+    ts = [(k + 1) * 5_000_000 * 1e-9 for k in range(steps)]
     core.update(0.0, ys[0])
     update = core.update
     t0 = _clock()

@@ -39,8 +39,11 @@ def minimum(a: float, b: float) -> float:
 
 
 def clip(x: float, lo: float, hi: float) -> float:
-    """``np.minimum(np.maximum(x, lo), hi)``, the form the NumPy code writes for ``np.clip``."""
-    return minimum(maximum(x, lo), hi)
+    """``np.minimum(np.maximum(x, lo), hi)``, the form the NumPy code writes for ``np.clip``:
+    :func:`minimum` of :func:`maximum`, written out (no call per bound on the controller's
+    one-state path)."""
+    m = x if (x > lo or x != x) else lo  # maximum(x, lo)
+    return m if (m < hi or m != m) else hi  # minimum(m, hi)
 
 
 def rint(x: float) -> float:

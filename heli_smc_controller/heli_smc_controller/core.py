@@ -314,12 +314,12 @@ class ControllerCore:
 
     def _one_ready(self) -> bool:
         """:meth:`_update_one` can run: law, differentiator and reference of one state (see
-        their ``one_state``, ``values``), the output limits floats."""
+        their ``one_state``, ``values_with_setpoint``), the output limits floats."""
         nominal = self.nominal
         return (
             self.law.one_state()
             and self.differentiator.one_state()
-            and hasattr(self.reference, 'values')
+            and hasattr(self.reference, 'values_with_setpoint')
             and isinstance(nominal.v_max_p, (int, float))
             and isinstance(nominal.v_max_y, (int, float))
         )
@@ -349,7 +349,7 @@ class ControllerCore:
             law.reset(())
         yd0, yd1 = self.differentiator.update_one(dt, y, y0, y1)
         ref = self.reference
-        r, rd, rdd = ref.values(t)
+        r, rd, rdd, r_set = ref.values_with_setpoint(t)
         r0, r1 = r
         e0, e1 = r0 - y0, r1 - y1  # eq 20
         ed0, ed1 = rd[0] - yd0, rd[1] - yd1
@@ -371,7 +371,7 @@ class ControllerCore:
             _array([u0, u1]),
             _array([u0 != ur0, u1 != ur1]),
             reinit,
-            _array(ref.setpoint_values(t, r)),
+            _array(r_set),
         )
         self.last_t = t
         self.last = out

@@ -234,7 +234,7 @@ class FilteredDifference:
         self.rate: np.ndarray | None = None
         self._dt = None
         self._alpha = self._beta = None
-        self._ab = None  # (α, α as floats, β as floats) of update_one
+        self._ab = None  # (dt, α pitch, α yaw, β pitch, β yaw) of update_one (its own cache)
 
     def reset(self) -> None:
         self.prev = None
@@ -267,10 +267,16 @@ class FilteredDifference:
         """:meth:`update_one` can run: cut-offs of one estimator (shape (2,))."""
         return self.cutoff.shape == (2,)
 
+    @cached_property
+    def _cutoff_one(self) -> list[float]:
+        return self.cutoff.tolist()
+
     def update_one(self, dt: float, y: np.ndarray, y0: float, y1: float) -> tuple[float, float]:
         """:meth:`update` for one sample ``y`` of shape (2,) (``y0, y1 = y.tolist()``), on
         Python floats (:func:`filtered_difference_scalar` per axis): the rate as floats, the
-        state as :meth:`update` leaves it, bit for bit (α = exp(−ω_c dt) by NumPy as there)."""
+        state as :meth:`update` leaves it, bit for bit (α = exp(−ω_c dt) by NumPy's exp on the
+        pair as there; formed once per interval ``dt`` as there, cached apart from the array
+        update's α, β)."""
         if self.prev is None or self.prev.shape != (2,):
             self.update(dt, y)
             return 0.0, 0.0
@@ -278,11 +284,12 @@ class FilteredDifference:
         r0, r1 = self.rate.tolist()
         if dt <= 0:
             return r0, r1
-        self._coefficients(dt)
         ab = self._ab
-        if ab is None or ab[0] is not self._alpha:  # α, β as floats, once per interval
-            ab = self._ab = (self._alpha, self._alpha.tolist(), self._beta.tolist())
-        _, (a0, a1), (b0, b1) = ab
+        if ab is None or ab[0] != dt:  # α, β of this interval: _coefficients on floats
+            w0, w1 = self._cutoff_one
+            a0, a1 = np.exp(np.array([-w0 * dt, -w1 * dt])).tolist()  # NumPy's exp, as there
+            ab = self._ab = (dt, a0, a1, 1.0 - a0, 1.0 - a1)
+        _, a0, a1, b0, b1 = ab
         p0, p1 = self.prev.tolist()
         r0 = filtered_difference_scalar(r0, p0, y0, a0, b0, dt)
         r1 = filtered_difference_scalar(r1, p1, y1, a1, b1, dt)

@@ -253,15 +253,37 @@ class Reference:
     def values(self, t: float) -> tuple[list[float], list[float], list[float]]:
         """:meth:`__call__` as three ``[pitch, yaw]`` lists of floats (the controller core's
         one-state path: no array per sample)."""
-        t = float(t)
+        return self._values(float(t), False)[:3]
+
+    def values_with_setpoint(self, t: float) -> tuple[list[float], ...]:
+        """``(r, ṙ, r̈, setpoint)`` at ``t``: :meth:`values` and :meth:`setpoint` as lists of
+        floats, in one pass where the profile allows it (the same floats as the two calls)."""
+        return self._values(float(t), True)
+
+    def _values(self, t: float, with_setpoint: bool):
+        """``(r, ṙ, r̈, setpoint or None)``. The setpoint is the unfiltered profile: ``r``
+        itself without a filter; the square wave's unfiltered level (:meth:`_edges` of
+        :attr:`_unfiltered`); for the other profiles (one edge, at ``start_time``) the value
+        :attr:`_unfiltered` computes, ``base + Δ·1`` plus the same sine or ramp terms as ``r``,
+        accumulated beside ``r``."""
         base, edges = self._edges(t)
         r0, r1 = base
         rd0 = rd1 = rdd0 = rdd1 = 0.0
+        sp = None
         if self._filter[0] == 'none':  # h = 1 (_filtered_edge), ḣ = ḧ = 0: 0 + Δ·0 = 0 exactly
             for _, (d0, d1) in edges:
                 r0 += d0 * 1.0
                 r1 += d1 * 1.0
         else:
+            if with_setpoint:
+                if self.profile == 'square':
+                    sp = list(self._unfiltered._edges(t)[0])  # its level, no edge: r = base
+                else:
+                    s0, s1 = base
+                    for _, (d0, d1) in edges:
+                        s0 += d0 * 1.0
+                        s1 += d1 * 1.0
+                    sp = [s0, s1]
             for tj, (d0, d1) in edges:
                 (h0, h1), hd, hdd = self._filtered_edge(t - tj)
                 r0 += d0 * h0
@@ -280,11 +302,17 @@ class Reference:
                     r[i] += a * sn
                     rd[i] += a * w * cs
                     rdd[i] += -a * w * w * sn
+                    if sp is not None:
+                        sp[i] += a * sn
             elif self.profile == 'ramp':
                 for i, sl in enumerate(self._lists[4]):
                     r[i] += sl * tau
                     rd[i] += sl
-        return r, rd, rdd
+                    if sp is not None:
+                        sp[i] += sl * tau
+        if with_setpoint and sp is None:  # no filter: the setpoint is r (new list, same floats)
+            sp = [r[0], r[1]]
+        return r, rd, rdd, sp
 
     def setpoint(self, t: float) -> np.ndarray:
         """The reference before the prefilter at time ``t``
@@ -295,13 +323,6 @@ class Reference:
         if self._filter[0] == 'none':
             return self(t)[0]
         return self._unfiltered(t)[0]
-
-    def setpoint_values(self, t: float, r: list[float]) -> list[float]:
-        """:meth:`setpoint` as a ``[pitch, yaw]`` list, given ``r = values(t)[0]`` (without a
-        prefilter the setpoint is ``r``: the same operations again would give the same floats)."""
-        if self._filter[0] == 'none':
-            return r
-        return self._unfiltered.values(t)[0]
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Evaluate at every time of ``t`` (shape (n,)); arrays of shape (n, 2)."""
@@ -345,9 +366,10 @@ class ExternalReference:
         """The latest received position (no prefilter on a topic reference), rad."""
         return np.array(self.value[0])
 
-    def setpoint_values(self, t: float, r: list[float]) -> list[float]:
-        """:meth:`setpoint` as a list, given ``r = values(t)[0]`` (the same position)."""
-        return r
+    def values_with_setpoint(self, t: float) -> tuple[list[float], ...]:
+        """``(r, ṙ, r̈, setpoint)`` as lists (the setpoint: the latest position)."""
+        r, rd, rdd = self.value
+        return r.tolist(), rd.tolist(), rdd.tolist(), r.tolist()
 
 
 def joint_state_reference(msg):

@@ -180,21 +180,24 @@ def run_sequence(case: str, seed: int, steps: int = STEPS) -> dict:
         return original(self, t, y)
 
     fast._update_one = counting.__get__(fast)
-    t = 0.0
+    ns = 0  # the stamp in ns, t = ns * 1e-9 as the node computes it
     y = np.array([0.0, 0.0])
-    period = float(values['control.period'])
+    period = round(float(values['control.period']) * 1e9)
     for k in range(steps):
         event = rng.random()
         if event < 0.015:  # a gap longer than control.period * stale.periods: re-initialise
-            t += 0.6 + rng.random()
+            ns += int(rng.integers(600_000_000, 1_600_000_000))
         elif event < 0.025:  # time jumped back (a restarted simulation)
-            t = max(0.0, t - rng.uniform(0.0, 2.0))
+            ns = max(0, ns - int(rng.integers(0, 2_000_000_000)))
         elif event < 0.04:  # the same stamp again
             pass
         elif event < 0.05:  # a longer, irregular interval (new α of the filtered difference)
-            t += period * rng.uniform(1.5, 20.0)
-        else:
-            t += period * (1.0 + 0.02 * rng.standard_normal())
+            ns += int(period * rng.uniform(1.5, 20.0))
+        elif event < 0.3:  # jitter
+            ns += period + int(rng.integers(-200_000, 200_000))
+        else:  # the nominal period (dt repeats bit for bit now and then: α reused)
+            ns += period
+        t = ns * 1e-9
         y = y + rng.normal(0.0, 0.01, 2)
         sample = np.array(y)
         special = rng.random()
