@@ -15,6 +15,10 @@ Beside each estimator, one step of it on one axis as plain Python on floats, ``*
 (:data:`SCALAR_KERNELS`): operation for operation the NumPy update, so that ``numba.njit``
 compiles it as written here (the compiled Monte-Carlo loop, :mod:`heli_robustness.compiled`);
 ``test/controller/test_differentiator_kernels.py`` checks each against its NumPy update.
+``update_one(dt, y, y0, y1)`` is ``update`` for one sample of shape (2,) composed of these
+kernels on floats (the controller core's one-state path), bit for bit the same: where ``update``
+calls NumPy's ``exp`` or ``power`` on an array, it calls them on the pair of axes
+(``test/controller/test_one_state.py``).
 
 References
 ----------
@@ -140,7 +144,7 @@ class LevantDifferentiator:
 
     def update_one(self, dt: float, y: np.ndarray, y0: float, y1: float) -> tuple[float, float]:
         """:meth:`update` for one sample ``y`` of shape (2,) (``y0, y1 = y.tolist()``), on
-        Python floats: the rate estimate ``(ż₀ pitch, ż₀ yaw)`` as floats, the state as
+        Python floats: the rate estimate ``z₁`` (pitch, yaw) as floats, the state as
         :meth:`update` leaves it, bit for bit (the kernels :func:`levant1_scalar`,
         :func:`levant2_power_scalar` per axis; ``|d|^⅔`` by NumPy's power on the pair, as the
         array update computes it)."""

@@ -21,6 +21,9 @@ A unit step filtered at ``ω`` is ``h(τ) = 1 − (1 + ωτ) e^{−ωτ}``, ``�
 
 A plain step has ``ṙ = r̈ = 0`` everywhere (the impulse at the jump is not represented), as in
 the paper's simulations.
+
+:meth:`Reference.values_with_setpoint` gives ``(r, ṙ, r̈, setpoint)`` as lists of floats in one
+pass (the controller core's one-state path), the same floats as ``__call__`` and ``setpoint``.
 """
 
 from __future__ import annotations
