@@ -48,6 +48,8 @@ import numpy as np
 __all__ = [
     'ImuSample',
     'ImuParams',
+    'body_rates_scalar',
+    'gravity_force_scalar',
     'ImuModel',
     'body_rates',
     'body_angular_acceleration',
@@ -69,6 +71,20 @@ class ImuSample(NamedTuple):
     accel: np.ndarray
 
 
+def body_rates_scalar(s, c, thd, psd):
+    """The gyro's ``(p, q, r) = (−ψ̇ sin θ, θ̇, ψ̇ cos θ)``, rad/s, from ``s = sin θ``,
+    ``c = cos θ`` and the rates ``θ̇, ψ̇`` (rad/s); floats or arrays alike: the one definition,
+    :func:`body_rates` on arrays and :meth:`ImuModel.measure_floats` on floats."""
+    return -psd * s, thd, psd * c
+
+
+def gravity_force_scalar(g, s, c):
+    """The accelerometer's ``(f_x, f_z) = (g sin θ, −g cos θ)``, m/s², at the pivot (``f_y = 0``),
+    from ``s = sin θ``, ``c = cos θ``; floats or arrays alike (:func:`specific_force`,
+    :meth:`ImuModel.measure_floats`)."""
+    return g * s, -g * c
+
+
 def body_rates(x) -> np.ndarray:
     """Gyro reading without errors, ``[−ψ̇ sin θ, θ̇, ψ̇ cos θ]``, shape (..., 3), rad/s.
 
@@ -77,7 +93,7 @@ def body_rates(x) -> np.ndarray:
     """
     x = np.asarray(x, dtype=float)
     th, thd, psd = x[..., 0], x[..., 2], x[..., 3]
-    return np.stack([-psd * np.sin(th), thd, psd * np.cos(th)], axis=-1)
+    return np.stack(body_rates_scalar(np.sin(th), np.cos(th), thd, psd), axis=-1)
 
 
 def body_angular_acceleration(x, acc) -> np.ndarray:
@@ -102,7 +118,8 @@ def specific_force(x, g: float, lever_arm=None, acc=None) -> np.ndarray:
     """
     x = np.asarray(x, dtype=float)
     th = x[..., 0]
-    f = np.stack([g * np.sin(th), np.zeros_like(th), -g * np.cos(th)], axis=-1)
+    f_x, f_z = gravity_force_scalar(g, np.sin(th), np.cos(th))
+    f = np.stack([f_x, np.zeros_like(th), f_z], axis=-1)
     if lever_arm is None or not np.any(lever_arm):
         return f
     rho = np.asarray(lever_arm, dtype=float)
@@ -213,6 +230,7 @@ class ImuModel:
     def __init__(self, params: ImuParams) -> None:
         self.params = params
         self.rng = np.random.default_rng(params.seed)
+        self._floats: tuple = (None, None)  # (params, their floats) for measure_floats
 
     @property
     def needs_acceleration(self) -> bool:
@@ -237,3 +255,40 @@ class ImuModel:
         gyro = true.gyro + p.gyro_bias + p.gyro_noise * self.rng.standard_normal(shape)
         accel = true.accel + p.accel_bias + p.accel_noise * self.rng.standard_normal(shape)
         return ImuSample(gyro, accel)
+
+    def measure_floats(self, x) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+        """:meth:`measure` of one state (shape (4,)) on Python floats: ``(gyro, accel)``, three
+        floats each, bit for bit what :meth:`measure` gives (and the same draws: its two draws of
+        three normals are one draw of six); None where :meth:`measure` needs the lever-arm
+        terms (:attr:`needs_acceleration`) or ``x`` is not one state: call it then.
+
+        The same operations in the same order on the same floats (``np.sin``/``np.cos`` of θ
+        once each, where the array path evaluates each twice), without NumPy's per-call cost on
+        3-element arrays (the sim's per-sample path, heli_common.wire.imu_msg.sample_to_cdr).
+        """
+        p = self.params
+        cached, f = self._floats
+        if cached is not p:
+            f = None
+            if not (p.centripetal and np.any(p.lever_arm)):  # truth(): the pivot's reading
+                f = (
+                    p.g,
+                    tuple(p.gyro_bias.tolist()),
+                    tuple(p.gyro_noise.tolist()),
+                    tuple(p.accel_bias.tolist()),
+                    tuple(p.accel_noise.tolist()),
+                )
+            self._floats = (p, f)
+        if f is None or np.shape(x) != (4,):
+            return None
+        g, (gb0, gb1, gb2), (gn0, gn1, gn2), (ab0, ab1, ab2), (an0, an1, an2) = f
+        th, _, thd, psd = (float(v) for v in x)
+        s, c = float(np.sin(th)), float(np.cos(th))
+        w_p, w_q, w_r = body_rates_scalar(s, c, thd, psd)
+        f_x, f_z = gravity_force_scalar(g, s, c)
+        z0, z1, z2, z3, z4, z5 = self.rng.standard_normal(6).tolist()
+        # measure(): (truth + bias) + noise · draw, per axis; f_y of the truth is 0.0
+        return (
+            (w_p + gb0 + gn0 * z0, w_q + gb1 + gn1 * z1, w_r + gb2 + gn2 * z2),
+            (f_x + ab0 + an0 * z3, 0.0 + ab1 + an1 * z4, f_z + ab2 + an2 * z5),
+        )

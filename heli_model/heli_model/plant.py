@@ -21,7 +21,16 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from heli_model.model import HeliParams, quantize, rk4_step, saturate
+from heli_model.model import (
+    HeliParams,
+    quantize,
+    quantize_scalar,
+    rk4_scalar,
+    rk4_step,
+    saturate,
+    saturate_scalar,
+    torques_scalar,
+)
 
 __all__ = ['EndStops', 'Plant', 'plant_params', 'period_ns']
 
@@ -144,6 +153,10 @@ class Plant:
             msg = f'encoder counts must be two integers >= 1, got {counts.tolist()}'
             raise ValueError(msg)
         self.counts_per_rev = counts
+        # the resolutions 2π/counts as floats, formed as quantize forms them (its ``res``), for
+        # reading()'s one-state path; None where a float division could not be quantize's
+        res = (2.0 * np.pi / counts).tolist()
+        self._res = (counts, res if all(0.0 < r < math.inf for r in res) else None)
 
     # -- time -------------------------------------------------------------------------------
     @property
@@ -179,6 +192,38 @@ class Plant:
                 raise ValueError(msg)
             if w[0] == 0.0 and w[1] == 0.0:
                 w = None
+        p = self.params
+        k = p.terms
+        x = self.x
+        if (
+            k.scalar
+            and self.end_stops is None
+            and np.shape(x) == (4,)
+            and np.shape(u) == (2,)
+            and (w is None or np.shape(w) == (2,))
+        ):
+            # one state on Python floats: saturate's and rk4_step's one-state paths
+            # (model._scalar_case) in one go, the same kernels on the same floats, without the
+            # NumPy round trips in between (bit for bit the same, test_plant_fast_path.py)
+            up = saturate_scalar(float(u[0]), p.v_max_p)
+            uy = saturate_scalar(float(u[1]), p.v_max_y)
+            t_th, t_ps = torques_scalar(k, up, uy)
+            if w is not None:
+                t_th += float(w[0])
+                t_ps += float(w[1])
+            th, ps, thd, psd = x.tolist()
+            n = self.substeps
+            self.x = np.array(rk4_scalar(k, th, ps, thd, psd, t_th, t_ps, self.dt / n, n))
+            applied = np.array((up, uy))
+        else:
+            applied = self._step_arrays(u, w)
+        self.k += 1
+        self.applied = applied
+        return applied
+
+    def _step_arrays(self, u, w) -> np.ndarray:
+        """:meth:`step`'s integration through the array functions (end stops, array
+        parameters): the applied voltages; ``self.x`` advanced."""
         applied = saturate(self.params, u)
         if self.end_stops is None:
             self.x = rk4_step(self.params, self.x, applied, self.dt, w=w, substeps=self.substeps)
@@ -188,11 +233,18 @@ class Plant:
             for _ in range(self.substeps):
                 x = self.end_stops.apply(rk4_step(self.params, x, applied, h, w=w))
             self.x = x
-        self.k += 1
-        self.applied = applied
         return applied
 
     # -- outputs ----------------------------------------------------------------------------
     def reading(self) -> np.ndarray:
-        """Encoder angles ``[θ, ψ]`` quantised to ``2π/counts`` (eq 16 without noise), rad."""
+        """Encoder angles ``[θ, ψ]`` quantised to ``2π/counts`` (eq 16 without noise), rad.
+
+        One state: :func:`quantize_scalar` on each angle with the resolutions formed as
+        :func:`quantize` forms them (the same operations, bit for bit), else :func:`quantize`.
+        """
+        x, (counts, res) = self.x, self._res
+        if res is not None and counts is self.counts_per_rev and np.shape(x) == (4,):
+            return np.array(
+                (quantize_scalar(float(x[0]), res[0]), quantize_scalar(float(x[1]), res[1]))
+            )
         return quantize(self.x[:2], self.counts_per_rev)

@@ -50,16 +50,12 @@ class SampleEncoder:
                 )
                 self._imu_bytes, self._imu_ns = sample_to_cdr(self.imu, t_ns, s.x, acc), t_ns
             imu = self._imu_bytes
-        reading, x, u = s.reading, s.x, s.applied
+        # one .tolist() per array: the same Python floats as float() of each element
+        th, ps, thd, psd = s.x.tolist()
+        names = graph.JOINT_NAMES
         return SampleBytes(
             encode_clock(t_ns) if self.clock else None,
             imu,
-            encode_joint_state(t_ns, graph.JOINT_NAMES, (float(reading[0]), float(reading[1]))),
-            encode_joint_state(
-                t_ns,
-                graph.JOINT_NAMES,
-                (float(x[0]), float(x[1])),
-                (float(x[2]), float(x[3])),
-                (float(u[0]), float(u[1])),
-            ),
+            encode_joint_state(t_ns, names, tuple(s.reading.tolist())),
+            encode_joint_state(t_ns, names, (th, ps), (thd, psd), tuple(s.applied.tolist())),
         )

@@ -66,20 +66,29 @@ def _diagonal(variances) -> tuple[float, ...]:
 _NO_ORIENTATION = ((0.0, 0.0, 0.0, 1.0), (-1.0,) + (0.0,) * 8)
 
 
+def _covariances(params) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The diagonal covariances of :func:`sample_to_cdr` (gyro, accel) for ``params``, formed
+    once per parameter set (the last one is kept)."""
+    global _COV
+    if _COV[0] is not params:
+        _COV = (params, (_diagonal(params.gyro_noise**2), _diagonal(params.accel_noise**2)))
+    return _COV[1]
+
+
+_COV: tuple = (None, None)
+
+
 def sample_to_cdr(model: ImuModel, stamp_ns: int, x, acc=None, frame_id: str = IMU_FRAME) -> bytes:
     """:func:`sample_to_message` serialized directly (heli_common.wire.cdr): the same bytes,
-    without building a rosidl message each sample (the sim's hot path)."""
-    g, a = (np.asarray(v, dtype=float).reshape(3) for v in model.measure(x, acc))
-    p = model.params
-    return encode_imu(
-        stamp_ns,
-        frame_id,
-        *_NO_ORIENTATION,
-        g.tolist(),
-        _diagonal(p.gyro_noise**2),
-        a.tolist(),
-        _diagonal(p.accel_noise**2),
-    )
+    without building a rosidl message each sample (the sim's hot path). One state at the pivot
+    is measured on floats (:meth:`ImuModel.measure_floats`, the same numbers)."""
+    one = model.measure_floats(x)
+    if one is None:
+        g, a = (np.asarray(v, dtype=float).reshape(3).tolist() for v in model.measure(x, acc))
+    else:
+        g, a = one
+    g_cov, a_cov = _covariances(model.params)
+    return encode_imu(stamp_ns, frame_id, *_NO_ORIENTATION, g, g_cov, a, a_cov)
 
 
 def imu_arrays(msg: Imu) -> ImuSample:
