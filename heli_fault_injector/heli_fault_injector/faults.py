@@ -474,6 +474,10 @@ def make_fault(fault_id: int, spec: FaultSpec) -> Fault:
     return _CLASSES[spec.target](fault_id, spec)
 
 
+def _order_key(f: Fault) -> tuple[float, int]:
+    return f.order_key
+
+
 class FaultSet:
     """Every fault the injector holds, pending and active, and their combined effect.
 
@@ -493,6 +497,8 @@ class FaultSet:
             msg = f'v_max must be 2 positive finite voltages, got {list(np.atleast_1d(v_max))}'
             raise FaultError(msg)
         self._faults: dict[int, Fault] = {}
+        #: the targets of the held faults (has_target, asked several times per message)
+        self._targets: frozenset[str] = frozenset()
         self._next_id = 1
 
     # -- book-keeping ------------------------------------------------------------------------
@@ -532,6 +538,7 @@ class FaultSet:
         fault = make_fault(self._next_id, spec)
         self._faults[fault.id] = fault
         self._next_id += 1
+        self._retarget()
         return fault
 
     def remove(self, ids: Iterable[int] | None = None) -> list[int]:
@@ -543,14 +550,20 @@ class FaultSet:
             dropped = sorted({i for i in ids if i in self._faults})
         for i in dropped:
             del self._faults[i]
+        self._retarget()
         return dropped
 
     def expire(self, t: float) -> list[int]:
         """Drop the faults whose window has ended at ``t``; returns their ids."""
         ended = sorted(i for i, f in self._faults.items() if f.spec.ended_at(t))
-        for i in ended:
-            del self._faults[i]
+        if ended:
+            for i in ended:
+                del self._faults[i]
+            self._retarget()
         return ended
+
+    def _retarget(self) -> None:
+        self._targets = frozenset(f.spec.target for f in self._faults.values())
 
     def __len__(self) -> int:
         return len(self._faults)
@@ -568,15 +581,17 @@ class FaultSet:
         out = [
             f
             for f in self._faults.values()
-            if f.active_at(t) and (target is None or f.spec.target == target)
+            if (target is None or f.spec.target == target) and f.active_at(t)
         ]
-        return sorted(out, key=lambda f: f.order_key)
+        if len(out) > 1:
+            out.sort(key=_order_key)
+        return out
 
     def active_ids(self, t: float) -> frozenset[int]:
         return frozenset(f.id for f in self.active(t))
 
     def has_target(self, target: str) -> bool:
-        return any(f.spec.target == target for f in self._faults.values())
+        return target in self._targets
 
     # -- effects -----------------------------------------------------------------------------
     def measure(self, t: float, y: Sequence[float]) -> np.ndarray | None:
