@@ -497,8 +497,10 @@ class FaultSet:
             msg = f'v_max must be 2 positive finite voltages, got {list(np.atleast_1d(v_max))}'
             raise FaultError(msg)
         self._faults: dict[int, Fault] = {}
-        #: the targets of the held faults (has_target, asked several times per message)
+        #: the targets of the held faults (has_target, asked several times per message) and
+        #: the earliest end of their windows (expire scans them only from there on)
         self._targets: frozenset[str] = frozenset()
+        self._first_end = math.inf
         self._next_id = 1
 
     # -- book-keeping ------------------------------------------------------------------------
@@ -555,6 +557,8 @@ class FaultSet:
 
     def expire(self, t: float) -> list[int]:
         """Drop the faults whose window has ended at ``t``; returns their ids."""
+        if not t >= self._first_end:  # none has ended (ended_at: t >= end), as a scan finds
+            return []
         ended = sorted(i for i, f in self._faults.items() if f.spec.ended_at(t))
         if ended:
             for i in ended:
@@ -564,6 +568,9 @@ class FaultSet:
 
     def _retarget(self) -> None:
         self._targets = frozenset(f.spec.target for f in self._faults.values())
+        ends = [f.spec.end for f in self._faults.values()]
+        # a NaN end (a spec not from create) orders with nothing: then always scan
+        self._first_end = -math.inf if any(e != e for e in ends) else min(ends, default=math.inf)
 
     def __len__(self) -> int:
         return len(self._faults)

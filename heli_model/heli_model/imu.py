@@ -59,6 +59,9 @@ __all__ = [
 ]
 
 
+_F64 = np.dtype(np.float64)
+
+
 class ImuSample(NamedTuple):
     """One IMU reading, body frame FRD.
 
@@ -279,10 +282,15 @@ class ImuModel:
                     tuple(p.accel_noise.tolist()),
                 )
             self._floats = (p, f)
-        if f is None or np.shape(x) != (4,):
+        if f is None:
+            return None
+        if type(x) is np.ndarray and x.shape == (4,) and x.dtype == _F64:
+            th, _, thd, psd = x.tolist()
+        elif np.shape(x) == (4,):
+            th, _, thd, psd = (float(v) for v in x)
+        else:
             return None
         g, (gb0, gb1, gb2), (gn0, gn1, gn2), (ab0, ab1, ab2), (an0, an1, an2) = f
-        th, _, thd, psd = (float(v) for v in x)
         s, c = float(np.sin(th)), float(np.cos(th))
         w_p, w_q, w_r = body_rates_scalar(s, c, thd, psd)
         f_x, f_z = gravity_force_scalar(g, s, c)

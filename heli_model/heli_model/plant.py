@@ -67,6 +67,14 @@ class EndStops:
         return x
 
 
+_F64 = np.dtype(np.float64)
+
+
+def _shape(v) -> tuple[int, ...]:
+    """``np.shape(v)``, an ndarray's without NumPy's dispatch."""
+    return v.shape if type(v) is np.ndarray else np.shape(v)
+
+
 def period_ns(rate_hz: float) -> int:
     """Control period in integer nanoseconds (5 000 000 at 200 Hz).
 
@@ -198,13 +206,15 @@ class Plant:
         if (
             k.scalar
             and self.end_stops is None
-            and np.shape(x) == (4,)
-            and np.shape(u) == (2,)
-            and (w is None or np.shape(w) == (2,))
+            and type(x) is np.ndarray
+            and x.shape == (4,)
+            and x.dtype == _F64
+            and _shape(u) == (2,)
+            and (w is None or _shape(w) == (2,))
         ):
             # one state on Python floats: saturate's and rk4_step's one-state paths
             # (model._scalar_case) in one go, the same kernels on the same floats, without the
-            # NumPy round trips in between (bit for bit the same, test_plant_fast_path.py)
+            # NumPy round trips in between (bit for bit the same: test/sim/test_sim_fast_path.py)
             up = saturate_scalar(float(u[0]), p.v_max_p)
             uy = saturate_scalar(float(u[1]), p.v_max_y)
             t_th, t_ps = torques_scalar(k, up, uy)
@@ -243,7 +253,7 @@ class Plant:
         :func:`quantize` forms them (the same operations, bit for bit), else :func:`quantize`.
         """
         x, (counts, res) = self.x, self._res
-        if res is not None and counts is self.counts_per_rev and np.shape(x) == (4,):
+        if res is not None and counts is self.counts_per_rev and _shape(x) == (4,):
             return np.array(
                 (quantize_scalar(float(x[0]), res[0]), quantize_scalar(float(x[1]), res[1]))
             )

@@ -1,9 +1,10 @@
 """FaultSet's per-message queries after the issue-22 shortcuts (pure, no rclpy, no DDS).
 
-``has_target`` answers from a set kept with every add, remove and expiry, and ``active`` sorts
-only when it has more than one fault; over a long random sequence of adds, removals and expiries
-both must answer what the old scans answered (copied here: :func:`old_has_target`,
-:func:`old_active`), and the relays what they relayed.
+``has_target`` answers from a set kept with every add, remove and expiry, ``expire`` scans only
+from the earliest end on, and ``active`` sorts only when it has more than one fault; over a long
+random sequence of adds, removals and expiries they must answer what the old scans answered
+(copied here: :func:`old_has_target`, :func:`old_expire`, :func:`old_active`), and the relays
+relay what they relayed.
 """
 
 from __future__ import annotations
@@ -26,6 +27,11 @@ MODELS = {
 def old_has_target(fs: FaultSet, target: str) -> bool:
     """``FaultSet.has_target`` as it was (commit 95ba07c)."""
     return any(f.spec.target == target for f in fs._faults.values())
+
+
+def old_expire(fs: FaultSet, t: float) -> list[int]:
+    """The ids ``FaultSet.expire`` drops, found as it found them (commit 95ba07c): a scan."""
+    return sorted(i for i, f in fs._faults.items() if f.spec.ended_at(t))
 
 
 def old_active(fs: FaultSet, t: float, target: str | None = None) -> list:
@@ -58,7 +64,10 @@ def test_queries_answer_what_the_scans_answered():
             ids = [f.id for f in fs.faults]
             fs.remove([int(rng.choice(ids))] if ids and rng.random() < 0.8 else None)
         elif r < 0.6:
-            fs.expire(t)
+            t_end = t + float(rng.choice([0.0, 0.01, 1.0]))
+            want = old_expire(fs, t_end)
+            assert fs.expire(t_end) == want
+            assert old_expire(fs, t_end) == []
         t += 0.005
         for target in (*TARGETS, 'nothing'):
             assert fs.has_target(target) == old_has_target(fs, target), i
