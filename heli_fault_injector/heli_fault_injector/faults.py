@@ -76,6 +76,7 @@ from heli_model.scalar import maximum
 __all__ = [
     'TARGETS',
     'MODELS',
+    'FLOAT_MODELS',
     'FaultError',
     'FaultSpec',
     'Fault',
@@ -108,6 +109,10 @@ MODELS: dict[str, tuple[str, ...]] = {
     'component': ('additive', 'multiplicative'),
     'imu': ('additive', 'multiplicative', 'drift', 'noise', 'frozen'),
 }
+
+#: The models without state (no held value, no random draw): their faults apply on Python floats
+#: as well as on arrays (FaultSet.measure_floats, FaultSet.actuate_floats: the relays' path).
+FLOAT_MODELS = frozenset({'additive', 'multiplicative', 'drift'})
 
 #: What the magnitude of each model means (for messages, ``--help`` and the README).
 MAGNITUDE_DOC: dict[tuple[str, str], str] = {
@@ -335,6 +340,8 @@ class Fault:
 
     def __post_init__(self) -> None:
         self._mag = np.asarray(self.spec.magnitude, dtype=float)
+        #: the magnitudes as Python floats (apply_floats of the stateless models)
+        self._mag_floats = tuple(self._mag.tolist())
         if self.spec.model in ('noise', 'dropout'):
             self._rng = np.random.default_rng(self.spec.seed)
 
@@ -400,6 +407,19 @@ class SensorFault(Fault):
             return None if bool(np.any(lost)) else y
         raise AssertionError(m)  # unreachable: FaultSpec.create validates the model
 
+    def apply_floats(self, t: float, y0: float, y1: float) -> tuple[float, float]:
+        """:meth:`apply` of a stateless model (:data:`FLOAT_MODELS`) on the two angles as
+        Python floats: the same kernels on the same numbers, axis by axis."""
+        m, (b0, b1) = self.spec.model, self._mag_floats
+        if m == 'additive':
+            return sensor_additive_scalar(y0, b0), sensor_additive_scalar(y1, b1)
+        if m == 'multiplicative':
+            return sensor_multiplicative_scalar(y0, b0), sensor_multiplicative_scalar(y1, b1)
+        if m == 'drift':
+            start = self.spec.start
+            return sensor_drift_scalar(y0, b0, t, start), sensor_drift_scalar(y1, b1, t, start)
+        raise AssertionError(m)  # a stateful model: FaultSet.measure_floats calls apply
+
 
 class ActuatorFault(Fault):
     """A fault on the motor voltages ``u = [V_m,p, V_m,y]`` (V), eq 18 and beyond."""
@@ -420,6 +440,21 @@ class ActuatorFault(Fault):
         if m == 'stuck':
             return self._hold(u)
         raise AssertionError(m)
+
+    def apply_floats(
+        self, t: float, u0: float, u1: float, v_max: tuple[float, float]
+    ) -> tuple[float, float]:
+        """:meth:`apply` of a stateless model (:data:`FLOAT_MODELS`) on the two voltages as
+        Python floats (``v_max`` too): the same kernels on the same numbers, axis by axis."""
+        m, (l0, l1) = self.spec.model, self._mag_floats
+        if m == 'additive':
+            return (
+                actuator_additive_scalar(u0, l0, v_max[0]),
+                actuator_additive_scalar(u1, l1, v_max[1]),
+            )
+        if m == 'multiplicative':
+            return actuator_multiplicative_scalar(u0, l0), actuator_multiplicative_scalar(u1, l1)
+        raise AssertionError(m)  # a stateful model: FaultSet.actuate_floats calls apply
 
 
 def actuator_additive_scalar(u, l, v_max):
@@ -496,6 +531,7 @@ class FaultSet:
         ):
             msg = f'v_max must be 2 positive finite voltages, got {list(np.atleast_1d(v_max))}'
             raise FaultError(msg)
+        self._v_max_floats = tuple(self.v_max.tolist())
         self._faults: dict[int, Fault] = {}
         #: the targets of the held faults (has_target, asked several times per message) and
         #: the earliest end of their windows (expire scans them only from there on)
@@ -618,6 +654,19 @@ class FaultSet:
                 return None
         return out
 
+    def measure_floats(self, t: float, y0: float, y1: float) -> tuple[float, float] | None:
+        """:meth:`measure` of the angles ``y0, y1`` (rad, Python floats): the same numbers as
+        floats, or None when dropped. Stateless models (:data:`FLOAT_MODELS`) apply on the floats
+        (no NumPy call on 2-element arrays per message), any other through :meth:`measure`."""
+        active = self.active(t, 'sensor')
+        for f in active:
+            if f.spec.model not in FLOAT_MODELS:
+                y = self.measure(t, (y0, y1))
+                return None if y is None else (float(y[0]), float(y[1]))
+        for f in active:
+            y0, y1 = f.apply_floats(t, y0, y1)
+        return y0, y1
+
     def measure_imu(self, t: float, gyro: Sequence[float]) -> np.ndarray:
         """Body gyro rates at ``t`` after every active IMU fault (sensor models, no dropout).
 
@@ -649,6 +698,20 @@ class FaultSet:
         for f in self.active(t, 'actuator'):
             out = f.apply(t, out, self.v_max)
         return out
+
+    def actuate_floats(self, t: float, u0: float, u1: float) -> tuple[float, float]:
+        """:meth:`actuate` of the voltages ``u0, u1`` (V, Python floats): the same numbers as
+        floats; stateless models (:data:`FLOAT_MODELS`) apply on the floats, any other through
+        :meth:`actuate`."""
+        active = self.active(t, 'actuator')
+        for f in active:
+            if f.spec.model not in FLOAT_MODELS:
+                u = self.actuate(t, (u0, u1))
+                return float(u[0]), float(u[1])
+        v_max = self._v_max_floats
+        for f in active:
+            u0, u1 = f.apply_floats(t, u0, u1, v_max)
+        return u0, u1
 
     def damping(self, t: float, nominal: Sequence[float]) -> np.ndarray:
         """Damping ``[B_p, B_y]`` the plant must have at ``t``, N*m*s/rad (eqs 49-50).

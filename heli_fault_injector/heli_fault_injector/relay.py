@@ -85,7 +85,7 @@ def joint_states(
             return Measured(data)  # the bytes it would be encoded to
         y = position
     else:
-        y = faults.measure(msg.stamp_ns / 1e9, position)
+        y = faults.measure_floats(msg.stamp_ns / 1e9, float(position[0]), float(position[1]))
     if y is None:  # a dropout fault lost this measurement
         if last_command is None:
             return Measured(None)
@@ -141,6 +141,6 @@ def voltages(
     stamp applied (``u_f``, V)."""
     if not faults.has_target('actuator'):
         return msg, data
-    u = faults.actuate(msg.stamp_ns / 1e9, [msg.pitch, msg.yaw])
-    out = msg._replace(pitch=float(u[0]), yaw=float(u[1]))
+    u = faults.actuate_floats(msg.stamp_ns / 1e9, float(msg.pitch), float(msg.yaw))
+    out = msg._replace(pitch=u[0], yaw=u[1])
     return out, encode_motor_voltages(out.stamp_ns, out.pitch, out.yaw, out.frame_id)
