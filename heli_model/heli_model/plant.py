@@ -70,6 +70,11 @@ class EndStops:
 _F64 = np.dtype(np.float64)
 
 
+def _f64(v, n: int) -> bool:
+    """``v`` is a float64 ndarray of shape ``(n,)``."""
+    return type(v) is np.ndarray and v.shape == (n,) and v.dtype == _F64
+
+
 def _shape(v) -> tuple[int, ...]:
     """``np.shape(v)``, an ndarray's without NumPy's dispatch."""
     return v.shape if type(v) is np.ndarray else np.shape(v)
@@ -191,36 +196,38 @@ class Plant:
         Raises:
             ValueError: non-finite ``u`` or ``w`` (the caller filters bad input first).
         """
-        if len(u) != 2 or not (math.isfinite(u[0]) and math.isfinite(u[1])):
+        # a float64 pair once as Python floats (the very numbers of its items), else as given
+        uv = u.tolist() if _f64(u, 2) else u
+        if len(uv) != 2 or not (math.isfinite(uv[0]) and math.isfinite(uv[1])):
             msg = f'voltages must be two finite numbers, got {list(u)}'
             raise ValueError(msg)
+        wv = w
         if w is not None:
-            if len(w) != 2 or not (math.isfinite(w[0]) and math.isfinite(w[1])):
+            wv = w.tolist() if _f64(w, 2) else w
+            if len(wv) != 2 or not (math.isfinite(wv[0]) and math.isfinite(wv[1])):
                 msg = f'torques must be two finite numbers, got {list(w)}'
                 raise ValueError(msg)
-            if w[0] == 0.0 and w[1] == 0.0:
-                w = None
+            if wv[0] == 0.0 and wv[1] == 0.0:
+                w = wv = None
         p = self.params
         k = p.terms
         x = self.x
         if (
             k.scalar
             and self.end_stops is None
-            and type(x) is np.ndarray
-            and x.shape == (4,)
-            and x.dtype == _F64
-            and _shape(u) == (2,)
-            and (w is None or _shape(w) == (2,))
+            and _f64(x, 4)
+            and (uv is not u or _shape(u) == (2,))
+            and (wv is not w or w is None or _shape(w) == (2,))
         ):
             # one state on Python floats: saturate's and rk4_step's one-state paths
             # (model._scalar_case) in one go, the same kernels on the same floats, without the
             # NumPy round trips in between (bit for bit the same: test/sim/test_sim_fast_path.py)
-            up = saturate_scalar(float(u[0]), p.v_max_p)
-            uy = saturate_scalar(float(u[1]), p.v_max_y)
+            up = saturate_scalar(float(uv[0]), p.v_max_p)
+            uy = saturate_scalar(float(uv[1]), p.v_max_y)
             t_th, t_ps = torques_scalar(k, up, uy)
-            if w is not None:
-                t_th += float(w[0])
-                t_ps += float(w[1])
+            if wv is not None:
+                t_th += float(wv[0])
+                t_ps += float(wv[1])
             th, ps, thd, psd = x.tolist()
             n = self.substeps
             self.x = np.array(rk4_scalar(k, th, ps, thd, psd, t_th, t_ps, self.dt / n, n))

@@ -70,6 +70,10 @@ def random_torque(rng):
         return np.array([-0.0, 0.0])  # no disturbance, as the old path sees it
     if r < 0.65:
         return np.array([rng.uniform(-2, 2), 0.0])
+    if r < 0.75:
+        return tuple(rng.uniform(-2.0, 2.0, 2).tolist())  # a sequence, not an array
+    if r < 0.8:
+        return (0.0, -0.0)
     return rng.uniform(-2.0, 2.0, 2)
 
 
