@@ -18,13 +18,13 @@ messages (:mod:`heli_common.wire.cdr`):
                     on_sample, relay.voltages, hold; no fault
   inj.vc actuator   the same with one active actuator fault (loss of effectiveness)
 
-Each line is the median over ``--runs`` runs of the mean over ``--calls`` calls, us per call
-(gc disabled while timing; each run in a fresh process). ``--before TREE`` also measures the
-sources of another tree (e.g. ``git archive main | tar -x -C /tmp/base``), with that tree's
-``heli_*`` package sources ahead of this workspace's on ``sys.path``, in processes alternating
-with this tree's, and prints both side by side.
+Each line is the median (and, in parentheses, the best) over ``--runs`` runs of the mean over
+``--calls`` calls, us per call (gc disabled while timing; each run in a fresh process).
+``--before TREE`` also measures the sources of another tree (e.g. ``git archive main | tar -x
+-C /tmp/base``), with that tree's ``heli_*`` package sources ahead of this workspace's on
+``sys.path``, in processes alternating with this tree's, and prints both side by side.
 
-Usage:  source ./env.sh && python benchmarks/bench_sim_step.py [--before /tmp/base] [--runs 7]
+Usage:  source ./env.sh && python benchmarks/bench_sim_step.py [--before /tmp/base] [--runs 9]
 """
 
 from __future__ import annotations
@@ -254,16 +254,19 @@ def main() -> int:
             for name, ts in _subprocess(tree, 1, args.calls).items():
                 times[i].setdefault(name, []).extend(ts)
     med = [{name: statistics.median(ts) for name, ts in t.items()} for t in times]
-    head = f'us per call, median of {args.runs} runs of {args.calls} calls'
+    best = [{name: min(ts) for name, ts in t.items()} for t in times]
+    head = f'us per call, median (and best) of {args.runs} runs of {args.calls} calls'
     print(f'{head} (python {sys.version.split()[0]})')
     if args.before is None:
         for name, us in med[0].items():
-            print(f'  {name:16s} {us:8.2f}')
+            print(f'  {name:16s} {us:8.2f} ({best[0][name]:.2f})')
         return 0
-    print(f'  {"":16s} {"before":>8s} {"after":>8s} {"change":>8s}')
+    print(f'  {"":16s} {"before":>16s} {"after":>16s} {"change":>7s}')
     for name, us in med[1].items():
         b = med[0][name]
-        print(f'  {name:16s} {b:8.2f} {us:8.2f} {(us - b) / b:+8.0%}')
+        before = f'{b:.2f} ({best[0][name]:.2f})'
+        after = f'{us:.2f} ({best[1][name]:.2f})'
+        print(f'  {name:16s} {before:>16s} {after:>16s} {(us - b) / b:+7.0%}')
     return 0
 
 
