@@ -486,11 +486,15 @@ class InjectorCore:
                     )
                 )
             return
-        desired = self.faults.damping(t, self.nominal)
-        current = self.nominal if self.applied is None else self.applied
-        if np.array_equal(desired, current):
+        nominal = self.nominal
+        # FaultSet.damping on floats, compared as np.array_equal compares two pairs (per message:
+        # no NumPy call on 2-element arrays while nothing changes)
+        d0, d1 = self.faults.damping_floats(t, float(nominal[0]), float(nominal[1]))
+        current = nominal if self.applied is None else self.applied
+        if d0 == current[0] and d1 == current[1]:
             self.failed = None
             return
+        desired = np.array((d0, d1))
         if self.failed is not None and np.array_equal(desired, self.failed):
             return
         if not self._ready(SET_SERVICE):

@@ -479,6 +479,16 @@ class ComponentFault(Fault):
             return component_multiplicative_scalar(b, self._mag)
         raise AssertionError(self.spec.model)
 
+    def apply_floats(self, b0: float, b1: float) -> tuple[float, float]:
+        """:meth:`apply` on the two dampings as Python floats: the same kernels on the same
+        numbers, axis by axis."""
+        (p0, p1) = self._mag_floats
+        if self.spec.model == 'additive':
+            return component_additive_scalar(b0, p0), component_additive_scalar(b1, p1)
+        if self.spec.model == 'multiplicative':
+            return component_multiplicative_scalar(b0, p0), component_multiplicative_scalar(b1, p1)
+        raise AssertionError(self.spec.model)
+
 
 def component_additive_scalar(b, phi):
     """Damping change (eqs 49–50): ``B + Φ``, N·m·s/rad; floats or arrays alike."""
@@ -722,6 +732,13 @@ class FaultSet:
         for f in self.active(t, 'component'):
             out = f.apply(out)
         return np.maximum(out, 0.0)
+
+    def damping_floats(self, t: float, b0: float, b1: float) -> tuple[float, float]:
+        """:meth:`damping` from ``B_nom = (b0, b1)`` (Python floats): the same numbers as floats
+        (the clip at 0 by :func:`damping_scalar`, ``np.maximum``'s result on every float)."""
+        for f in self.active(t, 'component'):
+            b0, b1 = f.apply_floats(b0, b1)
+        return damping_scalar(b0), damping_scalar(b1)
 
 
 def parse_schedule_entry(entry: str | Mapping[str, Any]) -> FaultSpec:

@@ -22,7 +22,7 @@ from heli_common.wire.cdr import (
     encode_motor_voltages,
 )
 from heli_common.wire.conversions import joint_state_arrays
-from heli_fault_injector import relay
+from heli_fault_injector import core, relay
 from heli_fault_injector.faults import MODELS as MODELS_ALL
 from heli_fault_injector.faults import TARGETS, FaultSet, FaultSpec
 
@@ -192,3 +192,118 @@ def test_the_relays_on_floats_relay_what_the_array_paths_relayed():
         assert math.copysign(1.0, a[0].yaw) == math.copysign(1.0, b[0].yaw)
         last = a[0]
     assert len(new) == len(old)
+
+
+# -- the damping sync on floats -----------------------------------------------------------------
+class OldCore(core.InjectorCore):
+    """``InjectorCore`` with ``_sync_damping`` as it was (commit 95ba07c): ``FaultSet.damping``
+    and ``np.array_equal`` on arrays."""
+
+    def _sync_damping(self, t, now, out):
+        if self._pending is not None:
+            self._resync = True
+            if self.hold_from is None and self.faults.has_target('component'):
+                self.hold_from = t
+            return
+        if self.nominal is None:
+            if self._ready(core.GET_SERVICE):
+                self._request_nominal(now, out)
+                self.hold_from = t if self.hold_from is None else min(self.hold_from, t)
+                self._resync = True
+            elif not self._throttled('get unreachable', 2.0, now):
+                out.append(
+                    core.Log(
+                        'warning',
+                        f'component fault pending but {self.sim_node}/get_parameters '
+                        'is not reachable',
+                    )
+                )
+            return
+        desired = self.faults.damping(t, self.nominal)
+        current = self.nominal if self.applied is None else self.applied
+        if np.array_equal(desired, current):
+            self.failed = None
+            return
+        if self.failed is not None and np.array_equal(desired, self.failed):
+            return
+        if not self._ready(core.SET_SERVICE):
+            if not self._throttled('set unreachable', 2.0, now):
+                out.append(
+                    core.Log(
+                        'warning',
+                        f'cannot set damping: {self.sim_node}/set_parameters is not reachable',
+                    )
+                )
+            return
+        self._seq += 1
+        self._pending = core._Request(self._seq, now, desired)
+        out.append(core.SetDamping(self._seq, (float(desired[0]), float(desired[1]))))
+        self.hold_from = t if self.hold_from is None else min(self.hold_from, t)
+
+
+def test_damping_on_floats_is_the_array_damping():
+    rng = np.random.default_rng(31)
+    for _ in range(300):
+        fs = FaultSet((24.0, 15.0))
+        for _ in range(int(rng.integers(0, 4))):
+            additive = rng.random() < 0.5
+            mag = rng.uniform(-1.0, 1.0, 2) if additive else rng.uniform(0, 1, 2)
+            fs.add(
+                FaultSpec(
+                    'component',
+                    'additive' if additive else 'multiplicative',
+                    tuple(mag.tolist()),
+                    float(rng.uniform(0, 1)),
+                ),
+                require_nominal=False,
+            )
+        nominal = rng.choice([0.0, -0.0, 0.3, 0.8, 5.0], 2)
+        t = float(rng.uniform(0, 1.5))
+        got = fs.damping_floats(t, float(nominal[0]), float(nominal[1]))
+        assert np.asarray(got).tobytes() == fs.damping(t, nominal).tobytes()
+
+
+def test_the_damping_sync_asks_what_it_asked():
+    """The new core and the old one, driven alike (component faults come and go, the sim
+    answers at once, later, or refuses), emit the same actions."""
+    rng = np.random.default_rng(37)
+    cores = [
+        cls([24.0, 15.0], ready=lambda _s: True, hold_timeout=10.0, input_timeout=0.0)
+        for cls in (core.InjectorCore, OldCore)
+    ]
+    pending: list = [[], []]
+    sets = 0
+    for i in range(4000):
+        t, now = i * 0.005, i * 0.005
+        outs = [[], []]
+        if rng.random() < 0.01:
+            target = 'component' if rng.random() < 0.8 else 'sensor'
+            mag = [float(rng.uniform(0, 0.9)), float(rng.uniform(0, 0.9))]
+            if rng.random() < 0.5:  # one axis only: the other keeps its nominal damping
+                mag[int(rng.integers(0, 2))] = 0.0
+            model = str(rng.choice(['additive', 'multiplicative']))
+            start, dur = t + float(rng.choice([0.0, 0.1])), float(rng.choice([0.0, 0.3]))
+            for k, c in enumerate(cores):
+                r = c.inject(target, model, mag, start, dur, 0, now=now, clock=t)
+                outs[k] += [r.success, r.message, *r.actions]
+        if rng.random() < 0.003:
+            for k, c in enumerate(cores):
+                outs[k] += list(c.clear([], now=now, clock=t).actions)
+        for k, c in enumerate(cores):
+            outs[k] += list(c.on_sample(t, now))
+            pending[k] += [a for a in outs[k] if isinstance(a, (core.GetNominal, core.SetDamping))]
+        if pending[0] and rng.random() < 0.3:  # the sim answers the oldest request
+            refuse = rng.random() < 0.2
+            for k, c in enumerate(cores):
+                a = pending[k].pop(0)
+                if isinstance(a, core.GetNominal):
+                    outs[k] += c.on_nominal(a.seq, [0.8, 0.318], now, t)
+                else:
+                    res = [(True, ''), (not refuse, 'no' if refuse else '')]
+                    outs[k] += c.on_set_result(a.seq, res, now, t)
+                pending[k] += [
+                    b for b in outs[k][-3:] if isinstance(b, (core.GetNominal, core.SetDamping))
+                ]
+        assert outs[0] == outs[1], i
+        sets += sum(isinstance(a, core.SetDamping) for a in outs[0])
+    assert sets > 10  # the damping was set (and refused) many times over
