@@ -14,6 +14,7 @@ messages (:mod:`heli_common.wire.cdr`):
   inj.js nofault    injector _on_joint_states without publish: heard, decode, joint_state_arrays,
                     on_sample, relay.joint_states; no fault
   inj.js sensor     the same with one active sensor fault (additive bias)
+  inj.js component  the same with one component fault in force (the damping sync per message)
   inj.vc nofault    injector _on_voltage_cmd without publish: heard, decode, refusal,
                     on_sample, relay.voltages, hold; no fault
   inj.vc actuator   the same with one active actuator fault (loss of effectiveness)
@@ -136,10 +137,20 @@ def _cases(calls: int) -> dict:
             damping_names=['damping.pitch', 'damping.yaw'],
             hold_timeout=0.5,
             input_timeout=1.0,
-            ready=lambda _s: False,
+            ready=lambda _s: True,
         )
         if fault is not None:
             c.faults.add(FaultSpec.create(**fault))
+        # the sim answers at once: B_nom read, a component fault's damping set (then the
+        # per-message sync only finds it in force)
+        todo = list(c.on_sample(0.0, 0.0))
+        while todo:
+            a = todo.pop(0)
+            if isinstance(a, core.GetNominal):
+                todo += c.on_nominal(a.seq, [0.8, 0.318], 0.0)
+            elif isinstance(a, core.SetDamping):
+                todo += c.on_set_result(a.seq, [(True, ''), (True, '')], 0.0)
+        assert fault is None or fault['target'] != 'component' or c.applied is not None
         return c
 
     def inj_joint_states(fault):
@@ -193,6 +204,8 @@ def _cases(calls: int) -> dict:
     actuator = dict(target='actuator', model='multiplicative', magnitude=[0.2, 0.1], start=0.0)
     cases['inj.js nofault'] = inj_joint_states(None)
     cases['inj.js sensor'] = inj_joint_states(sensor)
+    component = dict(target='component', model='multiplicative', magnitude=[0.5, 0.5], start=0.0)
+    cases['inj.js component'] = inj_joint_states(component)
     cases['inj.vc nofault'] = inj_voltages(None)
     cases['inj.vc actuator'] = inj_voltages(actuator)
     return cases
