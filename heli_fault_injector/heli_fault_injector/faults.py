@@ -76,6 +76,7 @@ from heli_model.scalar import maximum
 __all__ = [
     'TARGETS',
     'MODELS',
+    'FLOAT_MODELS',
     'FaultError',
     'FaultSpec',
     'Fault',
@@ -108,6 +109,10 @@ MODELS: dict[str, tuple[str, ...]] = {
     'component': ('additive', 'multiplicative'),
     'imu': ('additive', 'multiplicative', 'drift', 'noise', 'frozen'),
 }
+
+#: The models without state (no held value, no random draw): their faults apply on Python floats
+#: as well as on arrays (FaultSet.measure_floats, FaultSet.actuate_floats: the relays' path).
+FLOAT_MODELS = frozenset({'additive', 'multiplicative', 'drift'})
 
 #: What the magnitude of each model means (for messages, ``--help`` and the README).
 MAGNITUDE_DOC: dict[tuple[str, str], str] = {
@@ -335,6 +340,8 @@ class Fault:
 
     def __post_init__(self) -> None:
         self._mag = np.asarray(self.spec.magnitude, dtype=float)
+        #: the magnitudes as Python floats (apply_floats of the stateless models)
+        self._mag_floats = tuple(self._mag.tolist())
         if self.spec.model in ('noise', 'dropout'):
             self._rng = np.random.default_rng(self.spec.seed)
 
@@ -400,6 +407,19 @@ class SensorFault(Fault):
             return None if bool(np.any(lost)) else y
         raise AssertionError(m)  # unreachable: FaultSpec.create validates the model
 
+    def apply_floats(self, t: float, y0: float, y1: float) -> tuple[float, float]:
+        """:meth:`apply` of a stateless model (:data:`FLOAT_MODELS`) on the two angles as
+        Python floats: the same kernels on the same numbers, axis by axis."""
+        m, (b0, b1) = self.spec.model, self._mag_floats
+        if m == 'additive':
+            return sensor_additive_scalar(y0, b0), sensor_additive_scalar(y1, b1)
+        if m == 'multiplicative':
+            return sensor_multiplicative_scalar(y0, b0), sensor_multiplicative_scalar(y1, b1)
+        if m == 'drift':
+            start = self.spec.start
+            return sensor_drift_scalar(y0, b0, t, start), sensor_drift_scalar(y1, b1, t, start)
+        raise AssertionError(m)  # a stateful model: FaultSet.measure_floats calls apply
+
 
 class ActuatorFault(Fault):
     """A fault on the motor voltages ``u = [V_m,p, V_m,y]`` (V), eq 18 and beyond."""
@@ -420,6 +440,21 @@ class ActuatorFault(Fault):
         if m == 'stuck':
             return self._hold(u)
         raise AssertionError(m)
+
+    def apply_floats(
+        self, t: float, u0: float, u1: float, v_max: tuple[float, float]
+    ) -> tuple[float, float]:
+        """:meth:`apply` of a stateless model (:data:`FLOAT_MODELS`) on the two voltages as
+        Python floats (``v_max`` too): the same kernels on the same numbers, axis by axis."""
+        m, (l0, l1) = self.spec.model, self._mag_floats
+        if m == 'additive':
+            return (
+                actuator_additive_scalar(u0, l0, v_max[0]),
+                actuator_additive_scalar(u1, l1, v_max[1]),
+            )
+        if m == 'multiplicative':
+            return actuator_multiplicative_scalar(u0, l0), actuator_multiplicative_scalar(u1, l1)
+        raise AssertionError(m)  # a stateful model: FaultSet.actuate_floats calls apply
 
 
 def actuator_additive_scalar(u, l, v_max):
@@ -442,6 +477,16 @@ class ComponentFault(Fault):
             return component_additive_scalar(b, self._mag)
         if self.spec.model == 'multiplicative':
             return component_multiplicative_scalar(b, self._mag)
+        raise AssertionError(self.spec.model)
+
+    def apply_floats(self, b0: float, b1: float) -> tuple[float, float]:
+        """:meth:`apply` on the two dampings as Python floats: the same kernels on the same
+        numbers, axis by axis."""
+        (p0, p1) = self._mag_floats
+        if self.spec.model == 'additive':
+            return component_additive_scalar(b0, p0), component_additive_scalar(b1, p1)
+        if self.spec.model == 'multiplicative':
+            return component_multiplicative_scalar(b0, p0), component_multiplicative_scalar(b1, p1)
         raise AssertionError(self.spec.model)
 
 
@@ -474,6 +519,10 @@ def make_fault(fault_id: int, spec: FaultSpec) -> Fault:
     return _CLASSES[spec.target](fault_id, spec)
 
 
+def _order_key(f: Fault) -> tuple[float, int]:
+    return f.order_key
+
+
 class FaultSet:
     """Every fault the injector holds, pending and active, and their combined effect.
 
@@ -492,7 +541,12 @@ class FaultSet:
         ):
             msg = f'v_max must be 2 positive finite voltages, got {list(np.atleast_1d(v_max))}'
             raise FaultError(msg)
+        self._v_max_floats = tuple(self.v_max.tolist())
         self._faults: dict[int, Fault] = {}
+        #: the targets of the held faults (has_target, asked several times per message) and
+        #: the earliest end of their windows (expire scans them only from there on)
+        self._targets: frozenset[str] = frozenset()
+        self._first_end = math.inf
         self._next_id = 1
 
     # -- book-keeping ------------------------------------------------------------------------
@@ -532,6 +586,7 @@ class FaultSet:
         fault = make_fault(self._next_id, spec)
         self._faults[fault.id] = fault
         self._next_id += 1
+        self._retarget()
         return fault
 
     def remove(self, ids: Iterable[int] | None = None) -> list[int]:
@@ -543,14 +598,25 @@ class FaultSet:
             dropped = sorted({i for i in ids if i in self._faults})
         for i in dropped:
             del self._faults[i]
+        self._retarget()
         return dropped
 
     def expire(self, t: float) -> list[int]:
         """Drop the faults whose window has ended at ``t``; returns their ids."""
+        if not t >= self._first_end:  # none has ended (ended_at: t >= end), as a scan finds
+            return []
         ended = sorted(i for i, f in self._faults.items() if f.spec.ended_at(t))
-        for i in ended:
-            del self._faults[i]
+        if ended:
+            for i in ended:
+                del self._faults[i]
+            self._retarget()
         return ended
+
+    def _retarget(self) -> None:
+        self._targets = frozenset(f.spec.target for f in self._faults.values())
+        ends = [f.spec.end for f in self._faults.values()]
+        # a NaN end (a spec not from create) orders with nothing: then always scan
+        self._first_end = -math.inf if any(e != e for e in ends) else min(ends, default=math.inf)
 
     def __len__(self) -> int:
         return len(self._faults)
@@ -568,15 +634,17 @@ class FaultSet:
         out = [
             f
             for f in self._faults.values()
-            if f.active_at(t) and (target is None or f.spec.target == target)
+            if (target is None or f.spec.target == target) and f.active_at(t)
         ]
-        return sorted(out, key=lambda f: f.order_key)
+        if len(out) > 1:
+            out.sort(key=_order_key)
+        return out
 
     def active_ids(self, t: float) -> frozenset[int]:
         return frozenset(f.id for f in self.active(t))
 
     def has_target(self, target: str) -> bool:
-        return any(f.spec.target == target for f in self._faults.values())
+        return target in self._targets
 
     # -- effects -----------------------------------------------------------------------------
     def measure(self, t: float, y: Sequence[float]) -> np.ndarray | None:
@@ -595,6 +663,19 @@ class FaultSet:
             if out is None:
                 return None
         return out
+
+    def measure_floats(self, t: float, y0: float, y1: float) -> tuple[float, float] | None:
+        """:meth:`measure` of the angles ``y0, y1`` (rad, Python floats): the same numbers as
+        floats, or None when dropped. Stateless models (:data:`FLOAT_MODELS`) apply on the floats
+        (no NumPy call on 2-element arrays per message), any other through :meth:`measure`."""
+        active = self.active(t, 'sensor')
+        for f in active:
+            if f.spec.model not in FLOAT_MODELS:
+                y = self.measure(t, (y0, y1))
+                return None if y is None else (float(y[0]), float(y[1]))
+        for f in active:
+            y0, y1 = f.apply_floats(t, y0, y1)
+        return y0, y1
 
     def measure_imu(self, t: float, gyro: Sequence[float]) -> np.ndarray:
         """Body gyro rates at ``t`` after every active IMU fault (sensor models, no dropout).
@@ -628,6 +709,20 @@ class FaultSet:
             out = f.apply(t, out, self.v_max)
         return out
 
+    def actuate_floats(self, t: float, u0: float, u1: float) -> tuple[float, float]:
+        """:meth:`actuate` of the voltages ``u0, u1`` (V, Python floats): the same numbers as
+        floats; stateless models (:data:`FLOAT_MODELS`) apply on the floats, any other through
+        :meth:`actuate`."""
+        active = self.active(t, 'actuator')
+        for f in active:
+            if f.spec.model not in FLOAT_MODELS:
+                u = self.actuate(t, (u0, u1))
+                return float(u[0]), float(u[1])
+        v_max = self._v_max_floats
+        for f in active:
+            u0, u1 = f.apply_floats(t, u0, u1, v_max)
+        return u0, u1
+
     def damping(self, t: float, nominal: Sequence[float]) -> np.ndarray:
         """Damping ``[B_p, B_y]`` the plant must have at ``t``, N*m*s/rad (eqs 49-50).
 
@@ -637,6 +732,13 @@ class FaultSet:
         for f in self.active(t, 'component'):
             out = f.apply(out)
         return np.maximum(out, 0.0)
+
+    def damping_floats(self, t: float, b0: float, b1: float) -> tuple[float, float]:
+        """:meth:`damping` from ``B_nom = (b0, b1)`` (Python floats): the same numbers as floats
+        (the clip at 0 by :func:`damping_scalar`, ``np.maximum``'s result on every float)."""
+        for f in self.active(t, 'component'):
+            b0, b1 = f.apply_floats(b0, b1)
+        return damping_scalar(b0), damping_scalar(b1)
 
 
 def parse_schedule_entry(entry: str | Mapping[str, Any]) -> FaultSpec:

@@ -21,7 +21,16 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from heli_model.model import HeliParams, quantize, rk4_step, saturate
+from heli_model.model import (
+    HeliParams,
+    quantize,
+    quantize_scalar,
+    rk4_scalar,
+    rk4_step,
+    saturate,
+    saturate_scalar,
+    torques_scalar,
+)
 
 __all__ = ['EndStops', 'Plant', 'plant_params', 'period_ns']
 
@@ -56,6 +65,19 @@ class EndStops:
             x[0] = self.pitch_max
             x[2] = min(thd, 0.0)
         return x
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _f64(v, n: int) -> bool:
+    """``v`` is a float64 ndarray of shape ``(n,)``."""
+    return type(v) is np.ndarray and v.shape == (n,) and v.dtype == _F64
+
+
+def _shape(v) -> tuple[int, ...]:
+    """``np.shape(v)``, an ndarray's without NumPy's dispatch."""
+    return v.shape if type(v) is np.ndarray else np.shape(v)
 
 
 def period_ns(rate_hz: float) -> int:
@@ -144,6 +166,10 @@ class Plant:
             msg = f'encoder counts must be two integers >= 1, got {counts.tolist()}'
             raise ValueError(msg)
         self.counts_per_rev = counts
+        # the resolutions 2π/counts as floats, formed as quantize forms them (its ``res``), for
+        # reading()'s one-state path; None where a float division could not be quantize's
+        res = (2.0 * np.pi / counts).tolist()
+        self._res = (counts, res if all(0.0 < r < math.inf for r in res) else None)
 
     # -- time -------------------------------------------------------------------------------
     @property
@@ -170,15 +196,51 @@ class Plant:
         Raises:
             ValueError: non-finite ``u`` or ``w`` (the caller filters bad input first).
         """
-        if len(u) != 2 or not (math.isfinite(u[0]) and math.isfinite(u[1])):
+        # a float64 pair once as Python floats (the very numbers of its items), else as given
+        uv = u.tolist() if _f64(u, 2) else u
+        if len(uv) != 2 or not (math.isfinite(uv[0]) and math.isfinite(uv[1])):
             msg = f'voltages must be two finite numbers, got {list(u)}'
             raise ValueError(msg)
+        wv = w
         if w is not None:
-            if len(w) != 2 or not (math.isfinite(w[0]) and math.isfinite(w[1])):
+            wv = w.tolist() if _f64(w, 2) else w
+            if len(wv) != 2 or not (math.isfinite(wv[0]) and math.isfinite(wv[1])):
                 msg = f'torques must be two finite numbers, got {list(w)}'
                 raise ValueError(msg)
-            if w[0] == 0.0 and w[1] == 0.0:
-                w = None
+            if wv[0] == 0.0 and wv[1] == 0.0:
+                w = wv = None
+        p = self.params
+        k = p.terms
+        x = self.x
+        if (
+            k.scalar
+            and self.end_stops is None
+            and _f64(x, 4)
+            and (uv is not u or _shape(u) == (2,))
+            and (wv is not w or w is None or _shape(w) == (2,))
+        ):
+            # one state on Python floats: saturate's and rk4_step's one-state paths
+            # (model._scalar_case) in one go, the same kernels on the same floats, without the
+            # NumPy round trips in between (bit for bit the same: test/sim/test_sim_fast_path.py)
+            up = saturate_scalar(float(uv[0]), p.v_max_p)
+            uy = saturate_scalar(float(uv[1]), p.v_max_y)
+            t_th, t_ps = torques_scalar(k, up, uy)
+            if wv is not None:
+                t_th += float(wv[0])
+                t_ps += float(wv[1])
+            th, ps, thd, psd = x.tolist()
+            n = self.substeps
+            self.x = np.array(rk4_scalar(k, th, ps, thd, psd, t_th, t_ps, self.dt / n, n))
+            applied = np.array((up, uy))
+        else:
+            applied = self._step_arrays(u, w)
+        self.k += 1
+        self.applied = applied
+        return applied
+
+    def _step_arrays(self, u, w) -> np.ndarray:
+        """:meth:`step`'s integration through the array functions (end stops, array
+        parameters): the applied voltages; ``self.x`` advanced."""
         applied = saturate(self.params, u)
         if self.end_stops is None:
             self.x = rk4_step(self.params, self.x, applied, self.dt, w=w, substeps=self.substeps)
@@ -188,11 +250,18 @@ class Plant:
             for _ in range(self.substeps):
                 x = self.end_stops.apply(rk4_step(self.params, x, applied, h, w=w))
             self.x = x
-        self.k += 1
-        self.applied = applied
         return applied
 
     # -- outputs ----------------------------------------------------------------------------
     def reading(self) -> np.ndarray:
-        """Encoder angles ``[θ, ψ]`` quantised to ``2π/counts`` (eq 16 without noise), rad."""
+        """Encoder angles ``[θ, ψ]`` quantised to ``2π/counts`` (eq 16 without noise), rad.
+
+        One state: :func:`quantize_scalar` on each angle with the resolutions formed as
+        :func:`quantize` forms them (the same operations, bit for bit), else :func:`quantize`.
+        """
+        x, (counts, res) = self.x, self._res
+        if res is not None and counts is self.counts_per_rev and _shape(x) == (4,):
+            return np.array(
+                (quantize_scalar(float(x[0]), res[0]), quantize_scalar(float(x[1]), res[1]))
+            )
         return quantize(self.x[:2], self.counts_per_rev)
