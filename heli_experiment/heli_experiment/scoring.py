@@ -7,8 +7,41 @@ from pathlib import Path
 from typing import Callable
 
 from heli_campaign.scenario import Case
+from heli_common.contract import graph
 
-__all__ = ['score_case', 'write_metrics']
+__all__ = ['IncompleteRun', 'missing_samples', 'score_case', 'write_metrics']
+
+#: the sim's own topics: one message per sample of a lockstep run whatever the faults do
+SAMPLE_TOPICS = (graph.JOINT_STATES.name, graph.GROUND_TRUTH.name)
+#: the sim's sample rate unless a case sets its own (heli_sim_node/config/sim.yaml)
+DEFAULT_RATE_HZ = 200.0
+
+
+class IncompleteRun(ValueError):
+    """A lockstep case's bag lacks samples: its metrics would be wrong."""
+
+
+def missing_samples(case: Case, counts: dict[str, int]) -> str | None:
+    """Why the bag of a lockstep ``case`` cannot be scored, or None.
+
+    A lockstep run publishes every sample from t = 0 to the case's duration once (sample 0
+    maybe again while the graph connects), and the recorder must get each: one process per node
+    (``--isolated``), a recorder that a loaded machine starved long enough loses the oldest
+    samples its writers could not keep (keep-last 200; SPEC 2), and nothing else would say so.
+    """
+    if case.mode != 'lockstep':
+        return None
+    rate = float(case.params.get(graph.SIM_NODE, {}).get('rate_hz', DEFAULT_RATE_HZ))
+    expected = int(round(case.duration * rate)) + 1
+    short = {t: counts.get(t, 0) for t in SAMPLE_TOPICS if counts.get(t, 0) < expected}
+    if not short:
+        return None
+    got = ', '.join(f'{t} {n}' for t, n in short.items())
+    return (
+        f'the bag misses samples ({got} of {expected}): the recorder fell behind the lockstep '
+        'loop (a loaded machine starved it), so the metrics would be wrong; run the case again '
+        '(--resume runs the failed cases)'
+    )
 
 
 def score_case(
@@ -26,12 +59,16 @@ def score_case(
     Raises:
         heli_bag.errors.BagError: the bag is unreadable (BagReadError) or lacks topics
             (BagContentError).
+        IncompleteRun: a lockstep case's bag lacks samples (:func:`missing_samples`).
     """
     from heli_score.bagio import read_run
     from heli_score.score import score_run
 
     run = read_run(case_dir / 'bag')
     metrics = score_run(run, case.name)
+    why = missing_samples(case, metrics.get('topics', {}))
+    if why:
+        raise IncompleteRun(why)
     metrics['scenario_fault'] = case.fault
     metrics['scenario_faults'] = case.faults
     metrics['mode'] = case.mode

@@ -119,3 +119,86 @@ def test_lockstep_timeouts_are_reported_not_hidden(tmp_path):
     summary = json.loads((out / 'summary.json').read_text())
     assert 'lockstep timeout(s)' in summary[0]['warning']
     assert '## Cases to repeat' in (out / 'report.md').read_text()
+
+
+def test_a_lockstep_bag_missing_samples_is_not_scored():
+    """A lockstep bag must hold every sample of the sim's topics: one that lacks some (the
+    recorder starved, ``--isolated`` on a loaded machine) fails the case with the reason instead
+    of scoring what is left."""
+    from heli_campaign.scenario import Case
+    from heli_experiment.scoring import missing_samples
+
+    case = Case(name='c', law='pid', fault='none', faults=[], duration=4.0)
+    full = {'/heli/joint_states': 801, '/heli/ground_truth': 802, '/heli/voltage_cmd': 700}
+    assert missing_samples(case, full) is None  # sample 0 twice, commands held: fine
+    why = missing_samples(case, {**full, '/heli/ground_truth': 254})
+    assert why and '/heli/ground_truth 254 of 801' in why and '--resume' in why
+    assert '/heli/joint_states' not in why
+    assert 'of 401' in missing_samples(
+        Case(
+            name='c',
+            law='pid',
+            fault='none',
+            faults=[],
+            duration=4.0,
+            params={'heli_sim_node': {'rate_hz': 100.0}},
+        ),
+        {'/heli/joint_states': 400, '/heli/ground_truth': 401},
+    )
+    realtime = Case(name='c', law='pid', fault='none', faults=[], duration=4.0, mode='realtime')
+    assert missing_samples(realtime, {}) is None
+
+
+@pytest.mark.ros
+def test_isolated_case_whose_recorder_was_starved_fails_with_the_reason(tmp_path):
+    """The recorder of an ``--isolated`` lockstep case stopped for 2.5 s (what a loaded machine
+    can do to a process): its writers' keep-last 200 overwrite what it did not get, and the
+    case fails saying so, with no metrics.json, instead of a score of what was left."""
+    import os
+    import signal
+    import time
+
+    out = tmp_path / 'runs'
+    proc = subprocess.Popen(
+        [
+            'heli_experiment',
+            str(ROOT / 'config/scenarios/smoke.yaml'),
+            '--out',
+            str(out),
+            '--isolated',
+            '--no-plots',
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        sim_log = None
+        end = time.monotonic() + 120
+        while time.monotonic() < end:  # the sim unpaused: the loop runs
+            logs = list(out.glob('*/logs/heli_sim_node.log'))
+            if logs and 'paused = False' in logs[0].read_text():
+                sim_log = logs[0]
+                break
+            time.sleep(0.01)
+        assert sim_log is not None, 'the sim never unpaused'
+        rec = subprocess.run(
+            ['pgrep', '-f', f'heli_record/heli_record -o {out}'],
+            capture_output=True,
+            text=True,
+        ).stdout.split()
+        assert len(rec) == 1, rec
+        os.kill(int(rec[0]), signal.SIGSTOP)
+        time.sleep(2.5)
+        os.kill(int(rec[0]), signal.SIGCONT)
+        stdout, _ = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    case_dir = out / 'sensor_additive__super_twisting'
+    assert proc.returncode != 0, stdout[-3000:]
+    assert not (case_dir / 'metrics.json').exists()
+    failed = (case_dir / 'FAILED').read_text()
+    assert 'the bag misses samples' in failed and 'recorder fell behind' in failed, failed
+    assert 'misses samples' in stdout, stdout[-3000:]
