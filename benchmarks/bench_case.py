@@ -103,7 +103,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--repeats', type=int, default=3)
     ap.add_argument('--case', default='sensor_additive__super_twisting')
-    ap.add_argument('--variants', default='composed,isolated')
+    ap.add_argument('--variants', default='composed,dds,isolated')
     args = ap.parse_args()
     variants = args.variants.split(',')
     walls: dict[str, list[float]] = {v: [] for v in variants}

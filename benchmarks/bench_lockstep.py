@@ -138,6 +138,29 @@ def _start_graph(
     return sim
 
 
+def _stack_params(path: Path, steps: int, need: int, **sim) -> None:
+    """The params file of a lockstep stack of ``steps`` samples whose sample 0 waits for
+    ``need`` readers of joint states and ground truth (more sim parameters in ``sim``)."""
+    from heli_experiment.runner import write_params_file
+
+    write_params_file(
+        path,
+        {
+            'heli_sim_node': {
+                'mode': 'lockstep',
+                'stop_time': steps * 0.005,
+                'exit_at_stop': True,
+                'lockstep.min_subscribers': need,
+                'imu.enable': False,
+                **sim,
+            },
+            'heli_fault_injector': {'use_sim_time': True},
+            'heli_smc_controller': {'use_sim_time': True, 'law': 'super_twisting'},
+            'heli_record': {'use_sim_time': True},
+        },
+    )
+
+
 def run_graph(
     steps: int, tmp: Path, record: bool, executor: str | None, composed: bool = False
 ) -> float:
@@ -171,24 +194,8 @@ def run_graph(
         procs = []
         try:
             if composed:
-                from heli_experiment.runner import write_params_file
-
                 pfile = tmp / f'stack{time.time_ns()}.yaml'
-                write_params_file(
-                    pfile,
-                    {
-                        'heli_sim_node': {
-                            'mode': 'lockstep',
-                            'stop_time': steps * 0.005,
-                            'exit_at_stop': True,
-                            'lockstep.min_subscribers': need,
-                            'imu.enable': False,
-                        },
-                        'heli_fault_injector': {'use_sim_time': True},
-                        'heli_smc_controller': {'use_sim_time': True, 'law': 'super_twisting'},
-                        'heli_record': {'use_sim_time': True},
-                    },
-                )
+                _stack_params(pfile, steps, need)
                 roles = 'record,sim,injector,controller' if record else 'sim,injector,controller'
                 sim = NodeProcess(
                     'heli_stack',
@@ -237,30 +244,14 @@ def run_stack(steps: int, tmp: Path, record: bool, intra: str) -> float:
     import subprocess
     import threading
 
-    from heli_experiment.runner import write_params_file
     from heli_experiment.stack import PROGRESS_RE
 
     with lease_domain() as lease:
         env = ros_environment(lease.domain_id, tmp / 'ros')
         pfile = tmp / f'stack{time.time_ns()}.yaml'
-        write_params_file(
-            pfile,
-            {
-                'heli_sim_node': {
-                    'mode': 'lockstep',
-                    'stop_time': steps * 0.005,
-                    'exit_at_stop': True,
-                    # the recorder on both topics; with no recorder nobody reads ground truth:
-                    # sample 0 may then be lost to discovery and is sent again after the timeout
-                    'lockstep.min_subscribers': 1 if record else 0,
-                    'lockstep.timeout': 0.5,
-                    'imu.enable': False,
-                },
-                'heli_fault_injector': {'use_sim_time': True},
-                'heli_smc_controller': {'use_sim_time': True, 'law': 'super_twisting'},
-                'heli_record': {'use_sim_time': True},
-            },
-        )
+        # the recorder on both topics; with no recorder nobody reads ground truth: sample 0 may
+        # then be lost to discovery and is sent again after the timeout
+        _stack_params(pfile, steps, 1 if record else 0, **{'lockstep.timeout': 0.5})
         roles = 'record,sim,injector,controller' if record else 'sim,injector,controller'
         proc = subprocess.Popen(
             [

@@ -25,9 +25,12 @@ machine() {
     | tee "$out/montecarlo.txt"
 # lockstep: bare chains and the graph (one process per node, and composed in heli_stack) in the
 # same run, default executor; then the isolated graph with HELI_EXECUTOR=events
-{ machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps" \
-    --variants bare-single,bare-events,bare-composed,graph,graph-rec,stack,stack-rec; } 2>&1 \
+# (stack: intra-process delivery, stack-dds: every message through DDS, issue 22)
+{ machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps"; } 2>&1 \
     | tee "$out/lockstep.txt"
+# the per-step Python of the loop's pure parts, without DDS (issue 22)
+{ machine; python "$here/bench_controller_core.py"; } 2>&1 | tee "$out/controller-core.txt"
+{ machine; python "$here/bench_sim_step.py"; } 2>&1 | tee "$out/sim-step.txt"
 { machine; python "$here/bench_lockstep.py" --steps "$steps" --repeats "$reps" \
     --variants bare-events,graph,graph-rec --executor events; } 2>&1 \
     | tee "$out/lockstep-events.txt"
@@ -44,7 +47,7 @@ if chrt -f 10 true 2>/dev/null; then
         --executor "$ex" --chrt 10 --out "$out/realtime-fifo$([ "$ex" = events ] && echo -events).txt"
   done
 fi
-# the whole command of the 50 s paper case, composed (default) and --isolated
+# the whole command of the 50 s paper case: composed (intra-process), composed through DDS, --isolated
 { machine; python "$here/bench_case.py" --repeats "$reps"; } 2>&1 | tee "$out/paper-case.txt"
 # heli_score on a one-hour 200 Hz bag beside rosbags deserialisation (writes out/score-hour.txt)
 { machine; python "$here/bench_score_hour.py" "${score_args[@]}" --out "$out/score-hour.txt"; } 2>&1

@@ -182,29 +182,15 @@ def test_bad_parameter_exits_2_with_the_reason(ros_env, tmp_path):
 @pytest.mark.ros
 def test_sigint_closes_the_bag(ros_env, tmp_path):
     from heli_campaign.scenario import Case
-    from heli_experiment.runner import node_params, write_params_file
+    from heli_experiment.runner import node_params
 
     case = Case(name='c', law='super_twisting', fault='none', faults=[], duration=600.0)
     params = node_params(case)
     params['heli_sim_node']['paused'] = False
     params['heli_sim_node']['lockstep.min_subscribers'] = 1
-    write_params_file(tmp_path / 'p.yaml', params)
     bag = tmp_path / 'bag'
-    log = open(tmp_path / 'stack.log', 'wb')
-    proc = subprocess.Popen(
-        [
-            'heli_stack',
-            '--nodes',
-            'record,sim,injector,controller',
-            '--record-output',
-            str(bag),
-            '--ros-args',
-            '--params-file',
-            str(tmp_path / 'p.yaml'),
-        ],
-        env=ros_env,
-        stdout=log,
-        stderr=subprocess.STDOUT,
+    proc = _stack(
+        ros_env, tmp_path, params, 'record,sim,injector,controller', '--record-output', str(bag)
     )
     try:
         # recording for real: the recorder's periodic flush has put messages in the MCAP file
@@ -220,7 +206,6 @@ def test_sigint_closes_the_bag(ros_env, tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-        log.close()
     text = (tmp_path / 'stack.log').read_text()
     assert rc == 0, text[-3000:]
     assert (bag / 'metadata.yaml').is_file(), text[-3000:]
