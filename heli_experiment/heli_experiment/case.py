@@ -78,6 +78,7 @@ def run_one(
             out / case.name,
             plots_dir=None if args.no_plots else out / 'plots',
             defer=None if plotter is None else plotter.submit,
+            steps=run.steps,
         )
         result = {
             'name': case.name,

@@ -88,6 +88,8 @@ class CaseResult:
     message: str = ''
     metrics: dict | None = None
     paths: dict = field(default_factory=dict)
+    #: lockstep: the steps the sim reported (:func:`lockstep_steps`); None in realtime
+    steps: int | None = None
 
 
 def lockstep_timeouts(sim_log: str) -> int:
@@ -96,6 +98,13 @@ def lockstep_timeouts(sim_log: str) -> int:
     the machine's timing and is no longer the deterministic lockstep run."""
     found = re.findall(r'lockstep timeouts: (\d+)', sim_log)
     return int(found[-1]) if found else 0
+
+
+def lockstep_steps(sim_log: str) -> int | None:
+    """Steps the sim reported in its shutdown line (``after N steps``); None if the line is not
+    there. A lockstep run published samples 0..N, each once (sample 0 maybe again)."""
+    found = re.findall(r'after (\d+) steps', sim_log)
+    return int(found[-1]) if found else None
 
 
 def node_params(case: Case, composed: bool = False) -> dict[str, dict]:
@@ -435,16 +444,23 @@ def run_case(
                 raise CaseFailed(
                     f'heli_record exited with {rc} on SIGINT; see {logs}/heli_record.log'
                 )
-        note = ''
+        note, steps = '', None
         if lockstep:
-            n = lockstep_timeouts(procs[sim_proc].output())
+            sim_log = procs[sim_proc].output()
+            steps = lockstep_steps(sim_log)
+            n = lockstep_timeouts(sim_log)
             if n:
                 note = (
                     f'{n} lockstep timeout(s): the sim stepped on a held command (a node answered '
                     f'later than lockstep.timeout); a repeat of this case may differ'
                 )
         return CaseResult(
-            case.name, 'ok', time.monotonic() - t0, message=note, paths={'bag': str(bag)}
+            case.name,
+            'ok',
+            time.monotonic() - t0,
+            message=note,
+            paths={'bag': str(bag)},
+            steps=steps,
         )
     finally:
         for p in procs.values():

@@ -13,26 +13,24 @@ __all__ = ['IncompleteRun', 'missing_samples', 'score_case', 'write_metrics']
 
 #: the sim's own topics: one message per sample of a lockstep run whatever the faults do
 SAMPLE_TOPICS = (graph.JOINT_STATES.name, graph.GROUND_TRUTH.name)
-#: the sim's sample rate unless a case sets its own (heli_sim_node/config/sim.yaml)
-DEFAULT_RATE_HZ = 200.0
 
 
 class IncompleteRun(ValueError):
     """A lockstep case's bag lacks samples: its metrics would be wrong."""
 
 
-def missing_samples(case: Case, counts: dict[str, int]) -> str | None:
-    """Why the bag of a lockstep ``case`` cannot be scored, or None.
+def missing_samples(steps: int | None, counts: dict[str, int]) -> str | None:
+    """Why the bag of a lockstep run of ``steps`` steps cannot be scored, or None (also for
+    ``steps`` None: a realtime run, or no step count reported).
 
-    A lockstep run publishes every sample from t = 0 to the case's duration once (sample 0
-    maybe again while the graph connects), and the recorder must get each: one process per node
-    (``--isolated``), a recorder that a loaded machine starved long enough loses the oldest
-    samples its writers could not keep (keep-last 200; SPEC 2), and nothing else would say so.
+    A lockstep run publishes samples 0..``steps`` once each (sample 0 maybe again while the
+    graph connects), and the recorder must get each: one process per node (``--isolated``), a
+    recorder that a loaded machine starved long enough loses the oldest samples its writers
+    could not keep (keep-last 200; SPEC 2), and nothing else would say so.
     """
-    if case.mode != 'lockstep':
+    if steps is None:
         return None
-    rate = float(case.params.get(graph.SIM_NODE, {}).get('rate_hz', DEFAULT_RATE_HZ))
-    expected = int(round(case.duration * rate)) + 1
+    expected = steps + 1
     short = {t: counts.get(t, 0) for t in SAMPLE_TOPICS if counts.get(t, 0) < expected}
     if not short:
         return None
@@ -49,12 +47,15 @@ def score_case(
     case_dir: Path,
     plots_dir: Path | None = None,
     defer: Callable[[object, Path, str], None] | None = None,
+    steps: int | None = None,
 ) -> dict:
     """Read ``case_dir/bag`` once, write ``case_dir/metrics.json`` and the figures;
     return the dict.
 
     ``defer``: called with (the run read, ``plots_dir``, the case name) instead of drawing the
     figures here, so that a suite draws them while its next cases run (heli_experiment.cli).
+    ``steps``: the steps of a lockstep run (``CaseResult.steps``), to check the bag holds every
+    sample (:func:`missing_samples`).
 
     Raises:
         heli_bag.errors.BagError: the bag is unreadable (BagReadError) or lacks topics
@@ -66,7 +67,7 @@ def score_case(
 
     run = read_run(case_dir / 'bag')
     metrics = score_run(run, case.name)
-    why = missing_samples(case, metrics.get('topics', {}))
+    why = missing_samples(steps, metrics.get('topics', {}))
     if why:
         raise IncompleteRun(why)
     metrics['scenario_fault'] = case.fault

@@ -122,31 +122,25 @@ def test_lockstep_timeouts_are_reported_not_hidden(tmp_path):
 
 
 def test_a_lockstep_bag_missing_samples_is_not_scored():
-    """A lockstep bag must hold every sample of the sim's topics: one that lacks some (the
-    recorder starved, ``--isolated`` on a loaded machine) fails the case with the reason instead
-    of scoring what is left."""
-    from heli_campaign.scenario import Case
+    """A lockstep bag must hold every sample of the sim's topics (0..N for the N steps the sim
+    reported): one that lacks some (the recorder starved, ``--isolated`` on a loaded machine)
+    fails the case with the reason instead of scoring what is left."""
+    from heli_experiment.runner import lockstep_steps
     from heli_experiment.scoring import missing_samples
 
-    case = Case(name='c', law='pid', fault='none', faults=[], duration=4.0)
+    line = (
+        'heli_sim_node: shutdown at t = 4.000 s after 800 steps; missed periods: 0; late answers:'
+        ' 0; lockstep timeouts: 0; dropped messages: 0'
+    )
+    assert lockstep_steps('start\n' + line + '\n') == 800
+    assert lockstep_steps('no shutdown line') is None
     full = {'/heli/joint_states': 801, '/heli/ground_truth': 802, '/heli/voltage_cmd': 700}
-    assert missing_samples(case, full) is None  # sample 0 twice, commands held: fine
-    why = missing_samples(case, {**full, '/heli/ground_truth': 254})
+    assert missing_samples(800, full) is None  # sample 0 twice, commands held: fine
+    why = missing_samples(800, {**full, '/heli/ground_truth': 254})
     assert why and '/heli/ground_truth 254 of 801' in why and '--resume' in why
     assert '/heli/joint_states' not in why
-    assert 'of 401' in missing_samples(
-        Case(
-            name='c',
-            law='pid',
-            fault='none',
-            faults=[],
-            duration=4.0,
-            params={'heli_sim_node': {'rate_hz': 100.0}},
-        ),
-        {'/heli/joint_states': 400, '/heli/ground_truth': 401},
-    )
-    realtime = Case(name='c', law='pid', fault='none', faults=[], duration=4.0, mode='realtime')
-    assert missing_samples(realtime, {}) is None
+    assert 'of 401' in missing_samples(400, {'/heli/joint_states': 400, '/heli/ground_truth': 401})
+    assert missing_samples(None, {}) is None  # realtime: no step count
 
 
 @pytest.mark.ros
