@@ -110,13 +110,10 @@ class McapFile:
         self.chunks: list[ChunkIndex] = []
         self.counts: dict[int, int] = {}
         self.t0, self.t1 = _MAX_TS, 0  # of the closed chunks (stats(): with the pending one)
-        self._writers: dict[int, Callable] = {}
-        self._new_chunk()
-
-    def _new_chunk(self) -> None:
+        #: the pending chunk's records: one bytearray, cleared when the chunk is written
         self._buf = bytearray()
-        #: channel id -> the chunk's (log time, offset) pairs; lists kept from chunk to chunk
-        #: (cleared), so :meth:`channel_writer`'s functions hold theirs
+        #: channel id -> the pending chunk's (log time, offset) pairs; lists kept from chunk to
+        #: chunk (cleared), so :meth:`channel_writer`'s functions hold theirs
         self._index: dict[int, list[tuple[int, int]]] = defaultdict(list)
 
     def _chunk_range(self) -> tuple[int, int]:
@@ -183,11 +180,9 @@ class McapFile:
         return write
 
     def write(self, cid: int, timestamp: int, data) -> None:
-        """Append a message of channel ``cid`` logged at ``timestamp`` (ns)."""
-        writer = self._writers.get(cid)
-        if writer is None:
-            writer = self._writers[cid] = self.channel_writer(cid)
-        writer(timestamp, data)
+        """Append a message of channel ``cid`` logged at ``timestamp`` (ns); a stream of them
+        takes :meth:`channel_writer` once instead."""
+        self.channel_writer(cid)(timestamp, data)
 
     def close_chunk(self) -> None:
         """Write the pending chunk (if any record is pending) and its message indexes."""
